@@ -1,0 +1,1 @@
+//! De-noising of the measured tip track before learning.

@@ -1,0 +1,106 @@
+//! Tabular data with named columns: reading and writing CSV, the train/test split,
+//! min-max scaling to [-1, 1] and the de-noising filter of the paper's preprocessing.
+
+pub mod collect;
+pub mod filter;
+pub mod io;
+pub mod scaling;
+pub mod split;
+
+use crate::matrix::RowMatrix;
+
+/// Errors about data files and columns; every variant names where the problem is.
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    #[error("cannot read {file}: {source}")]
+    Io {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Csv { file: String, message: String },
+    #[error("{file}: row {row}, column '{column}': expected a finite number, found '{value}'")]
+    BadValue {
+        file: String,
+        row: usize,
+        column: String,
+        value: String,
+    },
+    #[error("{file}: row {row} has {found} fields, the header has {expected}")]
+    RaggedRow {
+        file: String,
+        row: usize,
+        expected: usize,
+        found: usize,
+    },
+    #[error("{file}: no column named '{column}' (columns are: {available})")]
+    MissingColumn {
+        file: String,
+        column: String,
+        available: String,
+    },
+    #[error("{file}: column '{column}' appears twice in the header")]
+    DuplicateColumn { file: String, column: String },
+    #[error("{file}: has a header but no data rows")]
+    Empty { file: String },
+    #[error(transparent)]
+    Write(#[from] crate::fsutil::WriteError),
+}
+
+/// A table of finite numbers with a header: what `collect` writes and every
+/// learner reads. `source` names the file it came from, for error messages.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    pub columns: Vec<String>,
+    pub data: RowMatrix,
+    pub source: String,
+}
+
+impl Table {
+    /// A table from column names and row-major data; the shapes must agree.
+    pub fn new(columns: Vec<String>, data: RowMatrix, source: impl Into<String>) -> Self {
+        assert_eq!(
+            columns.len(),
+            data.n_cols(),
+            "Table::new: {} names for {} columns",
+            columns.len(),
+            data.n_cols()
+        );
+        Self {
+            columns,
+            data,
+            source: source.into(),
+        }
+    }
+
+    pub fn n_rows(&self) -> usize {
+        self.data.n_rows()
+    }
+
+    /// Index of the column called `name`.
+    pub fn column_index(&self, name: &str) -> Result<usize, DatasetError> {
+        self.columns
+            .iter()
+            .position(|c| c == name)
+            .ok_or_else(|| DatasetError::MissingColumn {
+                file: self.source.clone(),
+                column: name.to_string(),
+                available: self.columns.join(", "),
+            })
+    }
+
+    /// The named columns, in the order given, as an `n_rows x names.len()` matrix.
+    pub fn select<S: AsRef<str>>(&self, names: &[S]) -> Result<RowMatrix, DatasetError> {
+        let idx = names
+            .iter()
+            .map(|n| self.column_index(n.as_ref()))
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(self.data.select_cols(&idx))
+    }
+
+    /// One column copied out.
+    pub fn column(&self, name: &str) -> Result<Vec<f64>, DatasetError> {
+        Ok(self.data.column(self.column_index(name)?))
+    }
+}

@@ -1,0 +1,48 @@
+//! The paper's random 90/10 train/test split, reproducible from a seed.
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+/// Row indices of a shuffled split: `test_fraction` of the rows (rounded, at
+/// least one when there are two or more rows) go to `test`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Split {
+    pub train: Vec<usize>,
+    pub test: Vec<usize>,
+}
+
+/// Splits `0..n_rows` at random from `seed`.
+///
+/// ```
+/// use tendon_ik::dataset::split::train_test_split;
+/// let s = train_test_split(100, 0.1, 7);
+/// assert_eq!((s.train.len(), s.test.len()), (90, 10));
+/// assert_eq!(s, train_test_split(100, 0.1, 7));
+/// ```
+pub fn train_test_split(n_rows: usize, test_fraction: f64, seed: u64) -> Split {
+    let mut idx: Vec<usize> = (0..n_rows).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    idx.shuffle(&mut rng);
+    let mut n_test = (n_rows as f64 * test_fraction.clamp(0.0, 1.0)).round() as usize;
+    if n_rows >= 2 && test_fraction > 0.0 {
+        n_test = n_test.clamp(1, n_rows - 1);
+    }
+    let test = idx.split_off(n_rows - n_test);
+    Split { train: idx, test }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn split_is_a_partition_and_depends_on_seed() {
+        let s = train_test_split(1000, 0.1, 1);
+        let mut all: Vec<usize> = s.train.iter().chain(&s.test).copied().collect();
+        all.sort_unstable();
+        assert_eq!(all, (0..1000).collect::<Vec<_>>());
+        assert_eq!(s.test.len(), 100);
+        assert_ne!(s.test, train_test_split(1000, 0.1, 2).test);
+    }
+}

@@ -1,0 +1,71 @@
+//! The learners behind one interface.
+//!
+//! Every algorithm lives in its own folder (`hyperparams.rs`, `algorithm.rs`,
+//! `errors.rs`, as in linfa): a `Params` builder is validated by `check()`, and
+//! `fit` returns a separate fitted type, so no "is fitted" flag exists.
+//!
+//! The algorithms themselves work on whatever numbers they are given; the
+//! paper's normalisation to [-1, 1], the stored column names and the clamping to
+//! the actuator range live one level up, in [`model`], so the cores can be
+//! compared bit for bit with scikit-learn and gmr on the same raw data.
+
+pub mod elm;
+pub mod gmr;
+pub mod knn;
+pub mod metrics;
+pub mod model;
+pub mod select;
+
+use crate::matrix::RowMatrix;
+
+/// How far a query lies from what the model was trained on.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub enum Novelty {
+    /// GMR: the log density of the query under the mixture's input marginal
+    /// (higher is more familiar).
+    InputLogDensity(f64),
+    /// KNN and ELM: Euclidean distance to the nearest training input, in the
+    /// units the model was fitted in.
+    NearestInputDistance(f64),
+    /// The model has no notion of its training data (the constant-curvature baseline).
+    NotApplicable,
+}
+
+/// A fitted map from `n_inputs` to `n_outputs` numbers.
+pub trait Regressor: Send + Sync {
+    fn n_inputs(&self) -> usize;
+    fn n_outputs(&self) -> usize;
+
+    /// Predicts one query. `input.len() == n_inputs()`, `output.len() == n_outputs()`.
+    /// Implementations allocate nothing: a 1 kHz control loop calls this.
+    fn predict_into(&self, input: &[f64], output: &mut [f64]);
+
+    /// Writes the per-output predictive variance and returns true, where the
+    /// model has one (GMR); returns false and leaves `variance` alone otherwise.
+    fn predict_variance_into(&self, _input: &[f64], _variance: &mut [f64]) -> bool {
+        false
+    }
+
+    /// How far `input` is from the training inputs.
+    fn novelty(&self, _input: &[f64]) -> Novelty {
+        Novelty::NotApplicable
+    }
+
+    /// Predicts every row of `inputs` (`n x n_inputs`), giving `n x n_outputs`.
+    fn predict_batch(&self, inputs: &RowMatrix) -> RowMatrix {
+        let mut out = RowMatrix::zeros(inputs.n_rows(), self.n_outputs());
+        for i in 0..inputs.n_rows() {
+            self.predict_into(inputs.row(i), out.row_mut(i));
+        }
+        out
+    }
+}
+
+/// Validated hyperparameters that fit a [`Regressor`] from paired rows:
+/// `inputs` is `n x d_in`, `outputs` is `n x d_out`, row `i` of each is one sample.
+pub trait Learner {
+    type Model: Regressor;
+    type Error: std::error::Error + Send + Sync + 'static;
+
+    fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Self::Model, Self::Error>;
+}

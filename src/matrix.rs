@@ -1,0 +1,194 @@
+//! A dense row-major `f64` matrix: the one shape every learner consumes.
+//!
+//! Rows are samples and columns are features, the convention of scikit-learn's `X`.
+//! Heavy linear algebra (least squares, Cholesky) converts to `faer` or `nalgebra`
+//! at the call site; this type only owns and slices the data.
+
+use serde::{Deserialize, Serialize};
+
+/// Error raised when the data length does not match the stated shape.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("matrix of {n_rows} x {n_cols} needs {} values, got {len}", n_rows * n_cols)]
+pub struct ShapeError {
+    pub n_rows: usize,
+    pub n_cols: usize,
+    pub len: usize,
+}
+
+/// `n_rows x n_cols` values stored row after row.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RowMatrix {
+    n_rows: usize,
+    n_cols: usize,
+    data: Vec<f64>,
+}
+
+impl RowMatrix {
+    /// Wraps `data` (length `n_rows * n_cols`, row-major).
+    ///
+    /// ```
+    /// use tendon_ik::matrix::RowMatrix;
+    /// let m = RowMatrix::from_vec(2, 3, vec![1., 2., 3., 4., 5., 6.]).unwrap();
+    /// assert_eq!(m.row(1), &[4., 5., 6.]);
+    /// assert_eq!(m.get(0, 2), 3.0);
+    /// assert!(RowMatrix::from_vec(2, 2, vec![1.0]).is_err());
+    /// ```
+    pub fn from_vec(n_rows: usize, n_cols: usize, data: Vec<f64>) -> Result<Self, ShapeError> {
+        if data.len() != n_rows * n_cols {
+            return Err(ShapeError {
+                n_rows,
+                n_cols,
+                len: data.len(),
+            });
+        }
+        Ok(Self {
+            n_rows,
+            n_cols,
+            data,
+        })
+    }
+
+    /// An all-zero `n_rows x n_cols` matrix.
+    pub fn zeros(n_rows: usize, n_cols: usize) -> Self {
+        Self {
+            n_rows,
+            n_cols,
+            data: vec![0.0; n_rows * n_cols],
+        }
+    }
+
+    /// Builds a matrix from equally long rows; `n_cols` is needed for the empty case.
+    pub fn from_rows<R: AsRef<[f64]>>(n_cols: usize, rows: &[R]) -> Result<Self, ShapeError> {
+        let mut data = Vec::with_capacity(rows.len() * n_cols);
+        for r in rows {
+            let r = r.as_ref();
+            if r.len() != n_cols {
+                return Err(ShapeError {
+                    n_rows: rows.len(),
+                    n_cols,
+                    len: r.len(),
+                });
+            }
+            data.extend_from_slice(r);
+        }
+        Ok(Self {
+            n_rows: rows.len(),
+            n_cols,
+            data,
+        })
+    }
+
+    pub fn n_rows(&self) -> usize {
+        self.n_rows
+    }
+
+    pub fn n_cols(&self) -> usize {
+        self.n_cols
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.n_rows == 0
+    }
+
+    /// Row `i` as a slice of length `n_cols`.
+    pub fn row(&self, i: usize) -> &[f64] {
+        &self.data[i * self.n_cols..(i + 1) * self.n_cols]
+    }
+
+    pub fn row_mut(&mut self, i: usize) -> &mut [f64] {
+        &mut self.data[i * self.n_cols..(i + 1) * self.n_cols]
+    }
+
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.data[i * self.n_cols + j]
+    }
+
+    pub fn set(&mut self, i: usize, j: usize, v: f64) {
+        self.data[i * self.n_cols + j] = v;
+    }
+
+    /// Iterates over the rows in order.
+    pub fn rows(&self) -> impl ExactSizeIterator<Item = &[f64]> + '_ {
+        // chunks_exact on an empty slice with n_cols = 0 would panic; guard it.
+        let n = self.n_cols.max(1);
+        self.data.chunks_exact(n).take(self.n_rows)
+    }
+
+    pub fn as_slice(&self) -> &[f64] {
+        &self.data
+    }
+
+    pub fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.data
+    }
+
+    pub fn into_vec(self) -> Vec<f64> {
+        self.data
+    }
+
+    /// Column `j` copied out.
+    pub fn column(&self, j: usize) -> Vec<f64> {
+        self.rows().map(|r| r[j]).collect()
+    }
+
+    /// The rows at `indices`, in that order.
+    pub fn select_rows(&self, indices: &[usize]) -> Self {
+        let mut data = Vec::with_capacity(indices.len() * self.n_cols);
+        for &i in indices {
+            data.extend_from_slice(self.row(i));
+        }
+        Self {
+            n_rows: indices.len(),
+            n_cols: self.n_cols,
+            data,
+        }
+    }
+
+    /// The columns at `indices`, in that order.
+    pub fn select_cols(&self, indices: &[usize]) -> Self {
+        let mut data = Vec::with_capacity(indices.len() * self.n_rows);
+        for r in self.rows() {
+            data.extend(indices.iter().map(|&j| r[j]));
+        }
+        Self {
+            n_rows: self.n_rows,
+            n_cols: indices.len(),
+            data,
+        }
+    }
+
+    /// The first non-finite entry as `(row, col)`, if any.
+    pub fn first_non_finite(&self) -> Option<(usize, usize)> {
+        let pos = self.data.iter().position(|v| !v.is_finite())?;
+        Some((pos / self.n_cols.max(1), pos % self.n_cols.max(1)))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn select_rows_and_cols_pick_the_named_entries() {
+        let m = RowMatrix::from_vec(3, 2, vec![1., 2., 3., 4., 5., 6.]).unwrap();
+        let r = m.select_rows(&[2, 0]);
+        assert_eq!(r.as_slice(), &[5., 6., 1., 2.]);
+        let c = m.select_cols(&[1]);
+        assert_eq!(c.as_slice(), &[2., 4., 6.]);
+        assert_eq!(m.column(0), vec![1., 3., 5.]);
+    }
+
+    #[test]
+    fn first_non_finite_reports_row_and_column() {
+        let m = RowMatrix::from_vec(2, 3, vec![0., 0., 0., 0., f64::NAN, 0.]).unwrap();
+        assert_eq!(m.first_non_finite(), Some((1, 1)));
+        assert_eq!(RowMatrix::zeros(2, 2).first_non_finite(), None);
+    }
+
+    #[test]
+    fn from_rows_rejects_ragged_input() {
+        assert!(RowMatrix::from_rows(2, &[vec![1.0, 2.0], vec![3.0]]).is_err());
+        let m = RowMatrix::from_rows(2, &[[1.0, 2.0], [3.0, 4.0]]).unwrap();
+        assert_eq!(m.rows().count(), 2);
+    }
+}
