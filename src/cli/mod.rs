@@ -2,6 +2,7 @@
 //! the library's validated configuration in its own file.
 
 mod collect;
+mod common;
 mod evaluate;
 mod plot_dataset;
 mod predict;

@@ -1,8 +1,154 @@
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-#[derive(Debug, clap::Args)]
-pub struct TrainArgs {}
+use anyhow::Context;
+use serde_json::json;
+use tendon_ik::dataset::split::train_test_split;
+use tendon_ik::learn::metrics::score;
+use tendon_ik::learn::model::IkModel;
+use tendon_ik::learn::select::{ModelKind, SweepData, sweep};
 
-pub fn run(_args: TrainArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("'train' is not implemented yet")
+use super::common::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, load_xy, print_json, progress};
+
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    /// CSV with a header; inputs and outputs are chosen by column name.
+    #[arg(long)]
+    data: PathBuf,
+    /// Learner: gmr, knn or elm.
+    #[arg(long)]
+    model: ModelKind,
+    /// Input columns, comma-separated.
+    #[arg(long, default_value = DEFAULT_INPUTS)]
+    inputs: String,
+    /// Output columns, comma-separated.
+    #[arg(long, default_value = DEFAULT_OUTPUTS)]
+    outputs: String,
+    /// GMR: number of Gaussian components (chosen by BIC when absent).
+    #[arg(long, conflicts_with_all = ["k", "hidden"])]
+    components: Option<usize>,
+    /// KNN: number of neighbours (chosen on a validation split when absent).
+    #[arg(long, conflicts_with_all = ["components", "hidden"])]
+    k: Option<usize>,
+    /// ELM: number of hidden neurons (chosen by a sweep when absent).
+    #[arg(long, conflicts_with_all = ["components", "k"])]
+    hidden: Option<usize>,
+    /// Seed of the split, the initialisation and the random ELM weights.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Fraction of rows held out for the reported test scores (0 keeps all rows for training).
+    #[arg(long, default_value_t = 0.1)]
+    test_fraction: f64,
+    /// Drop exact duplicate rows instead of refusing the file.
+    #[arg(long)]
+    dedup: bool,
+    /// Where to write the model file (JSON).
+    #[arg(long)]
+    out: PathBuf,
+    /// Print one JSON object instead of a summary.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
+    if !(0.0..0.9).contains(&a.test_fraction) {
+        anyhow::bail!("--test-fraction {} is outside [0, 0.9)", a.test_fraction);
+    }
+    let xy = load_xy(&a.data, &a.inputs, &a.outputs, a.dedup)?;
+    let split = train_test_split(xy.inputs.n_rows(), a.test_fraction, a.seed);
+    let (train_x, train_y) = (xy.inputs.select_rows(&split.train), xy.outputs.select_rows(&split.train));
+    let given = match a.model {
+        ModelKind::Gmr => a.components,
+        ModelKind::Knn => a.k,
+        ModelKind::Elm => a.hidden,
+    };
+    let other_given = a.components.or(a.k).or(a.hidden).is_some() && given.is_none();
+    if other_given {
+        anyhow::bail!(
+            "that hyperparameter does not belong to --model {}: use --{}",
+            a.model.parameter(),
+            a.model.parameter()
+        );
+    }
+    let (value, selection) = match given {
+        Some(v) => (v, None),
+        None => {
+            // Select on a validation split carved from the training rows only, so
+            // the held-out test rows stay unseen.
+            let inner = train_test_split(train_x.n_rows(), 0.1, a.seed.wrapping_add(1));
+            let (fx, fy) = (train_x.select_rows(&inner.train), train_y.select_rows(&inner.train));
+            let (vx, vy) = (train_x.select_rows(&inner.test), train_y.select_rows(&inner.test));
+            let values = a.model.default_range();
+            let repeats = if a.model == ModelKind::Elm { 5 } else { 1 };
+            let pb = progress((values.len() * repeats) as u64, "selecting", a.json);
+            let s = sweep(
+                a.model,
+                &values,
+                repeats,
+                a.seed,
+                &SweepData {
+                    train_inputs: &fx,
+                    train_outputs: &fy,
+                    val_inputs: &vx,
+                    val_outputs: &vy,
+                    input_columns: &xy.input_columns,
+                    output_columns: &xy.output_columns,
+                },
+                &|| pb.inc(1),
+            )?;
+            pb.finish_and_clear();
+            (s.best, Some(s))
+        }
+    };
+    let hyper = a.model.hyperparameters(value, a.seed);
+    let model = IkModel::fit(&hyper, &train_x, &train_y, &xy.input_columns, &xy.output_columns)
+        .with_context(|| format!("fitting {} on {}", a.model.parameter(), a.data.display()))?;
+    let test = if split.test.is_empty() {
+        None
+    } else {
+        let (tx, ty) = (xy.inputs.select_rows(&split.test), xy.outputs.select_rows(&split.test));
+        let (pred, clamped) = model.predict_batch(&tx)?;
+        Some((score(&ty, &pred, &model.output_scaler), clamped))
+    };
+    model.save(&a.out)?;
+    if a.json {
+        print_json(&json!({
+            "model": model.kind(),
+            "out": a.out.display().to_string(),
+            "hyperparameters": model.hyperparameters,
+            "selected": selection.as_ref().map(|s| json!({"parameter": s.parameter, "criterion": s.criterion, "value": s.best})),
+            "train_time_s": model.train_time_s,
+            "train_rows": model.training_rows,
+            "test_rows": split.test.len(),
+            "test": test.as_ref().map(|(m, c)| json!({
+                "metrics": xy.output_columns.iter().zip(m).map(|(c, m)| (c.clone(), json!(m))).collect::<serde_json::Map<_, _>>(),
+                "clamped_rows": c,
+            })),
+            "training_data_sha256": model.training_data_sha256,
+        }))?;
+    } else {
+        println!(
+            "trained {} ({} = {}{}) on {} rows in {:.4} s -> {}",
+            model.kind(),
+            a.model.parameter(),
+            value,
+            if selection.is_some() { ", selected" } else { "" },
+            model.training_rows,
+            model.train_time_s,
+            a.out.display()
+        );
+        if let Some((m, _)) = &test {
+            for (c, m) in xy.output_columns.iter().zip(m) {
+                println!(
+                    "  {c:>10}: accuracy {:.2} %  RMSE {:.4}  MAE {:.4}  R2 {:.4}  ({} test rows)",
+                    m.accuracy_pct,
+                    m.rmse,
+                    m.mae,
+                    m.r2,
+                    split.test.len()
+                );
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
 }

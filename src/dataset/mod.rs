@@ -104,3 +104,42 @@ impl Table {
         Ok(self.data.column(self.column_index(name)?))
     }
 }
+
+/// The first pair of identical rows `(earlier, later)`, 0-based, if any.
+/// Bit-exact comparison: repeated rows in a recording are a logging glitch
+/// (a sample written twice), not two measurements.
+pub fn find_duplicate_rows(m: &RowMatrix) -> Option<(usize, usize)> {
+    let mut seen = std::collections::HashMap::with_capacity(m.n_rows());
+    for (i, r) in m.rows().enumerate() {
+        let key: Vec<u64> = r.iter().map(|v| v.to_bits()).collect();
+        if let Some(&first) = seen.get(&key) {
+            return Some((first, i));
+        }
+        seen.insert(key, i);
+    }
+    None
+}
+
+/// The indices of the rows of `m` kept when later exact duplicates are dropped.
+pub fn unique_row_indices(m: &RowMatrix) -> Vec<usize> {
+    let mut seen = std::collections::HashSet::with_capacity(m.n_rows());
+    m.rows()
+        .enumerate()
+        .filter(|(_, r)| seen.insert(r.iter().map(|v| v.to_bits()).collect::<Vec<u64>>()))
+        .map(|(i, _)| i)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn duplicates_are_found_and_dropped() {
+        let m = RowMatrix::from_vec(4, 2, vec![1., 2., 3., 4., 1., 2., 1., 2.5]).unwrap();
+        assert_eq!(find_duplicate_rows(&m), Some((0, 2)));
+        assert_eq!(unique_row_indices(&m), vec![0, 1, 3]);
+        let u = m.select_rows(&unique_row_indices(&m));
+        assert_eq!(find_duplicate_rows(&u), None);
+    }
+}

@@ -1,1 +1,416 @@
-//! TODO
+//! A fitted inverse-kinematics model as one self-describing, versioned file.
+//!
+//! [`IkModel`] wraps a fitted learner with what a robot needs around it: the
+//! input and output column names, the [-1, 1] scalers fitted on the training rows
+//! (the paper's normalisation), a hash of the training data, and clamping of the
+//! predicted commands to the actuator range seen in training.
+//!
+//! The file is JSON: human-readable, diffable, and `serde_json` reports the line
+//! and column of a corrupt or truncated file.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use super::elm::{Elm, ElmParams};
+use super::gmr::{Gmr, GmrParams};
+use super::knn::{Knn, KnnParams};
+use super::{Learner, Novelty, Regressor};
+use crate::dataset::scaling::{MinMaxScaler, ScalingError};
+use crate::matrix::RowMatrix;
+
+/// The `format` field of every model file.
+pub const FORMAT: &str = "tendon-ik-model";
+/// Bumped whenever the layout of the file changes incompatibly.
+pub const FORMAT_VERSION: u32 = 1;
+/// Widest input or output vector a model accepts; the single-query path keeps
+/// its scaled copies on the stack so a control loop allocates nothing.
+pub const MAX_IO: usize = 16;
+
+/// Errors from fitting, using, saving and loading a model.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("{what} has {got} columns; at most {MAX_IO} are supported")]
+    TooWide { what: &'static str, got: usize },
+    #[error("query has {got} values, the model expects {expected} ({columns})")]
+    WidthMismatch {
+        expected: usize,
+        got: usize,
+        columns: String,
+    },
+    #[error("query value {index} ('{column}') is {value}: expected a finite number")]
+    NonFiniteQuery {
+        index: usize,
+        column: String,
+        value: f64,
+    },
+    #[error("training {what} column '{column}' is constant ({value}): it carries no information; leave it out")]
+    ConstantColumn {
+        what: &'static str,
+        column: String,
+        value: f64,
+    },
+    #[error("inputs have {inputs} rows but outputs have {outputs}")]
+    RowMismatch { inputs: usize, outputs: usize },
+    #[error("training data row {row}, column '{column}' is {value}: expected a finite number")]
+    NonFiniteTraining {
+        row: usize,
+        column: String,
+        value: f64,
+    },
+    #[error("{0}")]
+    Fit(String),
+    #[error("model file {file}: {message}")]
+    File { file: String, message: String },
+    #[error(transparent)]
+    Write(#[from] crate::fsutil::WriteError),
+}
+
+/// Which learner, with its hyperparameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Hyperparameters {
+    Gmr(GmrParams),
+    Knn(KnnParams),
+    Elm(ElmParams),
+}
+
+impl Hyperparameters {
+    /// `"gmr"`, `"knn"` or `"elm"`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Gmr(_) => "gmr",
+            Self::Knn(_) => "knn",
+            Self::Elm(_) => "elm",
+        }
+    }
+}
+
+/// The fitted learner inside a model.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Fitted {
+    Gmr(Gmr),
+    Knn(Knn),
+    Elm(Elm),
+}
+
+impl Fitted {
+    fn regressor(&self) -> &dyn Regressor {
+        match self {
+            Self::Gmr(m) => m,
+            Self::Knn(m) => m,
+            Self::Elm(m) => m,
+        }
+    }
+}
+
+/// What one prediction reports beside the outputs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PredictionInfo {
+    /// True when at least one output left the training range and was clamped to it.
+    pub clamped: bool,
+    /// Distance from the training data, in the model's normalised input space.
+    pub novelty: Novelty,
+}
+
+/// A fitted model with its column names, scalers and provenance.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct IkModel {
+    pub format: String,
+    pub format_version: u32,
+    pub crate_version: String,
+    pub hyperparameters: Hyperparameters,
+    pub input_columns: Vec<String>,
+    pub output_columns: Vec<String>,
+    pub input_scaler: MinMaxScaler,
+    pub output_scaler: MinMaxScaler,
+    /// SHA-256 of the training rows (column names, then every value's bits).
+    pub training_data_sha256: String,
+    pub training_rows: usize,
+    /// Wall time of the fit itself, excluding scaling and hashing.
+    pub train_time_s: f64,
+    pub fitted: Fitted,
+}
+
+/// SHA-256 over the column names and the bits of every value, row by row.
+pub fn data_hash(columns: &[String], inputs: &RowMatrix, outputs: &RowMatrix) -> String {
+    let mut h = Sha256::new();
+    for c in columns {
+        h.update(c.as_bytes());
+        h.update([0u8]);
+    }
+    for (a, b) in inputs.rows().zip(outputs.rows()) {
+        for v in a.iter().chain(b) {
+            h.update(v.to_le_bytes());
+        }
+    }
+    h.finalize().iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn check_training(
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    input_columns: &[String],
+    output_columns: &[String],
+) -> Result<(), ModelError> {
+    if inputs.n_rows() != outputs.n_rows() {
+        return Err(ModelError::RowMismatch {
+            inputs: inputs.n_rows(),
+            outputs: outputs.n_rows(),
+        });
+    }
+    for (what, m, cols) in [("inputs", inputs, input_columns), ("outputs", outputs, output_columns)] {
+        if m.n_cols() > MAX_IO {
+            return Err(ModelError::TooWide { what, got: m.n_cols() });
+        }
+        assert_eq!(m.n_cols(), cols.len(), "column names must match the matrix width");
+        if let Some((row, col)) = m.first_non_finite() {
+            return Err(ModelError::NonFiniteTraining {
+                row: row + 1,
+                column: cols[col].clone(),
+                value: m.get(row, col),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn fit_scaler(
+    m: &RowMatrix,
+    what: &'static str,
+    cols: &[String],
+) -> Result<MinMaxScaler, ModelError> {
+    MinMaxScaler::fit(m).map_err(|e| match e {
+        ScalingError::ConstantColumn { column, value } => ModelError::ConstantColumn {
+            what,
+            column: cols[column].clone(),
+            value,
+        },
+        ScalingError::NoRows => ModelError::Fit("no training rows".into()),
+    })
+}
+
+impl IkModel {
+    /// Normalises `inputs` (`n x d_in`) and `outputs` (`n x d_out`) to [-1, 1] with
+    /// scalers fitted on these rows, fits the learner `hyper` names, and wraps it.
+    pub fn fit(
+        hyper: &Hyperparameters,
+        inputs: &RowMatrix,
+        outputs: &RowMatrix,
+        input_columns: &[String],
+        output_columns: &[String],
+    ) -> Result<Self, ModelError> {
+        check_training(inputs, outputs, input_columns, output_columns)?;
+        let input_scaler = fit_scaler(inputs, "input", input_columns)?;
+        let output_scaler = fit_scaler(outputs, "output", output_columns)?;
+        let x = input_scaler.transform(inputs);
+        let y = output_scaler.transform(outputs);
+        let start = std::time::Instant::now();
+        let fit_err = |e: &dyn std::fmt::Display| ModelError::Fit(e.to_string());
+        let fitted = match hyper {
+            Hyperparameters::Gmr(p) => Fitted::Gmr(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
+            Hyperparameters::Knn(p) => Fitted::Knn(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
+            Hyperparameters::Elm(p) => Fitted::Elm(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
+        };
+        let train_time_s = start.elapsed().as_secs_f64();
+        let mut all_cols = input_columns.to_vec();
+        all_cols.extend_from_slice(output_columns);
+        Ok(Self {
+            format: FORMAT.into(),
+            format_version: FORMAT_VERSION,
+            crate_version: env!("CARGO_PKG_VERSION").into(),
+            hyperparameters: hyper.clone(),
+            input_columns: input_columns.to_vec(),
+            output_columns: output_columns.to_vec(),
+            input_scaler,
+            output_scaler,
+            training_data_sha256: data_hash(&all_cols, inputs, outputs),
+            training_rows: inputs.n_rows(),
+            train_time_s,
+            fitted,
+        })
+    }
+
+    pub fn kind(&self) -> &'static str {
+        self.hyperparameters.kind()
+    }
+
+    fn check_query(&self, input: &[f64], output_len: usize) -> Result<(), ModelError> {
+        if input.len() != self.input_columns.len() {
+            return Err(ModelError::WidthMismatch {
+                expected: self.input_columns.len(),
+                got: input.len(),
+                columns: self.input_columns.join(", "),
+            });
+        }
+        if output_len != self.output_columns.len() {
+            return Err(ModelError::WidthMismatch {
+                expected: self.output_columns.len(),
+                got: output_len,
+                columns: self.output_columns.join(", "),
+            });
+        }
+        if let Some(i) = input.iter().position(|v| !v.is_finite()) {
+            return Err(ModelError::NonFiniteQuery {
+                index: i,
+                column: self.input_columns[i].clone(),
+                value: input[i],
+            });
+        }
+        Ok(())
+    }
+
+    /// Predicts the outputs for one query in raw units, clamped to the training
+    /// range of each output. Allocation-free.
+    ///
+    /// `input.len()` must equal the number of input columns, `output.len()` the
+    /// number of output columns.
+    pub fn predict(&self, input: &[f64], output: &mut [f64]) -> Result<PredictionInfo, ModelError> {
+        self.check_query(input, output.len())?;
+        let reg = self.fitted.regressor();
+        let (d_in, d_out) = (input.len(), output.len());
+        let mut x = [0.0; MAX_IO];
+        let mut z = [0.0; MAX_IO];
+        self.input_scaler.transform_into(input, &mut x[..d_in]);
+        reg.predict_into(&x[..d_in], &mut z[..d_out]);
+        let mut clamped = false;
+        for v in &mut z[..d_out] {
+            // A non-finite prediction is a bug in a learner; clamp would hide it.
+            debug_assert!(v.is_finite(), "learner produced a non-finite output");
+            if *v > 1.0 || *v < -1.0 {
+                clamped = true;
+                *v = v.clamp(-1.0, 1.0);
+            }
+        }
+        self.output_scaler.inverse_into(&z[..d_out], output);
+        Ok(PredictionInfo {
+            clamped,
+            novelty: reg.novelty(&x[..d_in]),
+        })
+    }
+
+    /// Per-output predictive standard deviation in raw units, where the learner has
+    /// one (GMR); `Ok(false)` otherwise.
+    pub fn predict_std(&self, input: &[f64], std: &mut [f64]) -> Result<bool, ModelError> {
+        self.check_query(input, std.len())?;
+        let mut x = [0.0; MAX_IO];
+        let d_in = input.len();
+        self.input_scaler.transform_into(input, &mut x[..d_in]);
+        if !self.fitted.regressor().predict_variance_into(&x[..d_in], std) {
+            return Ok(false);
+        }
+        for (j, s) in std.iter_mut().enumerate() {
+            *s = s.max(0.0).sqrt() * self.output_scaler.half_range(j);
+        }
+        Ok(true)
+    }
+
+    /// Predicts every row of `inputs` (`n x d_in`) into an `n x d_out` matrix and
+    /// counts the rows where clamping happened.
+    pub fn predict_batch(&self, inputs: &RowMatrix) -> Result<(RowMatrix, usize), ModelError> {
+        let mut out = RowMatrix::zeros(inputs.n_rows(), self.output_columns.len());
+        let mut n_clamped = 0;
+        for i in 0..inputs.n_rows() {
+            if self.predict(inputs.row(i), out.row_mut(i))?.clamped {
+                n_clamped += 1;
+            }
+        }
+        Ok((out, n_clamped))
+    }
+
+    /// Serialises to pretty JSON and writes it atomically.
+    pub fn save(&self, path: &Path) -> Result<(), ModelError> {
+        let bytes = serde_json::to_vec_pretty(self).map_err(|e| ModelError::File {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        })?;
+        crate::fsutil::write_atomic(path, &bytes)?;
+        Ok(())
+    }
+
+    /// Reads a model file, checking its format and version before its contents.
+    pub fn load(path: &Path) -> Result<Self, ModelError> {
+        let file = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| ModelError::File {
+            file: file.clone(),
+            message: e.to_string(),
+        })?;
+        Self::from_json_bytes(&bytes, &file)
+    }
+
+    /// Parses a model from JSON bytes; `file` names the source in errors.
+    pub fn from_json_bytes(bytes: &[u8], file: &str) -> Result<Self, ModelError> {
+        let err = |message: String| ModelError::File {
+            file: file.to_string(),
+            message,
+        };
+        let value: serde_json::Value = serde_json::from_slice(bytes).map_err(|e| {
+            if e.is_eof() {
+                err(format!("the file is truncated ({e})"))
+            } else {
+                err(format!("not a valid model file: {e}"))
+            }
+        })?;
+        match value.get("format").and_then(|f| f.as_str()) {
+            Some(FORMAT) => {}
+            other => {
+                return Err(err(format!(
+                    "'format' is {other:?}, expected \"{FORMAT}\": this is not a tendon-ik model"
+                )));
+            }
+        }
+        let version = value
+            .get("format_version")
+            .and_then(|v| v.as_u64())
+            .ok_or_else(|| err("missing 'format_version'".into()))?;
+        if version > u64::from(FORMAT_VERSION) {
+            return Err(err(format!(
+                "format version {version} is newer than this tendon-ik ({} reads version {FORMAT_VERSION}); upgrade tendon-ik",
+                env!("CARGO_PKG_VERSION")
+            )));
+        }
+        if version < u64::from(FORMAT_VERSION) {
+            return Err(err(format!(
+                "format version {version} is older than {FORMAT_VERSION} and no longer read; retrain the model"
+            )));
+        }
+        let model: Self =
+            serde_json::from_value(value).map_err(|e| err(format!("invalid contents: {e}")))?;
+        model.validate().map_err(err)?;
+        Ok(model)
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        let reg = self.fitted.regressor();
+        if reg.n_inputs() != self.input_columns.len() || self.input_scaler.dim() != reg.n_inputs() {
+            return Err(format!(
+                "inconsistent input width: {} columns, scaler {}, learner {}",
+                self.input_columns.len(),
+                self.input_scaler.dim(),
+                reg.n_inputs()
+            ));
+        }
+        if reg.n_outputs() != self.output_columns.len() || self.output_scaler.dim() != reg.n_outputs()
+        {
+            return Err(format!(
+                "inconsistent output width: {} columns, scaler {}, learner {}",
+                self.output_columns.len(),
+                self.output_scaler.dim(),
+                reg.n_outputs()
+            ));
+        }
+        if reg.n_inputs() > MAX_IO || reg.n_outputs() > MAX_IO {
+            return Err(format!("more than {MAX_IO} inputs or outputs"));
+        }
+        for s in [&self.input_scaler, &self.output_scaler] {
+            for (lo, hi) in s.min.iter().zip(&s.max) {
+                if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+                    return Err(format!("scaler range [{lo}, {hi}] is not a finite interval"));
+                }
+            }
+        }
+        Ok(())
+    }
+}

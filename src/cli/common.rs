@@ -1,0 +1,148 @@
+//! Pieces shared by the subcommands: column lists, data loading with the
+//! checks every learner needs, and progress bars.
+
+use std::path::Path;
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use tendon_ik::dataset::{Table, find_duplicate_rows, io::read_csv, unique_row_indices};
+use tendon_ik::matrix::RowMatrix;
+
+/// Default input columns: the measured tip written by `collect`.
+pub const DEFAULT_INPUTS: &str = "x_mm,y_mm,z_mm";
+/// Default output columns: the two servo commands written by `collect`.
+pub const DEFAULT_OUTPUTS: &str = "right,left";
+
+/// Splits a comma-separated column list, refusing empty names and repeats.
+pub fn parse_columns(list: &str, what: &str) -> anyhow::Result<Vec<String>> {
+    let cols: Vec<String> = list.split(',').map(|c| c.trim().to_string()).collect();
+    if cols.iter().any(String::is_empty) {
+        bail!("--{what} '{list}' has an empty column name: give names separated by commas, e.g. {DEFAULT_INPUTS}");
+    }
+    for (i, c) in cols.iter().enumerate() {
+        if cols[..i].contains(c) {
+            bail!("--{what} names column '{c}' twice");
+        }
+    }
+    Ok(cols)
+}
+
+/// Inputs and outputs read from a CSV by column name.
+pub struct Xy {
+    pub table: Table,
+    pub inputs: RowMatrix,
+    pub outputs: RowMatrix,
+    pub input_columns: Vec<String>,
+    pub output_columns: Vec<String>,
+}
+
+/// Reads `path`, selects the named columns, and refuses exact duplicate rows
+/// unless `dedup` drops them.
+pub fn load_xy(path: &Path, inputs: &str, outputs: &str, dedup: bool) -> anyhow::Result<Xy> {
+    let input_columns = parse_columns(inputs, "inputs")?;
+    let output_columns = parse_columns(outputs, "outputs")?;
+    if let Some(c) = input_columns.iter().find(|c| output_columns.contains(c)) {
+        bail!("column '{c}' is both an input and an output");
+    }
+    let table = read_csv(path)?;
+    let mut x = table.select(&input_columns)?;
+    let mut y = table.select(&output_columns)?;
+    let mut all = input_columns.clone();
+    all.extend(output_columns.iter().cloned());
+    let joint = table.select(&all)?;
+    if dedup {
+        let keep = unique_row_indices(&joint);
+        if keep.len() < joint.n_rows() {
+            eprintln!(
+                "{}: dropped {} exact duplicate rows",
+                path.display(),
+                joint.n_rows() - keep.len()
+            );
+            x = x.select_rows(&keep);
+            y = y.select_rows(&keep);
+        }
+    } else if let Some((a, b)) = find_duplicate_rows(&joint) {
+        bail!(
+            "{}: data row {} repeats row {} exactly in columns {}: a sample logged twice biases the fit; remove it or pass --dedup",
+            path.display(),
+            b + 1,
+            a + 1,
+            all.join(",")
+        );
+    }
+    Ok(Xy {
+        table,
+        inputs: x,
+        outputs: y,
+        input_columns,
+        output_columns,
+    })
+}
+
+/// A progress bar on stderr, hidden when `quiet` (JSON output) or stderr is not a terminal.
+pub fn progress(len: u64, message: &str, quiet: bool) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::new(len);
+    pb.set_style(
+        ProgressStyle::with_template("{msg:>12} [{bar:30}] {pos}/{len} {elapsed_precise}")
+            .expect("static template")
+            .progress_chars("=> "),
+    );
+    pb.set_message(message.to_string());
+    pb
+}
+
+/// Writes `value` to stdout as one JSON object.
+pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
+    println!("{}", serde_json::to_string_pretty(value).context("serialising JSON")?);
+    Ok(())
+}
+
+/// Parses a sweep range: `a-b` (every integer), `a:b:step`, or `v1,v2,...`.
+pub fn parse_range(spec: &str) -> anyhow::Result<Vec<usize>> {
+    let bad = || {
+        anyhow::anyhow!(
+            "--range '{spec}' is not a range: write 1-15, 5:100:5 or 1,2,3 (positive integers)"
+        )
+    };
+    let num = |s: &str| s.trim().parse::<usize>().ok().filter(|&v| v > 0).ok_or_else(bad);
+    let values: Vec<usize> = if let Some((a, b)) = spec.split_once('-') {
+        (num(a)?..=num(b)?).collect()
+    } else if spec.contains(':') {
+        let parts: Vec<&str> = spec.split(':').collect();
+        if parts.len() != 3 {
+            return Err(bad());
+        }
+        (num(parts[0])?..=num(parts[1])?).step_by(num(parts[2])?).collect()
+    } else {
+        spec.split(',').map(num).collect::<anyhow::Result<_>>()?
+    };
+    if values.is_empty() {
+        return Err(bad());
+    }
+    Ok(values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranges_parse_in_all_three_forms() {
+        assert_eq!(parse_range("1-4").unwrap(), vec![1, 2, 3, 4]);
+        assert_eq!(parse_range("5:20:5").unwrap(), vec![5, 10, 15, 20]);
+        assert_eq!(parse_range("2,9").unwrap(), vec![2, 9]);
+        assert!(parse_range("0-3").is_err());
+        assert!(parse_range("4-1").is_err());
+        assert!(parse_range("x").is_err());
+    }
+
+    #[test]
+    fn column_lists_refuse_blanks_and_repeats() {
+        assert_eq!(parse_columns("a, b", "inputs").unwrap(), vec!["a", "b"]);
+        assert!(parse_columns("a,,b", "inputs").is_err());
+        assert!(parse_columns("a,a", "inputs").is_err());
+    }
+}
