@@ -17,7 +17,9 @@ pub const DEFAULT_OUTPUTS: &str = "right,left";
 pub fn parse_columns(list: &str, what: &str) -> anyhow::Result<Vec<String>> {
     let cols: Vec<String> = list.split(',').map(|c| c.trim().to_string()).collect();
     if cols.iter().any(String::is_empty) {
-        bail!("--{what} '{list}' has an empty column name: give names separated by commas, e.g. {DEFAULT_INPUTS}");
+        bail!(
+            "--{what} '{list}' has an empty column name: give names separated by commas, e.g. {DEFAULT_INPUTS}"
+        );
     }
     for (i, c) in cols.iter().enumerate() {
         if cols[..i].contains(c) {
@@ -96,7 +98,10 @@ pub fn progress(len: u64, message: &str, quiet: bool) -> ProgressBar {
 
 /// Writes `value` to stdout as one JSON object.
 pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
-    println!("{}", serde_json::to_string_pretty(value).context("serialising JSON")?);
+    println!(
+        "{}",
+        serde_json::to_string_pretty(value).context("serialising JSON")?
+    );
     Ok(())
 }
 
@@ -107,7 +112,13 @@ pub fn parse_range(spec: &str) -> anyhow::Result<Vec<usize>> {
             "--range '{spec}' is not a range: write 1-15, 5:100:5 or 1,2,3 (positive integers)"
         )
     };
-    let num = |s: &str| s.trim().parse::<usize>().ok().filter(|&v| v > 0).ok_or_else(bad);
+    let num = |s: &str| {
+        s.trim()
+            .parse::<usize>()
+            .ok()
+            .filter(|&v| v > 0)
+            .ok_or_else(bad)
+    };
     let values: Vec<usize> = if let Some((a, b)) = spec.split_once('-') {
         (num(a)?..=num(b)?).collect()
     } else if spec.contains(':') {
@@ -115,7 +126,9 @@ pub fn parse_range(spec: &str) -> anyhow::Result<Vec<usize>> {
         if parts.len() != 3 {
             return Err(bad());
         }
-        (num(parts[0])?..=num(parts[1])?).step_by(num(parts[2])?).collect()
+        (num(parts[0])?..=num(parts[1])?)
+            .step_by(num(parts[2])?)
+            .collect()
     } else {
         spec.split(',').map(num).collect::<anyhow::Result<_>>()?
     };

@@ -45,7 +45,10 @@ pub fn run(a: EvaluateArgs) -> anyhow::Result<ExitCode> {
             a.data.display(),
             clamped
         );
-        println!("{:>12} {:>12} {:>12} {:>12} {:>10}", "output", "accuracy %", "RMSE", "MAE", "R2");
+        println!(
+            "{:>12} {:>12} {:>12} {:>12} {:>10}",
+            "output", "accuracy %", "RMSE", "MAE", "R2"
+        );
         for (c, m) in model.output_columns.iter().zip(&metrics) {
             println!(
                 "{c:>12} {:>12.3} {:>12.5} {:>12.5} {:>10.5}",

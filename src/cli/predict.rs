@@ -43,9 +43,9 @@ pub fn run(a: PredictArgs) -> anyhow::Result<ExitCode> {
     let mut n_clamped = 0;
     for i in 0..x.n_rows() {
         let row = out.row_mut(i);
-        let info = model.predict(x.row(i), &mut row[..d_out]).map_err(|e| {
-            anyhow::anyhow!("{}: data row {}: {e}", a.input.display(), i + 1)
-        })?;
+        let info = model
+            .predict(x.row(i), &mut row[..d_out])
+            .map_err(|e| anyhow::anyhow!("{}: data row {}: {e}", a.input.display(), i + 1))?;
         let mut k = d_out;
         if has_std {
             model.predict_std(x.row(i), &mut row[k..k + d_out])?;

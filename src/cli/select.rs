@@ -55,9 +55,19 @@ pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
         .unwrap_or_else(|| PathBuf::from(format!("select_{}.svg", a.model.parameter())));
     let xy = load_xy(&a.data, &a.inputs, &a.outputs, a.dedup)?;
     let split = train_test_split(xy.inputs.n_rows(), 0.1, a.seed);
-    let (tx, ty) = (xy.inputs.select_rows(&split.train), xy.outputs.select_rows(&split.train));
-    let (vx, vy) = (xy.inputs.select_rows(&split.test), xy.outputs.select_rows(&split.test));
-    let repeats = if a.model == ModelKind::Elm { a.repeats } else { 1 };
+    let (tx, ty) = (
+        xy.inputs.select_rows(&split.train),
+        xy.outputs.select_rows(&split.train),
+    );
+    let (vx, vy) = (
+        xy.inputs.select_rows(&split.test),
+        xy.outputs.select_rows(&split.test),
+    );
+    let repeats = if a.model == ModelKind::Elm {
+        a.repeats
+    } else {
+        1
+    };
     let pb = progress((values.len() * repeats) as u64, "sweeping", a.json);
     let s = sweep(
         a.model,
@@ -80,13 +90,31 @@ pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
     if a.json {
         print_json(&json!({ "sweep": s, "figure": out.display().to_string() }))?;
     } else {
-        println!("{} sweep over {} ({}):", a.model.parameter(), values.len(), s.criterion);
+        println!(
+            "{} sweep over {} ({}):",
+            a.model.parameter(),
+            values.len(),
+            s.criterion
+        );
         for p in &s.points {
-            let acc: Vec<String> = p.validation_accuracy_pct.iter().map(|v| format!("{v:.2}")).collect();
+            let acc: Vec<String> = p
+                .validation_accuracy_pct
+                .iter()
+                .map(|v| format!("{v:.2}"))
+                .collect();
             let bic = p.bic.map(|b| format!("  BIC {b:.1}")).unwrap_or_default();
-            println!("  {:>4}: validation accuracy % [{}]{bic}", p.value, acc.join(", "));
+            println!(
+                "  {:>4}: validation accuracy % [{}]{bic}",
+                p.value,
+                acc.join(", ")
+            );
         }
-        println!("chose {} = {}; curve -> {}", s.parameter, s.best, out.display());
+        println!(
+            "chose {} = {}; curve -> {}",
+            s.parameter,
+            s.best,
+            out.display()
+        );
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -56,7 +56,10 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
     }
     let xy = load_xy(&a.data, &a.inputs, &a.outputs, a.dedup)?;
     let split = train_test_split(xy.inputs.n_rows(), a.test_fraction, a.seed);
-    let (train_x, train_y) = (xy.inputs.select_rows(&split.train), xy.outputs.select_rows(&split.train));
+    let (train_x, train_y) = (
+        xy.inputs.select_rows(&split.train),
+        xy.outputs.select_rows(&split.train),
+    );
     let given = match a.model {
         ModelKind::Gmr => a.components,
         ModelKind::Knn => a.k,
@@ -76,8 +79,14 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
             // Select on a validation split carved from the training rows only, so
             // the held-out test rows stay unseen.
             let inner = train_test_split(train_x.n_rows(), 0.1, a.seed.wrapping_add(1));
-            let (fx, fy) = (train_x.select_rows(&inner.train), train_y.select_rows(&inner.train));
-            let (vx, vy) = (train_x.select_rows(&inner.test), train_y.select_rows(&inner.test));
+            let (fx, fy) = (
+                train_x.select_rows(&inner.train),
+                train_y.select_rows(&inner.train),
+            );
+            let (vx, vy) = (
+                train_x.select_rows(&inner.test),
+                train_y.select_rows(&inner.test),
+            );
             let values = a.model.default_range();
             let repeats = if a.model == ModelKind::Elm { 5 } else { 1 };
             let pb = progress((values.len() * repeats) as u64, "selecting", a.json);
@@ -101,12 +110,21 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         }
     };
     let hyper = a.model.hyperparameters(value, a.seed);
-    let model = IkModel::fit(&hyper, &train_x, &train_y, &xy.input_columns, &xy.output_columns)
-        .with_context(|| format!("fitting {} on {}", a.model.parameter(), a.data.display()))?;
+    let model = IkModel::fit(
+        &hyper,
+        &train_x,
+        &train_y,
+        &xy.input_columns,
+        &xy.output_columns,
+    )
+    .with_context(|| format!("fitting {} on {}", a.model.parameter(), a.data.display()))?;
     let test = if split.test.is_empty() {
         None
     } else {
-        let (tx, ty) = (xy.inputs.select_rows(&split.test), xy.outputs.select_rows(&split.test));
+        let (tx, ty) = (
+            xy.inputs.select_rows(&split.test),
+            xy.outputs.select_rows(&split.test),
+        );
         let (pred, clamped) = model.predict_batch(&tx)?;
         Some((score(&ty, &pred, &model.output_scaler), clamped))
     };
@@ -132,7 +150,11 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
             model.kind(),
             a.model.parameter(),
             value,
-            if selection.is_some() { ", selected" } else { "" },
+            if selection.is_some() {
+                ", selected"
+            } else {
+                ""
+            },
             model.training_rows,
             model.train_time_s,
             a.out.display()

@@ -130,7 +130,10 @@ mod tests {
     fn bad_value_names_file_row_and_column() {
         let e = read_csv_from("x,y\n1,2\n3,abc\n".as_bytes(), "d.csv").unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("d.csv") && msg.contains("row 2") && msg.contains("'y'"), "{msg}");
+        assert!(
+            msg.contains("d.csv") && msg.contains("row 2") && msg.contains("'y'"),
+            "{msg}"
+        );
     }
 
     #[test]
@@ -147,7 +150,15 @@ mod tests {
     #[test]
     fn ragged_rows_and_missing_columns_are_named() {
         let e = read_csv_from("x,y\n1\n".as_bytes(), "f").unwrap_err();
-        assert!(matches!(e, DatasetError::RaggedRow { row: 1, expected: 2, found: 1, .. }));
+        assert!(matches!(
+            e,
+            DatasetError::RaggedRow {
+                row: 1,
+                expected: 2,
+                found: 1,
+                ..
+            }
+        ));
         let t = read_csv_from("x,y\n1,2\n".as_bytes(), "f").unwrap();
         let e = t.select(&["z"]).unwrap_err().to_string();
         assert!(e.contains("'z'") && e.contains("x, y"), "{e}");

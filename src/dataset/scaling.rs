@@ -8,7 +8,9 @@ use crate::matrix::RowMatrix;
 /// A column with no spread cannot be normalised.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScalingError {
-    #[error("column {column} is constant ({value}) over the training rows: it carries no information; drop it or collect data that varies it")]
+    #[error(
+        "column {column} is constant ({value}) over the training rows: it carries no information; drop it or collect data that varies it"
+    )]
     ConstantColumn { column: usize, value: f64 },
     #[error("cannot fit a scaler on zero rows")]
     NoRows,
@@ -124,7 +126,10 @@ mod tests {
         let m = RowMatrix::from_vec(2, 2, vec![1., 3., 2., 3.]).unwrap();
         assert_eq!(
             MinMaxScaler::fit(&m),
-            Err(ScalingError::ConstantColumn { column: 1, value: 3.0 })
+            Err(ScalingError::ConstantColumn {
+                column: 1,
+                value: 3.0
+            })
         );
     }
 

@@ -39,9 +39,21 @@ pub struct OutputMetrics {
 /// assert_eq!(m.rmse, 1.0);
 /// assert!((m.accuracy_pct - 80.0).abs() < 1e-12);
 /// ```
-pub fn score(truth: &RowMatrix, predicted: &RowMatrix, scaler: &MinMaxScaler) -> Vec<OutputMetrics> {
-    assert_eq!(truth.n_rows(), predicted.n_rows(), "score: row counts differ");
-    assert_eq!(truth.n_cols(), predicted.n_cols(), "score: column counts differ");
+pub fn score(
+    truth: &RowMatrix,
+    predicted: &RowMatrix,
+    scaler: &MinMaxScaler,
+) -> Vec<OutputMetrics> {
+    assert_eq!(
+        truth.n_rows(),
+        predicted.n_rows(),
+        "score: row counts differ"
+    );
+    assert_eq!(
+        truth.n_cols(),
+        predicted.n_cols(),
+        "score: column counts differ"
+    );
     let n = truth.n_rows() as f64;
     (0..truth.n_cols())
         .map(|j| {

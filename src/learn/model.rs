@@ -45,7 +45,9 @@ pub enum ModelError {
         column: String,
         value: f64,
     },
-    #[error("training {what} column '{column}' is constant ({value}): it carries no information; leave it out")]
+    #[error(
+        "training {what} column '{column}' is constant ({value}): it carries no information; leave it out"
+    )]
     ConstantColumn {
         what: &'static str,
         column: String,
@@ -161,11 +163,21 @@ fn check_training(
             outputs: outputs.n_rows(),
         });
     }
-    for (what, m, cols) in [("inputs", inputs, input_columns), ("outputs", outputs, output_columns)] {
+    for (what, m, cols) in [
+        ("inputs", inputs, input_columns),
+        ("outputs", outputs, output_columns),
+    ] {
         if m.n_cols() > MAX_IO {
-            return Err(ModelError::TooWide { what, got: m.n_cols() });
+            return Err(ModelError::TooWide {
+                what,
+                got: m.n_cols(),
+            });
         }
-        assert_eq!(m.n_cols(), cols.len(), "column names must match the matrix width");
+        assert_eq!(
+            m.n_cols(),
+            cols.len(),
+            "column names must match the matrix width"
+        );
         if let Some((row, col)) = m.first_non_finite() {
             return Err(ModelError::NonFiniteTraining {
                 row: row + 1,
@@ -298,7 +310,11 @@ impl IkModel {
         let mut x = [0.0; MAX_IO];
         let d_in = input.len();
         self.input_scaler.transform_into(input, &mut x[..d_in]);
-        if !self.fitted.regressor().predict_variance_into(&x[..d_in], std) {
+        if !self
+            .fitted
+            .regressor()
+            .predict_variance_into(&x[..d_in], std)
+        {
             return Ok(false);
         }
         for (j, s) in std.iter_mut().enumerate() {
@@ -392,7 +408,8 @@ impl IkModel {
                 reg.n_inputs()
             ));
         }
-        if reg.n_outputs() != self.output_columns.len() || self.output_scaler.dim() != reg.n_outputs()
+        if reg.n_outputs() != self.output_columns.len()
+            || self.output_scaler.dim() != reg.n_outputs()
         {
             return Err(format!(
                 "inconsistent output width: {} columns, scaler {}, learner {}",
@@ -407,7 +424,9 @@ impl IkModel {
         for s in [&self.input_scaler, &self.output_scaler] {
             for (lo, hi) in s.min.iter().zip(&s.max) {
                 if !(lo.is_finite() && hi.is_finite() && hi > lo) {
-                    return Err(format!("scaler range [{lo}, {hi}] is not a finite interval"));
+                    return Err(format!(
+                        "scaler range [{lo}, {hi}] is not a finite interval"
+                    ));
                 }
             }
         }

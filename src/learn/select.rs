@@ -168,9 +168,15 @@ pub fn sweep(
     progress: &(dyn Fn() + Sync),
 ) -> Result<Sweep, ModelError> {
     if values.is_empty() {
-        return Err(ModelError::Fit("the sweep range is empty: give at least one value".into()));
+        return Err(ModelError::Fit(
+            "the sweep range is empty: give at least one value".into(),
+        ));
     }
-    let repeats = if kind == ModelKind::Elm { repeats.max(1) } else { 1 };
+    let repeats = if kind == ModelKind::Elm {
+        repeats.max(1)
+    } else {
+        1
+    };
     let jobs: Vec<(usize, u64)> = values
         .iter()
         .flat_map(|&v| (0..repeats as u64).map(move |r| (v, seed.wrapping_add(r))))
@@ -230,7 +236,11 @@ fn choose(kind: ModelKind, points: &[SweepPoint]) -> (&'static str, usize) {
         ModelKind::Gmr => {
             let p = points
                 .iter()
-                .min_by(|a, b| a.bic.unwrap_or(f64::INFINITY).total_cmp(&b.bic.unwrap_or(f64::INFINITY)))
+                .min_by(|a, b| {
+                    a.bic
+                        .unwrap_or(f64::INFINITY)
+                        .total_cmp(&b.bic.unwrap_or(f64::INFINITY))
+                })
                 .expect("non-empty sweep");
             ("lowest BIC on the training rows", p.value)
         }
