@@ -1,0 +1,50 @@
+//! Everything that can go wrong when fitting, building or querying a mixture.
+
+/// Errors from [`GmmParams`](super::GmmParams), [`Gmm`](super::Gmm) and [`Gmr`](super::Gmr).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GmrError {
+    /// A hyperparameter is out of range; `expected` says what to set instead.
+    #[error("invalid hyperparameter {field} = {value}: {expected}")]
+    InvalidParam {
+        field: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+    /// Fewer rows than mixture components.
+    #[error(
+        "{rows} training rows cannot fit {n_components} components: use at least {n_components} rows or fewer components"
+    )]
+    TooFewRows { rows: usize, n_components: usize },
+    /// A NaN or infinite value in the named matrix.
+    #[error("{what} has a non-finite value at row {row}, column {col}: remove or repair that row")]
+    NonFinite {
+        what: &'static str,
+        row: usize,
+        col: usize,
+    },
+    /// The inputs and outputs given to `fit` disagree on the number of samples.
+    #[error("inputs have {inputs} rows but outputs have {outputs}: they must be paired row by row")]
+    RowMismatch { inputs: usize, outputs: usize },
+    /// A matrix with no columns (nothing to model).
+    #[error("{what} has no columns: give at least one input and one output column")]
+    NoColumns { what: &'static str },
+    /// A matrix or query has the wrong number of columns.
+    #[error("{what} has {got} columns, expected {expected}")]
+    WidthMismatch {
+        what: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    /// A covariance lost positive definiteness during EM.
+    #[error(
+        "covariance of component {component} is not positive definite at EM iteration {iteration}: increase reg_covar (now {reg_covar}) or scale the data"
+    )]
+    NotPositiveDefinite {
+        component: usize,
+        iteration: usize,
+        reg_covar: f64,
+    },
+    /// Mixture parameters given directly (or read from a file) are inconsistent.
+    #[error("invalid mixture parameters: {0}")]
+    InvalidParts(String),
+}

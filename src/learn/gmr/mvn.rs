@@ -1,0 +1,272 @@
+//! Gaussian algebra as small free functions (in the manner of gmr's `mvn.py`):
+//! log-sum-exp, log-densities through a Cholesky factor, and conditioning a
+//! joint Gaussian on its leading coordinates.
+//!
+//! ```
+//! use tendon_ik::learn::gmr::mvn::logsumexp;
+//! // exp(1000) overflows, the log of the sum does not.
+//! let v = logsumexp(&[1000.0, 1000.0]);
+//! assert!((v - (1000.0 + 2f64.ln())).abs() < 1e-12);
+//! ```
+
+use nalgebra::{DMatrix, DVector};
+
+/// `ln(2 pi)`.
+const LN_2PI: f64 = 1.837_877_066_409_345_5;
+
+/// Log-sum-exp accumulated one term at a time, so callers need no buffer of
+/// the terms: the running maximum keeps every `exp` in [0, 1].
+///
+/// Terms must be finite or `-inf` (a log-density of a finite point); `-inf`
+/// terms contribute nothing.
+#[derive(Debug, Clone, Copy)]
+pub struct OnlineLogSumExp {
+    max: f64,
+    sum: f64,
+}
+
+impl OnlineLogSumExp {
+    pub const fn new() -> Self {
+        Self {
+            max: f64::NEG_INFINITY,
+            sum: 0.0,
+        }
+    }
+
+    /// Adds `exp(term)`. Returns `(rescale, weight)`: a caller that keeps sums
+    /// weighted by `exp(term_i - max)` multiplies them by `rescale` and then adds
+    /// the new item with `weight`; dividing by [`Self::scaled_sum`] at the end
+    /// gives the normalised (softmax-weighted) sum.
+    #[inline]
+    pub fn push(&mut self, term: f64) -> (f64, f64) {
+        if term == f64::NEG_INFINITY {
+            (1.0, 0.0)
+        } else if term > self.max {
+            let rescale = (self.max - term).exp();
+            self.sum = self.sum * rescale + 1.0;
+            self.max = term;
+            (rescale, 1.0)
+        } else {
+            let w = (term - self.max).exp();
+            self.sum += w;
+            (1.0, w)
+        }
+    }
+
+    /// `sum_i exp(term_i - max)`: the normaliser of the caller's weighted sums.
+    pub fn scaled_sum(&self) -> f64 {
+        self.sum
+    }
+
+    /// `ln sum_i exp(term_i)`, `-inf` when empty or when every term was `-inf`.
+    pub fn value(&self) -> f64 {
+        if self.sum == 0.0 {
+            f64::NEG_INFINITY
+        } else {
+            self.max + self.sum.ln()
+        }
+    }
+}
+
+impl Default for OnlineLogSumExp {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// `ln sum_i exp(values_i)` without overflow or underflow.
+pub fn logsumexp(values: &[f64]) -> f64 {
+    let mut acc = OnlineLogSumExp::new();
+    for &v in values {
+        acc.push(v);
+    }
+    acc.value()
+}
+
+/// A Gaussian prepared for fast log-density evaluation: the mean, the inverse
+/// of the lower Cholesky factor `L` of the covariance (`d x d`, row-major, upper
+/// part zero) and `-d/2 ln(2 pi) - ln det L`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaussianFactor {
+    dim: usize,
+    mean: Vec<f64>,
+    l_inv: Vec<f64>,
+    log_norm: f64,
+}
+
+impl GaussianFactor {
+    /// `None` when `covariance` (`d x d`, `d = mean.len()`) is not positive definite.
+    pub fn new(mean: &DVector<f64>, covariance: &DMatrix<f64>) -> Option<Self> {
+        let dim = mean.len();
+        let chol = covariance.clone().cholesky()?;
+        let l = chol.l();
+        let log_det_l: f64 = l.diagonal().iter().map(|v| v.ln()).sum();
+        let l_inv = l.solve_lower_triangular(&DMatrix::identity(dim, dim))?;
+        let mut packed = vec![0.0; dim * dim];
+        for i in 0..dim {
+            for j in 0..=i {
+                packed[i * dim + j] = l_inv[(i, j)];
+            }
+        }
+        let log_norm = -0.5 * dim as f64 * LN_2PI - log_det_l;
+        if !log_norm.is_finite() || packed.iter().any(|v| !v.is_finite()) {
+            return None;
+        }
+        Some(Self {
+            dim,
+            mean: mean.iter().copied().collect(),
+            l_inv: packed,
+            log_norm,
+        })
+    }
+
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// Squared Mahalanobis distance of `x` (length `dim`), without allocating.
+    #[inline]
+    pub fn mahalanobis_sq(&self, x: &[f64]) -> f64 {
+        let d = self.dim;
+        let mut total = 0.0;
+        for i in 0..d {
+            let row = &self.l_inv[i * d..i * d + i + 1];
+            let mut z = 0.0;
+            for ((l, xj), mj) in row.iter().zip(x).zip(&self.mean) {
+                z += l * (xj - mj);
+            }
+            total += z * z;
+        }
+        total
+    }
+
+    /// `ln N(x | mean, covariance)`.
+    #[inline]
+    pub fn log_density(&self, x: &[f64]) -> f64 {
+        self.log_norm - 0.5 * self.mahalanobis_sq(x)
+    }
+}
+
+/// The Gaussian of the last `d - n_inputs` coordinates given the first
+/// `n_inputs`, as an affine map: `mean(x_e) = a * x_e + b`, constant covariance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Conditional {
+    /// `Sigma_me Sigma_ee^-1`, `d_out x d_in` (the paper's `A_k` of eq. 12).
+    pub a: DMatrix<f64>,
+    /// `mu_m - a mu_e`, length `d_out` (the paper's `B_k`).
+    pub b: DVector<f64>,
+    /// `Sigma_mm - Sigma_me Sigma_ee^-1 Sigma_em`, `d_out x d_out`.
+    pub covariance: DMatrix<f64>,
+}
+
+/// Regression coefficients `Sigma_me Sigma_ee^-1` of a joint covariance
+/// (`d x d`) split after `n_inputs`; `None` when `Sigma_ee` is not positive definite.
+pub fn regression_coefficients(covariance: &DMatrix<f64>, n_inputs: usize) -> Option<DMatrix<f64>> {
+    let d = covariance.nrows();
+    let see = covariance.view((0, 0), (n_inputs, n_inputs)).into_owned();
+    let sem = covariance
+        .view((0, n_inputs), (n_inputs, d - n_inputs))
+        .into_owned();
+    // Sigma_ee^-1 Sigma_em = (Sigma_me Sigma_ee^-1)^T, Sigma_ee symmetric.
+    let chol = see.cholesky()?;
+    Some(chol.solve(&sem).transpose())
+}
+
+/// Conditions `N(mean, covariance)` (`d`, `d x d`) on its first `n_inputs`
+/// coordinates (`0 < n_inputs < d`).
+pub fn condition(
+    mean: &DVector<f64>,
+    covariance: &DMatrix<f64>,
+    n_inputs: usize,
+) -> Option<Conditional> {
+    let d = mean.len();
+    let n_out = d - n_inputs;
+    let a = regression_coefficients(covariance, n_inputs)?;
+    let mu_e = mean.rows(0, n_inputs);
+    let mu_m = mean.rows(n_inputs, n_out);
+    let b = mu_m - &a * mu_e;
+    let smm = covariance.view((n_inputs, n_inputs), (n_out, n_out));
+    let sem = covariance.view((0, n_inputs), (n_inputs, n_out));
+    let mut cov = smm - &a * sem;
+    // Symmetrise: the product above is symmetric only up to rounding.
+    cov = (&cov + cov.transpose()) * 0.5;
+    Some(Conditional {
+        a,
+        b,
+        covariance: cov,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn logsumexp_survives_huge_and_tiny_terms() {
+        assert_eq!(logsumexp(&[]), f64::NEG_INFINITY);
+        assert_eq!(
+            logsumexp(&[f64::NEG_INFINITY, f64::NEG_INFINITY]),
+            f64::NEG_INFINITY
+        );
+        // Naive exp() overflows at 710 and underflows below -745.
+        let big = logsumexp(&[1e4, 1e4 - 2f64.ln()]);
+        assert!((big - (1e4 + 1.5f64.ln())).abs() < 1e-9, "{big}");
+        let small = logsumexp(&[-1e4, -1e4, -1e4]);
+        assert!((small - (-1e4 + 3f64.ln())).abs() < 1e-9, "{small}");
+        // A negligible term next to a dominant one, in either order.
+        assert_eq!(logsumexp(&[0.0, -800.0]), 0.0);
+        assert_eq!(logsumexp(&[-800.0, 0.0]), 0.0);
+        assert_eq!(logsumexp(&[f64::NEG_INFINITY, 3.0]), 3.0);
+        // Ordinary values against the direct formula.
+        let v = [0.3, -1.2, 2.5, 0.0];
+        let direct = v.iter().map(|x: &f64| x.exp()).sum::<f64>().ln();
+        assert!((logsumexp(&v) - direct).abs() < 1e-14);
+    }
+
+    #[test]
+    fn online_weights_give_the_softmax_weighted_mean() {
+        let terms = [-3.0, 5.0, 1.0, 7.0, -50.0];
+        let values = [1.0, 2.0, 3.0, 4.0, 5.0];
+        let mut lse = OnlineLogSumExp::new();
+        let mut acc = 0.0;
+        for (t, v) in terms.iter().zip(values) {
+            let (rescale, w) = lse.push(*t);
+            acc = acc * rescale + w * v;
+        }
+        let z = logsumexp(&terms);
+        let expected: f64 = terms
+            .iter()
+            .zip(values)
+            .map(|(t, v)| (t - z).exp() * v)
+            .sum();
+        assert!((acc / lse.scaled_sum() - expected).abs() < 1e-14);
+        assert!((lse.value() - z).abs() < 1e-14);
+    }
+
+    #[test]
+    fn log_density_matches_the_closed_form_in_two_dimensions() {
+        let mean = DVector::from_vec(vec![1.0, -2.0]);
+        let cov = DMatrix::from_row_slice(2, 2, &[2.0, 0.6, 0.6, 1.0]);
+        let f = GaussianFactor::new(&mean, &cov).unwrap();
+        let x = [0.5, -1.0];
+        let det: f64 = 2.0 * 1.0 - 0.36;
+        let (dx, dy) = (x[0] - 1.0, x[1] + 2.0);
+        // Inverse of [[a, b], [b, c]] is [[c, -b], [-b, a]] / det.
+        let q = (1.0 * dx * dx - 2.0 * 0.6 * dx * dy + 2.0 * dy * dy) / det;
+        let expected = -LN_2PI - 0.5 * det.ln() - 0.5 * q;
+        assert!((f.log_density(&x) - expected).abs() < 1e-13);
+        let not_pd = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
+        assert!(GaussianFactor::new(&mean, &not_pd).is_none());
+    }
+
+    #[test]
+    fn conditioning_a_bivariate_gaussian_gives_the_textbook_line() {
+        // x ~ N(1, 4), y = 0.5 x + noise(var 1): cov(x, y) = 2, var(y) = 2.
+        let mean = DVector::from_vec(vec![1.0, 0.5]);
+        let cov = DMatrix::from_row_slice(2, 2, &[4.0, 2.0, 2.0, 2.0]);
+        let c = condition(&mean, &cov, 1).unwrap();
+        assert!((c.a[(0, 0)] - 0.5).abs() < 1e-15);
+        assert!((c.b[0] - 0.0).abs() < 1e-15);
+        assert!((c.covariance[(0, 0)] - 1.0).abs() < 1e-15);
+    }
+}
