@@ -1,0 +1,288 @@
+//! Fitting and querying k-nearest-neighbours regression, and choosing k.
+
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::errors::KnnError;
+use super::hyperparams::{KnnParams, MAX_K, Weights};
+use super::index::{Neighbour, NeighbourIndex};
+use crate::learn::{Learner, Novelty, Regressor};
+use crate::matrix::RowMatrix;
+
+/// A fitted KNN regressor: the training rows (`n x d_in` inputs, `n x d_out`
+/// outputs) and a k-d tree over the inputs.
+///
+/// Serialises as its parameters and training rows; the tree is rebuilt on load,
+/// after the rows are validated again.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(try_from = "KnnData")]
+pub struct Knn {
+    params: KnnParams,
+    index: NeighbourIndex,
+    outputs: RowMatrix,
+}
+
+#[derive(Deserialize)]
+struct KnnData {
+    params: KnnParams,
+    inputs: RowMatrix,
+    outputs: RowMatrix,
+}
+
+#[derive(Serialize)]
+struct KnnDataRef<'a> {
+    params: &'a KnnParams,
+    inputs: &'a RowMatrix,
+    outputs: &'a RowMatrix,
+}
+
+impl Serialize for Knn {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        KnnDataRef {
+            params: &self.params,
+            inputs: self.index.points(),
+            outputs: &self.outputs,
+        }
+        .serialize(s)
+    }
+}
+
+impl TryFrom<KnnData> for Knn {
+    type Error = KnnError;
+    fn try_from(d: KnnData) -> Result<Self, KnnError> {
+        d.params.fit(&d.inputs, &d.outputs)
+    }
+}
+
+/// Checks a pair of training matrices; shared by KNN and its k sweep.
+fn check_training(inputs: &RowMatrix, outputs: &RowMatrix) -> Result<(), KnnError> {
+    if inputs.n_rows() != outputs.n_rows() {
+        return Err(KnnError::RowMismatch {
+            inputs: inputs.n_rows(),
+            outputs: outputs.n_rows(),
+        });
+    }
+    for (what, m) in [("inputs", inputs), ("outputs", outputs)] {
+        if m.n_cols() == 0 {
+            return Err(KnnError::NoColumns { what });
+        }
+        if let Some((row, column)) = m.first_non_finite() {
+            return Err(KnnError::NonFinite {
+                what,
+                row,
+                column,
+                value: m.get(row, column),
+            });
+        }
+    }
+    Ok(())
+}
+
+impl Learner for KnnParams {
+    type Model = Knn;
+    type Error = KnnError;
+
+    /// Stores the rows and builds the tree. `inputs` is `n x d_in`, `outputs`
+    /// is `n x d_out`; needs `n >= k` and finite values.
+    fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Knn, KnnError> {
+        self.check()?;
+        check_training(inputs, outputs)?;
+        if inputs.n_rows() < self.n_neighbours() {
+            return Err(KnnError::TooFewRows {
+                k: self.n_neighbours(),
+                n_rows: inputs.n_rows(),
+            });
+        }
+        Ok(Knn {
+            params: *self,
+            index: NeighbourIndex::new(inputs.clone())?,
+            outputs: outputs.clone(),
+        })
+    }
+}
+
+impl Knn {
+    pub fn params(&self) -> &KnnParams {
+        &self.params
+    }
+
+    /// The training inputs, `n x d_in`.
+    pub fn train_inputs(&self) -> &RowMatrix {
+        self.index.points()
+    }
+
+    /// The training outputs, `n x d_out`.
+    pub fn train_outputs(&self) -> &RowMatrix {
+        &self.outputs
+    }
+
+    /// The same prediction as [`Regressor::predict_into`], found by scanning
+    /// every training row instead of the tree: the test oracle.
+    pub fn predict_brute_into(&self, input: &[f64], output: &mut [f64]) {
+        self.predict_with(self.params.n_neighbours(), input, output, true);
+    }
+
+    /// Checked batch prediction: `inputs` is `n x d_in`, the result `n x d_out`.
+    /// Refuses a wrong width or a non-finite value, naming its row and column.
+    pub fn try_predict_batch(&self, inputs: &RowMatrix) -> Result<RowMatrix, KnnError> {
+        if inputs.n_cols() != self.n_inputs() {
+            return Err(KnnError::WidthMismatch {
+                what: "queries",
+                expected: self.n_inputs(),
+                found: inputs.n_cols(),
+            });
+        }
+        if let Some((row, column)) = inputs.first_non_finite() {
+            return Err(KnnError::NonFinite {
+                what: "queries",
+                row,
+                column,
+                value: inputs.get(row, column),
+            });
+        }
+        Ok(self.predict_batch(inputs))
+    }
+
+    fn predict_with(&self, k: usize, input: &[f64], output: &mut [f64], brute: bool) {
+        if input.iter().any(|v| !v.is_finite()) {
+            output.fill(f64::NAN);
+            return;
+        }
+        let mut buf = [Neighbour::EMPTY; MAX_K];
+        let nb = &mut buf[..k];
+        if brute {
+            self.index.k_nearest_linear_into(input, nb);
+        } else {
+            self.index.k_nearest_into(input, nb);
+        }
+        self.combine(nb, output);
+    }
+
+    /// Averages the neighbours' outputs; `nb` is sorted nearest first.
+    fn combine(&self, nb: &[Neighbour], output: &mut [f64]) {
+        output.fill(0.0);
+        let add = |output: &mut [f64], n: &Neighbour, w: f64| {
+            for (o, y) in output.iter_mut().zip(self.outputs.row(n.index)) {
+                *o += w * y;
+            }
+        };
+        let weight = |n: &Neighbour| 1.0 / n.dist_sq.sqrt();
+        // As scikit-learn does: if any weight is infinite (a query on a training
+        // input), those neighbours share the prediction equally and the rest get none.
+        let exact = nb.iter().take_while(|n| weight(n).is_infinite()).count();
+        let (chosen, uniform) = match self.params.weighting() {
+            Weights::Uniform => (nb, true),
+            Weights::Distance if exact > 0 => (&nb[..exact], true),
+            Weights::Distance => (nb, false),
+        };
+        let mut total = 0.0;
+        for n in chosen {
+            let w = if uniform { 1.0 } else { weight(n) };
+            add(output, n, w);
+            total += w;
+        }
+        for o in output.iter_mut() {
+            *o /= total;
+        }
+    }
+}
+
+impl Regressor for Knn {
+    fn n_inputs(&self) -> usize {
+        self.index.dim()
+    }
+
+    fn n_outputs(&self) -> usize {
+        self.outputs.n_cols()
+    }
+
+    /// The weighted mean of the k nearest training outputs. Allocates nothing.
+    /// A non-finite query writes NaN (use [`Knn::try_predict_batch`] to have
+    /// it refused instead).
+    fn predict_into(&self, input: &[f64], output: &mut [f64]) {
+        self.predict_with(self.params.n_neighbours(), input, output, false);
+    }
+
+    /// [`Novelty::NearestInputDistance`]: the Euclidean distance to the nearest
+    /// training input.
+    fn novelty(&self, input: &[f64]) -> Novelty {
+        Novelty::NearestInputDistance(self.index.nearest(input).dist_sq.sqrt())
+    }
+}
+
+/// The validation error of one k in [`sweep_k`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct KScore {
+    pub k: usize,
+    /// Root-mean-square error of each output column on the validation rows.
+    pub rmse_per_output: Vec<f64>,
+    /// The mean of `rmse_per_output`, the figure to rank k by.
+    pub mean_rmse: f64,
+}
+
+/// Fits on `train_*` (`n x d_in`, `n x d_out`) once and scores every k in `ks`
+/// on `val_*` (`m x d_in`, `m x d_out`), in parallel; results in the order of `ks`.
+///
+/// ```
+/// use tendon_ik::learn::knn::{sweep_k, Weights};
+/// use tendon_ik::matrix::RowMatrix;
+/// let x = RowMatrix::from_vec(6, 1, vec![0., 1., 2., 3., 4., 5.]).unwrap();
+/// let y = RowMatrix::from_vec(6, 1, vec![0., 1., 2., 3., 4., 5.]).unwrap();
+/// let vx = RowMatrix::from_vec(1, 1, vec![2.0]).unwrap();
+/// let vy = RowMatrix::from_vec(1, 1, vec![2.0]).unwrap();
+/// let scores = sweep_k(&x, &y, &vx, &vy, &[1, 3], Weights::Uniform).unwrap();
+/// assert_eq!(scores[0].mean_rmse, 0.0); // the query is a training row
+/// assert_eq!(scores[1].mean_rmse, 0.0); // 1, 2, 3 average to 2
+/// ```
+pub fn sweep_k(
+    train_in: &RowMatrix,
+    train_out: &RowMatrix,
+    val_in: &RowMatrix,
+    val_out: &RowMatrix,
+    ks: &[usize],
+    weights: Weights,
+) -> Result<Vec<KScore>, KnnError> {
+    let k_max = ks.iter().copied().max().unwrap_or(1);
+    for &k in ks {
+        KnnParams::new(k).check()?;
+    }
+    let model = KnnParams::new(k_max)
+        .weights(weights)
+        .fit(train_in, train_out)?;
+    check_training(val_in, val_out)?;
+    if val_in.n_cols() != model.n_inputs() {
+        return Err(KnnError::WidthMismatch {
+            what: "validation inputs",
+            expected: model.n_inputs(),
+            found: val_in.n_cols(),
+        });
+    }
+    if val_out.n_cols() != model.n_outputs() {
+        return Err(KnnError::WidthMismatch {
+            what: "validation outputs",
+            expected: model.n_outputs(),
+            found: val_out.n_cols(),
+        });
+    }
+    Ok(ks
+        .par_iter()
+        .map(|&k| {
+            let mut sq = vec![0.0; model.n_outputs()];
+            let mut pred = vec![0.0; model.n_outputs()];
+            for (x, y) in val_in.rows().zip(val_out.rows()) {
+                model.predict_with(k, x, &mut pred, false);
+                for ((s, p), t) in sq.iter_mut().zip(&pred).zip(y) {
+                    *s += (p - t) * (p - t);
+                }
+            }
+            let m = val_in.n_rows().max(1) as f64;
+            let rmse_per_output: Vec<f64> = sq.iter().map(|s| (s / m).sqrt()).collect();
+            let mean_rmse = rmse_per_output.iter().sum::<f64>() / rmse_per_output.len() as f64;
+            KScore {
+                k,
+                rmse_per_output,
+                mean_rmse,
+            }
+        })
+        .collect())
+}

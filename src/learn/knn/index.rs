@@ -1,0 +1,387 @@
+//! Exact k-nearest-neighbour search over a fixed set of points, allocation-free
+//! per query: a kiddo k-d tree for 1 to [`MAX_TREE_DIM`] dimensions, a linear
+//! scan beyond that, and the linear scan kept public as the oracle.
+//!
+//! kiddo 6's `nearest_n` returns a fresh `Vec` on every call, which a 1 kHz
+//! control loop cannot afford. Its radius query can instead *visit* every point
+//! in a ball without materialising anything, so the k nearest are found with a
+//! ball that is known to hold at least k points: start at the distance to the
+//! nearest point plus the typical point spacing, and double the radius until k
+//! points are inside (usually once). The visited points go into a caller-owned
+//! sorted buffer of length k. Distances are recomputed here from the stored rows
+//! with the same formula as the linear scan, and ties are broken by the lower
+//! training-row index, so the tree and the scan return the same neighbours bit
+//! for bit.
+
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+
+use crate::matrix::RowMatrix;
+
+/// Input dimensions from 1 up to this many are searched with a k-d tree; more
+/// dimensions fall back to a linear scan (k-d trees lose their edge there anyway).
+pub const MAX_TREE_DIM: usize = 8;
+
+/// One neighbour: the squared Euclidean distance and the training-row index.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Neighbour {
+    pub dist_sq: f64,
+    pub index: usize,
+}
+
+impl Neighbour {
+    /// Placeholder for buffers before a query fills them.
+    pub const EMPTY: Neighbour = Neighbour {
+        dist_sq: f64::INFINITY,
+        index: usize::MAX,
+    };
+
+    fn before(&self, other: &Neighbour) -> bool {
+        self.dist_sq < other.dist_sq || (self.dist_sq == other.dist_sq && self.index < other.index)
+    }
+}
+
+/// Why an index could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IndexError {
+    #[error("cannot index zero points: give at least one training row")]
+    Empty,
+    #[error("points have zero columns: give at least one input column")]
+    NoColumns,
+    #[error("{n_rows} points exceed the k-d tree's limit of {limit} rows")]
+    TooManyRows { n_rows: usize, limit: usize },
+    #[error("point {row}, column {column} is {value}: every coordinate must be finite")]
+    NonFinite {
+        row: usize,
+        column: usize,
+        value: f64,
+    },
+    #[error("the k-d tree could not be built: {0}")]
+    Construction(String),
+}
+
+macro_rules! trees {
+    ($($variant:ident => $dim:literal),* $(,)?) => {
+        /// The k-d tree, monomorphised on the input dimension kiddo needs at compile time.
+        enum Tree {
+            $($variant(ImmutableKdTree<f64, $dim>),)*
+            Linear,
+        }
+
+        impl Tree {
+            fn build(points: &RowMatrix) -> Result<Tree, IndexError> {
+                let err = |e: kiddo::kd_tree::ConstructionError| IndexError::Construction(e.to_string());
+                Ok(match points.n_cols() {
+                    $($dim => {
+                        let rows: Vec<[f64; $dim]> = points
+                            .rows()
+                            .map(|r| {
+                                let mut a = [0.0; $dim];
+                                a.copy_from_slice(r);
+                                a
+                            })
+                            .collect();
+                        Tree::$variant(ImmutableKdTree::new_from_slice(&rows).map_err(err)?)
+                    })*
+                    _ => Tree::Linear,
+                })
+            }
+
+            /// Calls `visit` with the index of every point within squared radius
+            /// `radius_sq` of `query` (and possibly a few just outside it).
+            /// Returns false when this tree is the linear fallback.
+            #[inline]
+            fn visit_within(&self, query: &[f64], radius_sq: f64, visit: &mut impl FnMut(usize)) -> bool {
+                match self {
+                    $(Tree::$variant(tree) => {
+                        let mut q = [0.0; $dim];
+                        q.copy_from_slice(query);
+                        tree.query(&q)
+                            .within::<SquaredEuclidean<f64>>(radius_sq)
+                            .unsorted()
+                            .visit(|hit| visit(hit.item as usize));
+                        true
+                    })*
+                    Tree::Linear => false,
+                }
+            }
+
+            #[inline]
+            fn nearest_one(&self, query: &[f64]) -> Option<usize> {
+                match self {
+                    $(Tree::$variant(tree) => {
+                        let mut q = [0.0; $dim];
+                        q.copy_from_slice(query);
+                        Some(tree.query(&q).nearest_one::<SquaredEuclidean<f64>>().execute().item as usize)
+                    })*
+                    Tree::Linear => None,
+                }
+            }
+        }
+    };
+}
+
+trees!(D1 => 1, D2 => 2, D3 => 3, D4 => 4, D5 => 5, D6 => 6, D7 => 7, D8 => 8);
+
+/// Exact nearest-neighbour search over `n x d` points (rows are points).
+pub struct NeighbourIndex {
+    points: RowMatrix,
+    tree: Tree,
+    /// A positive length of the order of the distance between neighbouring
+    /// points: the first guess for how far beyond the nearest point the k-th lies.
+    spacing: f64,
+}
+
+impl Clone for NeighbourIndex {
+    /// kiddo's trees are not `Clone`, so the copy rebuilds its tree from the
+    /// points, which were validated when this index was built.
+    fn clone(&self) -> Self {
+        let tree = Tree::build(&self.points).unwrap_or(Tree::Linear);
+        Self {
+            points: self.points.clone(),
+            tree,
+            spacing: self.spacing,
+        }
+    }
+}
+
+impl std::fmt::Debug for NeighbourIndex {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("NeighbourIndex")
+            .field("n_points", &self.points.n_rows())
+            .field("dim", &self.points.n_cols())
+            .field("tree", &!matches!(self.tree, Tree::Linear))
+            .finish()
+    }
+}
+
+#[inline]
+fn dist_sq(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+}
+
+/// Inserts `cand` into `best` (sorted, `best.len()` = k, filled with
+/// [`Neighbour::EMPTY`] at first) if it is among the k best seen so far.
+#[inline]
+fn offer(best: &mut [Neighbour], cand: Neighbour) {
+    let Some(last) = best.last() else { return };
+    if !cand.before(last) {
+        return;
+    }
+    let mut i = best.len() - 1;
+    while i > 0 && cand.before(&best[i - 1]) {
+        best[i] = best[i - 1];
+        i -= 1;
+    }
+    best[i] = cand;
+}
+
+impl NeighbourIndex {
+    /// Indexes the rows of `points` (`n x d`, finite, n >= 1, d >= 1).
+    pub fn new(points: RowMatrix) -> Result<Self, IndexError> {
+        if points.n_rows() == 0 {
+            return Err(IndexError::Empty);
+        }
+        if points.n_cols() == 0 {
+            return Err(IndexError::NoColumns);
+        }
+        if points.n_rows() > u32::MAX as usize {
+            return Err(IndexError::TooManyRows {
+                n_rows: points.n_rows(),
+                limit: u32::MAX as usize,
+            });
+        }
+        if let Some((row, column)) = points.first_non_finite() {
+            return Err(IndexError::NonFinite {
+                row,
+                column,
+                value: points.get(row, column),
+            });
+        }
+        let tree = Tree::build(&points)?;
+        let spacing = typical_spacing(&points);
+        Ok(Self {
+            points,
+            tree,
+            spacing,
+        })
+    }
+
+    /// The indexed points, `n x d`.
+    pub fn points(&self) -> &RowMatrix {
+        &self.points
+    }
+
+    pub fn dim(&self) -> usize {
+        self.points.n_cols()
+    }
+
+    pub fn len(&self) -> usize {
+        self.points.n_rows()
+    }
+
+    /// Always false: an index holds at least one point.
+    pub fn is_empty(&self) -> bool {
+        false
+    }
+
+    /// True when queries go through a k-d tree rather than the linear scan.
+    pub fn uses_tree(&self) -> bool {
+        !matches!(self.tree, Tree::Linear)
+    }
+
+    /// The nearest point to `query` (`len == dim()`); ties go to the lower index.
+    pub fn nearest(&self, query: &[f64]) -> Neighbour {
+        let mut best = [Neighbour::EMPTY];
+        self.k_nearest_into(query, &mut best);
+        best[0]
+    }
+
+    /// Writes the `out.len()` nearest points to `query`, nearest first, ties
+    /// broken by lower index. `query.len() == dim()`, `1 <= out.len() <= len()`.
+    /// Allocates nothing.
+    pub fn k_nearest_into(&self, query: &[f64], out: &mut [Neighbour]) {
+        debug_assert_eq!(query.len(), self.dim());
+        let k = out.len();
+        if k == 0 {
+            return;
+        }
+        let Some(first) = self.tree.nearest_one(query) else {
+            self.k_nearest_linear_into(query, out);
+            return;
+        };
+        let d1 = dist_sq(query, self.points.row(first)).sqrt();
+        let mut radius = d1 + self.spacing * (k as f64).powf(1.0 / self.dim() as f64);
+        loop {
+            out.fill(Neighbour::EMPTY);
+            let r_sq = radius * radius;
+            let mut inside = 0usize;
+            let points = &self.points;
+            // The tree's radius is inflated a hair so that rounding differences
+            // between kiddo's distance and ours never hide a point that is inside
+            // by our measure; `inside` counts by our measure only.
+            self.tree
+                .visit_within(query, r_sq * (1.0 + 1e-9), &mut |i| {
+                    let d = dist_sq(query, points.row(i));
+                    if d <= r_sq {
+                        inside += 1;
+                    }
+                    offer(
+                        out,
+                        Neighbour {
+                            dist_sq: d,
+                            index: i,
+                        },
+                    );
+                });
+            if inside >= k || inside >= self.len() {
+                return;
+            }
+            radius *= 2.0;
+        }
+    }
+
+    /// The linear-scan oracle for [`Self::k_nearest_into`]: same contract, same
+    /// tie-breaking, O(n) per query.
+    pub fn k_nearest_linear_into(&self, query: &[f64], out: &mut [Neighbour]) {
+        out.fill(Neighbour::EMPTY);
+        for (i, row) in self.points.rows().enumerate() {
+            offer(
+                out,
+                Neighbour {
+                    dist_sq: dist_sq(query, row),
+                    index: i,
+                },
+            );
+        }
+    }
+}
+
+/// The edge of a cube holding one point on average within the bounding box,
+/// using only the axes along which the points spread; 1 when all points coincide.
+fn typical_spacing(points: &RowMatrix) -> f64 {
+    let d = points.n_cols();
+    let mut lo = vec![f64::INFINITY; d];
+    let mut hi = vec![f64::NEG_INFINITY; d];
+    for r in points.rows() {
+        for j in 0..d {
+            lo[j] = lo[j].min(r[j]);
+            hi[j] = hi[j].max(r[j]);
+        }
+    }
+    let extents: Vec<f64> = lo
+        .iter()
+        .zip(&hi)
+        .map(|(l, h)| h - l)
+        .filter(|e| *e > 0.0)
+        .collect();
+    if extents.is_empty() {
+        return 1.0;
+    }
+    let log_volume: f64 = extents.iter().map(|e| e.ln()).sum();
+    let s = ((log_volume - (points.n_rows() as f64).ln()) / extents.len() as f64).exp();
+    if s.is_finite() && s > 0.0 { s } else { 1.0 }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn grid() -> RowMatrix {
+        let mut rows = Vec::new();
+        for i in 0..10 {
+            for j in 0..10 {
+                rows.push([i as f64, j as f64, 0.5 * i as f64]);
+            }
+        }
+        RowMatrix::from_rows(3, &rows).unwrap()
+    }
+
+    #[test]
+    fn tree_and_scan_agree_on_a_grid_with_ties() {
+        let idx = NeighbourIndex::new(grid()).unwrap();
+        assert!(idx.uses_tree());
+        for q in [[4.5, 4.5, 2.25], [0.0, 0.0, 0.0], [20.0, -3.0, 1.0]] {
+            for k in [1, 2, 4, 7, 100] {
+                let mut a = vec![Neighbour::EMPTY; k];
+                let mut b = vec![Neighbour::EMPTY; k];
+                idx.k_nearest_into(&q, &mut a);
+                idx.k_nearest_linear_into(&q, &mut b);
+                assert_eq!(a, b, "query {q:?}, k {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn identical_points_are_all_found() {
+        let pts = RowMatrix::from_rows(2, &vec![[1.0, 1.0]; 50]).unwrap();
+        let idx = NeighbourIndex::new(pts).unwrap();
+        let mut out = vec![Neighbour::EMPTY; 50];
+        idx.k_nearest_into(&[1.0, 1.0], &mut out);
+        let idxs: Vec<usize> = out.iter().map(|n| n.index).collect();
+        assert_eq!(idxs, (0..50).collect::<Vec<_>>());
+        assert!(out.iter().all(|n| n.dist_sq == 0.0));
+    }
+
+    #[test]
+    fn high_dimensions_fall_back_to_the_scan() {
+        let pts = RowMatrix::from_vec(3, 9, (0..27).map(f64::from).collect()).unwrap();
+        let idx = NeighbourIndex::new(pts).unwrap();
+        assert!(!idx.uses_tree());
+        let n = idx.nearest(&[9.0; 9]);
+        assert_eq!(n.index, 1);
+    }
+
+    #[test]
+    fn non_finite_points_are_refused_with_their_position() {
+        let pts = RowMatrix::from_vec(2, 2, vec![0.0, 1.0, f64::NAN, 2.0]).unwrap();
+        let err = NeighbourIndex::new(pts).unwrap_err();
+        assert!(matches!(
+            err,
+            IndexError::NonFinite {
+                row: 1,
+                column: 0,
+                ..
+            }
+        ));
+    }
+}
