@@ -1,0 +1,586 @@
+//! Fitting and querying the extreme learning machine, and sweeping its hidden size.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::qr::no_pivoting::factor as qr;
+use faer::{Accum, Mat, Par};
+use nalgebra::DMatrix;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::errors::ElmError;
+use super::hyperparams::{Activation, ElmParams};
+use crate::learn::knn::index::NeighbourIndex;
+use crate::learn::{Learner, Novelty, Regressor};
+use crate::matrix::RowMatrix;
+
+/// The random hidden layer and the solved output layer: everything a
+/// prediction needs. Shapes: `input_weights` is `L x d_in`, `biases` has `L`
+/// entries, `output_weights` is `L x d_out`.
+#[derive(Debug, Clone, PartialEq)]
+struct Layers {
+    activation: Activation,
+    input_weights: RowMatrix,
+    biases: Vec<f64>,
+    output_weights: RowMatrix,
+}
+
+impl Layers {
+    /// Neuron `i`'s output for input row `x`.
+    #[inline]
+    fn neuron(&self, i: usize, x: &[f64]) -> f64 {
+        let w = self.input_weights.row(i);
+        let b = self.biases[i];
+        match self.activation {
+            Activation::Sigmoid => {
+                let a: f64 = w.iter().zip(x).map(|(w, x)| w * x).sum::<f64>() + b;
+                1.0 / (1.0 + (-a).exp())
+            }
+            Activation::Tanh => (w.iter().zip(x).map(|(w, x)| w * x).sum::<f64>() + b).tanh(),
+            Activation::Rbf => {
+                let d2: f64 = w.iter().zip(x).map(|(c, x)| (x - c) * (x - c)).sum();
+                (-d2 * b).exp()
+            }
+        }
+    }
+
+    fn n_hidden(&self) -> usize {
+        self.biases.len()
+    }
+
+    #[inline]
+    fn predict_into(&self, x: &[f64], out: &mut [f64]) {
+        out.fill(0.0);
+        let m = out.len();
+        let beta = self.output_weights.as_slice();
+        for i in 0..self.n_hidden() {
+            let h = self.neuron(i, x);
+            for (o, b) in out.iter_mut().zip(&beta[i * m..(i + 1) * m]) {
+                *o += h * b;
+            }
+        }
+    }
+}
+
+/// Draws the hidden layer: per neuron, `d_in` weights then one bias, each
+/// uniform in [-1, 1]. For [`Activation::Rbf`] the stored bias is the inverse
+/// width `gamma = 1 / (2 sigma^2)` with `sigma = 2^b`.
+fn draw_hidden(params: &ElmParams, d_in: usize) -> (RowMatrix, Vec<f64>) {
+    let mut rng = ChaCha8Rng::seed_from_u64(params.rng_seed());
+    let l = params.hidden_size();
+    let mut w = RowMatrix::zeros(l, d_in);
+    let mut b = Vec::with_capacity(l);
+    for i in 0..l {
+        for v in w.row_mut(i) {
+            *v = rng.random_range(-1.0..=1.0);
+        }
+        let u: f64 = rng.random_range(-1.0..=1.0);
+        b.push(match params.activation_fn() {
+            Activation::Sigmoid | Activation::Tanh => u,
+            Activation::Rbf => 0.5 * 4f64.powf(-u),
+        });
+    }
+    (w, b)
+}
+
+/// Writes `[H | Y]` for rows `start..start + dst.nrows()` into `dst`
+/// (`rows x (L + d_out)`, column-major as faer stores it).
+fn fill_augmented(
+    hidden: &Layers,
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    start: usize,
+    mut dst: faer::MatMut<'_, f64>,
+) {
+    let l = hidden.n_hidden();
+    for r in 0..dst.nrows() {
+        let x = inputs.row(start + r);
+        for i in 0..l {
+            dst[(r, i)] = hidden.neuron(i, x);
+        }
+        for (j, y) in outputs.row(start + r).iter().enumerate() {
+            dst[(r, l + j)] = *y;
+        }
+    }
+}
+
+/// Least squares `beta = H^+ Y` with H streamed in blocks: the R factor of
+/// `[H | Y]` is updated block by block (TSQR: QR of the previous R stacked on
+/// the next block), so only `block + L + d_out` rows are ever held. Then
+/// `R_HH beta = R_HY` is solved through the SVD of the `L x L` factor, with
+/// singular values below `max(n, L) * eps * s_max` treated as zero (NumPy's
+/// rank rule), which gives the minimum-norm solution when H is rank-deficient.
+fn solve_least_squares(
+    hidden: &Layers,
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    block_rows: usize,
+) -> Result<RowMatrix, ElmError> {
+    let (n, l, m) = (inputs.n_rows(), hidden.n_hidden(), outputs.n_cols());
+    let p = l + m;
+    let block = block_rows.min(n);
+    let mut work = Mat::<f64>::zeros(p + block, p);
+    let mut start = 0;
+    while start < n {
+        let rows = (n - start).min(block);
+        fill_augmented(
+            hidden,
+            inputs,
+            outputs,
+            start,
+            work.as_mut().submatrix_mut(p, 0, rows, p),
+        );
+        let total = p + rows;
+        let bs = qr::recommended_block_size::<f64>(total, p);
+        let mut coeff = Mat::<f64>::zeros(bs, p);
+        let mut mem = MemBuffer::new(qr::qr_in_place_scratch::<f64>(
+            total,
+            p,
+            bs,
+            Par::Seq,
+            Default::default(),
+        ));
+        qr::qr_in_place(
+            work.as_mut().submatrix_mut(0, 0, total, p),
+            coeff.as_mut(),
+            Par::Seq,
+            MemStack::new(&mut mem),
+            Default::default(),
+        );
+        // The strictly lower part now holds Householder vectors; the next
+        // round needs the plain upper-triangular R on top.
+        for j in 0..p {
+            for i in j + 1..p {
+                work[(i, j)] = 0.0;
+            }
+        }
+        start += rows;
+    }
+    let r = DMatrix::from_fn(l, l, |i, j| work[(i, j)]);
+    let z = DMatrix::from_fn(l, m, |i, j| work[(i, l + j)]);
+    let svd = nalgebra::linalg::SVD::try_new(r, true, true, f64::EPSILON, 0)
+        .ok_or(ElmError::SvdFailed)?;
+    let s_max = svd.singular_values.max();
+    let tol = n.max(l) as f64 * f64::EPSILON * s_max;
+    let beta = svd.solve(&z, tol).map_err(|_| ElmError::SvdFailed)?;
+    Ok(
+        RowMatrix::from_vec(l, m, (0..l * m).map(|k| beta[(k / m, k % m)]).collect())
+            .expect("l x m values"),
+    )
+}
+
+/// Ridge regression `(H'H + lambda I) beta = H'Y` by Cholesky, with `[H | Y]'[H | Y]`
+/// accumulated block by block.
+fn solve_ridge(
+    hidden: &Layers,
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    block_rows: usize,
+    ridge: f64,
+) -> Result<RowMatrix, ElmError> {
+    let (n, l, m) = (inputs.n_rows(), hidden.n_hidden(), outputs.n_cols());
+    let p = l + m;
+    let block = block_rows.min(n);
+    let mut a = Mat::<f64>::zeros(block, p);
+    let mut gram = Mat::<f64>::zeros(p, p);
+    let mut start = 0;
+    while start < n {
+        let rows = (n - start).min(block);
+        let mut blk = a.as_mut().submatrix_mut(0, 0, rows, p);
+        fill_augmented(hidden, inputs, outputs, start, blk.as_mut());
+        faer::linalg::matmul::matmul(
+            gram.as_mut(),
+            Accum::Add,
+            blk.as_ref().transpose(),
+            blk.as_ref(),
+            1.0,
+            Par::Seq,
+        );
+        start += rows;
+    }
+    let g = DMatrix::from_fn(l, l, |i, j| gram[(i, j)] + if i == j { ridge } else { 0.0 });
+    let c = DMatrix::from_fn(l, m, |i, j| gram[(i, l + j)]);
+    let chol = g
+        .cholesky()
+        .ok_or(ElmError::NotPositiveDefinite { ridge })?;
+    let beta = chol.solve(&c);
+    Ok(
+        RowMatrix::from_vec(l, m, (0..l * m).map(|k| beta[(k / m, k % m)]).collect())
+            .expect("l x m values"),
+    )
+}
+
+fn check_matrix(what: &'static str, m: &RowMatrix) -> Result<(), ElmError> {
+    if m.n_cols() == 0 {
+        return Err(ElmError::NoColumns { what });
+    }
+    if let Some((row, column)) = m.first_non_finite() {
+        return Err(ElmError::NonFinite {
+            what,
+            row,
+            column,
+            value: m.get(row, column),
+        });
+    }
+    Ok(())
+}
+
+fn check_training(inputs: &RowMatrix, outputs: &RowMatrix) -> Result<(), ElmError> {
+    if inputs.n_rows() != outputs.n_rows() {
+        return Err(ElmError::RowMismatch {
+            inputs: inputs.n_rows(),
+            outputs: outputs.n_rows(),
+        });
+    }
+    if inputs.n_rows() == 0 {
+        return Err(ElmError::Empty);
+    }
+    check_matrix("inputs", inputs)?;
+    check_matrix("outputs", outputs)
+}
+
+impl ElmParams {
+    /// Draws the hidden layer and solves the output weights, without the
+    /// novelty index: what both `fit` and the sweep need.
+    fn fit_layers(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Layers, ElmError> {
+        self.check()?;
+        check_training(inputs, outputs)?;
+        let (input_weights, biases) = draw_hidden(self, inputs.n_cols());
+        let mut layers = Layers {
+            activation: self.activation_fn(),
+            input_weights,
+            biases,
+            output_weights: RowMatrix::zeros(0, 0),
+        };
+        layers.output_weights = if self.ridge_penalty() == 0.0 {
+            solve_least_squares(&layers, inputs, outputs, self.rows_per_block())?
+        } else {
+            solve_ridge(
+                &layers,
+                inputs,
+                outputs,
+                self.rows_per_block(),
+                self.ridge_penalty(),
+            )?
+        };
+        Ok(layers)
+    }
+}
+
+impl Learner for ElmParams {
+    type Model = Elm;
+    type Error = ElmError;
+
+    /// `inputs` is `n x d_in`, `outputs` is `n x d_out`, both finite, n >= 1.
+    /// H is streamed in blocks of `block_rows`, so 1,000,000 rows of 45 neurons
+    /// need only a few MiB beyond the data themselves.
+    fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Elm, ElmError> {
+        let layers = self.fit_layers(inputs, outputs)?;
+        Ok(Elm {
+            params: *self,
+            layers,
+            index: NeighbourIndex::new(inputs.clone())?,
+        })
+    }
+}
+
+/// A fitted extreme learning machine (`d_in -> L hidden -> d_out`), with a
+/// k-d tree over its training inputs for [`Regressor::novelty`].
+///
+/// Serialises as its parameters, both weight layers and the training inputs;
+/// loading checks every shape and value and rebuilds the tree.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(try_from = "ElmData")]
+pub struct Elm {
+    params: ElmParams,
+    layers: Layers,
+    index: NeighbourIndex,
+}
+
+#[derive(Serialize, Deserialize)]
+struct ElmData {
+    params: ElmParams,
+    input_weights: RowMatrix,
+    biases: Vec<f64>,
+    output_weights: RowMatrix,
+    train_inputs: RowMatrix,
+}
+
+#[derive(Serialize)]
+struct ElmDataRef<'a> {
+    params: &'a ElmParams,
+    input_weights: &'a RowMatrix,
+    biases: &'a [f64],
+    output_weights: &'a RowMatrix,
+    train_inputs: &'a RowMatrix,
+}
+
+impl Serialize for Elm {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        ElmDataRef {
+            params: &self.params,
+            input_weights: &self.layers.input_weights,
+            biases: &self.layers.biases,
+            output_weights: &self.layers.output_weights,
+            train_inputs: self.index.points(),
+        }
+        .serialize(s)
+    }
+}
+
+impl TryFrom<ElmData> for Elm {
+    type Error = ElmError;
+    fn try_from(d: ElmData) -> Result<Self, ElmError> {
+        d.params.check()?;
+        let l = d.params.hidden_size();
+        let d_in = d.train_inputs.n_cols();
+        let shape = |what, expected: (usize, usize), m: &RowMatrix| {
+            if (m.n_rows(), m.n_cols()) == expected {
+                Ok(())
+            } else {
+                Err(ElmError::Shape {
+                    what,
+                    expected: format!("{} x {}", expected.0, expected.1),
+                    found: format!("{} x {}", m.n_rows(), m.n_cols()),
+                })
+            }
+        };
+        shape("input_weights", (l, d_in), &d.input_weights)?;
+        shape(
+            "output_weights",
+            (l, d.output_weights.n_cols()),
+            &d.output_weights,
+        )?;
+        if d.biases.len() != l {
+            return Err(ElmError::Shape {
+                what: "biases",
+                expected: l.to_string(),
+                found: d.biases.len().to_string(),
+            });
+        }
+        check_matrix("input_weights", &d.input_weights)?;
+        check_matrix("output_weights", &d.output_weights)?;
+        let biases = RowMatrix::from_vec(1, l, d.biases).expect("l values");
+        check_matrix("biases", &biases)?;
+        Ok(Elm {
+            params: d.params,
+            layers: Layers {
+                activation: d.params.activation_fn(),
+                input_weights: d.input_weights,
+                biases: biases.into_vec(),
+                output_weights: d.output_weights,
+            },
+            index: NeighbourIndex::new(d.train_inputs)?,
+        })
+    }
+}
+
+impl Elm {
+    pub fn params(&self) -> &ElmParams {
+        &self.params
+    }
+
+    /// The hidden layer's output H for `inputs` (`n x d_in`): `n x L`.
+    pub fn hidden_matrix(&self, inputs: &RowMatrix) -> RowMatrix {
+        let l = self.layers.n_hidden();
+        let mut h = RowMatrix::zeros(inputs.n_rows(), l);
+        for (r, x) in inputs.rows().enumerate() {
+            for (i, v) in h.row_mut(r).iter_mut().enumerate() {
+                *v = self.layers.neuron(i, x);
+            }
+        }
+        h
+    }
+
+    /// The random input weights, `L x d_in` (RBF: the centres).
+    pub fn input_weights(&self) -> &RowMatrix {
+        &self.layers.input_weights
+    }
+
+    /// The random biases, `L` values (RBF: the inverse widths gamma).
+    pub fn biases(&self) -> &[f64] {
+        &self.layers.biases
+    }
+
+    /// The solved output weights beta, `L x d_out`.
+    pub fn output_weights(&self) -> &RowMatrix {
+        &self.layers.output_weights
+    }
+
+    /// The training inputs the novelty is measured against, `n x d_in`.
+    pub fn train_inputs(&self) -> &RowMatrix {
+        self.index.points()
+    }
+
+    /// Checked batch prediction: `inputs` is `n x d_in`, the result `n x d_out`.
+    /// Refuses a wrong width or a non-finite value, naming its row and column.
+    pub fn try_predict_batch(&self, inputs: &RowMatrix) -> Result<RowMatrix, ElmError> {
+        if inputs.n_cols() != self.n_inputs() {
+            return Err(ElmError::WidthMismatch {
+                what: "queries",
+                expected: self.n_inputs(),
+                found: inputs.n_cols(),
+            });
+        }
+        check_matrix("queries", inputs)?;
+        Ok(self.predict_batch(inputs))
+    }
+}
+
+impl Regressor for Elm {
+    fn n_inputs(&self) -> usize {
+        self.layers.input_weights.n_cols()
+    }
+
+    fn n_outputs(&self) -> usize {
+        self.layers.output_weights.n_cols()
+    }
+
+    /// `sum_i g_i(x) beta_i`, each neuron accumulated straight into `output`:
+    /// allocates nothing. A non-finite query gives NaN (use
+    /// [`Elm::try_predict_batch`] to have it refused).
+    fn predict_into(&self, input: &[f64], output: &mut [f64]) {
+        self.layers.predict_into(input, output);
+    }
+
+    /// [`Novelty::NearestInputDistance`]: the Euclidean distance to the nearest
+    /// training input.
+    fn novelty(&self, input: &[f64]) -> Novelty {
+        Novelty::NearestInputDistance(self.index.nearest(input).dist_sq.sqrt())
+    }
+}
+
+/// Mean, spread and range of one figure over repeated seeds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Spread {
+    pub mean: f64,
+    /// Sample standard deviation (n - 1 in the denominator; 0 for one run).
+    pub std: f64,
+    pub min: f64,
+    pub max: f64,
+}
+
+impl Spread {
+    /// Summarises `values` (at least one).
+    pub fn of(values: &[f64]) -> Spread {
+        let n = values.len() as f64;
+        let mean = values.iter().sum::<f64>() / n;
+        let var = if values.len() > 1 {
+            values.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / (n - 1.0)
+        } else {
+            0.0
+        };
+        Spread {
+            mean,
+            std: var.sqrt(),
+            min: values.iter().copied().fold(f64::INFINITY, f64::min),
+            max: values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        }
+    }
+}
+
+/// One hidden size in [`sweep_hidden`]: per-output RMSE over the repeats.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HiddenScore {
+    pub n_hidden: usize,
+    /// RMSE of each output column on the training rows, over the seeds.
+    pub train_rmse: Vec<Spread>,
+    /// RMSE of each output column on the validation rows, over the seeds.
+    pub test_rmse: Vec<Spread>,
+    /// Mean over outputs of the validation RMSE, over the seeds: rank by its mean.
+    pub mean_test_rmse: Spread,
+}
+
+fn rmse_per_output(layers: &Layers, inputs: &RowMatrix, outputs: &RowMatrix) -> Vec<f64> {
+    let m = outputs.n_cols();
+    let mut sq = vec![0.0; m];
+    let mut pred = vec![0.0; m];
+    for (x, y) in inputs.rows().zip(outputs.rows()) {
+        layers.predict_into(x, &mut pred);
+        for ((s, p), t) in sq.iter_mut().zip(&pred).zip(y) {
+            *s += (p - t) * (p - t);
+        }
+    }
+    let n = inputs.n_rows().max(1) as f64;
+    sq.iter().map(|s| (s / n).sqrt()).collect()
+}
+
+/// Fits an ELM for every size in `sizes` and every seed `base.seed + r`,
+/// `r < repeats` (the other settings from `base`), in parallel, and scores it
+/// on the training rows (`n x d_in`, `n x d_out`) and the validation rows
+/// (`m x d_in`, `m x d_out`). Deterministic: the same arguments give the same
+/// numbers on any number of threads. Results follow the order of `sizes`.
+///
+/// ```
+/// use tendon_ik::learn::elm::{sweep_hidden, ElmParams};
+/// use tendon_ik::matrix::RowMatrix;
+/// let x = RowMatrix::from_vec(50, 1, (0..50).map(|i| i as f64 / 25.0 - 1.0).collect()).unwrap();
+/// let y = RowMatrix::from_vec(50, 1, x.as_slice().iter().map(|v| (3.0 * v).sin()).collect()).unwrap();
+/// let s = sweep_hidden(&x, &y, &x, &y, &[1, 20], 3, &ElmParams::default()).unwrap();
+/// assert_eq!(s[1].test_rmse[0].min <= s[1].test_rmse[0].max, true);
+/// assert!(s[1].mean_test_rmse.mean < s[0].mean_test_rmse.mean); // 20 neurons beat 1
+/// ```
+pub fn sweep_hidden(
+    train_in: &RowMatrix,
+    train_out: &RowMatrix,
+    val_in: &RowMatrix,
+    val_out: &RowMatrix,
+    sizes: &[usize],
+    repeats: usize,
+    base: &ElmParams,
+) -> Result<Vec<HiddenScore>, ElmError> {
+    check_training(train_in, train_out)?;
+    check_training(val_in, val_out)?;
+    for (what, expected, found) in [
+        ("validation inputs", train_in.n_cols(), val_in.n_cols()),
+        ("validation outputs", train_out.n_cols(), val_out.n_cols()),
+    ] {
+        if expected != found {
+            return Err(ElmError::WidthMismatch {
+                what,
+                expected,
+                found,
+            });
+        }
+    }
+    let repeats = repeats.max(1);
+    let jobs: Vec<(usize, u64)> = sizes
+        .iter()
+        .flat_map(|&l| (0..repeats as u64).map(move |r| (l, r)))
+        .collect();
+    // Per job: (training RMSE per output, validation RMSE per output).
+    let runs: Vec<[Vec<f64>; 2]> = jobs
+        .par_iter()
+        .map(|&(l, r)| {
+            let params = base.n_hidden(l).seed(base.rng_seed().wrapping_add(r));
+            let layers = params.fit_layers(train_in, train_out)?;
+            Ok([
+                rmse_per_output(&layers, train_in, train_out),
+                rmse_per_output(&layers, val_in, val_out),
+            ])
+        })
+        .collect::<Result<_, ElmError>>()?;
+    let m = train_out.n_cols();
+    Ok(sizes
+        .iter()
+        .zip(runs.chunks(repeats))
+        .map(|(&n_hidden, runs)| {
+            let per_output = |set: usize| -> Vec<Spread> {
+                (0..m)
+                    .map(|j| Spread::of(&runs.iter().map(|r| r[set][j]).collect::<Vec<_>>()))
+                    .collect()
+            };
+            let means: Vec<f64> = runs
+                .iter()
+                .map(|r| r[1].iter().sum::<f64>() / m as f64)
+                .collect();
+            HiddenScore {
+                n_hidden,
+                train_rmse: per_output(0),
+                test_rmse: per_output(1),
+                mean_test_rmse: Spread::of(&means),
+            }
+        })
+        .collect())
+}

@@ -1,0 +1,48 @@
+//! What can go wrong configuring, fitting or loading an extreme learning machine.
+
+use crate::learn::knn::index::IndexError;
+
+/// Errors of [`super::ElmParams`] and [`super::Elm`]; each names what to change.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ElmError {
+    #[error("n_hidden = 0: the hidden layer needs at least one neuron (the paper used 45)")]
+    ZeroHidden,
+    #[error("ridge = {0}: the ridge penalty must be finite and >= 0 (0 = plain least squares)")]
+    BadRidge(f64),
+    #[error("block_rows = 0: the streaming solve needs blocks of at least one row")]
+    ZeroBlockRows,
+    #[error("no training rows: give at least one")]
+    Empty,
+    #[error("inputs have {inputs} rows but outputs have {outputs}: they must pair row by row")]
+    RowMismatch { inputs: usize, outputs: usize },
+    #[error("{what} have zero columns: give at least one column")]
+    NoColumns { what: &'static str },
+    #[error("{what} row {row}, column {column} is {value}: every value must be finite")]
+    NonFinite {
+        what: &'static str,
+        row: usize,
+        column: usize,
+        value: f64,
+    },
+    #[error("{what} have {found} columns but the model expects {expected}")]
+    WidthMismatch {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    },
+    #[error("{what} is {found} where {expected} was expected: the model file is inconsistent")]
+    Shape {
+        what: &'static str,
+        expected: String,
+        found: String,
+    },
+    #[error(
+        "the regularised normal equations are not positive definite (ridge = {ridge}): \
+         increase the ridge penalty"
+    )]
+    NotPositiveDefinite { ridge: f64 },
+    #[error("the SVD of the hidden layer's R factor did not converge: try a ridge penalty > 0")]
+    SvdFailed,
+    #[error("the neighbour index for novelty could not be built: {0}")]
+    Index(#[from] IndexError),
+}
