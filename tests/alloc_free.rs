@@ -1,0 +1,121 @@
+//! The single-query IK path allocates nothing on the heap (issue 5): a counting
+//! global allocator, in this test binary only, shows zero allocations per
+//! `predict_into` (and per `novelty`) after warm-up for KNN and ELM.
+//!
+//! Gmr is fitted by another module; once it lands, add it to `models()` below.
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use tendon_ik::learn::elm::{Activation, ElmParams};
+use tendon_ik::learn::knn::{KnnParams, Weights};
+use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::matrix::RowMatrix;
+
+struct Counting;
+
+thread_local! {
+    // Counts only this thread's allocations, so the test harness's own
+    // threads cannot disturb the figure.
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
+
+/// 3 -> 2 training data on a jittered grid, and queries around and beyond it.
+fn data() -> (RowMatrix, RowMatrix, Vec<[f64; 3]>) {
+    let n = 2000;
+    let x: Vec<f64> = (0..3 * n)
+        .map(|i| ((i as f64 * 0.618_033_988_7).fract() * 2.0 - 1.0))
+        .collect();
+    let x = RowMatrix::from_vec(n, 3, x).unwrap();
+    let y = RowMatrix::from_vec(
+        n,
+        2,
+        x.as_slice()[..2 * n].iter().map(|v| v.sin()).collect(),
+    )
+    .unwrap();
+    let mut queries: Vec<[f64; 3]> = (0..200)
+        .map(|i| {
+            let t = i as f64 * 0.1;
+            [t.sin(), (1.3 * t).cos(), 0.5 * (0.7 * t).sin()]
+        })
+        .collect();
+    queries.push([x.get(5, 0), x.get(5, 1), x.get(5, 2)]); // an exact match
+    queries.push([40.0, -40.0, 40.0]); // far outside the data
+    (x, y, queries)
+}
+
+fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<(String, Box<dyn Regressor>)> {
+    let mut v: Vec<(String, Box<dyn Regressor>)> = Vec::new();
+    for k in [1, 2, 5, 64] {
+        for w in [Weights::Distance, Weights::Uniform] {
+            v.push((
+                format!("knn k={k} {w:?}"),
+                Box::new(KnnParams::new(k).weights(w).fit(x, y).unwrap()),
+            ));
+        }
+    }
+    for act in [Activation::Sigmoid, Activation::Tanh, Activation::Rbf] {
+        v.push((
+            format!("elm {act:?}"),
+            Box::new(ElmParams::new(45).activation(act).fit(x, y).unwrap()),
+        ));
+    }
+    v
+}
+
+#[test]
+fn predict_into_and_novelty_allocate_nothing_after_warm_up() {
+    let (x, y, queries) = data();
+    for (name, model) in models(&x, &y) {
+        let mut out = [0.0; 2];
+        // Warm-up: anything lazily initialised per thread happens here.
+        model.predict_into(&queries[0], &mut out);
+        let _ = model.novelty(&queries[0]);
+        let before = allocations();
+        let mut checksum = 0.0;
+        for q in &queries {
+            model.predict_into(q, &mut out);
+            checksum += out[0] + out[1];
+            let _ = std::hint::black_box(model.novelty(q));
+        }
+        let after = allocations();
+        assert!(checksum.is_finite(), "{name}: non-finite prediction");
+        assert_eq!(
+            after - before,
+            0,
+            "{name}: {} allocations in {} queries",
+            after - before,
+            queries.len()
+        );
+    }
+}
+
+#[test]
+fn the_counter_sees_allocations() {
+    // Guards the test above against a counter that never counts.
+    let before = allocations();
+    let v: Vec<u64> = std::hint::black_box((0..100).collect());
+    assert!(allocations() > before);
+    drop(v);
+}
