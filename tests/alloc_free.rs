@@ -45,7 +45,7 @@ fn allocations() -> u64 {
 fn data() -> (RowMatrix, RowMatrix, Vec<[f64; 3]>) {
     let n = 2000;
     let x: Vec<f64> = (0..3 * n)
-        .map(|i| ((i as f64 * 0.618_033_988_7).fract() * 2.0 - 1.0))
+        .map(|i| (i as f64 * 0.618_033_988_7).fract() * 2.0 - 1.0)
         .collect();
     let x = RowMatrix::from_vec(n, 3, x).unwrap();
     let y = RowMatrix::from_vec(
