@@ -38,6 +38,15 @@ pub fn write_atomic_with(
         fill(&mut buf).map_err(err)?;
         buf.flush().map_err(err)?;
     }
+    // tempfile creates 0600 files; outputs are ordinary documents, so give them
+    // the usual 0644 (group/world readable) before they appear under their name.
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        tmp.as_file()
+            .set_permissions(std::fs::Permissions::from_mode(0o644))
+            .map_err(err)?;
+    }
     tmp.as_file().sync_all().map_err(err)?;
     tmp.persist(path).map_err(|e| err(e.error))?;
     Ok(())

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
-use tendon_ik::dataset::{Table, find_duplicate_rows, io::read_csv, unique_row_indices};
+use tendon_ik::dataset::{find_duplicate_rows, io::read_csv, unique_row_indices};
 use tendon_ik::matrix::RowMatrix;
 
 /// Default input columns: the measured tip written by `collect`.
@@ -31,7 +31,6 @@ pub fn parse_columns(list: &str, what: &str) -> anyhow::Result<Vec<String>> {
 
 /// Inputs and outputs read from a CSV by column name.
 pub struct Xy {
-    pub table: Table,
     pub inputs: RowMatrix,
     pub outputs: RowMatrix,
     pub input_columns: Vec<String>,
@@ -73,7 +72,6 @@ pub fn load_xy(path: &Path, inputs: &str, outputs: &str, dedup: bool) -> anyhow:
         );
     }
     Ok(Xy {
-        table,
         inputs: x,
         outputs: y,
         input_columns,

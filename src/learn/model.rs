@@ -275,11 +275,24 @@ impl IkModel {
     }
 
     /// Predicts the outputs for one query in raw units, clamped to the training
-    /// range of each output. Allocation-free.
+    /// range of each output, and reports the query's novelty. Allocation-free.
     ///
     /// `input.len()` must equal the number of input columns, `output.len()` the
     /// number of output columns.
     pub fn predict(&self, input: &[f64], output: &mut [f64]) -> Result<PredictionInfo, ModelError> {
+        let clamped = self.predict_clamped(input, output)?;
+        let mut x = [0.0; MAX_IO];
+        let d_in = input.len();
+        self.input_scaler.transform_into(input, &mut x[..d_in]);
+        Ok(PredictionInfo {
+            clamped,
+            novelty: self.fitted.regressor().novelty(&x[..d_in]),
+        })
+    }
+
+    /// Like [`predict`](Self::predict) without the novelty search; returns whether
+    /// an output was clamped. This is the control-loop path.
+    pub fn predict_clamped(&self, input: &[f64], output: &mut [f64]) -> Result<bool, ModelError> {
         self.check_query(input, output.len())?;
         let reg = self.fitted.regressor();
         let (d_in, d_out) = (input.len(), output.len());
@@ -289,7 +302,7 @@ impl IkModel {
         reg.predict_into(&x[..d_in], &mut z[..d_out]);
         let mut clamped = false;
         for v in &mut z[..d_out] {
-            // A non-finite prediction is a bug in a learner; clamp would hide it.
+            // A non-finite prediction is a bug in a learner; clamping would hide it.
             debug_assert!(v.is_finite(), "learner produced a non-finite output");
             if *v > 1.0 || *v < -1.0 {
                 clamped = true;
@@ -297,10 +310,7 @@ impl IkModel {
             }
         }
         self.output_scaler.inverse_into(&z[..d_out], output);
-        Ok(PredictionInfo {
-            clamped,
-            novelty: reg.novelty(&x[..d_in]),
-        })
+        Ok(clamped)
     }
 
     /// Per-output predictive standard deviation in raw units, where the learner has
@@ -329,7 +339,7 @@ impl IkModel {
         let mut out = RowMatrix::zeros(inputs.n_rows(), self.output_columns.len());
         let mut n_clamped = 0;
         for i in 0..inputs.n_rows() {
-            if self.predict(inputs.row(i), out.row_mut(i))?.clamped {
+            if self.predict_clamped(inputs.row(i), out.row_mut(i))? {
                 n_clamped += 1;
             }
         }

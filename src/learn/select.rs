@@ -133,7 +133,11 @@ fn evaluate_candidate(
     let criteria = match &model.fitted {
         Fitted::Gmr(g) => {
             let joint = joint_normalized(&model, data.train_inputs, data.train_outputs);
-            Some((g.gmm().bic(&joint), g.gmm().aic(&joint)))
+            let fit_err = |e: super::gmr::GmrError| ModelError::Fit(e.to_string());
+            Some((
+                g.gmm().bic(&joint).map_err(fit_err)?,
+                g.gmm().aic(&joint).map_err(fit_err)?,
+            ))
         }
         _ => None,
     };

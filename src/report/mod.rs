@@ -1,1 +1,4 @@
 //! report
+
+pub mod selection;
+pub mod table;
