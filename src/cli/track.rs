@@ -1,8 +1,103 @@
+use std::path::PathBuf;
 use std::process::ExitCode;
 
-#[derive(Debug, clap::Args)]
-pub struct TrackArgs {}
+use anyhow::Context;
+use tendon_ik::control::{Circle, TrackingConfig, track};
+use tendon_ik::kinematics::cc::CcIk;
+use tendon_ik::robot::{EFFECT_NAMES, Effects, RobotModel, RobotParams};
 
-pub fn run(_args: TrackArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("'track' is not implemented yet")
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum IkKind {
+    /// The constant-curvature baseline.
+    Cc,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct TrackArgs {
+    /// Which inverse kinematics drives the servos.
+    #[arg(long, value_enum, default_value = "cc")]
+    ik: IkKind,
+    /// Print one JSON object instead of a line of text.
+    #[arg(long)]
+    json: bool,
+    /// Seeds the tracker session.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Robot description (TOML); the paper's robot when absent.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// Laps scored after the warm-up lap.
+    #[arg(long, default_value_t = 3)]
+    laps: usize,
+    /// Switch an effect off (repeatable): exact_tendon_path, friction, tendon_elasticity, slack, backlash, lag, tracker_noise.
+    #[arg(long, value_name = "EFFECT")]
+    disable: Vec<String>,
+    /// Switch every effect off except these (repeatable).
+    #[arg(long, value_name = "EFFECT", conflicts_with = "disable")]
+    only: Vec<String>,
+}
+
+pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
+    let base = match &args.robot {
+        Some(p) => RobotModel::from_toml_file(p)?,
+        None => RobotModel::new(RobotParams::default())?,
+    };
+    let mut fx = if args.only.is_empty() {
+        base.effects()
+    } else {
+        Effects::none()
+    };
+    for name in &args.disable {
+        fx.set(name, false)?;
+    }
+    for name in &args.only {
+        fx.set(name, true)?;
+    }
+    let model = base.with_effects(fx);
+    if args.laps == 0 {
+        anyhow::bail!("--laps must be at least 1");
+    }
+    let cfg = TrackingConfig {
+        laps: args.laps,
+        ..TrackingConfig::default()
+    };
+    let reference = Circle::paper();
+    let ik = match args.ik {
+        IkKind::Cc => CcIk::new(&model),
+    };
+    let res = track(&model, &ik, &reference, &cfg, args.seed).context("tracking run failed")?;
+    let effects_on: Vec<&str> = EFFECT_NAMES
+        .iter()
+        .copied()
+        .filter(|n| {
+            let mut probe = fx;
+            probe.set(n, false).is_ok() && probe != fx
+        })
+        .collect();
+    if args.json {
+        let obj = serde_json::json!({
+            "ik": "cc",
+            "seed": args.seed,
+            "laps": cfg.laps,
+            "warmup_laps": cfg.warmup_laps,
+            "dt_s": cfg.dt_s,
+            "samples": res.t_s.len(),
+            "tracking_rmse_mm": res.rmse_mm,
+            "tracking_rmse_true_mm": res.rmse_true_mm,
+            "clamped_steps": res.clamped_steps,
+            "effects_on": effects_on,
+        });
+        println!("{obj}");
+    } else {
+        println!(
+            "track --ik cc: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
+            res.rmse_mm,
+            res.rmse_true_mm,
+            cfg.laps,
+            res.t_s.len(),
+            res.clamped_steps,
+            effects_on.join(", ")
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }

@@ -1,1 +1,24 @@
-//! control
+//! Trajectories and open-loop tracking on the virtual robot (paper section 4.6).
+//!
+//! [`track`] drives the servos with any [`crate::learn::Regressor`] that maps a
+//! tip target `(x, y, z)` to `(right, left)` (equation 15, a feedforward
+//! controller) while a proportional controller on the measured x drives the
+//! stage. A [`Controller`] decides which target the IK is fed; the open-loop
+//! one feeds the reference itself.
+//!
+//! ```
+//! use tendon_ik::control::{track, Circle, TrackingConfig};
+//! use tendon_ik::kinematics::cc::CcIk;
+//! use tendon_ik::robot::{Effects, RobotModel, RobotParams};
+//! let model = RobotModel::new(RobotParams { effects: Effects::none(), ..RobotParams::default() }).unwrap();
+//! let cfg = TrackingConfig { laps: 2, ..TrackingConfig::default() };
+//! let res = track(&model, &CcIk::new(&model), &Circle::paper(), &cfg, 0).unwrap();
+//! // On the ideal robot CC-IK is exact; only the stage's P controller lags a little.
+//! assert!(res.rmse_true_mm < 0.5, "{}", res.rmse_true_mm);
+//! ```
+
+mod tracking;
+mod trajectory;
+
+pub use tracking::{Controller, OpenLoop, TrackingConfig, TrackingResult, track, track_with};
+pub use trajectory::Circle;

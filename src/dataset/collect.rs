@@ -1,1 +1,205 @@
-//! The paper's data-collection protocol on the virtual TSM (section 4.2). Owned by the robot work.
+//! The paper's data-collection protocol (section 4.2) on the virtual TSM.
+//!
+//! The bend `theta` takes 13 equidistant values over `[-pi/2, pi/2]`; at each,
+//! the direction `phi` turns once over `[0, 2 pi]` at 0.628 rad/s, the servo
+//! commands following from the constant-curvature map
+//! ([`crate::kinematics::cc::command_for`]). The whole is repeated at 5
+//! equidistant stage positions over the stage travel. The samples are spread
+//! evenly over the protocol's duration (`65 * 2 pi / 0.628 = 650.3 s`), so the
+//! default 20,000 samples are 32.5 ms apart; the physics steps once per sample.
+//!
+//! ```
+//! use tendon_ik::dataset::collect::{collect, CollectParams, COLUMNS};
+//! use tendon_ik::robot::{RobotModel, RobotParams};
+//! let model = RobotModel::new(RobotParams::default()).unwrap();
+//! let out = collect(&model, &CollectParams { samples: 650, ..CollectParams::default() }).unwrap();
+//! assert_eq!(out.table.n_rows(), 650);
+//! assert_eq!(out.table.columns, COLUMNS);
+//! ```
+
+use crate::dataset::Table;
+use crate::kinematics::cc;
+use crate::matrix::RowMatrix;
+use crate::robot::{RobotModel, RobotState, SimError, step};
+
+/// The collected table's columns, in order.
+pub const COLUMNS: [&str; 10] = [
+    "t_s",
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "right",
+    "left",
+    "insertion_mm",
+    "x_true_mm",
+    "y_true_mm",
+    "z_true_mm",
+];
+
+/// The protocol's knobs; the defaults are the paper's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CollectParams {
+    /// Total samples (paper: 20,000).
+    pub samples: usize,
+    /// Seeds the tracker session.
+    pub seed: u64,
+    /// Equidistant bends over `[-max_bend, max_bend]` (paper: 13).
+    pub bend_steps: usize,
+    /// Largest commanded bend, rad (paper: pi/2).
+    pub max_bend_rad: f64,
+    /// Equidistant stage positions over the stage travel (paper: 5).
+    pub insertions: usize,
+    /// Speed of the direction sweep (paper: 0.628 rad/s).
+    pub phi_rate_rad_per_s: f64,
+}
+
+impl Default for CollectParams {
+    fn default() -> Self {
+        Self {
+            samples: 20_000,
+            seed: 0,
+            bend_steps: 13,
+            max_bend_rad: std::f64::consts::FRAC_PI_2,
+            insertions: 5,
+            phi_rate_rad_per_s: 0.628,
+        }
+    }
+}
+
+/// Why a collection could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum CollectError {
+    #[error("collect parameter `{field}` = {value}: {expected}")]
+    Param {
+        field: &'static str,
+        value: String,
+        expected: &'static str,
+    },
+    #[error(transparent)]
+    Sim(#[from] SimError),
+}
+
+impl CollectParams {
+    /// Checks the knobs; the error says which one and what it must be.
+    pub fn check(&self) -> Result<(), CollectError> {
+        let bad = |field, value: String, expected| {
+            Err(CollectError::Param {
+                field,
+                value,
+                expected,
+            })
+        };
+        if self.bend_steps < 2 {
+            return bad(
+                "bend_steps",
+                self.bend_steps.to_string(),
+                "must be at least 2",
+            );
+        }
+        if self.insertions < 1 {
+            return bad(
+                "insertions",
+                self.insertions.to_string(),
+                "must be at least 1",
+            );
+        }
+        if self.samples < 2 * self.bend_steps * self.insertions {
+            return bad(
+                "samples",
+                self.samples.to_string(),
+                "must give at least 2 samples per (bend, insertion) sweep",
+            );
+        }
+        if !(self.max_bend_rad.is_finite()
+            && self.max_bend_rad > 0.0
+            && self.max_bend_rad <= cc::MAX_BEND_RAD)
+        {
+            return bad(
+                "max_bend_rad",
+                self.max_bend_rad.to_string(),
+                "must be in (0, 2] rad",
+            );
+        }
+        if !(self.phi_rate_rad_per_s.is_finite() && self.phi_rate_rad_per_s > 0.0) {
+            return bad(
+                "phi_rate_rad_per_s",
+                self.phi_rate_rad_per_s.to_string(),
+                "must be > 0",
+            );
+        }
+        Ok(())
+    }
+
+    /// Duration of one direction sweep, s.
+    pub fn sweep_period_s(&self) -> f64 {
+        std::f64::consts::TAU / self.phi_rate_rad_per_s
+    }
+
+    /// Time between samples: the protocol's duration over the number of samples.
+    pub fn sample_period_s(&self) -> f64 {
+        (self.bend_steps * self.insertions) as f64 * self.sweep_period_s() / self.samples as f64
+    }
+}
+
+/// The collected data and what happened on the way.
+#[derive(Debug, Clone)]
+pub struct CollectOutput {
+    /// `samples x 10`, columns [`COLUMNS`].
+    pub table: Table,
+    /// Samples whose command exceeded the servo or stage travel and was clamped.
+    pub clamped: usize,
+    pub sample_period_s: f64,
+}
+
+/// Runs the protocol. The same model and params give the same table, bit for bit.
+pub fn collect(model: &RobotModel, params: &CollectParams) -> Result<CollectOutput, CollectError> {
+    params.check()?;
+    let dt = params.sample_period_s();
+    let sweep = params.sweep_period_s();
+    let (ins_lo, ins_hi) = model.insertion_range_mm();
+    let mut state = RobotState::new(model, params.seed);
+    let mut data = Vec::with_capacity(params.samples * COLUMNS.len());
+    let mut clamped = 0;
+    let last_segment = params.bend_steps * params.insertions - 1;
+    for k in 0..params.samples {
+        let t = k as f64 * dt;
+        let seg = ((t / sweep) as usize).min(last_segment);
+        let (ins_i, bend_i) = (seg / params.bend_steps, seg % params.bend_steps);
+        let theta = -params.max_bend_rad
+            + 2.0 * params.max_bend_rad * bend_i as f64 / (params.bend_steps - 1) as f64;
+        let insertion = if params.insertions == 1 {
+            0.5 * (ins_lo + ins_hi)
+        } else {
+            ins_lo + (ins_hi - ins_lo) * ins_i as f64 / (params.insertions - 1) as f64
+        };
+        let phi = params.phi_rate_rad_per_s * (t - seg as f64 * sweep);
+        let cmd = cc::command_for(model, theta, phi, insertion);
+        let out = step(model, &mut state, cmd, dt)?;
+        clamped += usize::from(out.clamped);
+        let [xm, ym, zm] = out.tip_measured_mm;
+        let [xt, yt, zt] = out.tip_true_mm;
+        data.extend_from_slice(&[
+            t,
+            xm,
+            ym,
+            zm,
+            out.applied.right,
+            out.applied.left,
+            out.applied.insertion_mm,
+            xt,
+            yt,
+            zt,
+        ]);
+    }
+    let data =
+        RowMatrix::from_vec(params.samples, COLUMNS.len(), data).expect("rows built to width");
+    Ok(CollectOutput {
+        table: Table::new(
+            COLUMNS.iter().map(|c| c.to_string()).collect(),
+            data,
+            "collect",
+        ),
+        clamped,
+        sample_period_s: dt,
+    })
+}

@@ -1,1 +1,39 @@
-//! robot
+//! The virtual tendon-driven serpentine manipulator (TSM) of the paper's section 2.1.
+//!
+//! [`RobotModel`] is the immutable, validated robot ([`RobotParams`], TOML);
+//! [`RobotState`] carries the history; [`step`] advances one quasi-static step
+//! with friction, tendon elasticity and slack, backlash, lag and tracker noise,
+//! each switchable in [`Effects`]. docs/ROBOT.md derives every equation.
+//!
+//! ```
+//! use tendon_ik::robot::{step, Effects, RobotModel, RobotParams, RobotState, ServoCommand};
+//! let model = RobotModel::new(RobotParams::default()).unwrap();
+//! let mut state = RobotState::new(&model, 7);
+//! let cmd = ServoCommand { right: 30.0, left: 0.0, insertion_mm: 20.0 };
+//! let mut out = step(&model, &mut state, cmd, 0.03).unwrap();
+//! for _ in 0..100 {
+//!     out = step(&model, &mut state, cmd, 0.03).unwrap();
+//! }
+//! // A positive right command bends the tip toward +y.
+//! assert!(out.tip_true_mm[1] > 5.0 && out.tip_true_mm[2].abs() < 1e-9);
+//! assert!(out.tension_n.iter().all(|&t| t >= 0.0));
+//!
+//! // A zero-length field is refused, naming the field.
+//! let bad = RobotParams { joint_pitch_mm: 0.0, ..RobotParams::default() };
+//! assert!(RobotModel::new(bad).unwrap_err().to_string().contains("joint_pitch_mm"));
+//! # let _ = Effects::none();
+//! ```
+
+mod errors;
+mod model;
+mod params;
+mod physics;
+mod state;
+mod tracker;
+
+pub use errors::{RobotError, SimError, StateSnapshot};
+pub use model::RobotModel;
+pub use params::{EFFECT_NAMES, Effects, RobotParams};
+pub use physics::{ServoCommand, StepOutput, step};
+pub use state::RobotState;
+pub use tracker::Tracker;

@@ -1,0 +1,161 @@
+//! Open-loop tracking: IK feedforward on the servos, P control on the stage.
+
+use crate::kinematics::cc;
+use crate::learn::Regressor;
+use crate::robot::{RobotModel, RobotState, ServoCommand, SimError, step};
+
+use super::trajectory::Circle;
+
+/// Chooses the point the IK is asked for, given the reference and the last
+/// measurement (`None` before the first step). Closed-loop schemes implement this.
+pub trait Controller {
+    fn ik_target(
+        &mut self,
+        t_s: f64,
+        reference_mm: [f64; 3],
+        measured_mm: Option<[f64; 3]>,
+    ) -> [f64; 3];
+}
+
+/// Feeds the reference itself: the paper's feedforward controller (equation 15).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OpenLoop;
+
+impl Controller for OpenLoop {
+    fn ik_target(
+        &mut self,
+        _t_s: f64,
+        reference_mm: [f64; 3],
+        _measured_mm: Option<[f64; 3]>,
+    ) -> [f64; 3] {
+        reference_mm
+    }
+}
+
+/// How to run a tracking experiment.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct TrackingConfig {
+    /// Laps scored (after the warm-up).
+    pub laps: usize,
+    /// Laps run first and not scored, so the friction and lag history is the
+    /// steady one rather than the start from rest.
+    pub warmup_laps: usize,
+    /// Control period, s (default: the collection's sample period, 32.5 ms).
+    pub dt_s: f64,
+    /// Stage speed per mm of measured x error, 1/s: `d insertion/dt = k (x_ref - x_meas)`.
+    pub insertion_gain_per_s: f64,
+}
+
+impl Default for TrackingConfig {
+    fn default() -> Self {
+        Self {
+            laps: 3,
+            warmup_laps: 1,
+            dt_s: 650.3 / 20_000.0,
+            insertion_gain_per_s: 2.0,
+        }
+    }
+}
+
+/// The scored part of a tracking run, one entry per control step.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TrackingResult {
+    pub t_s: Vec<f64>,
+    pub reference_mm: Vec<[f64; 3]>,
+    pub measured_mm: Vec<[f64; 3]>,
+    pub true_mm: Vec<[f64; 3]>,
+    /// Commands as applied (after clamping).
+    pub commands: Vec<ServoCommand>,
+    /// RMS of |measured - reference| (paper equation 16).
+    pub rmse_mm: f64,
+    /// RMS of |true tip - reference|.
+    pub rmse_true_mm: f64,
+    /// Scored steps whose command was clamped to the actuator travel.
+    pub clamped_steps: usize,
+}
+
+fn rms_distance(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    let s: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(p, q)| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f64>())
+        .sum();
+    (s / a.len().max(1) as f64).sqrt()
+}
+
+/// Open-loop tracking of `reference` with `ik` (3 inputs -> `(right, left)`).
+pub fn track(
+    model: &RobotModel,
+    ik: &dyn Regressor,
+    reference: &Circle,
+    cfg: &TrackingConfig,
+    seed: u64,
+) -> Result<TrackingResult, SimError> {
+    track_with(model, ik, reference, cfg, seed, &mut OpenLoop)
+}
+
+/// Tracking with any [`Controller`] choosing the IK's target.
+pub fn track_with(
+    model: &RobotModel,
+    ik: &dyn Regressor,
+    reference: &Circle,
+    cfg: &TrackingConfig,
+    seed: u64,
+    controller: &mut dyn Controller,
+) -> Result<TrackingResult, SimError> {
+    if !(cfg.dt_s.is_finite() && cfg.dt_s > 0.0) {
+        return Err(SimError::BadTimeStep {
+            step: 0,
+            dt_s: cfg.dt_s,
+        });
+    }
+    let steps_per_lap = (reference.period_s() / cfg.dt_s).round().max(1.0) as usize;
+    let warm = cfg.warmup_laps * steps_per_lap;
+    let total = warm + cfg.laps * steps_per_lap;
+    let mut state = RobotState::new(model, seed);
+    // The stage starts where the CC model puts the first target; the P loop corrects it.
+    let mut insertion = cc::inverse_projected(model, reference.target(0.0))
+        .map(|s| s.command.insertion_mm)
+        .unwrap_or(0.5 * (model.insertion_range_mm().0 + model.insertion_range_mm().1));
+    let (ins_lo, ins_hi) = model.insertion_range_mm();
+    let n = total - warm;
+    let mut res = TrackingResult {
+        t_s: Vec::with_capacity(n),
+        reference_mm: Vec::with_capacity(n),
+        measured_mm: Vec::with_capacity(n),
+        true_mm: Vec::with_capacity(n),
+        commands: Vec::with_capacity(n),
+        rmse_mm: 0.0,
+        rmse_true_mm: 0.0,
+        clamped_steps: 0,
+    };
+    let mut last_measured = None;
+    let mut out_cmd = [0.0; 2];
+    for k in 0..total {
+        let t = k as f64 * cfg.dt_s;
+        let r = reference.target(t);
+        let goal = controller.ik_target(t, r, last_measured);
+        ik.predict_into(&goal, &mut out_cmd);
+        let cmd = ServoCommand {
+            right: out_cmd[0],
+            left: out_cmd[1],
+            insertion_mm: insertion,
+        };
+        let out = step(model, &mut state, cmd, cfg.dt_s)?;
+        let m = out.tip_measured_mm;
+        insertion =
+            (insertion + cfg.insertion_gain_per_s * (r[0] - m[0]) * cfg.dt_s).clamp(ins_lo, ins_hi);
+        last_measured = Some(m);
+        if k >= warm {
+            res.t_s.push(t);
+            res.reference_mm.push(r);
+            res.measured_mm.push(m);
+            res.true_mm.push(out.tip_true_mm);
+            res.commands.push(out.applied);
+            res.clamped_steps += usize::from(out.clamped);
+        }
+    }
+    res.rmse_mm = rms_distance(&res.measured_mm, &res.reference_mm);
+    res.rmse_true_mm = rms_distance(&res.true_mm, &res.reference_mm);
+    Ok(res)
+}

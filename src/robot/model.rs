@@ -1,0 +1,123 @@
+//! The validated, immutable robot: parameters plus the constants derived from them.
+
+use std::path::Path;
+
+use super::errors::RobotError;
+use super::params::{Effects, RobotParams};
+
+/// Tendon compliance used when elasticity is switched off: small enough that the
+/// tip differs from a rigid tendon by far less than 1e-6 mm, large enough that the
+/// 4 x 4 Newton system stays well conditioned in the common-mode direction.
+pub(crate) const RIGID_COMPLIANCE_MM_PER_N: f64 = 1e-9;
+
+/// Tendon directions around the axis: 0, 90, 180, 270 degrees as `(y, z)` unit
+/// vectors. Tendons 0/2 are the right servo's pair (x-y plane), 1/3 the left's (x-z plane).
+pub(crate) const TENDON_DIR: [[f64; 2]; 4] = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
+
+/// A validated robot. Build it with [`RobotModel::new`] or [`RobotModel::from_toml_file`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotModel {
+    params: RobotParams,
+}
+
+impl RobotModel {
+    /// Validates `params` (see [`RobotParams::check`]).
+    pub fn new(params: RobotParams) -> Result<Self, RobotError> {
+        params.check()?;
+        Ok(Self { params })
+    }
+
+    /// Reads and validates a TOML robot description; every physical field is required.
+    pub fn from_toml_file(path: &Path) -> Result<Self, RobotError> {
+        let text = std::fs::read_to_string(path).map_err(|source| RobotError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_toml_str(&text).map_err(|e| match e {
+            RobotError::Parse { message, .. } => RobotError::Parse {
+                path: path.to_path_buf(),
+                message,
+            },
+            other => other,
+        })
+    }
+
+    /// Parses and validates a TOML robot description held in memory.
+    pub fn from_toml_str(text: &str) -> Result<Self, RobotError> {
+        let params: RobotParams = toml::from_str(text).map_err(|e| RobotError::Parse {
+            path: "<memory>".into(),
+            message: e.message().to_string(),
+        })?;
+        Self::new(params)
+    }
+
+    /// The same robot with other effects switched on.
+    pub fn with_effects(&self, effects: Effects) -> Self {
+        let mut params = self.params.clone();
+        params.effects = effects;
+        Self { params }
+    }
+
+    pub fn params(&self) -> &RobotParams {
+        &self.params
+    }
+
+    pub fn effects(&self) -> Effects {
+        self.params.effects
+    }
+
+    pub fn n_joints(&self) -> usize {
+        self.params.n_joints
+    }
+
+    /// Servo commands are clamped to `[-travel, travel]` degrees.
+    pub fn servo_travel_deg(&self) -> f64 {
+        self.params.servo_travel_deg
+    }
+
+    /// Stage commands are clamped to this `(min, max)` insertion range in mm.
+    pub fn insertion_range_mm(&self) -> (f64, f64) {
+        (self.params.insertion_min_mm, self.params.insertion_max_mm)
+    }
+
+    /// Length of the bending section, `n_joints * pitch`.
+    pub fn bending_length_mm(&self) -> f64 {
+        self.params.n_joints as f64 * self.params.joint_pitch_mm
+    }
+
+    /// Tendon displacement per radian of servo rotation (the pulley radius).
+    pub(crate) fn pulley_mm_per_rad(&self) -> f64 {
+        self.params.pulley_radius_mm
+    }
+
+    /// Compliance of the free part of a tendon (pulley to bending section), mm/N.
+    pub(crate) fn free_compliance_mm_per_n(&self) -> f64 {
+        if self.params.effects.tendon_elasticity {
+            self.params.tendon_free_length_mm / self.params.tendon_axial_stiffness_n
+        } else {
+            RIGID_COMPLIANCE_MM_PER_N
+        }
+    }
+
+    /// Compliance of the tendon over one joint pitch inside the bending section, mm/N.
+    pub(crate) fn segment_compliance_mm_per_n(&self) -> f64 {
+        if self.params.effects.tendon_elasticity {
+            self.params.joint_pitch_mm / self.params.tendon_axial_stiffness_n
+        } else {
+            0.0
+        }
+    }
+
+    /// Stretch of a straight, frictionless tendon at assembly pretension minus its
+    /// loose length: the `e0` of docs/ROBOT.md, in mm.
+    pub(crate) fn rest_stretch_mm(&self) -> f64 {
+        let c0 = self.free_compliance_mm_per_n()
+            + self.n_joints() as f64 * self.segment_compliance_mm_per_n();
+        let slack = if self.params.effects.slack {
+            self.params.tendon_initial_slack_mm
+        } else {
+            0.0
+        };
+        self.params.tendon_pretension_n * c0 - slack
+    }
+}

@@ -1,0 +1,334 @@
+//! The robot's description: geometry, materials, actuators, sensor and the
+//! switchable physical effects. Every field carries its unit in its name; the
+//! defaults are the paper's robot (docs/ROBOT.md gives the source or reasoning
+//! for each number).
+
+use serde::{Deserialize, Serialize};
+
+use super::errors::RobotError;
+
+/// The physical effects of the simulator, each switchable (docs/ROBOT.md, "Effects").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Effects {
+    /// Exact chord length of each tendon through the guide holes (else the
+    /// first-order constant-curvature length `r * bend`).
+    pub exact_tendon_path: bool,
+    /// Capstan friction at the guides, with a stick/slip direction state.
+    pub friction: bool,
+    /// Tendon stretch under tension (else the tendons are rigid).
+    pub tendon_elasticity: bool,
+    /// Tendons carry no compression and start with a little loose length
+    /// (else the pair is the bilateral idealisation of constant-curvature theory).
+    pub slack: bool,
+    /// Play in the servo gears and pulleys.
+    pub backlash: bool,
+    /// First-order lag of the elastic transmission.
+    pub lag: bool,
+    /// EM tracker bias and jitter on the measured tip.
+    pub tracker_noise: bool,
+}
+
+/// Effect names as the CLI and TOML spell them, in field order.
+pub const EFFECT_NAMES: [&str; 7] = [
+    "exact_tendon_path",
+    "friction",
+    "tendon_elasticity",
+    "slack",
+    "backlash",
+    "lag",
+    "tracker_noise",
+];
+
+impl Effects {
+    /// Every effect off: the ideal constant-curvature robot.
+    pub fn none() -> Self {
+        Self {
+            exact_tendon_path: false,
+            friction: false,
+            tendon_elasticity: false,
+            slack: false,
+            backlash: false,
+            lag: false,
+            tracker_noise: false,
+        }
+    }
+
+    /// Every effect on (the default robot).
+    pub fn all() -> Self {
+        Self {
+            exact_tendon_path: true,
+            friction: true,
+            tendon_elasticity: true,
+            slack: true,
+            backlash: true,
+            lag: true,
+            tracker_noise: true,
+        }
+    }
+
+    fn flag_mut(&mut self, name: &str) -> Result<&mut bool, RobotError> {
+        Ok(match name {
+            "exact_tendon_path" => &mut self.exact_tendon_path,
+            "friction" => &mut self.friction,
+            "tendon_elasticity" => &mut self.tendon_elasticity,
+            "slack" => &mut self.slack,
+            "backlash" => &mut self.backlash,
+            "lag" => &mut self.lag,
+            "tracker_noise" => &mut self.tracker_noise,
+            _ => {
+                return Err(RobotError::UnknownEffect {
+                    name: name.to_string(),
+                    known: EFFECT_NAMES.join(", "),
+                });
+            }
+        })
+    }
+
+    /// Switches the effect called `name` (one of [`EFFECT_NAMES`]) on or off.
+    pub fn set(&mut self, name: &str, on: bool) -> Result<(), RobotError> {
+        *self.flag_mut(name)? = on;
+        Ok(())
+    }
+}
+
+impl Default for Effects {
+    fn default() -> Self {
+        Self::all()
+    }
+}
+
+/// Everything that defines the virtual TSM. Read from TOML with every physical
+/// field required; `effects` may be left out (all on).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotParams {
+    /// Identical spherical joints in the bending section (paper: 21).
+    pub n_joints: usize,
+    /// Outer diameter of each joint (paper: 7.5 mm).
+    pub joint_outer_diameter_mm: f64,
+    /// Inner diameter of each joint, the central cavity (paper: 5 mm).
+    pub joint_inner_diameter_mm: f64,
+    /// Distance between successive joint centres; the bending length is `n_joints * pitch`.
+    pub joint_pitch_mm: f64,
+    /// Radius of the tendon guide holes from the axis; must lie inside the wall.
+    pub tendon_guide_radius_mm: f64,
+    /// Bending stiffness of the silicone tube at one joint (moment per bend angle).
+    pub joint_stiffness_nmm_per_rad: f64,
+    /// Axial stiffness `E * A` of one tendon.
+    pub tendon_axial_stiffness_n: f64,
+    /// Tendon length from the pulley to the bending section (through the shaft).
+    pub tendon_free_length_mm: f64,
+    /// Tension set in every tendon at assembly, with the robot straight.
+    pub tendon_pretension_n: f64,
+    /// Loose length each tendon has gained in use (the paper's "slack after running a while").
+    pub tendon_initial_slack_mm: f64,
+    /// Coulomb coefficient between tendon and guide (capstan `exp(-mu * wrap)`).
+    pub friction_coefficient: f64,
+    /// Wrap angle of each tendon where it turns from the shaft into the bending section.
+    pub entry_wrap_rad: f64,
+    /// Tendon travel over which friction goes from sticking to fully sliding after a reversal.
+    pub friction_presliding_mm: f64,
+    /// Servo pulley radius: tendon displacement = radius * servo angle.
+    pub pulley_radius_mm: f64,
+    /// Servo travel, symmetric: commands are clamped to `[-travel, travel]`.
+    pub servo_travel_deg: f64,
+    /// Full width of the play in each servo's gears and pulley.
+    pub backlash_deg: f64,
+    /// Time constant of the first-order lag of the elastic transmission.
+    pub lag_time_constant_s: f64,
+    /// Stage travel: insertion commands are clamped to `[min, max]`.
+    pub insertion_min_mm: f64,
+    pub insertion_max_mm: f64,
+    /// x of the bending section's base when the stage is at insertion 0.
+    pub base_x_at_zero_insertion_mm: f64,
+    /// RMS length of the tracker's per-session bias vector (3-D).
+    pub tracker_bias_rms_mm: f64,
+    /// RMS length of the tracker's white jitter vector (3-D).
+    pub tracker_jitter_rms_mm: f64,
+    /// Newton stops when every tendon's length residual is below this.
+    pub solver_tolerance_mm: f64,
+    /// Newton gives up (a [`super::SimError`]) after this many iterations.
+    pub solver_max_iterations: usize,
+    #[serde(default)]
+    pub effects: Effects,
+}
+
+impl Default for RobotParams {
+    fn default() -> Self {
+        Self {
+            n_joints: 21,
+            joint_outer_diameter_mm: 7.5,
+            joint_inner_diameter_mm: 5.0,
+            joint_pitch_mm: 3.5,
+            tendon_guide_radius_mm: 3.125,
+            joint_stiffness_nmm_per_rad: 50.0,
+            tendon_axial_stiffness_n: 150.0,
+            tendon_free_length_mm: 300.0,
+            tendon_pretension_n: 1.0,
+            tendon_initial_slack_mm: 0.3,
+            friction_coefficient: 0.2,
+            entry_wrap_rad: 0.5,
+            friction_presliding_mm: 0.3,
+            pulley_radius_mm: 5.0,
+            servo_travel_deg: 90.0,
+            backlash_deg: 1.5,
+            lag_time_constant_s: 0.1,
+            insertion_min_mm: 0.0,
+            insertion_max_mm: 40.0,
+            base_x_at_zero_insertion_mm: -40.0,
+            tracker_bias_rms_mm: 0.9,
+            tracker_jitter_rms_mm: 1.072,
+            solver_tolerance_mm: 1e-10,
+            solver_max_iterations: 60,
+            effects: Effects::all(),
+        }
+    }
+}
+
+fn field_err(field: &'static str, value: impl std::fmt::Display, allowed: &str) -> RobotError {
+    RobotError::InvalidField {
+        field,
+        value: value.to_string(),
+        allowed: allowed.to_string(),
+    }
+}
+
+fn positive(field: &'static str, v: f64, unit: &str) -> Result<(), RobotError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(field_err(field, v, &format!("> 0 {unit}")))
+    }
+}
+
+fn non_negative(field: &'static str, v: f64, unit: &str) -> Result<(), RobotError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(field_err(field, v, &format!(">= 0 {unit}")))
+    }
+}
+
+impl RobotParams {
+    /// Checks every field; the error names the first bad field and its allowed range.
+    pub fn check(&self) -> Result<(), RobotError> {
+        if !(1..=200).contains(&self.n_joints) {
+            return Err(field_err("n_joints", self.n_joints, "1 ..= 200 joints"));
+        }
+        positive(
+            "joint_outer_diameter_mm",
+            self.joint_outer_diameter_mm,
+            "mm",
+        )?;
+        positive(
+            "joint_inner_diameter_mm",
+            self.joint_inner_diameter_mm,
+            "mm",
+        )?;
+        if self.joint_inner_diameter_mm >= self.joint_outer_diameter_mm {
+            return Err(field_err(
+                "joint_inner_diameter_mm",
+                self.joint_inner_diameter_mm,
+                &format!(
+                    "> 0 mm and below joint_outer_diameter_mm = {}",
+                    self.joint_outer_diameter_mm
+                ),
+            ));
+        }
+        positive("joint_pitch_mm", self.joint_pitch_mm, "mm")?;
+        let (r_in, r_out) = (
+            self.joint_inner_diameter_mm / 2.0,
+            self.joint_outer_diameter_mm / 2.0,
+        );
+        let r = self.tendon_guide_radius_mm;
+        if !(r.is_finite() && r > r_in && r < r_out) {
+            return Err(field_err(
+                "tendon_guide_radius_mm",
+                r,
+                &format!("inside the joint wall, ({r_in}, {r_out}) mm"),
+            ));
+        }
+        positive(
+            "joint_stiffness_nmm_per_rad",
+            self.joint_stiffness_nmm_per_rad,
+            "N mm/rad",
+        )?;
+        positive(
+            "tendon_axial_stiffness_n",
+            self.tendon_axial_stiffness_n,
+            "N",
+        )?;
+        non_negative("tendon_free_length_mm", self.tendon_free_length_mm, "mm")?;
+        non_negative("tendon_pretension_n", self.tendon_pretension_n, "N")?;
+        non_negative(
+            "tendon_initial_slack_mm",
+            self.tendon_initial_slack_mm,
+            "mm",
+        )?;
+        let mu = self.friction_coefficient;
+        if !(mu.is_finite() && (0.0..=2.0).contains(&mu)) {
+            return Err(field_err("friction_coefficient", mu, "0 ..= 2"));
+        }
+        let w = self.entry_wrap_rad;
+        if !(w.is_finite() && (0.0..=std::f64::consts::PI).contains(&w)) {
+            return Err(field_err("entry_wrap_rad", w, "0 ..= pi rad"));
+        }
+        positive("friction_presliding_mm", self.friction_presliding_mm, "mm")?;
+        positive("pulley_radius_mm", self.pulley_radius_mm, "mm")?;
+        let t = self.servo_travel_deg;
+        if !(t.is_finite() && t > 0.0 && t <= 180.0) {
+            return Err(field_err("servo_travel_deg", t, "(0, 180] deg"));
+        }
+        let b = self.backlash_deg;
+        if !(b.is_finite() && (0.0..=20.0).contains(&b)) {
+            return Err(field_err("backlash_deg", b, "0 ..= 20 deg"));
+        }
+        non_negative("lag_time_constant_s", self.lag_time_constant_s, "s")?;
+        if !self.insertion_min_mm.is_finite() {
+            return Err(field_err(
+                "insertion_min_mm",
+                self.insertion_min_mm,
+                "a finite number of mm",
+            ));
+        }
+        if !(self.insertion_max_mm.is_finite() && self.insertion_max_mm > self.insertion_min_mm) {
+            return Err(field_err(
+                "insertion_max_mm",
+                self.insertion_max_mm,
+                &format!("> insertion_min_mm = {} mm", self.insertion_min_mm),
+            ));
+        }
+        if !self.base_x_at_zero_insertion_mm.is_finite() {
+            return Err(field_err(
+                "base_x_at_zero_insertion_mm",
+                self.base_x_at_zero_insertion_mm,
+                "a finite number of mm",
+            ));
+        }
+        non_negative("tracker_bias_rms_mm", self.tracker_bias_rms_mm, "mm")?;
+        non_negative("tracker_jitter_rms_mm", self.tracker_jitter_rms_mm, "mm")?;
+        let tol = self.solver_tolerance_mm;
+        if !(tol.is_finite() && tol > 0.0 && tol <= 1e-3) {
+            return Err(field_err("solver_tolerance_mm", tol, "(0, 1e-3] mm"));
+        }
+        if !(1..=1000).contains(&self.solver_max_iterations) {
+            return Err(field_err(
+                "solver_max_iterations",
+                self.solver_max_iterations,
+                "1 ..= 1000",
+            ));
+        }
+        let fx = self.effects;
+        if fx.exact_tendon_path && !fx.tendon_elasticity && !fx.slack {
+            // Rigid tendons that can also push cannot follow the exact chord
+            // lengths of both sides of a pair at once: the tension is unbounded.
+            return Err(field_err(
+                "effects.exact_tendon_path",
+                true,
+                "false unless tendon_elasticity or slack is on (rigid bilateral tendons over-constrain the exact path)",
+            ));
+        }
+        Ok(())
+    }
+}

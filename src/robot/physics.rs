@@ -1,0 +1,507 @@
+//! One quasi-static step of the virtual TSM (docs/ROBOT.md gives every equation).
+//!
+//! Unknowns: the four servo-end tendon tensions `T_i`. For given `T`, a single
+//! pass from base to tip gives the tension at each joint (capstan friction), the
+//! bend of each joint (tube stiffness against the tendon moments), and the tendon
+//! path lengths; the residual is each tendon's elastic elongation minus the
+//! stretch its geometry imposes. Newton with an exact Jacobian (forward-mode
+//! dual numbers over the four tensions) and a backtracking line search solves
+//! it, warm-started from the previous step.
+
+use std::ops::{Add, Mul, Neg, Sub};
+
+use super::errors::{SimError, StateSnapshot};
+use super::model::{RobotModel, TENDON_DIR};
+use super::state::RobotState;
+
+/// Servo and stage command. `right`/`left` are servo angles in degrees (positive
+/// right bends toward +y, positive left toward +z); `insertion_mm` is the stage position.
+#[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct ServoCommand {
+    pub right: f64,
+    pub left: f64,
+    pub insertion_mm: f64,
+}
+
+/// What one step produced.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutput {
+    /// The tip as it is.
+    pub tip_true_mm: [f64; 3],
+    /// The tip as the EM tracker reports it.
+    pub tip_measured_mm: [f64; 3],
+    /// True when the command exceeded the servo or stage travel and was clamped.
+    pub clamped: bool,
+    /// The command after clamping: what the actuators received.
+    pub applied: ServoCommand,
+    /// Servo-end tension of the tendons at 0, 90, 180, 270 degrees, N (>= 0 with slack on).
+    pub tension_n: [f64; 4],
+    /// Tension of each tendon at the last joint, N.
+    pub tip_tension_n: [f64; 4],
+    /// Sum of the joint bends `[toward +y, toward +z]`, rad.
+    pub total_bend_rad: [f64; 2],
+    /// Newton iterations this step needed.
+    pub iterations: usize,
+}
+
+/// Wrap angles below this are smoothed (`sqrt(q + eps^2) - eps`) so the
+/// Jacobian exists at the straight pose.
+const WRAP_SMOOTHING_RAD: f64 = 1e-3;
+
+/// A value with its derivatives with respect to the four tensions.
+#[derive(Debug, Clone, Copy)]
+struct D {
+    v: f64,
+    d: [f64; 4],
+}
+
+impl D {
+    fn c(v: f64) -> Self {
+        Self { v, d: [0.0; 4] }
+    }
+    fn var(v: f64, i: usize) -> Self {
+        let mut d = [0.0; 4];
+        d[i] = 1.0;
+        Self { v, d }
+    }
+    /// `f(self)` given `f` and `f'` at `self.v`.
+    fn chain(self, f: f64, df: f64) -> Self {
+        Self {
+            v: f,
+            d: self.d.map(|x| x * df),
+        }
+    }
+    fn exp(self) -> Self {
+        let e = self.v.exp();
+        self.chain(e, e)
+    }
+    fn scale(self, k: f64) -> Self {
+        Self {
+            v: self.v * k,
+            d: self.d.map(|x| x * k),
+        }
+    }
+}
+
+impl Add for D {
+    type Output = D;
+    fn add(self, o: D) -> D {
+        let mut d = self.d;
+        for (a, b) in d.iter_mut().zip(o.d) {
+            *a += b;
+        }
+        D { v: self.v + o.v, d }
+    }
+}
+
+impl Sub for D {
+    type Output = D;
+    fn sub(self, o: D) -> D {
+        self + (-o)
+    }
+}
+
+impl Neg for D {
+    type Output = D;
+    fn neg(self) -> D {
+        self.scale(-1.0)
+    }
+}
+
+impl Mul for D {
+    type Output = D;
+    fn mul(self, o: D) -> D {
+        let mut d = [0.0; 4];
+        for (k, dk) in d.iter_mut().enumerate() {
+            *dk = self.d[k] * o.v + self.v * o.d[k];
+        }
+        D { v: self.v * o.v, d }
+    }
+}
+
+/// `cos(b/2) - 1` as a function of `q = b^2`, with its derivative in `q`.
+fn cos_half_m1(q: f64) -> (f64, f64) {
+    if q < 1e-4 {
+        (
+            -q / 8.0 + q * q / 384.0 - q * q * q / 46080.0,
+            -1.0 / 8.0 + q / 192.0 - q * q / 15360.0,
+        )
+    } else {
+        let b = q.sqrt();
+        let s = (b / 4.0).sin();
+        (-2.0 * s * s, -(b / 2.0).sin() / (4.0 * b))
+    }
+}
+
+/// `sin(b/2) / b` as a function of `q = b^2`, with its derivative in `q`.
+fn sinc_half(q: f64) -> (f64, f64) {
+    if q < 1e-4 {
+        (
+            0.5 - q / 48.0 + q * q / 3840.0 - q * q * q / 645120.0,
+            -1.0 / 48.0 + q / 1920.0 - q * q / 215040.0,
+        )
+    } else {
+        let b = q.sqrt();
+        let (s, c) = (b / 2.0).sin_cos();
+        let dg_db = c / (2.0 * b) - s / (b * b);
+        (s / b, dg_db / (2.0 * b))
+    }
+}
+
+/// Residual `F_i` (mm) and Jacobian `dF_i/dT_j` at tensions `t`; writes the joint
+/// bends into `bend` and the tip-joint tensions into `tip_t`.
+fn residual(
+    model: &RobotModel,
+    pull_mm: &[f64; 4],
+    dir: &[f64; 4],
+    t: &[f64; 4],
+    bend: &mut [[f64; 2]],
+    tip_t: &mut [f64; 4],
+) -> ([f64; 4], [[f64; 4]; 4]) {
+    let p = model.params();
+    let fx = p.effects;
+    let r = p.tendon_guide_radius_mm;
+    let h = p.joint_pitch_mm / 2.0;
+    let arm = r / p.joint_stiffness_nmm_per_rad;
+    let mu = p.friction_coefficient;
+    let c_seg = model.segment_compliance_mm_per_n();
+    let tt: [D; 4] = std::array::from_fn(|i| D::var(t[i], i));
+    let mut ratio: [D; 4] = std::array::from_fn(|i| {
+        if fx.friction {
+            D::c((-mu * dir[i] * p.entry_wrap_rad).exp())
+        } else {
+            D::c(1.0)
+        }
+    });
+    let mut comp = [D::c(model.free_compliance_mm_per_n()); 4];
+    let mut dl = [D::c(0.0); 4];
+    for bk in bend.iter_mut() {
+        let tk: [D; 4] = std::array::from_fn(|i| tt[i] * ratio[i]);
+        let mut by = D::c(0.0);
+        let mut bz = D::c(0.0);
+        for i in 0..4 {
+            by = by + tk[i].scale(arm * TENDON_DIR[i][0]);
+            bz = bz + tk[i].scale(arm * TENDON_DIR[i][1]);
+        }
+        *bk = [by.v, bz.v];
+        let q = by * by + bz * bz;
+        let (chm1, sh) = if fx.exact_tendon_path {
+            let (a, da) = cos_half_m1(q.v);
+            let (b, db) = sinc_half(q.v);
+            (q.chain(a, da), q.chain(b, db))
+        } else {
+            (D::c(0.0), D::c(0.5))
+        };
+        for i in 0..4 {
+            let proj = by.scale(TENDON_DIR[i][0]) + bz.scale(TENDON_DIR[i][1]);
+            // Chord between the guide holes minus its straight length 2h:
+            // 2h (cos(b/2) - 1) - 2 r (b . rho_i) sin(b/2) / b; first order -r (b . rho_i).
+            dl[i] = dl[i] + chm1.scale(2.0 * h) - (proj * sh).scale(2.0 * r);
+            comp[i] = comp[i] + ratio[i].scale(c_seg);
+        }
+        if fx.friction {
+            let w = q
+                .chain(
+                    (q.v + WRAP_SMOOTHING_RAD * WRAP_SMOOTHING_RAD).sqrt(),
+                    0.5 / (q.v + WRAP_SMOOTHING_RAD * WRAP_SMOOTHING_RAD).sqrt(),
+                )
+                .sub(D::c(WRAP_SMOOTHING_RAD));
+            for i in 0..4 {
+                ratio[i] = ratio[i] * w.scale(-mu * dir[i]).exp();
+            }
+        }
+        for i in 0..4 {
+            tip_t[i] = tk[i].v;
+        }
+    }
+    let e0 = model.rest_stretch_mm();
+    let mut f = [0.0; 4];
+    let mut jac = [[0.0; 4]; 4];
+    for i in 0..4 {
+        let g = dl[i] + D::c(pull_mm[i] + e0);
+        let stretch_gap = comp[i] * tt[i] - g;
+        let fi = if fx.slack {
+            // Slack is the complementarity T >= 0, C T - g >= 0, T (C T - g) = 0
+            // (taut: C T = g; slack: T = 0 and g <= 0), solved through the
+            // Fischer-Burmeister function. Scaling T by 1 mm/N keeps a taut
+            // rigid tendon away from the degenerate corner a = b = 0.
+            fischer_burmeister(tt[i].scale(FB_SCALE_MM_PER_N), stretch_gap)
+        } else {
+            stretch_gap
+        };
+        f[i] = fi.v;
+        jac[i] = fi.d;
+    }
+    (f, jac)
+}
+
+/// Tension scale of the slack complementarity, mm/N.
+const FB_SCALE_MM_PER_N: f64 = 1.0;
+
+/// `a + b - sqrt(a^2 + b^2)`: zero exactly when `a >= 0, b >= 0, a b = 0`.
+fn fischer_burmeister(a: D, b: D) -> D {
+    let r = (a.v * a.v + b.v * b.v).sqrt();
+    let (da, db) = if r > 1e-300 {
+        (1.0 - a.v / r, 1.0 - b.v / r)
+    } else {
+        (
+            1.0 - std::f64::consts::FRAC_1_SQRT_2,
+            1.0 - std::f64::consts::FRAC_1_SQRT_2,
+        )
+    };
+    let mut d = [0.0; 4];
+    for (k, dk) in d.iter_mut().enumerate() {
+        *dk = da * a.d[k] + db * b.d[k];
+    }
+    D {
+        v: a.v + b.v - r,
+        d,
+    }
+}
+
+/// Solves `a x = b` for a 4 x 4 system by Gaussian elimination with partial
+/// pivoting; `None` when a pivot vanishes.
+fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
+    for col in 0..4 {
+        let piv = (col..4).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        if a[piv][col].abs() < 1e-300 || !a[piv][col].is_finite() {
+            return None;
+        }
+        a.swap(col, piv);
+        b.swap(col, piv);
+        for row in col + 1..4 {
+            let m = a[row][col] / a[col][col];
+            let pivot_row = a[col];
+            for (v, pv) in a[row].iter_mut().zip(pivot_row).skip(col) {
+                *v -= m * pv;
+            }
+            b[row] -= m * b[col];
+        }
+    }
+    let mut x = [0.0; 4];
+    for row in (0..4).rev() {
+        let mut s = b[row];
+        for k in row + 1..4 {
+            s -= a[row][k] * x[k];
+        }
+        x[row] = s / a[row][row];
+    }
+    x.iter().all(|v| v.is_finite()).then_some(x)
+}
+
+fn norm2(f: &[f64; 4]) -> f64 {
+    f.iter().map(|x| x * x).sum::<f64>().sqrt()
+}
+
+fn norm_inf(f: &[f64; 4]) -> f64 {
+    f.iter().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// Tip position from the joint bends: `tip = base + sum_k R_1..R_k (pitch, 0, 0)`,
+/// each `R_k` the rotation by `|b_k|` bending the axis toward `b_k`.
+fn tip_from_bends(bend: &[[f64; 2]], pitch_mm: f64, base_x_mm: f64) -> [f64; 3] {
+    let mut r = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let mut pos = [base_x_mm, 0.0, 0.0];
+    for &[by, bz] in bend {
+        let q = by * by + bz * bz;
+        // sin(b)/b and (1 - cos b)/b^2, by series near the straight pose.
+        let (s1, s2) = if q < 1e-8 {
+            (1.0 - q / 6.0, 0.5 - q / 24.0)
+        } else {
+            let b = q.sqrt();
+            (b.sin() / b, (1.0 - b.cos()) / q)
+        };
+        // Unnormalised axis (0, -bz, by); K its cross-product matrix.
+        let k = [[0.0, -by, -bz], [by, 0.0, 0.0], [bz, 0.0, 0.0]];
+        let mut k2 = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                k2[i][j] = (0..3).map(|m| k[i][m] * k[m][j]).sum();
+            }
+        }
+        let mut rot = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                rot[i][j] = f64::from(u8::from(i == j)) + s1 * k[i][j] + s2 * k2[i][j];
+            }
+        }
+        let mut next = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                next[i][j] = (0..3).map(|m| r[i][m] * rot[m][j]).sum();
+            }
+        }
+        r = next;
+        for (p, row) in pos.iter_mut().zip(&r) {
+            *p += pitch_mm * row[0];
+        }
+    }
+    pos
+}
+
+/// Advances the robot by `dt_s` seconds under `cmd` and returns the tip. Allocates nothing.
+///
+/// Commands beyond the servo or stage travel are clamped (and flagged) before
+/// they reach the physics. A step whose equilibrium does not converge returns
+/// [`SimError::NonConvergence`] with the step index and the state; the actuator,
+/// friction and tension history is then left as it was before the step (only the
+/// per-joint scratch holds the last iterate).
+pub fn step(
+    model: &RobotModel,
+    state: &mut RobotState,
+    cmd: ServoCommand,
+    dt_s: f64,
+) -> Result<StepOutput, SimError> {
+    let p = model.params();
+    let fx = p.effects;
+    let step_no = state.step;
+    if !(dt_s.is_finite() && dt_s > 0.0) {
+        return Err(SimError::BadTimeStep {
+            step: step_no,
+            dt_s,
+        });
+    }
+    for (field, value) in [
+        ("right", cmd.right),
+        ("left", cmd.left),
+        ("insertion_mm", cmd.insertion_mm),
+    ] {
+        if !value.is_finite() {
+            return Err(SimError::NonFiniteCommand {
+                step: step_no,
+                field,
+                value,
+            });
+        }
+    }
+    let travel = p.servo_travel_deg;
+    let applied = ServoCommand {
+        right: cmd.right.clamp(-travel, travel),
+        left: cmd.left.clamp(-travel, travel),
+        insertion_mm: cmd
+            .insertion_mm
+            .clamp(p.insertion_min_mm, p.insertion_max_mm),
+    };
+    let clamped = applied != cmd;
+
+    let mut servo_out = [applied.right, applied.left];
+    if fx.backlash {
+        let half = p.backlash_deg / 2.0;
+        for (out, prev) in servo_out.iter_mut().zip(state.servo_out_deg) {
+            *out = play(prev, *out, half);
+        }
+    }
+    let rp = model.pulley_mm_per_rad();
+    let u_r = rp * servo_out[0].to_radians();
+    let u_l = rp * servo_out[1].to_radians();
+    let target = [u_r, u_l, -u_r, -u_l];
+    let mut pull = target;
+    if fx.lag && p.lag_time_constant_s > 0.0 {
+        let a = 1.0 - (-dt_s / p.lag_time_constant_s).exp();
+        for (u, (old, tgt)) in pull.iter_mut().zip(state.pull_mm.iter().zip(target)) {
+            *u = old + a * (tgt - old);
+        }
+    }
+    let mut dir = state.friction_dir;
+    for i in 0..4 {
+        dir[i] =
+            (dir[i] + (pull[i] - state.pull_mm[i]) / p.friction_presliding_mm).clamp(-1.0, 1.0);
+    }
+
+    let mut t = state.tension_n;
+    let mut tip_t = [0.0; 4];
+    let (mut f, mut jac) = residual(model, &pull, &dir, &t, &mut state.bend_rad, &mut tip_t);
+    let mut iterations = 0;
+    while norm_inf(&f) > p.solver_tolerance_mm {
+        if iterations >= p.solver_max_iterations {
+            return Err(non_convergence(
+                state,
+                step_no,
+                iterations,
+                norm_inf(&f),
+                t,
+                pull,
+            ));
+        }
+        iterations += 1;
+        let Some(delta) = solve4(jac, f.map(|x| -x)) else {
+            return Err(non_convergence(
+                state,
+                step_no,
+                iterations,
+                norm_inf(&f),
+                t,
+                pull,
+            ));
+        };
+        let f0 = norm2(&f);
+        let mut alpha = 1.0;
+        loop {
+            let mut trial = [0.0; 4];
+            for i in 0..4 {
+                trial[i] = t[i] + alpha * delta[i];
+                if fx.slack {
+                    trial[i] = trial[i].max(0.0);
+                }
+            }
+            let (ft, jt) = residual(model, &pull, &dir, &trial, &mut state.bend_rad, &mut tip_t);
+            if norm2(&ft) <= (1.0 - 1e-4 * alpha) * f0 || alpha < 1e-3 {
+                t = trial;
+                f = ft;
+                jac = jt;
+                break;
+            }
+            alpha *= 0.5;
+        }
+    }
+
+    let base_x = p.base_x_at_zero_insertion_mm + applied.insertion_mm;
+    let tip_true_mm = tip_from_bends(&state.bend_rad, p.joint_pitch_mm, base_x);
+    let tip_measured_mm = state.tracker.measure(tip_true_mm);
+    let mut total = [0.0; 2];
+    for b in &state.bend_rad {
+        total[0] += b[0];
+        total[1] += b[1];
+    }
+    state.servo_out_deg = servo_out;
+    state.pull_mm = pull;
+    state.friction_dir = dir;
+    state.tension_n = t;
+    state.step += 1;
+    Ok(StepOutput {
+        tip_true_mm,
+        tip_measured_mm,
+        clamped,
+        applied,
+        tension_n: t,
+        tip_tension_n: tip_t,
+        total_bend_rad: total,
+        iterations,
+    })
+}
+
+/// Play operator of half-width `half`: the output follows the input only once
+/// the input has taken up the play.
+fn play(out: f64, input: f64, half: f64) -> f64 {
+    out.clamp(input - half, input + half)
+}
+
+fn non_convergence(
+    state: &RobotState,
+    step: u64,
+    iterations: usize,
+    residual_mm: f64,
+    tension_n: [f64; 4],
+    pull_mm: [f64; 4],
+) -> SimError {
+    SimError::NonConvergence {
+        step,
+        iterations,
+        residual_mm,
+        snapshot: Box::new(StateSnapshot {
+            bend_rad: state.bend_rad.clone(),
+            tension_n,
+            pull_mm,
+        }),
+    }
+}
