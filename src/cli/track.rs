@@ -4,6 +4,8 @@ use std::process::ExitCode;
 use anyhow::Context;
 use tendon_ik::control::{Circle, TrackingConfig, track};
 use tendon_ik::kinematics::cc::CcIk;
+use tendon_ik::learn::Regressor;
+use tendon_ik::learn::model::IkModel;
 use tendon_ik::robot::{EFFECT_NAMES, Effects, RobotModel, RobotParams};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -14,9 +16,12 @@ pub enum IkKind {
 
 #[derive(Debug, clap::Args)]
 pub struct TrackArgs {
-    /// Which inverse kinematics drives the servos.
-    #[arg(long, value_enum, default_value = "cc")]
+    /// Which analytic inverse kinematics drives the servos (when no --model is given).
+    #[arg(long, value_enum, default_value = "cc", conflicts_with = "model")]
     ik: IkKind,
+    /// A learned model file from `train` (inputs x_mm,y_mm,z_mm; outputs right,left).
+    #[arg(long)]
+    model: Option<PathBuf>,
     /// Print one JSON object instead of a line of text.
     #[arg(long)]
     json: bool,
@@ -62,10 +67,29 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         ..TrackingConfig::default()
     };
     let reference = Circle::paper();
-    let ik = match args.ik {
-        IkKind::Cc => CcIk::new(&model),
+    let cc;
+    let learned;
+    let (ik, ik_name): (&dyn Regressor, String) = match &args.model {
+        Some(path) => {
+            learned = IkModel::load(path)?;
+            if learned.input_columns.len() != 3 || learned.output_columns.len() != 2 {
+                anyhow::bail!(
+                    "{}: tracking needs a model from the tip (3 inputs) to the two servos (2 outputs); this one maps {} -> {}",
+                    path.display(),
+                    learned.input_columns.join(","),
+                    learned.output_columns.join(",")
+                );
+            }
+            (&learned, learned.kind().to_string())
+        }
+        None => match args.ik {
+            IkKind::Cc => {
+                cc = CcIk::new(&model);
+                (&cc, "cc".to_string())
+            }
+        },
     };
-    let res = track(&model, &ik, &reference, &cfg, args.seed).context("tracking run failed")?;
+    let res = track(&model, ik, &reference, &cfg, args.seed).context("tracking run failed")?;
     let effects_on: Vec<&str> = EFFECT_NAMES
         .iter()
         .copied()
@@ -76,7 +100,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         .collect();
     if args.json {
         let obj = serde_json::json!({
-            "ik": "cc",
+            "ik": ik_name,
             "seed": args.seed,
             "laps": cfg.laps,
             "warmup_laps": cfg.warmup_laps,
@@ -90,7 +114,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         println!("{obj}");
     } else {
         println!(
-            "track --ik cc: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
+            "track --ik {ik_name}: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
             res.rmse_mm,
             res.rmse_true_mm,
             cfg.laps,

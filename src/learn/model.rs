@@ -443,3 +443,39 @@ impl IkModel {
         Ok(())
     }
 }
+
+/// A model drives the robot directly: raw tip in, raw clamped commands out.
+/// The control loop checks widths once up front; a query that fails the checks
+/// (a non-finite target) yields NaN commands, which the robot refuses loudly.
+impl Regressor for IkModel {
+    fn n_inputs(&self) -> usize {
+        self.input_columns.len()
+    }
+
+    fn n_outputs(&self) -> usize {
+        self.output_columns.len()
+    }
+
+    fn predict_into(&self, input: &[f64], output: &mut [f64]) {
+        if self.predict_clamped(input, output).is_err() {
+            output.fill(f64::NAN);
+        }
+    }
+
+    fn predict_variance_into(&self, input: &[f64], variance: &mut [f64]) -> bool {
+        match self.predict_std(input, variance) {
+            Ok(true) => {
+                variance.iter_mut().for_each(|s| *s *= *s);
+                true
+            }
+            _ => false,
+        }
+    }
+
+    fn novelty(&self, input: &[f64]) -> Novelty {
+        let mut x = [0.0; MAX_IO];
+        let d_in = input.len().min(MAX_IO);
+        self.input_scaler.transform_into(&input[..d_in], &mut x[..d_in]);
+        self.fitted.regressor().novelty(&x[..d_in])
+    }
+}
