@@ -1,0 +1,149 @@
+//! The robot's commands end to end: collect, plot-dataset, track, and refusals.
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+
+fn bin() -> Command {
+    Command::cargo_bin("tendon-ik").unwrap()
+}
+
+const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/robot.toml");
+
+#[test]
+fn collect_is_deterministic_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = dir.path().join("a.csv");
+    let b = dir.path().join("b.csv");
+    for p in [&a, &b] {
+        bin()
+            .args(["collect", "--samples", "1300", "--seed", "4", "--out"])
+            .arg(p)
+            .assert()
+            .success()
+            .stdout(predicate::str::contains("1300 rows").and(predicate::str::contains("clamped")));
+    }
+    let bytes = std::fs::read(&a).unwrap();
+    assert_eq!(bytes, std::fs::read(&b).unwrap());
+    let header = String::from_utf8_lossy(&bytes)
+        .lines()
+        .next()
+        .unwrap()
+        .to_string();
+    assert_eq!(
+        header,
+        "t_s,x_mm,y_mm,z_mm,right,left,insertion_mm,x_true_mm,y_true_mm,z_true_mm"
+    );
+    let c = dir.path().join("c.csv");
+    bin()
+        .args([
+            "collect",
+            "--samples",
+            "1300",
+            "--seed",
+            "5",
+            "--robot",
+            EXAMPLE,
+            "--out",
+        ])
+        .arg(&c)
+        .assert()
+        .success();
+    assert_ne!(bytes, std::fs::read(&c).unwrap());
+    let svg = dir.path().join("fig3.svg");
+    bin()
+        .args(["plot-dataset", "--data"])
+        .arg(&a)
+        .arg("--out")
+        .arg(&svg)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(text.starts_with("<svg") && text.contains("Servo commands"));
+}
+
+#[test]
+fn track_prints_json_with_the_rmse_fields() {
+    let out = bin()
+        .args(["track", "--ik", "cc", "--json", "--laps", "1"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rmse = v["tracking_rmse_mm"].as_f64().unwrap();
+    let rmse_true = v["tracking_rmse_true_mm"].as_f64().unwrap();
+    assert!(
+        rmse > 1.0 && rmse_true > 1.0 && v["clamped_steps"].is_u64(),
+        "{v}"
+    );
+    // With every effect off CC-IK is exact up to the stage loop.
+    let out = bin()
+        .args([
+            "track", "--ik", "cc", "--json", "--laps", "1", "--only", "lag",
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["tracking_rmse_true_mm"].as_f64().unwrap() < rmse_true);
+    bin()
+        .args(["track", "--disable", "gravity"])
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("unknown effect 'gravity'"));
+}
+
+fn robot_file_with(dir: &std::path::Path, from: &str, to: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(EXAMPLE).unwrap();
+    assert!(text.contains(from), "{from}");
+    let p = dir.join("robot.toml");
+    std::fs::write(&p, text.replace(from, to)).unwrap();
+    p
+}
+
+#[test]
+fn bad_robot_files_are_refused_naming_the_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "joint_pitch_mm = 3.5",
+            "joint_pitch_mm = -1.0",
+            "joint_pitch_mm",
+        ),
+        ("n_joints = 21", "n_joints = 0", "n_joints"),
+        (
+            "friction_coefficient = 0.2",
+            "friction_coefficient = -0.1",
+            "friction_coefficient",
+        ),
+        (
+            "joint_inner_diameter_mm = 5.0",
+            "joint_inner_diameter_mm = 7.5",
+            "joint_inner_diameter_mm",
+        ),
+        (
+            "tendon_free_length_mm = 300.0\n",
+            "",
+            "tendon_free_length_mm",
+        ),
+        ("lag = true", "lag = true\ngravity = true", "gravity"),
+    ];
+    for (from, to, field) in cases {
+        let p = robot_file_with(dir.path(), from, to);
+        bin()
+            .args(["track", "--ik", "cc", "--laps", "1", "--robot"])
+            .arg(&p)
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(field));
+    }
+    let p = robot_file_with(dir.path(), "joint_pitch_mm = 3.5", "joint_pitch_mm = 0.0");
+    let out = dir.path().join("never.csv");
+    bin()
+        .args(["collect", "--robot"])
+        .arg(&p)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("allowed range is > 0 mm"));
+    assert!(!out.exists());
+}
