@@ -9,9 +9,16 @@ struct Counting;
 
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only this test's thread counts: the harness runs other tests in parallel.
+    static WATCHED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        if WATCHED.with(|w| w.get()) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -26,7 +33,7 @@ static GLOBAL: Counting = Counting;
 fn step_allocates_nothing() {
     let model = RobotModel::new(RobotParams::default()).unwrap();
     let mut state = RobotState::new(&model, 1);
-    let before = ALLOCS.load(Ordering::SeqCst);
+    WATCHED.with(|w| w.set(true));
     for k in 0..500 {
         let a = k as f64 * 0.03;
         let cmd = ServoCommand {
@@ -36,7 +43,8 @@ fn step_allocates_nothing() {
         };
         std::hint::black_box(step(&model, &mut state, cmd, 0.0325).unwrap());
     }
-    assert_eq!(ALLOCS.load(Ordering::SeqCst) - before, 0);
+    WATCHED.with(|w| w.set(false));
+    assert_eq!(ALLOCS.load(Ordering::SeqCst), 0);
 }
 
 #[test]
