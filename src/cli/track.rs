@@ -53,7 +53,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     for name in &args.only {
         fx.set(name, true)?;
     }
-    let model = base.with_effects(fx);
+    let model = base.with_effects(fx)?;
     if args.laps == 0 {
         anyhow::bail!("--laps must be at least 1");
     }

@@ -51,11 +51,12 @@ impl RobotModel {
         Self::new(params)
     }
 
-    /// The same robot with other effects switched on.
-    pub fn with_effects(&self, effects: Effects) -> Self {
+    /// The same robot with other effects switched on; refused like [`RobotModel::new`]
+    /// when the combination cannot be simulated.
+    pub fn with_effects(&self, effects: Effects) -> Result<Self, RobotError> {
         let mut params = self.params.clone();
         params.effects = effects;
-        Self { params }
+        Self::new(params)
     }
 
     pub fn params(&self) -> &RobotParams {
