@@ -475,7 +475,8 @@ impl Regressor for IkModel {
     fn novelty(&self, input: &[f64]) -> Novelty {
         let mut x = [0.0; MAX_IO];
         let d_in = input.len().min(MAX_IO);
-        self.input_scaler.transform_into(&input[..d_in], &mut x[..d_in]);
+        self.input_scaler
+            .transform_into(&input[..d_in], &mut x[..d_in]);
         self.fitted.regressor().novelty(&x[..d_in])
     }
 }

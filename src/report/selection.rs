@@ -3,31 +3,9 @@
 
 use plotters::prelude::*;
 
+use super::svg::{PALETTE as COLORS, PlotError};
+
 use crate::learn::select::Sweep;
-
-/// Error raised while drawing a figure.
-#[derive(Debug, thiserror::Error)]
-#[error("drawing {figure}: {message}")]
-pub struct PlotError {
-    pub figure: String,
-    pub message: String,
-}
-
-impl PlotError {
-    pub fn new(figure: &str, e: impl std::fmt::Display) -> Self {
-        Self {
-            figure: figure.to_string(),
-            message: e.to_string(),
-        }
-    }
-}
-
-const COLORS: [RGBColor; 4] = [
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-];
 
 fn padded(lo: f64, hi: f64) -> (f64, f64) {
     let pad = ((hi - lo) * 0.08).max(1e-6);
@@ -39,7 +17,10 @@ fn padded(lo: f64, hi: f64) -> (f64, f64) {
 /// with BIC and AIC.
 pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, PlotError> {
     let name = format!("selection curve ({})", sweep.parameter);
-    let err = |e: &dyn std::fmt::Display| PlotError::new(&name, e);
+    let err = |e: &dyn std::fmt::Display| PlotError::Draw {
+        title: name.clone(),
+        message: e.to_string(),
+    };
     let has_ic = sweep.points.iter().all(|p| p.bic.is_some());
     let mut svg = String::new();
     {
@@ -56,13 +37,22 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
         let accs = sweep
             .points
             .iter()
-            .flat_map(|p| p.validation_accuracy_pct.iter().chain(&p.train_accuracy_pct))
+            .flat_map(|p| {
+                p.validation_accuracy_pct
+                    .iter()
+                    .chain(&p.train_accuracy_pct)
+            })
             .copied();
-        let (a_lo, a_hi) = accs.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+        let (a_lo, a_hi) = accs.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(v), h.max(v))
+        });
         let (a_lo, a_hi) = padded(a_lo, a_hi);
         let mut chart = ChartBuilder::on(&panels[0])
             .caption(
-                format!("Prediction accuracy vs {} (chosen: {})", sweep.parameter, sweep.best),
+                format!(
+                    "Prediction accuracy vs {} (chosen: {})",
+                    sweep.parameter, sweep.best
+                ),
                 ("sans-serif", 18),
             )
             .margin(12)
@@ -80,26 +70,46 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
             let c = COLORS[j % COLORS.len()];
             chart
                 .draw_series(LineSeries::new(
-                    sweep.points.iter().map(|p| (p.value as f64, p.validation_accuracy_pct[j])),
+                    sweep
+                        .points
+                        .iter()
+                        .map(|p| (p.value as f64, p.validation_accuracy_pct[j])),
                     c.stroke_width(2),
                 ))
                 .map_err(|e| err(&e))?
                 .label(format!("{out} (validation)"))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
             chart
                 .draw_series(DashedLineSeries::new(
-                    sweep.points.iter().map(|p| (p.value as f64, p.train_accuracy_pct[j])),
+                    sweep
+                        .points
+                        .iter()
+                        .map(|p| (p.value as f64, p.train_accuracy_pct[j])),
                     6,
                     4,
                     c.stroke_width(1),
                 ))
                 .map_err(|e| err(&e))?
                 .label(format!("{out} (training)"))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1))
+                });
             chart
-                .draw_series(sweep.points.iter().filter(|p| p.value == sweep.best).map(|p| {
-                    Circle::new((p.value as f64, p.validation_accuracy_pct[j]), 5, c.filled())
-                }))
+                .draw_series(
+                    sweep
+                        .points
+                        .iter()
+                        .filter(|p| p.value == sweep.best)
+                        .map(|p| {
+                            Circle::new(
+                                (p.value as f64, p.validation_accuracy_pct[j]),
+                                5,
+                                c.filled(),
+                            )
+                        }),
+                )
                 .map_err(|e| err(&e))?;
         }
         chart
@@ -117,10 +127,15 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
                 .collect();
             let (lo, hi) = ics
                 .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &(_, b, a)| (l.min(b).min(a), h.max(b).max(a)));
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &(_, b, a)| {
+                    (l.min(b).min(a), h.max(b).max(a))
+                });
             let (lo, hi) = padded(lo, hi);
             let mut chart = ChartBuilder::on(&panels[1])
-                .caption("Information criteria of the joint GMM (lower is better)", ("sans-serif", 18))
+                .caption(
+                    "Information criteria of the joint GMM (lower is better)",
+                    ("sans-serif", 18),
+                )
                 .margin(12)
                 .x_label_area_size(40)
                 .y_label_area_size(80)
@@ -140,7 +155,9 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
                     ))
                     .map_err(|e| err(&e))?
                     .label(label)
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
             }
             chart
                 .configure_series_labels()

@@ -43,7 +43,11 @@ pub fn table1_markdown(t: &Table1) -> String {
         t.dataset.test,
         t.seed,
         t.sensor_noise_mm,
-        if t.quick { ", QUICK MODE (reduced data and sweeps)" } else { "" },
+        if t.quick {
+            ", QUICK MODE (reduced data and sweeps)"
+        } else {
+            ""
+        },
         t.wall_time_s
     );
     let _ = writeln!(
