@@ -2,7 +2,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use tendon_ik::control::{Circle, TrackingConfig, track};
+use tendon_ik::control::{Circle, FeedbackConfig, PiFeedback, TrackingConfig, track, track_with};
 use tendon_ik::kinematics::cc::CcIk;
 use tendon_ik::learn::Regressor;
 use tendon_ik::learn::model::IkModel;
@@ -22,6 +22,15 @@ pub struct TrackArgs {
     /// A learned model file from `train` (inputs x_mm,y_mm,z_mm; outputs right,left).
     #[arg(long)]
     model: Option<PathBuf>,
+    /// Close the loop: PI correction of the IK target on the measured tip error.
+    #[arg(long)]
+    closed_loop: bool,
+    /// Closed loop: proportional gain (mm of target shift per mm of error).
+    #[arg(long, requires = "closed_loop")]
+    kp: Option<f64>,
+    /// Closed loop: integral gain, 1/s.
+    #[arg(long, requires = "closed_loop")]
+    ki: Option<f64>,
     /// Print one JSON object instead of a line of text.
     #[arg(long)]
     json: bool,
@@ -89,7 +98,22 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             }
         },
     };
-    let res = track(&model, ik, &reference, &cfg, args.seed).context("tracking run failed")?;
+    let feedback = args.closed_loop.then(|| {
+        let d = FeedbackConfig::default();
+        FeedbackConfig {
+            kp: args.kp.unwrap_or(d.kp),
+            ki_per_s: args.ki.unwrap_or(d.ki_per_s),
+            ..d
+        }
+    });
+    let res = match feedback {
+        Some(fb) => {
+            fb.check().map_err(anyhow::Error::msg)?;
+            track_with(&model, ik, &reference, &cfg, args.seed, &mut PiFeedback::new(fb, cfg.dt_s))
+        }
+        None => track(&model, ik, &reference, &cfg, args.seed),
+    }
+    .context("tracking run failed")?;
     let effects_on: Vec<&str> = EFFECT_NAMES
         .iter()
         .copied()
@@ -101,6 +125,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     if args.json {
         let obj = serde_json::json!({
             "ik": ik_name,
+            "closed_loop": feedback,
             "seed": args.seed,
             "laps": cfg.laps,
             "warmup_laps": cfg.warmup_laps,
@@ -114,7 +139,8 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         println!("{obj}");
     } else {
         println!(
-            "track --ik {ik_name}: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
+            "track --ik {ik_name}{}: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
+            if feedback.is_some() { " closed loop" } else { "" },
             res.rmse_mm,
             res.rmse_true_mm,
             cfg.laps,

@@ -17,8 +17,10 @@
 //! assert!(res.rmse_true_mm < 0.5, "{}", res.rmse_true_mm);
 //! ```
 
+pub mod feedback;
 mod tracking;
 mod trajectory;
 
+pub use feedback::{FeedbackConfig, PiFeedback};
 pub use tracking::{Controller, OpenLoop, TrackingConfig, TrackingResult, track, track_with};
 pub use trajectory::Circle;

@@ -1,1 +1,393 @@
-//! reproduce
+//! `tendon-ik reproduce`: the paper's section 4 on the virtual robot.
+//!
+//! 1. Collect the dataset with the paper's protocol, de-noise it, split it 90/10.
+//! 2. Select hyperparameters: GMM components by BIC, k and the ELM hidden size on
+//!    a validation split carved from the training rows (the test rows stay unseen).
+//! 3. Train GMR, KNNR and ELM on the training rows; score them on the test rows;
+//!    the ELM over repeated seeds (the paper: 100).
+//! 4. Track the 60 mm circle with each learned IK and with CC-IK, open loop
+//!    (equation 15) and closed loop (PI on the measured tip error).
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::{DatasetSummary, MethodRow, Table1};
+use crate::control::{
+    Circle, FeedbackConfig, PiFeedback, TrackingConfig, TrackingResult, track, track_with,
+};
+use crate::dataset::Table;
+use crate::dataset::collect::{CollectError, CollectParams, collect};
+use crate::dataset::filter::{FilterError, SavitzkyGolay, denoise};
+use crate::dataset::split::train_test_split;
+use crate::kinematics::cc::CcIk;
+use crate::learn::Regressor;
+use crate::learn::metrics::{OutputMetrics, score};
+use crate::learn::model::{IkModel, ModelError};
+use crate::learn::select::{ModelKind, Sweep, SweepData, sweep};
+use crate::matrix::RowMatrix;
+use crate::robot::{RobotModel, SimError};
+
+/// Input and output columns of the paper's mapping: tip to servos.
+pub const INPUTS: [&str; 3] = ["x_mm", "y_mm", "z_mm"];
+pub const OUTPUTS: [&str; 2] = ["right", "left"];
+
+/// Everything the run depends on besides the robot.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReproduceConfig {
+    pub seed: u64,
+    pub quick: bool,
+    pub samples: usize,
+    pub test_fraction: f64,
+    pub filter: Option<(usize, usize)>,
+    pub gmr_components: Vec<usize>,
+    pub knn_ks: Vec<usize>,
+    pub elm_hidden: Vec<usize>,
+    /// Seeds per hidden size in the ELM sweep.
+    pub elm_sweep_repeats: usize,
+    /// Seeds of the final ELM (the paper: 100).
+    pub elm_repeats: usize,
+    pub tracking: TrackingConfig,
+    pub feedback: FeedbackConfig,
+}
+
+impl ReproduceConfig {
+    /// The paper's settings: 20,000 samples, 90/10, GMM 1-15 components by BIC,
+    /// k 1-10, hidden 5-100, the final ELM over 100 seeds, three scored laps.
+    pub fn paper(seed: u64) -> Self {
+        Self {
+            seed,
+            quick: false,
+            samples: 20_000,
+            test_fraction: 0.1,
+            filter: Some((SavitzkyGolay::default().window, SavitzkyGolay::default().order)),
+            gmr_components: (1..=15).collect(),
+            knn_ks: (1..=10).collect(),
+            elm_hidden: (5..=100).step_by(5).collect(),
+            elm_sweep_repeats: 5,
+            elm_repeats: 100,
+            tracking: TrackingConfig::default(),
+            feedback: FeedbackConfig::default(),
+        }
+    }
+
+    /// A reduced run for tests and smoke checks: fewer samples, narrower sweeps,
+    /// fewer seeds and laps. Same pipeline, same outputs.
+    pub fn quick(seed: u64) -> Self {
+        Self {
+            quick: true,
+            samples: 5_000,
+            gmr_components: vec![2, 5, 9],
+            knn_ks: vec![1, 2, 4],
+            elm_hidden: vec![15, 45, 75],
+            elm_sweep_repeats: 2,
+            elm_repeats: 10,
+            tracking: TrackingConfig {
+                laps: 1,
+                ..TrackingConfig::default()
+            },
+            ..Self::paper(seed)
+        }
+    }
+}
+
+/// Why a reproduction stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    #[error("data collection failed: {0}")]
+    Collect(#[from] CollectError),
+    #[error("preprocessing failed: {0}")]
+    Filter(#[from] FilterError),
+    #[error("dataset: {0}")]
+    Dataset(#[from] crate::dataset::DatasetError),
+    #[error("learning failed: {0}")]
+    Model(#[from] ModelError),
+    #[error("tracking with {method} failed: {source}")]
+    Tracking {
+        method: String,
+        #[source]
+        source: SimError,
+    },
+}
+
+/// Receives progress of the long stages (the CLI draws bars).
+pub trait Progress: Sync {
+    /// A new stage of `total` units starts.
+    fn begin(&self, stage: &str, total: u64);
+    /// One unit of the current stage is done.
+    fn advance(&self);
+}
+
+/// Progress that goes nowhere.
+pub struct Silent;
+
+impl Progress for Silent {
+    fn begin(&self, _stage: &str, _total: u64) {}
+    fn advance(&self) {}
+}
+
+/// One learned method's results beside its Table 1 row.
+#[derive(Debug, Clone)]
+pub struct LearnedMethod {
+    pub name: &'static str,
+    pub model: IkModel,
+    pub test_metrics: Vec<OutputMetrics>,
+    /// `n_test x 2` absolute errors of the test predictions, raw units.
+    pub test_abs_errors: RowMatrix,
+}
+
+impl LearnedMethod {
+    /// Which learner this is.
+    pub fn model_kind(&self) -> ModelKind {
+        match self.model.fitted {
+            crate::learn::model::Fitted::Gmr(_) => ModelKind::Gmr,
+            crate::learn::model::Fitted::Knn(_) => ModelKind::Knn,
+            crate::learn::model::Fitted::Elm(_) => ModelKind::Elm,
+        }
+    }
+}
+
+/// Tracking of one method, open and closed loop.
+#[derive(Debug, Clone)]
+pub struct MethodTracking {
+    pub name: &'static str,
+    pub open_loop: TrackingResult,
+    pub closed_loop: TrackingResult,
+}
+
+/// Everything a reproduction produced: Table 1 and the data behind the figures.
+#[derive(Debug, Clone)]
+pub struct Reproduction {
+    pub config: ReproduceConfig,
+    pub table: Table1,
+    /// The preprocessed dataset (columns as `collect` writes them).
+    pub dataset: Table,
+    /// Training rows, raw units: `n_train x 3` inputs, `n_train x 2` outputs.
+    pub train_inputs: RowMatrix,
+    pub train_outputs: RowMatrix,
+    pub sweeps: Vec<Sweep>,
+    pub learned: Vec<LearnedMethod>,
+    pub tracking: Vec<MethodTracking>,
+    pub reference: Circle,
+    /// Commands the CC model's clamping touched during collection.
+    pub collection_clamped: usize,
+}
+
+fn columns(names: &[&str]) -> Vec<String> {
+    names.iter().map(|s| s.to_string()).collect()
+}
+
+fn mean_std(xs: &[f64]) -> (f64, f64) {
+    let n = xs.len() as f64;
+    let m = xs.iter().sum::<f64>() / n;
+    let var = if xs.len() > 1 {
+        xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (m, var.sqrt())
+}
+
+/// Runs the whole pipeline on `robot`. Deterministic for a given config: every
+/// random step draws from `config.seed` (parallel stages fix their seeds per task).
+pub fn reproduce(
+    robot: &RobotModel,
+    config: &ReproduceConfig,
+    progress: &dyn Progress,
+) -> Result<Reproduction, ExperimentError> {
+    let seed = config.seed;
+    let start = std::time::Instant::now();
+
+    progress.begin("collecting", 1);
+    let collected = collect(
+        robot,
+        &CollectParams {
+            samples: config.samples,
+            seed,
+            ..CollectParams::default()
+        },
+    )?;
+    progress.advance();
+    let dataset = match config.filter {
+        Some((window, order)) => denoise(&collected.table, &SavitzkyGolay { window, order })?,
+        None => collected.table,
+    };
+    let (inputs, outputs) = (dataset.select(&INPUTS)?, dataset.select(&OUTPUTS)?);
+    let (in_cols, out_cols) = (columns(&INPUTS), columns(&OUTPUTS));
+    let split = train_test_split(inputs.n_rows(), config.test_fraction, seed);
+    let train_x = inputs.select_rows(&split.train);
+    let train_y = outputs.select_rows(&split.train);
+    let test_x = inputs.select_rows(&split.test);
+    let test_y = outputs.select_rows(&split.test);
+
+    // Selection sees a validation split of the training rows only.
+    let inner = train_test_split(train_x.n_rows(), 0.1, seed.wrapping_add(1));
+    let (fx, fy) = (train_x.select_rows(&inner.train), train_y.select_rows(&inner.train));
+    let (vx, vy) = (train_x.select_rows(&inner.test), train_y.select_rows(&inner.test));
+    let sweep_data = SweepData {
+        train_inputs: &fx,
+        train_outputs: &fy,
+        val_inputs: &vx,
+        val_outputs: &vy,
+        input_columns: &in_cols,
+        output_columns: &out_cols,
+    };
+    let plans = [
+        (ModelKind::Gmr, &config.gmr_components, 1),
+        (ModelKind::Knn, &config.knn_ks, 1),
+        (ModelKind::Elm, &config.elm_hidden, config.elm_sweep_repeats),
+    ];
+    let mut sweeps = Vec::new();
+    for (kind, values, repeats) in plans {
+        progress.begin(&format!("select {}", kind.parameter()), (values.len() * repeats) as u64);
+        sweeps.push(sweep(kind, values, repeats, seed, &sweep_data, &|| progress.advance())?);
+    }
+
+    // Final fits run one at a time so their training times are not shared with
+    // another fit on the second core.
+    progress.begin("training", 3);
+    let mut learned = Vec::new();
+    for (s, name) in sweeps.iter().zip(["GMR", "KNNR", "ELM"]) {
+        let hyper = s.kind.hyperparameters(s.best, seed);
+        let model = IkModel::fit(&hyper, &train_x, &train_y, &in_cols, &out_cols)?;
+        let (pred, _) = model.predict_batch(&test_x)?;
+        let test_metrics = score(&test_y, &pred, &model.output_scaler);
+        let mut errs = RowMatrix::zeros(test_y.n_rows(), test_y.n_cols());
+        for i in 0..test_y.n_rows() {
+            for j in 0..test_y.n_cols() {
+                errs.set(i, j, (pred.get(i, j) - test_y.get(i, j)).abs());
+            }
+        }
+        learned.push(LearnedMethod {
+            name,
+            model,
+            test_metrics,
+            test_abs_errors: errs,
+        });
+        progress.advance();
+    }
+
+    // The paper repeated the ELM 100 times: accuracy over seeds.
+    let elm_hidden = sweeps[2].best;
+    progress.begin("ELM repeats", config.elm_repeats as u64);
+    let elm_runs = (0..config.elm_repeats as u64)
+        .into_par_iter()
+        .map(|r| {
+            let hyper = ModelKind::Elm.hyperparameters(elm_hidden, seed.wrapping_add(r));
+            let m = IkModel::fit(&hyper, &train_x, &train_y, &in_cols, &out_cols)?;
+            let (pred, _) = m.predict_batch(&test_x)?;
+            let acc: Vec<f64> = score(&test_y, &pred, &m.output_scaler)
+                .iter()
+                .map(|s| s.accuracy_pct)
+                .collect();
+            progress.advance();
+            Ok(acc)
+        })
+        .collect::<Result<Vec<_>, ModelError>>()?;
+
+    // Tracking: each method open and closed loop, in a tracker session of its
+    // own that differs from the collection's (a new day on the hardware).
+    let reference = Circle::paper();
+    let cc = CcIk::new(robot);
+    let mut iks: Vec<(&'static str, &dyn Regressor)> =
+        learned.iter().map(|m| (m.name, &m.model as &dyn Regressor)).collect();
+    iks.push(("CC-IK", &cc));
+    let track_seed = seed.wrapping_add(1_000);
+    progress.begin("tracking", 2 * iks.len() as u64);
+    let tracking = iks
+        .par_iter()
+        .map(|&(name, ik)| {
+            let err = |source| ExperimentError::Tracking {
+                method: name.to_string(),
+                source,
+            };
+            let open_loop = track(robot, ik, &reference, &config.tracking, track_seed).map_err(err)?;
+            progress.advance();
+            let mut fb = PiFeedback::new(config.feedback, config.tracking.dt_s);
+            let closed_loop =
+                track_with(robot, ik, &reference, &config.tracking, track_seed, &mut fb)
+                    .map_err(err)?;
+            progress.advance();
+            Ok(MethodTracking {
+                name,
+                open_loop,
+                closed_loop,
+            })
+        })
+        .collect::<Result<Vec<_>, ExperimentError>>()?;
+
+    let mut methods: Vec<MethodRow> = learned
+        .iter()
+        .zip(&tracking)
+        .map(|(m, t)| {
+            let is_elm = m.name == "ELM";
+            let (acc_r, sd_r, acc_l, sd_l) = if is_elm {
+                let r: Vec<f64> = elm_runs.iter().map(|a| a[0]).collect();
+                let l: Vec<f64> = elm_runs.iter().map(|a| a[1]).collect();
+                let (mr, sr) = mean_std(&r);
+                let (ml, sl) = mean_std(&l);
+                (mr, Some(sr), ml, Some(sl))
+            } else {
+                (m.test_metrics[0].accuracy_pct, None, m.test_metrics[1].accuracy_pct, None)
+            };
+            MethodRow {
+                name: m.name.to_string(),
+                hyperparameters: serde_json::to_value(&m.model.hyperparameters)
+                    .unwrap_or(serde_json::Value::Null),
+                accuracy_right_pct: Some(acc_r),
+                accuracy_left_pct: Some(acc_l),
+                accuracy_right_std_pct: sd_r,
+                accuracy_left_std_pct: sd_l,
+                repeats: Some(if is_elm { config.elm_repeats } else { 1 }),
+                train_time_s: Some(m.model.train_time_s),
+                tracking_rmse_mm: t.open_loop.rmse_mm,
+                tracking_rmse_true_mm: t.open_loop.rmse_true_mm,
+                closed_loop_rmse_mm: t.closed_loop.rmse_mm,
+                closed_loop_rmse_true_mm: t.closed_loop.rmse_true_mm,
+            }
+        })
+        .collect();
+    let cc_t = &tracking[3];
+    methods.push(MethodRow {
+        name: "CC-IK".into(),
+        hyperparameters: serde_json::Value::Null,
+        accuracy_right_pct: None,
+        accuracy_left_pct: None,
+        accuracy_right_std_pct: None,
+        accuracy_left_std_pct: None,
+        repeats: None,
+        train_time_s: None,
+        tracking_rmse_mm: cc_t.open_loop.rmse_mm,
+        tracking_rmse_true_mm: cc_t.open_loop.rmse_true_mm,
+        closed_loop_rmse_mm: cc_t.closed_loop.rmse_mm,
+        closed_loop_rmse_true_mm: cc_t.closed_loop.rmse_true_mm,
+    });
+    let p = robot.params();
+    let table = Table1 {
+        seed,
+        quick: config.quick,
+        dataset: DatasetSummary {
+            samples: inputs.n_rows(),
+            train: split.train.len(),
+            test: split.test.len(),
+        },
+        sensor_noise_mm: if robot.effects().tracker_noise {
+            p.tracker_bias_rms_mm.hypot(p.tracker_jitter_rms_mm)
+        } else {
+            0.0
+        },
+        wall_time_s: start.elapsed().as_secs_f64(),
+        methods,
+    };
+    Ok(Reproduction {
+        config: config.clone(),
+        table,
+        dataset,
+        train_inputs: train_x,
+        train_outputs: train_y,
+        sweeps,
+        learned,
+        tracking,
+        reference,
+        collection_clamped: collected.clamped,
+    })
+}

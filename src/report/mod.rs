@@ -12,6 +12,9 @@
 //! ```
 
 pub mod figure3;
+pub mod figures;
+pub mod html;
+pub mod results;
 pub mod selection;
 pub mod svg;
 pub mod table;

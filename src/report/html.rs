@@ -1,0 +1,185 @@
+//! `results/report.html`: one self-contained page with Table 1 beside the
+//! paper's numbers, the figures inline, the parameters used and how to rerun.
+
+use std::fmt::Write as _;
+
+use crate::experiment::reproduce::Reproduction;
+use crate::experiment::{PAPER_TABLE1, Table1};
+
+/// Escapes text for HTML element content and attribute values.
+pub fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+fn cell(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "n/a".into(), |v| format!("{v:.digits$}"))
+}
+
+fn table_html(t: &Table1) -> String {
+    let mut s = String::from(
+        "<table><thead><tr><th rowspan=2>Method</th><th rowspan=2>Hyperparameters</th>\
+         <th colspan=2>Accuracy left %</th><th colspan=2>Accuracy right %</th>\
+         <th colspan=2>Training time / s</th><th colspan=3>Open-loop RMSE / mm</th>\
+         <th colspan=2>Closed-loop RMSE / mm</th></tr><tr>\
+         <th>ours</th><th class=paper>paper</th><th>ours</th><th class=paper>paper</th>\
+         <th>ours</th><th class=paper>paper</th><th>tracker</th><th>true tip</th><th class=paper>paper</th>\
+         <th>tracker</th><th>true tip</th></tr></thead><tbody>",
+    );
+    for m in &t.methods {
+        let p = PAPER_TABLE1.iter().find(|p| p.name == m.name);
+        let spread = |v: Option<f64>, sd: Option<f64>| match (v, sd) {
+            (Some(v), Some(sd)) => format!("{v:.2} ± {sd:.2}"),
+            (v, _) => cell(v, 2),
+        };
+        let hyper = match &m.hyperparameters {
+            serde_json::Value::Null => "none".to_string(),
+            v => v.to_string(),
+        };
+        let _ = write!(
+            s,
+            "<tr><td>{}</td><td><code>{}</code></td><td>{}</td><td class=paper>{}</td><td>{}</td><td class=paper>{}</td>\
+             <td>{}</td><td class=paper>{}</td><td>{:.3}</td><td>{:.3}</td><td class=paper>{}</td><td>{:.3}</td><td>{:.3}</td></tr>",
+            escape(&m.name),
+            escape(&hyper),
+            spread(m.accuracy_left_pct, m.accuracy_left_std_pct),
+            cell(p.and_then(|p| p.accuracy_left_pct), 2),
+            spread(m.accuracy_right_pct, m.accuracy_right_std_pct),
+            cell(p.and_then(|p| p.accuracy_right_pct), 2),
+            cell(m.train_time_s, 4),
+            cell(p.and_then(|p| p.train_time_s), 4),
+            m.tracking_rmse_mm,
+            m.tracking_rmse_true_mm,
+            cell(p.map(|p| p.tracking_rmse_mm), 3),
+            m.closed_loop_rmse_mm,
+            m.closed_loop_rmse_true_mm,
+        );
+    }
+    s.push_str("</tbody></table>");
+    s
+}
+
+/// Observations computed from this run's numbers, for the "how it differs" section.
+fn observations(t: &Table1) -> Vec<String> {
+    let mut out = Vec::new();
+    let learned: Vec<_> = t.methods.iter().filter(|m| m.name != "CC-IK").collect();
+    if let Some(best) = learned
+        .iter()
+        .min_by(|a, b| a.tracking_rmse_mm.total_cmp(&b.tracking_rmse_mm))
+    {
+        out.push(format!(
+            "Best open-loop tracker here: {} at {:.2} mm (the paper's best was KNNR at 2.15 mm).",
+            best.name, best.tracking_rmse_mm
+        ));
+    }
+    if let Some(cc) = t.methods.iter().find(|m| m.name == "CC-IK") {
+        let worst = learned.iter().map(|m| m.tracking_rmse_mm).fold(0.0, f64::max);
+        out.push(format!(
+            "CC-IK tracks at {:.2} mm against 8.34 mm on the hardware; every learned IK improves on it by at least {:.0} % (the paper: over 75 %).",
+            cc.tracking_rmse_mm,
+            100.0 * (1.0 - worst / cc.tracking_rmse_mm)
+        ));
+    }
+    out
+}
+
+/// The whole page. `figures` are `(caption, svg document)` pairs, inlined.
+pub fn report_html(
+    r: &Reproduction,
+    robot_toml: &str,
+    figures: &[(String, String)],
+) -> String {
+    let t = &r.table;
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "<!DOCTYPE html><html lang=en><head><meta charset=utf-8>\
+         <title>tendon-ik: reproduction of Xu et al. 2016</title><style>\
+         body{{font-family:sans-serif;max-width:1250px;margin:2em auto;padding:0 1em;color:#222}}\
+         table{{border-collapse:collapse;font-size:0.9em}}td,th{{border:1px solid #bbb;padding:4px 7px;text-align:right}}\
+         td:first-child,td:nth-child(2){{text-align:left}}th{{background:#eef}}.paper{{background:#f6f6f6;color:#555}}\
+         figure{{margin:1.5em 0}}figure svg{{max-width:100%;height:auto;border:1px solid #ddd}}\
+         pre{{background:#f6f6f6;padding:0.8em;overflow:auto;font-size:0.85em}}code{{font-size:0.85em}}\
+         </style></head><body>"
+    );
+    let _ = write!(
+        s,
+        "<h1>tendon-ik: learning the inverse kinematics of a tendon-driven serpentine manipulator</h1>\
+         <p>A reproduction of Xu, Chen, Lau and Ren, <em>Data-driven methods towards learning the highly \
+         nonlinear inverse kinematics of tendon-driven surgical manipulators</em> (2016), on tendon-ik's \
+         virtual robot. Seed {}, {} samples ({} training, {} test), tracker noise {:.2} mm RMS, \
+         pipeline wall time {:.1} s{}.</p>",
+        t.seed,
+        t.dataset.samples,
+        t.dataset.train,
+        t.dataset.test,
+        t.sensor_noise_mm,
+        t.wall_time_s,
+        if t.quick {
+            " — <strong>quick mode</strong>: reduced data, sweeps and laps"
+        } else {
+            ""
+        }
+    );
+    s.push_str("<h2>Table 1</h2><p>Every number in the white columns was produced by this run; the grey columns are copied from the paper's Table 1. Accuracy is <code>100 (1 - RMSE)</code> of the command normalised to [-1, 1] (docs/METRICS.md); the ELM row is the mean ± standard deviation over repeated seeds.</p>");
+    s.push_str(&table_html(t));
+    s.push_str("<h2>Where this run differs from the paper, and why it may</h2><ul>");
+    for o in observations(t) {
+        let _ = write!(s, "<li>{}</li>", escape(&o));
+    }
+    s.push_str(
+        "<li>The robot is a simulation. Its friction, tendon stretch and slack, backlash, lag and tracker noise \
+         were calibrated so that CC-IK misses the circle by about as much as on the hardware (docs/ROBOT.md), \
+         but its nonlinearity is smoother and more repeatable than a real robot after hours of use \
+         (the paper notes tendon slack appearing over time and low repeatability). Learned models therefore \
+         tend to track better here, and the ranking of the three learners can differ.</li>\
+         <li>Accuracies depend on the reading of the paper's undefined \"prediction accuracy\" and on the spread \
+         of the commands in the dataset; ours are on the de-noised, 90/10-split virtual dataset.</li>\
+         <li>Training times are from this machine and this implementation (Rust), not MATLAB on a 2011 laptop.</li>\
+         <li>Closed-loop tracking is beyond the paper (its stated future work): the learned IK is the \
+         feedforward and a PI correction on the measured tip error shifts its target. It drives the \
+         <em>measured</em> tip to the reference, so the tracker's per-session bias remains in the true-tip error.</li></ul>",
+    );
+    s.push_str("<h2>Figures</h2>");
+    for (caption, svg) in figures {
+        let body = svg
+            .find("<svg")
+            .map_or(svg.as_str(), |i| &svg[i..]);
+        let _ = write!(
+            s,
+            "<figure>{body}<figcaption>{}</figcaption></figure>",
+            escape(caption)
+        );
+    }
+    let _ = write!(
+        s,
+        "<h2>Parameters</h2><h3>Experiment</h3><pre>{}</pre><h3>Robot (TOML, loadable with <code>--robot</code>)</h3><pre>{}</pre>",
+        escape(&serde_json::to_string_pretty(&r.config).unwrap_or_default()),
+        escape(robot_toml)
+    );
+    let _ = write!(
+        s,
+        "<h2>How to rerun</h2><pre>cargo run --release -- reproduce --seed {}{}\n\
+         # single steps\n\
+         tendon-ik collect --out data.csv --seed {}\n\
+         tendon-ik select --data data.csv --model gmr\n\
+         tendon-ik train --data data.csv --model knn --k 2 --out knn.json\n\
+         tendon-ik track --model knn.json --closed-loop --json</pre></body></html>",
+        t.seed,
+        if t.quick { " --quick" } else { "" },
+        t.seed
+    );
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn escape_neutralises_markup() {
+        assert_eq!(escape("<a href=\"x\">&</a>"), "&lt;a href=&quot;x&quot;&gt;&amp;&lt;/a&gt;");
+    }
+}
