@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use super::errors::GmrError;
 use super::hyperparams::{GmmParams, GmrParams};
 use super::kmeans::kmeans_labels;
-use super::mvn::{GaussianFactor, OnlineLogSumExp, condition};
+use super::mvn::{GaussianFactor, OnlineLogSumExp, condition, normalise_log_weights};
 use crate::learn::{Learner, Novelty, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -463,17 +463,12 @@ fn e_step(x: &RowMatrix, gmm: &Gmm, resp: &mut [f64]) -> (f64, Moments) {
         .zip(resp.par_chunks_mut(CHUNK_ROWS * k))
         .map(|(xc, rc)| {
             let mut ll = 0.0;
+            let mut diff = vec![0.0; d];
             for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact_mut(k)) {
-                let mut lse = OnlineLogSumExp::new();
                 for ((slot, lw), f) in r.iter_mut().zip(&gmm.log_weights).zip(&gmm.factors) {
-                    *slot = lw + f.log_density(row);
-                    lse.push(*slot);
+                    *slot = lw + f.log_density_scratch(row, &mut diff);
                 }
-                let norm = lse.value();
-                ll += norm;
-                for slot in r.iter_mut() {
-                    *slot = (*slot - norm).exp();
-                }
+                ll += normalise_log_weights(r);
             }
             let m = Moments::of_chunk(xc, rc, k, d);
             (ll, m)

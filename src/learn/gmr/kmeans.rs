@@ -8,6 +8,29 @@ use crate::matrix::RowMatrix;
 /// Lloyd iterations stop here even if labels still move; EM refines the rest.
 const MAX_LLOYD_ITER: usize = 100;
 
+/// Lloyd also stops once the centres move (summed squared shift) by less than
+/// this fraction of the mean column variance: scikit-learn's KMeans `tol`.
+const SHIFT_TOL: f64 = 1e-4;
+
+fn mean_column_variance(x: &RowMatrix) -> f64 {
+    let n = x.n_rows() as f64;
+    let d = x.n_cols();
+    let mut mean = vec![0.0; d];
+    for r in x.rows() {
+        mean.iter_mut().zip(r).for_each(|(m, v)| *m += v / n);
+    }
+    let mut var = 0.0;
+    for r in x.rows() {
+        var += r
+            .iter()
+            .zip(&mean)
+            .map(|(v, m)| (v - m) * (v - m))
+            .sum::<f64>()
+            / n;
+    }
+    var / d as f64
+}
+
 #[inline]
 fn dist_sq(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
@@ -59,6 +82,7 @@ pub fn kmeans_labels(x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> Vec<usize
     let mut centres = seed_centres(x, k, rng);
     let mut labels = vec![usize::MAX; n];
     let mut best_dist = vec![0.0; n];
+    let shift_tol = SHIFT_TOL * mean_column_variance(x);
     for _ in 0..MAX_LLOYD_ITER {
         let mut changed = false;
         for (i, r) in x.rows().enumerate() {
@@ -100,6 +124,7 @@ pub fn kmeans_labels(x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> Vec<usize
                 *s += v;
             }
         }
+        let mut shift = 0.0;
         for (c, count) in counts.iter().enumerate() {
             if *count == 0 {
                 // Only possible with fewer rows than clusters: keep the centre.
@@ -107,10 +132,12 @@ pub fn kmeans_labels(x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> Vec<usize
             }
             let inv = 1.0 / *count as f64;
             for (dst, s) in centres.row_mut(c).iter_mut().zip(sums.row(c)) {
-                *dst = s * inv;
+                let new = s * inv;
+                shift += (new - *dst) * (new - *dst);
+                *dst = new;
             }
         }
-        if !changed {
+        if !changed || shift <= shift_tol {
             break;
         }
     }

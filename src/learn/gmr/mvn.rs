@@ -83,6 +83,26 @@ pub fn logsumexp(values: &[f64]) -> f64 {
     acc.value()
 }
 
+/// Replaces log-weights by the normalised weights `exp(v_i - lse)` and returns
+/// `lse = logsumexp(values)`: the E-step's softmax, with one `exp` per entry
+/// (the streaming form above needs two when the terms are kept).
+/// Every entry `-inf` leaves zeros and returns `-inf`.
+pub fn normalise_log_weights(values: &mut [f64]) -> f64 {
+    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if max == f64::NEG_INFINITY {
+        values.fill(0.0);
+        return max;
+    }
+    let mut sum = 0.0;
+    for v in values.iter_mut() {
+        *v = (*v - max).exp();
+        sum += *v;
+    }
+    let inv = 1.0 / sum;
+    values.iter_mut().for_each(|v| *v *= inv);
+    max + sum.ln()
+}
+
 /// A Gaussian prepared for fast log-density evaluation: the mean, the inverse
 /// of the lower Cholesky factor `L` of the covariance (`d x d`, row-major, upper
 /// part zero) and `-d/2 ln(2 pi) - ln det L`.
@@ -122,6 +142,23 @@ impl GaussianFactor {
 
     pub fn dim(&self) -> usize {
         self.dim
+    }
+
+    /// `ln N(x | mean, covariance)` using `diff` (length `dim`) as scratch,
+    /// which lets the compiler keep `x - mean` instead of recomputing it per row
+    /// of the factor: the E-step's inner loop.
+    #[inline]
+    pub fn log_density_scratch(&self, x: &[f64], diff: &mut [f64]) -> f64 {
+        let d = self.dim;
+        for ((df, xj), mj) in diff.iter_mut().zip(x).zip(&self.mean) {
+            *df = xj - mj;
+        }
+        let mut total = 0.0;
+        for (i, row) in self.l_inv.chunks_exact(d).enumerate() {
+            let z: f64 = row[..=i].iter().zip(&diff[..=i]).map(|(l, v)| l * v).sum();
+            total += z * z;
+        }
+        self.log_norm - 0.5 * total
     }
 
     /// Squared Mahalanobis distance of `x` (length `dim`), without allocating.
@@ -224,6 +261,19 @@ mod tests {
     }
 
     #[test]
+    fn normalised_log_weights_are_the_softmax() {
+        let mut v = [1e4, 1e4 - 2f64.ln(), -1e4];
+        let lse = normalise_log_weights(&mut v);
+        assert!((lse - (1e4 + 1.5f64.ln())).abs() < 1e-9);
+        // 1e4 - ln 2 is only exact to ~2e-12, hence the tolerance.
+        assert!((v[0] - 2.0 / 3.0).abs() < 1e-11 && (v[1] - 1.0 / 3.0).abs() < 1e-11);
+        assert_eq!(v[2], 0.0);
+        let mut none = [f64::NEG_INFINITY; 2];
+        assert_eq!(normalise_log_weights(&mut none), f64::NEG_INFINITY);
+        assert_eq!(none, [0.0, 0.0]);
+    }
+
+    #[test]
     fn online_weights_give_the_softmax_weighted_mean() {
         let terms = [-3.0, 5.0, 1.0, 7.0, -50.0];
         let values = [1.0, 2.0, 3.0, 4.0, 5.0];
@@ -255,6 +305,8 @@ mod tests {
         let q = (1.0 * dx * dx - 2.0 * 0.6 * dx * dy + 2.0 * dy * dy) / det;
         let expected = -LN_2PI - 0.5 * det.ln() - 0.5 * q;
         assert!((f.log_density(&x) - expected).abs() < 1e-13);
+        let mut scratch = [0.0; 2];
+        assert!((f.log_density_scratch(&x, &mut scratch) - expected).abs() < 1e-13);
         let not_pd = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(GaussianFactor::new(&mean, &not_pd).is_none());
     }
