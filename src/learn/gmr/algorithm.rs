@@ -13,7 +13,9 @@ use serde::{Deserialize, Serialize};
 use super::errors::GmrError;
 use super::hyperparams::{GmmParams, GmrParams};
 use super::kmeans::kmeans_labels;
-use super::mvn::{GaussianFactor, OnlineLogSumExp, condition, normalise_log_weights};
+use super::mvn::{
+    Dim, GaussianFactor, OnlineLogSumExp, condition, dispatch_dim, normalise_log_weights,
+};
 use crate::learn::{Learner, Novelty, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -332,13 +334,17 @@ impl Moments {
     }
 
     /// Accumulates the first moments of the rows in `x` under `resp`.
-    fn of_chunk(x: &[f64], resp: &[f64], k: usize, d: usize) -> Self {
+    #[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
+    fn of_chunk<D: Dim>(dim: D, x: &[f64], resp: &[f64], k: usize) -> Self {
+        let d = dim.get();
         let mut m = Self::zeros(k, d);
         for (row, r) in x.chunks_exact(d).zip(resp.chunks_exact(k)) {
-            for ((mass, sums), &w) in m.mass.iter_mut().zip(m.sums.chunks_exact_mut(d)).zip(r) {
-                *mass += w;
-                for (s, v) in sums.iter_mut().zip(row) {
-                    *s += w * v;
+            let row = &row[..d];
+            for (c, &w) in r.iter().enumerate() {
+                m.mass[c] += w;
+                let sums = &mut m.sums[c * d..(c + 1) * d];
+                for j in 0..d {
+                    sums[j] += w * row[j];
                 }
             }
         }
@@ -385,31 +391,7 @@ fn m_step(
         .as_slice()
         .par_chunks(CHUNK_ROWS * d)
         .zip(resp.par_chunks(CHUNK_ROWS * k))
-        .map(|(xc, rc)| {
-            let mut s = vec![0.0; k * tri];
-            let mut diff = vec![0.0; d];
-            for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact(k)) {
-                for c in 0..k {
-                    let w = r[c];
-                    if w == 0.0 {
-                        continue;
-                    }
-                    for ((df, v), mu) in diff.iter_mut().zip(row).zip(&flat_means[c * d..]) {
-                        *df = v - mu;
-                    }
-                    let out = &mut s[c * tri..(c + 1) * tri];
-                    let mut idx = 0;
-                    for i in 0..d {
-                        let wi = w * diff[i];
-                        for dj in &diff[i..] {
-                            out[idx] += wi * dj;
-                            idx += 1;
-                        }
-                    }
-                }
-            }
-            s
-        })
+        .map(|(xc, rc)| dispatch_dim!(d, scatter_chunk(xc, rc, &flat_means, k)))
         .collect::<Vec<_>>()
         .into_iter()
         .reduce(|mut a, b| {
@@ -452,6 +434,55 @@ fn m_step(
     })
 }
 
+/// Upper triangles of `sum_i r_ik (x_i - mu_k)(x_i - mu_k)^T` over the rows
+/// of one chunk, `K x d(d+1)/2`.
+#[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
+fn scatter_chunk<D: Dim>(dim: D, xc: &[f64], rc: &[f64], means: &[f64], k: usize) -> Vec<f64> {
+    let d = dim.get();
+    let tri = d * (d + 1) / 2;
+    let mut s = vec![0.0; k * tri];
+    let mut diff = vec![0.0; d];
+    let diff = &mut diff[..d];
+    for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact(k)) {
+        let row = &row[..d];
+        for (c, &w) in r.iter().enumerate() {
+            if w == 0.0 {
+                continue;
+            }
+            let mu = &means[c * d..(c + 1) * d];
+            for j in 0..d {
+                diff[j] = row[j] - mu[j];
+            }
+            let out = &mut s[c * tri..(c + 1) * tri];
+            let mut idx = 0;
+            for i in 0..d {
+                let wi = w * diff[i];
+                for j in i..d {
+                    out[idx] += wi * diff[j];
+                    idx += 1;
+                }
+            }
+        }
+    }
+    s
+}
+
+/// E-step on one chunk: responsibilities into `rc`, returns the summed
+/// log-likelihood and the chunk's first moments.
+fn e_step_chunk<D: Dim>(dim: D, gmm: &Gmm, xc: &[f64], rc: &mut [f64]) -> (f64, Moments) {
+    let d = dim.get();
+    let k = gmm.n_components();
+    let mut ll = 0.0;
+    let mut diff = vec![0.0; d];
+    for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact_mut(k)) {
+        for ((slot, lw), f) in r.iter_mut().zip(&gmm.log_weights).zip(&gmm.factors) {
+            *slot = lw + f.log_density_dim(dim, row, &mut diff);
+        }
+        ll += normalise_log_weights(r);
+    }
+    (ll, Moments::of_chunk(dim, xc, rc, k))
+}
+
 /// The E-step: fills `resp` (`n x K`) with the posterior component
 /// probabilities under `gmm`, and returns the mean log-likelihood and the
 /// first moments for the next M-step.
@@ -461,18 +492,7 @@ fn e_step(x: &RowMatrix, gmm: &Gmm, resp: &mut [f64]) -> (f64, Moments) {
         .as_slice()
         .par_chunks(CHUNK_ROWS * d)
         .zip(resp.par_chunks_mut(CHUNK_ROWS * k))
-        .map(|(xc, rc)| {
-            let mut ll = 0.0;
-            let mut diff = vec![0.0; d];
-            for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact_mut(k)) {
-                for ((slot, lw), f) in r.iter_mut().zip(&gmm.log_weights).zip(&gmm.factors) {
-                    *slot = lw + f.log_density_scratch(row, &mut diff);
-                }
-                ll += normalise_log_weights(r);
-            }
-            let m = Moments::of_chunk(xc, rc, k, d);
-            (ll, m)
-        })
+        .map(|(xc, rc)| dispatch_dim!(d, e_step_chunk(gmm, xc, rc)))
         .collect();
     let mut total = 0.0;
     let mut moments = Moments::zeros(k, d);
@@ -481,6 +501,10 @@ fn e_step(x: &RowMatrix, gmm: &Gmm, resp: &mut [f64]) -> (f64, Moments) {
         moments = moments.add(m);
     }
     (total / n as f64, moments)
+}
+
+fn moments_of<D: Dim>(dim: D, x: &[f64], resp: &[f64], k: usize) -> Moments {
+    Moments::of_chunk(dim, x, resp, k)
 }
 
 fn em_once(x: &RowMatrix, params: &GmmParams, restart: usize) -> Result<EmRun, GmrError> {
@@ -492,7 +516,7 @@ fn em_once(x: &RowMatrix, params: &GmmParams, restart: usize) -> Result<EmRun, G
     for (i, &l) in labels.iter().enumerate() {
         resp[i * k + l] = 1.0;
     }
-    let init = Moments::of_chunk(x.as_slice(), &resp, k, x.n_cols());
+    let init = dispatch_dim!(x.n_cols(), moments_of(x.as_slice(), &resp, k));
     let mut gmm = m_step(x, &resp, init, params.reg_covar, 0)?;
     let mut previous = f64::NEG_INFINITY;
     for iteration in 1..=params.max_iter {

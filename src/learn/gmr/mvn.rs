@@ -103,6 +103,52 @@ pub fn normalise_log_weights(values: &mut [f64]) -> f64 {
     max + sum.ln()
 }
 
+/// A vector dimension, known at compile time ([`Fixed`]) or only at run time
+/// ([`Dynamic`]), so one kernel serves both.
+pub trait Dim: Copy + Send + Sync {
+    fn get(self) -> usize;
+}
+
+/// A dimension fixed at compile time.
+#[derive(Debug, Clone, Copy)]
+pub struct Fixed<const N: usize>;
+
+impl<const N: usize> Dim for Fixed<N> {
+    #[inline(always)]
+    fn get(self) -> usize {
+        N
+    }
+}
+
+/// A dimension known only at run time.
+#[derive(Debug, Clone, Copy)]
+pub struct Dynamic(pub usize);
+
+impl Dim for Dynamic {
+    #[inline(always)]
+    fn get(self) -> usize {
+        self.0
+    }
+}
+
+/// Calls `$f(dim, args...)` with `dim` a [`Fixed`] for 2 to 8 and a
+/// [`Dynamic`] otherwise.
+macro_rules! dispatch_dim {
+    ($d:expr, $f:ident ( $($arg:expr),* $(,)? )) => {
+        match $d {
+            2 => $f($crate::learn::gmr::mvn::Fixed::<2>, $($arg),*),
+            3 => $f($crate::learn::gmr::mvn::Fixed::<3>, $($arg),*),
+            4 => $f($crate::learn::gmr::mvn::Fixed::<4>, $($arg),*),
+            5 => $f($crate::learn::gmr::mvn::Fixed::<5>, $($arg),*),
+            6 => $f($crate::learn::gmr::mvn::Fixed::<6>, $($arg),*),
+            7 => $f($crate::learn::gmr::mvn::Fixed::<7>, $($arg),*),
+            8 => $f($crate::learn::gmr::mvn::Fixed::<8>, $($arg),*),
+            d => $f($crate::learn::gmr::mvn::Dynamic(d), $($arg),*),
+        }
+    };
+}
+pub(crate) use dispatch_dim;
+
 /// A Gaussian prepared for fast log-density evaluation: the mean, the inverse
 /// of the lower Cholesky factor `L` of the covariance (`d x d`, row-major, upper
 /// part zero) and `-d/2 ln(2 pi) - ln det L`.
@@ -144,18 +190,29 @@ impl GaussianFactor {
         self.dim
     }
 
-    /// `ln N(x | mean, covariance)` using `diff` (length `dim`) as scratch,
-    /// which lets the compiler keep `x - mean` instead of recomputing it per row
-    /// of the factor: the E-step's inner loop.
-    #[inline]
-    pub fn log_density_scratch(&self, x: &[f64], diff: &mut [f64]) -> f64 {
-        let d = self.dim;
-        for ((df, xj), mj) in diff.iter_mut().zip(x).zip(&self.mean) {
-            *df = xj - mj;
+    /// `ln N(x | mean, covariance)` using `diff` (length `dim`) as scratch:
+    /// the E-step's inner loop. With a [`Fixed`] dimension every loop has a
+    /// constant trip count and unrolls; that is what makes EM fast for the
+    /// usual 3 to 8 joint coordinates.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
+    pub fn log_density_dim<D: Dim>(&self, dim: D, x: &[f64], diff: &mut [f64]) -> f64 {
+        let d = dim.get();
+        let (x, mean, diff, l) = (
+            &x[..d],
+            &self.mean[..d],
+            &mut diff[..d],
+            &self.l_inv[..d * d],
+        );
+        for j in 0..d {
+            diff[j] = x[j] - mean[j];
         }
         let mut total = 0.0;
-        for (i, row) in self.l_inv.chunks_exact(d).enumerate() {
-            let z: f64 = row[..=i].iter().zip(&diff[..=i]).map(|(l, v)| l * v).sum();
+        for i in 0..d {
+            let mut z = 0.0;
+            for j in 0..=i {
+                z += l[i * d + j] * diff[j];
+            }
             total += z * z;
         }
         self.log_norm - 0.5 * total
@@ -306,7 +363,8 @@ mod tests {
         let expected = -LN_2PI - 0.5 * det.ln() - 0.5 * q;
         assert!((f.log_density(&x) - expected).abs() < 1e-13);
         let mut scratch = [0.0; 2];
-        assert!((f.log_density_scratch(&x, &mut scratch) - expected).abs() < 1e-13);
+        assert!((f.log_density_dim(Fixed::<2>, &x, &mut scratch) - expected).abs() < 1e-13);
+        assert!((f.log_density_dim(Dynamic(2), &x, &mut scratch) - expected).abs() < 1e-13);
         let not_pd = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(GaussianFactor::new(&mean, &not_pd).is_none());
     }
