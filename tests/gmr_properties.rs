@@ -328,3 +328,39 @@ fn bad_data_is_refused_with_row_and_column() {
     assert!(model.gmm().mean_log_likelihood(&inputs).is_err());
     assert!(Gmr::from_gmm(model.gmm().clone(), 0).is_err());
 }
+
+#[test]
+fn one_component_fit_is_the_sample_moments_in_1_5_and_10_dimensions() {
+    // 1 and 10 run the run-time-dimension kernels, 5 a compile-time one.
+    for d in [1usize, 5, 10] {
+        let mut rng = ChaCha8Rng::seed_from_u64(d as u64);
+        let n = 300;
+        let data: Vec<f64> = (0..n * d)
+            .map(|i| (i % d) as f64 + normal(&mut rng) * (1.0 + (i % d) as f64 * 0.1))
+            .collect();
+        let x = RowMatrix::from_vec(n, d, data).unwrap();
+        let gmm = GmmParams::new(1).reg_covar(0.0).fit(&x).unwrap();
+        let mean = DVector::from_fn(d, |j, _| x.column(j).iter().sum::<f64>() / n as f64);
+        let mut cov = DMatrix::zeros(d, d);
+        let mut ll = 0.0;
+        for r in x.rows() {
+            let dx = DVector::from_column_slice(r) - &mean;
+            cov += &dx * dx.transpose() / n as f64;
+        }
+        let inv = cov.clone().try_inverse().unwrap();
+        for r in x.rows() {
+            let dx = DVector::from_column_slice(r) - &mean;
+            let q = (dx.transpose() * &inv * &dx)[(0, 0)];
+            ll +=
+                -0.5 * (q + d as f64 * (2.0 * std::f64::consts::PI).ln() + cov.determinant().ln());
+        }
+        assert!((&gmm.means()[0] - &mean).amax() < 1e-12, "d={d}");
+        assert!((&gmm.covariances()[0] - &cov).amax() < 1e-12, "d={d}");
+        let ours = gmm.mean_log_likelihood(&x).unwrap();
+        assert!(
+            (ours - ll / n as f64).abs() < 1e-10,
+            "d={d}: {ours} vs {}",
+            ll / n as f64
+        );
+    }
+}

@@ -253,14 +253,11 @@ impl Gmm {
                 n_components: self.n_components(),
             });
         }
+        let d = x.n_cols();
         let partial: Vec<f64> = x
             .as_slice()
-            .par_chunks(CHUNK_ROWS * x.n_cols())
-            .map(|c| {
-                c.chunks_exact(x.n_cols())
-                    .map(|r| self.log_density_unchecked(r))
-                    .sum::<f64>()
-            })
+            .par_chunks(CHUNK_ROWS * d)
+            .map(|c| dispatch_dim!(d, score_chunk(self, c)))
             .collect();
         Ok(partial.iter().sum::<f64>() / x.n_rows() as f64)
     }
@@ -277,6 +274,20 @@ impl Gmm {
         let n = x.n_rows() as f64;
         Ok(-2.0 * self.mean_log_likelihood(x)? * n + 2.0 * self.n_parameters() as f64)
     }
+}
+
+/// Summed `ln p(row)` over the rows of one chunk.
+fn score_chunk<D: Dim>(dim: D, gmm: &Gmm, xc: &[f64]) -> f64 {
+    let mut diff = vec![0.0; dim.get()];
+    xc.chunks_exact(dim.get())
+        .map(|row| {
+            let mut lse = OnlineLogSumExp::new();
+            for (lw, f) in gmm.log_weights.iter().zip(&gmm.factors) {
+                lse.push(lw + f.log_density_dim(dim, row, &mut diff));
+            }
+            lse.value()
+        })
+        .sum()
 }
 
 fn check_query(x: &[f64], width: usize, what: &'static str) -> Result<(), GmrError> {

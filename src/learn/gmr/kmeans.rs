@@ -3,6 +3,7 @@
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 
+use super::mvn::{Dim, dispatch_dim};
 use crate::matrix::RowMatrix;
 
 /// Lloyd iterations stop here even if labels still move; EM refines the rest.
@@ -31,20 +32,25 @@ fn mean_column_variance(x: &RowMatrix) -> f64 {
     var / d as f64
 }
 
-#[inline]
-fn dist_sq(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
+#[inline(always)]
+fn dist_sq<D: Dim>(dim: D, a: &[f64], b: &[f64]) -> f64 {
+    let d = dim.get();
+    a[..d]
+        .iter()
+        .zip(&b[..d])
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum()
 }
 
 /// k-means++ seeding (Arthur and Vassilvitskii 2007): each new centre is a row
 /// drawn with probability proportional to its squared distance to the nearest
 /// centre so far. Returns `k x d` centres. Needs `k <= x.n_rows()`.
-fn seed_centres(x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> RowMatrix {
+fn seed_centres<D: Dim>(dim: D, x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> RowMatrix {
     let n = x.n_rows();
     let mut centres = RowMatrix::zeros(k, x.n_cols());
     let first = rng.random_range(0..n);
     centres.row_mut(0).copy_from_slice(x.row(first));
-    let mut nearest: Vec<f64> = x.rows().map(|r| dist_sq(r, centres.row(0))).collect();
+    let mut nearest: Vec<f64> = x.rows().map(|r| dist_sq(dim, r, centres.row(0))).collect();
     for c in 1..k {
         let total: f64 = nearest.iter().sum();
         let pick = if total > 0.0 {
@@ -67,7 +73,7 @@ fn seed_centres(x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> RowMatrix {
         };
         centres.row_mut(c).copy_from_slice(x.row(pick));
         for (i, r) in x.rows().enumerate() {
-            nearest[i] = nearest[i].min(dist_sq(r, centres.row(c)));
+            nearest[i] = nearest[i].min(dist_sq(dim, r, centres.row(c)));
         }
     }
     centres
@@ -77,9 +83,13 @@ fn seed_centres(x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> RowMatrix {
 /// Lloyd iterations. No cluster is left empty: an emptied cluster takes the
 /// row farthest from its centre, so every EM component starts with data.
 pub fn kmeans_labels(x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
+    dispatch_dim!(x.n_cols(), lloyd(x, k, rng))
+}
+
+fn lloyd<D: Dim>(dim: D, x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
     let n = x.n_rows();
     let d = x.n_cols();
-    let mut centres = seed_centres(x, k, rng);
+    let mut centres = seed_centres(dim, x, k, rng);
     let mut labels = vec![usize::MAX; n];
     let mut best_dist = vec![0.0; n];
     let shift_tol = SHIFT_TOL * mean_column_variance(x);
@@ -88,7 +98,7 @@ pub fn kmeans_labels(x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> Vec<usize
         for (i, r) in x.rows().enumerate() {
             let mut best = (0, f64::INFINITY);
             for c in 0..k {
-                let dd = dist_sq(r, centres.row(c));
+                let dd = dist_sq(dim, r, centres.row(c));
                 if dd < best.1 {
                     best = (c, dd);
                 }
