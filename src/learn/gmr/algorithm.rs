@@ -352,6 +352,9 @@ impl Moments {
         for (row, r) in x.chunks_exact(d).zip(resp.chunks_exact(k)) {
             let row = &row[..d];
             for (c, &w) in r.iter().enumerate() {
+                if w == 0.0 {
+                    continue;
+                }
                 m.mass[c] += w;
                 let sums = &mut m.sums[c * d..(c + 1) * d];
                 for j in 0..d {

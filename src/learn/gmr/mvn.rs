@@ -83,9 +83,15 @@ pub fn logsumexp(values: &[f64]) -> f64 {
     acc.value()
 }
 
+/// Entries further than this below the largest log-weight are set to exactly
+/// zero by [`normalise_log_weights`]: their weight is below `exp(-50) = 2e-22`
+/// of the largest, so no sum of at most a few million of them registers next to
+/// it in f64, and the exact zero lets the M-step skip them.
+pub const NEGLIGIBLE_LOG_RATIO: f64 = -50.0;
+
 /// Replaces log-weights by the normalised weights `exp(v_i - lse)` and returns
-/// `lse = logsumexp(values)`: the E-step's softmax, with one `exp` per entry
-/// (the streaming form above needs two when the terms are kept).
+/// `lse = logsumexp(values)`: the E-step's softmax, with at most one `exp`
+/// per entry and none for the negligible ones (see [`NEGLIGIBLE_LOG_RATIO`]).
 /// Every entry `-inf` leaves zeros and returns `-inf`.
 pub fn normalise_log_weights(values: &mut [f64]) -> f64 {
     let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -95,7 +101,12 @@ pub fn normalise_log_weights(values: &mut [f64]) -> f64 {
     }
     let mut sum = 0.0;
     for v in values.iter_mut() {
-        *v = (*v - max).exp();
+        let rel = *v - max;
+        *v = if rel < NEGLIGIBLE_LOG_RATIO {
+            0.0
+        } else {
+            rel.exp()
+        };
         sum += *v;
     }
     let inv = 1.0 / sum;
@@ -325,6 +336,11 @@ mod tests {
         // 1e4 - ln 2 is only exact to ~2e-12, hence the tolerance.
         assert!((v[0] - 2.0 / 3.0).abs() < 1e-11 && (v[1] - 1.0 / 3.0).abs() < 1e-11);
         assert_eq!(v[2], 0.0);
+        // Just inside the cut-off the weight is kept, just outside it is zero.
+        let mut edge = [0.0, -49.0, -51.0];
+        let lse = normalise_log_weights(&mut edge);
+        assert!((edge[1] - (-49f64).exp()).abs() < 1e-30 && edge[2] == 0.0);
+        assert!((lse - logsumexp(&[0.0, -49.0, -51.0])).abs() < 1e-15);
         let mut none = [f64::NEG_INFINITY; 2];
         assert_eq!(normalise_log_weights(&mut none), f64::NEG_INFINITY);
         assert_eq!(none, [0.0, 0.0]);
