@@ -2,12 +2,16 @@
 
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 
 use super::mvn::{Dim, dispatch_dim};
 use crate::matrix::RowMatrix;
 
 /// Lloyd iterations stop here even if labels still move; EM refines the rest.
 const MAX_LLOYD_ITER: usize = 100;
+
+/// Rows per parallel work item of the assignment step.
+const ASSIGN_CHUNK: usize = 2048;
 
 /// Lloyd also stops once the centres move (summed squared shift) by less than
 /// this fraction of the mean column variance: scikit-learn's KMeans `tol`.
@@ -94,21 +98,29 @@ fn lloyd<D: Dim>(dim: D, x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> Vec<u
     let mut best_dist = vec![0.0; n];
     let shift_tol = SHIFT_TOL * mean_column_variance(x);
     for _ in 0..MAX_LLOYD_ITER {
-        let mut changed = false;
-        for (i, r) in x.rows().enumerate() {
-            let mut best = (0, f64::INFINITY);
-            for c in 0..k {
-                let dd = dist_sq(dim, r, centres.row(c));
-                if dd < best.1 {
-                    best = (c, dd);
+        let cs = centres.as_slice();
+        // Rows are independent, so the parallel assignment is deterministic.
+        let mut changed = labels
+            .par_chunks_mut(ASSIGN_CHUNK)
+            .zip(best_dist.par_chunks_mut(ASSIGN_CHUNK))
+            .zip(x.as_slice().par_chunks(ASSIGN_CHUNK * d))
+            .map(|((lc, bc), xc)| {
+                let mut changed = false;
+                for ((label, best_d), r) in lc.iter_mut().zip(bc).zip(xc.chunks_exact(dim.get())) {
+                    let mut best = (0, f64::INFINITY);
+                    for (c, centre) in cs.chunks_exact(dim.get()).enumerate() {
+                        let dd = dist_sq(dim, r, centre);
+                        if dd < best.1 {
+                            best = (c, dd);
+                        }
+                    }
+                    changed |= *label != best.0;
+                    *label = best.0;
+                    *best_d = best.1;
                 }
-            }
-            if labels[i] != best.0 {
-                labels[i] = best.0;
-                changed = true;
-            }
-            best_dist[i] = best.1;
-        }
+                changed
+            })
+            .reduce(|| false, |a, b| a || b);
         let mut counts = vec![0usize; k];
         for &l in &labels {
             counts[l] += 1;
