@@ -364,3 +364,22 @@ fn one_component_fit_is_the_sample_moments_in_1_5_and_10_dimensions() {
         );
     }
 }
+
+#[test]
+fn outputs_wider_than_the_stack_buffer_still_get_their_variance() {
+    // 1 input, 17 outputs: the heap fallback of predict_variance_into.
+    let d = 18;
+    let mut cov = DMatrix::<f64>::identity(d, d);
+    for j in 1..d {
+        cov[(0, j)] = 0.2;
+        cov[(j, 0)] = 0.2;
+    }
+    let model = Gmr::from_parts(vec![1.0], vec![DVector::zeros(d)], vec![cov], 1).unwrap();
+    let mut var = vec![0.0; d - 1];
+    assert!(model.predict_variance_into(&[2.0], &mut var));
+    // Conditional variance 1 - 0.2^2 / 1 for every output; mean 0.2 * 2.
+    assert!(var.iter().all(|v| (v - 0.96).abs() < 1e-14), "{var:?}");
+    let mut mean = vec![0.0; d - 1];
+    model.predict_into(&[2.0], &mut mean);
+    assert!(mean.iter().all(|m| (m - 0.4).abs() < 1e-14));
+}
