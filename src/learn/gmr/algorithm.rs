@@ -375,10 +375,16 @@ struct EmRun {
 
 /// The M-step: weights, means and covariances from responsibilities `resp`
 /// (`n x K`), with `reg_covar` on every diagonal.
+///
+/// A component that received exactly no responsibility keeps its `previous`
+/// mean and covariance (scikit-learn would move it to the origin with
+/// covariance `reg_covar * I`, from where it can latch onto a single point and
+/// inflate the likelihood); its weight becomes negligible either way.
 fn m_step(
     x: &RowMatrix,
     resp: &[f64],
     moments: Moments,
+    previous: Option<&Gmm>,
     reg_covar: f64,
     iteration: usize,
 ) -> Result<Gmm, GmrError> {
@@ -415,7 +421,14 @@ fn m_step(
         .unwrap_or_else(|| vec![0.0; k * tri]);
     let mut covariances = Vec::with_capacity(k);
     let mut factors = Vec::with_capacity(k);
+    let mut means = means;
     for c in 0..k {
+        if let (0.0, Some(prev)) = (moments.mass[c], previous) {
+            means[c] = prev.means[c].clone();
+            covariances.push(prev.covariances[c].clone());
+            factors.push(prev.factors[c].clone());
+            continue;
+        }
         let mut cov = DMatrix::zeros(d, d);
         let mut idx = 0;
         for i in 0..d {
@@ -531,11 +544,11 @@ fn em_once(x: &RowMatrix, params: &GmmParams, restart: usize) -> Result<EmRun, G
         resp[i * k + l] = 1.0;
     }
     let init = dispatch_dim!(x.n_cols(), moments_of(x.as_slice(), &resp, k));
-    let mut gmm = m_step(x, &resp, init, params.reg_covar, 0)?;
+    let mut gmm = m_step(x, &resp, init, None, params.reg_covar, 0)?;
     let mut previous = f64::NEG_INFINITY;
     for iteration in 1..=params.max_iter {
         let (score, moments) = e_step(x, &gmm, &mut resp);
-        gmm = m_step(x, &resp, moments, params.reg_covar, iteration)?;
+        gmm = m_step(x, &resp, moments, Some(&gmm), params.reg_covar, iteration)?;
         gmm.n_iter = iteration;
         if (score - previous).abs() < params.tol {
             gmm.converged = true;
@@ -665,7 +678,7 @@ struct RegressionComponent {
 impl RegressionComponent {
     #[inline]
     fn mean_at(&self, j: usize, x: &[f64]) -> f64 {
-        let d_in = x.len();
+        let d_in = self.input.dim();
         let row = &self.a[j * d_in..(j + 1) * d_in];
         self.b[j] + row.iter().zip(x).map(|(a, x)| a * x).sum::<f64>()
     }
@@ -891,8 +904,12 @@ impl Regressor for Gmr {
         self.gmm.n_features() - self.n_inputs
     }
 
-    /// Conditional mean (eq. 5). `input` must be finite; see [`Gmr::predict_checked`].
+    /// Conditional mean (eq. 5). `input` must be finite and of length
+    /// `n_inputs`, `output` of length `n_outputs` (other widths give
+    /// meaningless numbers, never a panic in release); see [`Gmr::predict_checked`].
     fn predict_into(&self, input: &[f64], output: &mut [f64]) {
+        debug_assert_eq!(input.len(), self.n_inputs);
+        debug_assert_eq!(output.len(), self.n_outputs());
         self.mean_into(input, output);
     }
 
