@@ -61,6 +61,14 @@ fn em_fit_k9_single_restart() -> Gmr {
     Gmr::from_gmm(PARAMS.fit(&JOINT).expect("fit"), 3).expect("3 inputs")
 }
 
+/// One EM fit forced to run all 100 iterations (`tol = 0`): the worst case of
+/// the default `max_iter`, for data that converge slowly.
+#[divan::bench(sample_count = 5)]
+fn em_fit_k9_100_iterations() -> usize {
+    let params = PARAMS.clone().tol(0.0).max_iter(100);
+    params.fit(&JOINT).expect("fit").n_iter()
+}
+
 /// One conditional-mean query, 3 -> 2.
 #[divan::bench]
 fn gmr_query_k9(bencher: divan::Bencher) {
