@@ -160,6 +160,9 @@ macro_rules! dispatch_dim {
 }
 pub(crate) use dispatch_dim;
 
+/// Dimensions up to this need no caller scratch in [`GaussianFactor::log_density_dim`].
+const STACK_DIM: usize = 8;
+
 /// A Gaussian prepared for fast log-density evaluation: the mean, the inverse
 /// of the lower Cholesky factor `L` of the covariance (`d x d`, row-major, upper
 /// part zero) and `-d/2 ln(2 pi) - ln det L`.
@@ -209,12 +212,14 @@ impl GaussianFactor {
     #[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
     pub fn log_density_dim<D: Dim>(&self, dim: D, x: &[f64], diff: &mut [f64]) -> f64 {
         let d = dim.get();
-        let (x, mean, diff, l) = (
-            &x[..d],
-            &self.mean[..d],
-            &mut diff[..d],
-            &self.l_inv[..d * d],
-        );
+        // Small dimensions use a stack buffer the optimiser can keep in registers.
+        let mut local = [0.0; STACK_DIM];
+        let diff = if d <= STACK_DIM {
+            &mut local[..d]
+        } else {
+            &mut diff[..d]
+        };
+        let (x, mean, l) = (&x[..d], &self.mean[..d], &self.l_inv[..d * d]);
         for j in 0..d {
             diff[j] = x[j] - mean[j];
         }
