@@ -13,7 +13,9 @@ use serde::{Deserialize, Serialize};
 use super::errors::GmrError;
 use super::hyperparams::{GmmParams, GmrParams};
 use super::kmeans::kmeans_labels;
-use super::mvn::{GaussianFactor, OnlineLogSumExp, condition};
+use super::mvn::{
+    Dim, GaussianFactor, OnlineLogSumExp, condition, dispatch_dim, normalise_log_weights,
+};
 use crate::learn::{Learner, Novelty, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -251,14 +253,11 @@ impl Gmm {
                 n_components: self.n_components(),
             });
         }
+        let d = x.n_cols();
         let partial: Vec<f64> = x
             .as_slice()
-            .par_chunks(CHUNK_ROWS * x.n_cols())
-            .map(|c| {
-                c.chunks_exact(x.n_cols())
-                    .map(|r| self.log_density_unchecked(r))
-                    .sum::<f64>()
-            })
+            .par_chunks(CHUNK_ROWS * d)
+            .map(|c| dispatch_dim!(d, score_chunk(self, c)))
             .collect();
         Ok(partial.iter().sum::<f64>() / x.n_rows() as f64)
     }
@@ -275,6 +274,20 @@ impl Gmm {
         let n = x.n_rows() as f64;
         Ok(-2.0 * self.mean_log_likelihood(x)? * n + 2.0 * self.n_parameters() as f64)
     }
+}
+
+/// Summed `ln p(row)` over the rows of one chunk.
+fn score_chunk<D: Dim>(dim: D, gmm: &Gmm, xc: &[f64]) -> f64 {
+    let mut diff = vec![0.0; dim.get()];
+    xc.chunks_exact(dim.get())
+        .map(|row| {
+            let mut lse = OnlineLogSumExp::new();
+            for (lw, f) in gmm.log_weights.iter().zip(&gmm.factors) {
+                lse.push(lw + f.log_density_dim(dim, row, &mut diff));
+            }
+            lse.value()
+        })
+        .sum()
 }
 
 fn check_query(x: &[f64], width: usize, what: &'static str) -> Result<(), GmrError> {
@@ -332,13 +345,20 @@ impl Moments {
     }
 
     /// Accumulates the first moments of the rows in `x` under `resp`.
-    fn of_chunk(x: &[f64], resp: &[f64], k: usize, d: usize) -> Self {
+    #[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
+    fn of_chunk<D: Dim>(dim: D, x: &[f64], resp: &[f64], k: usize) -> Self {
+        let d = dim.get();
         let mut m = Self::zeros(k, d);
         for (row, r) in x.chunks_exact(d).zip(resp.chunks_exact(k)) {
-            for ((mass, sums), &w) in m.mass.iter_mut().zip(m.sums.chunks_exact_mut(d)).zip(r) {
-                *mass += w;
-                for (s, v) in sums.iter_mut().zip(row) {
-                    *s += w * v;
+            let row = &row[..d];
+            for (c, &w) in r.iter().enumerate() {
+                if w == 0.0 {
+                    continue;
+                }
+                m.mass[c] += w;
+                let sums = &mut m.sums[c * d..(c + 1) * d];
+                for j in 0..d {
+                    sums[j] += w * row[j];
                 }
             }
         }
@@ -355,10 +375,16 @@ struct EmRun {
 
 /// The M-step: weights, means and covariances from responsibilities `resp`
 /// (`n x K`), with `reg_covar` on every diagonal.
+///
+/// A component that received exactly no responsibility keeps its `previous`
+/// mean and covariance (scikit-learn would move it to the origin with
+/// covariance `reg_covar * I`, from where it can latch onto a single point and
+/// inflate the likelihood); its weight becomes negligible either way.
 fn m_step(
     x: &RowMatrix,
     resp: &[f64],
     moments: Moments,
+    previous: Option<&Gmm>,
     reg_covar: f64,
     iteration: usize,
 ) -> Result<Gmm, GmrError> {
@@ -385,31 +411,7 @@ fn m_step(
         .as_slice()
         .par_chunks(CHUNK_ROWS * d)
         .zip(resp.par_chunks(CHUNK_ROWS * k))
-        .map(|(xc, rc)| {
-            let mut s = vec![0.0; k * tri];
-            let mut diff = vec![0.0; d];
-            for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact(k)) {
-                for c in 0..k {
-                    let w = r[c];
-                    if w == 0.0 {
-                        continue;
-                    }
-                    for ((df, v), mu) in diff.iter_mut().zip(row).zip(&flat_means[c * d..]) {
-                        *df = v - mu;
-                    }
-                    let out = &mut s[c * tri..(c + 1) * tri];
-                    let mut idx = 0;
-                    for i in 0..d {
-                        let wi = w * diff[i];
-                        for dj in &diff[i..] {
-                            out[idx] += wi * dj;
-                            idx += 1;
-                        }
-                    }
-                }
-            }
-            s
-        })
+        .map(|(xc, rc)| dispatch_dim!(d, scatter_chunk(xc, rc, &flat_means, k)))
         .collect::<Vec<_>>()
         .into_iter()
         .reduce(|mut a, b| {
@@ -419,7 +421,14 @@ fn m_step(
         .unwrap_or_else(|| vec![0.0; k * tri]);
     let mut covariances = Vec::with_capacity(k);
     let mut factors = Vec::with_capacity(k);
+    let mut means = means;
     for c in 0..k {
+        if let (0.0, Some(prev)) = (moments.mass[c], previous) {
+            means[c] = prev.means[c].clone();
+            covariances.push(prev.covariances[c].clone());
+            factors.push(prev.factors[c].clone());
+            continue;
+        }
         let mut cov = DMatrix::zeros(d, d);
         let mut idx = 0;
         for i in 0..d {
@@ -452,6 +461,55 @@ fn m_step(
     })
 }
 
+/// Upper triangles of `sum_i r_ik (x_i - mu_k)(x_i - mu_k)^T` over the rows
+/// of one chunk, `K x d(d+1)/2`.
+#[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
+fn scatter_chunk<D: Dim>(dim: D, xc: &[f64], rc: &[f64], means: &[f64], k: usize) -> Vec<f64> {
+    let d = dim.get();
+    let tri = d * (d + 1) / 2;
+    let mut s = vec![0.0; k * tri];
+    let mut diff = vec![0.0; d];
+    let diff = &mut diff[..d];
+    for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact(k)) {
+        let row = &row[..d];
+        for (c, &w) in r.iter().enumerate() {
+            if w == 0.0 {
+                continue;
+            }
+            let mu = &means[c * d..(c + 1) * d];
+            for j in 0..d {
+                diff[j] = row[j] - mu[j];
+            }
+            let out = &mut s[c * tri..(c + 1) * tri];
+            let mut idx = 0;
+            for i in 0..d {
+                let wi = w * diff[i];
+                for j in i..d {
+                    out[idx] += wi * diff[j];
+                    idx += 1;
+                }
+            }
+        }
+    }
+    s
+}
+
+/// E-step on one chunk: responsibilities into `rc`, returns the summed
+/// log-likelihood and the chunk's first moments.
+fn e_step_chunk<D: Dim>(dim: D, gmm: &Gmm, xc: &[f64], rc: &mut [f64]) -> (f64, Moments) {
+    let d = dim.get();
+    let k = gmm.n_components();
+    let mut ll = 0.0;
+    let mut diff = vec![0.0; d];
+    for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact_mut(k)) {
+        for ((slot, lw), f) in r.iter_mut().zip(&gmm.log_weights).zip(&gmm.factors) {
+            *slot = lw + f.log_density_dim(dim, row, &mut diff);
+        }
+        ll += normalise_log_weights(r);
+    }
+    (ll, Moments::of_chunk(dim, xc, rc, k))
+}
+
 /// The E-step: fills `resp` (`n x K`) with the posterior component
 /// probabilities under `gmm`, and returns the mean log-likelihood and the
 /// first moments for the next M-step.
@@ -461,23 +519,7 @@ fn e_step(x: &RowMatrix, gmm: &Gmm, resp: &mut [f64]) -> (f64, Moments) {
         .as_slice()
         .par_chunks(CHUNK_ROWS * d)
         .zip(resp.par_chunks_mut(CHUNK_ROWS * k))
-        .map(|(xc, rc)| {
-            let mut ll = 0.0;
-            for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact_mut(k)) {
-                let mut lse = OnlineLogSumExp::new();
-                for ((slot, lw), f) in r.iter_mut().zip(&gmm.log_weights).zip(&gmm.factors) {
-                    *slot = lw + f.log_density(row);
-                    lse.push(*slot);
-                }
-                let norm = lse.value();
-                ll += norm;
-                for slot in r.iter_mut() {
-                    *slot = (*slot - norm).exp();
-                }
-            }
-            let m = Moments::of_chunk(xc, rc, k, d);
-            (ll, m)
-        })
+        .map(|(xc, rc)| dispatch_dim!(d, e_step_chunk(gmm, xc, rc)))
         .collect();
     let mut total = 0.0;
     let mut moments = Moments::zeros(k, d);
@@ -486,6 +528,10 @@ fn e_step(x: &RowMatrix, gmm: &Gmm, resp: &mut [f64]) -> (f64, Moments) {
         moments = moments.add(m);
     }
     (total / n as f64, moments)
+}
+
+fn moments_of<D: Dim>(dim: D, x: &[f64], resp: &[f64], k: usize) -> Moments {
+    Moments::of_chunk(dim, x, resp, k)
 }
 
 fn em_once(x: &RowMatrix, params: &GmmParams, restart: usize) -> Result<EmRun, GmrError> {
@@ -497,12 +543,12 @@ fn em_once(x: &RowMatrix, params: &GmmParams, restart: usize) -> Result<EmRun, G
     for (i, &l) in labels.iter().enumerate() {
         resp[i * k + l] = 1.0;
     }
-    let init = Moments::of_chunk(x.as_slice(), &resp, k, x.n_cols());
-    let mut gmm = m_step(x, &resp, init, params.reg_covar, 0)?;
+    let init = dispatch_dim!(x.n_cols(), moments_of(x.as_slice(), &resp, k));
+    let mut gmm = m_step(x, &resp, init, None, params.reg_covar, 0)?;
     let mut previous = f64::NEG_INFINITY;
     for iteration in 1..=params.max_iter {
         let (score, moments) = e_step(x, &gmm, &mut resp);
-        gmm = m_step(x, &resp, moments, params.reg_covar, iteration)?;
+        gmm = m_step(x, &resp, moments, Some(&gmm), params.reg_covar, iteration)?;
         gmm.n_iter = iteration;
         if (score - previous).abs() < params.tol {
             gmm.converged = true;
@@ -632,7 +678,7 @@ struct RegressionComponent {
 impl RegressionComponent {
     #[inline]
     fn mean_at(&self, j: usize, x: &[f64]) -> f64 {
-        let d_in = x.len();
+        let d_in = self.input.dim();
         let row = &self.a[j * d_in..(j + 1) * d_in];
         self.b[j] + row.iter().zip(x).map(|(a, x)| a * x).sum::<f64>()
     }
@@ -858,8 +904,12 @@ impl Regressor for Gmr {
         self.gmm.n_features() - self.n_inputs
     }
 
-    /// Conditional mean (eq. 5). `input` must be finite; see [`Gmr::predict_checked`].
+    /// Conditional mean (eq. 5). `input` must be finite and of length
+    /// `n_inputs`, `output` of length `n_outputs` (other widths give
+    /// meaningless numbers, never a panic in release); see [`Gmr::predict_checked`].
     fn predict_into(&self, input: &[f64], output: &mut [f64]) {
+        debug_assert_eq!(input.len(), self.n_inputs);
+        debug_assert_eq!(output.len(), self.n_outputs());
         self.mean_into(input, output);
     }
 
