@@ -1,8 +1,77 @@
+use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::Mutex;
+
+use indicatif::ProgressBar;
+use tendon_ik::experiment::reproduce::{Progress, ReproduceConfig, reproduce};
+use tendon_ik::report::results::{prepare_output_dir, write_reproduction};
+use tendon_ik::report::table::table1_markdown;
+use tendon_ik::robot::{RobotModel, RobotParams};
+
+use super::common::progress;
 
 #[derive(Debug, clap::Args)]
-pub struct ReproduceArgs {}
+pub struct ReproduceArgs {
+    /// Folder for table1.md, table1.json, report.html and figures/.
+    #[arg(long, default_value = "results")]
+    out: PathBuf,
+    /// Seed of the collection, the split, every fit and the tracker sessions.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// A reduced run (fewer samples, narrower sweeps, fewer ELM seeds, one lap) for smoke tests.
+    #[arg(long)]
+    quick: bool,
+    /// Robot description (TOML); the paper's robot when absent.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// No progress bars (they go to stderr and are hidden off a terminal anyway).
+    #[arg(long)]
+    quiet: bool,
+}
 
-pub fn run(_args: ReproduceArgs) -> anyhow::Result<ExitCode> {
-    anyhow::bail!("'reproduce' is not implemented yet")
+/// One indicatif bar, replaced at each stage.
+struct Bars {
+    quiet: bool,
+    bar: Mutex<ProgressBar>,
+}
+
+impl Progress for Bars {
+    fn begin(&self, stage: &str, total: u64) {
+        let mut bar = self.bar.lock().expect("progress lock");
+        bar.finish_and_clear();
+        *bar = progress(total, stage, self.quiet);
+    }
+
+    fn advance(&self) {
+        self.bar.lock().expect("progress lock").inc(1);
+    }
+}
+
+pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
+    // Fail on an unwritable folder before minutes of work, not after.
+    prepare_output_dir(&a.out)?;
+    let robot = match &a.robot {
+        Some(p) => RobotModel::from_toml_file(p)?,
+        None => RobotModel::new(RobotParams::default())?,
+    };
+    let config = if a.quick {
+        ReproduceConfig::quick(a.seed)
+    } else {
+        ReproduceConfig::paper(a.seed)
+    };
+    let bars = Bars {
+        quiet: a.quiet,
+        bar: Mutex::new(ProgressBar::hidden()),
+    };
+    let r = reproduce(&robot, &config, &bars)?;
+    bars.bar.lock().expect("progress lock").finish_and_clear();
+    let written = write_reproduction(&a.out, &r, &robot)?;
+    println!("{}", table1_markdown(&r.table));
+    println!(
+        "wrote {} files to {} (report: {})",
+        written.len(),
+        a.out.display(),
+        a.out.join("report.html").display()
+    );
+    Ok(ExitCode::SUCCESS)
 }
