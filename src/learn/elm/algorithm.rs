@@ -84,6 +84,28 @@ fn draw_hidden(params: &ElmParams, d_in: usize) -> (RowMatrix, Vec<f64>) {
     (w, b)
 }
 
+/// Clears the upper halves of the vector registers after a faer call.
+///
+/// faer's AVX-512 kernels return with those halves dirty, and until they are
+/// cleared every SSE instruction on the thread pays a transition penalty:
+/// measured here, glibc's `exp` (the sigmoid) ran 20x slower after one faer
+/// matmul, which made both the rest of the fit and every later prediction on
+/// that thread slow. VZEROUPPER is what compilers emit at AVX function exits.
+#[inline]
+fn clear_upper_vector_state() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx")]
+        fn zero_upper() {
+            std::arch::x86_64::_mm256_zeroupper();
+        }
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU supports AVX, checked just above.
+            unsafe { zero_upper() };
+        }
+    }
+}
+
 /// Writes `[H | Y]` for rows `start..start + dst.nrows()` into `dst`
 /// (`rows x (L + d_out)`, column-major as faer stores it).
 fn fill_augmented(
@@ -148,6 +170,7 @@ fn solve_least_squares(
             MemStack::new(&mut mem),
             Default::default(),
         );
+        clear_upper_vector_state();
         // The strictly lower part now holds Householder vectors; the next
         // round needs the plain upper-triangular R on top.
         for j in 0..p {
@@ -197,6 +220,7 @@ fn solve_ridge(
             1.0,
             Par::Seq,
         );
+        clear_upper_vector_state();
         start += rows;
     }
     let g = DMatrix::from_fn(l, l, |i, j| gram[(i, j)] + if i == j { ridge } else { 0.0 });

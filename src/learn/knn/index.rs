@@ -5,9 +5,17 @@
 //! kiddo 6's `nearest_n` returns a fresh `Vec` on every call, which a 1 kHz
 //! control loop cannot afford. Its radius query can instead *visit* every point
 //! in a ball without materialising anything, so the k nearest are found with a
-//! ball that is known to hold at least k points: start at the distance to the
-//! nearest point plus the typical point spacing, and double the radius until k
-//! points are inside (usually once). The visited points go into a caller-owned
+//! ball that is checked to hold at least k points. With `d1` the distance to the
+//! nearest point (kiddo's allocation-free `nearest_one`) and `s` the typical
+//! distance between neighbouring training points, the first ball has radius
+//! `sqrt(d1^2 + (k - 1) s^2)`: the k nearest of a query far outside the data lie on a
+//! cap around the nearest point, whose extra distance grows with the square of
+//! the cap's width, so a ball of `d1 + s` would sweep up a whole face of the
+//! data. If fewer than k points are inside, the `s` term doubles and the ball
+//! is searched again (rarely needed). `s` is the median distance from a sample
+//! of training points to their nearest other point, so curves of densely
+//! sampled points (the paper's collection protocol) get their own spacing
+//! rather than the bounding box's. The visited points go into a caller-owned
 //! sorted buffer of length k. Distances are recomputed here from the stored rows
 //! with the same formula as the linear scan, and ties are broken by the lower
 //! training-row index, so the tree and the scan return the same neighbours bit
@@ -106,7 +114,7 @@ macro_rules! trees {
             }
 
             #[inline]
-            fn nearest_one(&self, query: &[f64]) -> Option<usize> {
+            fn near_one(&self, query: &[f64]) -> Option<usize> {
                 match self {
                     $(Tree::$variant(tree) => {
                         let mut q = [0.0; $dim];
@@ -198,12 +206,13 @@ impl NeighbourIndex {
             });
         }
         let tree = Tree::build(&points)?;
-        let spacing = typical_spacing(&points);
-        Ok(Self {
+        let mut index = Self {
+            spacing: bounding_box_spacing(&points),
             points,
             tree,
-            spacing,
-        })
+        };
+        index.spacing = index.sampled_spacing().unwrap_or(index.spacing);
+        Ok(index)
     }
 
     /// The indexed points, `n x d`.
@@ -245,15 +254,15 @@ impl NeighbourIndex {
         if k == 0 {
             return;
         }
-        let Some(first) = self.tree.nearest_one(query) else {
+        let Some(first) = self.tree.near_one(query) else {
             self.k_nearest_linear_into(query, out);
             return;
         };
-        let d1 = dist_sq(query, self.points.row(first)).sqrt();
-        let mut radius = d1 + self.spacing * (k as f64).powf(1.0 / self.dim() as f64);
+        let d1_sq = dist_sq(query, self.points.row(first));
+        let mut spread_sq = (k - 1) as f64 * self.spacing * self.spacing;
         loop {
             out.fill(Neighbour::EMPTY);
-            let r_sq = radius * radius;
+            let r_sq = d1_sq + spread_sq;
             let mut inside = 0usize;
             let points = &self.points;
             // The tree's radius is inflated a hair so that rounding differences
@@ -276,8 +285,25 @@ impl NeighbourIndex {
             if inside >= k || inside >= self.len() {
                 return;
             }
-            radius *= 2.0;
+            spread_sq = (spread_sq * 4.0).max(self.spacing * self.spacing);
         }
+    }
+
+    /// The median distance from up to 64 evenly spread training points to
+    /// their nearest other point, ignoring duplicates; None if all coincide.
+    fn sampled_spacing(&self) -> Option<f64> {
+        let n = self.len();
+        let m = n.min(64);
+        let mut d: Vec<f64> = (0..m)
+            .filter_map(|j| {
+                let mut two = [Neighbour::EMPTY; 2];
+                self.k_nearest_into(self.points.row(j * n / m), &mut two[..n.min(2)]);
+                let d = two[1].dist_sq.sqrt();
+                (d > 0.0 && d.is_finite()).then_some(d)
+            })
+            .collect();
+        d.sort_by(f64::total_cmp);
+        d.get(d.len() / 2).copied()
     }
 
     /// The linear-scan oracle for [`Self::k_nearest_into`]: same contract, same
@@ -297,8 +323,9 @@ impl NeighbourIndex {
 }
 
 /// The edge of a cube holding one point on average within the bounding box,
-/// using only the axes along which the points spread; 1 when all points coincide.
-fn typical_spacing(points: &RowMatrix) -> f64 {
+/// using only the axes along which the points spread; 1 when all points
+/// coincide. A first guess, refined by [`NeighbourIndex::sampled_spacing`].
+fn bounding_box_spacing(points: &RowMatrix) -> f64 {
     let d = points.n_cols();
     let mut lo = vec![f64::INFINITY; d];
     let mut hi = vec![f64::NEG_INFINITY; d];
@@ -342,6 +369,32 @@ mod tests {
         assert!(idx.uses_tree());
         for q in [[4.5, 4.5, 2.25], [0.0, 0.0, 0.0], [20.0, -3.0, 1.0]] {
             for k in [1, 2, 4, 7, 100] {
+                let mut a = vec![Neighbour::EMPTY; k];
+                let mut b = vec![Neighbour::EMPTY; k];
+                idx.k_nearest_into(&q, &mut a);
+                idx.k_nearest_linear_into(&q, &mut b);
+                assert_eq!(a, b, "query {q:?}, k {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn tree_and_scan_agree_on_curves_and_far_queries() {
+        // Points on 12 circles, as the paper's collection protocol produces,
+        // queried between the circles and far outside them.
+        let rows: Vec<[f64; 3]> = (0..1200)
+            .map(|i| {
+                let r = 0.2 + 0.1 * (i / 100) as f64;
+                let phi = i as f64 * 0.0628;
+                [0.05 * (i / 100) as f64, r * phi.cos(), r * phi.sin()]
+            })
+            .collect();
+        let idx = NeighbourIndex::new(RowMatrix::from_rows(3, &rows).unwrap()).unwrap();
+        for t in 0..40 {
+            let t = t as f64 * 0.41;
+            let scale = if t > 8.0 { 30.0 } else { 0.9 };
+            let q = [scale * t.sin(), scale * (1.3 * t).cos(), 0.7 * t.cos()];
+            for k in [1, 2, 5, 64] {
                 let mut a = vec![Neighbour::EMPTY; k];
                 let mut b = vec![Neighbour::EMPTY; k];
                 idx.k_nearest_into(&q, &mut a);

@@ -1,0 +1,162 @@
+//! KNN and ELM speed on paper-sized data (18,000 training rows, 3 -> 2, inputs
+//! and outputs in [-1, 1]) and ELM/KNN scaling up to 1,000,000 rows.
+//!
+//! `cargo bench --bench knn_elm` (add `-- scaling` for the 1k..1M rows part).
+//! The counting allocator reports bytes allocated per call: zero for the
+//! single-query benches, and for the 1M-row ELM fit the total allocated during
+//! the fit, an upper bound on its peak heap beyond the training data.
+
+use divan::{AllocProfiler, Bencher, black_box};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tendon_ik::learn::elm::ElmParams;
+use tendon_ik::learn::knn::KnnParams;
+use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::matrix::RowMatrix;
+
+#[global_allocator]
+static ALLOC: AllocProfiler = AllocProfiler::system();
+
+fn main() {
+    divan::main();
+}
+
+/// `n x 3` tip-like inputs and `n x 2` command-like outputs: a smooth, strongly
+/// nonlinear 3 -> 2 map with a little noise, all in about [-1, 1].
+fn data(n: usize, seed: u64) -> (RowMatrix, RowMatrix) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut x = RowMatrix::zeros(n, 3);
+    let mut y = RowMatrix::zeros(n, 2);
+    for i in 0..n {
+        let theta: f64 = rng.random_range(-1.0..1.0);
+        let phi: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+        let depth: f64 = rng.random_range(-1.0..1.0);
+        x.row_mut(i).copy_from_slice(&[
+            0.6 * depth + 0.4 * (1.0 - (1.5 * theta).cos()),
+            (1.5 * theta).sin() * phi.cos(),
+            (1.5 * theta).sin() * phi.sin(),
+        ]);
+        let noise: f64 = rng.random_range(-0.01..0.01);
+        y.row_mut(i)
+            .copy_from_slice(&[theta * phi.cos() + noise, theta * phi.sin() - noise]);
+    }
+    (x, y)
+}
+
+const N_TRAIN: usize = 18_000;
+const N_BATCH: usize = 2_000;
+
+mod knn {
+    use super::*;
+
+    #[divan::bench]
+    fn build_18k(bencher: Bencher) {
+        let (x, y) = data(N_TRAIN, 1);
+        bencher.bench(|| KnnParams::new(2).fit(black_box(&x), black_box(&y)).unwrap());
+    }
+
+    #[divan::bench(args = [1, 2, 5])]
+    fn query_one(bencher: Bencher, k: usize) {
+        let (x, y) = data(N_TRAIN, 1);
+        let (q, _) = data(N_BATCH, 2);
+        let model = KnnParams::new(k).fit(&x, &y).unwrap();
+        let mut out = [0.0; 2];
+        let mut i = 0;
+        bencher.bench_local(|| {
+            i = (i + 1) % N_BATCH;
+            model.predict_into(black_box(q.row(i)), &mut out);
+            black_box(out);
+        });
+    }
+
+    #[divan::bench]
+    fn batch_2000_k2(bencher: Bencher) {
+        let (x, y) = data(N_TRAIN, 1);
+        let (q, _) = data(N_BATCH, 2);
+        let model = KnnParams::new(2).fit(&x, &y).unwrap();
+        bencher.bench(|| model.predict_batch(black_box(&q)));
+    }
+}
+
+mod elm {
+    use super::*;
+
+    #[divan::bench]
+    fn fit_18k_45_hidden(bencher: Bencher) {
+        let (x, y) = data(N_TRAIN, 1);
+        bencher.bench(|| {
+            ElmParams::new(45)
+                .fit(black_box(&x), black_box(&y))
+                .unwrap()
+        });
+    }
+
+    #[divan::bench]
+    fn fit_18k_45_hidden_ridge(bencher: Bencher) {
+        let (x, y) = data(N_TRAIN, 1);
+        bencher.bench(|| {
+            ElmParams::new(45)
+                .ridge(1e-3)
+                .fit(black_box(&x), black_box(&y))
+                .unwrap()
+        });
+    }
+
+    #[divan::bench]
+    fn query_one(bencher: Bencher) {
+        let (x, y) = data(N_TRAIN, 1);
+        let (q, _) = data(N_BATCH, 2);
+        let model = ElmParams::new(45).fit(&x, &y).unwrap();
+        let mut out = [0.0; 2];
+        let mut i = 0;
+        bencher.bench_local(|| {
+            i = (i + 1) % N_BATCH;
+            model.predict_into(black_box(q.row(i)), &mut out);
+            black_box(out);
+        });
+    }
+
+    #[divan::bench]
+    fn batch_2000(bencher: Bencher) {
+        let (x, y) = data(N_TRAIN, 1);
+        let (q, _) = data(N_BATCH, 2);
+        let model = ElmParams::new(45).fit(&x, &y).unwrap();
+        bencher.bench(|| model.predict_batch(black_box(&q)));
+    }
+}
+
+mod scaling {
+    use super::*;
+
+    const ROWS: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
+
+    #[divan::bench(args = ROWS, sample_count = 5, sample_size = 1)]
+    fn elm_fit_45(bencher: Bencher, n: usize) {
+        let (x, y) = data(n, 3);
+        bencher.bench(|| {
+            ElmParams::new(45)
+                .fit(black_box(&x), black_box(&y))
+                .unwrap()
+        });
+    }
+
+    #[divan::bench(args = ROWS, sample_count = 5, sample_size = 1)]
+    fn knn_build(bencher: Bencher, n: usize) {
+        let (x, y) = data(n, 3);
+        bencher.bench(|| KnnParams::new(2).fit(black_box(&x), black_box(&y)).unwrap());
+    }
+
+    #[divan::bench(args = ROWS)]
+    fn knn_query_one_k2(bencher: Bencher, n: usize) {
+        let (x, y) = data(n, 3);
+        let (q, _) = data(N_BATCH, 4);
+        let model = KnnParams::new(2).fit(&x, &y).unwrap();
+        let mut out = [0.0; 2];
+        let mut i = 0;
+        bencher.bench_local(|| {
+            i = (i + 1) % N_BATCH;
+            model.predict_into(black_box(q.row(i)), &mut out);
+            black_box(out);
+        });
+    }
+}
