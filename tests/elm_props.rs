@@ -293,3 +293,22 @@ fn sweep_hidden_is_deterministic_and_matches_separate_fits() {
     assert!(a[2].mean_test_rmse.mean < a[0].mean_test_rmse.mean);
     assert!(a[2].train_rmse[0].mean < a[0].train_rmse[0].mean);
 }
+
+#[test]
+fn fits_are_bit_identical_on_one_thread_and_on_many() {
+    let (x, y) = data(5_000, 12);
+    for ridge in [0.0, 1e-2] {
+        let params = ElmParams::new(30).ridge(ridge).block_rows(500).seed(9);
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let four = rayon::ThreadPoolBuilder::new()
+            .num_threads(4)
+            .build()
+            .unwrap();
+        let a = one.install(|| params.fit(&x, &y).unwrap());
+        let b = four.install(|| params.fit(&x, &y).unwrap());
+        assert_eq!(a.output_weights(), b.output_weights(), "ridge {ridge}");
+    }
+}

@@ -127,12 +127,69 @@ fn fill_augmented(
     }
 }
 
-/// Least squares `beta = H^+ Y` with H streamed in blocks: the R factor of
-/// `[H | Y]` is updated block by block (TSQR: QR of the previous R stacked on
-/// the next block), so only `block + L + d_out` rows are ever held. Then
-/// `R_HH beta = R_HY` is solved through the SVD of the `L x L` factor, with
-/// singular values below `max(n, L) * eps * s_max` treated as zero (NumPy's
-/// rank rule), which gives the minimum-norm solution when H is rank-deficient.
+/// The row blocks `(start, rows)` H is computed in: fixed by `n` and
+/// `block_rows` alone, so the arithmetic never depends on the thread count.
+fn blocks(n: usize, block_rows: usize) -> Vec<(usize, usize)> {
+    (0..n)
+        .step_by(block_rows)
+        .map(|start| (start, block_rows.min(n - start)))
+        .collect()
+}
+
+/// The `p x p` upper-triangular R of the QR factorisation of `a` (any number
+/// of rows, `p` columns), computed sequentially so its bits are reproducible.
+fn r_factor(mut a: Mat<f64>) -> Mat<f64> {
+    let p = a.ncols();
+    if a.nrows() < p {
+        // Zero rows leave R unchanged and give faer a tall matrix.
+        let mut tall = Mat::<f64>::zeros(p, p);
+        tall.as_mut()
+            .submatrix_mut(0, 0, a.nrows(), p)
+            .copy_from(a.as_ref());
+        a = tall;
+    }
+    let rows = a.nrows();
+    let bs = qr::recommended_block_size::<f64>(rows, p);
+    let mut coeff = Mat::<f64>::zeros(bs, p);
+    let mut mem = MemBuffer::new(qr::qr_in_place_scratch::<f64>(
+        rows,
+        p,
+        bs,
+        Par::Seq,
+        Default::default(),
+    ));
+    qr::qr_in_place(
+        a.as_mut(),
+        coeff.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut mem),
+        Default::default(),
+    );
+    clear_upper_vector_state();
+    // Below the diagonal faer leaves its Householder vectors; R is the rest.
+    Mat::from_fn(p, p, |i, j| if i <= j { a[(i, j)] } else { 0.0 })
+}
+
+/// `[H | Y]` for one block of rows, as a faer matrix.
+fn augmented_block(
+    hidden: &Layers,
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    (start, rows): (usize, usize),
+) -> Mat<f64> {
+    let mut a = Mat::<f64>::zeros(rows, hidden.n_hidden() + outputs.n_cols());
+    fill_augmented(hidden, inputs, outputs, start, a.as_mut());
+    a
+}
+
+/// Least squares `beta = H^+ Y` with H streamed in blocks (TSQR): each block of
+/// `[H | Y]` is reduced to its R factor, in parallel, and the stacked R factors,
+/// in block order, are reduced once more, so no more than a block of H per
+/// thread is ever held. Then `R_HH beta = R_HY` is solved through the SVD of
+/// the `L x L` factor, with singular values below `max(n, L) * eps * s_max`
+/// treated as zero (NumPy's rank rule), which gives the minimum-norm solution
+/// when H is rank-deficient. The block layout and the reduction order depend
+/// only on `n` and `block_rows`, so the result is the same on any thread count.
 fn solve_least_squares(
     hidden: &Layers,
     inputs: &RowMatrix,
@@ -141,60 +198,37 @@ fn solve_least_squares(
 ) -> Result<RowMatrix, ElmError> {
     let (n, l, m) = (inputs.n_rows(), hidden.n_hidden(), outputs.n_cols());
     let p = l + m;
-    let block = block_rows.min(n);
-    let mut work = Mat::<f64>::zeros(p + block, p);
-    let mut start = 0;
-    while start < n {
-        let rows = (n - start).min(block);
-        fill_augmented(
-            hidden,
-            inputs,
-            outputs,
-            start,
-            work.as_mut().submatrix_mut(p, 0, rows, p),
-        );
-        let total = p + rows;
-        let bs = qr::recommended_block_size::<f64>(total, p);
-        let mut coeff = Mat::<f64>::zeros(bs, p);
-        let mut mem = MemBuffer::new(qr::qr_in_place_scratch::<f64>(
-            total,
-            p,
-            bs,
-            Par::Seq,
-            Default::default(),
-        ));
-        qr::qr_in_place(
-            work.as_mut().submatrix_mut(0, 0, total, p),
-            coeff.as_mut(),
-            Par::Seq,
-            MemStack::new(&mut mem),
-            Default::default(),
-        );
-        clear_upper_vector_state();
-        // The strictly lower part now holds Householder vectors; the next
-        // round needs the plain upper-triangular R on top.
-        for j in 0..p {
-            for i in j + 1..p {
-                work[(i, j)] = 0.0;
-            }
+    let parts: Vec<Mat<f64>> = blocks(n, block_rows)
+        .into_par_iter()
+        .map(|blk| r_factor(augmented_block(hidden, inputs, outputs, blk)))
+        .collect();
+    let r = if parts.len() == 1 {
+        parts.into_iter().next().unwrap_or_else(|| Mat::zeros(p, p))
+    } else {
+        let mut stacked = Mat::<f64>::zeros(p * parts.len(), p);
+        for (b, part) in parts.iter().enumerate() {
+            stacked
+                .as_mut()
+                .submatrix_mut(b * p, 0, p, p)
+                .copy_from(part.as_ref());
         }
-        start += rows;
-    }
-    let r = DMatrix::from_fn(l, l, |i, j| work[(i, j)]);
-    let z = DMatrix::from_fn(l, m, |i, j| work[(i, l + j)]);
-    let svd = nalgebra::linalg::SVD::try_new(r, true, true, f64::EPSILON, 0)
+        r_factor(stacked)
+    };
+    let r_hh = DMatrix::from_fn(l, l, |i, j| r[(i, j)]);
+    let r_hy = DMatrix::from_fn(l, m, |i, j| r[(i, l + j)]);
+    let svd = nalgebra::linalg::SVD::try_new(r_hh, true, true, f64::EPSILON, 0)
         .ok_or(ElmError::SvdFailed)?;
     let s_max = svd.singular_values.max();
     let tol = n.max(l) as f64 * f64::EPSILON * s_max;
-    let beta = svd.solve(&z, tol).map_err(|_| ElmError::SvdFailed)?;
+    let beta = svd.solve(&r_hy, tol).map_err(|_| ElmError::SvdFailed)?;
     Ok(
         RowMatrix::from_vec(l, m, (0..l * m).map(|k| beta[(k / m, k % m)]).collect())
             .expect("l x m values"),
     )
 }
 
-/// Ridge regression `(H'H + lambda I) beta = H'Y` by Cholesky, with `[H | Y]'[H | Y]`
-/// accumulated block by block.
+/// Ridge regression `(H'H + lambda I) beta = H'Y` by Cholesky, with
+/// `[H | Y]'[H | Y]` accumulated per block in parallel and summed in block order.
 fn solve_ridge(
     hidden: &Layers,
     inputs: &RowMatrix,
@@ -204,24 +238,30 @@ fn solve_ridge(
 ) -> Result<RowMatrix, ElmError> {
     let (n, l, m) = (inputs.n_rows(), hidden.n_hidden(), outputs.n_cols());
     let p = l + m;
-    let block = block_rows.min(n);
-    let mut a = Mat::<f64>::zeros(block, p);
+    let parts: Vec<Mat<f64>> = blocks(n, block_rows)
+        .into_par_iter()
+        .map(|blk| {
+            let a = augmented_block(hidden, inputs, outputs, blk);
+            let mut gram = Mat::<f64>::zeros(p, p);
+            faer::linalg::matmul::matmul(
+                gram.as_mut(),
+                Accum::Replace,
+                a.as_ref().transpose(),
+                a.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            clear_upper_vector_state();
+            gram
+        })
+        .collect();
     let mut gram = Mat::<f64>::zeros(p, p);
-    let mut start = 0;
-    while start < n {
-        let rows = (n - start).min(block);
-        let mut blk = a.as_mut().submatrix_mut(0, 0, rows, p);
-        fill_augmented(hidden, inputs, outputs, start, blk.as_mut());
-        faer::linalg::matmul::matmul(
-            gram.as_mut(),
-            Accum::Add,
-            blk.as_ref().transpose(),
-            blk.as_ref(),
-            1.0,
-            Par::Seq,
-        );
-        clear_upper_vector_state();
-        start += rows;
+    for part in &parts {
+        for j in 0..p {
+            for i in 0..p {
+                gram[(i, j)] += part[(i, j)];
+            }
+        }
     }
     let g = DMatrix::from_fn(l, l, |i, j| gram[(i, j)] + if i == j { ridge } else { 0.0 });
     let c = DMatrix::from_fn(l, m, |i, j| gram[(i, l + j)]);
