@@ -67,6 +67,12 @@ pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     bars.bar.lock().expect("progress lock").finish_and_clear();
     let written = write_reproduction(&a.out, &r, &robot)?;
     println!("{}", table1_markdown(&r.table));
+    let stages: Vec<String> = r
+        .stage_times_s
+        .iter()
+        .map(|(n, t)| format!("{n} {t:.1} s"))
+        .collect();
+    println!("stages: {}", stages.join(", "));
     println!(
         "wrote {} files to {} (report: {})",
         written.len(),

@@ -109,7 +109,14 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     let res = match feedback {
         Some(fb) => {
             fb.check().map_err(anyhow::Error::msg)?;
-            track_with(&model, ik, &reference, &cfg, args.seed, &mut PiFeedback::new(fb, cfg.dt_s))
+            track_with(
+                &model,
+                ik,
+                &reference,
+                &cfg,
+                args.seed,
+                &mut PiFeedback::new(fb, cfg.dt_s),
+            )
         }
         None => track(&model, ik, &reference, &cfg, args.seed),
     }
@@ -140,7 +147,11 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     } else {
         println!(
             "track --ik {ik_name}{}: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
-            if feedback.is_some() { " closed loop" } else { "" },
+            if feedback.is_some() {
+                " closed loop"
+            } else {
+                ""
+            },
             res.rmse_mm,
             res.rmse_true_mm,
             cfg.laps,

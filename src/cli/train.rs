@@ -69,7 +69,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
     if other_given {
         anyhow::bail!(
             "that hyperparameter does not belong to --model {}: use --{}",
-            a.model.parameter(),
+            a.model.name(),
             a.model.parameter()
         );
     }
@@ -117,7 +117,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         &xy.input_columns,
         &xy.output_columns,
     )
-    .with_context(|| format!("fitting {} on {}", a.model.parameter(), a.data.display()))?;
+    .with_context(|| format!("fitting {} on {}", a.model.name(), a.data.display()))?;
     let test = if split.test.is_empty() {
         None
     } else {

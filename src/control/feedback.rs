@@ -42,7 +42,9 @@ impl FeedbackConfig {
             ("max_correction_mm", self.max_correction_mm),
         ] {
             if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("feedback {name} = {v}: expected a finite number >= 0"));
+                return Err(format!(
+                    "feedback {name} = {v}: expected a finite number >= 0"
+                ));
             }
         }
         Ok(())

@@ -18,7 +18,10 @@ pub struct DatasetSummary {
 pub struct MethodRow {
     /// "GMR", "KNNR", "ELM" or "CC-IK".
     pub name: String,
+    /// The full hyperparameters as the model file stores them (null for CC-IK).
     pub hyperparameters: serde_json::Value,
+    /// The same, short and readable ("K = 9", "k = 2, distance-weighted").
+    pub hyperparameters_summary: String,
     pub accuracy_right_pct: Option<f64>,
     pub accuracy_left_pct: Option<f64>,
     /// ELM: the spread (standard deviation) of the accuracies over repeated seeds.

@@ -59,7 +59,10 @@ impl ReproduceConfig {
             quick: false,
             samples: 20_000,
             test_fraction: 0.1,
-            filter: Some((SavitzkyGolay::default().window, SavitzkyGolay::default().order)),
+            filter: Some((
+                SavitzkyGolay::default().window,
+                SavitzkyGolay::default().order,
+            )),
             gmr_components: (1..=15).collect(),
             knn_ks: (1..=10).collect(),
             elm_hidden: (5..=100).step_by(5).collect(),
@@ -170,6 +173,41 @@ pub struct Reproduction {
     pub reference: Circle,
     /// Commands the CC model's clamping touched during collection.
     pub collection_clamped: usize,
+    /// Wall time of each stage, in order.
+    pub stage_times_s: Vec<(String, f64)>,
+}
+
+/// Forwards progress and notes when each stage began.
+struct Timed<'a> {
+    inner: &'a dyn Progress,
+    stages: std::sync::Mutex<Vec<(String, std::time::Instant)>>,
+}
+
+impl Progress for Timed<'_> {
+    fn begin(&self, stage: &str, total: u64) {
+        if let Ok(mut s) = self.stages.lock() {
+            s.push((stage.to_string(), std::time::Instant::now()));
+        }
+        self.inner.begin(stage, total);
+    }
+
+    fn advance(&self) {
+        self.inner.advance();
+    }
+}
+
+impl Timed<'_> {
+    fn finish(&self) -> Vec<(String, f64)> {
+        let now = std::time::Instant::now();
+        let stages = self.stages.lock().map(|s| s.clone()).unwrap_or_default();
+        let mut ends: Vec<std::time::Instant> = stages.iter().skip(1).map(|s| s.1).collect();
+        ends.push(now);
+        stages
+            .iter()
+            .zip(ends)
+            .map(|((name, t0), t1)| (name.clone(), (t1 - *t0).as_secs_f64()))
+            .collect()
+    }
 }
 
 fn columns(names: &[&str]) -> Vec<String> {
@@ -196,6 +234,11 @@ pub fn reproduce(
 ) -> Result<Reproduction, ExperimentError> {
     let seed = config.seed;
     let start = std::time::Instant::now();
+    let timed = Timed {
+        inner: progress,
+        stages: std::sync::Mutex::new(Vec::new()),
+    };
+    let progress: &dyn Progress = &timed;
 
     progress.begin("collecting", 1);
     let collected = collect(
@@ -221,8 +264,14 @@ pub fn reproduce(
 
     // Selection sees a validation split of the training rows only.
     let inner = train_test_split(train_x.n_rows(), 0.1, seed.wrapping_add(1));
-    let (fx, fy) = (train_x.select_rows(&inner.train), train_y.select_rows(&inner.train));
-    let (vx, vy) = (train_x.select_rows(&inner.test), train_y.select_rows(&inner.test));
+    let (fx, fy) = (
+        train_x.select_rows(&inner.train),
+        train_y.select_rows(&inner.train),
+    );
+    let (vx, vy) = (
+        train_x.select_rows(&inner.test),
+        train_y.select_rows(&inner.test),
+    );
     let sweep_data = SweepData {
         train_inputs: &fx,
         train_outputs: &fy,
@@ -238,8 +287,13 @@ pub fn reproduce(
     ];
     let mut sweeps = Vec::new();
     for (kind, values, repeats) in plans {
-        progress.begin(&format!("select {}", kind.parameter()), (values.len() * repeats) as u64);
-        sweeps.push(sweep(kind, values, repeats, seed, &sweep_data, &|| progress.advance())?);
+        progress.begin(
+            &format!("select {}", kind.parameter()),
+            (values.len() * repeats) as u64,
+        );
+        sweeps.push(sweep(kind, values, repeats, seed, &sweep_data, &|| {
+            progress.advance()
+        })?);
     }
 
     // Final fits run one at a time so their training times are not shared with
@@ -288,8 +342,10 @@ pub fn reproduce(
     // own that differs from the collection's (a new day on the hardware).
     let reference = Circle::paper();
     let cc = CcIk::new(robot);
-    let mut iks: Vec<(&'static str, &dyn Regressor)> =
-        learned.iter().map(|m| (m.name, &m.model as &dyn Regressor)).collect();
+    let mut iks: Vec<(&'static str, &dyn Regressor)> = learned
+        .iter()
+        .map(|m| (m.name, &m.model as &dyn Regressor))
+        .collect();
     iks.push(("CC-IK", &cc));
     let track_seed = seed.wrapping_add(1_000);
     progress.begin("tracking", 2 * iks.len() as u64);
@@ -300,7 +356,8 @@ pub fn reproduce(
                 method: name.to_string(),
                 source,
             };
-            let open_loop = track(robot, ik, &reference, &config.tracking, track_seed).map_err(err)?;
+            let open_loop =
+                track(robot, ik, &reference, &config.tracking, track_seed).map_err(err)?;
             progress.advance();
             let mut fb = PiFeedback::new(config.feedback, config.tracking.dt_s);
             let closed_loop =
@@ -327,12 +384,18 @@ pub fn reproduce(
                 let (ml, sl) = mean_std(&l);
                 (mr, Some(sr), ml, Some(sl))
             } else {
-                (m.test_metrics[0].accuracy_pct, None, m.test_metrics[1].accuracy_pct, None)
+                (
+                    m.test_metrics[0].accuracy_pct,
+                    None,
+                    m.test_metrics[1].accuracy_pct,
+                    None,
+                )
             };
             MethodRow {
                 name: m.name.to_string(),
                 hyperparameters: serde_json::to_value(&m.model.hyperparameters)
                     .unwrap_or(serde_json::Value::Null),
+                hyperparameters_summary: m.model.hyperparameters.summary(),
                 accuracy_right_pct: Some(acc_r),
                 accuracy_left_pct: Some(acc_l),
                 accuracy_right_std_pct: sd_r,
@@ -350,6 +413,7 @@ pub fn reproduce(
     methods.push(MethodRow {
         name: "CC-IK".into(),
         hyperparameters: serde_json::Value::Null,
+        hyperparameters_summary: "none (closed form)".into(),
         accuracy_right_pct: None,
         accuracy_left_pct: None,
         accuracy_right_std_pct: None,
@@ -378,7 +442,9 @@ pub fn reproduce(
         wall_time_s: start.elapsed().as_secs_f64(),
         methods,
     };
+    let stage_times_s = timed.finish();
     Ok(Reproduction {
+        stage_times_s,
         config: config.clone(),
         table,
         dataset,

@@ -79,6 +79,53 @@ pub enum Hyperparameters {
 }
 
 impl Hyperparameters {
+    /// A short human-readable form, e.g. `K = 9` or `k = 2, distance-weighted`.
+    ///
+    /// ```
+    /// use tendon_ik::learn::knn::KnnParams;
+    /// use tendon_ik::learn::model::Hyperparameters;
+    /// assert_eq!(Hyperparameters::Knn(KnnParams::new(2)).summary(), "k = 2, distance-weighted");
+    /// ```
+    pub fn summary(&self) -> String {
+        match self {
+            Self::Gmr(p) => format!(
+                "K = {} ({} restarts, reg {:e})",
+                p.gmm.n_components, p.gmm.n_restarts, p.gmm.reg_covar
+            ),
+            Self::Knn(p) => format!(
+                "k = {}, {}",
+                p.n_neighbours(),
+                match p.weighting() {
+                    super::knn::Weights::Distance => "distance-weighted",
+                    super::knn::Weights::Uniform => "uniform",
+                }
+            ),
+            Self::Elm(p) => {
+                let ridge = p.ridge_penalty();
+                format!(
+                    "H = {}, {:?}{}",
+                    p.hidden_size(),
+                    p.activation_fn(),
+                    if ridge > 0.0 {
+                        format!(", ridge {ridge:e}")
+                    } else {
+                        String::new()
+                    }
+                )
+            }
+        }
+    }
+
+    /// Validates the hyperparameters before any data is touched.
+    pub fn check(&self) -> Result<(), ModelError> {
+        let r = match self {
+            Self::Gmr(p) => p.check().map_err(|e| e.to_string()),
+            Self::Knn(p) => p.check().map(|_| ()).map_err(|e| e.to_string()),
+            Self::Elm(p) => p.check().map(|_| ()).map_err(|e| e.to_string()),
+        };
+        r.map_err(ModelError::Fit)
+    }
+
     /// `"gmr"`, `"knn"` or `"elm"`.
     pub fn kind(&self) -> &'static str {
         match self {
@@ -214,6 +261,7 @@ impl IkModel {
         input_columns: &[String],
         output_columns: &[String],
     ) -> Result<Self, ModelError> {
+        hyper.check()?;
         check_training(inputs, outputs, input_columns, output_columns)?;
         let input_scaler = fit_scaler(inputs, "input", input_columns)?;
         let output_scaler = fit_scaler(outputs, "output", output_columns)?;

@@ -25,6 +25,15 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
+    /// `"gmr"`, `"knn"` or `"elm"`, as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Gmr => "gmr",
+            Self::Knn => "knn",
+            Self::Elm => "elm",
+        }
+    }
+
     /// The swept hyperparameter's name.
     pub fn parameter(self) -> &'static str {
         match self {

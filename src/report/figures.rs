@@ -200,7 +200,10 @@ pub fn figure4_svg(
         root.fill(&WHITE).map_err(|e| err(&e))?;
         let halves = root.split_evenly((1, 2));
         // Left: data and components.
-        let (mut lo, mut hi) = ((f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY));
+        let (mut lo, mut hi) = (
+            (f64::INFINITY, f64::INFINITY),
+            (f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
         for r in train_inputs.rows().step_by(stride) {
             lo = (lo.0.min(r[1]), lo.1.min(r[2]));
             hi = (hi.0.max(r[1]), hi.1.max(r[2]));
@@ -211,7 +214,10 @@ pub fn figure4_svg(
         }
         let mut chart = ChartBuilder::on(&halves[0])
             .caption(
-                format!("GMM with {} components (y-z marginals, 2 sigma)", gmm.n_components()),
+                format!(
+                    "GMM with {} components (y-z marginals, 2 sigma)",
+                    gmm.n_components()
+                ),
                 ("sans-serif", 18),
             )
             .margin(10)
@@ -237,11 +243,18 @@ pub fn figure4_svg(
             .legend(|(x, y)| Circle::new((x + 7, y), 3, PALETTE[2].filled()));
         for e in &ellipses {
             chart
-                .draw_series(LineSeries::new(e.iter().copied(), PALETTE[0].stroke_width(2)))
+                .draw_series(LineSeries::new(
+                    e.iter().copied(),
+                    PALETTE[0].stroke_width(2),
+                ))
                 .map_err(|e| err(&e))?;
         }
         chart
-            .draw_series(centers.iter().map(|&c| Cross::new(c, 5, BLACK.stroke_width(2))))
+            .draw_series(
+                centers
+                    .iter()
+                    .map(|&c| Cross::new(c, 5, BLACK.stroke_width(2))),
+            )
             .map_err(|e| err(&e))?
             .label("component means")
             .legend(|(x, y)| Cross::new((x + 7, y), 4, BLACK.stroke_width(2)));
@@ -261,7 +274,10 @@ pub fn figure4_svg(
             }
         }
         let mut chart = ChartBuilder::on(&halves[1])
-            .caption("GMR along the 60 mm reference circle (±2 sigma)", ("sans-serif", 18))
+            .caption(
+                "GMR along the 60 mm reference circle (±2 sigma)",
+                ("sans-serif", 18),
+            )
             .margin(10)
             .x_label_area_size(40)
             .y_label_area_size(55)
@@ -275,11 +291,18 @@ pub fn figure4_svg(
             .map_err(|e| err(&e))?;
         for j in 0..d {
             let c = PALETTE[j % PALETTE.len()];
-            let upper = (0..along.mean.n_rows())
-                .map(|i| (along.phase_rad[i], along.mean.get(i, j) + 2.0 * along.std.get(i, j)));
-            let lower = (0..along.mean.n_rows())
-                .rev()
-                .map(|i| (along.phase_rad[i], along.mean.get(i, j) - 2.0 * along.std.get(i, j)));
+            let upper = (0..along.mean.n_rows()).map(|i| {
+                (
+                    along.phase_rad[i],
+                    along.mean.get(i, j) + 2.0 * along.std.get(i, j),
+                )
+            });
+            let lower = (0..along.mean.n_rows()).rev().map(|i| {
+                (
+                    along.phase_rad[i],
+                    along.mean.get(i, j) - 2.0 * along.std.get(i, j),
+                )
+            });
             chart
                 .draw_series(std::iter::once(Polygon::new(
                     upper.chain(lower).collect::<Vec<_>>(),
@@ -293,7 +316,9 @@ pub fn figure4_svg(
                 ))
                 .map_err(|e| err(&e))?
                 .label(model.output_columns[j].clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()

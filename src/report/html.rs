@@ -34,16 +34,13 @@ fn table_html(t: &Table1) -> String {
             (Some(v), Some(sd)) => format!("{v:.2} ± {sd:.2}"),
             (v, _) => cell(v, 2),
         };
-        let hyper = match &m.hyperparameters {
-            serde_json::Value::Null => "none".to_string(),
-            v => v.to_string(),
-        };
+        let hyper = &m.hyperparameters_summary;
         let _ = write!(
             s,
-            "<tr><td>{}</td><td><code>{}</code></td><td>{}</td><td class=paper>{}</td><td>{}</td><td class=paper>{}</td>\
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td class=paper>{}</td><td>{}</td><td class=paper>{}</td>\
              <td>{}</td><td class=paper>{}</td><td>{:.3}</td><td>{:.3}</td><td class=paper>{}</td><td>{:.3}</td><td>{:.3}</td></tr>",
             escape(&m.name),
-            escape(&hyper),
+            escape(hyper),
             spread(m.accuracy_left_pct, m.accuracy_left_std_pct),
             cell(p.and_then(|p| p.accuracy_left_pct), 2),
             spread(m.accuracy_right_pct, m.accuracy_right_std_pct),
@@ -75,7 +72,10 @@ fn observations(t: &Table1) -> Vec<String> {
         ));
     }
     if let Some(cc) = t.methods.iter().find(|m| m.name == "CC-IK") {
-        let worst = learned.iter().map(|m| m.tracking_rmse_mm).fold(0.0, f64::max);
+        let worst = learned
+            .iter()
+            .map(|m| m.tracking_rmse_mm)
+            .fold(0.0, f64::max);
         out.push(format!(
             "CC-IK tracks at {:.2} mm against 8.34 mm on the hardware; every learned IK improves on it by at least {:.0} % (the paper: over 75 %).",
             cc.tracking_rmse_mm,
@@ -86,11 +86,7 @@ fn observations(t: &Table1) -> Vec<String> {
 }
 
 /// The whole page. `figures` are `(caption, svg document)` pairs, inlined.
-pub fn report_html(
-    r: &Reproduction,
-    robot_toml: &str,
-    figures: &[(String, String)],
-) -> String {
+pub fn report_html(r: &Reproduction, robot_toml: &str, figures: &[(String, String)]) -> String {
     let t = &r.table;
     let mut s = String::new();
     let _ = write!(
@@ -144,9 +140,7 @@ pub fn report_html(
     );
     s.push_str("<h2>Figures</h2>");
     for (caption, svg) in figures {
-        let body = svg
-            .find("<svg")
-            .map_or(svg.as_str(), |i| &svg[i..]);
+        let body = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);
         let _ = write!(
             s,
             "<figure>{body}<figcaption>{}</figcaption></figure>",
@@ -180,6 +174,9 @@ mod tests {
 
     #[test]
     fn escape_neutralises_markup() {
-        assert_eq!(escape("<a href=\"x\">&</a>"), "&lt;a href=&quot;x&quot;&gt;&amp;&lt;/a&gt;");
+        assert_eq!(
+            escape("<a href=\"x\">&</a>"),
+            "&lt;a href=&quot;x&quot;&gt;&amp;&lt;/a&gt;"
+        );
     }
 }

@@ -54,7 +54,11 @@ pub fn write_reproduction(
             figure4_svg(&gmr.model, &r.train_inputs, &r.reference)?,
         ));
     }
-    for (m, (fig_err, fig_sel)) in r.learned.iter().zip([("06", "07"), ("10", "11"), ("14", "12")]) {
+    for (m, (fig_err, fig_sel)) in r
+        .learned
+        .iter()
+        .zip([("06", "07"), ("10", "11"), ("14", "12")])
+    {
         let lower = m.name.to_lowercase();
         figures.push((
             format!("fig{fig_err}_{lower}_test_errors.svg"),
@@ -73,7 +77,11 @@ pub fn write_reproduction(
         }
     }
     let open: Vec<(&str, _)> = r.tracking.iter().map(|t| (t.name, &t.open_loop)).collect();
-    let closed: Vec<(&str, _)> = r.tracking.iter().map(|t| (t.name, &t.closed_loop)).collect();
+    let closed: Vec<(&str, _)> = r
+        .tracking
+        .iter()
+        .map(|t| (t.name, &t.closed_loop))
+        .collect();
     figures.push((
         "fig15_tracking_open_loop.svg".into(),
         "Figure 15: the 60 mm circle tracked open loop (feedforward IK, equation 15) by each method.".into(),

@@ -23,6 +23,7 @@ fn paper(name: &str) -> Option<&'static PaperRow> {
 ///     dataset: DatasetSummary { samples: 100, train: 90, test: 10 },
 ///     methods: vec![MethodRow {
 ///         name: "CC-IK".into(), hyperparameters: serde_json::Value::Null,
+///         hyperparameters_summary: "none".into(),
 ///         accuracy_right_pct: None, accuracy_left_pct: None,
 ///         accuracy_right_std_pct: None, accuracy_left_std_pct: None, repeats: None,
 ///         train_time_s: None, tracking_rmse_mm: 7.5, tracking_rmse_true_mm: 7.25,
@@ -61,10 +62,7 @@ pub fn table1_markdown(t: &Table1) -> String {
             (Some(v), Some(sd)) => format!("{v:.2} ± {sd:.2}"),
             (v, _) => opt(v, 2),
         };
-        let hyper = match &m.hyperparameters {
-            serde_json::Value::Null => "none".to_string(),
-            v => v.to_string().replace('|', "/"),
-        };
+        let hyper = m.hyperparameters_summary.replace('|', "/");
         let _ = writeln!(
             s,
             "| {} | {} | {} ({}) | {} ({}) | {} ({}) | {:.3} ({}) | {:.3} | {:.3} | {:.3} |",

@@ -1,0 +1,267 @@
+//! train, predict, evaluate and select end to end, and how they refuse bad input.
+
+use assert_cmd::Command;
+use predicates::prelude::*;
+use std::path::{Path, PathBuf};
+
+fn bin() -> Command {
+    Command::cargo_bin("tendon-ik").unwrap()
+}
+
+/// A small dataset from the virtual robot, shared by the tests of this file.
+fn dataset(dir: &Path) -> PathBuf {
+    let p = dir.join("data.csv");
+    bin()
+        .args(["collect", "--samples", "1500", "--seed", "3", "--out"])
+        .arg(&p)
+        .assert()
+        .success();
+    p
+}
+
+fn json_of(out: &[u8]) -> serde_json::Value {
+    serde_json::from_slice(out).expect("stdout is one JSON object")
+}
+
+#[test]
+fn train_predict_evaluate_round_trip_for_every_learner() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    for (model, flag, value) in [
+        ("gmr", "--components", "4"),
+        ("knn", "--k", "2"),
+        ("elm", "--hidden", "30"),
+    ] {
+        let model_file = dir.path().join(format!("{model}.json"));
+        let out = bin()
+            .args([
+                "train", "--model", model, flag, value, "--seed", "2", "--json", "--data",
+            ])
+            .arg(&data)
+            .arg("--out")
+            .arg(&model_file)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let j = json_of(&out.stdout);
+        assert!(j["train_time_s"].as_f64().unwrap() > 0.0);
+        assert_eq!(j["model"], model);
+        assert_eq!(j["train_rows"], 1350);
+        let acc = j["test"]["metrics"]["right"]["accuracy_pct"]
+            .as_f64()
+            .unwrap();
+        assert!(acc > 80.0, "{model}: test accuracy {acc}");
+
+        let pred = dir.path().join(format!("{model}_pred.csv"));
+        bin()
+            .args(["predict", "--model"])
+            .arg(&model_file)
+            .arg("--input")
+            .arg(&data)
+            .arg("--out")
+            .arg(&pred)
+            .assert()
+            .success();
+        let text = std::fs::read_to_string(&pred).unwrap();
+        let header = text.lines().next().unwrap();
+        assert!(header.starts_with("right,left"), "{header}");
+        assert_eq!(header.contains("right_std"), model == "gmr", "{header}");
+        assert!(
+            header.contains("clamped") && header.contains("novelty"),
+            "{header}"
+        );
+        assert_eq!(text.lines().count(), 1501);
+
+        let out = bin()
+            .args(["evaluate", "--json", "--model"])
+            .arg(&model_file)
+            .arg("--data")
+            .arg(&data)
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        let e = json_of(&out.stdout);
+        assert_eq!(e["rows"], 1500);
+        assert!(e["metrics"]["left"]["r2"].as_f64().unwrap() > 0.9);
+    }
+}
+
+#[test]
+fn train_without_a_hyperparameter_selects_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    let out = bin()
+        .args(["train", "--model", "knn", "--json", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("m.json"))
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let j = json_of(&out.stdout);
+    assert_eq!(j["selected"]["parameter"], "k");
+    let k = j["selected"]["value"].as_u64().unwrap();
+    assert!((1..=10).contains(&k));
+    assert_eq!(j["hyperparameters"]["k"].as_u64().unwrap(), k);
+}
+
+#[test]
+fn select_draws_the_curve_and_reports_the_choice() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    let svg = dir.path().join("sel.svg");
+    let out = bin()
+        .args([
+            "select", "--model", "gmr", "--range", "1-4", "--json", "--data",
+        ])
+        .arg(&data)
+        .arg("--out")
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j = json_of(&out.stdout);
+    let points = j["sweep"]["points"].as_array().unwrap();
+    assert_eq!(points.len(), 4);
+    let best = j["sweep"]["best"].as_u64().unwrap();
+    let min_bic = points
+        .iter()
+        .min_by(|a, b| {
+            a["bic"]
+                .as_f64()
+                .unwrap()
+                .total_cmp(&b["bic"].as_f64().unwrap())
+        })
+        .unwrap();
+    assert_eq!(min_bic["value"].as_u64().unwrap(), best);
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+fn train_fails(data: &Path, extra: &[&str], needle: &str) {
+    let out_model = data.with_extension("model.json");
+    bin()
+        .args(["train", "--model", "knn", "--k", "2", "--data"])
+        .arg(data)
+        .arg("--out")
+        .arg(&out_model)
+        .args(extra)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains(needle));
+    assert!(!out_model.exists(), "no model file after a failure");
+}
+
+#[test]
+fn bad_training_data_is_refused_with_its_place() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let head = "x_mm,y_mm,z_mm,right,left\n";
+    let nan = write(d, "nan.csv", &format!("{head}1,2,3,4,5\n1,2,NaN,4,5\n"));
+    train_fails(&nan, &[], "row 2, column 'z_mm'");
+    let missing = write(d, "missing.csv", "x_mm,y_mm,right,left\n1,2,3,4\n");
+    train_fails(&missing, &[], "no column named 'z_mm'");
+    let constant = write(
+        d,
+        "const.csv",
+        &format!("{head}1,2,3,4,5\n2,2,4,5,6\n3,2,5,6,7\n4,2,1,2,3\n"),
+    );
+    train_fails(&constant, &["--test-fraction", "0"], "'y_mm' is constant");
+    let dup = write(
+        d,
+        "dup.csv",
+        &format!("{head}1,2,3,4,5\n2,3,4,5,6\n1,2,3,4,5\n3,1,2,3,4\n"),
+    );
+    train_fails(&dup, &[], "row 3 repeats row 1");
+    let few = write(d, "few.csv", &format!("{head}1,2,3,4,5\n2,3,4,5,6\n"));
+    train_fails(&few, &["--test-fraction", "0", "--k", "5"], "k");
+    let text = write(d, "text.csv", &format!("{head}1,2,3,4,five\n"));
+    train_fails(&text, &[], "expected a finite number, found 'five'");
+}
+
+#[test]
+fn dedup_drops_repeated_rows_instead() {
+    let dir = tempfile::tempdir().unwrap();
+    let rows: String = (0..30)
+        .map(|i| {
+            let t = i as f64;
+            format!("{},{},{},{},{}\n", t, t.sin(), t.cos(), 2.0 * t, t * t)
+        })
+        .collect();
+    let dup = write(
+        dir.path(),
+        "dup.csv",
+        &format!("x_mm,y_mm,z_mm,right,left\n{rows}0,0,1,0,0\n"),
+    );
+    bin()
+        .args(["train", "--model", "knn", "--k", "2", "--dedup", "--data"])
+        .arg(&dup)
+        .arg("--out")
+        .arg(dir.path().join("m.json"))
+        .assert()
+        .success()
+        .stderr(predicate::str::contains("dropped 1 exact duplicate"));
+}
+
+#[test]
+fn broken_model_files_and_queries_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    let model = dir.path().join("m.json");
+    bin()
+        .args(["train", "--model", "knn", "--k", "2", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&model)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&model).unwrap();
+    let eval = |m: &Path, needle: &str| {
+        bin()
+            .args(["evaluate", "--model"])
+            .arg(m)
+            .arg("--data")
+            .arg(&data)
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(needle));
+    };
+    let truncated = write(dir.path(), "trunc.json", &text[..text.len() / 2]);
+    eval(&truncated, "truncated");
+    let newer = write(
+        dir.path(),
+        "newer.json",
+        &text.replacen("\"format_version\": 1", "\"format_version\": 99", 1),
+    );
+    eval(&newer, "newer than this tendon-ik");
+    let alien = write(dir.path(), "alien.json", "{\"format\": \"something-else\"}");
+    eval(&alien, "not a tendon-ik model");
+    let garbage = write(dir.path(), "garbage.json", "\u{1}\u{2}binary");
+    eval(&garbage, "not a valid model file");
+    // A query file without the model's input columns.
+    let q = write(dir.path(), "q.csv", "x_mm,y_mm\n1,2\n");
+    bin()
+        .args(["predict", "--model"])
+        .arg(&model)
+        .arg("--input")
+        .arg(&q)
+        .arg("--out")
+        .arg(dir.path().join("p.csv"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("no column named 'z_mm'"));
+    assert!(!dir.path().join("p.csv").exists());
+}
