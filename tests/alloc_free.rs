@@ -1,14 +1,16 @@
 //! The single-query IK path allocates nothing on the heap (issue 5): a counting
 //! global allocator, in this test binary only, shows zero allocations per
-//! `predict_into` (and per `novelty`) after warm-up for KNN and ELM.
-//!
-//! Gmr is fitted by another module; once it lands, add it to `models()` below.
+//! `predict_into` (and per `novelty`) after warm-up for KNN, ELM and GMR, both
+//! bare and wrapped in an [`IkModel`] (scaling to [-1, 1] and clamping), which
+//! is the path a control loop calls.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
 use tendon_ik::learn::elm::{Activation, ElmParams};
+use tendon_ik::learn::gmr::GmrParams;
 use tendon_ik::learn::knn::{KnnParams, Weights};
+use tendon_ik::learn::model::{Hyperparameters, IkModel};
 use tendon_ik::learn::{Learner, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
@@ -80,6 +82,19 @@ fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<(String, Box<dyn Regressor>)> {
             format!("elm {act:?}"),
             Box::new(ElmParams::new(45).activation(act).fit(x, y).unwrap()),
         ));
+    }
+    v.push((
+        "gmr K=9".into(),
+        Box::new(GmrParams::new(9).seed(1).fit(x, y).unwrap()),
+    ));
+    let cols = |p: &str, n: usize| (0..n).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
+    for hyper in [
+        Hyperparameters::Knn(KnnParams::new(2)),
+        Hyperparameters::Elm(ElmParams::new(45)),
+        Hyperparameters::Gmr(GmrParams::new(9).seed(1)),
+    ] {
+        let m = IkModel::fit(&hyper, x, y, &cols("x", 3), &cols("y", 2)).unwrap();
+        v.push((format!("IkModel {}", hyper.kind()), Box::new(m)));
     }
     v
 }
