@@ -116,12 +116,20 @@ fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
+/// One fitted candidate: accuracies per output, (BIC, AIC) for the GMM, fit time.
+struct Candidate {
+    train_acc: Vec<f64>,
+    val_acc: Vec<f64>,
+    criteria: Option<(f64, f64)>,
+    fit_time_s: f64,
+}
+
 fn evaluate_candidate(
     kind: ModelKind,
     value: usize,
     seed: u64,
     data: &SweepData<'_>,
-) -> Result<(Vec<f64>, Vec<f64>, Option<(f64, f64)>, f64), ModelError> {
+) -> Result<Candidate, ModelError> {
     let hyper = kind.hyperparameters(value, seed);
     let model = IkModel::fit(
         &hyper,
@@ -150,7 +158,12 @@ fn evaluate_candidate(
         }
         _ => None,
     };
-    Ok((train_acc, val_acc, criteria, model.train_time_s))
+    Ok(Candidate {
+        train_acc,
+        val_acc,
+        criteria,
+        fit_time_s: model.train_time_s,
+    })
 }
 
 /// The training rows as the GMM saw them: `[inputs, outputs]` normalised.
@@ -219,17 +232,17 @@ pub fn sweep(
                     })
                     .unzip()
             };
-            let (train_accuracy_pct, _) = per_output(&|r, j| runs[r].0[j]);
+            let (train_accuracy_pct, _) = per_output(&|r, j| runs[r].train_acc[j]);
             let (validation_accuracy_pct, validation_accuracy_std_pct) =
-                per_output(&|r, j| runs[r].1[j]);
+                per_output(&|r, j| runs[r].val_acc[j]);
             SweepPoint {
                 value,
                 train_accuracy_pct,
                 validation_accuracy_pct,
                 validation_accuracy_std_pct,
-                bic: runs[0].2.map(|c| c.0),
-                aic: runs[0].2.map(|c| c.1),
-                fit_time_s: mean(&runs.iter().map(|r| r.3).collect::<Vec<_>>()),
+                bic: runs[0].criteria.map(|c| c.0),
+                aic: runs[0].criteria.map(|c| c.1),
+                fit_time_s: mean(&runs.iter().map(|r| r.fit_time_s).collect::<Vec<_>>()),
             }
         })
         .collect();

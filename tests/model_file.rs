@@ -1,0 +1,130 @@
+//! The model file and the IkModel wrapper: round trips, query checks,
+//! clamping to the actuator range seen in training, and novelty.
+
+use tendon_ik::learn::Novelty;
+use tendon_ik::learn::elm::ElmParams;
+use tendon_ik::learn::gmr::GmrParams;
+use tendon_ik::learn::knn::KnnParams;
+use tendon_ik::learn::model::{Hyperparameters, IkModel, ModelError};
+use tendon_ik::matrix::RowMatrix;
+
+fn data() -> (RowMatrix, RowMatrix) {
+    let n = 600;
+    let mut x = Vec::new();
+    let mut y = Vec::new();
+    for i in 0..n {
+        let t = i as f64 * 0.01;
+        let (a, b, c) = (
+            t.sin() * 30.0,
+            (1.7 * t).cos() * 30.0,
+            45.0 + 5.0 * (0.3 * t).sin(),
+        );
+        x.extend([c, a, b]);
+        y.extend([a * 1.5 + 0.01 * b * b, b * 1.5 - 0.01 * a * a]);
+    }
+    (
+        RowMatrix::from_vec(n, 3, x).unwrap(),
+        RowMatrix::from_vec(n, 2, y).unwrap(),
+    )
+}
+
+fn names(v: &[&str]) -> Vec<String> {
+    v.iter().map(|s| s.to_string()).collect()
+}
+
+fn all_models() -> Vec<IkModel> {
+    let (x, y) = data();
+    [
+        Hyperparameters::Gmr(GmrParams::new(5).seed(2)),
+        Hyperparameters::Knn(KnnParams::new(2)),
+        Hyperparameters::Elm(ElmParams::new(30).seed(2)),
+    ]
+    .iter()
+    .map(|h| {
+        IkModel::fit(
+            h,
+            &x,
+            &y,
+            &names(&["x_mm", "y_mm", "z_mm"]),
+            &names(&["right", "left"]),
+        )
+        .unwrap()
+    })
+    .collect()
+}
+
+#[test]
+fn saved_and_loaded_models_predict_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    let (x, _) = data();
+    for m in all_models() {
+        let p = dir.path().join(format!("{}.json", m.kind()));
+        m.save(&p).unwrap();
+        let back = IkModel::load(&p).unwrap();
+        assert_eq!(back.training_data_sha256, m.training_data_sha256);
+        assert_eq!(back.hyperparameters, m.hyperparameters);
+        let (a, _) = m.predict_batch(&x).unwrap();
+        let (b, _) = back.predict_batch(&x).unwrap();
+        assert_eq!(a, b, "{}", m.kind());
+    }
+}
+
+#[test]
+fn queries_of_the_wrong_width_or_with_nan_are_refused() {
+    for m in all_models() {
+        let mut out = [0.0; 2];
+        assert!(matches!(
+            m.predict(&[1.0, 2.0], &mut out),
+            Err(ModelError::WidthMismatch {
+                expected: 3,
+                got: 2,
+                ..
+            })
+        ));
+        let e = m.predict(&[45.0, f64::NAN, 0.0], &mut out).unwrap_err();
+        assert!(e.to_string().contains("'y_mm'"), "{e}");
+        assert!(m.predict(&[45.0, 0.0, 0.0], &mut [0.0; 3]).is_err());
+    }
+}
+
+#[test]
+fn far_targets_are_clamped_and_flagged_as_novel() {
+    for m in all_models() {
+        let mut near = [0.0; 2];
+        let mut far = [0.0; 2];
+        let info_near = m.predict(&[45.0, 0.0, 30.0], &mut near).unwrap();
+        let info_far = m.predict(&[45.0, 900.0, -900.0], &mut far).unwrap();
+        for (j, v) in far.iter().enumerate() {
+            assert!(v.is_finite());
+            assert!(*v >= m.output_scaler.min[j] - 1e-9 && *v <= m.output_scaler.max[j] + 1e-9);
+        }
+        match (info_near.novelty, info_far.novelty) {
+            (Novelty::InputLogDensity(a), Novelty::InputLogDensity(b)) => assert!(b < a),
+            (Novelty::NearestInputDistance(a), Novelty::NearestInputDistance(b)) => {
+                assert!(b > 10.0 * a.max(1e-3))
+            }
+            other => panic!("{}: unexpected novelty {other:?}", m.kind()),
+        }
+        // KNN averages training outputs and cannot leave their range; the others extrapolate.
+        if m.kind() != "knn" {
+            assert!(
+                info_far.clamped,
+                "{}: a target 900 mm away must hit the clamp",
+                m.kind()
+            );
+        }
+    }
+}
+
+#[test]
+fn the_training_hash_changes_with_the_data() {
+    let (x, mut y) = data();
+    let cols_in = names(&["x_mm", "y_mm", "z_mm"]);
+    let cols_out = names(&["right", "left"]);
+    let h = Hyperparameters::Knn(KnnParams::new(2));
+    let a = IkModel::fit(&h, &x, &y, &cols_in, &cols_out).unwrap();
+    y.set(7, 1, y.get(7, 1) + 1e-9);
+    let b = IkModel::fit(&h, &x, &y, &cols_in, &cols_out).unwrap();
+    assert_ne!(a.training_data_sha256, b.training_data_sha256);
+    assert_eq!(a.training_data_sha256.len(), 64);
+}
