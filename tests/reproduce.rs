@@ -118,3 +118,34 @@ fn unwritable_output_folder_fails_before_any_work() {
         .stderr(predicate::str::contains("not-a-dir"));
     assert!(file.is_file(), "the blocking file is untouched");
 }
+
+/// Strips the fields that measure time, which no seed can fix.
+fn without_timing(mut t: serde_json::Value) -> serde_json::Value {
+    t.as_object_mut().unwrap().remove("wall_time_s");
+    for m in t["methods"].as_array_mut().unwrap() {
+        m.as_object_mut().unwrap().remove("train_time_s");
+    }
+    t
+}
+
+#[test]
+fn same_seed_gives_the_same_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str, seed: &str| {
+        let out = dir.path().join(name);
+        bin()
+            .args(["reproduce", "--quick", "--quiet", "--seed", seed, "--out"])
+            .arg(&out)
+            .assert()
+            .success();
+        let t: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join("table1.json")).unwrap()).unwrap();
+        (without_timing(t), std::fs::read(out.join("figures/fig15_tracking_open_loop.svg")).unwrap())
+    };
+    let (a, fig_a) = run("a", "7");
+    let (b, fig_b) = run("b", "7");
+    assert_eq!(a, b);
+    assert_eq!(fig_a, fig_b, "figures are byte-identical too");
+    let (c, _) = run("c", "8");
+    assert_ne!(a, c, "another seed, another dataset");
+}
