@@ -83,6 +83,83 @@ pub fn logsumexp(values: &[f64]) -> f64 {
     acc.value()
 }
 
+/// Entries further than this below the largest log-weight are set to exactly
+/// zero by [`normalise_log_weights`]: their weight is below `exp(-50) = 2e-22`
+/// of the largest, so no sum of at most a few million of them registers next to
+/// it in f64, and the exact zero lets the M-step skip them.
+pub const NEGLIGIBLE_LOG_RATIO: f64 = -50.0;
+
+/// Replaces log-weights by the normalised weights `exp(v_i - lse)` and returns
+/// `lse = logsumexp(values)`: the E-step's softmax, with at most one `exp`
+/// per entry and none for the negligible ones (see [`NEGLIGIBLE_LOG_RATIO`]).
+/// Every entry `-inf` leaves zeros and returns `-inf`.
+pub fn normalise_log_weights(values: &mut [f64]) -> f64 {
+    let max = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if max == f64::NEG_INFINITY {
+        values.fill(0.0);
+        return max;
+    }
+    let mut sum = 0.0;
+    for v in values.iter_mut() {
+        let rel = *v - max;
+        *v = if rel < NEGLIGIBLE_LOG_RATIO {
+            0.0
+        } else {
+            rel.exp()
+        };
+        sum += *v;
+    }
+    let inv = 1.0 / sum;
+    values.iter_mut().for_each(|v| *v *= inv);
+    max + sum.ln()
+}
+
+/// A vector dimension, known at compile time ([`Fixed`]) or only at run time
+/// ([`Dynamic`]), so one kernel serves both.
+pub trait Dim: Copy + Send + Sync {
+    fn get(self) -> usize;
+}
+
+/// A dimension fixed at compile time.
+#[derive(Debug, Clone, Copy)]
+pub struct Fixed<const N: usize>;
+
+impl<const N: usize> Dim for Fixed<N> {
+    #[inline(always)]
+    fn get(self) -> usize {
+        N
+    }
+}
+
+/// A dimension known only at run time.
+#[derive(Debug, Clone, Copy)]
+pub struct Dynamic(pub usize);
+
+impl Dim for Dynamic {
+    #[inline(always)]
+    fn get(self) -> usize {
+        self.0
+    }
+}
+
+/// Calls `$f(dim, args...)` with `dim` a [`Fixed`] for 2 to 8 and a
+/// [`Dynamic`] otherwise.
+macro_rules! dispatch_dim {
+    ($d:expr, $f:ident ( $($arg:expr),* $(,)? )) => {
+        match $d {
+            2 => $f($crate::learn::gmr::mvn::Fixed::<2>, $($arg),*),
+            3 => $f($crate::learn::gmr::mvn::Fixed::<3>, $($arg),*),
+            4 => $f($crate::learn::gmr::mvn::Fixed::<4>, $($arg),*),
+            5 => $f($crate::learn::gmr::mvn::Fixed::<5>, $($arg),*),
+            6 => $f($crate::learn::gmr::mvn::Fixed::<6>, $($arg),*),
+            7 => $f($crate::learn::gmr::mvn::Fixed::<7>, $($arg),*),
+            8 => $f($crate::learn::gmr::mvn::Fixed::<8>, $($arg),*),
+            d => $f($crate::learn::gmr::mvn::Dynamic(d), $($arg),*),
+        }
+    };
+}
+pub(crate) use dispatch_dim;
+
 /// A Gaussian prepared for fast log-density evaluation: the mean, the inverse
 /// of the lower Cholesky factor `L` of the covariance (`d x d`, row-major, upper
 /// part zero) and `-d/2 ln(2 pi) - ln det L`.
@@ -122,6 +199,34 @@ impl GaussianFactor {
 
     pub fn dim(&self) -> usize {
         self.dim
+    }
+
+    /// `ln N(x | mean, covariance)` using `diff` (length `dim`) as scratch:
+    /// the E-step's inner loop. With a [`Fixed`] dimension every loop has a
+    /// constant trip count and unrolls; that is what makes EM fast for the
+    /// usual 3 to 8 joint coordinates.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
+    pub fn log_density_dim<D: Dim>(&self, dim: D, x: &[f64], diff: &mut [f64]) -> f64 {
+        let d = dim.get();
+        let (x, mean, diff, l) = (
+            &x[..d],
+            &self.mean[..d],
+            &mut diff[..d],
+            &self.l_inv[..d * d],
+        );
+        for j in 0..d {
+            diff[j] = x[j] - mean[j];
+        }
+        let mut total = 0.0;
+        for i in 0..d {
+            let mut z = 0.0;
+            for j in 0..=i {
+                z += l[i * d + j] * diff[j];
+            }
+            total += z * z;
+        }
+        self.log_norm - 0.5 * total
     }
 
     /// Squared Mahalanobis distance of `x` (length `dim`), without allocating.
@@ -224,6 +329,24 @@ mod tests {
     }
 
     #[test]
+    fn normalised_log_weights_are_the_softmax() {
+        let mut v = [1e4, 1e4 - 2f64.ln(), -1e4];
+        let lse = normalise_log_weights(&mut v);
+        assert!((lse - (1e4 + 1.5f64.ln())).abs() < 1e-9);
+        // 1e4 - ln 2 is only exact to ~2e-12, hence the tolerance.
+        assert!((v[0] - 2.0 / 3.0).abs() < 1e-11 && (v[1] - 1.0 / 3.0).abs() < 1e-11);
+        assert_eq!(v[2], 0.0);
+        // Just inside the cut-off the weight is kept, just outside it is zero.
+        let mut edge = [0.0, -49.0, -51.0];
+        let lse = normalise_log_weights(&mut edge);
+        assert!((edge[1] - (-49f64).exp()).abs() < 1e-30 && edge[2] == 0.0);
+        assert!((lse - logsumexp(&[0.0, -49.0, -51.0])).abs() < 1e-15);
+        let mut none = [f64::NEG_INFINITY; 2];
+        assert_eq!(normalise_log_weights(&mut none), f64::NEG_INFINITY);
+        assert_eq!(none, [0.0, 0.0]);
+    }
+
+    #[test]
     fn online_weights_give_the_softmax_weighted_mean() {
         let terms = [-3.0, 5.0, 1.0, 7.0, -50.0];
         let values = [1.0, 2.0, 3.0, 4.0, 5.0];
@@ -255,6 +378,9 @@ mod tests {
         let q = (1.0 * dx * dx - 2.0 * 0.6 * dx * dy + 2.0 * dy * dy) / det;
         let expected = -LN_2PI - 0.5 * det.ln() - 0.5 * q;
         assert!((f.log_density(&x) - expected).abs() < 1e-13);
+        let mut scratch = [0.0; 2];
+        assert!((f.log_density_dim(Fixed::<2>, &x, &mut scratch) - expected).abs() < 1e-13);
+        assert!((f.log_density_dim(Dynamic(2), &x, &mut scratch) - expected).abs() < 1e-13);
         let not_pd = DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]);
         assert!(GaussianFactor::new(&mean, &not_pd).is_none());
     }
