@@ -1,0 +1,315 @@
+#!/usr/bin/env python3
+"""Writes BENCHMARKS.md from the JSON the two sides and the scaling study printed.
+
+    python peers/compose_benchmarks.py --rust rust.json --peers peers.json \
+        --scaling scaling.json --run-info run.json --out BENCHMARKS.md
+
+Every number in the file comes from those JSON files; nothing is typed in here
+except the issue's targets.
+"""
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+
+# (label, our learner, peer learner, peer's name)
+PAIRS = [
+    ("KNN regression", "knn", "knn_sklearn", "sklearn KNeighborsRegressor(n_neighbors=2, weights=\"distance\", algorithm=\"kd_tree\")"),
+    ("GMR, EM fit by sklearn, conditioned by gmr", "gmr_restarts1", "gmr_sklearn_em",
+     "sklearn GaussianMixture(n_components=9, covariance_type=\"full\") + gmr.GMM(...).predict"),
+    ("GMR, EM fit by gmr itself", "gmr_restarts1", "gmr_from_samples", "gmr GMM(9).from_samples + predict"),
+    ("ELM", "elm", "elm_hpelm", "hpelm ELM(3, 2) with 45 \"sigm\" neurons"),
+]
+FIT_TARGET, BATCH_TARGET, QUERY_TARGET, SWEEP_TARGET, RMSE_SLACK = 5.0, 2.0, 100.0, 10.0, 1.05
+
+
+def fmt_time(s):
+    if s is None:
+        return "-"
+    if s >= 1.0:
+        return f"{s:.2f} s"
+    if s >= 1e-3:
+        return f"{s * 1e3:.2f} ms"
+    if s >= 1e-6:
+        return f"{s * 1e6:.2f} µs"
+    return f"{s * 1e9:.0f} ns"
+
+
+def fmt_ratio(r):
+    if r >= 100:
+        return f"{r:.0f}x"
+    if r >= 10:
+        return f"{r:.1f}x"
+    return f"{r:.2f}x"
+
+
+def verdict(ok):
+    return "**pass**" if ok else "**FAIL**"
+
+
+def machine():
+    model, cores = "unknown", 0
+    with open("/proc/cpuinfo") as f:
+        for line in f:
+            if line.startswith("model name") and model == "unknown":
+                model = line.split(":", 1)[1].strip()
+            if line.startswith("processor"):
+                cores += 1
+    mem_gib = 0.0
+    with open("/proc/meminfo") as f:
+        for line in f:
+            if line.startswith("MemTotal"):
+                mem_gib = int(line.split()[1]) / 1024 / 1024
+    flags = ""
+    with open("/proc/cpuinfo") as f:
+        for line in f:
+            if line.startswith("flags"):
+                have = set(line.split(":", 1)[1].split())
+                flags = ", ".join(x for x in ("avx2", "fma", "avx512f") if x in have)
+                break
+
+    def version(cmd):
+        try:
+            return subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return "unknown"
+
+    return {
+        "cpu": model,
+        "cores": cores,
+        "memory_gib": mem_gib,
+        "simd": flags,
+        "kernel": platform.release(),
+        "rustc": version(["rustc", "--version"]),
+    }
+
+
+def by_name(side):
+    return {l["name"]: l for l in side["learners"]}
+
+
+def pair_table(ours, peer):
+    rows = []
+    fit_ratio = peer["fit_s"] / ours["fit_s"]
+    batch_ratio = peer["batch_s"] / ours["batch_s"]
+    query_ratio = peer["single_query_s"] / ours["single_query_s"]
+    checks = []
+    rows.append(f"| fit (18,000 rows) | {fmt_time(ours['fit_s'])} | {fmt_time(peer['fit_s'])} | "
+                f"{fmt_ratio(fit_ratio)} | ≥ {FIT_TARGET:g}x | {verdict(fit_ratio >= FIT_TARGET)} |")
+    checks.append(("fit", fit_ratio >= FIT_TARGET, fmt_ratio(fit_ratio)))
+    rows.append(f"| batch predict (2,000 queries) | {fmt_time(ours['batch_s'])} | {fmt_time(peer['batch_s'])} | "
+                f"{fmt_ratio(batch_ratio)} | ≥ {BATCH_TARGET:g}x | {verdict(batch_ratio >= BATCH_TARGET)} |")
+    checks.append(("batch", batch_ratio >= BATCH_TARGET, fmt_ratio(batch_ratio)))
+    rows.append(f"| single query | {fmt_time(ours['single_query_s'])} | {fmt_time(peer['single_query_s'])} | "
+                f"{fmt_ratio(query_ratio)} | ≥ {QUERY_TARGET:g}x | {verdict(query_ratio >= QUERY_TARGET)} |")
+    checks.append(("single query", query_ratio >= QUERY_TARGET, fmt_ratio(query_ratio)))
+    for label, o, p in (
+        ("test RMSE, right", ours["rmse"][0], peer["rmse"][0]),
+        ("test RMSE, left", ours["rmse"][1], peer["rmse"][1]),
+        ("test RMSE, mean", ours["rmse_mean"], peer["rmse_mean"]),
+    ):
+        ok = o <= RMSE_SLACK * p
+        rows.append(f"| {label} (normalised units) | {o:.5f} | {p:.5f} | ours/peer {o / p:.3f} | ≤ {RMSE_SLACK:.2f} | {verdict(ok)} |")
+        checks.append((label, ok, f"ours/peer {o / p:.3f}"))
+    head = ["| | tendon-ik | peer | peer/ours | target | verdict |", "|---|---|---|---|---|---|"]
+    return head + rows, checks
+
+
+def scaling_section(sc):
+    out = []
+    curves = sc["curves"]
+    sizes = sorted({p["rows"] for c in curves for p in c["points"]})
+    out.append("| training rows | " + " | ".join(f"{c['learner']} fit | {c['learner']} query" for c in curves) + " |")
+    out.append("|---:|" + "---:|---:|" * len(curves))
+    for n in sizes:
+        cells = []
+        for c in curves:
+            p = next((p for p in c["points"] if p["rows"] == n), None)
+            if p is None:
+                cells += ["not run", "not run"]
+            else:
+                fit = fmt_time(p["fit_s"])
+                if p["em_iterations"] and any(p["em_iterations"]):
+                    fit += f" ({p['em_iterations'][0]} it)"
+                cells += [fit, fmt_time(p["single_query_s"])]
+        out.append(f"| {n:,} | " + " | ".join(cells) + " |")
+    out.append("")
+    out.append("Fitted log-log exponents (least-squares slope of ln time against ln rows):")
+    out.append("")
+    out.append("| learner | hyperparameters | fit exponent (all sizes) | fit exponent (≥ 10,000 rows) | query exponent | test RMSE at the largest size |")
+    out.append("|---|---|---:|---:|---:|---:|")
+    for c in curves:
+        big = c["fit_exponent_from_10k"]
+        out.append(
+            f"| {c['learner']} | {c['hyperparameters']} | {c['fit_exponent']:.2f} | "
+            f"{'-' if big is None else f'{big:.2f}'} | {c['query_exponent']:.2f} | {c['points'][-1]['test_rmse_mean']:.4f} |"
+        )
+    return out
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--rust", required=True)
+    ap.add_argument("--peers", required=True)
+    ap.add_argument("--scaling", required=True)
+    ap.add_argument("--run-info", required=True)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args()
+    rust = json.load(open(args.rust))
+    peers = json.load(open(args.peers))
+    sc = json.load(open(args.scaling))
+    info = json.load(open(args.run_info))
+    m = machine()
+    ours, theirs = by_name(rust), by_name(peers)
+
+    md = ["# Benchmarks: tendon-ik against scikit-learn, gmr and hpelm", ""]
+    md.append(
+        f"Generated by `peers/run_benchmarks.sh` on {info['date']} (wall time of the whole run "
+        f"{info.get('wall_s', 0):.0f} s). Every number below comes from that one run; rerun the script to refresh it."
+    )
+    md.append("")
+    md.append("## Machine and versions")
+    md.append("")
+    md.append(f"- CPU: {m['cpu']}, {m['cores']} logical cores ({m['simd']}); memory {m['memory_gib']:.1f} GiB; Linux {m['kernel']}")
+    md.append(f"- Load average before the Rust side: {info['load_rust']}; before the Python side: {info['load_python']} "
+              "(the machine is shared, so a load above the core count slows both sides)")
+    md.append(f"- Rust: {m['rustc']}, tendon-ik {rust['crate_version']}, release profile; rayon threads: {rust['rayon_threads']}")
+    v = peers["versions"]
+    md.append(f"- Python {peers['python']}: numpy {v['numpy']}, scipy {v['scipy']}, scikit-learn {v['scikit-learn']}, "
+              f"gmr {v['gmr']}, hpelm {v['hpelm']}, threadpoolctl {v['threadpoolctl']}")
+    pools = "; ".join(
+        f"{t['internal_api']} {t['version'] or ''} ({t['prefix']}): {t['num_threads']} threads"
+        + (f", kernel {t['architecture']}" if t.get("architecture") else "")
+        for t in peers["threadpools"]
+    )
+    md.append(f"- Python thread pools (threadpoolctl): {pools}")
+    md.append(
+        f"- OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE in the calling environment: "
+        f"{info['openblas_coretype'] or 'unset'} / {info['openblas_l2_size'] or 'unset'}; "
+        f"{'unset for the Python side so that current numpy picks its own kernel (as the env README advises for benchmarking)' if info['openblas_unset'] else 'left as they were for the Python side'}; "
+        f"seen by bench.py: {peers['env']['OPENBLAS_CORETYPE'] or 'unset'} / {peers['env']['OPENBLAS_L2_SIZE'] or 'unset'}"
+    )
+    md.append("")
+    md.append("## Data and method")
+    md.append("")
+    md.append(
+        f"`tendon-ik collect --seed {info['seed']}` (the paper's protocol on the virtual TSM, 20,000 samples), "
+        f"split once by `examples/peer_bench.rs split` into {rust['train_rows']:,} training and {rust['test_rows']:,} test rows "
+        "(seeded), all five columns min-max scaled to [-1, 1] on the training rows; both sides read those two CSV files "
+        f"(bench.py checks that sklearn's `MinMaxScaler(feature_range=(-1, 1))` leaves the training rows unchanged: max change "
+        f"{peers['normalisation_check_max_abs']:.1e}). Inputs x, y, z; outputs right, left. RMSE is in those normalised units."
+    )
+    md.append("")
+    r, p = rust["repeats"], peers["repeats"]
+    md.append(
+        f"- Fit: median wall time over {r['fit']} fits (KNN, ELM) or {r['em_fit']} fits (GMM K = 9) on the Rust side; "
+        f"{p['fit']} (KNN, hpelm), {p['em_fit']} (sklearn GaussianMixture) and {p['gmr_fit']} (gmr from_samples) on the Python side. "
+        "ELM and GMM fits use seeds 0, 1, 2, ... (numpy's global seed for hpelm, `random_state` for sklearn and gmr) and "
+        "their test RMSE is the mean over those fits."
+    )
+    md.append("- Batch: median over repeated predictions of all 2,000 test rows in one call (`Regressor::predict_batch`; `predict(X)` in Python).")
+    md.append(
+        f"- Single query: Rust, the median over {r['query_passes']} passes of the mean time of one `Regressor::predict_into` call "
+        f"over the 2,000 test rows called one at a time (clock read per pass, not per call, because a read costs as much as a KNN query); "
+        f"Python, the median of {p['single_calls']} single-row `predict` calls, each timed alone."
+    )
+    md.append(
+        "- Same hyperparameters: the head-to-head GMM uses one EM start (sklearn's default `n_init=1`), max 100 iterations, "
+        "tol 1e-3 on the mean log-likelihood, reg_covar 1e-6, k-means initialisation; our library default of 3 restarts is shown beside it. "
+        "ELM: 45 sigmoid neurons, plain least squares (hpelm adds its default tiny ridge)."
+    )
+    md.append("")
+
+    md.append("## Summary against the issue's targets")
+    md.append("")
+    summary = ["| comparison | row | measured | verdict |", "|---|---|---|---|"]
+    sections = []
+    for label, o, pname, peer_desc in PAIRS:
+        if o not in ours or pname not in theirs:
+            continue
+        table, checks = pair_table(ours[o], theirs[pname])
+        for what, ok, measured in checks:
+            summary.append(f"| {label} | {what} | {measured} | {verdict(ok)} |")
+        sections.append((label, peer_desc, ours[o], theirs[pname], table))
+    rs, ps = rust["bic_sweep"], peers["bic_sweep"]
+    sweep_ratio = ps["time_s"] / rs["time_s"]
+    summary.append(f"| BIC sweep 1..15 | whole sweep | {fmt_ratio(sweep_ratio)} | {verdict(sweep_ratio >= SWEEP_TARGET)} |")
+    md += summary
+    md.append("")
+    md.append("Ratios are peer time / our time (higher is better for us), and our RMSE / the peer's RMSE (target ≤ 1.05).")
+    md.append("")
+
+    for label, peer_desc, o, pe, table in sections:
+        md.append(f"## {label}")
+        md.append("")
+        md.append(f"Peer: {peer_desc}. Ours: `{o['name']}` with {json.dumps(o['hyperparameters'])}.")
+        md.append("")
+        md += table
+        md.append("")
+        md.append(f"- ours: {o['notes']}; fit runs {', '.join(fmt_time(t) for t in o['fit_runs_s'])}")
+        md.append(f"- peer: {pe['notes']}; fit runs {', '.join(fmt_time(t) for t in pe['fit_runs_s'])}")
+        md.append("")
+    if "gmr_restarts3" in ours:
+        o3 = ours["gmr_restarts3"]
+        md.append("### Our library default: GMM with 3 EM restarts (best of 3 kept)")
+        md.append("")
+        pe = theirs.get("gmr_sklearn_em")
+        ratio = f"; sklearn (1 start) / ours (3 restarts) = {pe['fit_s'] / o3['fit_s']:.1f}x" if pe else ""
+        md.append(
+            f"fit {fmt_time(o3['fit_s'])}{ratio}; batch {fmt_time(o3['batch_s'])}; single query {fmt_time(o3['single_query_s'])}; "
+            f"test RMSE right {o3['rmse'][0]:.5f}, left {o3['rmse'][1]:.5f}, mean {o3['rmse_mean']:.5f}. {o3['notes']}."
+        )
+        md.append("")
+
+    md.append("## BIC sweep over 1 to 15 components")
+    md.append("")
+    md.append("| | tendon-ik (`sweep_components`, in parallel over k) | sklearn GaussianMixture, k = 1..15 in a loop | peer/ours | target | verdict |")
+    md.append("|---|---|---|---|---|---|")
+    md.append(f"| whole sweep (fit + BIC on the training rows) | {fmt_time(rs['time_s'])} | {fmt_time(ps['time_s'])} | "
+              f"{fmt_ratio(sweep_ratio)} | ≥ {SWEEP_TARGET:g}x | {verdict(sweep_ratio >= SWEEP_TARGET)} |")
+    md.append(f"| component count with the lowest BIC | {rs['best_k']} | {ps['best_k']} | | | |")
+    md.append("")
+    md.append("| k | " + " | ".join(str(k) for k in range(1, 16)) + " |")
+    md.append("|---|" + "---:|" * 15)
+    md.append("| BIC, tendon-ik | " + " | ".join(f"{b:.0f}" for b in rs["bic"]) + " |")
+    md.append("| BIC, sklearn | " + " | ".join(f"{b:.0f}" for b in ps["bic"]) + " |")
+    md.append("| EM iterations, tendon-ik | " + " | ".join(str(i) for i in rs["n_iter"]) + " |")
+    md.append("| EM iterations, sklearn | " + " | ".join(str(i) for i in ps["n_iter"]) + " |")
+    md.append("")
+    md.append(f"Runs: ours {', '.join(fmt_time(t) for t in rs['runs_s'])}; sklearn {', '.join(fmt_time(t) for t in ps['runs_s'])}. "
+              "One EM start per k on both sides.")
+    md.append("")
+
+    md.append("## Scaling with the training rows")
+    md.append("")
+    md.append(
+        f"`examples/scaling.rs`: one collection of {sc['collected_rows']:,} samples with the paper's protocol on the virtual TSM "
+        f"(seed {sc['seed']}, {sc['collect_s']:.0f} s to simulate), {sc['test_rows']:,} rows held out for the queries, each size "
+        f"training on the first n rows of the seeded shuffle of the rest. Fit: median of {sc['repeats_up_to_100k']} fits up to "
+        f"100,000 rows, one fit above. Query: one `predict_into` call, median over {sc['query_passes']} passes of the 2,000 held-out rows. "
+        "GMR uses one EM start at every size (\"it\" = EM iterations of that fit, which vary with the data, so its fit time is not a pure function of n)."
+    )
+    md.append("")
+    md += scaling_section(sc)
+    md.append("")
+    mem = sc["elm_memory"]
+    ok = mem["peak_rss_during_fit_mib"] <= mem["limit_mib"]
+    md.append(
+        f"ELM memory on {mem['rows']:,} training rows (45 neurons): peak resident set during the fit "
+        f"{mem['peak_rss_during_fit_mib']:.1f} MiB (VmHWM, reset just before the fit), of which "
+        f"{mem['rss_before_fit_mib']:.1f} MiB was already resident (the normalised data); so the fit itself added "
+        f"{mem['peak_above_resident_data_mib']:.1f} MiB, where holding H alone would take {mem['h_matrix_if_held_mib']:.0f} MiB. "
+        f"Limit 1 GiB: {verdict(ok)}. Fit time {fmt_time(mem['fit_s'])}."
+    )
+    md.append("")
+    md.append("![fit and query time against training rows](docs/figures/scaling.svg)")
+    md.append("")
+    with open(args.out + ".tmp", "w") as f:
+        f.write("\n".join(md))
+    os.replace(args.out + ".tmp", args.out)
+
+
+if __name__ == "__main__":
+    main()
