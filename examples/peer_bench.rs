@@ -91,13 +91,7 @@ struct LearnerResult {
     notes: String,
 }
 
-fn split(
-    data: &Path,
-    train: &Path,
-    test: &Path,
-    test_rows: usize,
-    seed: u64,
-) -> Result<()> {
+fn split(data: &Path, train: &Path, test: &Path, test_rows: usize, seed: u64) -> Result<()> {
     let table = read_csv(data)?;
     let m = table.select(&COLUMNS)?;
     if test_rows == 0 || test_rows >= m.n_rows() {
