@@ -66,6 +66,32 @@ def single_query_s(predict, queries, n_calls):
     return statistics.median(times)
 
 
+def choose_blas_threads(choice, joint):
+    """Gives the peers their faster BLAS setting: on two shared cores OpenBLAS's
+    own two threads can be several times slower than one."""
+    from sklearn.mixture import GaussianMixture
+    from threadpoolctl import threadpool_limits
+
+    if choice == "default":
+        return {"choice": choice, "limit": None, "calibration_s": None}
+    if choice != "auto":
+        return {"choice": choice, "limit": int(choice), "calibration_s": None}
+
+    def one_fit():
+        t0 = time.perf_counter()
+        GaussianMixture(n_components=9, covariance_type="full", random_state=0).fit(joint)
+        return time.perf_counter() - t0
+
+    default_s = one_fit()
+    with threadpool_limits(1):
+        single_s = one_fit()
+    limit = 1 if single_s < default_s else None
+    print(f"BLAS threads: default {default_s:.2f} s, one thread {single_s:.2f} s per GaussianMixture(9) fit; "
+          f"keeping {'one thread' if limit else 'the default'}", file=sys.stderr)
+    return {"choice": choice, "limit": limit,
+            "calibration_s": {"default_threads": default_s, "one_thread": single_s}}
+
+
 def rmse(pred, truth):
     return [float(v) for v in np.sqrt(np.mean((pred - truth) ** 2, axis=0))]
 
@@ -105,6 +131,12 @@ def main():
     ap.add_argument("--gmr-repeats", type=int, default=3, help="fits of gmr GMM.from_samples")
     ap.add_argument("--sweep-repeats", type=int, default=1, help="full BIC sweeps with sklearn")
     ap.add_argument("--calls", type=int, default=1000, help="single-row calls per learner")
+    ap.add_argument(
+        "--blas-threads",
+        default="auto",
+        help="BLAS/OpenMP threads for the whole Python side: a number, 'default' (the libraries' own "
+        "choice), or 'auto' (time one GaussianMixture(9) fit both ways and keep the faster)",
+    )
     args = ap.parse_args()
 
     import gmr
@@ -113,12 +145,15 @@ def main():
     import sklearn
     from sklearn.mixture import GaussianMixture
     from sklearn.neighbors import KNeighborsRegressor
-    from threadpoolctl import threadpool_info
+    from threadpoolctl import threadpool_info, threadpool_limits
 
     train_in, train_out = load(args.train)
     test_in, test_out = load(args.test)
     joint = np.hstack([train_in, train_out])
     scale_err = check_normalised(joint)
+    blas = choose_blas_threads(args.blas_threads, joint)
+    if blas["limit"] is not None:
+        threadpool_limits(blas["limit"])
     learners = []
 
     def fit_knn(_):
@@ -245,6 +280,7 @@ def main():
             {k: t.get(k) for k in ("user_api", "internal_api", "num_threads", "version", "architecture", "prefix")}
             for t in threadpool_info()
         ],
+        "blas_threads": blas,
         "env": {k: os.environ.get(k) for k in ("OPENBLAS_CORETYPE", "OPENBLAS_L2_SIZE", "OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")},
         "train_rows": int(train_in.shape[0]),
         "test_rows": int(test_in.shape[0]),

@@ -184,7 +184,17 @@ def main():
         + (f", kernel {t['architecture']}" if t.get("architecture") else "")
         for t in peers["threadpools"]
     )
-    md.append(f"- Python thread pools (threadpoolctl): {pools}")
+    md.append(f"- Python thread pools (threadpoolctl, as the peers ran): {pools}")
+    b = peers.get("blas_threads", {})
+    cal = b.get("calibration_s")
+    if cal:
+        md.append(
+            f"- BLAS threads for the peers were chosen by timing one GaussianMixture(9) fit each way: "
+            f"{cal['default_threads']:.2f} s with the libraries' default threads, {cal['one_thread']:.2f} s with one; "
+            f"the peers ran with {'one thread' if b['limit'] else 'the default'} (the faster)."
+        )
+    elif b:
+        md.append(f"- BLAS threads for the peers: {b['limit'] or 'library default'} (set by --blas-threads {b['choice']}).")
     md.append(
         f"- OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE in the calling environment: "
         f"{info['openblas_coretype'] or 'unset'} / {info['openblas_l2_size'] or 'unset'}; "
