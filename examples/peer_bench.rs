@@ -88,6 +88,8 @@ struct LearnerResult {
     single_query_s: f64,
     rmse: Vec<f64>,
     rmse_mean: f64,
+    /// EM iterations of each fit (empty for learners without EM).
+    em_iterations: Vec<usize>,
     notes: String,
 }
 
@@ -139,6 +141,7 @@ fn summarise<M: Regressor>(
     test_out: &RowMatrix,
     batch_repeats: usize,
     query_passes: usize,
+    em_iterations: Vec<usize>,
     notes: &str,
 ) -> LearnerResult {
     let first = &models[0];
@@ -161,6 +164,7 @@ fn summarise<M: Regressor>(
         single_query_s: single_query_s(first, test_in, query_passes),
         rmse,
         rmse_mean,
+        em_iterations,
         notes: notes.to_string(),
     };
     eprintln!(
@@ -197,6 +201,7 @@ fn run(
         &test_out,
         repeats,
         query_passes,
+        Vec::new(),
         "deterministic",
     ));
 
@@ -228,6 +233,7 @@ fn run(
             &test_out,
             repeats,
             query_passes,
+            n_iter.clone(),
             &format!("EM iterations per fit: {n_iter:?}; seeds 0..{em_repeats}"),
         ));
     }
@@ -251,6 +257,7 @@ fn run(
         &test_out,
         repeats,
         query_passes,
+        Vec::new(),
         &format!("RMSE is the mean over seeds 0..{repeats}"),
     ));
 

@@ -56,7 +56,7 @@ struct Cli {
     #[arg(long, default_value_t = 3)]
     repeats: usize,
     /// Passes over the held-out queries for the single-query latency.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 30)]
     query_passes: usize,
     #[arg(long)]
     out: PathBuf,

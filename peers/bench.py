@@ -96,7 +96,8 @@ def rmse(pred, truth):
     return [float(v) for v in np.sqrt(np.mean((pred - truth) ** 2, axis=0))]
 
 
-def summarise(name, hyper, fit_runs, predictors, test_in, test_out, batch_repeats, n_calls, notes):
+def summarise(name, hyper, fit_runs, predictors, test_in, test_out, batch_repeats, n_calls, notes,
+              em_iterations=()):
     first = predictors[0]
     batch_runs, _ = time_runs(batch_repeats, lambda _: first(test_in))
     per_model = np.array([rmse(p(test_in), test_out) for p in predictors])
@@ -110,6 +111,7 @@ def summarise(name, hyper, fit_runs, predictors, test_in, test_out, batch_repeat
         "single_query_s": single_query_s(first, test_in, n_calls),
         "rmse": r,
         "rmse_mean": float(np.mean(r)),
+        "em_iterations": [int(i) for i in em_iterations],
         "notes": notes,
     }
     print(
@@ -203,6 +205,7 @@ def main():
             f"EM iterations per fit: {[int(g.n_iter_) for g in gms]}; converged: "
             f"{[bool(g.converged_) for g in gms]}; random_state 0..{args.em_repeats}; "
             "fit time includes building the gmr.GMM",
+            em_iterations=[g.n_iter_ for g in gms],
         )
     )
 

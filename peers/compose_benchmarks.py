@@ -45,8 +45,16 @@ def fmt_ratio(r):
     return f"{r:.2f}x"
 
 
-def verdict(ok):
-    return "**pass**" if ok else "**FAIL**"
+MARGIN = 0.2
+
+
+def verdict(ok, ratio=None, target=None):
+    """Pass or fail; a time ratio within MARGIN of its target is flagged, since
+    runs on this shared machine vary by about that much."""
+    word = "**pass**" if ok else "**FAIL**"
+    if ratio is not None and abs(ratio / target - 1.0) <= MARGIN:
+        word += " (marginal)"
+    return word
 
 
 def machine():
@@ -97,14 +105,14 @@ def pair_table(ours, peer):
     query_ratio = peer["single_query_s"] / ours["single_query_s"]
     checks = []
     rows.append(f"| fit (18,000 rows) | {fmt_time(ours['fit_s'])} | {fmt_time(peer['fit_s'])} | "
-                f"{fmt_ratio(fit_ratio)} | ≥ {FIT_TARGET:g}x | {verdict(fit_ratio >= FIT_TARGET)} |")
-    checks.append(("fit", fit_ratio >= FIT_TARGET, fmt_ratio(fit_ratio)))
+                f"{fmt_ratio(fit_ratio)} | ≥ {FIT_TARGET:g}x | {verdict(fit_ratio >= FIT_TARGET, fit_ratio, FIT_TARGET)} |")
+    checks.append(("fit", fit_ratio >= FIT_TARGET, fmt_ratio(fit_ratio), fit_ratio, FIT_TARGET))
     rows.append(f"| batch predict (2,000 queries) | {fmt_time(ours['batch_s'])} | {fmt_time(peer['batch_s'])} | "
-                f"{fmt_ratio(batch_ratio)} | ≥ {BATCH_TARGET:g}x | {verdict(batch_ratio >= BATCH_TARGET)} |")
-    checks.append(("batch", batch_ratio >= BATCH_TARGET, fmt_ratio(batch_ratio)))
+                f"{fmt_ratio(batch_ratio)} | ≥ {BATCH_TARGET:g}x | {verdict(batch_ratio >= BATCH_TARGET, batch_ratio, BATCH_TARGET)} |")
+    checks.append(("batch", batch_ratio >= BATCH_TARGET, fmt_ratio(batch_ratio), batch_ratio, BATCH_TARGET))
     rows.append(f"| single query | {fmt_time(ours['single_query_s'])} | {fmt_time(peer['single_query_s'])} | "
-                f"{fmt_ratio(query_ratio)} | ≥ {QUERY_TARGET:g}x | {verdict(query_ratio >= QUERY_TARGET)} |")
-    checks.append(("single query", query_ratio >= QUERY_TARGET, fmt_ratio(query_ratio)))
+                f"{fmt_ratio(query_ratio)} | ≥ {QUERY_TARGET:g}x | {verdict(query_ratio >= QUERY_TARGET, query_ratio, QUERY_TARGET)} |")
+    checks.append(("single query", query_ratio >= QUERY_TARGET, fmt_ratio(query_ratio), query_ratio, QUERY_TARGET))
     for label, o, p in (
         ("test RMSE, right", ours["rmse"][0], peer["rmse"][0]),
         ("test RMSE, left", ours["rmse"][1], peer["rmse"][1]),
@@ -112,7 +120,13 @@ def pair_table(ours, peer):
     ):
         ok = o <= RMSE_SLACK * p
         rows.append(f"| {label} (normalised units) | {o:.5f} | {p:.5f} | ours/peer {o / p:.3f} | ≤ {RMSE_SLACK:.2f} | {verdict(ok)} |")
-        checks.append((label, ok, f"ours/peer {o / p:.3f}"))
+        checks.append((label, ok, f"ours/peer {o / p:.3f}", None, None))
+    oi, pi = ours.get("em_iterations") or [], peer.get("em_iterations") or []
+    if oi and pi:
+        o_it = sum(ours["fit_runs_s"]) / sum(oi)
+        p_it = sum(peer["fit_runs_s"]) / sum(pi)
+        rows.insert(1, f"| fit time per EM iteration (all fits) | {fmt_time(o_it)} | {fmt_time(p_it)} | "
+                       f"{fmt_ratio(p_it / o_it)} | (information) | |")
     head = ["| | tendon-ik | peer | peer/ours | target | verdict |", "|---|---|---|---|---|---|"]
     return head + rows, checks
 
@@ -180,7 +194,8 @@ def main():
     md.append(f"- Python {peers['python']}: numpy {v['numpy']}, scipy {v['scipy']}, scikit-learn {v['scikit-learn']}, "
               f"gmr {v['gmr']}, hpelm {v['hpelm']}, threadpoolctl {v['threadpoolctl']}")
     pools = "; ".join(
-        f"{t['internal_api']} {t['version'] or ''} ({t['prefix']}): {t['num_threads']} threads"
+        f"{t['internal_api']}{' ' + t['version'] if t['version'] else ''} ({t['prefix']}): "
+        f"{t['num_threads']} thread{'' if t['num_threads'] == 1 else 's'}"
         + (f", kernel {t['architecture']}" if t.get("architecture") else "")
         for t in peers["threadpools"]
     )
@@ -240,15 +255,18 @@ def main():
         if o not in ours or pname not in theirs:
             continue
         table, checks = pair_table(ours[o], theirs[pname])
-        for what, ok, measured in checks:
-            summary.append(f"| {label} | {what} | {measured} | {verdict(ok)} |")
+        for what, ok, measured, ratio, target in checks:
+            summary.append(f"| {label} | {what} | {measured} | {verdict(ok, ratio, target)} |")
         sections.append((label, peer_desc, ours[o], theirs[pname], table))
     rs, ps = rust["bic_sweep"], peers["bic_sweep"]
     sweep_ratio = ps["time_s"] / rs["time_s"]
-    summary.append(f"| BIC sweep 1..15 | whole sweep | {fmt_ratio(sweep_ratio)} | {verdict(sweep_ratio >= SWEEP_TARGET)} |")
+    summary.append(f"| BIC sweep 1..15 | whole sweep | {fmt_ratio(sweep_ratio)} | {verdict(sweep_ratio >= SWEEP_TARGET, sweep_ratio, SWEEP_TARGET)} |")
     md += summary
     md.append("")
-    md.append("Ratios are peer time / our time (higher is better for us), and our RMSE / the peer's RMSE (target ≤ 1.05).")
+    md.append("Ratios are peer time / our time (higher is better for us), and our RMSE / the peer's RMSE (target ≤ 1.05). "
+              f"\"marginal\" marks a time ratio within {MARGIN:.0%} of its target: on this shared 2-core machine "
+              "while this harness was developed, the same ratio differed between runs by 20% up to 3x "
+              "(other jobs share the cores; see the load averages above), so such a verdict can flip on a rerun.")
     md.append("")
 
     for label, peer_desc, o, pe, table in sections:
@@ -278,7 +296,7 @@ def main():
     md.append("| | tendon-ik (`sweep_components`, in parallel over k) | sklearn GaussianMixture, k = 1..15 in a loop | peer/ours | target | verdict |")
     md.append("|---|---|---|---|---|---|")
     md.append(f"| whole sweep (fit + BIC on the training rows) | {fmt_time(rs['time_s'])} | {fmt_time(ps['time_s'])} | "
-              f"{fmt_ratio(sweep_ratio)} | ≥ {SWEEP_TARGET:g}x | {verdict(sweep_ratio >= SWEEP_TARGET)} |")
+              f"{fmt_ratio(sweep_ratio)} | ≥ {SWEEP_TARGET:g}x | {verdict(sweep_ratio >= SWEEP_TARGET, sweep_ratio, SWEEP_TARGET)} |")
     md.append(f"| component count with the lowest BIC | {rs['best_k']} | {ps['best_k']} | | | |")
     md.append("")
     md.append("| k | " + " | ".join(str(k) for k in range(1, 16)) + " |")
