@@ -1,8 +1,8 @@
-//! The single-query IK path allocates nothing on the heap (issue 5): a counting
-//! global allocator, in this test binary only, shows zero allocations per
-//! `predict_into` (and per `novelty`) after warm-up for KNN, ELM and GMR, both
-//! bare and wrapped in an [`IkModel`] (scaling to [-1, 1] and clamping), which
-//! is the path a control loop calls.
+//! Nothing in a 1 kHz control loop touches the heap: a counting global
+//! allocator, in this test binary only, shows zero allocations per robot
+//! `step`, and per `predict_into`, `predict_variance_into` and `novelty` after
+//! warm-up for KNN, ELM and GMR, both bare and wrapped in an [`IkModel`]
+//! (scaling to [-1, 1] and clamping), which is the path a control loop calls.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -13,6 +13,7 @@ use tendon_ik::learn::knn::{KnnParams, Weights};
 use tendon_ik::learn::model::{Hyperparameters, IkModel};
 use tendon_ik::learn::{Learner, Regressor};
 use tendon_ik::matrix::RowMatrix;
+use tendon_ik::robot::{RobotModel, RobotParams, RobotState, ServoCommand, step};
 
 struct Counting;
 
@@ -104,14 +105,19 @@ fn predict_into_and_novelty_allocate_nothing_after_warm_up() {
     let (x, y, queries) = data();
     for (name, model) in models(&x, &y) {
         let mut out = [0.0; 2];
+        let mut var = [0.0; 2];
         // Warm-up: anything lazily initialised per thread happens here.
         model.predict_into(&queries[0], &mut out);
+        let _ = model.predict_variance_into(&queries[0], &mut var);
         let _ = model.novelty(&queries[0]);
         let before = allocations();
         let mut checksum = 0.0;
         for q in &queries {
             model.predict_into(q, &mut out);
             checksum += out[0] + out[1];
+            if model.predict_variance_into(q, &mut var) {
+                checksum += var[0] + var[1];
+            }
             let _ = std::hint::black_box(model.novelty(q));
         }
         let after = allocations();
@@ -124,6 +130,26 @@ fn predict_into_and_novelty_allocate_nothing_after_warm_up() {
             queries.len()
         );
     }
+}
+
+#[test]
+fn robot_step_allocates_nothing() {
+    let model = RobotModel::new(RobotParams::default()).unwrap();
+    let mut state = RobotState::new(&model, 1);
+    let cmd = |k: usize| {
+        let a = k as f64 * 0.03;
+        ServoCommand {
+            right: 60.0 * a.cos(),
+            left: 60.0 * a.sin(),
+            insertion_mm: 20.0,
+        }
+    };
+    step(&model, &mut state, cmd(0), 0.0325).unwrap();
+    let before = allocations();
+    for k in 1..500 {
+        std::hint::black_box(step(&model, &mut state, cmd(k), 0.0325).unwrap());
+    }
+    assert_eq!(allocations() - before, 0);
 }
 
 #[test]

@@ -140,7 +140,10 @@ fn same_seed_gives_the_same_table() {
             .success();
         let t: serde_json::Value =
             serde_json::from_slice(&std::fs::read(out.join("table1.json")).unwrap()).unwrap();
-        (without_timing(t), std::fs::read(out.join("figures/fig15_tracking_open_loop.svg")).unwrap())
+        (
+            without_timing(t),
+            std::fs::read(out.join("figures/fig15_tracking_open_loop.svg")).unwrap(),
+        )
     };
     let (a, fig_a) = run("a", "7");
     let (b, fig_b) = run("b", "7");

@@ -1,11 +1,12 @@
 //! Pieces shared by the subcommands: column lists, data loading with the
 //! checks every learner needs, and progress bars.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use tendon_ik::dataset::{find_duplicate_rows, io::read_csv, unique_row_indices};
+use tendon_ik::learn::select::ModelKind;
 use tendon_ik::matrix::RowMatrix;
 
 /// Default input columns: the measured tip written by `collect`.
@@ -27,6 +28,36 @@ pub fn parse_columns(list: &str, what: &str) -> anyhow::Result<Vec<String>> {
         }
     }
     Ok(cols)
+}
+
+/// The data and learner options `train` and `select` share.
+#[derive(Debug, clap::Args)]
+pub struct DataArgs {
+    /// CSV with a header; inputs and outputs are chosen by column name.
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Learner: gmr (components, by BIC), knn (k) or elm (hidden size).
+    #[arg(long)]
+    pub model: ModelKind,
+    /// Input columns, comma-separated.
+    #[arg(long, default_value = DEFAULT_INPUTS)]
+    pub inputs: String,
+    /// Output columns, comma-separated.
+    #[arg(long, default_value = DEFAULT_OUTPUTS)]
+    pub outputs: String,
+    /// Seed of the splits, the initialisation and the random ELM weights.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Drop exact duplicate rows instead of refusing the file.
+    #[arg(long)]
+    pub dedup: bool,
+}
+
+impl DataArgs {
+    /// Reads the named columns of `--data`.
+    pub fn load(&self) -> anyhow::Result<Xy> {
+        load_xy(&self.data, &self.inputs, &self.outputs, self.dedup)
+    }
 }
 
 /// Inputs and outputs read from a CSV by column name.

@@ -6,24 +6,14 @@ use serde_json::json;
 use tendon_ik::dataset::split::train_test_split;
 use tendon_ik::learn::metrics::score;
 use tendon_ik::learn::model::IkModel;
-use tendon_ik::learn::select::{ModelKind, SweepData, sweep};
+use tendon_ik::learn::select::{ModelKind, ValidationSplit, sweep};
 
-use super::common::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, load_xy, print_json, progress};
+use super::common::{DataArgs, print_json, progress};
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
-    /// CSV with a header; inputs and outputs are chosen by column name.
-    #[arg(long)]
-    data: PathBuf,
-    /// Learner: gmr, knn or elm.
-    #[arg(long)]
-    model: ModelKind,
-    /// Input columns, comma-separated.
-    #[arg(long, default_value = DEFAULT_INPUTS)]
-    inputs: String,
-    /// Output columns, comma-separated.
-    #[arg(long, default_value = DEFAULT_OUTPUTS)]
-    outputs: String,
+    #[command(flatten)]
+    data: DataArgs,
     /// GMR: number of Gaussian components (chosen by BIC when absent).
     #[arg(long, conflicts_with_all = ["k", "hidden"])]
     components: Option<usize>,
@@ -33,15 +23,9 @@ pub struct TrainArgs {
     /// ELM: number of hidden neurons (chosen by a sweep when absent).
     #[arg(long, conflicts_with_all = ["components", "k"])]
     hidden: Option<usize>,
-    /// Seed of the split, the initialisation and the random ELM weights.
-    #[arg(long, default_value_t = 1)]
-    seed: u64,
     /// Fraction of rows held out for the reported test scores (0 keeps all rows for training).
     #[arg(long, default_value_t = 0.1)]
     test_fraction: f64,
-    /// Drop exact duplicate rows instead of refusing the file.
-    #[arg(long)]
-    dedup: bool,
     /// Where to write the model file (JSON).
     #[arg(long)]
     out: PathBuf,
@@ -54,13 +38,13 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
     if !(0.0..0.9).contains(&a.test_fraction) {
         anyhow::bail!("--test-fraction {} is outside [0, 0.9)", a.test_fraction);
     }
-    let xy = load_xy(&a.data, &a.inputs, &a.outputs, a.dedup)?;
-    let split = train_test_split(xy.inputs.n_rows(), a.test_fraction, a.seed);
+    let xy = a.data.load()?;
+    let split = train_test_split(xy.inputs.n_rows(), a.test_fraction, a.data.seed);
     let (train_x, train_y) = (
         xy.inputs.select_rows(&split.train),
         xy.outputs.select_rows(&split.train),
     );
-    let given = match a.model {
+    let given = match a.data.model {
         ModelKind::Gmr => a.components,
         ModelKind::Knn => a.k,
         ModelKind::Elm => a.hidden,
@@ -69,8 +53,8 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
     if other_given {
         anyhow::bail!(
             "that hyperparameter does not belong to --model {}: use --{}",
-            a.model.name(),
-            a.model.parameter()
+            a.data.model.name(),
+            a.data.model.parameter()
         );
     }
     let (value, selection) = match given {
@@ -78,38 +62,23 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         None => {
             // Select on a validation split carved from the training rows only, so
             // the held-out test rows stay unseen.
-            let inner = train_test_split(train_x.n_rows(), 0.1, a.seed.wrapping_add(1));
-            let (fx, fy) = (
-                train_x.select_rows(&inner.train),
-                train_y.select_rows(&inner.train),
-            );
-            let (vx, vy) = (
-                train_x.select_rows(&inner.test),
-                train_y.select_rows(&inner.test),
-            );
-            let values = a.model.default_range();
-            let repeats = if a.model == ModelKind::Elm { 5 } else { 1 };
+            let validation = ValidationSplit::new(&train_x, &train_y, a.data.seed.wrapping_add(1));
+            let values = a.data.model.default_range();
+            let repeats = if a.data.model == ModelKind::Elm { 5 } else { 1 };
             let pb = progress((values.len() * repeats) as u64, "selecting", a.json);
             let s = sweep(
-                a.model,
+                a.data.model,
                 &values,
                 repeats,
-                a.seed,
-                &SweepData {
-                    train_inputs: &fx,
-                    train_outputs: &fy,
-                    val_inputs: &vx,
-                    val_outputs: &vy,
-                    input_columns: &xy.input_columns,
-                    output_columns: &xy.output_columns,
-                },
+                a.data.seed,
+                &validation.data(&xy.input_columns, &xy.output_columns),
                 &|| pb.inc(1),
             )?;
             pb.finish_and_clear();
             (s.best, Some(s))
         }
     };
-    let hyper = a.model.hyperparameters(value, a.seed);
+    let hyper = a.data.model.hyperparameters(value, a.data.seed);
     let model = IkModel::fit(
         &hyper,
         &train_x,
@@ -117,7 +86,13 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         &xy.input_columns,
         &xy.output_columns,
     )
-    .with_context(|| format!("fitting {} on {}", a.model.name(), a.data.display()))?;
+    .with_context(|| {
+        format!(
+            "fitting {} on {}",
+            a.data.model.name(),
+            a.data.data.display()
+        )
+    })?;
     let test = if split.test.is_empty() {
         None
     } else {
@@ -148,7 +123,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         println!(
             "trained {} ({} = {}{}) on {} rows in {:.4} s -> {}",
             model.kind(),
-            a.model.parameter(),
+            a.data.model.parameter(),
             value,
             if selection.is_some() {
                 ", selected"

@@ -23,7 +23,7 @@ use crate::kinematics::cc::CcIk;
 use crate::learn::Regressor;
 use crate::learn::metrics::{OutputMetrics, score};
 use crate::learn::model::{IkModel, ModelError};
-use crate::learn::select::{ModelKind, Sweep, SweepData, sweep};
+use crate::learn::select::{ModelKind, Sweep, ValidationSplit, sweep};
 use crate::matrix::RowMatrix;
 use crate::robot::{RobotModel, SimError};
 
@@ -263,23 +263,8 @@ pub fn reproduce(
     let test_y = outputs.select_rows(&split.test);
 
     // Selection sees a validation split of the training rows only.
-    let inner = train_test_split(train_x.n_rows(), 0.1, seed.wrapping_add(1));
-    let (fx, fy) = (
-        train_x.select_rows(&inner.train),
-        train_y.select_rows(&inner.train),
-    );
-    let (vx, vy) = (
-        train_x.select_rows(&inner.test),
-        train_y.select_rows(&inner.test),
-    );
-    let sweep_data = SweepData {
-        train_inputs: &fx,
-        train_outputs: &fy,
-        val_inputs: &vx,
-        val_outputs: &vy,
-        input_columns: &in_cols,
-        output_columns: &out_cols,
-    };
+    let validation = ValidationSplit::new(&train_x, &train_y, seed.wrapping_add(1));
+    let sweep_data = validation.data(&in_cols, &out_cols);
     let plans = [
         (ModelKind::Gmr, &config.gmr_components, 1),
         (ModelKind::Knn, &config.knn_ks, 1),

@@ -256,6 +256,44 @@ pub fn sweep(
     })
 }
 
+/// A validation split (10 %, shuffled from a seed) carved out of the rows a
+/// sweep may see, raw units. The caller keeps its own test rows out of them.
+pub struct ValidationSplit {
+    pub fit_inputs: RowMatrix,
+    pub fit_outputs: RowMatrix,
+    pub val_inputs: RowMatrix,
+    pub val_outputs: RowMatrix,
+}
+
+impl ValidationSplit {
+    /// Splits `inputs` (`n x d_in`) and `outputs` (`n x d_out`) from `split_seed`.
+    pub fn new(inputs: &RowMatrix, outputs: &RowMatrix, split_seed: u64) -> Self {
+        let split = crate::dataset::split::train_test_split(inputs.n_rows(), 0.1, split_seed);
+        Self {
+            fit_inputs: inputs.select_rows(&split.train),
+            fit_outputs: outputs.select_rows(&split.train),
+            val_inputs: inputs.select_rows(&split.test),
+            val_outputs: outputs.select_rows(&split.test),
+        }
+    }
+
+    /// The split as a sweep sees it.
+    pub fn data<'a>(
+        &'a self,
+        input_columns: &'a [String],
+        output_columns: &'a [String],
+    ) -> SweepData<'a> {
+        SweepData {
+            train_inputs: &self.fit_inputs,
+            train_outputs: &self.fit_outputs,
+            val_inputs: &self.val_inputs,
+            val_outputs: &self.val_outputs,
+            input_columns,
+            output_columns,
+        }
+    }
+}
+
 fn choose(kind: ModelKind, points: &[SweepPoint]) -> (&'static str, usize) {
     let val = |p: &SweepPoint| mean(&p.validation_accuracy_pct);
     match kind {

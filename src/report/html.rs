@@ -3,6 +3,7 @@
 
 use std::fmt::Write as _;
 
+use super::table::{opt, with_spread};
 use crate::experiment::reproduce::Reproduction;
 use crate::experiment::{PAPER_TABLE1, Table1};
 
@@ -12,10 +13,6 @@ pub fn escape(s: &str) -> String {
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")
-}
-
-fn cell(v: Option<f64>, digits: usize) -> String {
-    v.map_or_else(|| "n/a".into(), |v| format!("{v:.digits$}"))
 }
 
 fn table_html(t: &Table1) -> String {
@@ -30,10 +27,6 @@ fn table_html(t: &Table1) -> String {
     );
     for m in &t.methods {
         let p = PAPER_TABLE1.iter().find(|p| p.name == m.name);
-        let spread = |v: Option<f64>, sd: Option<f64>| match (v, sd) {
-            (Some(v), Some(sd)) => format!("{v:.2} ± {sd:.2}"),
-            (v, _) => cell(v, 2),
-        };
         let hyper = &m.hyperparameters_summary;
         let _ = write!(
             s,
@@ -41,15 +34,15 @@ fn table_html(t: &Table1) -> String {
              <td>{}</td><td class=paper>{}</td><td>{:.3}</td><td>{:.3}</td><td class=paper>{}</td><td>{:.3}</td><td>{:.3}</td></tr>",
             escape(&m.name),
             escape(hyper),
-            spread(m.accuracy_left_pct, m.accuracy_left_std_pct),
-            cell(p.and_then(|p| p.accuracy_left_pct), 2),
-            spread(m.accuracy_right_pct, m.accuracy_right_std_pct),
-            cell(p.and_then(|p| p.accuracy_right_pct), 2),
-            cell(m.train_time_s, 4),
-            cell(p.and_then(|p| p.train_time_s), 4),
+            with_spread(m.accuracy_left_pct, m.accuracy_left_std_pct),
+            opt(p.and_then(|p| p.accuracy_left_pct), 2),
+            with_spread(m.accuracy_right_pct, m.accuracy_right_std_pct),
+            opt(p.and_then(|p| p.accuracy_right_pct), 2),
+            opt(m.train_time_s, 4),
+            opt(p.and_then(|p| p.train_time_s), 4),
             m.tracking_rmse_mm,
             m.tracking_rmse_true_mm,
-            cell(p.map(|p| p.tracking_rmse_mm), 3),
+            opt(p.map(|p| p.tracking_rmse_mm), 3),
             m.closed_loop_rmse_mm,
             m.closed_loop_rmse_true_mm,
         );

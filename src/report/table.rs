@@ -5,8 +5,17 @@ use std::fmt::Write as _;
 
 use crate::experiment::{PAPER_TABLE1, PaperRow, Table1};
 
-fn opt(v: Option<f64>, digits: usize) -> String {
+/// A figure with `digits` decimals, or "n/a" where it does not apply.
+pub(crate) fn opt(v: Option<f64>, digits: usize) -> String {
     v.map_or_else(|| "n/a".to_string(), |v| format!("{v:.digits$}"))
+}
+
+/// "mean ± sd" where a spread over seeds exists, else the plain figure.
+pub(crate) fn with_spread(v: Option<f64>, sd: Option<f64>) -> String {
+    match (v, sd) {
+        (Some(v), Some(sd)) => format!("{v:.2} ± {sd:.2}"),
+        (v, _) => opt(v, 2),
+    }
 }
 
 fn paper(name: &str) -> Option<&'static PaperRow> {
@@ -58,10 +67,6 @@ pub fn table1_markdown(t: &Table1) -> String {
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for m in &t.methods {
         let p = paper(&m.name);
-        let with_spread = |v: Option<f64>, sd: Option<f64>| match (v, sd) {
-            (Some(v), Some(sd)) => format!("{v:.2} ± {sd:.2}"),
-            (v, _) => opt(v, 2),
-        };
         let hyper = m.hyperparameters_summary.replace('|', "/");
         let _ = writeln!(
             s,
