@@ -27,20 +27,43 @@ struct Layers {
 }
 
 impl Layers {
-    /// Neuron `i`'s output for input row `x`.
+    /// Neuron `i`'s output for input row `x`. [`Layers::neuron_column`] gives
+    /// the same bits, so H in the fit and in a prediction agree exactly.
     #[inline]
     fn neuron(&self, i: usize, x: &[f64]) -> f64 {
         let w = self.input_weights.row(i);
         let b = self.biases[i];
         match self.activation {
+            Activation::Sigmoid => sigmoid(pre_activation(w, x, b)),
+            Activation::Tanh => pre_activation(w, x, b).tanh(),
+            Activation::Rbf => rbf(w, x, b),
+        }
+    }
+
+    /// Neuron `i`'s output for each of the `out.len()` input rows from `start`,
+    /// into `out`: one column of H. The sigmoid runs as a second pass over the
+    /// contiguous column so that it vectorises.
+    fn neuron_column(&self, i: usize, inputs: &RowMatrix, start: usize, out: &mut [f64]) {
+        let w = self.input_weights.row(i);
+        let b = self.biases[i];
+        let d = w.len();
+        let xs = inputs.as_slice()[start * d..(start + out.len()) * d].chunks_exact(d);
+        match self.activation {
             Activation::Sigmoid => {
-                let a: f64 = w.iter().zip(x).map(|(w, x)| w * x).sum::<f64>() + b;
-                1.0 / (1.0 + (-a).exp())
+                for (o, x) in out.iter_mut().zip(xs) {
+                    *o = pre_activation(w, x, b);
+                }
+                sigmoid_in_place(out);
             }
-            Activation::Tanh => (w.iter().zip(x).map(|(w, x)| w * x).sum::<f64>() + b).tanh(),
+            Activation::Tanh => {
+                for (o, x) in out.iter_mut().zip(xs) {
+                    *o = pre_activation(w, x, b).tanh();
+                }
+            }
             Activation::Rbf => {
-                let d2: f64 = w.iter().zip(x).map(|(c, x)| (x - c) * (x - c)).sum();
-                (-d2 * b).exp()
+                for (o, x) in out.iter_mut().zip(xs) {
+                    *o = rbf(w, x, b);
+                }
             }
         }
     }
@@ -60,6 +83,92 @@ impl Layers {
                 *o += h * b;
             }
         }
+    }
+}
+
+/// `w . x + b` for one neuron (`w` and `x` of length `d_in`).
+#[inline]
+fn pre_activation(w: &[f64], x: &[f64], b: f64) -> f64 {
+    w.iter().zip(x).map(|(w, x)| w * x).sum::<f64>() + b
+}
+
+/// Gaussian RBF with centre `c` and inverse width `gamma`.
+#[inline]
+fn rbf(c: &[f64], x: &[f64], gamma: f64) -> f64 {
+    let d2: f64 = c.iter().zip(x).map(|(c, x)| (x - c) * (x - c)).sum();
+    (-d2 * gamma).exp()
+}
+
+/// `1 / (1 + e^-a)`, with [`exp`] so that a column of it vectorises.
+#[inline]
+fn sigmoid(a: f64) -> f64 {
+    1.0 / (1.0 + exp(-a))
+}
+
+/// `e^x` within about 1 ulp, branch-free so loops over it vectorise (glibc's
+/// `exp` does not, and computing H was dominated by it). `x` is clamped to
+/// [-708, 709], where `e^x` is a normal number: below, the result is
+/// `e^-708` instead of a subnormal or 0 (a sigmoid cannot tell); above, it
+/// would overflow anyway. NaN stays NaN.
+///
+/// `x = k ln 2 + r` with `|r| <= ln 2 / 2` (ln 2 split in two so `k ln 2` is
+/// exact), `e^r` by its Taylor series to degree 13 (truncation below 1e-17
+/// relative), and `2^k` put straight into the exponent bits.
+#[inline]
+fn exp(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // 1.5 * 2^52: adding it rounds to an integer held in the low mantissa bits.
+    const SHIFTER: f64 = 6_755_399_441_055_744.0;
+    let x = x.clamp(-708.0, 709.0);
+    let t = x * std::f64::consts::LOG2_E + SHIFTER;
+    let k = t - SHIFTER;
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let mut p = 1.0 / 6_227_020_800.0;
+    for c in [
+        1.0 / 479_001_600.0,
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        0.5,
+        1.0,
+        1.0,
+    ] {
+        p = p * r + c;
+    }
+    // The low bits of t are k + 2^51; shift k + 1023 into the exponent field.
+    let biased = t
+        .to_bits()
+        .wrapping_sub(SHIFTER.to_bits())
+        .wrapping_add(1023);
+    p * f64::from_bits(biased << 52)
+}
+
+/// [`sigmoid`] of every value, with AVX2 where the CPU has it (the same
+/// IEEE operations, so the same bits as the scalar loop).
+fn sigmoid_in_place(v: &mut [f64]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx2")]
+        fn wide(v: &mut [f64]) {
+            for a in v {
+                *a = sigmoid(*a);
+            }
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2, checked just above.
+            unsafe { wide(v) };
+            return;
+        }
+    }
+    for a in v {
+        *a = sigmoid(*a);
     }
 }
 
@@ -106,33 +215,15 @@ fn clear_upper_vector_state() {
     }
 }
 
-/// Writes `[H | Y]` for rows `start..start + dst.nrows()` into `dst`
-/// (`rows x (L + d_out)`, column-major as faer stores it).
-fn fill_augmented(
-    hidden: &Layers,
-    inputs: &RowMatrix,
-    outputs: &RowMatrix,
-    start: usize,
-    mut dst: faer::MatMut<'_, f64>,
-) {
-    let l = hidden.n_hidden();
-    for r in 0..dst.nrows() {
-        let x = inputs.row(start + r);
-        for i in 0..l {
-            dst[(r, i)] = hidden.neuron(i, x);
-        }
-        for (j, y) in outputs.row(start + r).iter().enumerate() {
-            dst[(r, l + j)] = *y;
-        }
-    }
-}
-
-/// The row blocks `(start, rows)` H is computed in: fixed by `n` and
-/// `block_rows` alone, so the arithmetic never depends on the thread count.
+/// The row blocks `(start, rows)` H is computed in: as few as `block_rows`
+/// allows, of nearly equal size so that parallel blocks finish together, and
+/// fixed by `n` and `block_rows` alone, so the arithmetic never depends on
+/// the thread count.
 fn blocks(n: usize, block_rows: usize) -> Vec<(usize, usize)> {
+    let size = n.div_ceil(n.div_ceil(block_rows).max(1)).max(1);
     (0..n)
-        .step_by(block_rows)
-        .map(|start| (start, block_rows.min(n - start)))
+        .step_by(size)
+        .map(|start| (start, size.min(n - start)))
         .collect()
 }
 
@@ -170,15 +261,24 @@ fn r_factor(mut a: Mat<f64>) -> Mat<f64> {
     Mat::from_fn(p, p, |i, j| if i <= j { a[(i, j)] } else { 0.0 })
 }
 
-/// `[H | Y]` for one block of rows, as a faer matrix.
+/// `[H | Y]` for one block of rows, as a faer matrix (`rows x (L + d_out)`),
+/// filled column by column.
 fn augmented_block(
     hidden: &Layers,
     inputs: &RowMatrix,
     outputs: &RowMatrix,
     (start, rows): (usize, usize),
 ) -> Mat<f64> {
-    let mut a = Mat::<f64>::zeros(rows, hidden.n_hidden() + outputs.n_cols());
-    fill_augmented(hidden, inputs, outputs, start, a.as_mut());
+    let l = hidden.n_hidden();
+    let mut a = Mat::<f64>::zeros(rows, l + outputs.n_cols());
+    for i in 0..l {
+        hidden.neuron_column(i, inputs, start, a.col_as_slice_mut(i));
+    }
+    for j in 0..outputs.n_cols() {
+        for (r, v) in a.col_as_slice_mut(l + j).iter_mut().enumerate() {
+            *v = outputs.get(start + r, j);
+        }
+    }
     a
 }
 
@@ -340,11 +440,15 @@ impl Learner for ElmParams {
     /// H is streamed in blocks of `block_rows`, so 1,000,000 rows of 45 neurons
     /// need only a few MiB beyond the data themselves.
     fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Elm, ElmError> {
-        let layers = self.fit_layers(inputs, outputs)?;
+        // The tree does not depend on the solve: build it alongside.
+        let (layers, index) = rayon::join(
+            || self.fit_layers(inputs, outputs),
+            || NeighbourIndex::new(inputs.clone()),
+        );
         Ok(Elm {
             params: *self,
-            layers,
-            index: NeighbourIndex::new(inputs.clone())?,
+            layers: layers?,
+            index: index?,
         })
     }
 }
@@ -647,4 +751,37 @@ pub fn sweep_hidden(
             }
         })
         .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_matches_libm_to_two_ulp_over_its_whole_range() {
+        let mut worst = 0.0f64;
+        for i in 0..=200_000 {
+            let x = -708.0 + 1417.0 * i as f64 / 200_000.0;
+            let (ours, libm) = (exp(x), x.exp());
+            worst = worst.max(((ours - libm) / libm).abs());
+        }
+        assert!(
+            worst <= 2.0 * f64::EPSILON,
+            "worst relative error {worst:e}"
+        );
+        assert_eq!(exp(0.0), 1.0);
+        assert!(exp(f64::NAN).is_nan());
+        assert_eq!(exp(-1e6), exp(-708.0));
+    }
+
+    #[test]
+    fn vector_sigmoid_gives_the_scalar_bits() {
+        let a: Vec<f64> = (0..1001).map(|i| (i as f64 - 500.0) / 37.0).collect();
+        let mut v = a.clone();
+        sigmoid_in_place(&mut v);
+        for (x, s) in a.iter().zip(&v) {
+            assert_eq!(s.to_bits(), sigmoid(*x).to_bits(), "at {x}");
+            assert!((s - 1.0 / (1.0 + (-x).exp())).abs() <= 4.0 * f64::EPSILON);
+        }
+    }
 }
