@@ -116,8 +116,9 @@ fn sigmoid(a: f64) -> f64 {
 /// relative), and `2^k` put straight into the exponent bits.
 #[inline]
 fn exp(x: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_164_9e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    // fdlibm's split: LN2_HI has 11 trailing zero bits, LN2_HI + LN2_LO = ln 2.
+    const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
+    const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
     // 1.5 * 2^52: adding it rounds to an integer held in the low mantissa bits.
     const SHIFTER: f64 = 6_755_399_441_055_744.0;
     let x = x.clamp(-708.0, 709.0);
