@@ -1,5 +1,7 @@
-//! EM fit, BIC sweep and GMR query speed on paper-sized data: 18,000 rows of
-//! a smooth noisy 3 -> 2 tendon-like map (5-D joint rows), K = 9.
+//! EM fit, BIC sweep and GMR query speed on paper-sized data, K = 9: 18,000
+//! rows of the simulated robot's collected data (20,000 samples, seed 1,
+//! Savitzky-Golay denoised, columns x_mm, y_mm, z_mm, right, left scaled to
+//! [-1, 1]), and for the EM fit also 18,000 rows of a smooth toy map.
 //!
 //! `cargo bench --bench gmr`
 
@@ -8,9 +10,14 @@ use std::sync::LazyLock;
 
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tendon_ik::dataset::collect::{CollectParams, collect};
+use tendon_ik::dataset::filter::{SavitzkyGolay, denoise};
+use tendon_ik::dataset::scaling::MinMaxScaler;
+use tendon_ik::dataset::split::train_test_split;
 use tendon_ik::learn::Regressor;
 use tendon_ik::learn::gmr::{GmmParams, Gmr, sweep_components};
 use tendon_ik::matrix::RowMatrix;
+use tendon_ik::robot::{RobotModel, RobotParams};
 
 const N_ROWS: usize = 18_000;
 const K: usize = 9;
@@ -35,9 +42,37 @@ fn toy_tendon(n: usize, seed: u64) -> RowMatrix {
     RowMatrix::from_vec(n, 5, data).expect("5 columns")
 }
 
-static JOINT: LazyLock<RowMatrix> = LazyLock::new(|| toy_tendon(N_ROWS, 1));
-static QUERIES: LazyLock<RowMatrix> =
-    LazyLock::new(|| toy_tendon(N_QUERIES, 2).select_cols(&[0, 1, 2]));
+/// The paper's data set: 20,000 denoised robot samples, the 5 joint columns
+/// scaled to [-1, 1], split at random into `N_ROWS` rows and the rest.
+fn robot_rows() -> (RowMatrix, RowMatrix) {
+    let model = RobotModel::new(RobotParams::default()).expect("default robot");
+    let params = CollectParams {
+        samples: 20_000,
+        seed: 1,
+        ..Default::default()
+    };
+    let table = collect(&model, &params).expect("collect").table;
+    let table = denoise(&table, &SavitzkyGolay::default()).expect("denoise");
+    let joint = table
+        .select(&["x_mm", "y_mm", "z_mm", "right", "left"])
+        .expect("joint columns");
+    let scaled = MinMaxScaler::fit(&joint).expect("scaler").transform(&joint);
+    let split = train_test_split(scaled.n_rows(), 0.1, 1);
+    (
+        scaled.select_rows(&split.train),
+        scaled.select_rows(&split.test),
+    )
+}
+
+static ROBOT: LazyLock<(RowMatrix, RowMatrix)> = LazyLock::new(robot_rows);
+static JOINT: LazyLock<RowMatrix> = LazyLock::new(|| ROBOT.0.clone());
+static TOY: LazyLock<RowMatrix> = LazyLock::new(|| toy_tendon(N_ROWS, 1));
+static QUERIES: LazyLock<RowMatrix> = LazyLock::new(|| {
+    let rest = &ROBOT.1;
+    let n = N_QUERIES.min(rest.n_rows());
+    rest.select_rows(&(0..n).collect::<Vec<_>>())
+        .select_cols(&[0, 1, 2])
+});
 static PARAMS: LazyLock<GmmParams> = LazyLock::new(|| GmmParams::new(K).seed(3).n_restarts(1));
 static MODEL: LazyLock<Gmr> = LazyLock::new(|| {
     let gmm = PARAMS.fit(&JOINT).expect("fit");
@@ -45,20 +80,33 @@ static MODEL: LazyLock<Gmr> = LazyLock::new(|| {
 });
 
 fn main() {
+    assert_eq!(JOINT.n_rows(), N_ROWS, "robot rows");
     let gmm = MODEL.gmm();
     eprintln!(
-        "EM K={K} on {N_ROWS}x5: {} iterations, converged {}, mean log-likelihood {:.4}",
+        "EM K={K} on {N_ROWS}x5 robot rows: {} iterations, converged {}, mean log-likelihood {:.4}",
         gmm.n_iter(),
         gmm.converged(),
         gmm.mean_log_likelihood(&JOINT).expect("score")
     );
+    let toy = PARAMS.fit(&TOY).expect("toy fit");
+    eprintln!(
+        "EM K={K} on {N_ROWS}x5 toy rows: {} iterations, converged {}",
+        toy.n_iter(),
+        toy.converged()
+    );
     divan::main();
 }
 
-/// One EM fit, one restart (k-means++ init included).
+/// One EM fit on the robot rows, one restart (k-means++ init included).
 #[divan::bench(sample_count = 10)]
 fn em_fit_k9_single_restart() -> Gmr {
     Gmr::from_gmm(PARAMS.fit(&JOINT).expect("fit"), 3).expect("3 inputs")
+}
+
+/// The same on the toy rows.
+#[divan::bench(sample_count = 10)]
+fn em_fit_k9_single_restart_toy() -> Gmr {
+    Gmr::from_gmm(PARAMS.fit(&TOY).expect("fit"), 3).expect("3 inputs")
 }
 
 /// One EM fit forced to run all 100 iterations (`tol = 0`): the worst case of
