@@ -40,32 +40,37 @@ impl Layers {
         }
     }
 
-    /// Neuron `i`'s output for each of the `out.len()` input rows from `start`,
-    /// into `out`: one column of H. The sigmoid runs as a second pass over the
-    /// contiguous column so that it vectorises.
-    fn neuron_column(&self, i: usize, inputs: &RowMatrix, start: usize, out: &mut [f64]) {
+    /// Neuron `i`'s output for a block of rows into `out`: one column of H.
+    /// `xt` holds the block's inputs transposed (`d_in x rows`, input `k` at
+    /// `xt[k * rows..]`), so every pass runs down contiguous columns and
+    /// vectorises; per row it does the same operations in the same order as
+    /// [`Layers::neuron`].
+    fn neuron_column(&self, i: usize, xt: &[f64], out: &mut [f64]) {
         let w = self.input_weights.row(i);
         let b = self.biases[i];
-        let d = w.len();
-        let xs = inputs.as_slice()[start * d..(start + out.len()) * d].chunks_exact(d);
-        match self.activation {
-            Activation::Sigmoid => {
-                for (o, x) in out.iter_mut().zip(xs) {
-                    *o = pre_activation(w, x, b);
-                }
-                sigmoid_in_place(out);
+        let activation = self.activation;
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f")]
+            fn avx512(a: Activation, w: &[f64], b: f64, xt: &[f64], out: &mut [f64]) {
+                column(a, w, b, xt, out);
             }
-            Activation::Tanh => {
-                for (o, x) in out.iter_mut().zip(xs) {
-                    *o = pre_activation(w, x, b).tanh();
-                }
+            #[target_feature(enable = "avx2")]
+            fn avx2(a: Activation, w: &[f64], b: f64, xt: &[f64], out: &mut [f64]) {
+                column(a, w, b, xt, out);
             }
-            Activation::Rbf => {
-                for (o, x) in out.iter_mut().zip(xs) {
-                    *o = rbf(w, x, b);
-                }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F, checked just above.
+                unsafe { avx512(activation, w, b, xt, out) };
+                return;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                unsafe { avx2(activation, w, b, xt, out) };
+                return;
             }
         }
+        column(activation, w, b, xt, out);
     }
 
     fn n_hidden(&self) -> usize {
@@ -86,17 +91,65 @@ impl Layers {
     }
 }
 
-/// `w . x + b` for one neuron (`w` and `x` of length `d_in`).
+/// `w . x + b` for one neuron (`w` and `x` of length `d_in`), summed from
+/// 0 in input order as [`column`] does.
 #[inline]
 fn pre_activation(w: &[f64], x: &[f64], b: f64) -> f64 {
-    w.iter().zip(x).map(|(w, x)| w * x).sum::<f64>() + b
+    let mut acc = 0.0;
+    for (w, x) in w.iter().zip(x) {
+        acc += w * x;
+    }
+    acc + b
 }
 
-/// Gaussian RBF with centre `c` and inverse width `gamma`.
+/// Gaussian RBF with centre `c` and inverse width `gamma`, summed as [`column`] does.
 #[inline]
 fn rbf(c: &[f64], x: &[f64], gamma: f64) -> f64 {
-    let d2: f64 = c.iter().zip(x).map(|(c, x)| (x - c) * (x - c)).sum();
+    let mut d2 = 0.0;
+    for (c, x) in c.iter().zip(x) {
+        d2 += (x - c) * (x - c);
+    }
     (-d2 * gamma).exp()
+}
+
+/// One neuron (`w`: `d_in` weights or centre, `b`: bias or gamma) over a
+/// transposed block `xt` into `out`; see [`Layers::neuron_column`].
+#[inline(always)]
+fn column(activation: Activation, w: &[f64], b: f64, xt: &[f64], out: &mut [f64]) {
+    let rows = out.len();
+    out.fill(0.0);
+    for (k, &wk) in w.iter().enumerate() {
+        let xk = &xt[k * rows..(k + 1) * rows];
+        match activation {
+            Activation::Sigmoid | Activation::Tanh => {
+                for (o, x) in out.iter_mut().zip(xk) {
+                    *o += wk * x;
+                }
+            }
+            Activation::Rbf => {
+                for (o, x) in out.iter_mut().zip(xk) {
+                    *o += (x - wk) * (x - wk);
+                }
+            }
+        }
+    }
+    match activation {
+        Activation::Sigmoid => {
+            for o in out.iter_mut() {
+                *o = sigmoid(*o + b);
+            }
+        }
+        Activation::Tanh => {
+            for o in out.iter_mut() {
+                *o = (*o + b).tanh();
+            }
+        }
+        Activation::Rbf => {
+            for o in out.iter_mut() {
+                *o = (-*o * b).exp();
+            }
+        }
+    }
 }
 
 /// `1 / (1 + e^-a)`, with [`exp`] so that a column of it vectorises.
@@ -149,28 +202,6 @@ fn exp(x: f64) -> f64 {
         .wrapping_sub(SHIFTER.to_bits())
         .wrapping_add(1023);
     p * f64::from_bits(biased << 52)
-}
-
-/// [`sigmoid`] of every value, with AVX2 where the CPU has it (the same
-/// IEEE operations, so the same bits as the scalar loop).
-fn sigmoid_in_place(v: &mut [f64]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        #[target_feature(enable = "avx2")]
-        fn wide(v: &mut [f64]) {
-            for a in v {
-                *a = sigmoid(*a);
-            }
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU supports AVX2, checked just above.
-            unsafe { wide(v) };
-            return;
-        }
-    }
-    for a in v {
-        *a = sigmoid(*a);
-    }
 }
 
 /// Draws the hidden layer: per neuron, `d_in` weights then one bias, each
@@ -271,9 +302,16 @@ fn augmented_block(
     (start, rows): (usize, usize),
 ) -> Mat<f64> {
     let l = hidden.n_hidden();
+    let d = inputs.n_cols();
+    let mut xt = vec![0.0; d * rows];
+    for r in 0..rows {
+        for (k, x) in inputs.row(start + r).iter().enumerate() {
+            xt[k * rows + r] = *x;
+        }
+    }
     let mut a = Mat::<f64>::zeros(rows, l + outputs.n_cols());
     for i in 0..l {
-        hidden.neuron_column(i, inputs, start, a.col_as_slice_mut(i));
+        hidden.neuron_column(i, &xt, a.col_as_slice_mut(i));
     }
     for j in 0..outputs.n_cols() {
         for (r, v) in a.col_as_slice_mut(l + j).iter_mut().enumerate() {
@@ -776,13 +814,53 @@ mod tests {
     }
 
     #[test]
-    fn vector_sigmoid_gives_the_scalar_bits() {
-        let a: Vec<f64> = (0..1001).map(|i| (i as f64 - 500.0) / 37.0).collect();
-        let mut v = a.clone();
-        sigmoid_in_place(&mut v);
-        for (x, s) in a.iter().zip(&v) {
-            assert_eq!(s.to_bits(), sigmoid(*x).to_bits(), "at {x}");
-            assert!((s - 1.0 / (1.0 + (-x).exp())).abs() <= 4.0 * f64::EPSILON);
+    fn column_kernel_gives_the_scalar_neuron_bits() {
+        let x = RowMatrix::from_vec(
+            301,
+            3,
+            (0..903)
+                .map(|i| ((i * 37 % 101) as f64 - 50.0) / 7.0)
+                .collect(),
+        )
+        .unwrap();
+        let mut xt = vec![0.0; 903];
+        for r in 0..301 {
+            for k in 0..3 {
+                xt[k * 301 + r] = x.get(r, k);
+            }
+        }
+        for activation in [Activation::Sigmoid, Activation::Tanh, Activation::Rbf] {
+            let params = ElmParams::new(4).activation(activation);
+            let (input_weights, biases) = draw_hidden(&params, 3);
+            let layers = Layers {
+                activation,
+                input_weights,
+                biases,
+                output_weights: RowMatrix::zeros(4, 1),
+            };
+            let mut col = vec![0.0; 301];
+            for i in 0..4 {
+                layers.neuron_column(i, &xt, &mut col);
+                for (r, h) in col.iter().enumerate() {
+                    let scalar = layers.neuron(i, x.row(r));
+                    assert_eq!(
+                        h.to_bits(),
+                        scalar.to_bits(),
+                        "{activation:?} neuron {i} row {r}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn sigmoid_matches_the_libm_formula() {
+        for i in 0..=2000 {
+            let a = (i as f64 - 1000.0) / 37.0;
+            assert!(
+                (sigmoid(a) - 1.0 / (1.0 + (-a).exp())).abs() <= 4.0 * f64::EPSILON,
+                "at {a}"
+            );
         }
     }
 }
