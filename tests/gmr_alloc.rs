@@ -1,8 +1,9 @@
 //! The single-query GMR path touches no heap: a 1 kHz control loop calls it.
-//! One test per binary, because the counting allocator is process-wide.
+//! Allocations are counted per thread: the fit's rayon workers may still be
+//! allocating while the test thread runs its queries.
 
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 use tendon_ik::learn::gmr::GmrParams;
 use tendon_ik::learn::{Learner, Novelty, Regressor};
@@ -10,11 +11,19 @@ use tendon_ik::matrix::RowMatrix;
 
 struct Counting;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+/// Allocations made so far by the calling thread.
+fn allocations() -> u64 {
+    ALLOCATIONS.with(|c| c.get())
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        // try_with: the thread's counter may already be gone at thread exit.
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
         unsafe { System.alloc(layout) }
     }
 
@@ -46,7 +55,7 @@ fn predict_variance_and_novelty_allocate_nothing() {
     let mut v = [0.0; 2];
     let mut checksum = 0.0;
 
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let before = allocations();
     for i in 0..1000 {
         let q = inputs.row(i % n);
         model.predict_into(q, &mut y);
@@ -56,7 +65,7 @@ fn predict_variance_and_novelty_allocate_nothing() {
         }
         checksum += y[0] + v[1];
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    let after = allocations();
     assert!(checksum.is_finite());
     assert_eq!(
         after - before,
@@ -67,5 +76,5 @@ fn predict_variance_and_novelty_allocate_nothing() {
 
     // The counter does see allocations (the test would pass vacuously otherwise).
     let _probe = model.responsibilities(inputs.row(0)).unwrap();
-    assert!(ALLOCATIONS.load(Ordering::SeqCst) > after);
+    assert!(allocations() > after);
 }
