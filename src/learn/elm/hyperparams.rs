@@ -34,7 +34,8 @@ pub enum Activation {
 ///   and costs digits: use 0 for plain least squares.
 /// - `seed`: the input weights and biases are drawn uniformly from [-1, 1] by
 ///   a ChaCha8 generator seeded with it (as in Huang's ELM reference code).
-/// - `block_rows`: rows of H computed at a time (default 4096); memory is
+/// - `block_rows`: at most this many rows of H are computed at a time
+///   (default 4096; the rows are split into equal blocks); memory is
 ///   O(block_rows x n_hidden) whatever the number of training rows.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ElmParams {

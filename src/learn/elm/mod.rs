@@ -4,7 +4,7 @@
 //! `beta = H^+ Y` where `H` (`n x L`) holds every neuron's output for every
 //! training row.
 //!
-//! H is never held whole: it is computed `block_rows` rows at a time and folded
+//! H is never held whole: it is computed at most `block_rows` rows at a time and folded
 //! into a QR factorisation of `[H | Y]` (or, with a ridge penalty, into
 //! `[H | Y]'[H | Y]`), so a million training rows fit in a few MiB beyond the
 //! data. Measured on the 2-core development machine (`cargo bench --bench
