@@ -2,9 +2,11 @@
 //! and outputs in [-1, 1]) and ELM/KNN scaling up to 1,000,000 rows.
 //!
 //! `cargo bench --bench knn_elm` (add `-- scaling` for the 1k..1M rows part).
-//! The counting allocator reports bytes allocated per call: zero for the
-//! single-query benches, and for the 1M-row ELM fit the total allocated during
-//! the fit, an upper bound on its peak heap beyond the training data.
+//! The counting allocator reports bytes allocated per call on the calling
+//! thread: zero for the single-query benches. The ELM fit runs on rayon's
+//! workers, which it does not see; measure the 1M-row fit's peak with
+//! `/usr/bin/time -v target/release/deps/knn_elm-* scaling::elm_fit_45`
+//! (145 MB maximum resident set for the whole process, data included).
 
 use divan::{AllocProfiler, Bencher, black_box};
 use rand::{RngExt, SeedableRng};
