@@ -9,8 +9,8 @@
 //! `[H | Y]'[H | Y]`), so a million training rows fit in a few MiB beyond the
 //! data. Measured on the 2-core development machine (`cargo bench --bench
 //! knn_elm -- elm_fit_45`, under `/usr/bin/time -v`): 1,000,000 rows of
-//! 3 -> 2 with 45 neurons fit in 2.4 to 3.8 s with a peak resident set of
-//! 138 MB for the whole process, data included. Blocks are reduced in
+//! 3 -> 2 with 45 neurons fit in 0.83 to 1.36 s with a peak resident set of
+//! 145 MB for the whole process, data included. Blocks are reduced in
 //! parallel with rayon in a fixed order, so the bits do not depend on the
 //! thread count. [`sweep_hidden`] chooses the hidden size and reports the spread over
 //! repeated seeds, as the paper's 100 repeated trainings do.
