@@ -265,3 +265,40 @@ fn broken_model_files_and_queries_are_refused() {
         .stderr(predicate::str::contains("no column named 'z_mm'"));
     assert!(!dir.path().join("p.csv").exists());
 }
+
+#[test]
+fn denoise_filters_the_measured_tip_before_fitting() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    let hash = |extra: &[&str]| {
+        let out = bin()
+            .args(["train", "--model", "knn", "--k", "2", "--json", "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(dir.path().join("m.json"))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        json_of(&out.stdout)["training_data_sha256"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    assert_ne!(
+        hash(&[]),
+        hash(&["--denoise"]),
+        "the filter changes the training rows"
+    );
+    assert_eq!(hash(&["--denoise"]), hash(&["--denoise"]));
+    let plain = write(
+        dir.path(),
+        "plain.csv",
+        "x_mm,y_mm,z_mm,right,left\n1,2,3,4,5\n2,3,4,5,6\n",
+    );
+    train_fails(&plain, &["--denoise"], "--denoise needs the columns");
+}

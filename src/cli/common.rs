@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
+use tendon_ik::dataset::filter::{self, SavitzkyGolay};
 use tendon_ik::dataset::{find_duplicate_rows, io::read_csv, unique_row_indices};
 use tendon_ik::learn::select::ModelKind;
 use tendon_ik::matrix::RowMatrix;
@@ -51,12 +52,22 @@ pub struct DataArgs {
     /// Drop exact duplicate rows instead of refusing the file.
     #[arg(long)]
     pub dedup: bool,
+    /// De-noise the measured tip first, as the paper preprocesses: a Savitzky-Golay
+    /// filter (window 11, quadratic) within each sweep of a file written by `collect`.
+    #[arg(long)]
+    pub denoise: bool,
 }
 
 impl DataArgs {
     /// Reads the named columns of `--data`.
     pub fn load(&self) -> anyhow::Result<Xy> {
-        load_xy(&self.data, &self.inputs, &self.outputs, self.dedup)
+        load_xy(
+            &self.data,
+            &self.inputs,
+            &self.outputs,
+            self.dedup,
+            self.denoise,
+        )
     }
 }
 
@@ -70,13 +81,27 @@ pub struct Xy {
 
 /// Reads `path`, selects the named columns, and refuses exact duplicate rows
 /// unless `dedup` drops them.
-pub fn load_xy(path: &Path, inputs: &str, outputs: &str, dedup: bool) -> anyhow::Result<Xy> {
+pub fn load_xy(
+    path: &Path,
+    inputs: &str,
+    outputs: &str,
+    dedup: bool,
+    denoise: bool,
+) -> anyhow::Result<Xy> {
     let input_columns = parse_columns(inputs, "inputs")?;
     let output_columns = parse_columns(outputs, "outputs")?;
     if let Some(c) = input_columns.iter().find(|c| output_columns.contains(c)) {
         bail!("column '{c}' is both an input and an output");
     }
-    let table = read_csv(path)?;
+    let mut table = read_csv(path)?;
+    if denoise {
+        table = filter::denoise(&table, &SavitzkyGolay::default()).with_context(|| {
+            format!(
+                "--denoise needs the columns `collect` writes (x_mm, y_mm, z_mm, right, left, insertion_mm) in {}",
+                path.display()
+            )
+        })?;
+    }
     let mut x = table.select(&input_columns)?;
     let mut y = table.select(&output_columns)?;
     let mut all = input_columns.clone();
