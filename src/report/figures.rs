@@ -4,7 +4,7 @@
 
 use plotters::prelude::*;
 
-use super::svg::{PALETTE, PlotError, Series, SeriesStyle, draw_xy};
+use super::svg::{PALETTE, PlotError, Series, SeriesStyle, draw_legend, draw_xy};
 use crate::control::{Circle as Reference, TrackingResult};
 use crate::learn::model::{Fitted, IkModel};
 use crate::matrix::RowMatrix;
@@ -258,12 +258,7 @@ pub fn figure4_svg(
             .map_err(|e| err(&e))?
             .label("component means")
             .legend(|(x, y)| Cross::new((x + 7, y), 4, BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(&e))?;
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, name)?;
         // Right: commands along the circle with their band.
         let d = model.output_columns.len();
         let (mut ylo, mut yhi) = (f64::INFINITY, f64::NEG_INFINITY);
@@ -320,12 +315,7 @@ pub fn figure4_svg(
                     PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
                 });
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| err(&e))?;
+        draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, name)?;
         root.present().map_err(|e| err(&e))?;
     }
     Ok(out)

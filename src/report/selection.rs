@@ -3,7 +3,7 @@
 
 use plotters::prelude::*;
 
-use super::svg::{PALETTE as COLORS, PlotError};
+use super::svg::{PALETTE as COLORS, PlotError, draw_legend};
 
 use crate::learn::select::Sweep;
 
@@ -112,13 +112,7 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
                 )
                 .map_err(|e| err(&e))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .position(SeriesLabelPosition::LowerRight)
-            .draw()
-            .map_err(|e| err(&e))?;
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight, &name)?;
         if has_ic {
             let ics: Vec<(f64, f64, f64)> = sweep
                 .points
@@ -159,12 +153,7 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
                         PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
                     });
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| err(&e))?;
+            draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, &name)?;
         }
         root.present().map_err(|e| err(&e))?;
     }

@@ -105,13 +105,25 @@ pub fn draw_xy<DB: DrawingBackend>(
         anno.label(s.name.clone())
             .legend(move |(x, y)| Rectangle::new([(x, y - 4), (x + 14, y + 4)], color.filled()));
     }
+    draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, title)
+}
+
+/// The legend every figure uses: a framed, slightly transparent box at `position`.
+pub fn draw_legend<'a, DB: DrawingBackend + 'a, CT: plotters::coord::CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    title: &str,
+) -> Result<(), PlotError> {
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
+        .position(position)
         .draw()
-        .map_err(|e| err(&e))?;
-    Ok(())
+        .map_err(|e| PlotError::Draw {
+            title: title.to_string(),
+            message: e.to_string(),
+        })
 }
 
 /// One plot as a standalone SVG document of `size` pixels.
