@@ -7,7 +7,7 @@ use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use tendon_ik::dataset::filter::{self, SavitzkyGolay};
 use tendon_ik::dataset::{find_duplicate_rows, io::read_csv, unique_row_indices};
-use tendon_ik::learn::select::ModelKind;
+use tendon_ik::learn::select::{ModelKind, Sweep, ValidationSplit, sweep};
 use tendon_ik::matrix::RowMatrix;
 
 /// Default input columns: the measured tip written by `collect`.
@@ -68,6 +68,37 @@ impl DataArgs {
             self.dedup,
             self.denoise,
         )
+    }
+}
+
+impl DataArgs {
+    /// Sweeps `values` of the learner's hyperparameter on a validation split of
+    /// the rows of `xy` (rows the caller may show it), with a progress bar.
+    pub fn sweep(
+        &self,
+        values: &[usize],
+        repeats: usize,
+        xy: &Xy,
+        split_seed: u64,
+        quiet: bool,
+    ) -> anyhow::Result<Sweep> {
+        let validation = ValidationSplit::new(&xy.inputs, &xy.outputs, split_seed);
+        let repeats = if self.model == ModelKind::Elm {
+            repeats
+        } else {
+            1
+        };
+        let pb = progress((values.len() * repeats) as u64, "sweeping", quiet);
+        let s = sweep(
+            self.model,
+            values,
+            repeats,
+            self.seed,
+            &validation.data(&xy.input_columns, &xy.output_columns),
+            &|| pb.inc(1),
+        )?;
+        pb.finish_and_clear();
+        Ok(s)
     }
 }
 

@@ -3,10 +3,10 @@ use std::process::ExitCode;
 
 use serde_json::json;
 use tendon_ik::fsutil::write_atomic;
-use tendon_ik::learn::select::{ModelKind, ValidationSplit, sweep};
+
 use tendon_ik::report::selection::selection_svg;
 
-use super::common::{DataArgs, parse_range, print_json, progress};
+use super::common::{DataArgs, parse_range, print_json};
 
 #[derive(Debug, clap::Args)]
 pub struct SelectArgs {
@@ -39,22 +39,7 @@ pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("select_{}.svg", a.data.model.parameter())));
     let xy = a.data.load()?;
-    let validation = ValidationSplit::new(&xy.inputs, &xy.outputs, a.data.seed);
-    let repeats = if a.data.model == ModelKind::Elm {
-        a.repeats
-    } else {
-        1
-    };
-    let pb = progress((values.len() * repeats) as u64, "sweeping", a.json);
-    let s = sweep(
-        a.data.model,
-        &values,
-        repeats,
-        a.data.seed,
-        &validation.data(&xy.input_columns, &xy.output_columns),
-        &|| pb.inc(1),
-    )?;
-    pb.finish_and_clear();
+    let s = a.data.sweep(&values, a.repeats, &xy, a.data.seed, a.json)?;
     let svg = selection_svg(&s, &xy.output_columns)?;
     write_atomic(&out, svg.as_bytes())?;
     if a.json {

@@ -6,9 +6,9 @@ use serde_json::json;
 use tendon_ik::dataset::split::train_test_split;
 use tendon_ik::learn::metrics::score;
 use tendon_ik::learn::model::IkModel;
-use tendon_ik::learn::select::{ModelKind, ValidationSplit, sweep};
+use tendon_ik::learn::select::ModelKind;
 
-use super::common::{DataArgs, print_json, progress};
+use super::common::{DataArgs, Xy, print_json};
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
@@ -62,19 +62,16 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         None => {
             // Select on a validation split carved from the training rows only, so
             // the held-out test rows stay unseen.
-            let validation = ValidationSplit::new(&train_x, &train_y, a.data.seed.wrapping_add(1));
             let values = a.data.model.default_range();
-            let repeats = if a.data.model == ModelKind::Elm { 5 } else { 1 };
-            let pb = progress((values.len() * repeats) as u64, "selecting", a.json);
-            let s = sweep(
-                a.data.model,
-                &values,
-                repeats,
-                a.data.seed,
-                &validation.data(&xy.input_columns, &xy.output_columns),
-                &|| pb.inc(1),
-            )?;
-            pb.finish_and_clear();
+            let train_rows = Xy {
+                inputs: train_x.clone(),
+                outputs: train_y.clone(),
+                input_columns: xy.input_columns.clone(),
+                output_columns: xy.output_columns.clone(),
+            };
+            let s = a
+                .data
+                .sweep(&values, 5, &train_rows, a.data.seed.wrapping_add(1), a.json)?;
             (s.best, Some(s))
         }
     };
