@@ -17,26 +17,288 @@ use crate::matrix::RowMatrix;
 
 /// The random hidden layer and the solved output layer: everything a
 /// prediction needs. Shapes: `input_weights` is `L x d_in`, `biases` has `L`
-/// entries, `output_weights` is `L x d_out`.
+/// entries, `output_weights` is `L x d_out`. `packed` is derived from them
+/// (see [`Packed`]); build through [`Layers::new`] so it is never stale.
 #[derive(Debug, Clone, PartialEq)]
 struct Layers {
     activation: Activation,
     input_weights: RowMatrix,
     biases: Vec<f64>,
     output_weights: RowMatrix,
+    packed: Packed,
+}
+
+/// Neurons per lane group in [`Packed`]: two AVX-512 registers of f64, four
+/// AVX2 ones. More than one register, because each neuron's exp is a long
+/// dependency chain and independent chains side by side hide its latency.
+const LANES: usize = 16;
+
+/// Outputs accumulated per pass over the neurons in a prediction (more
+/// outputs recompute the hidden layer once per group of this many).
+const OUTPUT_GROUP: usize = 4;
+
+/// The layers neuron-major and padded to whole lanes, so that a single query
+/// runs across neurons in vector registers. `padded` is `L` rounded up to
+/// [`LANES`]; `weights` is `d_in x padded` (input `k`'s weights for all
+/// neurons at `k * padded..`), `biases` has `padded` entries, `beta` is
+/// `d_out x padded`. Padding neurons have zero weights, bias and beta, and
+/// their outputs are masked to 0 (an RBF's `0 * inf` would be NaN).
+#[derive(Debug, Clone, PartialEq)]
+struct Packed {
+    n_inputs: usize,
+    n_outputs: usize,
+    n_hidden: usize,
+    padded: usize,
+    weights: Vec<f64>,
+    biases: Vec<f64>,
+    beta: Vec<f64>,
+}
+
+impl Packed {
+    fn new(input_weights: &RowMatrix, biases: &[f64], output_weights: &RowMatrix) -> Packed {
+        let l = biases.len();
+        let padded = l.div_ceil(LANES) * LANES;
+        let transpose = |m: &RowMatrix| {
+            let mut t = vec![0.0; m.n_cols() * padded];
+            for (i, row) in m.rows().enumerate() {
+                for (k, v) in row.iter().enumerate() {
+                    t[k * padded + i] = *v;
+                }
+            }
+            t
+        };
+        let mut b = biases.to_vec();
+        b.resize(padded, 0.0);
+        Packed {
+            n_inputs: input_weights.n_cols(),
+            n_outputs: output_weights.n_cols(),
+            n_hidden: l,
+            padded,
+            weights: transpose(input_weights),
+            biases: b,
+            beta: transpose(output_weights),
+        }
+    }
+
+    /// The outputs of neurons `base..base + LANES` for input `x` (padding
+    /// lanes 0). Per neuron: `s = 0; s += w_k x_k` in input order, then the
+    /// activation of `s + b` (RBF: `s += (x_k - c_k)^2`, then `exp(-s gamma)`),
+    /// the same operations in the same order as [`column`], so the fit's H and
+    /// a prediction's H have the same bits.
+    #[inline(always)]
+    fn hidden_lanes<A: Neuron>(&self, x: &[f64], base: usize) -> [f64; LANES] {
+        let n = self.padded;
+        let mut s = [0.0; LANES];
+        for (k, &xk) in x.iter().enumerate().take(self.n_inputs) {
+            let w = lanes(&self.weights, k * n + base);
+            for (s, w) in s.iter_mut().zip(w) {
+                *s = A::accumulate(*s, *w, xk);
+            }
+        }
+        let b = lanes(&self.biases, base);
+        let mut h = [0.0; LANES];
+        for ((h, s), b) in h.iter_mut().zip(&s).zip(b) {
+            *h = A::activate(*s, *b);
+        }
+        let valid = self.n_hidden - base;
+        for (lane, h) in h.iter_mut().enumerate() {
+            if lane >= valid {
+                *h = 0.0;
+            }
+        }
+        h
+    }
+
+    /// H for every row of `inputs` into `h` (`n x L`).
+    #[inline(always)]
+    fn hidden_rows<A: Neuron>(&self, inputs: &RowMatrix, h: &mut RowMatrix) {
+        for (r, x) in inputs.rows().enumerate() {
+            for (c, hs) in h.row_mut(r).chunks_mut(LANES).enumerate() {
+                let chunk = self.hidden_lanes::<A>(x, c * LANES);
+                hs.copy_from_slice(&chunk[..hs.len()]);
+            }
+        }
+    }
+
+    /// `out = sum_i h_i(x) beta_i` for the first `d_out` entries of `out`.
+    /// Each output sums its neurons in [`LANES`] partial sums (lane
+    /// `i % LANES`, in neuron order), then adds the lanes in one fixed tree,
+    /// so the bits do not depend on the vector width.
+    #[inline(always)]
+    fn predict_with<A: Neuron>(&self, x: &[f64], out: &mut [f64]) {
+        let n = self.padded;
+        let m = out.len().min(self.n_outputs);
+        for g in (0..m).step_by(OUTPUT_GROUP) {
+            let gm = (m - g).min(OUTPUT_GROUP);
+            let mut acc = [[0.0; LANES]; OUTPUT_GROUP];
+            for base in (0..n).step_by(LANES) {
+                let h = self.hidden_lanes::<A>(x, base);
+                for (j, acc) in acc.iter_mut().enumerate().take(gm) {
+                    let beta = lanes(&self.beta, (g + j) * n + base);
+                    for ((a, h), b) in acc.iter_mut().zip(&h).zip(beta) {
+                        *a += h * b;
+                    }
+                }
+            }
+            for (o, a) in out[g..g + gm].iter_mut().zip(&acc) {
+                *o = reduce(a);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn predict(&self, activation: Activation, x: &[f64], out: &mut [f64]) {
+        match activation {
+            Activation::Sigmoid => self.predict_with::<SigmoidNeuron>(x, out),
+            Activation::Tanh => self.predict_with::<TanhNeuron>(x, out),
+            Activation::Rbf => self.predict_with::<RbfNeuron>(x, out),
+        }
+    }
+}
+
+/// The sum of the lanes in a fixed tree: halves added lane-wise, as a
+/// vector reduction would, down to one value.
+#[inline(always)]
+fn reduce(a: &[f64; LANES]) -> f64 {
+    let mut v = *a;
+    let mut width = LANES;
+    while width > 1 {
+        width /= 2;
+        for i in 0..width {
+            v[i] += v[i + width];
+        }
+    }
+    v[0]
+}
+
+/// The `LANES` values of `v` from `start`.
+#[inline(always)]
+fn lanes(v: &[f64], start: usize) -> &[f64; LANES] {
+    v[start..start + LANES]
+        .try_into()
+        .expect("a slice of LANES values")
+}
+
+/// One activation's two steps, so each kernel is compiled for one activation
+/// with no branch inside its loops.
+trait Neuron {
+    /// Adds input `x`'s term (weight or centre coordinate `w`) to `s`.
+    fn accumulate(s: f64, w: f64, x: f64) -> f64;
+    /// The neuron's output from its sum `s` and its bias (RBF: gamma) `b`.
+    fn activate(s: f64, b: f64) -> f64;
+}
+
+struct SigmoidNeuron;
+struct TanhNeuron;
+struct RbfNeuron;
+
+impl Neuron for SigmoidNeuron {
+    #[inline(always)]
+    fn accumulate(s: f64, w: f64, x: f64) -> f64 {
+        s + w * x
+    }
+    #[inline(always)]
+    fn activate(s: f64, b: f64) -> f64 {
+        sigmoid(s + b)
+    }
+}
+
+impl Neuron for TanhNeuron {
+    #[inline(always)]
+    fn accumulate(s: f64, w: f64, x: f64) -> f64 {
+        s + w * x
+    }
+    #[inline(always)]
+    fn activate(s: f64, b: f64) -> f64 {
+        (s + b).tanh()
+    }
+}
+
+impl Neuron for RbfNeuron {
+    #[inline(always)]
+    fn accumulate(s: f64, c: f64, x: f64) -> f64 {
+        s + (x - c) * (x - c)
+    }
+    #[inline(always)]
+    fn activate(s: f64, gamma: f64) -> f64 {
+        (-s * gamma).exp()
+    }
+}
+
+/// Calls `kernel(args)` compiled for the widest vector unit the CPU has, then
+/// returns from the enclosing function (all kernels write into their
+/// arguments). The kernels are `inline(always)`, so each copy takes on its
+/// wrapper's target features; Rust never fuses or reorders float operations,
+/// so every path gives the same bits.
+macro_rules! dispatch {
+    ($kernel:path, $($arg:ident: $ty:ty),* $(,)?) => {{
+        #[cfg(target_arch = "x86_64")]
+        {
+            #[target_feature(enable = "avx512f")]
+            fn avx512($($arg: $ty),*) {
+                $kernel($($arg),*)
+            }
+            #[target_feature(enable = "avx2,fma")]
+            fn avx2($($arg: $ty),*) {
+                $kernel($($arg),*)
+            }
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                // SAFETY: the CPU supports AVX-512F, checked just above.
+                unsafe { avx512($($arg),*) };
+                return;
+            }
+            if std::arch::is_x86_feature_detected!("avx2")
+                && std::arch::is_x86_feature_detected!("fma")
+            {
+                // SAFETY: the CPU supports AVX2 and FMA, checked just above.
+                unsafe { avx2($($arg),*) };
+                return;
+            }
+        }
+        $kernel($($arg),*)
+    }};
+}
+
+/// H for every row of `inputs` into `h` (`n x L`).
+#[inline(always)]
+fn hidden_rows(p: &Packed, activation: Activation, inputs: &RowMatrix, h: &mut RowMatrix) {
+    match activation {
+        Activation::Sigmoid => p.hidden_rows::<SigmoidNeuron>(inputs, h),
+        Activation::Tanh => p.hidden_rows::<TanhNeuron>(inputs, h),
+        Activation::Rbf => p.hidden_rows::<RbfNeuron>(inputs, h),
+    }
+}
+
+/// [`Packed::predict`] for every row of `inputs` into `out` (`n x d_out`).
+#[inline(always)]
+fn predict_rows(p: &Packed, activation: Activation, inputs: &RowMatrix, out: &mut RowMatrix) {
+    #[inline(always)]
+    fn rows<A: Neuron>(p: &Packed, inputs: &RowMatrix, out: &mut RowMatrix) {
+        for (r, x) in inputs.rows().enumerate() {
+            p.predict_with::<A>(x, out.row_mut(r));
+        }
+    }
+    match activation {
+        Activation::Sigmoid => rows::<SigmoidNeuron>(p, inputs, out),
+        Activation::Tanh => rows::<TanhNeuron>(p, inputs, out),
+        Activation::Rbf => rows::<RbfNeuron>(p, inputs, out),
+    }
 }
 
 impl Layers {
-    /// Neuron `i`'s output for input row `x`. [`Layers::neuron_column`] gives
-    /// the same bits, so H in the fit and in a prediction agree exactly.
-    #[inline]
-    fn neuron(&self, i: usize, x: &[f64]) -> f64 {
-        let w = self.input_weights.row(i);
-        let b = self.biases[i];
-        match self.activation {
-            Activation::Sigmoid => sigmoid(pre_activation(w, x, b)),
-            Activation::Tanh => pre_activation(w, x, b).tanh(),
-            Activation::Rbf => rbf(w, x, b),
+    fn new(
+        activation: Activation,
+        input_weights: RowMatrix,
+        biases: Vec<f64>,
+        output_weights: RowMatrix,
+    ) -> Layers {
+        let packed = Packed::new(&input_weights, &biases, &output_weights);
+        Layers {
+            activation,
+            input_weights,
+            biases,
+            output_weights,
+            packed,
         }
     }
 
@@ -44,72 +306,41 @@ impl Layers {
     /// `xt` holds the block's inputs transposed (`d_in x rows`, input `k` at
     /// `xt[k * rows..]`), so every pass runs down contiguous columns and
     /// vectorises; per row it does the same operations in the same order as
-    /// [`Layers::neuron`].
+    /// [`Packed::hidden_chunk`].
     fn neuron_column(&self, i: usize, xt: &[f64], out: &mut [f64]) {
         let w = self.input_weights.row(i);
         let b = self.biases[i];
-        let activation = self.activation;
-        #[cfg(target_arch = "x86_64")]
-        {
-            #[target_feature(enable = "avx512f")]
-            fn avx512(a: Activation, w: &[f64], b: f64, xt: &[f64], out: &mut [f64]) {
-                column(a, w, b, xt, out);
-            }
-            #[target_feature(enable = "avx2")]
-            fn avx2(a: Activation, w: &[f64], b: f64, xt: &[f64], out: &mut [f64]) {
-                column(a, w, b, xt, out);
-            }
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                // SAFETY: the CPU supports AVX-512F, checked just above.
-                unsafe { avx512(activation, w, b, xt, out) };
-                return;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked just above.
-                unsafe { avx2(activation, w, b, xt, out) };
-                return;
-            }
-        }
-        column(activation, w, b, xt, out);
+        let a = self.activation;
+        dispatch!(column, a: Activation, w: &[f64], b: f64, xt: &[f64], out: &mut [f64]);
     }
 
     fn n_hidden(&self) -> usize {
         self.biases.len()
     }
 
-    #[inline]
+    /// H for `inputs` (`n x d_in`): `n x L`.
+    fn hidden_matrix(&self, inputs: &RowMatrix) -> RowMatrix {
+        let mut h = RowMatrix::zeros(inputs.n_rows(), self.packed.n_hidden);
+        self.hidden_into(inputs, &mut h);
+        h
+    }
+
+    fn hidden_into(&self, inputs: &RowMatrix, h: &mut RowMatrix) {
+        let (p, a) = (&self.packed, self.activation);
+        dispatch!(hidden_rows, p: &Packed, a: Activation, inputs: &RowMatrix, h: &mut RowMatrix);
+    }
+
     fn predict_into(&self, x: &[f64], out: &mut [f64]) {
-        out.fill(0.0);
-        let m = out.len();
-        let beta = self.output_weights.as_slice();
-        for i in 0..self.n_hidden() {
-            let h = self.neuron(i, x);
-            for (o, b) in out.iter_mut().zip(&beta[i * m..(i + 1) * m]) {
-                *o += h * b;
-            }
-        }
+        let (p, a) = (&self.packed, self.activation);
+        dispatch!(Packed::predict, p: &Packed, a: Activation, x: &[f64], out: &mut [f64]);
     }
-}
 
-/// `w . x + b` for one neuron (`w` and `x` of length `d_in`), summed from
-/// 0 in input order as [`column`] does.
-#[inline]
-fn pre_activation(w: &[f64], x: &[f64], b: f64) -> f64 {
-    let mut acc = 0.0;
-    for (w, x) in w.iter().zip(x) {
-        acc += w * x;
+    /// Row by row as [`Layers::predict_into`] (the same bits), with the CPU
+    /// dispatch paid once per batch instead of once per row.
+    fn predict_batch(&self, inputs: &RowMatrix, out: &mut RowMatrix) {
+        let (p, a) = (&self.packed, self.activation);
+        dispatch!(predict_rows, p: &Packed, a: Activation, inputs: &RowMatrix, out: &mut RowMatrix);
     }
-    acc + b
-}
-
-/// Gaussian RBF with centre `c` and inverse width `gamma`, summed as [`column`] does.
-#[inline]
-fn rbf(c: &[f64], x: &[f64], gamma: f64) -> f64 {
-    let mut d2 = 0.0;
-    for (c, x) in c.iter().zip(x) {
-        d2 += (x - c) * (x - c);
-    }
-    (-d2 * gamma).exp()
 }
 
 /// One neuron (`w`: `d_in` weights or centre, `b`: bias or gamma) over a
@@ -166,7 +397,9 @@ fn sigmoid(a: f64) -> f64 {
 ///
 /// `x = k ln 2 + r` with `|r| <= ln 2 / 2` (ln 2 split in two so `k ln 2` is
 /// exact), `e^r` by its Taylor series to degree 13 (truncation below 1e-17
-/// relative), and `2^k` put straight into the exponent bits.
+/// relative) in fused multiply-adds (one rounding and one instruction per
+/// step where the CPU has FMA; elsewhere libm's `fma`, the same bits), and
+/// `2^k` put straight into the exponent bits.
 #[inline]
 fn exp(x: f64) -> f64 {
     // fdlibm's split: LN2_HI has 11 trailing zero bits, LN2_HI + LN2_LO = ln 2.
@@ -178,7 +411,7 @@ fn exp(x: f64) -> f64 {
     let t = x * std::f64::consts::LOG2_E + SHIFTER;
     let k = t - SHIFTER;
     let r = (x - k * LN2_HI) - k * LN2_LO;
-    let mut p = 1.0 / 6_227_020_800.0;
+    let mut p: f64 = 1.0 / 6_227_020_800.0;
     for c in [
         1.0 / 479_001_600.0,
         1.0 / 39_916_800.0,
@@ -194,7 +427,7 @@ fn exp(x: f64) -> f64 {
         1.0,
         1.0,
     ] {
-        p = p * r + c;
+        p = p.mul_add(r, c);
     }
     // The low bits of t are k + 2^51; shift k + 1023 into the exponent field.
     let biased = t
@@ -450,24 +683,30 @@ impl ElmParams {
         self.check()?;
         check_training(inputs, outputs)?;
         let (input_weights, biases) = draw_hidden(self, inputs.n_cols());
-        let mut layers = Layers {
-            activation: self.activation_fn(),
+        let l = biases.len();
+        let hidden = Layers::new(
+            self.activation_fn(),
             input_weights,
             biases,
-            output_weights: RowMatrix::zeros(0, 0),
-        };
-        layers.output_weights = if self.ridge_penalty() == 0.0 {
-            solve_least_squares(&layers, inputs, outputs, self.rows_per_block())?
+            RowMatrix::zeros(l, 0),
+        );
+        let beta = if self.ridge_penalty() == 0.0 {
+            solve_least_squares(&hidden, inputs, outputs, self.rows_per_block())?
         } else {
             solve_ridge(
-                &layers,
+                &hidden,
                 inputs,
                 outputs,
                 self.rows_per_block(),
                 self.ridge_penalty(),
             )?
         };
-        Ok(layers)
+        Ok(Layers::new(
+            hidden.activation,
+            hidden.input_weights,
+            hidden.biases,
+            beta,
+        ))
     }
 }
 
@@ -572,12 +811,13 @@ impl TryFrom<ElmData> for Elm {
         check_matrix("biases", &biases)?;
         Ok(Elm {
             params: d.params,
-            layers: Layers {
-                activation: d.params.activation_fn(),
-                input_weights: d.input_weights,
-                biases: biases.into_vec(),
-                output_weights: d.output_weights,
-            },
+            // Rebuilds the derived neuron-major layout, which is not stored.
+            layers: Layers::new(
+                d.params.activation_fn(),
+                d.input_weights,
+                biases.into_vec(),
+                d.output_weights,
+            ),
             index: NeighbourIndex::new(d.train_inputs)?,
         })
     }
@@ -588,16 +828,10 @@ impl Elm {
         &self.params
     }
 
-    /// The hidden layer's output H for `inputs` (`n x d_in`): `n x L`.
+    /// The hidden layer's output H for `inputs` (`n x d_in`): `n x L`, with
+    /// the same bits as the H the fit solved and the H a prediction uses.
     pub fn hidden_matrix(&self, inputs: &RowMatrix) -> RowMatrix {
-        let l = self.layers.n_hidden();
-        let mut h = RowMatrix::zeros(inputs.n_rows(), l);
-        for (r, x) in inputs.rows().enumerate() {
-            for (i, v) in h.row_mut(r).iter_mut().enumerate() {
-                *v = self.layers.neuron(i, x);
-            }
-        }
-        h
+        self.layers.hidden_matrix(inputs)
     }
 
     /// The random input weights, `L x d_in` (RBF: the centres).
@@ -644,11 +878,20 @@ impl Regressor for Elm {
         self.layers.output_weights.n_cols()
     }
 
-    /// `sum_i g_i(x) beta_i`, each neuron accumulated straight into `output`:
-    /// allocates nothing. A non-finite query gives NaN (use
-    /// [`Elm::try_predict_batch`] to have it refused).
+    /// `sum_i g_i(x) beta_i`, vectorised across neurons (AVX-512 or AVX2 when
+    /// the CPU has them, else scalar code giving the same bits): allocates
+    /// nothing. A non-finite query gives NaN (use [`Elm::try_predict_batch`]
+    /// to have it refused).
     fn predict_into(&self, input: &[f64], output: &mut [f64]) {
         self.layers.predict_into(input, output);
+    }
+
+    /// `inputs` is `n x d_in`, the result `n x d_out`: the bits of
+    /// [`Regressor::predict_into`] row by row.
+    fn predict_batch(&self, inputs: &RowMatrix) -> RowMatrix {
+        let mut out = RowMatrix::zeros(inputs.n_rows(), self.n_outputs());
+        self.layers.predict_batch(inputs, &mut out);
+        out
     }
 
     /// [`Novelty::NearestInputDistance`]: the Euclidean distance to the nearest
@@ -813,44 +1056,121 @@ mod tests {
         assert_eq!(exp(-1e6), exp(-708.0));
     }
 
-    #[test]
-    fn column_kernel_gives_the_scalar_neuron_bits() {
-        let x = RowMatrix::from_vec(
-            301,
+    /// 11 neurons (one full lane group and a padded one), 3 inputs, `m` outputs.
+    fn layers(activation: Activation, m: usize) -> Layers {
+        let params = ElmParams::new(11).activation(activation);
+        let (input_weights, biases) = draw_hidden(&params, 3);
+        let beta = (0..11 * m).map(|i| ((i * 29 % 23) as f64 - 11.0) / 5.0);
+        Layers::new(
+            activation,
+            input_weights,
+            biases,
+            RowMatrix::from_vec(11, m, beta.collect()).unwrap(),
+        )
+    }
+
+    fn queries(n: usize) -> RowMatrix {
+        RowMatrix::from_vec(
+            n,
             3,
-            (0..903)
+            (0..3 * n)
                 .map(|i| ((i * 37 % 101) as f64 - 50.0) / 7.0)
                 .collect(),
         )
-        .unwrap();
+        .unwrap()
+    }
+
+    const ACTIVATIONS: [Activation; 3] = [Activation::Sigmoid, Activation::Tanh, Activation::Rbf];
+
+    #[test]
+    fn column_kernel_gives_the_bits_of_the_prediction_hidden_layer() {
+        let x = queries(301);
         let mut xt = vec![0.0; 903];
         for r in 0..301 {
             for k in 0..3 {
                 xt[k * 301 + r] = x.get(r, k);
             }
         }
-        for activation in [Activation::Sigmoid, Activation::Tanh, Activation::Rbf] {
-            let params = ElmParams::new(4).activation(activation);
-            let (input_weights, biases) = draw_hidden(&params, 3);
-            let layers = Layers {
-                activation,
-                input_weights,
-                biases,
-                output_weights: RowMatrix::zeros(4, 1),
-            };
+        for activation in ACTIVATIONS {
+            let layers = layers(activation, 1);
+            let h = layers.hidden_matrix(&x);
             let mut col = vec![0.0; 301];
-            for i in 0..4 {
+            for i in 0..11 {
                 layers.neuron_column(i, &xt, &mut col);
-                for (r, h) in col.iter().enumerate() {
-                    let scalar = layers.neuron(i, x.row(r));
+                for (r, v) in col.iter().enumerate() {
                     assert_eq!(
-                        h.to_bits(),
-                        scalar.to_bits(),
+                        v.to_bits(),
+                        h.get(r, i).to_bits(),
                         "{activation:?} neuron {i} row {r}"
                     );
                 }
             }
         }
+    }
+
+    #[test]
+    fn prediction_matches_the_plain_formula_and_the_scalar_path_bit_for_bit() {
+        let x = queries(200);
+        for activation in ACTIVATIONS {
+            // 5 outputs: more than one OUTPUT_GROUP.
+            let layers = layers(activation, 5);
+            let (w, b, beta) = (
+                &layers.input_weights,
+                &layers.biases,
+                &layers.output_weights,
+            );
+            let (mut fast, mut scalar) = ([0.0; 5], [0.0; 5]);
+            for q in x.rows() {
+                layers.predict_into(q, &mut fast);
+                // Called outside `dispatch!`: compiled for the baseline CPU only.
+                layers.packed.predict(activation, q, &mut scalar);
+                assert_eq!(fast.map(f64::to_bits), scalar.map(f64::to_bits));
+                for (j, f) in fast.iter().enumerate() {
+                    let plain: f64 = (0..11)
+                        .map(|i| {
+                            let s: f64 = (0..3).map(|k| w.get(i, k) * q[k]).sum();
+                            let d2: f64 = (0..3).map(|k| (q[k] - w.get(i, k)).powi(2)).sum();
+                            let g = match activation {
+                                Activation::Sigmoid => 1.0 / (1.0 + (-(s + b[i])).exp()),
+                                Activation::Tanh => (s + b[i]).tanh(),
+                                Activation::Rbf => (-d2 * b[i]).exp(),
+                            };
+                            g * beta.get(i, j)
+                        })
+                        .sum();
+                    assert!((f - plain).abs() < 1e-12, "{activation:?}: {f} vs {plain}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn batch_gives_the_bits_of_single_queries() {
+        let x = queries(37);
+        for activation in ACTIVATIONS {
+            let layers = layers(activation, 5);
+            let mut batch = RowMatrix::zeros(37, 5);
+            layers.predict_batch(&x, &mut batch);
+            let mut one = [0.0; 5];
+            for (r, q) in x.rows().enumerate() {
+                layers.predict_into(q, &mut one);
+                assert_eq!(
+                    one.map(f64::to_bits).as_slice(),
+                    batch.row(r).iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    "{activation:?} row {r}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn padding_neurons_never_turn_a_far_query_into_nan() {
+        // (1e200 - c)^2 overflows to inf: real RBF neurons give exp(-inf) = 0,
+        // an unmasked padding neuron with gamma 0 would give NaN.
+        let layers = layers(Activation::Rbf, 2);
+        let mut out = [1.0; 2];
+        layers.predict_into(&[1e200, 0.0, 0.0], &mut out);
+        assert_eq!(out, [0.0, 0.0]);
     }
 
     #[test]
