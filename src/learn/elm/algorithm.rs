@@ -269,13 +269,15 @@ fn hidden_rows(p: &Packed, activation: Activation, inputs: &RowMatrix, h: &mut R
     }
 }
 
-/// [`Packed::predict`] for every row of `inputs` into `out` (`n x d_out`).
+/// [`Packed::predict_with`] for every row of `inputs` (rows of `d_in`
+/// values back to back) into `out` (rows of `d_out`).
 #[inline(always)]
-fn predict_rows(p: &Packed, activation: Activation, inputs: &RowMatrix, out: &mut RowMatrix) {
+fn predict_rows(p: &Packed, activation: Activation, inputs: &[f64], out: &mut [f64]) {
     #[inline(always)]
-    fn rows<A: Neuron>(p: &Packed, inputs: &RowMatrix, out: &mut RowMatrix) {
-        for (r, x) in inputs.rows().enumerate() {
-            p.predict_with::<A>(x, out.row_mut(r));
+    fn rows<A: Neuron>(p: &Packed, inputs: &[f64], out: &mut [f64]) {
+        let rows = inputs.chunks_exact(p.n_inputs);
+        for (x, o) in rows.zip(out.chunks_exact_mut(p.n_outputs)) {
+            p.predict_with::<A>(x, o);
         }
     }
     match activation {
@@ -284,6 +286,10 @@ fn predict_rows(p: &Packed, activation: Activation, inputs: &RowMatrix, out: &mu
         Activation::Rbf => rows::<RbfNeuron>(p, inputs, out),
     }
 }
+
+/// Rows per parallel task in a batch prediction: enough that a task costs
+/// far more than handing it to a thread.
+const ROWS_PER_TASK: usize = 256;
 
 impl Layers {
     fn new(
@@ -335,11 +341,27 @@ impl Layers {
         dispatch!(Packed::predict, p: &Packed, a: Activation, x: &[f64], out: &mut [f64]);
     }
 
-    /// Row by row as [`Layers::predict_into`] (the same bits), with the CPU
-    /// dispatch paid once per batch instead of once per row.
+    /// Row by row as [`Layers::predict_into`] (the same bits: rows are
+    /// independent, so splitting them over threads changes nothing), with
+    /// the CPU dispatch paid once per block of rows instead of once per row.
     fn predict_batch(&self, inputs: &RowMatrix, out: &mut RowMatrix) {
+        let (d, m) = (self.packed.n_inputs, self.packed.n_outputs);
+        if inputs.n_cols() != d || out.n_cols() != m || d == 0 || m == 0 {
+            for (r, x) in inputs.rows().enumerate() {
+                self.predict_into(x, out.row_mut(r));
+            }
+            return;
+        }
+        inputs
+            .as_slice()
+            .par_chunks(ROWS_PER_TASK * d)
+            .zip(out.as_mut_slice().par_chunks_mut(ROWS_PER_TASK * m))
+            .for_each(|(x, o)| self.predict_block(x, o));
+    }
+
+    fn predict_block(&self, inputs: &[f64], out: &mut [f64]) {
         let (p, a) = (&self.packed, self.activation);
-        dispatch!(predict_rows, p: &Packed, a: Activation, inputs: &RowMatrix, out: &mut RowMatrix);
+        dispatch!(predict_rows, p: &Packed, a: Activation, inputs: &[f64], out: &mut [f64]);
     }
 }
 
@@ -1146,10 +1168,11 @@ mod tests {
 
     #[test]
     fn batch_gives_the_bits_of_single_queries() {
-        let x = queries(37);
+        // Several parallel tasks and a short last one.
+        let x = queries(3 * ROWS_PER_TASK + 37);
         for activation in ACTIVATIONS {
             let layers = layers(activation, 5);
-            let mut batch = RowMatrix::zeros(37, 5);
+            let mut batch = RowMatrix::zeros(x.n_rows(), 5);
             layers.predict_batch(&x, &mut batch);
             let mut one = [0.0; 5];
             for (r, q) in x.rows().enumerate() {
