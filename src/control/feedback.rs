@@ -21,9 +21,10 @@ pub struct FeedbackConfig {
 }
 
 impl Default for FeedbackConfig {
-    /// Gains chosen on the default robot (docs/ROBOT.md): the integral term must
-    /// be fast against the 10 s lap (0.63 rad/s) yet slow against the tracker's
-    /// white jitter at the 31 Hz control rate; a small proportional part damps it.
+    /// Gains chosen by hand on the default robot (one tracker session, seed 5,
+    /// over a 3 x 3 grid of kp and ki): the integral term must be fast against
+    /// the 10 s lap (0.63 rad/s) yet slow against the tracker's white jitter at
+    /// the 31 Hz control rate; a small proportional part damps it.
     fn default() -> Self {
         Self {
             kp: 0.3,
