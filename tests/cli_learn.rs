@@ -302,3 +302,24 @@ fn denoise_filters_the_measured_tip_before_fitting() {
     );
     train_fails(&plain, &["--denoise"], "--denoise needs the columns");
 }
+
+#[test]
+fn a_closed_stdout_ends_the_command_quietly() {
+    // `tendon-ik ... | head` closes the pipe early: the tool must not panic.
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("tendon-ik"))
+        .args(["train", "--model", "knn", "--k", "2", "--json", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("m.json"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+}

@@ -36,7 +36,7 @@ pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
     let start = Instant::now();
     let out = collect(&model, &params)?;
     write_csv(&args.out, &out.table)?;
-    println!(
+    outln!(
         "collect: {} rows to {} (sample period {:.4} s), {} clamped commands, {:.2} s wall time",
         out.table.n_rows(),
         args.out.display(),

@@ -183,7 +183,7 @@ pub fn progress(len: u64, message: &str, quiet: bool) -> ProgressBar {
 
 /// Writes `value` to stdout as one JSON object.
 pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
-    println!(
+    outln!(
         "{}",
         serde_json::to_string_pretty(value).context("serialising JSON")?
     );

@@ -38,21 +38,28 @@ pub fn run(a: EvaluateArgs) -> anyhow::Result<ExitCode> {
                 .map(|(c, m)| (c.clone(), json!(m))).collect::<serde_json::Map<_, _>>(),
         }))?;
     } else {
-        println!(
+        outln!(
             "{} model on {} rows of {} ({} predictions clamped to the training range)",
             model.kind(),
             x.n_rows(),
             a.data.display(),
             clamped
         );
-        println!(
+        outln!(
             "{:>12} {:>12} {:>12} {:>12} {:>10}",
-            "output", "accuracy %", "RMSE", "MAE", "R2"
+            "output",
+            "accuracy %",
+            "RMSE",
+            "MAE",
+            "R2"
         );
         for (c, m) in model.output_columns.iter().zip(&metrics) {
-            println!(
+            outln!(
                 "{c:>12} {:>12.3} {:>12.5} {:>12.5} {:>10.5}",
-                m.accuracy_pct, m.rmse, m.mae, m.r2
+                m.accuracy_pct,
+                m.rmse,
+                m.mae,
+                m.r2
             );
         }
     }

@@ -19,7 +19,7 @@ pub fn run(args: PlotDatasetArgs) -> anyhow::Result<ExitCode> {
     let table = read_csv(&args.data)?;
     let svg = figure3_svg(&table)?;
     write_atomic(&args.out, svg.as_bytes())?;
-    println!(
+    outln!(
         "plot-dataset: {} rows drawn to {}",
         table.n_rows(),
         args.out.display()

@@ -66,14 +66,14 @@ pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     let r = reproduce(&robot, &config, &bars)?;
     bars.bar.lock().expect("progress lock").finish_and_clear();
     let written = write_reproduction(&a.out, &r, &robot)?;
-    println!("{}", table1_markdown(&r.table));
+    outln!("{}", table1_markdown(&r.table));
     let stages: Vec<String> = r
         .stage_times_s
         .iter()
         .map(|(n, t)| format!("{n} {t:.1} s"))
         .collect();
-    println!("stages: {}", stages.join(", "));
-    println!(
+    outln!("stages: {}", stages.join(", "));
+    outln!(
         "wrote {} files to {} (report: {})",
         written.len(),
         a.out.display(),

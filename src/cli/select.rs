@@ -45,7 +45,7 @@ pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
     if a.json {
         print_json(&json!({ "sweep": s, "figure": out.display().to_string() }))?;
     } else {
-        println!(
+        outln!(
             "{} sweep over {} ({}):",
             a.data.model.parameter(),
             values.len(),
@@ -58,13 +58,13 @@ pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
                 .map(|v| format!("{v:.2}"))
                 .collect();
             let bic = p.bic.map(|b| format!("  BIC {b:.1}")).unwrap_or_default();
-            println!(
+            outln!(
                 "  {:>4}: validation accuracy % [{}]{bic}",
                 p.value,
                 acc.join(", ")
             );
         }
-        println!(
+        outln!(
             "chose {} = {}; curve -> {}",
             s.parameter,
             s.best,

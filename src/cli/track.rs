@@ -143,9 +143,9 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             "clamped_steps": res.clamped_steps,
             "effects_on": effects_on,
         });
-        println!("{obj}");
+        outln!("{obj}");
     } else {
-        println!(
+        outln!(
             "track --ik {ik_name}{}: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
             if feedback.is_some() {
                 " closed loop"

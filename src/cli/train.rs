@@ -117,7 +117,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
             "training_data_sha256": model.training_data_sha256,
         }))?;
     } else {
-        println!(
+        outln!(
             "trained {} ({} = {}{}) on {} rows in {:.4} s -> {}",
             model.kind(),
             a.data.model.parameter(),
@@ -133,7 +133,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         );
         if let Some((m, _)) = &test {
             for (c, m) in xy.output_columns.iter().zip(m) {
-                println!(
+                outln!(
                     "  {c:>10}: accuracy {:.2} %  RMSE {:.4}  MAE {:.4}  R2 {:.4}  ({} test rows)",
                     m.accuracy_pct,
                     m.rmse,
