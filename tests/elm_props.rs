@@ -4,6 +4,7 @@
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use tendon_ik::learn::data::DataError;
 use tendon_ik::learn::elm::{Activation, Elm, ElmError, ElmParams, sweep_hidden};
 use tendon_ik::learn::{Learner, Novelty, Regressor};
 use tendon_ik::matrix::RowMatrix;
@@ -184,21 +185,21 @@ fn bad_parameters_and_data_are_refused_with_position() {
     let err = ElmParams::new(5).fit(&bad, &y).unwrap_err();
     assert!(matches!(
         err,
-        ElmError::NonFinite {
+        ElmError::Data(DataError::NonFinite {
             what: "inputs",
             row: 13,
             column: 2,
             ..
-        }
+        })
     ));
     assert!(err.to_string().contains("row 13, column 2"));
     let short = RowMatrix::zeros(19, 2);
     assert!(matches!(
         ElmParams::new(5).fit(&x, &short).unwrap_err(),
-        ElmError::RowMismatch {
+        ElmError::Data(DataError::RowMismatch {
             inputs: 20,
             outputs: 19
-        }
+        })
     ));
     assert_eq!(
         ElmParams::new(5)
@@ -209,22 +210,22 @@ fn bad_parameters_and_data_are_refused_with_position() {
     let elm = ElmParams::new(5).fit(&x, &y).unwrap();
     assert!(matches!(
         elm.try_predict_batch(&RowMatrix::zeros(1, 4)).unwrap_err(),
-        ElmError::WidthMismatch {
+        ElmError::Data(DataError::WidthMismatch {
             expected: 3,
             found: 4,
             ..
-        }
+        })
     ));
     let mut q = RowMatrix::zeros(2, 3);
     q.set(1, 0, f64::INFINITY);
     assert!(matches!(
         elm.try_predict_batch(&q).unwrap_err(),
-        ElmError::NonFinite {
+        ElmError::Data(DataError::NonFinite {
             what: "queries",
             row: 1,
             column: 0,
             ..
-        }
+        })
     ));
 }
 

@@ -2,6 +2,7 @@
 //! serde round trip and the k sweep.
 
 use proptest::prelude::*;
+use tendon_ik::learn::data::DataError;
 use tendon_ik::learn::knn::{Knn, KnnError, KnnParams, MAX_K, Weights, sweep_k};
 use tendon_ik::learn::{Learner, Novelty, Regressor};
 use tendon_ik::matrix::RowMatrix;
@@ -88,52 +89,52 @@ fn bad_parameters_and_data_are_refused_with_position() {
     let err = KnnParams::new(1).fit(&bad, &y).unwrap_err();
     assert!(matches!(
         err,
-        KnnError::NonFinite {
+        KnnError::Data(DataError::NonFinite {
             what: "inputs",
             row: 2,
             column: 1,
             ..
-        }
+        })
     ));
     assert!(err.to_string().contains("row 2, column 1"));
     let mut bad_y = y.clone();
     bad_y.set(1, 0, f64::NAN);
     assert!(matches!(
         KnnParams::new(1).fit(&x, &bad_y).unwrap_err(),
-        KnnError::NonFinite {
+        KnnError::Data(DataError::NonFinite {
             what: "outputs",
             row: 1,
             column: 0,
             ..
-        }
+        })
     ));
     assert!(matches!(
         KnnParams::new(1)
             .fit(&x, &mat(1, vec![0., 1.]))
             .unwrap_err(),
-        KnnError::RowMismatch {
+        KnnError::Data(DataError::RowMismatch {
             inputs: 3,
             outputs: 2
-        }
+        })
     ));
     let m = KnnParams::new(1).fit(&x, &y).unwrap();
     assert!(matches!(
         m.try_predict_batch(&mat(3, vec![0., 0., 0.])).unwrap_err(),
-        KnnError::WidthMismatch {
+        KnnError::Data(DataError::WidthMismatch {
             expected: 2,
             found: 3,
             ..
-        }
+        })
     ));
     assert!(matches!(
         m.try_predict_batch(&mat(2, vec![0., f64::NAN]))
             .unwrap_err(),
-        KnnError::NonFinite {
+        KnnError::Data(DataError::NonFinite {
             what: "queries",
             row: 0,
             column: 1,
             ..
-        }
+        })
     ));
 }
 

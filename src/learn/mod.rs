@@ -9,6 +9,7 @@
 //! the actuator range live one level up, in [`model`], so the cores can be
 //! compared bit for bit with scikit-learn and gmr on the same raw data.
 
+pub mod data;
 pub mod elm;
 pub mod gmr;
 pub mod knn;

@@ -11,6 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use super::errors::ElmError;
 use super::hyperparams::{Activation, ElmParams};
+use crate::learn::data::{check_matrix, check_paired, check_width};
 use crate::learn::knn::index::NeighbourIndex;
 use crate::learn::{Learner, Novelty, Regressor};
 use crate::matrix::RowMatrix;
@@ -669,33 +670,11 @@ fn solve_ridge(
     )
 }
 
-fn check_matrix(what: &'static str, m: &RowMatrix) -> Result<(), ElmError> {
-    if m.n_cols() == 0 {
-        return Err(ElmError::NoColumns { what });
-    }
-    if let Some((row, column)) = m.first_non_finite() {
-        return Err(ElmError::NonFinite {
-            what,
-            row,
-            column,
-            value: m.get(row, column),
-        });
-    }
-    Ok(())
-}
-
 fn check_training(inputs: &RowMatrix, outputs: &RowMatrix) -> Result<(), ElmError> {
-    if inputs.n_rows() != outputs.n_rows() {
-        return Err(ElmError::RowMismatch {
-            inputs: inputs.n_rows(),
-            outputs: outputs.n_rows(),
-        });
-    }
-    if inputs.n_rows() == 0 {
+    if inputs.n_rows() == 0 && outputs.n_rows() == 0 {
         return Err(ElmError::Empty);
     }
-    check_matrix("inputs", inputs)?;
-    check_matrix("outputs", outputs)
+    Ok(check_paired(inputs, outputs)?)
 }
 
 impl ElmParams {
@@ -879,13 +858,7 @@ impl Elm {
     /// Checked batch prediction: `inputs` is `n x d_in`, the result `n x d_out`.
     /// Refuses a wrong width or a non-finite value, naming its row and column.
     pub fn try_predict_batch(&self, inputs: &RowMatrix) -> Result<RowMatrix, ElmError> {
-        if inputs.n_cols() != self.n_inputs() {
-            return Err(ElmError::WidthMismatch {
-                what: "queries",
-                expected: self.n_inputs(),
-                found: inputs.n_cols(),
-            });
-        }
+        check_width("queries", inputs, self.n_inputs())?;
         check_matrix("queries", inputs)?;
         Ok(self.predict_batch(inputs))
     }
@@ -1004,18 +977,8 @@ pub fn sweep_hidden(
 ) -> Result<Vec<HiddenScore>, ElmError> {
     check_training(train_in, train_out)?;
     check_training(val_in, val_out)?;
-    for (what, expected, found) in [
-        ("validation inputs", train_in.n_cols(), val_in.n_cols()),
-        ("validation outputs", train_out.n_cols(), val_out.n_cols()),
-    ] {
-        if expected != found {
-            return Err(ElmError::WidthMismatch {
-                what,
-                expected,
-                found,
-            });
-        }
-    }
+    check_width("validation inputs", val_in, train_in.n_cols())?;
+    check_width("validation outputs", val_out, train_out.n_cols())?;
     let repeats = repeats.max(1);
     let jobs: Vec<(usize, u64)> = sizes
         .iter()

@@ -5,6 +5,8 @@ use crate::learn::knn::index::IndexError;
 /// Errors of [`super::ElmParams`] and [`super::Elm`]; each names what to change.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ElmError {
+    #[error(transparent)]
+    Data(#[from] crate::learn::data::DataError),
     #[error("n_hidden = 0: the hidden layer needs at least one neuron (the paper used 45)")]
     ZeroHidden,
     #[error("ridge = {0}: the ridge penalty must be finite and >= 0 (0 = plain least squares)")]
@@ -13,23 +15,6 @@ pub enum ElmError {
     ZeroBlockRows,
     #[error("no training rows: give at least one")]
     Empty,
-    #[error("inputs have {inputs} rows but outputs have {outputs}: they must pair row by row")]
-    RowMismatch { inputs: usize, outputs: usize },
-    #[error("{what} have zero columns: give at least one column")]
-    NoColumns { what: &'static str },
-    #[error("{what} row {row}, column {column} is {value}: every value must be finite")]
-    NonFinite {
-        what: &'static str,
-        row: usize,
-        column: usize,
-        value: f64,
-    },
-    #[error("{what} have {found} columns but the model expects {expected}")]
-    WidthMismatch {
-        what: &'static str,
-        expected: usize,
-        found: usize,
-    },
     #[error("{what} is {found} where {expected} was expected: the model file is inconsistent")]
     Shape {
         what: &'static str,

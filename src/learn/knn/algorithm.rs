@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::errors::KnnError;
 use super::hyperparams::{KnnParams, MAX_K, Weights};
 use super::index::{Neighbour, NeighbourIndex};
+use crate::learn::data::{check_matrix, check_paired, check_width};
 use crate::learn::{Learner, Novelty, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -55,29 +56,6 @@ impl TryFrom<KnnData> for Knn {
 }
 
 /// Checks a pair of training matrices; shared by KNN and its k sweep.
-fn check_training(inputs: &RowMatrix, outputs: &RowMatrix) -> Result<(), KnnError> {
-    if inputs.n_rows() != outputs.n_rows() {
-        return Err(KnnError::RowMismatch {
-            inputs: inputs.n_rows(),
-            outputs: outputs.n_rows(),
-        });
-    }
-    for (what, m) in [("inputs", inputs), ("outputs", outputs)] {
-        if m.n_cols() == 0 {
-            return Err(KnnError::NoColumns { what });
-        }
-        if let Some((row, column)) = m.first_non_finite() {
-            return Err(KnnError::NonFinite {
-                what,
-                row,
-                column,
-                value: m.get(row, column),
-            });
-        }
-    }
-    Ok(())
-}
-
 impl Learner for KnnParams {
     type Model = Knn;
     type Error = KnnError;
@@ -86,7 +64,7 @@ impl Learner for KnnParams {
     /// is `n x d_out`; needs `n >= k` and finite values.
     fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Knn, KnnError> {
         self.check()?;
-        check_training(inputs, outputs)?;
+        check_paired(inputs, outputs)?;
         if inputs.n_rows() < self.n_neighbours() {
             return Err(KnnError::TooFewRows {
                 k: self.n_neighbours(),
@@ -125,21 +103,8 @@ impl Knn {
     /// Checked batch prediction: `inputs` is `n x d_in`, the result `n x d_out`.
     /// Refuses a wrong width or a non-finite value, naming its row and column.
     pub fn try_predict_batch(&self, inputs: &RowMatrix) -> Result<RowMatrix, KnnError> {
-        if inputs.n_cols() != self.n_inputs() {
-            return Err(KnnError::WidthMismatch {
-                what: "queries",
-                expected: self.n_inputs(),
-                found: inputs.n_cols(),
-            });
-        }
-        if let Some((row, column)) = inputs.first_non_finite() {
-            return Err(KnnError::NonFinite {
-                what: "queries",
-                row,
-                column,
-                value: inputs.get(row, column),
-            });
-        }
+        check_width("queries", inputs, self.n_inputs())?;
+        check_matrix("queries", inputs)?;
         Ok(self.predict_batch(inputs))
     }
 
@@ -249,21 +214,9 @@ pub fn sweep_k(
     let model = KnnParams::new(k_max)
         .weights(weights)
         .fit(train_in, train_out)?;
-    check_training(val_in, val_out)?;
-    if val_in.n_cols() != model.n_inputs() {
-        return Err(KnnError::WidthMismatch {
-            what: "validation inputs",
-            expected: model.n_inputs(),
-            found: val_in.n_cols(),
-        });
-    }
-    if val_out.n_cols() != model.n_outputs() {
-        return Err(KnnError::WidthMismatch {
-            what: "validation outputs",
-            expected: model.n_outputs(),
-            found: val_out.n_cols(),
-        });
-    }
+    check_paired(val_in, val_out)?;
+    check_width("validation inputs", val_in, model.n_inputs())?;
+    check_width("validation outputs", val_out, model.n_outputs())?;
     Ok(ks
         .par_iter()
         .map(|&k| {

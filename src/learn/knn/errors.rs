@@ -5,29 +5,14 @@ use super::index::IndexError;
 /// Errors of [`super::KnnParams`] and [`super::Knn`]; each names what to change.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum KnnError {
+    #[error(transparent)]
+    Data(#[from] crate::learn::data::DataError),
     #[error("k = 0: k must be at least 1 (the paper used k = 2)")]
     ZeroK,
     #[error("k = {k} exceeds the supported maximum of {max}: choose k <= {max}")]
     KTooLarge { k: usize, max: usize },
     #[error("k = {k} but only {n_rows} training rows: k must not exceed the number of rows")]
     TooFewRows { k: usize, n_rows: usize },
-    #[error("inputs have {inputs} rows but outputs have {outputs}: they must pair row by row")]
-    RowMismatch { inputs: usize, outputs: usize },
-    #[error("{what} have zero columns: give at least one column")]
-    NoColumns { what: &'static str },
-    #[error("{what} row {row}, column {column} is {value}: every value must be finite")]
-    NonFinite {
-        what: &'static str,
-        row: usize,
-        column: usize,
-        value: f64,
-    },
-    #[error("{what} have {found} columns but the model expects {expected}")]
-    WidthMismatch {
-        what: &'static str,
-        expected: usize,
-        found: usize,
-    },
     #[error("the neighbour index could not be built: {0}")]
     Index(#[from] IndexError),
 }
