@@ -114,6 +114,90 @@ pub fn normalise_log_weights(values: &mut [f64]) -> f64 {
     max + sum.ln()
 }
 
+/// Rows the column kernels handle at once: one AVX-512 register of `f64`
+/// (two AVX2 ones). Each `[f64; LANES]` loop body becomes one vector operation.
+pub const LANES: usize = 8;
+
+/// Groups of [`LANES`] rows whose softmax normalisers are multiplied before a
+/// single `ln`: each normaliser lies in [1, K], so the product of this many
+/// stays finite for any K below 4e9, and the `ln` per row (a libm call that
+/// does not vectorise) becomes one per 256 rows. The rounding of the product
+/// (at most 32 half-ulps) is far below the EM tolerance.
+const LN_GROUPS: usize = 32;
+
+/// [`normalise_log_weights`] for a block of rows stored component by
+/// component: entry `c * stride + i` is the log-weight of component `c` for
+/// row `i`, `stride` a multiple of [`LANES`], `k` components. Each row is
+/// replaced by its softmax (same cut-off at [`NEGLIGIBLE_LOG_RATIO`]); rows at
+/// and after `valid` are padding and become zeros. Returns the sum over the
+/// valid rows of their log-sum-exp (`-inf` if any row is all `-inf`).
+///
+/// Written over `[f64; LANES]` groups so it vectorises, with the branch-free
+/// [`crate::simd::exp`]; callers compile it for the CPU's vector unit.
+#[inline(always)]
+pub fn normalise_log_weight_columns(
+    values: &mut [f64],
+    k: usize,
+    stride: usize,
+    valid: usize,
+) -> f64 {
+    assert!(stride % LANES == 0 && values.len() >= k * stride && valid <= stride);
+    let mut max_sum = [0.0; LANES];
+    let mut ln_sum = [0.0; LANES];
+    let mut product = [1.0; LANES];
+    for (group, g) in (0..stride).step_by(LANES).enumerate() {
+        let mut max = [f64::NEG_INFINITY; LANES];
+        for c in 0..k {
+            let v = &values[c * stride + g..][..LANES];
+            for t in 0..LANES {
+                max[t] = if v[t] > max[t] { v[t] } else { max[t] };
+            }
+        }
+        // An all `-inf` row gets weights 0 and a sum of 0, hence ln = -inf.
+        for m in &mut max {
+            *m = if *m == f64::NEG_INFINITY { 0.0 } else { *m };
+        }
+        let mut sum = [0.0; LANES];
+        for c in 0..k {
+            let v = &mut values[c * stride + g..][..LANES];
+            for t in 0..LANES {
+                let rel = v[t] - max[t];
+                let e = crate::simd::exp(rel);
+                v[t] = if rel < NEGLIGIBLE_LOG_RATIO { 0.0 } else { e };
+                sum[t] += v[t];
+            }
+        }
+        let mut inv = [0.0; LANES];
+        for t in 0..LANES {
+            let live = g + t < valid;
+            inv[t] = if live && sum[t] > 0.0 {
+                1.0 / sum[t]
+            } else {
+                0.0
+            };
+            max_sum[t] += if live { max[t] } else { 0.0 };
+            product[t] *= if live { sum[t] } else { 1.0 };
+        }
+        for c in 0..k {
+            let v = &mut values[c * stride + g..][..LANES];
+            for t in 0..LANES {
+                v[t] *= inv[t];
+            }
+        }
+        if (group + 1) % LN_GROUPS == 0 {
+            for t in 0..LANES {
+                ln_sum[t] += product[t].ln();
+                product[t] = 1.0;
+            }
+        }
+    }
+    let mut total = 0.0;
+    for t in 0..LANES {
+        total += max_sum[t] + (ln_sum[t] + product[t].ln());
+    }
+    total
+}
+
 /// A vector dimension, known at compile time ([`Fixed`]) or only at run time
 /// ([`Dynamic`]), so one kernel serves both.
 pub trait Dim: Copy + Send + Sync {
@@ -234,6 +318,62 @@ impl GaussianFactor {
         self.log_norm - 0.5 * total
     }
 
+    /// `offset + ln N(x_i | mean, covariance)` into `out[i]` for every row `i`
+    /// of a block stored coordinate by coordinate (coordinate `j` of row `i`
+    /// at `xt[j * stride + i]`, `stride` a multiple of [`LANES`]): the E-step's
+    /// inner loop, one component against many rows so that it vectorises
+    /// across rows. Callers compile it for the CPU's vector unit.
+    #[inline(always)]
+    #[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
+    pub fn log_density_columns<D: Dim>(
+        &self,
+        dim: D,
+        xt: &[f64],
+        stride: usize,
+        offset: f64,
+        out: &mut [f64],
+    ) {
+        let d = dim.get();
+        assert!(stride % LANES == 0 && xt.len() >= d * stride && out.len() >= stride);
+        let base = offset + self.log_norm;
+        if d > STACK_DIM {
+            let mut row = vec![0.0; d];
+            for (i, o) in out[..stride].iter_mut().enumerate() {
+                for (j, v) in row.iter_mut().enumerate() {
+                    *v = xt[j * stride + i];
+                }
+                *o = base - 0.5 * self.mahalanobis_sq(&row);
+            }
+            return;
+        }
+        let (mean, l) = (&self.mean[..d], &self.l_inv[..d * d]);
+        for g in (0..stride).step_by(LANES) {
+            let mut diff = [[0.0; LANES]; STACK_DIM];
+            for j in 0..d {
+                let col = &xt[j * stride + g..][..LANES];
+                for t in 0..LANES {
+                    diff[j][t] = col[t] - mean[j];
+                }
+            }
+            let mut total = [0.0; LANES];
+            for i in 0..d {
+                let mut z = [0.0; LANES];
+                for j in 0..=i {
+                    for t in 0..LANES {
+                        z[t] = l[i * d + j].mul_add(diff[j][t], z[t]);
+                    }
+                }
+                for t in 0..LANES {
+                    total[t] = z[t].mul_add(z[t], total[t]);
+                }
+            }
+            let o = &mut out[g..][..LANES];
+            for t in 0..LANES {
+                o[t] = (-0.5f64).mul_add(total[t], base);
+            }
+        }
+    }
+
     /// Squared Mahalanobis distance of `x` (length `dim`), without allocating.
     #[inline]
     pub fn mahalanobis_sq(&self, x: &[f64]) -> f64 {
@@ -349,6 +489,83 @@ mod tests {
         let mut none = [f64::NEG_INFINITY; 2];
         assert_eq!(normalise_log_weights(&mut none), f64::NEG_INFINITY);
         assert_eq!(none, [0.0, 0.0]);
+    }
+
+    #[test]
+    fn column_softmax_matches_the_row_softmax() {
+        // 33 groups of rows cross the product-then-ln boundary; the last 5 are padding.
+        let (k, stride, valid) = (3, 33 * LANES, 33 * LANES - 5);
+        let mut rows: Vec<[f64; 3]> = (0..stride)
+            .map(|i| {
+                let t = i as f64;
+                [-3.0 * t.sin(), 400.0 + (0.3 * t).cos(), -0.01 * t]
+            })
+            .collect();
+        rows[1] = [f64::NEG_INFINITY, 2.0, -60.0];
+        rows[2] = [5.0, 5.0 - 49.0, 5.0 - 51.0];
+        let mut cols = vec![0.0; k * stride];
+        for (i, r) in rows.iter().enumerate() {
+            for c in 0..k {
+                cols[c * stride + i] = r[c];
+            }
+        }
+        let total = normalise_log_weight_columns(&mut cols, k, stride, valid);
+        let mut expected = 0.0;
+        for (i, r) in rows.iter_mut().enumerate() {
+            let lse = normalise_log_weights(r);
+            for c in 0..k {
+                let got = cols[c * stride + i];
+                if i < valid {
+                    assert!((got - r[c]).abs() <= 1e-15 * r[c].max(1e-300), "row {i}");
+                    assert_eq!(got == 0.0, r[c] == 0.0, "row {i} component {c}");
+                    continue;
+                }
+                assert_eq!(got, 0.0, "padding row {i}");
+            }
+            if i < valid {
+                expected += lse;
+            }
+        }
+        assert!(
+            (total - expected).abs() < 1e-13 * expected.abs(),
+            "{total} vs {expected}"
+        );
+
+        let mut dead = vec![0.0; 2 * LANES];
+        dead[..LANES].fill(f64::NEG_INFINITY);
+        dead[LANES..].fill(f64::NEG_INFINITY);
+        assert_eq!(
+            normalise_log_weight_columns(&mut dead, 2, LANES, LANES),
+            f64::NEG_INFINITY
+        );
+        assert!(dead.iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn column_log_densities_match_the_row_ones() {
+        for d in [1, 3, 10] {
+            let mean = DVector::from_fn(d, |j, _| 0.1 * j as f64 - 0.2);
+            let b = DMatrix::from_fn(d, d, |i, j| ((i * 7 + j * 3) % 5) as f64 * 0.1);
+            let cov = &b * b.transpose() + DMatrix::identity(d, d) * 0.05;
+            let f = GaussianFactor::new(&mean, &cov).unwrap();
+            let stride = 2 * LANES;
+            let xt: Vec<f64> = (0..d * stride).map(|v| (v as f64 * 0.37).sin()).collect();
+            let mut out = vec![0.0; stride];
+            let mut dynamic = vec![0.0; stride];
+            f.log_density_columns(Dynamic(d), &xt, stride, -0.5, &mut dynamic);
+            if d == 3 {
+                f.log_density_columns(Fixed::<3>, &xt, stride, -0.5, &mut out);
+                assert_eq!(out, dynamic);
+            }
+            for (i, got) in dynamic.iter().enumerate() {
+                let row: Vec<f64> = (0..d).map(|j| xt[j * stride + i]).collect();
+                let expected = -0.5 + f.log_density(&row);
+                assert!(
+                    (got - expected).abs() < 1e-12,
+                    "d={d} row {i}: {got} vs {expected}"
+                );
+            }
+        }
     }
 
     #[test]
