@@ -10,19 +10,16 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::columns::{BLOCK_ROWS, Columns};
 use super::errors::GmrError;
 use super::hyperparams::{GmmParams, GmrParams};
 use super::kmeans::kmeans_labels;
 use super::mvn::{
-    Dim, GaussianFactor, OnlineLogSumExp, condition, dispatch_dim, normalise_log_weights,
+    Dim, GaussianFactor, LANES, OnlineLogSumExp, condition, dispatch_dim,
+    normalise_log_weight_columns,
 };
 use crate::learn::{Learner, Novelty, Regressor};
 use crate::matrix::RowMatrix;
-
-/// Rows per parallel work item. Fixed (not derived from the thread count) so
-/// the partial sums, and therefore every bit of the result, are the same
-/// whatever the size of the rayon pool.
-const CHUNK_ROWS: usize = 1024;
 
 /// scikit-learn's guard against an empty component: `10 * eps` is added to
 /// every component's responsibility mass so no division by zero occurs.
@@ -253,13 +250,7 @@ impl Gmm {
                 n_components: self.n_components(),
             });
         }
-        let d = x.n_cols();
-        let partial: Vec<f64> = x
-            .as_slice()
-            .par_chunks(CHUNK_ROWS * d)
-            .map(|c| dispatch_dim!(d, score_chunk(self, c)))
-            .collect();
-        Ok(partial.iter().sum::<f64>() / x.n_rows() as f64)
+        Ok(e_step(&Columns::new(x), self, false).ll / x.n_rows() as f64)
     }
 
     /// Bayesian information criterion on `x` (`n x d`), lower is better:
@@ -274,20 +265,6 @@ impl Gmm {
         let n = x.n_rows() as f64;
         Ok(-2.0 * self.mean_log_likelihood(x)? * n + 2.0 * self.n_parameters() as f64)
     }
-}
-
-/// Summed `ln p(row)` over the rows of one chunk.
-fn score_chunk<D: Dim>(dim: D, gmm: &Gmm, xc: &[f64]) -> f64 {
-    let mut diff = vec![0.0; dim.get()];
-    xc.chunks_exact(dim.get())
-        .map(|row| {
-            let mut lse = OnlineLogSumExp::new();
-            for (lw, f) in gmm.log_weights.iter().zip(&gmm.factors) {
-                lse.push(lw + f.log_density_dim(dim, row, &mut diff));
-            }
-            lse.value()
-        })
-        .sum()
 }
 
 fn check_query(x: &[f64], width: usize, what: &'static str) -> Result<(), GmrError> {
@@ -318,52 +295,228 @@ fn check_data(x: &RowMatrix, width: usize, what: &'static str) -> Result<(), Gmr
     Ok(())
 }
 
-/// Sufficient statistics of one M-step.
+/// Sufficient statistics of one M-step, taken about a shift (the previous
+/// means): per component `[mass, sum r (x - s), upper triangle of
+/// sum r (x - s)(x - s)^T]`. Shifting by means close to the new ones keeps the
+/// one-pass covariance as accurate as scikit-learn's two-pass one.
 struct Moments {
-    /// Responsibility mass per component, K.
-    mass: Vec<f64>,
-    /// Responsibility-weighted row sums, K x d.
-    sums: Vec<f64>,
+    /// `K x (1 + d + d(d+1)/2)`.
+    stats: Vec<f64>,
+    /// Summed log-likelihood of the rows.
+    ll: f64,
 }
 
 impl Moments {
+    fn width(d: usize) -> usize {
+        1 + d + d * (d + 1) / 2
+    }
+
     fn zeros(k: usize, d: usize) -> Self {
         Self {
-            mass: vec![0.0; k],
-            sums: vec![0.0; k * d],
+            stats: vec![0.0; k * Self::width(d)],
+            ll: 0.0,
         }
     }
 
     fn add(mut self, other: &Moments) -> Self {
-        for (a, b) in self.mass.iter_mut().zip(&other.mass) {
-            *a += b;
-        }
-        for (a, b) in self.sums.iter_mut().zip(&other.sums) {
+        self.ll += other.ll;
+        for (a, b) in self.stats.iter_mut().zip(&other.stats) {
             *a += b;
         }
         self
     }
+}
 
-    /// Accumulates the first moments of the rows in `x` under `resp`.
-    #[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
-    fn of_chunk<D: Dim>(dim: D, x: &[f64], resp: &[f64], k: usize) -> Self {
-        let d = dim.get();
-        let mut m = Self::zeros(k, d);
-        for (row, r) in x.chunks_exact(d).zip(resp.chunks_exact(k)) {
-            let row = &row[..d];
-            for (c, &w) in r.iter().enumerate() {
-                if w == 0.0 {
-                    continue;
-                }
-                m.mass[c] += w;
-                let sums = &mut m.sums[c * d..(c + 1) * d];
-                for j in 0..d {
-                    sums[j] += w * row[j];
+/// Dimensions up to this keep the moment accumulators in registers; wider
+/// data takes a plain row loop.
+const MAX_FAST_DIM: usize = 8;
+
+/// Adds to `out` (`[mass, first, second]` of one component) the moments of a
+/// block of rows in column layout about `shift` under weights `r`.
+#[inline(always)]
+#[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
+fn accumulate_block<D: Dim>(dim: D, xt: &[f64], r: &[f64], shift: &[f64], out: &mut [f64]) {
+    let d = dim.get();
+    let rows = r.len();
+    let shift = &shift[..d];
+    let (mass_out, rest) = out.split_at_mut(1);
+    let (first_out, second_out) = rest.split_at_mut(d);
+    if d > MAX_FAST_DIM {
+        let mut dev = vec![0.0; d];
+        for (i, &w) in r.iter().enumerate() {
+            for j in 0..d {
+                dev[j] = xt[j * rows + i] - shift[j];
+            }
+            mass_out[0] += w;
+            let mut idx = 0;
+            for a in 0..d {
+                let wa = w * dev[a];
+                first_out[a] += wa;
+                for b in a..d {
+                    second_out[idx] = wa.mul_add(dev[b], second_out[idx]);
+                    idx += 1;
                 }
             }
         }
-        m
+        return;
     }
+    const TRI: usize = MAX_FAST_DIM * (MAX_FAST_DIM + 1) / 2;
+    let mut mass = [0.0; LANES];
+    let mut first = [[0.0; LANES]; MAX_FAST_DIM];
+    let mut second = [[0.0; LANES]; TRI];
+    for g in (0..rows).step_by(LANES) {
+        let w = &r[g..][..LANES];
+        let mut dev = [[0.0; LANES]; MAX_FAST_DIM];
+        let mut wdev = [[0.0; LANES]; MAX_FAST_DIM];
+        for j in 0..d {
+            let col = &xt[j * rows + g..][..LANES];
+            for t in 0..LANES {
+                dev[j][t] = col[t] - shift[j];
+                wdev[j][t] = w[t] * dev[j][t];
+            }
+        }
+        for t in 0..LANES {
+            mass[t] += w[t];
+        }
+        let mut idx = 0;
+        for a in 0..d {
+            for t in 0..LANES {
+                first[a][t] += wdev[a][t];
+            }
+            for b in a..d {
+                for t in 0..LANES {
+                    second[idx][t] = wdev[a][t].mul_add(dev[b][t], second[idx][t]);
+                }
+                idx += 1;
+            }
+        }
+    }
+    let lanes = |v: &[f64; LANES]| v.iter().sum::<f64>();
+    mass_out[0] += lanes(&mass);
+    for (o, v) in first_out.iter_mut().zip(&first) {
+        *o += lanes(v);
+    }
+    for (o, v) in second_out.iter_mut().zip(&second) {
+        *o += lanes(v);
+    }
+}
+
+/// One work item of the E-step or of scoring: its blocks of [`Columns`].
+struct ChunkJob<'a> {
+    gmm: &'a Gmm,
+    cols: &'a Columns,
+    first_block: usize,
+    data: &'a [f64],
+    /// Flattened means (`K x d`): the shift of the moments.
+    shift: &'a [f64],
+    /// Scoring only needs the log-likelihood.
+    moments: bool,
+}
+
+/// Log-likelihood and (if asked) moments of one work item, compiled for the
+/// widest vector unit.
+fn chunk_moments(job: &ChunkJob<'_>, out: &mut Moments) {
+    crate::simd::dispatch!(chunk_moments_any, job: &ChunkJob<'_>, out: &mut Moments)
+}
+
+#[inline(always)]
+fn chunk_moments_any(job: &ChunkJob<'_>, out: &mut Moments) {
+    dispatch_dim!(job.cols.d, chunk_moments_dim(job, out))
+}
+
+#[inline(always)]
+fn chunk_moments_dim<D: Dim>(dim: D, job: &ChunkJob<'_>, out: &mut Moments) {
+    let (d, k) = (dim.get(), job.gmm.n_components());
+    let width = Moments::width(d);
+    let mut resp = vec![0.0; k * BLOCK_ROWS];
+    for (b, xt) in job.data.chunks_exact(d * BLOCK_ROWS).enumerate() {
+        let valid = job.cols.valid(job.first_block + b);
+        for ((lw, f), r) in job
+            .gmm
+            .log_weights
+            .iter()
+            .zip(&job.gmm.factors)
+            .zip(resp.chunks_exact_mut(BLOCK_ROWS))
+        {
+            f.log_density_columns(dim, xt, BLOCK_ROWS, *lw, r);
+        }
+        out.ll += normalise_log_weight_columns(&mut resp, k, BLOCK_ROWS, valid);
+        if job.moments {
+            for (c, r) in resp.chunks_exact(BLOCK_ROWS).enumerate() {
+                accumulate_block(
+                    dim,
+                    xt,
+                    r,
+                    &job.shift[c * d..(c + 1) * d],
+                    &mut out.stats[c * width..(c + 1) * width],
+                );
+            }
+        }
+    }
+}
+
+/// Summed log-likelihood and, if `moments`, the moments about `gmm`'s means
+/// of all rows, in a fixed order whatever the thread count.
+fn e_step(cols: &Columns, gmm: &Gmm, moments: bool) -> Moments {
+    let (k, d) = (gmm.n_components(), cols.d);
+    let shift: Vec<f64> = gmm.means.iter().flat_map(|m| m.iter().copied()).collect();
+    let partial: Vec<Moments> = cols
+        .chunks()
+        .map(|(first_block, data)| {
+            let job = ChunkJob {
+                gmm,
+                cols,
+                first_block,
+                data,
+                shift: &shift,
+                moments,
+            };
+            let mut out = Moments::zeros(if moments { k } else { 0 }, d);
+            chunk_moments(&job, &mut out);
+            out
+        })
+        .collect();
+    partial
+        .iter()
+        .fold(Moments::zeros(if moments { k } else { 0 }, d), Moments::add)
+}
+
+/// Moments of the hard partition `labels` about its cluster means (the
+/// k-means start), returned with those means as the shift. One component per
+/// row, so a plain row loop is cheaper than the weighted column kernel.
+fn label_moments(x: &RowMatrix, labels: &[usize], k: usize) -> (Moments, Vec<f64>) {
+    let d = x.n_cols();
+    let mut shift = vec![0.0; k * d];
+    let mut counts = vec![0usize; k];
+    for (row, &l) in x.rows().zip(labels) {
+        counts[l] += 1;
+        for (s, v) in shift[l * d..(l + 1) * d].iter_mut().zip(row) {
+            *s += v;
+        }
+    }
+    for (c, &count) in counts.iter().enumerate() {
+        let inv = 1.0 / count.max(1) as f64;
+        shift[c * d..(c + 1) * d].iter_mut().for_each(|s| *s *= inv);
+    }
+    let width = Moments::width(d);
+    let mut moments = Moments::zeros(k, d);
+    let mut dev = vec![0.0; d];
+    for (row, &l) in x.rows().zip(labels) {
+        for ((e, v), m) in dev.iter_mut().zip(row).zip(&shift[l * d..(l + 1) * d]) {
+            *e = v - m;
+        }
+        let s = &mut moments.stats[l * width..(l + 1) * width];
+        s[0] += 1.0;
+        let mut idx = 1 + d;
+        for a in 0..d {
+            s[1 + a] += dev[a];
+            for b in a..d {
+                s[idx] += dev[a] * dev[b];
+                idx += 1;
+            }
+        }
+    }
+    (moments, shift)
 }
 
 /// One EM run from a k-means partition, as scikit-learn's `_fit` with `n_init = 1`.
@@ -373,83 +526,68 @@ struct EmRun {
     score: f64,
 }
 
-/// The M-step: weights, means and covariances from responsibilities `resp`
-/// (`n x K`), with `reg_covar` on every diagonal.
+/// The M-step: weights, means and covariances of `k` components from the
+/// moments about `shift` (`k x d`), with `reg_covar` on every diagonal.
 ///
 /// A component that received exactly no responsibility keeps its `previous`
 /// mean and covariance (scikit-learn would move it to the origin with
 /// covariance `reg_covar * I`, from where it can latch onto a single point and
 /// inflate the likelihood); its weight becomes negligible either way.
 fn m_step(
-    x: &RowMatrix,
-    resp: &[f64],
-    moments: Moments,
+    moments: &Moments,
+    shift: &[f64],
+    k: usize,
     previous: Option<&Gmm>,
     reg_covar: f64,
     iteration: usize,
 ) -> Result<Gmm, GmrError> {
-    let d = x.n_cols();
-    let k = moments.mass.len();
-    let mass: Vec<f64> = moments
-        .mass
-        .iter()
-        .map(|m| m + EMPTY_COMPONENT_MASS)
-        .collect();
-    let means: Vec<DVector<f64>> = (0..k)
-        .map(|c| {
-            DVector::from_iterator(
-                d,
-                moments.sums[c * d..(c + 1) * d].iter().map(|s| s / mass[c]),
-            )
-        })
-        .collect();
-    let flat_means: Vec<f64> = means.iter().flat_map(|m| m.iter().copied()).collect();
-    // Second pass on centred rows (two-pass covariance, as scikit-learn) so
-    // data far from the origin loses no precision. Upper triangles only.
-    let tri = d * (d + 1) / 2;
-    let scatter = x
-        .as_slice()
-        .par_chunks(CHUNK_ROWS * d)
-        .zip(resp.par_chunks(CHUNK_ROWS * k))
-        .map(|(xc, rc)| dispatch_dim!(d, scatter_chunk(xc, rc, &flat_means, k)))
-        .collect::<Vec<_>>()
-        .into_iter()
-        .reduce(|mut a, b| {
-            a.iter_mut().zip(&b).for_each(|(x, y)| *x += y);
-            a
-        })
-        .unwrap_or_else(|| vec![0.0; k * tri]);
+    let d = shift.len() / k;
+    let width = Moments::width(d);
+    let mut weights = Vec::with_capacity(k);
+    let mut means = Vec::with_capacity(k);
     let mut covariances = Vec::with_capacity(k);
     let mut factors = Vec::with_capacity(k);
-    let mut means = means;
     for c in 0..k {
-        if let (0.0, Some(prev)) = (moments.mass[c], previous) {
-            means[c] = prev.means[c].clone();
+        let s = &moments.stats[c * width..(c + 1) * width];
+        let (raw_mass, first, second) = (s[0], &s[1..1 + d], &s[1 + d..]);
+        let mass = raw_mass + EMPTY_COMPONENT_MASS;
+        weights.push(mass);
+        if let (0.0, Some(prev)) = (raw_mass, previous) {
+            means.push(prev.means[c].clone());
             covariances.push(prev.covariances[c].clone());
             factors.push(prev.factors[c].clone());
             continue;
         }
+        let origin = &shift[c * d..(c + 1) * d];
+        let mean =
+            DVector::from_iterator(d, (0..d).map(|j| (first[j] + raw_mass * origin[j]) / mass));
+        // The new mean relative to the shift; the scatter about the mean is
+        // `S2 - e S1^T - S1 e^T + mass e e^T`.
+        let e: Vec<f64> = (0..d).map(|j| mean[j] - origin[j]).collect();
         let mut cov = DMatrix::zeros(d, d);
         let mut idx = 0;
         for i in 0..d {
             for j in i..d {
-                let v = scatter[c * tri + idx] / mass[c];
+                let scatter =
+                    second[idx] - e[i] * first[j] - first[i] * e[j] + raw_mass * e[i] * e[j];
+                let v = scatter / mass;
                 cov[(i, j)] = v;
                 cov[(j, i)] = v;
                 idx += 1;
             }
             cov[(i, i)] += reg_covar;
         }
-        let f = GaussianFactor::new(&means[c], &cov).ok_or(GmrError::NotPositiveDefinite {
+        let f = GaussianFactor::new(&mean, &cov).ok_or(GmrError::NotPositiveDefinite {
             component: c,
             iteration,
             reg_covar,
         })?;
         factors.push(f);
+        means.push(mean);
         covariances.push(cov);
     }
-    let total: f64 = mass.iter().sum();
-    let weights: Vec<f64> = mass.iter().map(|m| m / total).collect();
+    let total: f64 = weights.iter().sum();
+    weights.iter_mut().for_each(|w| *w /= total);
     Ok(Gmm {
         log_weights: weights.iter().map(|w| w.ln()).collect(),
         weights,
@@ -461,94 +599,24 @@ fn m_step(
     })
 }
 
-/// Upper triangles of `sum_i r_ik (x_i - mu_k)(x_i - mu_k)^T` over the rows
-/// of one chunk, `K x d(d+1)/2`.
-#[allow(clippy::needless_range_loop)] // constant-bound indexing is what unrolls
-fn scatter_chunk<D: Dim>(dim: D, xc: &[f64], rc: &[f64], means: &[f64], k: usize) -> Vec<f64> {
-    let d = dim.get();
-    let tri = d * (d + 1) / 2;
-    let mut s = vec![0.0; k * tri];
-    let mut diff = vec![0.0; d];
-    let diff = &mut diff[..d];
-    for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact(k)) {
-        let row = &row[..d];
-        for (c, &w) in r.iter().enumerate() {
-            if w == 0.0 {
-                continue;
-            }
-            let mu = &means[c * d..(c + 1) * d];
-            for j in 0..d {
-                diff[j] = row[j] - mu[j];
-            }
-            let out = &mut s[c * tri..(c + 1) * tri];
-            let mut idx = 0;
-            for i in 0..d {
-                let wi = w * diff[i];
-                for j in i..d {
-                    out[idx] += wi * diff[j];
-                    idx += 1;
-                }
-            }
-        }
-    }
-    s
-}
-
-/// E-step on one chunk: responsibilities into `rc`, returns the summed
-/// log-likelihood and the chunk's first moments.
-fn e_step_chunk<D: Dim>(dim: D, gmm: &Gmm, xc: &[f64], rc: &mut [f64]) -> (f64, Moments) {
-    let d = dim.get();
-    let k = gmm.n_components();
-    let mut ll = 0.0;
-    let mut diff = vec![0.0; d];
-    for (row, r) in xc.chunks_exact(d).zip(rc.chunks_exact_mut(k)) {
-        for ((slot, lw), f) in r.iter_mut().zip(&gmm.log_weights).zip(&gmm.factors) {
-            *slot = lw + f.log_density_dim(dim, row, &mut diff);
-        }
-        ll += normalise_log_weights(r);
-    }
-    (ll, Moments::of_chunk(dim, xc, rc, k))
-}
-
-/// The E-step: fills `resp` (`n x K`) with the posterior component
-/// probabilities under `gmm`, and returns the mean log-likelihood and the
-/// first moments for the next M-step.
-fn e_step(x: &RowMatrix, gmm: &Gmm, resp: &mut [f64]) -> (f64, Moments) {
-    let (n, d, k) = (x.n_rows(), x.n_cols(), gmm.n_components());
-    let partial: Vec<(f64, Moments)> = x
-        .as_slice()
-        .par_chunks(CHUNK_ROWS * d)
-        .zip(resp.par_chunks_mut(CHUNK_ROWS * k))
-        .map(|(xc, rc)| dispatch_dim!(d, e_step_chunk(gmm, xc, rc)))
-        .collect();
-    let mut total = 0.0;
-    let mut moments = Moments::zeros(k, d);
-    for (ll, m) in &partial {
-        total += ll;
-        moments = moments.add(m);
-    }
-    (total / n as f64, moments)
-}
-
-fn moments_of<D: Dim>(dim: D, x: &[f64], resp: &[f64], k: usize) -> Moments {
-    Moments::of_chunk(dim, x, resp, k)
-}
-
-fn em_once(x: &RowMatrix, params: &GmmParams, restart: usize) -> Result<EmRun, GmrError> {
+fn em_once(
+    x: &RowMatrix,
+    cols: &Columns,
+    params: &GmmParams,
+    restart: usize,
+) -> Result<EmRun, GmrError> {
     let (n, k) = (x.n_rows(), params.n_components);
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     rng.set_stream(restart as u64);
-    let labels = kmeans_labels(x, k, &mut rng);
-    let mut resp = vec![0.0; n * k];
-    for (i, &l) in labels.iter().enumerate() {
-        resp[i * k + l] = 1.0;
-    }
-    let init = dispatch_dim!(x.n_cols(), moments_of(x.as_slice(), &resp, k));
-    let mut gmm = m_step(x, &resp, init, None, params.reg_covar, 0)?;
+    let labels = kmeans_labels(x, cols, k, &mut rng);
+    let (init, shift) = label_moments(x, &labels, k);
+    let mut gmm = m_step(&init, &shift, k, None, params.reg_covar, 0)?;
     let mut previous = f64::NEG_INFINITY;
     for iteration in 1..=params.max_iter {
-        let (score, moments) = e_step(x, &gmm, &mut resp);
-        gmm = m_step(x, &resp, moments, Some(&gmm), params.reg_covar, iteration)?;
+        let moments = e_step(cols, &gmm, true);
+        let score = moments.ll / n as f64;
+        let shift: Vec<f64> = gmm.means.iter().flat_map(|m| m.iter().copied()).collect();
+        gmm = m_step(&moments, &shift, k, Some(&gmm), params.reg_covar, iteration)?;
         gmm.n_iter = iteration;
         if (score - previous).abs() < params.tol {
             gmm.converged = true;
@@ -556,7 +624,7 @@ fn em_once(x: &RowMatrix, params: &GmmParams, restart: usize) -> Result<EmRun, G
         }
         previous = score;
     }
-    let score = gmm.mean_log_likelihood(x)?;
+    let score = e_step(cols, &gmm, false).ll / n as f64;
     Ok(EmRun { gmm, score })
 }
 
@@ -575,9 +643,10 @@ impl GmmParams {
                 n_components: self.n_components,
             });
         }
+        let cols = Columns::new(joint);
         let runs: Vec<Result<EmRun, GmrError>> = (0..self.n_restarts)
             .into_par_iter()
-            .map(|r| em_once(joint, self, r))
+            .map(|r| em_once(joint, &cols, self, r))
             .collect();
         let mut best: Option<EmRun> = None;
         let mut first_error = None;

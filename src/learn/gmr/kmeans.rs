@@ -4,14 +4,12 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use super::mvn::{Dim, dispatch_dim};
+use super::columns::{BLOCK_ROWS, CHUNK_ROWS, Columns};
+use super::mvn::{Dim, LANES, dispatch_dim};
 use crate::matrix::RowMatrix;
 
 /// Lloyd iterations stop here even if labels still move; EM refines the rest.
 const MAX_LLOYD_ITER: usize = 100;
-
-/// Rows per parallel work item of the assignment step.
-const ASSIGN_CHUNK: usize = 2048;
 
 /// Lloyd also stops once the centres move (summed squared shift) by less than
 /// this fraction of the mean column variance: scikit-learn's KMeans `tol`.
@@ -86,11 +84,102 @@ fn seed_centres<D: Dim>(dim: D, x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -
 /// Labels in `0..k` for every row of `x` (`n x d`) after k-means++ seeding and
 /// Lloyd iterations. No cluster is left empty: an emptied cluster takes the
 /// row farthest from its centre, so every EM component starts with data.
-pub fn kmeans_labels(x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
-    dispatch_dim!(x.n_cols(), lloyd(x, k, rng))
+/// `cols` holds the same rows as `x`.
+pub fn kmeans_labels(x: &RowMatrix, cols: &Columns, k: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
+    dispatch_dim!(x.n_cols(), lloyd(x, cols, k, rng))
 }
 
-fn lloyd<D: Dim>(dim: D, x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
+/// One work item of the assignment step: its blocks of [`Columns`] and the
+/// centres (`k x d`).
+struct AssignJob<'a> {
+    cols: &'a Columns,
+    first_block: usize,
+    data: &'a [f64],
+    centres: &'a [f64],
+}
+
+/// Nearest centre and its squared distance for every row of the work item
+/// into `labels` and `best`; whether any label changed. Compiled for the
+/// widest vector unit; the distances are summed as in [`dist_sq`], so the
+/// labels do not depend on the CPU.
+fn assign_chunk(job: &AssignJob<'_>, labels: &mut [usize], best: &mut [f64]) -> bool {
+    let mut changed = false;
+    assign_dispatch(job, labels, best, &mut changed);
+    changed
+}
+
+fn assign_dispatch(
+    job: &AssignJob<'_>,
+    labels: &mut [usize],
+    best: &mut [f64],
+    changed: &mut bool,
+) {
+    crate::simd::dispatch!(
+        assign_any,
+        job: &AssignJob<'_>,
+        labels: &mut [usize],
+        best: &mut [f64],
+        changed: &mut bool
+    )
+}
+
+#[inline(always)]
+fn assign_any(job: &AssignJob<'_>, labels: &mut [usize], best: &mut [f64], changed: &mut bool) {
+    dispatch_dim!(job.cols.d, assign_dim(job, labels, best, changed))
+}
+
+#[inline(always)]
+fn assign_dim<D: Dim>(
+    dim: D,
+    job: &AssignJob<'_>,
+    labels: &mut [usize],
+    best: &mut [f64],
+    changed: &mut bool,
+) {
+    let d = dim.get();
+    let k = job.centres.len() / d;
+    for (b, xt) in job.data.chunks_exact(d * BLOCK_ROWS).enumerate() {
+        let valid = job.cols.valid(job.first_block + b);
+        let (lb, bb) = (
+            &mut labels[b * BLOCK_ROWS..][..valid],
+            &mut best[b * BLOCK_ROWS..][..valid],
+        );
+        for g in (0..valid).step_by(LANES) {
+            let mut near = [f64::INFINITY; LANES];
+            let mut label = [0usize; LANES];
+            for c in 0..k {
+                let centre = &job.centres[c * d..][..d];
+                let mut dist = [0.0; LANES];
+                for (j, m) in centre.iter().enumerate() {
+                    let col = &xt[j * BLOCK_ROWS + g..][..LANES];
+                    for t in 0..LANES {
+                        let e = col[t] - m;
+                        dist[t] += e * e;
+                    }
+                }
+                for t in 0..LANES {
+                    if dist[t] < near[t] {
+                        near[t] = dist[t];
+                        label[t] = c;
+                    }
+                }
+            }
+            let live = (valid - g).min(LANES);
+            let (lb, bb) = (&mut lb[g..g + live], &mut bb[g..g + live]);
+            *changed |= lb != &label[..live];
+            lb.copy_from_slice(&label[..live]);
+            bb.copy_from_slice(&near[..live]);
+        }
+    }
+}
+
+fn lloyd<D: Dim>(
+    dim: D,
+    x: &RowMatrix,
+    cols: &Columns,
+    k: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<usize> {
     let n = x.n_rows();
     let d = x.n_cols();
     let mut centres = seed_centres(dim, x, k, rng);
@@ -100,25 +189,18 @@ fn lloyd<D: Dim>(dim: D, x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> Vec<u
     for _ in 0..MAX_LLOYD_ITER {
         let cs = centres.as_slice();
         // Rows are independent, so the parallel assignment is deterministic.
-        let mut changed = labels
-            .par_chunks_mut(ASSIGN_CHUNK)
-            .zip(best_dist.par_chunks_mut(ASSIGN_CHUNK))
-            .zip(x.as_slice().par_chunks(ASSIGN_CHUNK * d))
-            .map(|((lc, bc), xc)| {
-                let mut changed = false;
-                for ((label, best_d), r) in lc.iter_mut().zip(bc).zip(xc.chunks_exact(dim.get())) {
-                    let mut best = (0, f64::INFINITY);
-                    for (c, centre) in cs.chunks_exact(dim.get()).enumerate() {
-                        let dd = dist_sq(dim, r, centre);
-                        if dd < best.1 {
-                            best = (c, dd);
-                        }
-                    }
-                    changed |= *label != best.0;
-                    *label = best.0;
-                    *best_d = best.1;
-                }
-                changed
+        let mut changed = cols
+            .chunks()
+            .zip(labels.par_chunks_mut(CHUNK_ROWS))
+            .zip(best_dist.par_chunks_mut(CHUNK_ROWS))
+            .map(|(((first_block, data), lc), bc)| {
+                let job = AssignJob {
+                    cols,
+                    first_block,
+                    data,
+                    centres: cs,
+                };
+                assign_chunk(&job, lc, bc)
             })
             .reduce(|| false, |a, b| a || b);
         let mut counts = vec![0usize; k];
@@ -180,7 +262,7 @@ mod tests {
             rows.push([10.0 + t, 10.0 - t]);
         }
         let x = RowMatrix::from_rows(2, &rows).unwrap();
-        let labels = kmeans_labels(&x, 2, &mut ChaCha8Rng::seed_from_u64(3));
+        let labels = kmeans_labels(&x, &Columns::new(&x), 2, &mut ChaCha8Rng::seed_from_u64(3));
         for pair in labels.chunks(2) {
             assert_ne!(pair[0], pair[1]);
         }
@@ -190,7 +272,7 @@ mod tests {
     #[test]
     fn duplicated_rows_still_fill_every_cluster() {
         let x = RowMatrix::from_rows(2, &[[1.0, 2.0]; 6]).unwrap();
-        let labels = kmeans_labels(&x, 4, &mut ChaCha8Rng::seed_from_u64(0));
+        let labels = kmeans_labels(&x, &Columns::new(&x), 4, &mut ChaCha8Rng::seed_from_u64(0));
         for c in 0..4 {
             assert!(labels.contains(&c), "cluster {c} empty: {labels:?}");
         }

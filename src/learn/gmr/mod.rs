@@ -25,6 +25,7 @@
 //! ```
 
 mod algorithm;
+mod columns;
 mod errors;
 mod hyperparams;
 mod kmeans;
