@@ -256,14 +256,22 @@ impl Gmm {
     /// Bayesian information criterion on `x` (`n x d`), lower is better:
     /// `-2 n score + n_parameters ln n`.
     pub fn bic(&self, x: &RowMatrix) -> Result<f64, GmrError> {
-        let n = x.n_rows() as f64;
-        Ok(-2.0 * self.mean_log_likelihood(x)? * n + self.n_parameters() as f64 * n.ln())
+        Ok(self.bic_of(self.mean_log_likelihood(x)?, x.n_rows()))
+    }
+
+    fn bic_of(&self, mean_log_likelihood: f64, n_rows: usize) -> f64 {
+        let n = n_rows as f64;
+        -2.0 * mean_log_likelihood * n + self.n_parameters() as f64 * n.ln()
+    }
+
+    fn aic_of(&self, mean_log_likelihood: f64, n_rows: usize) -> f64 {
+        let n = n_rows as f64;
+        -2.0 * mean_log_likelihood * n + 2.0 * self.n_parameters() as f64
     }
 
     /// Akaike information criterion on `x` (`n x d`): `-2 n score + 2 n_parameters`.
     pub fn aic(&self, x: &RowMatrix) -> Result<f64, GmrError> {
-        let n = x.n_rows() as f64;
-        Ok(-2.0 * self.mean_log_likelihood(x)? * n + 2.0 * self.n_parameters() as f64)
+        Ok(self.aic_of(self.mean_log_likelihood(x)?, x.n_rows()))
     }
 }
 
@@ -708,8 +716,9 @@ pub fn sweep_components(
             let mean_log_likelihood = gmm.mean_log_likelihood(joint)?;
             Ok(ComponentScore {
                 k,
-                bic: gmm.bic(joint)?,
-                aic: gmm.aic(joint)?,
+                // One scoring pass for all three numbers.
+                bic: gmm.bic_of(mean_log_likelihood, joint.n_rows()),
+                aic: gmm.aic_of(mean_log_likelihood, joint.n_rows()),
                 mean_log_likelihood,
                 n_iter: gmm.n_iter(),
                 converged: gmm.converged(),

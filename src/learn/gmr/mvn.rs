@@ -150,7 +150,7 @@ pub fn normalise_log_weight_columns(
         for c in 0..k {
             let v = &values[c * stride + g..][..LANES];
             for t in 0..LANES {
-                max[t] = if v[t] > max[t] { v[t] } else { max[t] };
+                max[t] = max[t].max(v[t]);
             }
         }
         // An all `-inf` row gets weights 0 and a sum of 0, hence ln = -inf.
