@@ -105,7 +105,7 @@ pub fn protocol_segments(table: &Table) -> Result<Vec<Range<usize>>, DatasetErro
 /// Smooths `x_mm, y_mm, z_mm` of a collected table within each protocol sweep;
 /// every other column is copied unchanged.
 pub fn denoise(table: &Table, sg: &SavitzkyGolay) -> Result<Table, FilterError> {
-    if sg.window % 2 == 0 || sg.window <= sg.order {
+    if sg.window.is_multiple_of(2) || sg.window <= sg.order {
         return Err(FilterError::BadWindow {
             window: sg.window,
             order: sg.order,

@@ -272,7 +272,13 @@ impl IkModel {
         let fitted = match hyper {
             Hyperparameters::Gmr(p) => Fitted::Gmr(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
             Hyperparameters::Knn(p) => Fitted::Knn(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
-            Hyperparameters::Elm(p) => Fitted::Elm(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
+            Hyperparameters::Elm(p) => {
+                let elm = p.fit(&x, &y).map_err(|e| fit_err(&e))?;
+                // Every prediction through the model reports novelty: build the
+                // index now, so the control path allocates nothing.
+                elm.build_novelty_index();
+                Fitted::Elm(elm)
+            }
         };
         let train_time_s = start.elapsed().as_secs_f64();
         let mut all_cols = input_columns.to_vec();

@@ -1,8 +1,10 @@
 //! Fitting and querying the extreme learning machine, and sweeping its hidden size.
 
+use std::sync::OnceLock;
+
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::qr::no_pivoting::factor as qr;
-use faer::{Accum, Mat, Par};
+use faer::{Mat, Par};
 use nalgebra::DMatrix;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -15,7 +17,10 @@ use crate::learn::data::{check_matrix, check_paired, check_width};
 use crate::learn::knn::index::NeighbourIndex;
 use crate::learn::{Learner, Novelty, Regressor};
 use crate::matrix::RowMatrix;
-use crate::simd::{clear_upper_vector_state, dispatch, exp};
+use crate::simd::{
+    Lanes, clear_upper_vector_state, dispatch_lanes, exp_lanes, reduce_sum, sigmoid_lanes,
+    tanh_lanes,
+};
 
 /// The random hidden layer and the solved output layer: everything a
 /// prediction needs. Shapes: `input_weights` is `L x d_in`, `biases` has `L`
@@ -30,229 +35,404 @@ struct Layers {
     packed: Packed,
 }
 
-/// Neurons per lane group in [`Packed`]: two AVX-512 registers of f64, four
-/// AVX2 ones. More than one register, because each neuron's exp is a long
-/// dependency chain and independent chains side by side hide its latency.
-const LANES: usize = 16;
+/// Neurons per lane block: the 8 lanes of [`Lanes`].
+const BLOCK: usize = 8;
 
 /// Outputs accumulated per pass over the neurons in a prediction (more
 /// outputs recompute the hidden layer once per group of this many).
 const OUTPUT_GROUP: usize = 4;
 
-/// The layers neuron-major and padded to whole lanes, so that a single query
-/// runs across neurons in vector registers. `padded` is `L` rounded up to
-/// [`LANES`]; `weights` is `d_in x padded` (input `k`'s weights for all
-/// neurons at `k * padded..`), `biases` has `padded` entries, `beta` is
-/// `d_out x padded`. Padding neurons have zero weights, bias and beta, and
-/// their outputs are masked to 0 (an RBF's `0 * inf` would be NaN).
+/// One lane block: 8 values, 8-aligned in their parent layout.
+type Chunk = [f64; BLOCK];
+
+/// The layers neuron-major in lane blocks of 8 neurons, so that one query
+/// runs across neurons in vector registers; `L` is padded to `8 * n_chunks`.
+/// Block `c` has `d_in` weight chunks at `weights[c * d_in..]` (input `k`'s
+/// weights for its 8 neurons), a bias chunk, a mask chunk (all-ones bits
+/// for real neurons, 0 for padding ones, whose outputs are zeroed: an RBF's
+/// `inf * 0` would be NaN) and `out_slots` output-weight chunks at
+/// `beta[c * out_slots..]` (`d_out` rounded up to [`OUTPUT_GROUP`]). Padding
+/// neurons and outputs have zero weights, bias and beta.
 #[derive(Debug, Clone, PartialEq)]
 struct Packed {
     n_inputs: usize,
     n_outputs: usize,
     n_hidden: usize,
-    padded: usize,
-    weights: Vec<f64>,
-    biases: Vec<f64>,
-    beta: Vec<f64>,
+    n_chunks: usize,
+    out_slots: usize,
+    weights: Vec<Chunk>,
+    biases: Vec<Chunk>,
+    mask: Vec<Chunk>,
+    beta: Vec<Chunk>,
 }
 
 impl Packed {
     fn new(input_weights: &RowMatrix, biases: &[f64], output_weights: &RowMatrix) -> Packed {
         let l = biases.len();
-        let padded = l.div_ceil(LANES) * LANES;
-        let transpose = |m: &RowMatrix| {
-            let mut t = vec![0.0; m.n_cols() * padded];
+        let n_chunks = l.div_ceil(BLOCK);
+        // Per lane block, `slots` chunks: the columns of `m` for its 8 rows.
+        let chunked = |m: &RowMatrix, slots: usize| {
+            let mut t = vec![[0.0; BLOCK]; n_chunks * slots];
             for (i, row) in m.rows().enumerate() {
                 for (k, v) in row.iter().enumerate() {
-                    t[k * padded + i] = *v;
+                    t[(i / BLOCK) * slots + k][i % BLOCK] = *v;
                 }
             }
             t
         };
-        let mut b = biases.to_vec();
-        b.resize(padded, 0.0);
+        let mut b = vec![[0.0; BLOCK]; n_chunks];
+        let mut mask = vec![[0.0; BLOCK]; n_chunks];
+        for (i, v) in biases.iter().enumerate() {
+            b[i / BLOCK][i % BLOCK] = *v;
+            mask[i / BLOCK][i % BLOCK] = f64::from_bits(u64::MAX);
+        }
+        let out_slots = output_weights.n_cols().div_ceil(OUTPUT_GROUP) * OUTPUT_GROUP;
         Packed {
             n_inputs: input_weights.n_cols(),
             n_outputs: output_weights.n_cols(),
             n_hidden: l,
-            padded,
-            weights: transpose(input_weights),
+            n_chunks,
+            out_slots,
+            weights: chunked(input_weights, input_weights.n_cols()),
             biases: b,
-            beta: transpose(output_weights),
+            mask,
+            beta: chunked(output_weights, out_slots),
         }
     }
 
-    /// The outputs of neurons `base..base + LANES` for input `x` (padding
-    /// lanes 0). Per neuron: `s = 0; s += w_k x_k` in input order, then the
-    /// activation of `s + b` (RBF: `s += (x_k - c_k)^2`, then `exp(-s gamma)`),
-    /// the same operations in the same order as [`column`], so the fit's H and
-    /// a prediction's H have the same bits.
+    /// The outputs of lane block `c` for input `x` (padding lanes 0).
     #[inline(always)]
-    fn hidden_lanes<A: Neuron>(&self, x: &[f64], base: usize) -> [f64; LANES] {
-        let n = self.padded;
-        let mut s = [0.0; LANES];
-        for (k, &xk) in x.iter().enumerate().take(self.n_inputs) {
-            let w = lanes(&self.weights, k * n + base);
-            for (s, w) in s.iter_mut().zip(w) {
-                *s = A::accumulate(*s, *w, xk);
-            }
-        }
-        let b = lanes(&self.biases, base);
-        let mut h = [0.0; LANES];
-        for ((h, s), b) in h.iter_mut().zip(&s).zip(b) {
-            *h = A::activate(*s, *b);
-        }
-        let valid = self.n_hidden - base;
-        for (lane, h) in h.iter_mut().enumerate() {
-            if lane >= valid {
-                *h = 0.0;
-            }
-        }
-        h
+    fn hidden_block<S: Lanes, A: Neuron>(&self, s: S, c: usize, x: &[f64]) -> S::V {
+        let d = self.n_inputs;
+        let h = A::block(s, &self.weights[c * d..(c + 1) * d], &self.biases[c], x);
+        s.and(h, s.load(&self.mask[c]))
     }
 
-    /// H for every row of `inputs` into `h` (`n x L`).
+    /// Adds `h` times lane block `c`'s output weights for outputs
+    /// `g..g + OUTPUT_GROUP` to `acc`.
     #[inline(always)]
-    fn hidden_rows<A: Neuron>(&self, inputs: &RowMatrix, h: &mut RowMatrix) {
-        for (r, x) in inputs.rows().enumerate() {
-            for (c, hs) in h.row_mut(r).chunks_mut(LANES).enumerate() {
-                let chunk = self.hidden_lanes::<A>(x, c * LANES);
-                hs.copy_from_slice(&chunk[..hs.len()]);
-            }
+    fn accumulate<S: Lanes>(
+        &self,
+        s: S,
+        acc: &mut [S::V; OUTPUT_GROUP],
+        h: S::V,
+        c: usize,
+        g: usize,
+    ) {
+        let at = c * self.out_slots + g;
+        let beta: &[Chunk; OUTPUT_GROUP] = self.beta[at..at + OUTPUT_GROUP]
+            .try_into()
+            .expect("OUTPUT_GROUP chunks");
+        for (acc, beta) in acc.iter_mut().zip(beta) {
+            *acc = s.mul_add(h, s.load(beta), *acc);
         }
     }
 
     /// `out = sum_i h_i(x) beta_i` for the first `d_out` entries of `out`.
-    /// Each output sums its neurons in [`LANES`] partial sums (lane
-    /// `i % LANES`, in neuron order), then adds the lanes in one fixed tree,
-    /// so the bits do not depend on the vector width.
+    /// Each output sums its neurons in 8 partial sums (lane `i % 8`, in
+    /// neuron order), then adds the lanes in one fixed tree, so the bits do
+    /// not depend on the backend. Lane blocks go two at a time: their exp
+    /// chains are independent, and side by side they hide each other's latency.
     #[inline(always)]
-    fn predict_with<A: Neuron>(&self, x: &[f64], out: &mut [f64]) {
-        let n = self.padded;
-        let m = out.len().min(self.n_outputs);
+    fn predict_one<S: Lanes, A: Neuron>(&self, s: S, x: &[f64], out: &mut [f64]) {
+        let (m, nc) = (out.len().min(self.n_outputs), self.n_chunks);
         for g in (0..m).step_by(OUTPUT_GROUP) {
+            let mut acc = [s.splat(0.0); OUTPUT_GROUP];
+            for c in (0..nc - nc % 2).step_by(2) {
+                let h0 = self.hidden_block::<S, A>(s, c, x);
+                let h1 = self.hidden_block::<S, A>(s, c + 1, x);
+                self.accumulate(s, &mut acc, h0, c, g);
+                self.accumulate(s, &mut acc, h1, c + 1, g);
+            }
+            if nc % 2 == 1 {
+                let h = self.hidden_block::<S, A>(s, nc - 1, x);
+                self.accumulate(s, &mut acc, h, nc - 1, g);
+            }
             let gm = (m - g).min(OUTPUT_GROUP);
-            let mut acc = [[0.0; LANES]; OUTPUT_GROUP];
-            for base in (0..n).step_by(LANES) {
-                let h = self.hidden_lanes::<A>(x, base);
-                for (j, acc) in acc.iter_mut().enumerate().take(gm) {
-                    let beta = lanes(&self.beta, (g + j) * n + base);
-                    for ((a, h), b) in acc.iter_mut().zip(&h).zip(beta) {
-                        *a += h * b;
-                    }
-                }
-            }
-            for (o, a) in out[g..g + gm].iter_mut().zip(&acc) {
-                *o = reduce(a);
+            for (o, a) in out[g..g + gm].iter_mut().zip(acc) {
+                *o = reduce_sum(s, a);
             }
         }
     }
 
+    /// H for the rows of `inputs` (rows of `d_in` values back to back) into
+    /// `out`, rows of `width >= n_chunks` chunks; the first `n_chunks` of
+    /// each row are written.
     #[inline(always)]
-    fn predict(&self, activation: Activation, x: &[f64], out: &mut [f64]) {
-        match activation {
-            Activation::Sigmoid => self.predict_with::<SigmoidNeuron>(x, out),
-            Activation::Tanh => self.predict_with::<TanhNeuron>(x, out),
-            Activation::Rbf => self.predict_with::<RbfNeuron>(x, out),
+    fn hidden_rows<S: Lanes, A: Neuron>(
+        &self,
+        s: S,
+        inputs: &[f64],
+        width: usize,
+        out: &mut [Chunk],
+    ) {
+        let nc = self.n_chunks;
+        let rows = inputs.chunks_exact(self.n_inputs.max(1));
+        for (x, o) in rows.zip(out.chunks_exact_mut(width.max(1))) {
+            for c in (0..nc - nc % 2).step_by(2) {
+                let h0 = self.hidden_block::<S, A>(s, c, x);
+                let h1 = self.hidden_block::<S, A>(s, c + 1, x);
+                s.store(h0, &mut o[c]);
+                s.store(h1, &mut o[c + 1]);
+            }
+            if nc % 2 == 1 {
+                s.store(self.hidden_block::<S, A>(s, nc - 1, x), &mut o[nc - 1]);
+            }
         }
     }
 }
 
-/// The sum of the lanes in a fixed tree: halves added lane-wise, as a
-/// vector reduction would, down to one value.
-#[inline(always)]
-fn reduce(a: &[f64; LANES]) -> f64 {
-    let mut v = *a;
-    let mut width = LANES;
-    while width > 1 {
-        width /= 2;
-        for i in 0..width {
-            v[i] += v[i + width];
-        }
-    }
-    v[0]
-}
-
-/// The `LANES` values of `v` from `start`.
-#[inline(always)]
-fn lanes(v: &[f64], start: usize) -> &[f64; LANES] {
-    v[start..start + LANES]
-        .try_into()
-        .expect("a slice of LANES values")
-}
-
-/// One activation's two steps, so each kernel is compiled for one activation
-/// with no branch inside its loops.
+/// One activation's lane block, so each kernel is compiled for one
+/// activation with no branch inside its loops.
 trait Neuron {
-    /// Adds input `x`'s term (weight or centre coordinate `w`) to `s`.
-    fn accumulate(s: f64, w: f64, x: f64) -> f64;
-    /// The neuron's output from its sum `s` and its bias (RBF: gamma) `b`.
-    fn activate(s: f64, b: f64) -> f64;
+    /// The outputs of one lane block of neurons (`w`: one weight chunk per
+    /// input, `b`: the bias or RBF gamma chunk) for input `x`.
+    fn block<S: Lanes>(s: S, w: &[Chunk], b: &Chunk, x: &[f64]) -> S::V;
 }
 
 struct SigmoidNeuron;
 struct TanhNeuron;
 struct RbfNeuron;
 
+/// `b_i + sum_k w_ik x_k`, in fused steps in input order.
+#[inline(always)]
+fn pre_activation<S: Lanes>(s: S, w: &[Chunk], b: &Chunk, x: &[f64]) -> S::V {
+    let mut a = s.load(b);
+    for (w, &xk) in w.iter().zip(x) {
+        a = s.mul_add(s.load(w), s.splat(xk), a);
+    }
+    a
+}
+
 impl Neuron for SigmoidNeuron {
     #[inline(always)]
-    fn accumulate(s: f64, w: f64, x: f64) -> f64 {
-        s + w * x
-    }
-    #[inline(always)]
-    fn activate(s: f64, b: f64) -> f64 {
-        sigmoid(s + b)
+    fn block<S: Lanes>(s: S, w: &[Chunk], b: &Chunk, x: &[f64]) -> S::V {
+        sigmoid_lanes(s, pre_activation(s, w, b, x))
     }
 }
 
 impl Neuron for TanhNeuron {
     #[inline(always)]
-    fn accumulate(s: f64, w: f64, x: f64) -> f64 {
-        s + w * x
-    }
-    #[inline(always)]
-    fn activate(s: f64, b: f64) -> f64 {
-        (s + b).tanh()
+    fn block<S: Lanes>(s: S, w: &[Chunk], b: &Chunk, x: &[f64]) -> S::V {
+        tanh_lanes(s, pre_activation(s, w, b, x))
     }
 }
 
 impl Neuron for RbfNeuron {
+    /// `exp(-gamma_i |x - c_i|^2)`.
     #[inline(always)]
-    fn accumulate(s: f64, c: f64, x: f64) -> f64 {
-        s + (x - c) * (x - c)
-    }
-    #[inline(always)]
-    fn activate(s: f64, gamma: f64) -> f64 {
-        (-s * gamma).exp()
-    }
-}
-
-/// H for every row of `inputs` into `h` (`n x L`).
-#[inline(always)]
-fn hidden_rows(p: &Packed, activation: Activation, inputs: &RowMatrix, h: &mut RowMatrix) {
-    match activation {
-        Activation::Sigmoid => p.hidden_rows::<SigmoidNeuron>(inputs, h),
-        Activation::Tanh => p.hidden_rows::<TanhNeuron>(inputs, h),
-        Activation::Rbf => p.hidden_rows::<RbfNeuron>(inputs, h),
+    fn block<S: Lanes>(s: S, c: &[Chunk], gamma: &Chunk, x: &[f64]) -> S::V {
+        let mut q = s.splat(0.0);
+        for (c, &xk) in c.iter().zip(x) {
+            let d = s.sub(s.splat(xk), s.load(c));
+            q = s.mul_add(d, d, q);
+        }
+        exp_lanes(s, s.sub(s.splat(0.0), s.mul(q, s.load(gamma))))
     }
 }
 
-/// [`Packed::predict_with`] for every row of `inputs` (rows of `d_in`
-/// values back to back) into `out` (rows of `d_out`).
+/// Calls `$f::<$s, A>(args)` with `A` the neuron type of `$activation`.
+macro_rules! with_neuron {
+    ($activation:expr, $f:ident :: <$s:ty>($($arg:expr),*)) => {
+        match $activation {
+            Activation::Sigmoid => $f::<$s, SigmoidNeuron>($($arg),*),
+            Activation::Tanh => $f::<$s, TanhNeuron>($($arg),*),
+            Activation::Rbf => $f::<$s, RbfNeuron>($($arg),*),
+        }
+    };
+}
+
 #[inline(always)]
-fn predict_rows(p: &Packed, activation: Activation, inputs: &[f64], out: &mut [f64]) {
+fn predict_kernel<S: Lanes>(s: S, p: &Packed, a: Activation, x: &[f64], out: &mut [f64]) {
     #[inline(always)]
-    fn rows<A: Neuron>(p: &Packed, inputs: &[f64], out: &mut [f64]) {
+    fn run<S: Lanes, A: Neuron>(s: S, p: &Packed, x: &[f64], out: &mut [f64]) {
+        p.predict_one::<S, A>(s, x, out);
+    }
+    with_neuron!(a, run::<S>(s, p, x, out))
+}
+
+/// [`Packed::predict_one`] for every row of `inputs` (rows of `d_in` values
+/// back to back) into `out` (rows of `d_out`).
+#[inline(always)]
+fn predict_rows_kernel<S: Lanes>(s: S, p: &Packed, a: Activation, inputs: &[f64], out: &mut [f64]) {
+    #[inline(always)]
+    fn run<S: Lanes, A: Neuron>(s: S, p: &Packed, inputs: &[f64], out: &mut [f64]) {
         let rows = inputs.chunks_exact(p.n_inputs);
         for (x, o) in rows.zip(out.chunks_exact_mut(p.n_outputs)) {
-            p.predict_with::<A>(x, o);
+            p.predict_one::<S, A>(s, x, o);
         }
     }
-    match activation {
-        Activation::Sigmoid => rows::<SigmoidNeuron>(p, inputs, out),
-        Activation::Tanh => rows::<TanhNeuron>(p, inputs, out),
-        Activation::Rbf => rows::<RbfNeuron>(p, inputs, out),
+    with_neuron!(a, run::<S>(s, p, inputs, out))
+}
+
+#[inline(always)]
+fn hidden_rows_kernel<S: Lanes>(
+    s: S,
+    p: &Packed,
+    a: Activation,
+    inputs: &[f64],
+    width: usize,
+    out: &mut [Chunk],
+) {
+    #[inline(always)]
+    fn run<S: Lanes, A: Neuron>(s: S, p: &Packed, inputs: &[f64], width: usize, out: &mut [Chunk]) {
+        p.hidden_rows::<S, A>(s, inputs, width, out);
     }
+    with_neuron!(a, run::<S>(s, p, inputs, width, out))
+}
+
+/// Rows of `[H | Y]` a fit computes and consumes at a time: 64 rows of the
+/// paper's 6 chunks are 24 KiB, so the Gram and residual passes over them
+/// run from L1, and the scratch is small enough for malloc to reuse.
+const SUB_ROWS: usize = 64;
+
+/// `g += a'a` on and above the diagonal's tiles, for `a` given as rows of
+/// `width` chunks and `g` as `8 width` rows of `width` chunks. Each 8 x 8
+/// tile of `g` is accumulated in registers over the rows, one fused step per
+/// row in row order, then added to `g`: the order of every sum is fixed by
+/// the shapes alone.
+#[inline(always)]
+fn gram_kernel<S: Lanes>(s: S, a: &[Chunk], width: usize, g: &mut [Chunk]) {
+    for ib in 0..width {
+        for jb in ib..width {
+            let mut acc = [s.splat(0.0); BLOCK];
+            for row in a.chunks_exact(width) {
+                let (left, v) = (&row[ib], s.load(&row[jb]));
+                for (acc, l) in acc.iter_mut().zip(left) {
+                    *acc = s.mul_add(s.splat(*l), v, *acc);
+                }
+            }
+            for (t, acc) in acc.iter().enumerate() {
+                let g = &mut g[(ib * BLOCK + t) * width + jb];
+                s.store(s.add(s.load(g), *acc), g);
+            }
+        }
+    }
+}
+
+/// `hr += H'(Y - H beta)` for rows of `[H | Y]` (`width` chunks each: H in
+/// the first `nc`, which may hold Y from column `l` on, and Y at
+/// `l..l + m`). `beta` is laid out as [`Packed::beta`] (`nc x slots`
+/// chunks, `slots` = `m` rounded up to [`OUTPUT_GROUP`], zeros from neuron
+/// `l`), and so is `hr`; `r` is scratch for the residuals of [`SUB_ROWS`] rows (`SUB_ROWS x slots`).
+/// Accumulators come in fixed groups of [`OUTPUT_GROUP`] so they stay in
+/// registers.
+#[inline(always)]
+fn residual_kernel<S: Lanes>(
+    s: S,
+    a: &[Chunk],
+    job: &BlockJob,
+    beta: &[Chunk],
+    r: &mut [f64],
+    hr: &mut [Chunk],
+) {
+    let (width, l, m) = (job.width, job.packed.n_hidden, job.m);
+    let slots = m.div_ceil(OUTPUT_GROUP) * OUTPUT_GROUP;
+    let nc = beta.len() / slots;
+    let r = &mut r[..a.len() / width * slots];
+    for (row, r) in a.chunks_exact(width).zip(r.chunks_exact_mut(slots)) {
+        for g in (0..slots).step_by(OUTPUT_GROUP) {
+            let mut acc = [s.splat(0.0); OUTPUT_GROUP];
+            for (h, beta) in row[..nc].iter().zip(beta.chunks_exact(slots)) {
+                let h = s.load(h);
+                for (acc, b) in acc.iter_mut().zip(&beta[g..g + OUTPUT_GROUP]) {
+                    *acc = s.mul_add(h, s.load(b), *acc);
+                }
+            }
+            for (t, acc) in acc.iter().enumerate() {
+                let j = g + t;
+                r[j] = if j < m {
+                    row[(l + j) / BLOCK][(l + j) % BLOCK] - reduce_sum(s, *acc)
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+    for (c, hr) in hr.chunks_exact_mut(slots).enumerate() {
+        for g in (0..slots).step_by(OUTPUT_GROUP) {
+            let mut acc = [s.splat(0.0); OUTPUT_GROUP];
+            for (row, r) in a.chunks_exact(width).zip(r.chunks_exact(slots)) {
+                let v = s.load(&row[c]);
+                for (acc, r) in acc.iter_mut().zip(&r[g..g + OUTPUT_GROUP]) {
+                    *acc = s.mul_add(s.splat(*r), v, *acc);
+                }
+            }
+            for (hr, acc) in hr[g..g + OUTPUT_GROUP].iter_mut().zip(&acc) {
+                s.store(s.add(s.load(hr), *acc), hr);
+            }
+        }
+    }
+}
+
+/// One row block of a fit: the hidden layer, the block's inputs (`rows x
+/// d_in`) and outputs (`rows x m`), and the width of `[H | Y]` in chunks.
+struct BlockJob<'a> {
+    packed: &'a Packed,
+    activation: Activation,
+    inputs: &'a [f64],
+    outputs: &'a [f64],
+    m: usize,
+    width: usize,
+}
+
+impl BlockJob<'_> {
+    /// Calls `consume(rows)` with `[H | Y]` for each run of up to
+    /// [`SUB_ROWS`] rows of the block, in row order.
+    #[inline(always)]
+    fn for_sub_blocks<S: Lanes, A: Neuron>(&self, s: S, mut consume: impl FnMut(&[Chunk])) {
+        let (p, d, m, w) = (self.packed, self.packed.n_inputs, self.m, self.width);
+        let l = p.n_hidden;
+        let mut scratch = vec![[0.0; BLOCK]; SUB_ROWS * w];
+        let subs = self
+            .inputs
+            .chunks(SUB_ROWS * d)
+            .zip(self.outputs.chunks(SUB_ROWS * m));
+        for (x, y) in subs {
+            let a = &mut scratch[..x.len() / d * w];
+            p.hidden_rows::<S, A>(s, x, w, a);
+            for (row, y) in a.chunks_exact_mut(w).zip(y.chunks_exact(m)) {
+                row.as_flattened_mut()[l..l + m].copy_from_slice(y);
+            }
+            consume(a);
+        }
+    }
+}
+
+/// `g += [H | Y]'[H | Y]` (upper tiles) for one block; see [`gram_kernel`].
+#[inline(always)]
+fn gram_block_kernel<S: Lanes>(s: S, job: &BlockJob, g: &mut [Chunk]) {
+    #[inline(always)]
+    fn run<S: Lanes, A: Neuron>(s: S, job: &BlockJob, g: &mut [Chunk]) {
+        job.for_sub_blocks::<S, A>(s, |a| gram_kernel(s, a, job.width, g));
+    }
+    with_neuron!(job.activation, run::<S>(s, job, g))
+}
+
+/// `hr += H'(Y - H beta)` for one block; see [`residual_kernel`].
+#[inline(always)]
+fn residual_block_kernel<S: Lanes>(s: S, job: &BlockJob, beta: &[Chunk], hr: &mut [Chunk]) {
+    #[inline(always)]
+    fn run<S: Lanes, A: Neuron>(s: S, job: &BlockJob, beta: &[Chunk], hr: &mut [Chunk]) {
+        let slots = job.m.div_ceil(OUTPUT_GROUP) * OUTPUT_GROUP;
+        let mut r = vec![0.0; SUB_ROWS * slots];
+        job.for_sub_blocks::<S, A>(s, |a| residual_kernel(s, a, job, beta, &mut r, hr));
+    }
+    with_neuron!(job.activation, run::<S>(s, job, beta, hr))
+}
+
+/// `[H | Y]` for one block into `out` (`rows x width` chunks).
+#[inline(always)]
+fn augmented_block_kernel<S: Lanes>(s: S, job: &BlockJob, out: &mut [Chunk]) {
+    #[inline(always)]
+    fn run<S: Lanes, A: Neuron>(s: S, job: &BlockJob, out: &mut [Chunk]) {
+        let mut at = 0;
+        job.for_sub_blocks::<S, A>(s, |a| {
+            out[at..at + a.len()].copy_from_slice(a);
+            at += a.len();
+        });
+    }
+    with_neuron!(job.activation, run::<S>(s, job, out))
 }
 
 /// Rows per parallel task in a batch prediction: enough that a task costs
@@ -276,37 +456,42 @@ impl Layers {
         }
     }
 
-    /// Neuron `i`'s output for a block of rows into `out`: one column of H.
-    /// `xt` holds the block's inputs transposed (`d_in x rows`, input `k` at
-    /// `xt[k * rows..]`), so every pass runs down contiguous columns and
-    /// vectorises; per row it does the same operations in the same order as
-    /// [`Packed::hidden_chunk`].
-    fn neuron_column(&self, i: usize, xt: &[f64], out: &mut [f64]) {
-        let w = self.input_weights.row(i);
-        let b = self.biases[i];
-        let a = self.activation;
-        dispatch!(column, a: Activation, w: &[f64], b: f64, xt: &[f64], out: &mut [f64]);
-    }
-
     fn n_hidden(&self) -> usize {
         self.biases.len()
     }
 
-    /// H for `inputs` (`n x d_in`): `n x L`.
-    fn hidden_matrix(&self, inputs: &RowMatrix) -> RowMatrix {
-        let mut h = RowMatrix::zeros(inputs.n_rows(), self.packed.n_hidden);
-        self.hidden_into(inputs, &mut h);
-        h
+    /// H for the rows of `inputs` (`d_in` values each, back to back) into
+    /// `out`, rows of `width >= n_chunks` chunks of which the first
+    /// `n_chunks` are written (padding neurons 0): the bits a prediction uses.
+    fn hidden_rows_into(&self, inputs: &[f64], width: usize, out: &mut [Chunk]) {
+        let (p, a) = (&self.packed, self.activation);
+        dispatch_lanes!(
+            hidden_rows_kernel,
+            p: &Packed,
+            a: Activation,
+            inputs: &[f64],
+            width: usize,
+            out: &mut [Chunk],
+        );
     }
 
-    fn hidden_into(&self, inputs: &RowMatrix, h: &mut RowMatrix) {
-        let (p, a) = (&self.packed, self.activation);
-        dispatch!(hidden_rows, p: &Packed, a: Activation, inputs: &RowMatrix, h: &mut RowMatrix);
+    /// H for `inputs` (`n x d_in`): `n x L`.
+    fn hidden_matrix(&self, inputs: &RowMatrix) -> RowMatrix {
+        let (n, l, nc) = (inputs.n_rows(), self.n_hidden(), self.packed.n_chunks);
+        let mut wide = vec![[0.0; BLOCK]; n * nc];
+        self.hidden_rows_into(inputs.as_slice(), nc, &mut wide);
+        let mut h = RowMatrix::zeros(n, l);
+        if nc > 0 {
+            for (r, row) in wide.chunks_exact(nc).enumerate() {
+                h.row_mut(r).copy_from_slice(&row.as_flattened()[..l]);
+            }
+        }
+        h
     }
 
     fn predict_into(&self, x: &[f64], out: &mut [f64]) {
         let (p, a) = (&self.packed, self.activation);
-        dispatch!(Packed::predict, p: &Packed, a: Activation, x: &[f64], out: &mut [f64]);
+        dispatch_lanes!(predict_kernel, p: &Packed, a: Activation, x: &[f64], out: &mut [f64]);
     }
 
     /// Row by row as [`Layers::predict_into`] (the same bits: rows are
@@ -329,54 +514,14 @@ impl Layers {
 
     fn predict_block(&self, inputs: &[f64], out: &mut [f64]) {
         let (p, a) = (&self.packed, self.activation);
-        dispatch!(predict_rows, p: &Packed, a: Activation, inputs: &[f64], out: &mut [f64]);
+        dispatch_lanes!(
+            predict_rows_kernel,
+            p: &Packed,
+            a: Activation,
+            inputs: &[f64],
+            out: &mut [f64],
+        );
     }
-}
-
-/// One neuron (`w`: `d_in` weights or centre, `b`: bias or gamma) over a
-/// transposed block `xt` into `out`; see [`Layers::neuron_column`].
-#[inline(always)]
-fn column(activation: Activation, w: &[f64], b: f64, xt: &[f64], out: &mut [f64]) {
-    let rows = out.len();
-    out.fill(0.0);
-    for (k, &wk) in w.iter().enumerate() {
-        let xk = &xt[k * rows..(k + 1) * rows];
-        match activation {
-            Activation::Sigmoid | Activation::Tanh => {
-                for (o, x) in out.iter_mut().zip(xk) {
-                    *o += wk * x;
-                }
-            }
-            Activation::Rbf => {
-                for (o, x) in out.iter_mut().zip(xk) {
-                    *o += (x - wk) * (x - wk);
-                }
-            }
-        }
-    }
-    match activation {
-        Activation::Sigmoid => {
-            for o in out.iter_mut() {
-                *o = sigmoid(*o + b);
-            }
-        }
-        Activation::Tanh => {
-            for o in out.iter_mut() {
-                *o = (*o + b).tanh();
-            }
-        }
-        Activation::Rbf => {
-            for o in out.iter_mut() {
-                *o = (-*o * b).exp();
-            }
-        }
-    }
-}
-
-/// `1 / (1 + e^-a)`, with [`exp`] so that a column of it vectorises.
-#[inline]
-fn sigmoid(a: f64) -> f64 {
-    1.0 / (1.0 + exp(-a))
 }
 
 /// Draws the hidden layer: per neuron, `d_in` weights then one bias, each
@@ -410,6 +555,178 @@ fn blocks(n: usize, block_rows: usize) -> Vec<(usize, usize)> {
         .step_by(size)
         .map(|start| (start, size.min(n - start)))
         .collect()
+}
+
+/// `[H | Y]` for the training rows, one row block at a time: H in columns
+/// `0..L` (padding neurons 0 up to the next whole chunk), Y in `L..L + m`,
+/// rows of `width` chunks (`L + m` rounded up to [`BLOCK`]). It is never
+/// held whole: each pass recomputes it [`SUB_ROWS`] rows at a time, which
+/// costs less than storing it (a fresh 7 MB buffer per fit spends more in
+/// page faults than computing H again) and keeps memory O(block).
+struct Augmented<'a> {
+    hidden: &'a Layers,
+    inputs: &'a RowMatrix,
+    outputs: &'a RowMatrix,
+    width: usize,
+    blocks: Vec<(usize, usize)>,
+}
+
+impl<'a> Augmented<'a> {
+    fn new(
+        hidden: &'a Layers,
+        inputs: &'a RowMatrix,
+        outputs: &'a RowMatrix,
+        block_rows: usize,
+    ) -> Self {
+        let (l, m) = (hidden.n_hidden(), outputs.n_cols());
+        Self {
+            hidden,
+            inputs,
+            outputs,
+            width: (l + m).div_ceil(BLOCK),
+            blocks: blocks(inputs.n_rows(), block_rows),
+        }
+    }
+
+    fn job(&self, b: usize) -> BlockJob<'_> {
+        let (start, rows) = self.blocks[b];
+        let (d, m) = (self.inputs.n_cols(), self.outputs.n_cols());
+        BlockJob {
+            packed: &self.hidden.packed,
+            activation: self.hidden.activation,
+            inputs: &self.inputs.as_slice()[start * d..(start + rows) * d],
+            outputs: &self.outputs.as_slice()[start * m..(start + rows) * m],
+            m,
+            width: self.width,
+        }
+    }
+
+    /// `f(job)` for every block in parallel, results in block order.
+    fn map_blocks<T: Send>(&self, f: impl Fn(&BlockJob) -> T + Sync) -> Vec<T> {
+        (0..self.blocks.len())
+            .into_par_iter()
+            .map(|b| f(&self.job(b)))
+            .collect()
+    }
+}
+
+/// Sums per-block matrices (as chunk vectors of one length) in block order.
+fn sum_in_order(parts: Vec<Vec<Chunk>>, len: usize) -> Vec<f64> {
+    let mut total = vec![0.0; len * BLOCK];
+    for part in &parts {
+        for (t, v) in total.iter_mut().zip(part.as_flattened()) {
+            *t += v;
+        }
+    }
+    total
+}
+
+fn gram_block(job: &BlockJob, g: &mut [Chunk]) {
+    dispatch_lanes!(gram_block_kernel, job: &BlockJob, g: &mut [Chunk]);
+}
+
+fn residual_block(job: &BlockJob, beta: &[Chunk], hr: &mut [Chunk]) {
+    dispatch_lanes!(residual_block_kernel, job: &BlockJob, beta: &[Chunk], hr: &mut [Chunk]);
+}
+
+fn augmented_block(job: &BlockJob, out: &mut [Chunk]) {
+    dispatch_lanes!(augmented_block_kernel, job: &BlockJob, out: &mut [Chunk]);
+}
+
+/// The normal equations' pieces: `G = H'H` (`L x L`) and `C = H'Y`
+/// (`L x m`), from the upper triangle of `[H | Y]'[H | Y]`.
+fn normal_equations(aug: &Augmented) -> (DMatrix<f64>, DMatrix<f64>) {
+    let w = aug.width;
+    let (l, m) = (aug.hidden.n_hidden(), aug.outputs.n_cols());
+    let parts = aug.map_blocks(|job| {
+        let mut g = vec![[0.0; BLOCK]; BLOCK * w * w];
+        gram_block(job, &mut g);
+        g
+    });
+    let g = sum_in_order(parts, BLOCK * w * w);
+    let cols = w * BLOCK;
+    let upper = |i: usize, j: usize| g[i.min(j) * cols + i.max(j)];
+    (
+        DMatrix::from_fn(l, l, upper),
+        DMatrix::from_fn(l, m, |i, j| upper(i, l + j)),
+    )
+}
+
+/// Refinement steps the least-squares solve takes at most.
+const MAX_REFINEMENTS: usize = 6;
+
+/// The refinement ends when the error it leaves, estimated as the step
+/// times the contraction factor, is below this fraction of the solution:
+/// the rounding floor of a QR solve for the paper's 45 sigmoids (cond(H)
+/// about 7e5) is about 1e-10.
+const CONVERGED: f64 = 1e-10;
+
+/// Refinement that stops shrinking with corrections above this fraction of
+/// the solution has not converged, and the fit solves by QR instead.
+const STAGNATION_LIMIT: f64 = 1e-8;
+
+/// Least squares `beta = H^+ Y` by the semi-normal equations with iterative
+/// refinement: Cholesky of `G = H'H`, then `beta += G^-1 H'(Y - H beta)` with
+/// the residual computed from H itself. Each step cuts the error by about
+/// `cond(H)^2 eps` or better (5e-5 for the paper's 45 sigmoids, cond(H)
+/// about 7e5), and the fixed point is the least-squares solution to the
+/// accuracy of a QR solve, for one more pass over H per step instead of a
+/// factorisation of it. Returns None, and the caller solves by QR, when `G`
+/// is not positive definite or the corrections do not shrink (rank-deficient
+/// or badly conditioned H: beyond about 1e7).
+fn solve_refined(aug: &Augmented) -> Option<DMatrix<f64>> {
+    let (l, m) = (aug.hidden.n_hidden(), aug.outputs.n_cols());
+    let nc = aug.hidden.packed.n_chunks;
+    let (g, c) = normal_equations(aug);
+    let chol = g.cholesky()?;
+    let diag = chol.l_dirty().diagonal();
+    let (dmax, dmin) = (diag.max(), diag.min());
+    // cond(G) >= (dmax / dmin)^2: past 1 / (16 eps) refinement cannot converge.
+    if dmin.is_nan() || dmin <= 0.0 || (dmax / dmin).powi(2) * 16.0 * f64::EPSILON > 1.0 {
+        return None;
+    }
+    let mut beta = chol.solve(&c);
+    let slots = m.div_ceil(OUTPUT_GROUP) * OUTPUT_GROUP;
+    let cond_floor = (dmax / dmin).powi(2) * f64::EPSILON;
+    let (mut previous, mut contraction) = (f64::INFINITY, None);
+    for _ in 0..MAX_REFINEMENTS {
+        let mut beta_t = vec![[0.0; BLOCK]; nc * slots];
+        for j in 0..m {
+            for i in 0..l {
+                beta_t[(i / BLOCK) * slots + j][i % BLOCK] = beta[(i, j)];
+            }
+        }
+        let parts = aug.map_blocks(|job| {
+            let mut hr = vec![[0.0; BLOCK]; nc * slots];
+            residual_block(job, &beta_t, &mut hr);
+            hr
+        });
+        let hr = sum_in_order(parts, nc * slots);
+        let delta = chol.solve(&DMatrix::from_fn(l, m, |i, j| {
+            hr[((i / BLOCK) * slots + j) * BLOCK + i % BLOCK]
+        }));
+        beta += &delta;
+        let (step, size) = (delta.amax(), beta.amax());
+        if !step.is_finite() || !size.is_finite() {
+            return None;
+        }
+        // The error left is about the contraction factor times this step.
+        // The factor is about cond(G) eps, which the Cholesky diagonal bounds
+        // from below, and about the relative size of the first correction
+        // (the initial solve's error has the same origin): take the larger.
+        let factor = contraction.get_or_insert((step / size).max(cond_floor));
+        if *factor * step <= CONVERGED * size {
+            return Some(beta);
+        }
+        if step > 0.25 * previous {
+            // The corrections stopped shrinking: this is the rounding floor
+            // of the residual, which bounds a QR solve's accuracy too, unless
+            // it is large, when G was too ill-conditioned to converge.
+            return (step <= STAGNATION_LIMIT * size).then_some(beta);
+        }
+        previous = step;
+    }
+    (previous <= STAGNATION_LIMIT * beta.amax()).then_some(beta)
 }
 
 /// The `p x p` upper-triangular R of the QR factorisation of `a` (any number
@@ -446,34 +763,6 @@ fn r_factor(mut a: Mat<f64>) -> Mat<f64> {
     Mat::from_fn(p, p, |i, j| if i <= j { a[(i, j)] } else { 0.0 })
 }
 
-/// `[H | Y]` for one block of rows, as a faer matrix (`rows x (L + d_out)`),
-/// filled column by column.
-fn augmented_block(
-    hidden: &Layers,
-    inputs: &RowMatrix,
-    outputs: &RowMatrix,
-    (start, rows): (usize, usize),
-) -> Mat<f64> {
-    let l = hidden.n_hidden();
-    let d = inputs.n_cols();
-    let mut xt = vec![0.0; d * rows];
-    for r in 0..rows {
-        for (k, x) in inputs.row(start + r).iter().enumerate() {
-            xt[k * rows + r] = *x;
-        }
-    }
-    let mut a = Mat::<f64>::zeros(rows, l + outputs.n_cols());
-    for i in 0..l {
-        hidden.neuron_column(i, &xt, a.col_as_slice_mut(i));
-    }
-    for j in 0..outputs.n_cols() {
-        for (r, v) in a.col_as_slice_mut(l + j).iter_mut().enumerate() {
-            *v = outputs.get(start + r, j);
-        }
-    }
-    a
-}
-
 /// Least squares `beta = H^+ Y` with H streamed in blocks (TSQR): each block of
 /// `[H | Y]` is reduced to its R factor, in parallel, and the stacked R factors,
 /// in block order, are reduced once more, so no more than a block of H per
@@ -482,18 +771,20 @@ fn augmented_block(
 /// treated as zero (NumPy's rank rule), which gives the minimum-norm solution
 /// when H is rank-deficient. The block layout and the reduction order depend
 /// only on `n` and `block_rows`, so the result is the same on any thread count.
-fn solve_least_squares(
-    hidden: &Layers,
-    inputs: &RowMatrix,
-    outputs: &RowMatrix,
-    block_rows: usize,
-) -> Result<RowMatrix, ElmError> {
-    let (n, l, m) = (inputs.n_rows(), hidden.n_hidden(), outputs.n_cols());
-    let p = l + m;
-    let parts: Vec<Mat<f64>> = blocks(n, block_rows)
-        .into_par_iter()
-        .map(|blk| r_factor(augmented_block(hidden, inputs, outputs, blk)))
-        .collect();
+fn solve_qr(aug: &Augmented) -> Result<DMatrix<f64>, ElmError> {
+    let (n, l, m) = (
+        aug.inputs.n_rows(),
+        aug.hidden.n_hidden(),
+        aug.outputs.n_cols(),
+    );
+    let (p, w) = (l + m, aug.width * BLOCK);
+    let parts: Vec<Mat<f64>> = aug.map_blocks(|job| {
+        let rows = job.inputs.len() / aug.inputs.n_cols();
+        let mut a = vec![[0.0; BLOCK]; rows * aug.width];
+        augmented_block(job, &mut a);
+        let a = a.as_flattened();
+        r_factor(Mat::from_fn(rows, p, |i, j| a[i * w + j]))
+    });
     let r = if parts.len() == 1 {
         parts.into_iter().next().unwrap_or_else(|| Mat::zeros(p, p))
     } else {
@@ -512,11 +803,29 @@ fn solve_least_squares(
         .ok_or(ElmError::SvdFailed)?;
     let s_max = svd.singular_values.max();
     let tol = n.max(l) as f64 * f64::EPSILON * s_max;
-    let beta = svd.solve(&r_hy, tol).map_err(|_| ElmError::SvdFailed)?;
-    Ok(
-        RowMatrix::from_vec(l, m, (0..l * m).map(|k| beta[(k / m, k % m)]).collect())
-            .expect("l x m values"),
-    )
+    svd.solve(&r_hy, tol).map_err(|_| ElmError::SvdFailed)
+}
+
+/// The least-squares output weights (see [`solve_refined`] and [`solve_qr`]),
+/// `L x m`.
+fn solve_least_squares(
+    hidden: &Layers,
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    block_rows: usize,
+) -> Result<RowMatrix, ElmError> {
+    let aug = Augmented::new(hidden, inputs, outputs, block_rows);
+    let beta = match solve_refined(&aug) {
+        Some(beta) => beta,
+        None => solve_qr(&aug)?,
+    };
+    Ok(to_row_matrix(&beta))
+}
+
+fn to_row_matrix(m: &DMatrix<f64>) -> RowMatrix {
+    let (r, c) = m.shape();
+    RowMatrix::from_vec(r, c, (0..r * c).map(|k| m[(k / c, k % c)]).collect())
+        .expect("r x c values")
 }
 
 /// Ridge regression `(H'H + lambda I) beta = H'Y` by Cholesky, with
@@ -528,43 +837,15 @@ fn solve_ridge(
     block_rows: usize,
     ridge: f64,
 ) -> Result<RowMatrix, ElmError> {
-    let (n, l, m) = (inputs.n_rows(), hidden.n_hidden(), outputs.n_cols());
-    let p = l + m;
-    let parts: Vec<Mat<f64>> = blocks(n, block_rows)
-        .into_par_iter()
-        .map(|blk| {
-            let a = augmented_block(hidden, inputs, outputs, blk);
-            let mut gram = Mat::<f64>::zeros(p, p);
-            faer::linalg::matmul::matmul(
-                gram.as_mut(),
-                Accum::Replace,
-                a.as_ref().transpose(),
-                a.as_ref(),
-                1.0,
-                Par::Seq,
-            );
-            clear_upper_vector_state();
-            gram
-        })
-        .collect();
-    let mut gram = Mat::<f64>::zeros(p, p);
-    for part in &parts {
-        for j in 0..p {
-            for i in 0..p {
-                gram[(i, j)] += part[(i, j)];
-            }
-        }
+    let aug = Augmented::new(hidden, inputs, outputs, block_rows);
+    let (mut g, c) = normal_equations(&aug);
+    for i in 0..g.nrows() {
+        g[(i, i)] += ridge;
     }
-    let g = DMatrix::from_fn(l, l, |i, j| gram[(i, j)] + if i == j { ridge } else { 0.0 });
-    let c = DMatrix::from_fn(l, m, |i, j| gram[(i, l + j)]);
     let chol = g
         .cholesky()
         .ok_or(ElmError::NotPositiveDefinite { ridge })?;
-    let beta = chol.solve(&c);
-    Ok(
-        RowMatrix::from_vec(l, m, (0..l * m).map(|k| beta[(k / m, k % m)]).collect())
-            .expect("l x m values"),
-    )
+    Ok(to_row_matrix(&chol.solve(&c)))
 }
 
 fn check_training(inputs: &RowMatrix, outputs: &RowMatrix) -> Result<(), ElmError> {
@@ -614,32 +895,36 @@ impl Learner for ElmParams {
 
     /// `inputs` is `n x d_in`, `outputs` is `n x d_out`, both finite, n >= 1.
     /// H is streamed in blocks of `block_rows`, so 1,000,000 rows of 45 neurons
-    /// need only a few MiB beyond the data themselves.
+    /// need only a few MiB beyond the data themselves. The novelty index over
+    /// the training inputs is built on the first [`Regressor::novelty`] call
+    /// or by [`Elm::build_novelty_index`].
     fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Elm, ElmError> {
-        // The tree does not depend on the solve: build it alongside.
-        let (layers, index) = rayon::join(
-            || self.fit_layers(inputs, outputs),
-            || NeighbourIndex::new(inputs.clone()),
-        );
         Ok(Elm {
             params: *self,
-            layers: layers?,
-            index: index?,
+            layers: self.fit_layers(inputs, outputs)?,
+            train_inputs: inputs.clone(),
+            index: OnceLock::new(),
         })
     }
 }
 
-/// A fitted extreme learning machine (`d_in -> L hidden -> d_out`), with a
-/// k-d tree over its training inputs for [`Regressor::novelty`].
+/// A fitted extreme learning machine (`d_in -> L hidden -> d_out`) and its
+/// training inputs, with a k-d tree over them for [`Regressor::novelty`].
+///
+/// The tree is not needed to predict, so fitting does not build it (it would
+/// cost more than the fit itself): [`Elm::build_novelty_index`] does, as does
+/// the first novelty query, loading, and [`crate::learn::model::IkModel`].
 ///
 /// Serialises as its parameters, both weight layers and the training inputs;
-/// loading checks every shape and value and rebuilds the tree.
+/// loading checks every shape and value and builds the tree.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(try_from = "ElmData")]
 pub struct Elm {
     params: ElmParams,
     layers: Layers,
-    index: NeighbourIndex,
+    train_inputs: RowMatrix,
+    /// None when the inputs cannot be indexed (beyond the tree's 2^32 rows).
+    index: OnceLock<Option<Box<NeighbourIndex>>>,
 }
 
 #[derive(Serialize, Deserialize)]
@@ -667,7 +952,7 @@ impl Serialize for Elm {
             input_weights: &self.layers.input_weights,
             biases: &self.layers.biases,
             output_weights: &self.layers.output_weights,
-            train_inputs: self.index.points(),
+            train_inputs: &self.train_inputs,
         }
         .serialize(s)
     }
@@ -716,7 +1001,8 @@ impl TryFrom<ElmData> for Elm {
                 biases.into_vec(),
                 d.output_weights,
             ),
-            index: NeighbourIndex::new(d.train_inputs)?,
+            index: OnceLock::from(Some(Box::new(NeighbourIndex::new(d.train_inputs.clone())?))),
+            train_inputs: d.train_inputs,
         })
     }
 }
@@ -749,7 +1035,23 @@ impl Elm {
 
     /// The training inputs the novelty is measured against, `n x d_in`.
     pub fn train_inputs(&self) -> &RowMatrix {
-        self.index.points()
+        &self.train_inputs
+    }
+
+    /// Builds the novelty index now if it is not built yet, so that later
+    /// novelty queries allocate nothing.
+    pub fn build_novelty_index(&self) {
+        self.novelty_index();
+    }
+
+    fn novelty_index(&self) -> Option<&NeighbourIndex> {
+        self.index
+            .get_or_init(|| {
+                NeighbourIndex::new(self.train_inputs.clone())
+                    .ok()
+                    .map(Box::new)
+            })
+            .as_deref()
     }
 
     /// Checked batch prediction: `inputs` is `n x d_in`, the result `n x d_out`.
@@ -787,9 +1089,13 @@ impl Regressor for Elm {
     }
 
     /// [`Novelty::NearestInputDistance`]: the Euclidean distance to the nearest
-    /// training input.
+    /// training input. Builds the index on the first call unless
+    /// [`Elm::build_novelty_index`] did.
     fn novelty(&self, input: &[f64]) -> Novelty {
-        Novelty::NearestInputDistance(self.index.nearest(input).dist_sq.sqrt())
+        match self.novelty_index() {
+            Some(index) => Novelty::NearestInputDistance(index.nearest(input).dist_sq.sqrt()),
+            None => Novelty::NotApplicable,
+        }
     }
 }
 
@@ -921,23 +1227,6 @@ pub fn sweep_hidden(
 mod tests {
     use super::*;
 
-    #[test]
-    fn exp_matches_libm_to_two_ulp_over_its_whole_range() {
-        let mut worst = 0.0f64;
-        for i in 0..=200_000 {
-            let x = -708.0 + 1417.0 * i as f64 / 200_000.0;
-            let (ours, libm) = (exp(x), x.exp());
-            worst = worst.max(((ours - libm) / libm).abs());
-        }
-        assert!(
-            worst <= 2.0 * f64::EPSILON,
-            "worst relative error {worst:e}"
-        );
-        assert_eq!(exp(0.0), 1.0);
-        assert!(exp(f64::NAN).is_nan());
-        assert_eq!(exp(-1e6), exp(-708.0));
-    }
-
     /// 11 neurons (one full lane group and a padded one), 3 inputs, `m` outputs.
     fn layers(activation: Activation, m: usize) -> Layers {
         let params = ElmParams::new(11).activation(activation);
@@ -964,28 +1253,97 @@ mod tests {
 
     const ACTIVATIONS: [Activation; 3] = [Activation::Sigmoid, Activation::Tanh, Activation::Rbf];
 
+    /// `n x 2` outputs for the rows of `x`.
+    fn targets(x: &RowMatrix) -> RowMatrix {
+        let v = x
+            .rows()
+            .flat_map(|r| [r[0].sin() * r[1], r[2] - 0.5 * r[0]]);
+        RowMatrix::from_vec(x.n_rows(), 2, v.collect()).unwrap()
+    }
+
     #[test]
-    fn column_kernel_gives_the_bits_of_the_prediction_hidden_layer() {
-        let x = queries(301);
-        let mut xt = vec![0.0; 903];
-        for r in 0..301 {
-            for k in 0..3 {
-                xt[k * 301 + r] = x.get(r, k);
+    fn fit_passes_see_the_prediction_hidden_layer_and_the_outputs() {
+        // 150 rows: two whole sub-blocks and a short one.
+        let x = queries(150);
+        let y = targets(&x);
+        for activation in ACTIVATIONS {
+            let layers = layers(activation, 0);
+            let aug = Augmented::new(&layers, &x, &y, 1024);
+            assert_eq!((aug.blocks.len(), aug.width), (1, 2));
+            let mut a = vec![[0.0; BLOCK]; 150 * aug.width];
+            augmented_block(&aug.job(0), &mut a);
+            let h = layers.hidden_matrix(&x);
+            for (r, row) in a.chunks_exact(aug.width).enumerate() {
+                let row = row.as_flattened();
+                for (i, v) in row[..11].iter().enumerate() {
+                    assert_eq!(v.to_bits(), h.get(r, i).to_bits(), "{activation:?} {r} {i}");
+                }
+                assert_eq!(&row[11..13], y.row(r));
+                assert!(row[13..].iter().all(|v| *v == 0.0));
             }
         }
-        for activation in ACTIVATIONS {
-            let layers = layers(activation, 1);
-            let h = layers.hidden_matrix(&x);
-            let mut col = vec![0.0; 301];
+    }
+
+    #[test]
+    fn refined_normal_equations_equal_the_qr_solve_and_defer_to_it_when_rank_deficient() {
+        let x = queries(700);
+        let y = targets(&x);
+        let layers = layers(Activation::Sigmoid, 0);
+        let aug = Augmented::new(&layers, &x, &y, 250);
+        let refined = solve_refined(&aug).expect("well-conditioned: no fallback");
+        let qr = solve_qr(&aug).unwrap();
+        let scale = qr.amax();
+        assert!(
+            (&refined - &qr).amax() < 1e-9 * scale,
+            "{}",
+            (&refined - &qr).amax()
+        );
+        // 5 rows for 11 neurons: H'H is singular, only QR gives the minimum norm.
+        let (x5, y5) = (queries(5), targets(&queries(5)));
+        assert!(solve_refined(&Augmented::new(&layers, &x5, &y5, 250)).is_none());
+    }
+
+    #[test]
+    fn gram_and_residual_passes_equal_plain_sums_over_blocks() {
+        let x = queries(700);
+        let y = targets(&x);
+        let layers = layers(Activation::Sigmoid, 0);
+        // Three blocks of about 234 rows, each several sub-blocks.
+        let aug = Augmented::new(&layers, &x, &y, 250);
+        assert_eq!(aug.blocks.len(), 3);
+        let h = layers.hidden_matrix(&x);
+        let (g, c) = normal_equations(&aug);
+        let beta = DMatrix::from_fn(11, 2, |i, j| (i as f64 - 5.0) / (3.0 + j as f64));
+        let nc = layers.packed.n_chunks;
+        let mut beta_t = vec![[0.0; BLOCK]; nc * OUTPUT_GROUP];
+        for j in 0..2 {
             for i in 0..11 {
-                layers.neuron_column(i, &xt, &mut col);
-                for (r, v) in col.iter().enumerate() {
-                    assert_eq!(
-                        v.to_bits(),
-                        h.get(r, i).to_bits(),
-                        "{activation:?} neuron {i} row {r}"
-                    );
-                }
+                beta_t[(i / BLOCK) * OUTPUT_GROUP + j][i % BLOCK] = beta[(i, j)];
+            }
+        }
+        let parts = aug.map_blocks(|job| {
+            let mut hr = vec![[0.0; BLOCK]; nc * OUTPUT_GROUP];
+            residual_block(job, &beta_t, &mut hr);
+            hr
+        });
+        let hr = sum_in_order(parts, nc * OUTPUT_GROUP);
+        for i in 0..11 {
+            for j in 0..11 {
+                let plain: f64 = (0..700).map(|r| h.get(r, i) * h.get(r, j)).sum();
+                assert!((g[(i, j)] - plain).abs() < 1e-12 * plain.abs().max(1.0));
+            }
+            for j in 0..2 {
+                let plain: f64 = (0..700).map(|r| h.get(r, i) * y.get(r, j)).sum();
+                assert!((c[(i, j)] - plain).abs() < 1e-12 * plain.abs().max(1.0));
+                let residual = |r: usize| {
+                    y.get(r, j) - (0..11).map(|k| h.get(r, k) * beta[(k, j)]).sum::<f64>()
+                };
+                let plain: f64 = (0..700).map(|r| h.get(r, i) * residual(r)).sum();
+                let ours = hr[((i / BLOCK) * OUTPUT_GROUP + j) * BLOCK + i % BLOCK];
+                assert!(
+                    (ours - plain).abs() < 1e-10 * plain.abs().max(1.0),
+                    "{ours} vs {plain}"
+                );
             }
         }
     }
@@ -1004,8 +1362,13 @@ mod tests {
             let (mut fast, mut scalar) = ([0.0; 5], [0.0; 5]);
             for q in x.rows() {
                 layers.predict_into(q, &mut fast);
-                // Called outside `dispatch!`: compiled for the baseline CPU only.
-                layers.packed.predict(activation, q, &mut scalar);
+                predict_kernel(
+                    crate::simd::Scalar,
+                    &layers.packed,
+                    activation,
+                    q,
+                    &mut scalar,
+                );
                 assert_eq!(fast.map(f64::to_bits), scalar.map(f64::to_bits));
                 for (j, f) in fast.iter().enumerate() {
                     let plain: f64 = (0..11)
@@ -1053,17 +1416,7 @@ mod tests {
         let layers = layers(Activation::Rbf, 2);
         let mut out = [1.0; 2];
         layers.predict_into(&[1e200, 0.0, 0.0], &mut out);
-        assert_eq!(out, [0.0, 0.0]);
-    }
-
-    #[test]
-    fn sigmoid_matches_the_libm_formula() {
-        for i in 0..=2000 {
-            let a = (i as f64 - 1000.0) / 37.0;
-            assert!(
-                (sigmoid(a) - 1.0 / (1.0 + (-a).exp())).abs() <= 4.0 * f64::EPSILON,
-                "at {a}"
-            );
-        }
+        // Real neurons give exp's floor e^-708 (clamped), padding ones 0.
+        assert!(out.iter().all(|v| v.abs() < 1e-300), "{out:?}");
     }
 }

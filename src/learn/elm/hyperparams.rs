@@ -26,16 +26,18 @@ pub enum Activation {
 /// - `activation`: default [`Activation::Sigmoid`].
 /// - `ridge`: the penalty `lambda` on the output weights, default 0. With 0 the
 ///   output weights are the least-squares solution `H^+ Y` (the paper's
-///   H-dagger), found by a streamed QR factorisation of `[H | Y]` and an SVD of
-///   the small R factor, which also handles a rank-deficient H. With
-///   `lambda > 0` they solve `(H'H + lambda I) beta = H'Y` by Cholesky; the
-///   normal equations square H's condition number, so a penalty far below the
-///   scale of `H'H`'s entries (about n x 0.1 for sigmoids) buys no stability
-///   and costs digits: use 0 for plain least squares.
+///   H-dagger): Cholesky of `H'H` and iterative refinement with residuals
+///   computed from H itself, which reaches a QR solve's accuracy in one or two
+///   extra passes over H; when `H'H` is too ill-conditioned for that (a
+///   rank-deficient H, say) the fit falls back to a streamed QR factorisation
+///   of `[H | Y]` and an SVD of the small R factor, giving the minimum-norm
+///   solution. With `lambda > 0` they solve `(H'H + lambda I) beta = H'Y` by
+///   Cholesky alone; a penalty far below the scale of `H'H`'s entries (about
+///   n x 0.1 for sigmoids) changes nothing: use 0 for plain least squares.
 /// - `seed`: the input weights and biases are drawn uniformly from [-1, 1] by
 ///   a ChaCha8 generator seeded with it (as in Huang's ELM reference code).
 /// - `block_rows`: at most this many rows of H are computed at a time
-///   (default 4096; the rows are split into equal blocks); memory is
+///   (default 1024; the rows are split into equal blocks); memory is
 ///   O(block_rows x n_hidden) whatever the number of training rows.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ElmParams {
@@ -53,7 +55,7 @@ impl Default for ElmParams {
             activation: Activation::Sigmoid,
             ridge: 0.0,
             seed: 0,
-            block_rows: 4096,
+            block_rows: 1024,
         }
     }
 }

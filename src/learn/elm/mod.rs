@@ -4,13 +4,13 @@
 //! `beta = H^+ Y` where `H` (`n x L`) holds every neuron's output for every
 //! training row.
 //!
-//! H is never held whole: it is computed at most `block_rows` rows at a time and folded
-//! into a QR factorisation of `[H | Y]` (or, with a ridge penalty, into
-//! `[H | Y]'[H | Y]`), so a million training rows fit in a few MiB beyond the
-//! data. Measured on the 2-core development machine (`cargo bench --bench
-//! knn_elm -- elm_fit_45`, under `/usr/bin/time -v`): 1,000,000 rows of
-//! 3 -> 2 with 45 neurons fit in 0.83 to 1.36 s with a peak resident set of
-//! 145 MB for the whole process, data included. Blocks are reduced in
+//! H is never held whole: each pass computes it 64 rows at a time, vectorised
+//! across neurons (see [`crate::simd`]), and folds it into `[H | Y]'[H | Y]`;
+//! the least-squares solve then refines the normal equations' answer with
+//! residuals from H itself, one pass per step (a QR factorisation of
+//! `[H | Y]` takes over when H is too ill-conditioned for that). So a
+//! million training rows need only a few MiB beyond the data. Blocks of
+//! `block_rows` rows are reduced in
 //! parallel with rayon in a fixed order, so the bits do not depend on the
 //! thread count. [`sweep_hidden`] chooses the hidden size and reports the spread over
 //! repeated seeds, as the paper's 100 repeated trainings do.

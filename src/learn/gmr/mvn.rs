@@ -141,7 +141,7 @@ pub fn normalise_log_weight_columns(
     stride: usize,
     valid: usize,
 ) -> f64 {
-    assert!(stride % LANES == 0 && values.len() >= k * stride && valid <= stride);
+    assert!(stride.is_multiple_of(LANES) && values.len() >= k * stride && valid <= stride);
     let mut max_sum = [0.0; LANES];
     let mut ln_sum = [0.0; LANES];
     let mut product = [1.0; LANES];
@@ -334,7 +334,7 @@ impl GaussianFactor {
         out: &mut [f64],
     ) {
         let d = dim.get();
-        assert!(stride % LANES == 0 && xt.len() >= d * stride && out.len() >= stride);
+        assert!(stride.is_multiple_of(LANES) && xt.len() >= d * stride && out.len() >= stride);
         let base = offset + self.log_norm;
         if d > STACK_DIM {
             let mut row = vec![0.0; d];
