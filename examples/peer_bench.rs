@@ -250,7 +250,7 @@ fn run(
     learners.push(summarise(
         "elm",
         json!({"n_hidden": 45, "activation": "sigmoid", "ridge": 0.0,
-               "solve": "streamed QR + SVD least squares"}),
+               "solve": "Cholesky of H'H refined with residuals from H (QR if ill-conditioned)"}),
         fit_runs,
         &elms,
         &test_in,
@@ -258,7 +258,11 @@ fn run(
         repeats,
         query_passes,
         Vec::new(),
-        &format!("RMSE is the mean over seeds 0..{repeats}"),
+        &format!(
+            "RMSE is the mean over seeds 0..{repeats}; the fit does not build the novelty \
+             k-d tree (built on first use; IkModel builds it when it trains, at the cost of \
+             the KNN fit row)"
+        ),
     ));
 
     let joint = hstack(&train_in, &train_out);

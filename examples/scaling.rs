@@ -332,7 +332,7 @@ fn main() -> Result<()> {
         ),
         curve(
             "ELM (45 sigmoid)",
-            "45 sigmoid neurons, least squares (streamed QR + SVD)",
+            "45 sigmoid neurons, least squares (refined normal equations, QR fallback)",
             elm,
         ),
     ];

@@ -399,28 +399,54 @@ pub(crate) use dispatch_lanes;
 /// scalar function lane by lane.
 #[inline(always)]
 pub fn exp_lanes<S: Lanes>(s: S, x: S::V) -> S::V {
-    let x = s.min(s.splat(709.0), s.max(s.splat(-708.0), x));
-    let t = s.add(
-        s.mul(x, s.splat(std::f64::consts::LOG2_E)),
-        s.splat(SHIFTER),
-    );
-    let k = s.sub(t, s.splat(SHIFTER));
-    let r = s.sub(
-        s.sub(x, s.mul(k, s.splat(LN2_HI))),
-        s.mul(k, s.splat(LN2_LO)),
-    );
-    let mut p = s.splat(EXP_TAYLOR[0]);
-    for c in &EXP_TAYLOR[1..] {
-        p = s.mul_add(p, r, s.splat(*c));
+    let [e] = exp_many(s, [x]);
+    e
+}
+
+/// [`exp_lanes`] on `K` vectors at once, step by step across all of them:
+/// each is a long chain of dependent operations, and independent chains side
+/// by side keep the vector units busy while each waits on its last step.
+#[inline(always)]
+pub fn exp_many<S: Lanes, const K: usize>(s: S, x: [S::V; K]) -> [S::V; K] {
+    let x = x.map(|x| s.min(s.splat(709.0), s.max(s.splat(-708.0), x)));
+    let t = x.map(|x| {
+        s.add(
+            s.mul(x, s.splat(std::f64::consts::LOG2_E)),
+            s.splat(SHIFTER),
+        )
+    });
+    let mut r = t;
+    for (r, x) in r.iter_mut().zip(x) {
+        let k = s.sub(*r, s.splat(SHIFTER));
+        *r = s.sub(
+            s.sub(x, s.mul(k, s.splat(LN2_HI))),
+            s.mul(k, s.splat(LN2_LO)),
+        );
     }
-    s.mul(p, s.pow2_of_shifted(t))
+    let mut p = [s.splat(EXP_TAYLOR[0]); K];
+    for c in &EXP_TAYLOR[1..] {
+        for (p, r) in p.iter_mut().zip(&r) {
+            *p = s.mul_add(*p, *r, s.splat(*c));
+        }
+    }
+    for (p, t) in p.iter_mut().zip(t) {
+        *p = s.mul(*p, s.pow2_of_shifted(t));
+    }
+    p
 }
 
 /// `1 / (1 + e^-a)` on eight lanes.
 #[inline(always)]
 pub fn sigmoid_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
+    let [y] = sigmoid_many(s, [a]);
+    y
+}
+
+/// [`sigmoid_lanes`] on `K` vectors at once (see [`exp_many`]).
+#[inline(always)]
+pub fn sigmoid_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
     let one = s.splat(1.0);
-    s.div(one, s.add(one, exp_lanes(s, s.sub(s.splat(0.0), a))))
+    exp_many(s, a.map(|a| s.sub(s.splat(0.0), a))).map(|e| s.div(one, s.add(one, e)))
 }
 
 /// `tanh a = 1 - 2 / (e^{2a} + 1)` on eight lanes: within a few ulp of 1 in
@@ -428,9 +454,15 @@ pub fn sigmoid_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
 /// a hidden layer, whose outputs are weighted sums, cannot tell).
 #[inline(always)]
 pub fn tanh_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
+    let [y] = tanh_many(s, [a]);
+    y
+}
+
+/// [`tanh_lanes`] on `K` vectors at once (see [`exp_many`]).
+#[inline(always)]
+pub fn tanh_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
     let one = s.splat(1.0);
-    let e = exp_lanes(s, s.add(a, a));
-    s.sub(one, s.div(s.splat(2.0), s.add(e, one)))
+    exp_many(s, a.map(|a| s.add(a, a))).map(|e| s.sub(one, s.div(s.splat(2.0), s.add(e, one))))
 }
 
 /// The sum of the eight lanes in one fixed tree (halves added lane-wise, as

@@ -18,8 +18,7 @@ use crate::learn::knn::index::NeighbourIndex;
 use crate::learn::{Learner, Novelty, Regressor};
 use crate::matrix::RowMatrix;
 use crate::simd::{
-    Lanes, clear_upper_vector_state, dispatch_lanes, exp_lanes, reduce_sum, sigmoid_lanes,
-    tanh_lanes,
+    Lanes, clear_upper_vector_state, dispatch_lanes, exp_many, reduce_sum, sigmoid_many, tanh_many,
 };
 
 /// The random hidden layer and the solved output layer: everything a
@@ -37,6 +36,11 @@ struct Layers {
 
 /// Neurons per lane block: the 8 lanes of [`Lanes`].
 const BLOCK: usize = 8;
+
+/// Lane blocks whose activations are computed side by side (see
+/// [`crate::simd::exp_many`]): two chains hide each other's latency, more
+/// spill registers (measured: 4 made a query 2.5x slower).
+const GROUP: usize = 2;
 
 /// Outputs accumulated per pass over the neurons in a prediction (more
 /// outputs recompute the hidden layer once per group of this many).
@@ -100,12 +104,39 @@ impl Packed {
         }
     }
 
-    /// The outputs of lane block `c` for input `x` (padding lanes 0).
+    /// The outputs of lane blocks `c0..c0 + K` for input `x` (padding lanes 0).
     #[inline(always)]
-    fn hidden_block<S: Lanes, A: Neuron>(&self, s: S, c: usize, x: &[f64]) -> S::V {
-        let d = self.n_inputs;
-        let h = A::block(s, &self.weights[c * d..(c + 1) * d], &self.biases[c], x);
-        s.and(h, s.load(&self.mask[c]))
+    fn hidden_group<S: Lanes, A: Neuron, const K: usize>(
+        &self,
+        s: S,
+        c0: usize,
+        x: &[f64],
+    ) -> [S::V; K] {
+        let mut h = A::blocks::<S, K>(s, self, c0, x);
+        for (j, h) in h.iter_mut().enumerate() {
+            *h = s.and(*h, s.load(&self.mask[c0 + j]));
+        }
+        h
+    }
+
+    /// Calls `f(c0, h)` for the lane blocks of input `x` in order, in groups
+    /// of [`GROUP`] computed side by side (the last one alone if odd).
+    #[inline(always)]
+    fn for_hidden_groups<S: Lanes, A: Neuron>(
+        &self,
+        s: S,
+        x: &[f64],
+        mut f: impl FnMut(usize, &[S::V]),
+    ) {
+        let nc = self.n_chunks;
+        let mut c = 0;
+        while c + GROUP <= nc {
+            f(c, &self.hidden_group::<S, A, GROUP>(s, c, x));
+            c += GROUP;
+        }
+        if c < nc {
+            f(c, &self.hidden_group::<S, A, 1>(s, c, x));
+        }
     }
 
     /// Adds `h` times lane block `c`'s output weights for outputs
@@ -131,23 +162,17 @@ impl Packed {
     /// `out = sum_i h_i(x) beta_i` for the first `d_out` entries of `out`.
     /// Each output sums its neurons in 8 partial sums (lane `i % 8`, in
     /// neuron order), then adds the lanes in one fixed tree, so the bits do
-    /// not depend on the backend. Lane blocks go two at a time: their exp
-    /// chains are independent, and side by side they hide each other's latency.
+    /// not depend on the backend.
     #[inline(always)]
     fn predict_one<S: Lanes, A: Neuron>(&self, s: S, x: &[f64], out: &mut [f64]) {
-        let (m, nc) = (out.len().min(self.n_outputs), self.n_chunks);
+        let m = out.len().min(self.n_outputs);
         for g in (0..m).step_by(OUTPUT_GROUP) {
             let mut acc = [s.splat(0.0); OUTPUT_GROUP];
-            for c in (0..nc - nc % 2).step_by(2) {
-                let h0 = self.hidden_block::<S, A>(s, c, x);
-                let h1 = self.hidden_block::<S, A>(s, c + 1, x);
-                self.accumulate(s, &mut acc, h0, c, g);
-                self.accumulate(s, &mut acc, h1, c + 1, g);
-            }
-            if nc % 2 == 1 {
-                let h = self.hidden_block::<S, A>(s, nc - 1, x);
-                self.accumulate(s, &mut acc, h, nc - 1, g);
-            }
+            self.for_hidden_groups::<S, A>(s, x, |c0, h| {
+                for (j, h) in h.iter().enumerate() {
+                    self.accumulate(s, &mut acc, *h, c0 + j, g);
+                }
+            });
             let gm = (m - g).min(OUTPUT_GROUP);
             for (o, a) in out[g..g + gm].iter_mut().zip(acc) {
                 *o = reduce_sum(s, a);
@@ -166,68 +191,76 @@ impl Packed {
         width: usize,
         out: &mut [Chunk],
     ) {
-        let nc = self.n_chunks;
         let rows = inputs.chunks_exact(self.n_inputs.max(1));
         for (x, o) in rows.zip(out.chunks_exact_mut(width.max(1))) {
-            for c in (0..nc - nc % 2).step_by(2) {
-                let h0 = self.hidden_block::<S, A>(s, c, x);
-                let h1 = self.hidden_block::<S, A>(s, c + 1, x);
-                s.store(h0, &mut o[c]);
-                s.store(h1, &mut o[c + 1]);
-            }
-            if nc % 2 == 1 {
-                s.store(self.hidden_block::<S, A>(s, nc - 1, x), &mut o[nc - 1]);
-            }
+            self.for_hidden_groups::<S, A>(s, x, |c0, h| {
+                for (j, h) in h.iter().enumerate() {
+                    s.store(*h, &mut o[c0 + j]);
+                }
+            });
         }
     }
 }
 
-/// One activation's lane block, so each kernel is compiled for one
-/// activation with no branch inside its loops.
+/// One activation on `K` lane blocks at once, so each kernel is compiled for
+/// one activation with no branch inside its loops.
 trait Neuron {
-    /// The outputs of one lane block of neurons (`w`: one weight chunk per
-    /// input, `b`: the bias or RBF gamma chunk) for input `x`.
-    fn block<S: Lanes>(s: S, w: &[Chunk], b: &Chunk, x: &[f64]) -> S::V;
+    /// The outputs of lane blocks `c0..c0 + K` of `p` for input `x`, padding
+    /// lanes included (masked by the caller).
+    fn blocks<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f64]) -> [S::V; K];
 }
 
 struct SigmoidNeuron;
 struct TanhNeuron;
 struct RbfNeuron;
 
-/// `b_i + sum_k w_ik x_k`, in fused steps in input order.
+/// `b_i + sum_k w_ik x_k` for lane blocks `c0..c0 + K`, in fused steps in
+/// input order.
 #[inline(always)]
-fn pre_activation<S: Lanes>(s: S, w: &[Chunk], b: &Chunk, x: &[f64]) -> S::V {
-    let mut a = s.load(b);
-    for (w, &xk) in w.iter().zip(x) {
-        a = s.mul_add(s.load(w), s.splat(xk), a);
+fn pre_activation<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f64]) -> [S::V; K] {
+    let d = p.n_inputs;
+    let mut a: [S::V; K] = std::array::from_fn(|j| s.load(&p.biases[c0 + j]));
+    for (k, &xk) in x.iter().enumerate().take(d) {
+        let xk = s.splat(xk);
+        for (j, a) in a.iter_mut().enumerate() {
+            *a = s.mul_add(s.load(&p.weights[(c0 + j) * d + k]), xk, *a);
+        }
     }
     a
 }
 
 impl Neuron for SigmoidNeuron {
     #[inline(always)]
-    fn block<S: Lanes>(s: S, w: &[Chunk], b: &Chunk, x: &[f64]) -> S::V {
-        sigmoid_lanes(s, pre_activation(s, w, b, x))
+    fn blocks<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f64]) -> [S::V; K] {
+        sigmoid_many(s, pre_activation(s, p, c0, x))
     }
 }
 
 impl Neuron for TanhNeuron {
     #[inline(always)]
-    fn block<S: Lanes>(s: S, w: &[Chunk], b: &Chunk, x: &[f64]) -> S::V {
-        tanh_lanes(s, pre_activation(s, w, b, x))
+    fn blocks<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f64]) -> [S::V; K] {
+        tanh_many(s, pre_activation(s, p, c0, x))
     }
 }
 
 impl Neuron for RbfNeuron {
     /// `exp(-gamma_i |x - c_i|^2)`.
     #[inline(always)]
-    fn block<S: Lanes>(s: S, c: &[Chunk], gamma: &Chunk, x: &[f64]) -> S::V {
-        let mut q = s.splat(0.0);
-        for (c, &xk) in c.iter().zip(x) {
-            let d = s.sub(s.splat(xk), s.load(c));
-            q = s.mul_add(d, d, q);
+    fn blocks<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f64]) -> [S::V; K] {
+        let d = p.n_inputs;
+        let mut q = [s.splat(0.0); K];
+        for (k, &xk) in x.iter().enumerate().take(d) {
+            let xk = s.splat(xk);
+            for (j, q) in q.iter_mut().enumerate() {
+                let diff = s.sub(xk, s.load(&p.weights[(c0 + j) * d + k]));
+                *q = s.mul_add(diff, diff, *q);
+            }
         }
-        exp_lanes(s, s.sub(s.splat(0.0), s.mul(q, s.load(gamma))))
+        let mut z = q;
+        for (j, z) in z.iter_mut().enumerate() {
+            *z = s.sub(s.splat(0.0), s.mul(*z, s.load(&p.biases[c0 + j])));
+        }
+        exp_many(s, z)
     }
 }
 
