@@ -53,16 +53,16 @@ pub(crate) use dispatch;
 /// would overflow anyway. NaN stays NaN.
 ///
 /// `x = k ln 2 + r` with `|r| <= ln 2 / 2` (ln 2 split in two so `k ln 2` is
-/// exact), `e^r` by its Taylor series to degree 13 (truncation below 1e-17
+/// exact; `k` and `r` by fused multiply-adds), `e^r` by its Taylor series to degree 13 (truncation below 1e-17
 /// relative) in fused multiply-adds (one rounding and one instruction per
 /// step where the CPU has FMA; elsewhere libm's `fma`, the same bits), and
 /// `2^k` put straight into the exponent bits.
 #[inline]
 pub fn exp(x: f64) -> f64 {
     let x = x.clamp(-708.0, 709.0);
-    let t = x * std::f64::consts::LOG2_E + SHIFTER;
-    let k = t - SHIFTER;
-    let r = (x - k * LN2_HI) - k * LN2_LO;
+    let t = x.mul_add(std::f64::consts::LOG2_E, SHIFTER);
+    let k = SHIFTER - t;
+    let r = k.mul_add(LN2_LO, k.mul_add(LN2_HI, x));
     let mut p = EXP_TAYLOR[0];
     for c in &EXP_TAYLOR[1..] {
         p = p.mul_add(r, *c);
@@ -409,19 +409,11 @@ pub fn exp_lanes<S: Lanes>(s: S, x: S::V) -> S::V {
 #[inline(always)]
 pub fn exp_many<S: Lanes, const K: usize>(s: S, x: [S::V; K]) -> [S::V; K] {
     let x = x.map(|x| s.min(s.splat(709.0), s.max(s.splat(-708.0), x)));
-    let t = x.map(|x| {
-        s.add(
-            s.mul(x, s.splat(std::f64::consts::LOG2_E)),
-            s.splat(SHIFTER),
-        )
-    });
+    let t = x.map(|x| s.mul_add(x, s.splat(std::f64::consts::LOG2_E), s.splat(SHIFTER)));
     let mut r = t;
     for (r, x) in r.iter_mut().zip(x) {
-        let k = s.sub(*r, s.splat(SHIFTER));
-        *r = s.sub(
-            s.sub(x, s.mul(k, s.splat(LN2_HI))),
-            s.mul(k, s.splat(LN2_LO)),
-        );
+        let k = s.sub(s.splat(SHIFTER), *r);
+        *r = s.mul_add(k, s.splat(LN2_LO), s.mul_add(k, s.splat(LN2_HI), x));
     }
     let mut p = [s.splat(EXP_TAYLOR[0]); K];
     for c in &EXP_TAYLOR[1..] {

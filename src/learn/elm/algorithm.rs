@@ -43,8 +43,9 @@ const BLOCK: usize = 8;
 const GROUP: usize = 2;
 
 /// Outputs accumulated per pass over the neurons in a prediction (more
-/// outputs recompute the hidden layer once per group of this many).
-const OUTPUT_GROUP: usize = 4;
+/// outputs recompute the hidden layer once per group of this many): the
+/// paper's two servo commands, each in one register.
+const OUTPUT_GROUP: usize = 2;
 
 /// One lane block: 8 values, 8-aligned in their parent layout.
 type Chunk = [f64; BLOCK];
