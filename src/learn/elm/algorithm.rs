@@ -1338,6 +1338,22 @@ mod tests {
     }
 
     #[test]
+    fn the_novelty_tree_waits_for_its_first_use_and_then_answers_as_built() {
+        let x = queries(40);
+        let elm = ElmParams::new(5).fit(&x, &targets(&x)).unwrap();
+        assert!(elm.index.get().is_none(), "fit built the tree");
+        let q = [0.3, -0.2, 0.1];
+        let lazy = elm.novelty(&q);
+        assert!(elm.index.get().is_some());
+        let direct = NeighbourIndex::new(x.clone()).unwrap().nearest(&q).dist_sq.sqrt();
+        assert_eq!(lazy, Novelty::NearestInputDistance(direct));
+        let other = ElmParams::new(5).fit(&x, &targets(&x)).unwrap();
+        other.build_novelty_index();
+        assert!(other.index.get().is_some());
+        assert_eq!(other.novelty(&q), lazy);
+    }
+
+    #[test]
     fn gram_and_residual_passes_equal_plain_sums_over_blocks() {
         let x = queries(700);
         let y = targets(&x);
