@@ -265,6 +265,36 @@ fn run(
         ),
     ));
 
+    // hpelm's own algorithm for comparison: one pass of normal equations with
+    // its Tikhonov term 50 eps on the diagonal, no refinement.
+    let hpelm_norm = 50.0 * f64::EPSILON;
+    let mut ne = Vec::new();
+    let (fit_runs, _) = time_runs(repeats, |r| {
+        if let Ok(m) = ElmParams::new(45)
+            .ridge(hpelm_norm)
+            .seed(r as u64)
+            .fit(&train_in, &train_out)
+        {
+            ne.push(m);
+        }
+    });
+    if ne.len() != fit_runs.len() {
+        bail!("an ELM normal-equations fit failed");
+    }
+    learners.push(summarise(
+        "elm_normal_equations",
+        json!({"n_hidden": 45, "activation": "sigmoid", "ridge": hpelm_norm,
+               "solve": "Cholesky of H'H + ridge I, one pass (hpelm's method)"}),
+        fit_runs,
+        &ne,
+        &test_in,
+        &test_out,
+        repeats,
+        query_passes,
+        Vec::new(),
+        &format!("seeds 0..{repeats}"),
+    ));
+
     let joint = hstack(&train_in, &train_out);
     let base = GmmParams::new(1).n_restarts(1).seed(0);
     let (sweep_runs, scores) = time_runs(em_repeats, |_| sweep_components(&joint, 1..=15, &base));

@@ -291,6 +291,20 @@ def main():
         )
         md.append("")
 
+    if "elm_normal_equations" in ours:
+        one = ours["elm_normal_equations"]
+        md.append("### ELM with hpelm's own solve: one pass of normal equations")
+        md.append("")
+        pe = theirs.get("elm_hpelm")
+        ratio = f"; hpelm / ours = {pe['fit_s'] / one['fit_s']:.2f}x" if pe else ""
+        md.append(
+            f"Ridge {one['hyperparameters']['ridge']:.2g} (hpelm's default 50 eps), no refinement: fit {fmt_time(one['fit_s'])}{ratio}; "
+            f"test RMSE right {one['rmse'][0]:.5f}, left {one['rmse'][1]:.5f}, mean {one['rmse_mean']:.5f}. "
+            "Information only: the library's default (above) spends a second pass over H refining this answer "
+            "to the least-squares solution's full accuracy."
+        )
+        md.append("")
+
     md.append("## BIC sweep over 1 to 15 components")
     md.append("")
     md.append("| | tendon-ik (`sweep_components`, in parallel over k) | sklearn GaussianMixture, k = 1..15 in a loop | peer/ours | target | verdict |")

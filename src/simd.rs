@@ -53,43 +53,49 @@ pub(crate) use dispatch;
 /// would overflow anyway. NaN stays NaN.
 ///
 /// `x = k ln 2 + r` with `|r| <= ln 2 / 2` (ln 2 split in two so `k ln 2` is
-/// exact; `k` and `r` by fused multiply-adds), `e^r` by its Taylor series to degree 13 (truncation below 1e-17
-/// relative) in fused multiply-adds (one rounding and one instruction per
-/// step where the CPU has FMA; elsewhere libm's `fma`, the same bits), and
-/// `2^k` put straight into the exponent bits.
+/// exact; `k` and `r` by fused multiply-adds), `e^r` by its Taylor series to
+/// degree 13 (truncation below 1e-17 relative) in Estrin's scheme, pairs of
+/// terms combined by powers `r^2, r^4, r^8`, so the chain of dependent steps
+/// is 5 long instead of Horner's 13 (a single query is bounded by that
+/// chain), in fused multiply-adds (one rounding and one instruction per step
+/// where the CPU has FMA; elsewhere libm's `fma`, the same bits), and `2^k`
+/// put straight into the exponent bits.
 #[inline]
 pub fn exp(x: f64) -> f64 {
     let x = x.clamp(-708.0, 709.0);
     let t = x.mul_add(std::f64::consts::LOG2_E, SHIFTER);
     let k = SHIFTER - t;
     let r = k.mul_add(LN2_LO, k.mul_add(LN2_HI, x));
-    let mut p = EXP_TAYLOR[0];
-    for c in &EXP_TAYLOR[1..] {
-        p = p.mul_add(r, *c);
-    }
-    p * pow2_of_shifted(t)
+    let c = &EXP_TAYLOR;
+    let q = |i: usize| c[i + 1].mul_add(r, c[i]);
+    let r2 = r * r;
+    let s = |i: usize| q(i + 2).mul_add(r2, q(i));
+    let r4 = r2 * r2;
+    let low = s(4).mul_add(r4, s(0));
+    let high = q(12).mul_add(r4, s(8));
+    high.mul_add(r4 * r4, low) * pow2_of_shifted(t)
 }
 
 // fdlibm's split: LN2_HI has 11 trailing zero bits, LN2_HI + LN2_LO = ln 2.
 const LN2_HI: f64 = f64::from_bits(0x3fe6_2e42_fee0_0000);
 const LN2_LO: f64 = f64::from_bits(0x3dea_39ef_3579_3c76);
 
-/// `1/n!` for n = 13 down to 0: the Taylor series of `e^r`, highest first.
+/// `1/n!` for n = 0 to 13: the Taylor series of `e^r`.
 const EXP_TAYLOR: [f64; 14] = [
-    1.0 / 6_227_020_800.0,
-    1.0 / 479_001_600.0,
-    1.0 / 39_916_800.0,
-    1.0 / 3_628_800.0,
-    1.0 / 362_880.0,
-    1.0 / 40_320.0,
-    1.0 / 5_040.0,
-    1.0 / 720.0,
-    1.0 / 120.0,
-    1.0 / 24.0,
-    1.0 / 6.0,
+    1.0,
+    1.0,
     0.5,
-    1.0,
-    1.0,
+    1.0 / 6.0,
+    1.0 / 24.0,
+    1.0 / 120.0,
+    1.0 / 720.0,
+    1.0 / 5_040.0,
+    1.0 / 40_320.0,
+    1.0 / 362_880.0,
+    1.0 / 3_628_800.0,
+    1.0 / 39_916_800.0,
+    1.0 / 479_001_600.0,
+    1.0 / 6_227_020_800.0,
 ];
 
 /// Clears the upper halves of the vector registers after a faer call.
@@ -415,14 +421,17 @@ pub fn exp_many<S: Lanes, const K: usize>(s: S, x: [S::V; K]) -> [S::V; K] {
         let k = s.sub(s.splat(SHIFTER), *r);
         *r = s.mul_add(k, s.splat(LN2_LO), s.mul_add(k, s.splat(LN2_HI), x));
     }
-    let mut p = [s.splat(EXP_TAYLOR[0]); K];
-    for c in &EXP_TAYLOR[1..] {
-        for (p, r) in p.iter_mut().zip(&r) {
-            *p = s.mul_add(*p, *r, s.splat(*c));
-        }
-    }
+    let c = |i: usize| s.splat(EXP_TAYLOR[i]);
+    let mut p = r;
     for (p, t) in p.iter_mut().zip(t) {
-        *p = s.mul(*p, s.pow2_of_shifted(t));
+        let r = *p;
+        let q = |i: usize| s.mul_add(c(i + 1), r, c(i));
+        let r2 = s.mul(r, r);
+        let pair = |i: usize| s.mul_add(q(i + 2), r2, q(i));
+        let r4 = s.mul(r2, r2);
+        let low = s.mul_add(pair(4), r4, pair(0));
+        let high = s.mul_add(q(12), r4, pair(8));
+        *p = s.mul(s.mul_add(high, s.mul(r4, r4), low), s.pow2_of_shifted(t));
     }
     p
 }

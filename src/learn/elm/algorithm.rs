@@ -1345,7 +1345,11 @@ mod tests {
         let q = [0.3, -0.2, 0.1];
         let lazy = elm.novelty(&q);
         assert!(elm.index.get().is_some());
-        let direct = NeighbourIndex::new(x.clone()).unwrap().nearest(&q).dist_sq.sqrt();
+        let direct = NeighbourIndex::new(x.clone())
+            .unwrap()
+            .nearest(&q)
+            .dist_sq
+            .sqrt();
         assert_eq!(lazy, Novelty::NearestInputDistance(direct));
         let other = ElmParams::new(5).fit(&x, &targets(&x)).unwrap();
         other.build_novelty_index();
