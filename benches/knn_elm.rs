@@ -5,8 +5,8 @@
 //! The counting allocator reports bytes allocated per call on the calling
 //! thread: zero for the single-query benches. The ELM fit runs on rayon's
 //! workers, which it does not see; measure the 1M-row fit's peak with
-//! `/usr/bin/time -v target/release/deps/knn_elm-* scaling::elm_fit_45`
-//! (145 MB maximum resident set for the whole process, data included).
+//! `/usr/bin/time -v target/release/deps/knn_elm-* scaling::elm_fit_45`;
+//! `examples/scaling.rs` measures it in-process for BENCHMARKS.md.
 
 use divan::{AllocProfiler, Bencher, black_box};
 use rand::{RngExt, SeedableRng};

@@ -13,7 +13,6 @@
 /// arguments). The kernels are `inline(always)`, so each copy takes on its
 /// wrapper's target features; Rust never fuses or reorders float operations,
 /// so every path gives the same bits.
-#[allow(unused_macros)]
 macro_rules! dispatch {
     ($kernel:path, $($arg:ident: $ty:ty),* $(,)?) => {{
         #[cfg(target_arch = "x86_64")]
@@ -43,7 +42,6 @@ macro_rules! dispatch {
     }};
 }
 
-#[allow(unused_imports)]
 pub(crate) use dispatch;
 
 /// `e^x` within about 1 ulp, branch-free so loops over it vectorise (glibc's
