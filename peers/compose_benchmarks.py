@@ -163,6 +163,20 @@ def scaling_section(sc):
     return out
 
 
+
+def variant_section(title, o, peer, ratio_label, lead):
+    """A short section for another configuration of one of our learners."""
+    ratio = f"; {ratio_label} = {peer['fit_s'] / o['fit_s']:.2f}x" if peer else ""
+    return [
+        f"### {title}",
+        "",
+        f"{lead}Hyperparameters {json.dumps(o['hyperparameters'])}: fit {fmt_time(o['fit_s'])}{ratio}; "
+        f"batch {fmt_time(o['batch_s'])}; single query {fmt_time(o['single_query_s'])}; "
+        f"test RMSE right {o['rmse'][0]:.5f}, left {o['rmse'][1]:.5f}, mean {o['rmse_mean']:.5f}. {o['notes']}.",
+        "",
+    ]
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rust", required=True)
@@ -279,31 +293,17 @@ def main():
         md.append(f"- ours: {o['notes']}; fit runs {', '.join(fmt_time(t) for t in o['fit_runs_s'])}")
         md.append(f"- peer: {pe['notes']}; fit runs {', '.join(fmt_time(t) for t in pe['fit_runs_s'])}")
         md.append("")
-    if "gmr_restarts3" in ours:
-        o3 = ours["gmr_restarts3"]
-        md.append("### Our library default: GMM with 3 EM restarts (best of 3 kept)")
-        md.append("")
-        pe = theirs.get("gmr_sklearn_em")
-        ratio = f"; sklearn (1 start) / ours (3 restarts) = {pe['fit_s'] / o3['fit_s']:.1f}x" if pe else ""
-        md.append(
-            f"fit {fmt_time(o3['fit_s'])}{ratio}; batch {fmt_time(o3['batch_s'])}; single query {fmt_time(o3['single_query_s'])}; "
-            f"test RMSE right {o3['rmse'][0]:.5f}, left {o3['rmse'][1]:.5f}, mean {o3['rmse_mean']:.5f}. {o3['notes']}."
-        )
-        md.append("")
-
-    if "elm_normal_equations" in ours:
-        one = ours["elm_normal_equations"]
-        md.append("### ELM with hpelm's own solve: one pass of normal equations")
-        md.append("")
-        pe = theirs.get("elm_hpelm")
-        ratio = f"; hpelm / ours = {pe['fit_s'] / one['fit_s']:.2f}x" if pe else ""
-        md.append(
-            f"Ridge {one['hyperparameters']['ridge']:.2g} (hpelm's default 50 eps), no refinement: fit {fmt_time(one['fit_s'])}{ratio}; "
-            f"test RMSE right {one['rmse'][0]:.5f}, left {one['rmse'][1]:.5f}, mean {one['rmse_mean']:.5f}. "
-            "Information only: the library's default (above) spends a second pass over H refining this answer "
-            "to the least-squares solution's full accuracy."
-        )
-        md.append("")
+    variants = [
+        ("gmr_restarts3", "gmr_sklearn_em", "Our library default: GMM with 3 EM restarts (best of 3 kept)",
+         "sklearn (1 start) / ours (3 restarts)", ""),
+        ("elm_normal_equations", "elm_hpelm", "ELM with hpelm's own solve: one pass of normal equations",
+         "hpelm / ours",
+         "Information only: the library's default (above) spends a second pass over H refining this "
+         "answer to the least-squares solution's full accuracy. "),
+    ]
+    for key, peer_key, title, ratio_label, lead in variants:
+        if key in ours:
+            md += variant_section(title, ours[key], theirs.get(peer_key), ratio_label, lead)
 
     md.append("## BIC sweep over 1 to 15 components")
     md.append("")
