@@ -45,6 +45,18 @@ fn data(n: usize, seed: u64) -> (RowMatrix, RowMatrix) {
     (x, y)
 }
 
+/// One `predict_into` per iteration, cycling through the rows of `q` (the
+/// control loop's call pattern).
+fn single_queries(bencher: Bencher, model: &impl Regressor, q: &RowMatrix) {
+    let mut out = [0.0; 2];
+    let mut i = 0;
+    bencher.bench_local(|| {
+        i = (i + 1) % q.n_rows();
+        model.predict_into(black_box(q.row(i)), &mut out);
+        black_box(out);
+    });
+}
+
 const N_TRAIN: usize = 18_000;
 const N_BATCH: usize = 2_000;
 
@@ -61,14 +73,7 @@ mod knn {
     fn query_one(bencher: Bencher, k: usize) {
         let (x, y) = data(N_TRAIN, 1);
         let (q, _) = data(N_BATCH, 2);
-        let model = KnnParams::new(k).fit(&x, &y).unwrap();
-        let mut out = [0.0; 2];
-        let mut i = 0;
-        bencher.bench_local(|| {
-            i = (i + 1) % N_BATCH;
-            model.predict_into(black_box(q.row(i)), &mut out);
-            black_box(out);
-        });
+        single_queries(bencher, &KnnParams::new(k).fit(&x, &y).unwrap(), &q);
     }
 
     #[divan::bench]
@@ -108,14 +113,7 @@ mod elm {
     fn query_one(bencher: Bencher) {
         let (x, y) = data(N_TRAIN, 1);
         let (q, _) = data(N_BATCH, 2);
-        let model = ElmParams::new(45).fit(&x, &y).unwrap();
-        let mut out = [0.0; 2];
-        let mut i = 0;
-        bencher.bench_local(|| {
-            i = (i + 1) % N_BATCH;
-            model.predict_into(black_box(q.row(i)), &mut out);
-            black_box(out);
-        });
+        single_queries(bencher, &ElmParams::new(45).fit(&x, &y).unwrap(), &q);
     }
 
     #[divan::bench]

@@ -353,6 +353,15 @@ fn bounding_box_spacing(points: &RowMatrix) -> f64 {
 mod tests {
     use super::*;
 
+    /// The tree and the linear scan give the same `k` neighbours of `q`.
+    fn assert_tree_matches_scan(idx: &NeighbourIndex, q: &[f64], k: usize) {
+        let mut a = vec![Neighbour::EMPTY; k];
+        let mut b = vec![Neighbour::EMPTY; k];
+        idx.k_nearest_into(q, &mut a);
+        idx.k_nearest_linear_into(q, &mut b);
+        assert_eq!(a, b, "query {q:?}, k {k}");
+    }
+
     fn grid() -> RowMatrix {
         let mut rows = Vec::new();
         for i in 0..10 {
@@ -369,11 +378,7 @@ mod tests {
         assert!(idx.uses_tree());
         for q in [[4.5, 4.5, 2.25], [0.0, 0.0, 0.0], [20.0, -3.0, 1.0]] {
             for k in [1, 2, 4, 7, 100] {
-                let mut a = vec![Neighbour::EMPTY; k];
-                let mut b = vec![Neighbour::EMPTY; k];
-                idx.k_nearest_into(&q, &mut a);
-                idx.k_nearest_linear_into(&q, &mut b);
-                assert_eq!(a, b, "query {q:?}, k {k}");
+                assert_tree_matches_scan(&idx, &q, k);
             }
         }
     }
@@ -395,11 +400,7 @@ mod tests {
             let scale = if t > 8.0 { 30.0 } else { 0.9 };
             let q = [scale * t.sin(), scale * (1.3 * t).cos(), 0.7 * t.cos()];
             for k in [1, 2, 5, 64] {
-                let mut a = vec![Neighbour::EMPTY; k];
-                let mut b = vec![Neighbour::EMPTY; k];
-                idx.k_nearest_into(&q, &mut a);
-                idx.k_nearest_linear_into(&q, &mut b);
-                assert_eq!(a, b, "query {q:?}, k {k}");
+                assert_tree_matches_scan(&idx, &q, k);
             }
         }
     }
