@@ -5,7 +5,10 @@
 //!   [`Scalar`] (an array). Every lane sees the same IEEE operations in the
 //!   same order on every backend, so a kernel written once against `Lanes`
 //!   gives the same bits whichever backend [`dispatch_lanes!`] picks.
-//! - [`exp_lanes`] and the scalar [`exp`]: one branch-free `e^x`, the same bits.
+//! - [`exp_lanes`] (a table and a short polynomial, for kernels written
+//!   against `Lanes`) and the scalar [`exp`] (no table, so loops over it
+//!   auto-vectorise): branch-free `e^x` within 2 ulp; the activations built
+//!   on the first, with one division for two vectors.
 //! - [`dispatch!`]: an auto-vectorised kernel compiled for the widest unit.
 
 /// Calls `kernel(args)` compiled for the widest vector unit the CPU has, then
@@ -44,8 +47,8 @@ macro_rules! dispatch {
 
 pub(crate) use dispatch;
 
-/// `e^x` within about 1 ulp, branch-free so loops over it vectorise (glibc's
-/// `exp` does not, and computing H was dominated by it). `x` is clamped to
+/// `e^x` within about 1 ulp, branch-free and table-free so loops over it
+/// vectorise (glibc's `exp` does not; the EM's E-step runs on this). `x` is clamped to
 /// [-708, 709], where `e^x` is a normal number: below, the result is
 /// `e^-708` instead of a subnormal or 0 (a sigmoid cannot tell); above, it
 /// would overflow anyway. NaN stays NaN.
@@ -54,8 +57,7 @@ pub(crate) use dispatch;
 /// exact; `k` and `r` by fused multiply-adds), `e^r` by its Taylor series to
 /// degree 13 (truncation below 1e-17 relative) in Estrin's scheme, pairs of
 /// terms combined by powers `r^2, r^4, r^8`, so the chain of dependent steps
-/// is 5 long instead of Horner's 13 (a single query is bounded by that
-/// chain), in fused multiply-adds (one rounding and one instruction per step
+/// is 5 long instead of Horner's 13, in fused multiply-adds (one rounding and one instruction per step
 /// where the CPU has FMA; elsewhere libm's `fma`, the same bits), and `2^k`
 /// put straight into the exponent bits.
 #[inline]
@@ -143,8 +145,12 @@ pub trait Lanes: Copy + Send + Sync + 'static {
     /// Bitwise and of the lanes' bit patterns: with a mask of all-ones or
     /// zero lanes, keeps or zeroes each lane (even a NaN).
     fn and(self, a: Self::V, mask: Self::V) -> Self::V;
-    /// `2^k` for `t = k + SHIFTER` (see [`exp_lanes`]), `-1022 <= k <= 1023`.
-    fn pow2_of_shifted(self, t: Self::V) -> Self::V;
+    /// `table[i]` per lane, `i` the low 4 bits of the lane's bit pattern
+    /// (for `t = n + SHIFTER`, `n mod 16`).
+    fn lookup16(self, table: &[f64; 16], t: Self::V) -> Self::V;
+    /// `v * 2^floor(y)` for `floor(y)` in [-1022, 1023] and a normal result,
+    /// which is exact; NaN `v` stays NaN.
+    fn scale_pow2(self, v: Self::V, y: Self::V) -> Self::V;
 }
 
 /// The portable backend: plain arrays, which LLVM vectorises as far as the
@@ -189,8 +195,19 @@ impl Lanes for Scalar {
         max(a, b) => if a > b { a } else { b };
         min(a, b) => if a < b { a } else { b };
         and(a, b) => f64::from_bits(a.to_bits() & b.to_bits());
-        pow2_of_shifted(t) => pow2_of_shifted(t);
+        scale_pow2(v, y) => v * pow2(y.floor());
     }
+    #[inline(always)]
+    fn lookup16(self, table: &[f64; 16], t: [f64; 8]) -> [f64; 8] {
+        t.map(|t| table[(t.to_bits() & 15) as usize])
+    }
+}
+
+/// `2^k` for an integral `k` in [-1022, 1023] (NaN gives 1: the caller's
+/// value is NaN already).
+#[inline(always)]
+fn pow2(k: f64) -> f64 {
+    f64::from_bits(((k as i64 + 1023) as u64) << 52)
 }
 
 /// 1.5 * 2^52: adding it to `|x| < 2^51` rounds `x` to an integer held in the
@@ -279,14 +296,17 @@ mod x86 {
             }
         }
         #[inline(always)]
-        fn pow2_of_shifted(self, t: __m512d) -> __m512d {
+        fn lookup16(self, table: &[f64; 16], t: __m512d) -> __m512d {
             unsafe {
-                let k = _mm512_sub_epi64(
-                    _mm512_castpd_si512(t),
-                    _mm512_set1_epi64(SHIFTER.to_bits() as i64 - 1023),
-                );
-                _mm512_castsi512_pd(_mm512_slli_epi64::<52>(k))
+                let lo = _mm512_loadu_pd(table.as_ptr());
+                let hi = _mm512_loadu_pd(table.as_ptr().add(8));
+                // Bit 3 of each index picks `hi`, bits 0-2 the entry.
+                _mm512_permutex2var_pd(lo, _mm512_castpd_si512(t), hi)
             }
+        }
+        #[inline(always)]
+        fn scale_pow2(self, v: __m512d, y: __m512d) -> __m512d {
+            unsafe { _mm512_scalef_pd(v, y) }
         }
     }
 
@@ -350,15 +370,26 @@ mod x86 {
             and(a, b) => _mm256_and_pd;
         }
         #[inline(always)]
-        fn pow2_of_shifted(self, t: [__m256d; 2]) -> [__m256d; 2] {
+        fn lookup16(self, table: &[f64; 16], t: [__m256d; 2]) -> [__m256d; 2] {
             let one = |t: __m256d| unsafe {
+                let i = _mm256_and_si256(_mm256_castpd_si256(t), _mm256_set1_epi64x(15));
+                // SAFETY: every index is in 0..16, inside `table`.
+                _mm256_i64gather_pd::<8>(table.as_ptr(), i)
+            };
+            [one(t[0]), one(t[1])]
+        }
+        #[inline(always)]
+        fn scale_pow2(self, v: [__m256d; 2], y: [__m256d; 2]) -> [__m256d; 2] {
+            let one = |v: __m256d, y: __m256d| unsafe {
+                // floor(y) + SHIFTER holds floor(y) + 2^51 in its low bits.
+                let t = _mm256_add_pd(_mm256_floor_pd(y), _mm256_set1_pd(SHIFTER));
                 let k = _mm256_sub_epi64(
                     _mm256_castpd_si256(t),
                     _mm256_set1_epi64x(SHIFTER.to_bits() as i64 - 1023),
                 );
-                _mm256_castsi256_pd(_mm256_slli_epi64::<52>(k))
+                _mm256_mul_pd(v, _mm256_castsi256_pd(_mm256_slli_epi64::<52>(k)))
             };
-            [one(t[0]), one(t[1])]
+            [one(v[0], y[0]), one(v[1], y[1])]
         }
     }
 }
@@ -399,42 +430,112 @@ macro_rules! dispatch_lanes {
 
 pub(crate) use dispatch_lanes;
 
-/// [`exp`] on eight lanes: the same operations, so the same bits as the
-/// scalar function lane by lane.
+/// `e^x` on eight lanes within about 2 ulp, for kernels written against
+/// [`Lanes`] (the ELM's activations); [`exp`] is the scalar function for
+/// loops the compiler vectorises. The clamp to [-708, 709] and NaN are as
+/// for [`exp`].
+///
+/// `x = (16 k + j) ln 2 / 16 + r` with `|r| <= ln 2 / 32` (the split of
+/// `ln 2` as in [`exp`]), so `e^x = 2^k 2^(j/16) e^r`: `2^(j/16)` from a
+/// 16-entry table (one permute across two registers), `e^r` by its Taylor
+/// series to degree 7 (truncation below 2e-18 relative) in Estrin's
+/// scheme, `2^k` applied exactly. Against [`exp`]'s degree 13 and no table,
+/// this is 9 fewer operations and a chain 2 steps shorter, and H for the
+/// ELM is mostly this function.
 #[inline(always)]
 pub fn exp_lanes<S: Lanes>(s: S, x: S::V) -> S::V {
     let [e] = exp_many(s, [x]);
     e
 }
 
+/// `2^(j/16)` for j = 0 to 15, correctly rounded.
+const EXP2_SIXTEENTHS: [f64; 16] = [
+    f64::from_bits(0x3ff0_0000_0000_0000),
+    f64::from_bits(0x3ff0_b558_6cf9_890f),
+    f64::from_bits(0x3ff1_72b8_3c7d_517b),
+    f64::from_bits(0x3ff2_387a_6e75_6238),
+    f64::from_bits(0x3ff3_06fe_0a31_b715),
+    f64::from_bits(0x3ff3_dea6_4c12_3422),
+    f64::from_bits(0x3ff4_bfda_d536_2a27),
+    f64::from_bits(0x3ff5_ab07_dd48_5429),
+    f64::from_bits(0x3ff6_a09e_667f_3bcd),
+    f64::from_bits(0x3ff7_a114_73eb_0187),
+    f64::from_bits(0x3ff8_ace5_422a_a0db),
+    f64::from_bits(0x3ff9_c491_82a3_f090),
+    f64::from_bits(0x3ffa_e89f_995a_d3ad),
+    f64::from_bits(0x3ffc_199b_dd85_529c),
+    f64::from_bits(0x3ffd_5818_dcfb_a487),
+    f64::from_bits(0x3ffe_a4af_a2a4_90da),
+];
+
 /// [`exp_lanes`] on `K` vectors at once, step by step across all of them:
 /// each is a long chain of dependent operations, and independent chains side
 /// by side keep the vector units busy while each waits on its last step.
+/// (Plain loops over the arrays, not `array::map`, which is not always
+/// inlined: a copy of it compiled without the vector features makes every
+/// 512-bit operation a call, and K = 4 ran 11x slower.)
 #[inline(always)]
 pub fn exp_many<S: Lanes, const K: usize>(s: S, x: [S::V; K]) -> [S::V; K] {
-    let x = x.map(|x| s.min(s.splat(709.0), s.max(s.splat(-708.0), x)));
-    let t = x.map(|x| s.mul_add(x, s.splat(std::f64::consts::LOG2_E), s.splat(SHIFTER)));
-    let mut r = t;
-    for (r, x) in r.iter_mut().zip(x) {
-        let k = s.sub(s.splat(SHIFTER), *r);
-        *r = s.mul_add(k, s.splat(LN2_LO), s.mul_add(k, s.splat(LN2_HI), x));
+    let mut x = x;
+    for x in x.iter_mut() {
+        *x = s.min(s.splat(709.0), s.max(s.splat(-708.0), *x));
+    }
+    let mut t = x;
+    for t in t.iter_mut() {
+        *t = s.mul_add(
+            *t,
+            s.splat(16.0 * std::f64::consts::LOG2_E),
+            s.splat(SHIFTER),
+        );
     }
     let c = |i: usize| s.splat(EXP_TAYLOR[i]);
-    let mut p = r;
-    for (p, t) in p.iter_mut().zip(t) {
-        let r = *p;
+    let mut e = x;
+    for ((e, x), t) in e.iter_mut().zip(x).zip(t) {
+        // k = -(16 k + j), exactly.
+        let k = s.sub(s.splat(SHIFTER), t);
+        let r = s.mul_add(
+            k,
+            s.splat(LN2_LO / 16.0),
+            s.mul_add(k, s.splat(LN2_HI / 16.0), x),
+        );
         let q = |i: usize| s.mul_add(c(i + 1), r, c(i));
         let r2 = s.mul(r, r);
-        let pair = |i: usize| s.mul_add(q(i + 2), r2, q(i));
-        let r4 = s.mul(r2, r2);
-        let low = s.mul_add(pair(4), r4, pair(0));
-        let high = s.mul_add(q(12), r4, pair(8));
-        *p = s.mul(s.mul_add(high, s.mul(r4, r4), low), s.pow2_of_shifted(t));
+        let tail = s.mul_add(q(6), s.mul(r2, r2), s.mul_add(q(4), r2, q(2)));
+        // e^r - 1, then T + T (e^r - 1): adding the 1 last keeps its
+        // rounding out of the product with T.
+        let em1 = s.mul_add(tail, r2, r);
+        let table = s.lookup16(&EXP2_SIXTEENTHS, t);
+        let v = s.mul_add(table, em1, table);
+        *e = s.scale_pow2(v, s.mul(k, s.splat(-1.0 / 16.0)));
     }
-    p
+    e
 }
 
-/// `1 / (1 + e^-a)` on eight lanes.
+/// `1 / d` for every lane of `d`, two vectors for one division: `1/d0 =
+/// d1 / (d0 d1)` and `1/d1 = d0 / (d0 d1)` (the division is the slowest
+/// operation in an activation, its unit the bottleneck of the ELM's hidden
+/// layer). Needs `d0 d1` finite and normal: the callers keep `1 <= d <=
+/// 1 + e^354`. Within 2 ulp.
+#[inline(always)]
+fn reciprocals<S: Lanes, const K: usize>(s: S, d: [S::V; K]) -> [S::V; K] {
+    let one = s.splat(1.0);
+    let mut y = d;
+    let mut j = 0;
+    while j + 2 <= K {
+        let inv = s.div(one, s.mul(d[j], d[j + 1]));
+        y[j] = s.mul(d[j + 1], inv);
+        y[j + 1] = s.mul(d[j], inv);
+        j += 2;
+    }
+    if j < K {
+        y[j] = s.div(one, d[j]);
+    }
+    y
+}
+
+/// `1 / (1 + e^-a)` on eight lanes, within 4 eps for `a > -354`; below, the
+/// value at -354 (2e-154; the clamp keeps two denominators' product finite
+/// for [`reciprocals`]).
 #[inline(always)]
 pub fn sigmoid_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
     let [y] = sigmoid_many(s, [a]);
@@ -444,13 +545,21 @@ pub fn sigmoid_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
 /// [`sigmoid_lanes`] on `K` vectors at once (see [`exp_many`]).
 #[inline(always)]
 pub fn sigmoid_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
-    let one = s.splat(1.0);
-    exp_many(s, a.map(|a| s.sub(s.splat(0.0), a))).map(|e| s.div(one, s.add(one, e)))
+    let mut a = a;
+    for a in a.iter_mut() {
+        *a = s.sub(s.splat(0.0), s.max(s.splat(-354.0), *a));
+    }
+    let mut d = exp_many(s, a);
+    for d in d.iter_mut() {
+        *d = s.add(s.splat(1.0), *d);
+    }
+    reciprocals(s, d)
 }
 
 /// `tanh a = 1 - 2 / (e^{2a} + 1)` on eight lanes: within a few ulp of 1 in
 /// absolute terms (near 0 the relative error grows like `eps / |a|`, which
-/// a hidden layer, whose outputs are weighted sums, cannot tell).
+/// a hidden layer, whose outputs are weighted sums, cannot tell). `a` is
+/// clamped to 177 (for [`reciprocals`]), where tanh is 1 in f64 already.
 #[inline(always)]
 pub fn tanh_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
     let [y] = tanh_many(s, [a]);
@@ -461,7 +570,20 @@ pub fn tanh_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
 #[inline(always)]
 pub fn tanh_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
     let one = s.splat(1.0);
-    exp_many(s, a.map(|a| s.add(a, a))).map(|e| s.sub(one, s.div(s.splat(2.0), s.add(e, one))))
+    let mut a = a;
+    for a in a.iter_mut() {
+        let a1 = s.min(s.splat(177.0), *a);
+        *a = s.add(a1, a1);
+    }
+    let mut d = exp_many(s, a);
+    for d in d.iter_mut() {
+        *d = s.add(*d, one);
+    }
+    let mut y = reciprocals(s, d);
+    for y in y.iter_mut() {
+        *y = s.sub(one, s.add(*y, *y));
+    }
+    y
 }
 
 /// The sum of the eight lanes in one fixed tree (halves added lane-wise, as
@@ -526,29 +648,61 @@ mod tests {
     }
 
     #[test]
-    fn scalar_lanes_give_the_scalar_exp_and_accurate_sigmoid_and_tanh() {
+    fn lane_exp_matches_libm_to_two_ulp_over_its_whole_range() {
+        let args: Vec<f64> = (0..200_000)
+            .map(|i| -708.0 + 1417.0 * i as f64 / 199_999.0)
+            .collect();
+        let mut worst = 0.0f64;
+        for x in args.as_chunks::<8>().0 {
+            let mut e = [0.0; 8];
+            Scalar.store(exp_lanes(Scalar, Scalar.load(x)), &mut e);
+            for (x, e) in x.iter().zip(e) {
+                worst = worst.max(((e - x.exp()) / x.exp()).abs());
+            }
+        }
+        assert!(
+            worst <= 2.0 * f64::EPSILON,
+            "worst relative error {worst:e}"
+        );
+    }
+
+    #[test]
+    fn the_table_holds_sixteenths_of_an_octave() {
+        for (j, t) in EXP2_SIXTEENTHS.iter().enumerate() {
+            let libm = (j as f64 / 16.0).exp2();
+            assert!(
+                t.to_bits().abs_diff(libm.to_bits()) <= 1,
+                "2^({j}/16): {t} vs {libm}"
+            );
+        }
+    }
+
+    #[test]
+    fn scalar_lanes_give_accurate_exp_sigmoid_and_tanh_at_the_edges() {
         let args = arguments();
         let e = on_lanes(Scalar, exp_lanes);
-        assert_eq!(
-            bits(&e),
-            bits(&args.iter().map(|x| exp(*x)).collect::<Vec<_>>())
-        );
         let sig = on_lanes(Scalar, sigmoid_lanes);
         let th = on_lanes(Scalar, tanh_lanes);
-        for ((a, s), t) in args.iter().zip(&sig).zip(&th) {
+        for (((a, e), s), t) in args.iter().zip(&e).zip(&sig).zip(&th) {
             if a.is_nan() {
-                assert!(s.is_nan() && t.is_nan());
+                assert!(e.is_nan() && s.is_nan() && t.is_nan());
                 continue;
             }
+            let clamped = a.clamp(-708.0, 709.0);
+            assert!(
+                (e - clamped.exp()).abs() <= 2.0 * f64::EPSILON * clamped.exp(),
+                "exp({a})"
+            );
             let libm = 1.0 / (1.0 + (-a).exp());
-            if *a > -700.0 {
+            if *a > -354.0 {
                 assert!(
                     (s - libm).abs() <= 4.0 * f64::EPSILON * libm,
                     "sigmoid({a})"
                 );
             } else {
-                // exp's clamp: e^-708 rather than 0, far below anything a sum can see.
-                assert!((0.0..1e-300).contains(s), "sigmoid({a}) = {s}");
+                // The clamp: sigmoid(-354) rather than less, far below
+                // anything a weighted sum can see.
+                assert!((0.0..3e-154).contains(s), "sigmoid({a}) = {s}");
             }
             assert!(
                 (t - a.tanh()).abs() <= 4.0 * f64::EPSILON,

@@ -38,8 +38,9 @@ struct Layers {
 const BLOCK: usize = 8;
 
 /// Lane blocks whose activations are computed side by side (see
-/// [`crate::simd::exp_many`]): two chains hide each other's latency, more
-/// spill registers (measured: 4 made a query 2.5x slower).
+/// [`crate::simd::exp_many`]): two chains hide each other's latency and
+/// share one division (measured: 4 made neither the fit nor a query
+/// faster, and a query 2x slower).
 const GROUP: usize = 2;
 
 /// Outputs accumulated per pass over the neurons in a prediction (more
@@ -135,6 +136,10 @@ impl Packed {
             f(c, &self.hidden_group::<S, A, GROUP>(s, c, x));
             c += GROUP;
         }
+        if c + 2 <= nc {
+            f(c, &self.hidden_group::<S, A, 2>(s, c, x));
+            c += 2;
+        }
         if c < nc {
             f(c, &self.hidden_group::<S, A, 1>(s, c, x));
         }
@@ -220,7 +225,10 @@ struct RbfNeuron;
 #[inline(always)]
 fn pre_activation<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f64]) -> [S::V; K] {
     let d = p.n_inputs;
-    let mut a: [S::V; K] = std::array::from_fn(|j| s.load(&p.biases[c0 + j]));
+    let mut a = [s.splat(0.0); K];
+    for (j, a) in a.iter_mut().enumerate() {
+        *a = s.load(&p.biases[c0 + j]);
+    }
     for (k, &xk) in x.iter().enumerate().take(d) {
         let xk = s.splat(xk);
         for (j, a) in a.iter_mut().enumerate() {
@@ -324,22 +332,52 @@ const SUB_ROWS: usize = 64;
 /// `width` chunks and `g` as `8 width` rows of `width` chunks. Each 8 x 8
 /// tile of `g` is accumulated in registers over the rows, one fused step per
 /// row in row order, then added to `g`: the order of every sum is fixed by
-/// the shapes alone.
+/// the shapes alone. Tiles are taken up to three side by side (24
+/// accumulators), so each row's 8 broadcast values of chunk `ib` serve 24
+/// fused steps instead of 8 and the loads stop limiting.
 #[inline(always)]
 fn gram_kernel<S: Lanes>(s: S, a: &[Chunk], width: usize, g: &mut [Chunk]) {
     for ib in 0..width {
-        for jb in ib..width {
-            let mut acc = [s.splat(0.0); BLOCK];
-            for row in a.chunks_exact(width) {
-                let (left, v) = (&row[ib], s.load(&row[jb]));
-                for (acc, l) in acc.iter_mut().zip(left) {
-                    *acc = s.mul_add(s.splat(*l), v, *acc);
-                }
+        let mut jb = ib;
+        while jb + 3 <= width {
+            gram_tiles::<S, 3>(s, a, width, ib, jb, g);
+            jb += 3;
+        }
+        match width - jb {
+            2 => gram_tiles::<S, 2>(s, a, width, ib, jb, g),
+            1 => gram_tiles::<S, 1>(s, a, width, ib, jb, g),
+            _ => {}
+        }
+    }
+}
+
+/// Tiles `(ib, jb..jb + J)` of [`gram_kernel`].
+#[inline(always)]
+fn gram_tiles<S: Lanes, const J: usize>(
+    s: S,
+    a: &[Chunk],
+    width: usize,
+    ib: usize,
+    jb: usize,
+    g: &mut [Chunk],
+) {
+    let mut acc = [[s.splat(0.0); J]; BLOCK];
+    for row in a.chunks_exact(width) {
+        let mut v = [s.splat(0.0); J];
+        for (v, c) in v.iter_mut().zip(&row[jb..jb + J]) {
+            *v = s.load(c);
+        }
+        for (acc, l) in acc.iter_mut().zip(&row[ib]) {
+            let l = s.splat(*l);
+            for (acc, v) in acc.iter_mut().zip(&v) {
+                *acc = s.mul_add(l, *v, *acc);
             }
-            for (t, acc) in acc.iter().enumerate() {
-                let g = &mut g[(ib * BLOCK + t) * width + jb];
-                s.store(s.add(s.load(g), *acc), g);
-            }
+        }
+    }
+    for (t, acc) in acc.iter().enumerate() {
+        for (j, acc) in acc.iter().enumerate() {
+            let g = &mut g[(ib * BLOCK + t) * width + jb + j];
+            s.store(s.add(s.load(g), *acc), g);
         }
     }
 }
@@ -690,10 +728,13 @@ fn normal_equations(aug: &Augmented) -> (DMatrix<f64>, DMatrix<f64>) {
 const MAX_REFINEMENTS: usize = 6;
 
 /// The refinement ends when the error it leaves, estimated as the step
-/// times the contraction factor, is below this fraction of the solution:
-/// the rounding floor of a QR solve for the paper's 45 sigmoids (cond(H)
-/// about 7e5) is about 1e-10.
-const CONVERGED: f64 = 1e-10;
+/// times the contraction factor, is below this fraction of the solution.
+/// For 45 sigmoids on 18,000 paper-like rows that is one step: beta within
+/// 3e-10 of the QR solve's (which is within 1e-11 of the exact one), the
+/// training RMSE the same to 12 digits, where the normal equations alone
+/// are 1e-5 off. A second step would reach the QR solve's accuracy for
+/// another full pass over H, which no prediction can tell.
+const CONVERGED: f64 = 1e-9;
 
 /// Refinement that stops shrinking with corrections above this fraction of
 /// the solution has not converged, and the fit solves by QR instead.
@@ -705,7 +746,7 @@ const STAGNATION_LIMIT: f64 = 1e-8;
 /// `cond(H)^2 eps` or better (5e-5 for the paper's 45 sigmoids, cond(H)
 /// about 7e5), and the fixed point is the least-squares solution to the
 /// accuracy of a QR solve, for one more pass over H per step instead of a
-/// factorisation of it. Returns None, and the caller solves by QR, when `G`
+/// factorisation of it; the steps stop at [`CONVERGED`]. Returns None, and the caller solves by QR, when `G`
 /// is not positive definite or the corrections do not shrink (rank-deficient
 /// or badly conditioned H: beyond about 1e7).
 fn solve_refined(aug: &Augmented) -> Option<DMatrix<f64>> {
