@@ -159,7 +159,14 @@ impl RowMatrix {
 
     /// The first non-finite entry as `(row, col)`, if any.
     pub fn first_non_finite(&self) -> Option<(usize, usize)> {
-        let pos = self.data.iter().position(|v| !v.is_finite())?;
+        // A branch-free test per block of 64 vectorises (a plain `position`
+        // does not, and on the paper's data it cost 5% of an ELM fit); only
+        // a failing block is searched value by value.
+        const BLOCK: usize = 64;
+        let all_finite = |c: &[f64]| c.iter().fold(true, |ok, v| ok & v.is_finite());
+        let block = self.data.chunks(BLOCK).position(|c| !all_finite(c))?;
+        let start = block * BLOCK;
+        let pos = start + self.data[start..].iter().position(|v| !v.is_finite())?;
         Some((pos / self.n_cols.max(1), pos % self.n_cols.max(1)))
     }
 }
@@ -183,6 +190,12 @@ mod tests {
         let m = RowMatrix::from_vec(2, 3, vec![0., 0., 0., 0., f64::NAN, 0.]).unwrap();
         assert_eq!(m.first_non_finite(), Some((1, 1)));
         assert_eq!(RowMatrix::zeros(2, 2).first_non_finite(), None);
+        // Past the first block of 64 values, and the first of two.
+        let mut big = RowMatrix::zeros(50, 3);
+        big.set(43, 1, f64::NEG_INFINITY);
+        big.set(47, 0, f64::NAN);
+        assert_eq!(big.first_non_finite(), Some((43, 1)));
+        assert_eq!(RowMatrix::zeros(50, 3).first_non_finite(), None);
     }
 
     #[test]

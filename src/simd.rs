@@ -138,6 +138,8 @@ pub trait Lanes: Copy + Send + Sync + 'static {
     fn div(self, a: Self::V, b: Self::V) -> Self::V;
     /// `a * b + c` with one rounding.
     fn mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
+    /// `-(a * b + c)` with one rounding.
+    fn neg_mul_add(self, a: Self::V, b: Self::V, c: Self::V) -> Self::V;
     /// `if a > b { a } else { b }` per lane.
     fn max(self, a: Self::V, b: Self::V) -> Self::V;
     /// `if a < b { a } else { b }` per lane.
@@ -192,6 +194,7 @@ impl Lanes for Scalar {
         mul(a, b) => a * b;
         div(a, b) => a / b;
         mul_add(a, b, c) => a.mul_add(b, c);
+        neg_mul_add(a, b, c) => -a.mul_add(b, c);
         max(a, b) => if a > b { a } else { b };
         min(a, b) => if a < b { a } else { b };
         and(a, b) => f64::from_bits(a.to_bits() & b.to_bits());
@@ -277,6 +280,10 @@ mod x86 {
         #[inline(always)]
         fn mul_add(self, a: __m512d, b: __m512d, c: __m512d) -> __m512d {
             unsafe { _mm512_fmadd_pd(a, b, c) }
+        }
+        #[inline(always)]
+        fn neg_mul_add(self, a: __m512d, b: __m512d, c: __m512d) -> __m512d {
+            unsafe { _mm512_fnmsub_pd(a, b, c) }
         }
         #[inline(always)]
         fn max(self, a: __m512d, b: __m512d) -> __m512d {
@@ -365,6 +372,7 @@ mod x86 {
             mul(a, b) => _mm256_mul_pd;
             div(a, b) => _mm256_div_pd;
             mul_add(a, b, c) => _mm256_fmadd_pd;
+            neg_mul_add(a, b, c) => _mm256_fnmsub_pd;
             max(a, b) => _mm256_max_pd;
             min(a, b) => _mm256_min_pd;
             and(a, b) => _mm256_and_pd;
@@ -480,11 +488,20 @@ pub fn exp_many<S: Lanes, const K: usize>(s: S, x: [S::V; K]) -> [S::V; K] {
     for x in x.iter_mut() {
         *x = s.min(s.splat(709.0), s.max(s.splat(-708.0), *x));
     }
+    exp_clamped::<S, K, false>(s, x)
+}
+
+/// `e^x`, or `e^-x` if `NEGATED` (the bits of `e^x` at `-x`, without the
+/// negation), for `x` (or `-x`) already in [-708, 709]: the activations
+/// clamp for their own reasons, and each operation saved is 3% of H.
+#[inline(always)]
+fn exp_clamped<S: Lanes, const K: usize, const NEGATED: bool>(s: S, x: [S::V; K]) -> [S::V; K] {
+    let sign = if NEGATED { -1.0 } else { 1.0 };
     let mut t = x;
     for t in t.iter_mut() {
         *t = s.mul_add(
             *t,
-            s.splat(16.0 * std::f64::consts::LOG2_E),
+            s.splat(sign * 16.0 * std::f64::consts::LOG2_E),
             s.splat(SHIFTER),
         );
     }
@@ -493,11 +510,13 @@ pub fn exp_many<S: Lanes, const K: usize>(s: S, x: [S::V; K]) -> [S::V; K] {
     for ((e, x), t) in e.iter_mut().zip(x).zip(t) {
         // k = -(16 k + j), exactly.
         let k = s.sub(s.splat(SHIFTER), t);
-        let r = s.mul_add(
-            k,
-            s.splat(LN2_LO / 16.0),
-            s.mul_add(k, s.splat(LN2_HI / 16.0), x),
-        );
+        // x + k ln2_hi / 16, or for -x: -(x - k ln2_hi / 16), the same bits.
+        let high = if NEGATED {
+            s.neg_mul_add(k, s.splat(-LN2_HI / 16.0), x)
+        } else {
+            s.mul_add(k, s.splat(LN2_HI / 16.0), x)
+        };
+        let r = s.mul_add(k, s.splat(LN2_LO / 16.0), high);
         let q = |i: usize| s.mul_add(c(i + 1), r, c(i));
         let r2 = s.mul(r, r);
         let tail = s.mul_add(q(6), s.mul(r2, r2), s.mul_add(q(4), r2, q(2)));
@@ -547,9 +566,9 @@ pub fn sigmoid_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
 pub fn sigmoid_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
     let mut a = a;
     for a in a.iter_mut() {
-        *a = s.sub(s.splat(0.0), s.max(s.splat(-354.0), *a));
+        *a = s.min(s.splat(708.0), s.max(s.splat(-354.0), *a));
     }
-    let mut d = exp_many(s, a);
+    let mut d = exp_clamped::<S, K, true>(s, a);
     for d in d.iter_mut() {
         *d = s.add(s.splat(1.0), *d);
     }
@@ -573,9 +592,9 @@ pub fn tanh_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
     let mut a = a;
     for a in a.iter_mut() {
         let a1 = s.min(s.splat(177.0), *a);
-        *a = s.add(a1, a1);
+        *a = s.max(s.splat(-708.0), s.add(a1, a1));
     }
-    let mut d = exp_many(s, a);
+    let mut d = exp_clamped::<S, K, false>(s, a);
     for d in d.iter_mut() {
         *d = s.add(*d, one);
     }
@@ -664,6 +683,20 @@ mod tests {
             worst <= 2.0 * f64::EPSILON,
             "worst relative error {worst:e}"
         );
+    }
+
+    #[test]
+    fn the_negated_exp_gives_the_bits_of_exp_at_minus_x() {
+        let args: Vec<f64> = arguments()
+            .iter()
+            .map(|a| a.clamp(-708.0, 708.0))
+            .collect();
+        for x in args.as_chunks::<8>().0 {
+            let minus = x.map(|v| -v);
+            let [negated] = exp_clamped::<_, 1, true>(Scalar, [*x]);
+            let [plain] = exp_clamped::<_, 1, false>(Scalar, [minus]);
+            assert_eq!(bits(&negated), bits(&plain), "{x:?}");
+        }
     }
 
     #[test]
