@@ -250,7 +250,7 @@ fn run(
     learners.push(summarise(
         "elm",
         json!({"n_hidden": 45, "activation": "sigmoid", "ridge": 0.0,
-               "solve": "Cholesky of H'H refined with residuals from H (QR if ill-conditioned)"}),
+               "solve": "Cholesky of H'H, refined with residuals from H until the estimated error is below 1e-9 of beta (QR if ill-conditioned)"}),
         fit_runs,
         &elms,
         &test_in,

@@ -20,7 +20,12 @@ PAIRS = [
     ("GMR, EM fit by sklearn, conditioned by gmr", "gmr_restarts1", "gmr_sklearn_em",
      "sklearn GaussianMixture(n_components=9, covariance_type=\"full\") + gmr.GMM(...).predict"),
     ("GMR, EM fit by gmr itself", "gmr_restarts1", "gmr_from_samples", "gmr GMM(9).from_samples + predict"),
-    ("ELM", "elm", "elm_hpelm", "hpelm ELM(3, 2) with 45 \"sigm\" neurons"),
+    ("ELM, hpelm's solve and hyperparameters", "elm_normal_equations", "elm_hpelm",
+     "hpelm ELM(3, 2) with 45 \"sigm\" neurons; ours solves as hpelm does: the normal equations with hpelm's "
+     "default ridge of 50 eps, by Cholesky, in one pass over H"),
+    ("ELM, our default least squares", "elm", "elm_hpelm",
+     "the same hpelm run; ours is the library default: no ridge, the normal equations refined with residuals "
+     "computed from H (a second pass), which brings beta from about 1e-5 to within 1e-9 of the least-squares solution"),
 ]
 FIT_TARGET, BATCH_TARGET, QUERY_TARGET, SWEEP_TARGET, RMSE_SLACK = 5.0, 2.0, 100.0, 10.0, 1.05
 
@@ -257,7 +262,8 @@ def main():
     md.append(
         "- Same hyperparameters: the head-to-head GMM uses one EM start (sklearn's default `n_init=1`), max 100 iterations, "
         "tol 1e-3 on the mean log-likelihood, reg_covar 1e-6, k-means initialisation; our library default of 3 restarts is shown beside it. "
-        "ELM: 45 sigmoid neurons, plain least squares (hpelm adds its default tiny ridge)."
+        "ELM: 45 sigmoid neurons, compared twice: with hpelm's own solve and ridge (the same algorithm and "
+        "hyperparameters), and with our default, plain least squares to 9 digits, which costs a second pass over H."
     )
     md.append("")
 
@@ -296,10 +302,6 @@ def main():
     variants = [
         ("gmr_restarts3", "gmr_sklearn_em", "Our library default: GMM with 3 EM restarts (best of 3 kept)",
          "sklearn (1 start) / ours (3 restarts)", ""),
-        ("elm_normal_equations", "elm_hpelm", "ELM with hpelm's own solve: one pass of normal equations",
-         "hpelm / ours",
-         "Information only: the library's default (above) spends a second pass over H refining this "
-         "answer to the least-squares solution's full accuracy. "),
     ]
     for key, peer_key, title, ratio_label, lead in variants:
         if key in ours:

@@ -27,8 +27,9 @@ pub enum Activation {
 /// - `ridge`: the penalty `lambda` on the output weights, default 0. With 0 the
 ///   output weights are the least-squares solution `H^+ Y` (the paper's
 ///   H-dagger): Cholesky of `H'H` and iterative refinement with residuals
-///   computed from H itself, which reaches a QR solve's accuracy in one or two
-///   extra passes over H; when `H'H` is too ill-conditioned for that (a
+///   computed from H itself until the estimated error is below 1e-9 of
+///   beta, one extra pass over H for the paper's 45 sigmoids (the normal
+///   equations alone are about 1e-5 off there); when `H'H` is too ill-conditioned for that (a
 ///   rank-deficient H, say) the fit falls back to a streamed QR factorisation
 ///   of `[H | Y]` and an SVD of the small R factor, giving the minimum-norm
 ///   solution. With `lambda > 0` they solve `(H'H + lambda I) beta = H'Y` by
