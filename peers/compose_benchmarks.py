@@ -182,16 +182,36 @@ def variant_section(title, o, peer, ratio_label, lead):
     ]
 
 
+def merge_rounds(paths):
+    """One side's results from several rounds: each time is the lowest of the
+    rounds' medians (the round it came from supplies the per-fit list), every
+    other value comes from the first round (the runs are seeded, so RMSE, BIC
+    and iteration counts repeat exactly)."""
+    rounds = [json.load(open(p)) for p in paths]
+    merged = rounds[0]
+    for i, learner in enumerate(merged["learners"]):
+        same = [r["learners"][i] for r in rounds]
+        assert all(l["name"] == learner["name"] for l in same), "rounds list different learners"
+        best_fit = min(same, key=lambda l: l["fit_s"])
+        learner["fit_s"], learner["fit_runs_s"] = best_fit["fit_s"], best_fit["fit_runs_s"]
+        learner["batch_s"] = min(l["batch_s"] for l in same)
+        learner["single_query_s"] = min(l["single_query_s"] for l in same)
+    best_sweep = min((r["bic_sweep"] for r in rounds), key=lambda b: b["time_s"])
+    merged["bic_sweep"]["time_s"], merged["bic_sweep"]["runs_s"] = best_sweep["time_s"], best_sweep["runs_s"]
+    merged["rounds"] = len(rounds)
+    return merged
+
+
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--rust", required=True)
-    ap.add_argument("--peers", required=True)
+    ap.add_argument("--rust", required=True, nargs="+", help="the Rust side's JSON, one per round")
+    ap.add_argument("--peers", required=True, nargs="+", help="the Python side's JSON, one per round")
     ap.add_argument("--scaling", required=True)
     ap.add_argument("--run-info", required=True)
     ap.add_argument("--out", required=True)
     args = ap.parse_args()
-    rust = json.load(open(args.rust))
-    peers = json.load(open(args.peers))
+    rust = merge_rounds(args.rust)
+    peers = merge_rounds(args.peers)
     sc = json.load(open(args.scaling))
     info = json.load(open(args.run_info))
     m = machine()
@@ -206,8 +226,9 @@ def main():
     md.append("## Machine and versions")
     md.append("")
     md.append(f"- CPU: {m['cpu']}, {m['cores']} logical cores ({m['simd']}); memory {m['memory_gib']:.1f} GiB; Linux {m['kernel']}")
-    md.append(f"- Load average before the Rust side: {info['load_rust']}; before the Python side: {info['load_python']} "
-              "(the machine is shared, so a load above the core count slows both sides)")
+    loads = "; ".join(f"round {i + 1}: Rust {lr}, Python {lp}"
+                      for i, (lr, lp) in enumerate(zip(info["load_rust"], info["load_python"])))
+    md.append(f"- Load average before each side ({loads}); the machine is shared, so a load above the core count slows both sides")
     md.append(f"- Rust: {m['rustc']}, tendon-ik {rust['crate_version']}, release profile; rayon threads: {rust['rayon_threads']}")
     v = peers["versions"]
     md.append(f"- Python {peers['python']}: numpy {v['numpy']}, scipy {v['scipy']}, scikit-learn {v['scikit-learn']}, "
@@ -253,6 +274,13 @@ def main():
         "ELM and GMM fits use seeds 0, 1, 2, ... (numpy's global seed for hpelm, `random_state` for sklearn and gmr) and "
         "their test RMSE is the mean over those fits."
     )
+    if rust["rounds"] > 1 or peers["rounds"] > 1:
+        md.append(
+            f"- Rounds: each side ran {rust['rounds']} times, alternating (Rust, Python, Rust, ...), and every time "
+            "below (fit, batch, single query, BIC sweep) is the lower of the rounds' medians, so a slow phase of this "
+            "shared machine lands on one round of one side rather than on the verdict; the fit runs listed are those of "
+            "the round reported."
+        )
     md.append("- Batch: median over repeated predictions of all 2,000 test rows in one call (`Regressor::predict_batch`; `predict(X)` in Python).")
     md.append(
         f"- Single query: Rust, the median over {r['query_passes']} passes of the mean time of one `Regressor::predict_into` call "

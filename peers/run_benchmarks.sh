@@ -9,6 +9,8 @@
 #   PEERS_PYTHON=/path/to/python  use an existing interpreter with the pinned
 #                                 peers instead of creating peers/.venv
 #   BENCH_SEED=1                  collection and split seed
+#   BENCH_ROUNDS=2                rounds of both sides, alternating (each time
+#                                 reported is the lower of the rounds' medians)
 #   BENCH_QUICK=1                 few repeats and small scaling sizes (checks the
 #                                 plumbing in about a minute; numbers not for committing)
 #   BENCH_KEEP_OPENBLAS_ENV=1     leave OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE set for
@@ -52,41 +54,51 @@ echo "== collect (seed $seed) and split"
 "$bin/examples/peer_bench" split --data "$work/data.csv" --train "$work/train.csv" \
   --test "$work/test.csv" --test-rows 2000 --seed "$seed"
 
-echo "== Rust side"
-load_rust="$(cut -d' ' -f1-3 /proc/loadavg)"
-"$bin/examples/peer_bench" run --train "$work/train.csv" --test "$work/test.csv" \
-  --out "$work/rust.json" "${rust_args[@]}"
-
-echo "== Python side"
-load_python="$(cut -d' ' -f1-3 /proc/loadavg)"
+rounds="${BENCH_ROUNDS:-2}"
 coretype="${OPENBLAS_CORETYPE:-}"
 l2size="${OPENBLAS_L2_SIZE:-}"
 if [ -n "${BENCH_KEEP_OPENBLAS_ENV:-}" ]; then
   unset_openblas=false
-  "$py" peers/bench.py --train "$work/train.csv" --test "$work/test.csv" \
-    --out "$work/peers.json" "${py_args[@]}"
+  py_env=(env)
 else
   unset_openblas=true
-  env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE "$py" peers/bench.py \
-    --train "$work/train.csv" --test "$work/test.csv" --out "$work/peers.json" "${py_args[@]}"
+  py_env=(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE)
 fi
+rust_json=()
+peers_json=()
+load_rust=()
+load_python=()
+for round in $(seq 1 "$rounds"); do
+  echo "== Rust side (round $round of $rounds)"
+  load_rust+=("$(cut -d' ' -f1-3 /proc/loadavg)")
+  "$bin/examples/peer_bench" run --train "$work/train.csv" --test "$work/test.csv" \
+    --out "$work/rust.$round.json" "${rust_args[@]}"
+  rust_json+=("$work/rust.$round.json")
+
+  echo "== Python side (round $round of $rounds)"
+  load_python+=("$(cut -d' ' -f1-3 /proc/loadavg)")
+  "${py_env[@]}" "$py" peers/bench.py --train "$work/train.csv" --test "$work/test.csv" \
+    --out "$work/peers.$round.json" "${py_args[@]}"
+  peers_json+=("$work/peers.$round.json")
+done
 
 echo "== scaling study"
 "$bin/examples/scaling" --out "$work/scaling.json" --svg "$svg" --seed "$seed" "${scaling_args[@]}"
 
-"$py" - "$work/run.json" <<EOF
+join() { local IFS="|"; echo "$*"; }
+"$py" - "$work/run.json" "$(join "${load_rust[@]}")" "$(join "${load_python[@]}")" <<EOF
 import json, sys, datetime
 json.dump({
     "date": datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
     "seed": $seed,
     "wall_s": $(( $(date +%s) - start_s )),
-    "load_rust": "$load_rust",
-    "load_python": "$load_python",
+    "load_rust": sys.argv[2].split("|"),
+    "load_python": sys.argv[3].split("|"),
     "openblas_coretype": "$coretype",
     "openblas_l2_size": "$l2size",
     "openblas_unset": $( $unset_openblas && echo True || echo False ),
 }, open(sys.argv[1], "w"))
 EOF
-"$py" peers/compose_benchmarks.py --rust "$work/rust.json" --peers "$work/peers.json" \
+"$py" peers/compose_benchmarks.py --rust "${rust_json[@]}" --peers "${peers_json[@]}" \
   --scaling "$work/scaling.json" --run-info "$work/run.json" --out "$out_md"
 echo "== wrote $out_md and $svg"
