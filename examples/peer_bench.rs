@@ -189,7 +189,10 @@ fn run(
     let (test_in, test_out) = load(test)?;
     let mut learners = Vec::new();
 
+    // The millisecond fits (KNN, ELM) get one untimed fit first, as bench.py
+    // gives its peers: the first fits of a series ran up to 2x slower.
     let knn_params = KnnParams::new(2);
+    knn_params.fit(&train_in, &train_out)?;
     let (fit_runs, _) = time_runs(repeats, |_| knn_params.fit(&train_in, &train_out));
     let knn = knn_params.fit(&train_in, &train_out)?;
     learners.push(summarise(
@@ -239,6 +242,7 @@ fn run(
     }
 
     let mut elms = Vec::new();
+    ElmParams::new(45).fit(&train_in, &train_out)?;
     let (fit_runs, _) = time_runs(repeats, |r| {
         if let Ok(m) = ElmParams::new(45).seed(r as u64).fit(&train_in, &train_out) {
             elms.push(m);
@@ -269,6 +273,9 @@ fn run(
     // its Tikhonov term 50 eps on the diagonal, no refinement.
     let hpelm_norm = 50.0 * f64::EPSILON;
     let mut ne = Vec::new();
+    ElmParams::new(45)
+        .ridge(hpelm_norm)
+        .fit(&train_in, &train_out)?;
     let (fit_runs, _) = time_runs(repeats, |r| {
         if let Ok(m) = ElmParams::new(45)
             .ridge(hpelm_norm)

@@ -163,6 +163,8 @@ def main():
             train_in, train_out
         )
 
+    # The millisecond fits (KNN, ELM) get one untimed fit first, on both sides.
+    fit_knn(0)
     fit_runs, knn = time_runs(args.repeats, fit_knn)
     learners.append(
         summarise(
@@ -240,6 +242,7 @@ def main():
         return elm
 
     elms = []
+    fit_elm(0)
     fit_runs, _ = time_runs(args.repeats, lambda r: elms.append(fit_elm(r)))
     learners.append(
         summarise(

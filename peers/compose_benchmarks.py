@@ -272,7 +272,7 @@ def main():
         f"- Fit: median wall time over {r['fit']} fits (KNN, ELM) or {r['em_fit']} fits (GMM K = 9) on the Rust side; "
         f"{p['fit']} (KNN, hpelm), {p['em_fit']} (sklearn GaussianMixture) and {p['gmr_fit']} (gmr from_samples) on the Python side. "
         "ELM and GMM fits use seeds 0, 1, 2, ... (numpy's global seed for hpelm, `random_state` for sklearn and gmr) and "
-        "their test RMSE is the mean over those fits."
+        "their test RMSE is the mean over those fits. The millisecond fits (KNN, ELM) follow one untimed fit on both sides."
     )
     if rust["rounds"] > 1 or peers["rounds"] > 1:
         md.append(
