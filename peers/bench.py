@@ -54,15 +54,24 @@ def time_runs(repeats, f):
     return times, last
 
 
+# The least wall time a single-query measurement spans, s (as on the Rust side),
+# so that the median spans the slow and fast phases of a shared machine.
+MIN_QUERY_SPAN_S = 0.3
+
+
 def single_query_s(predict, queries, n_calls):
-    """Median latency of one single-row call, each call timed alone."""
+    """Median latency of one single-row call, each call timed alone; at least
+    n_calls calls, and more until MIN_QUERY_SPAN_S has passed."""
     predict(queries[0:1])  # warm-up
     times = []
-    for i in range(n_calls):
+    began = time.perf_counter()
+    i = 0
+    while i < n_calls or time.perf_counter() - began < MIN_QUERY_SPAN_S:
         q = queries[i % len(queries): i % len(queries) + 1]
         t0 = time.perf_counter()
         predict(q)
         times.append(time.perf_counter() - t0)
+        i += 1
     return statistics.median(times)
 
 

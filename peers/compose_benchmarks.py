@@ -283,9 +283,11 @@ def main():
         )
     md.append("- Batch: median over repeated predictions of all 2,000 test rows in one call (`Regressor::predict_batch`; `predict(X)` in Python).")
     md.append(
-        f"- Single query: Rust, the median over {r['query_passes']} passes of the mean time of one `Regressor::predict_into` call "
+        f"- Single query: Rust, the median over at least {r['query_passes']} passes of the mean time of one `Regressor::predict_into` call "
         f"over the 2,000 test rows called one at a time (clock read per pass, not per call, because a read costs as much as a KNN query); "
-        f"Python, the median of {p['single_calls']} single-row `predict` calls, each timed alone."
+        f"Python, the median of at least {p['single_calls']} single-row `predict` calls, each timed alone. Both sides go on until "
+        "0.3 s have passed, so the median spans this machine's slow and fast phases (which last tens of milliseconds) instead of "
+        "falling inside one."
     )
     md.append(
         "- Same hyperparameters: the head-to-head GMM uses one EM start (sklearn's default `n_init=1`), max 100 iterations, "

@@ -37,7 +37,9 @@ pub fn time_runs<T>(repeats: usize, mut f: impl FnMut(usize) -> T) -> (Vec<f64>,
 /// Latency of one `predict_into` call, s: each repeat times one pass of single
 /// calls over every row of `queries` and divides by the row count (a clock read
 /// per call would cost as much as a KNN query); the median over repeats is kept.
-/// One untimed pass warms the caches first.
+/// One untimed pass warms the caches first. Passes go on past `repeats` until
+/// [`MIN_QUERY_SPAN_S`] has passed, so that the median spans the slow and fast
+/// phases of this shared machine rather than falling inside one of them.
 pub fn single_query_s(model: &dyn Regressor, queries: &RowMatrix, repeats: usize) -> f64 {
     let mut out = vec![0.0; model.n_outputs()];
     let pass = |out: &mut [f64]| {
@@ -48,13 +50,17 @@ pub fn single_query_s(model: &dyn Regressor, queries: &RowMatrix, repeats: usize
     };
     pass(&mut out);
     let mut per_call = Vec::with_capacity(repeats);
-    for _ in 0..repeats.max(1) {
+    let began = Instant::now();
+    while per_call.len() < repeats.max(1) || began.elapsed().as_secs_f64() < MIN_QUERY_SPAN_S {
         let start = Instant::now();
         pass(&mut out);
         per_call.push(start.elapsed().as_secs_f64() / queries.n_rows() as f64);
     }
     median(&per_call)
 }
+
+/// The least wall time a single-query measurement spans, s (bench.py uses the same).
+pub const MIN_QUERY_SPAN_S: f64 = 0.3;
 
 /// Root-mean-square error of each column of `predicted` against `truth` (same shape).
 pub fn rmse_per_output(predicted: &RowMatrix, truth: &RowMatrix) -> Vec<f64> {
