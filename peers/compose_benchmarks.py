@@ -362,7 +362,7 @@ def main():
         f"`examples/scaling.rs`: one collection of {sc['collected_rows']:,} samples with the paper's protocol on the virtual TSM "
         f"(seed {sc['seed']}, {sc['collect_s']:.0f} s to simulate), {sc['test_rows']:,} rows held out for the queries, each size "
         f"training on the first n rows of the seeded shuffle of the rest. Fit: median of {sc['repeats_up_to_100k']} fits up to "
-        f"100,000 rows, one fit above. Query: one `predict_into` call, median over {sc['query_passes']} passes of the 2,000 held-out rows. "
+        f"100,000 rows, one fit above. Query: one `predict_into` call, median over at least {sc['query_passes']} passes of the 2,000 held-out rows (spanning at least 0.3 s). "
         "GMR uses one EM start at every size (\"it\" = EM iterations of that fit, which vary with the data, so its fit time is not a pure function of n)."
     )
     md.append("")
