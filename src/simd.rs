@@ -687,10 +687,7 @@ mod tests {
 
     #[test]
     fn the_negated_exp_gives_the_bits_of_exp_at_minus_x() {
-        let args: Vec<f64> = arguments()
-            .iter()
-            .map(|a| a.clamp(-708.0, 708.0))
-            .collect();
+        let args: Vec<f64> = arguments().iter().map(|a| a.clamp(-708.0, 708.0)).collect();
         for x in args.as_chunks::<8>().0 {
             let minus = x.map(|v| -v);
             let [negated] = exp_clamped::<_, 1, true>(Scalar, [*x]);
