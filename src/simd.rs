@@ -692,7 +692,15 @@ mod tests {
             let minus = x.map(|v| -v);
             let [negated] = exp_clamped::<_, 1, true>(Scalar, [*x]);
             let [plain] = exp_clamped::<_, 1, false>(Scalar, [minus]);
-            assert_eq!(bits(&negated), bits(&plain), "{x:?}");
+            for (n, p) in negated.iter().zip(plain) {
+                // A NaN's sign bit is not specified by the operations (debug
+                // and release builds differ): both must be NaN, no more.
+                if n.is_nan() {
+                    assert!(p.is_nan(), "{x:?}");
+                } else {
+                    assert_eq!(n.to_bits(), p.to_bits(), "{x:?}");
+                }
+            }
         }
     }
 
