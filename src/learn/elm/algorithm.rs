@@ -122,7 +122,8 @@ impl Packed {
     }
 
     /// Calls `f(c0, h)` for the lane blocks of input `x` in order, in groups
-    /// of [`GROUP`] computed side by side (the last one alone if odd).
+    /// of [`GROUP`] computed side by side, then a pair and a single block
+    /// for what is left (a pair shares its division).
     #[inline(always)]
     fn for_hidden_groups<S: Lanes, A: Neuron>(
         &self,
@@ -730,10 +731,10 @@ const MAX_REFINEMENTS: usize = 6;
 /// The refinement ends when the error it leaves, estimated as the step
 /// times the contraction factor, is below this fraction of the solution.
 /// For 45 sigmoids on 18,000 paper-like rows that is one step: beta within
-/// 3e-10 of the QR solve's (which is within 1e-11 of the exact one), the
-/// training RMSE the same to 12 digits, where the normal equations alone
-/// are 1e-5 off. A second step would reach the QR solve's accuracy for
-/// another full pass over H, which no prediction can tell.
+/// 3e-10 of the QR solve's (QR and two steps agree to 7e-12), the training
+/// RMSE the same to 12 digits, where the normal equations alone are 1e-5
+/// off. A second step would reach the QR solve's accuracy for another full
+/// pass over H, which no prediction can tell.
 const CONVERGED: f64 = 1e-9;
 
 /// Refinement that stops shrinking with corrections above this fraction of
@@ -746,9 +747,10 @@ const STAGNATION_LIMIT: f64 = 1e-8;
 /// `cond(H)^2 eps` or better (5e-5 for the paper's 45 sigmoids, cond(H)
 /// about 7e5), and the fixed point is the least-squares solution to the
 /// accuracy of a QR solve, for one more pass over H per step instead of a
-/// factorisation of it; the steps stop at [`CONVERGED`]. Returns None, and the caller solves by QR, when `G`
-/// is not positive definite or the corrections do not shrink (rank-deficient
-/// or badly conditioned H: beyond about 1e7).
+/// factorisation of it; the steps stop at [`CONVERGED`]. Returns None, and
+/// the caller solves by QR, when `G` is not positive definite or the
+/// corrections do not shrink (rank-deficient or badly conditioned H: beyond
+/// about 1e7).
 fn solve_refined(aug: &Augmented) -> Option<DMatrix<f64>> {
     let (l, m) = (aug.hidden.n_hidden(), aug.outputs.n_cols());
     let nc = aug.hidden.packed.n_chunks;
