@@ -122,8 +122,7 @@ impl Packed {
     }
 
     /// Calls `f(c0, h)` for the lane blocks of input `x` in order, in groups
-    /// of [`GROUP`] computed side by side, then a pair and a single block
-    /// for what is left (a pair shares its division).
+    /// of [`GROUP`] computed side by side (the last one alone if odd).
     #[inline(always)]
     fn for_hidden_groups<S: Lanes, A: Neuron>(
         &self,
@@ -136,10 +135,6 @@ impl Packed {
         while c + GROUP <= nc {
             f(c, &self.hidden_group::<S, A, GROUP>(s, c, x));
             c += GROUP;
-        }
-        if c + 2 <= nc {
-            f(c, &self.hidden_group::<S, A, 2>(s, c, x));
-            c += 2;
         }
         if c < nc {
             f(c, &self.hidden_group::<S, A, 1>(s, c, x));
