@@ -244,6 +244,17 @@ mod x86 {
         }
     }
 
+    macro_rules! avx512_ops {
+        ($($name:ident($($a:ident),*) => $f:ident;)*) => {
+            $(
+                #[inline(always)]
+                fn $name(self, $($a: __m512d),*) -> __m512d {
+                    unsafe { $f($($a),*) }
+                }
+            )*
+        };
+    }
+
     // SAFETY (every `unsafe` block in this impl): an `Avx512` exists only
     // after `detect` found AVX-512F, and loads and stores touch exactly the
     // 8 values of the array they are given.
@@ -261,37 +272,15 @@ mod x86 {
         fn store(self, v: __m512d, out: &mut [f64; 8]) {
             unsafe { _mm512_storeu_pd(out.as_mut_ptr(), v) }
         }
-        #[inline(always)]
-        fn add(self, a: __m512d, b: __m512d) -> __m512d {
-            unsafe { _mm512_add_pd(a, b) }
-        }
-        #[inline(always)]
-        fn sub(self, a: __m512d, b: __m512d) -> __m512d {
-            unsafe { _mm512_sub_pd(a, b) }
-        }
-        #[inline(always)]
-        fn mul(self, a: __m512d, b: __m512d) -> __m512d {
-            unsafe { _mm512_mul_pd(a, b) }
-        }
-        #[inline(always)]
-        fn div(self, a: __m512d, b: __m512d) -> __m512d {
-            unsafe { _mm512_div_pd(a, b) }
-        }
-        #[inline(always)]
-        fn mul_add(self, a: __m512d, b: __m512d, c: __m512d) -> __m512d {
-            unsafe { _mm512_fmadd_pd(a, b, c) }
-        }
-        #[inline(always)]
-        fn neg_mul_add(self, a: __m512d, b: __m512d, c: __m512d) -> __m512d {
-            unsafe { _mm512_fnmsub_pd(a, b, c) }
-        }
-        #[inline(always)]
-        fn max(self, a: __m512d, b: __m512d) -> __m512d {
-            unsafe { _mm512_max_pd(a, b) }
-        }
-        #[inline(always)]
-        fn min(self, a: __m512d, b: __m512d) -> __m512d {
-            unsafe { _mm512_min_pd(a, b) }
+        avx512_ops! {
+            add(a, b) => _mm512_add_pd;
+            sub(a, b) => _mm512_sub_pd;
+            mul(a, b) => _mm512_mul_pd;
+            div(a, b) => _mm512_div_pd;
+            mul_add(a, b, c) => _mm512_fmadd_pd;
+            neg_mul_add(a, b, c) => _mm512_fnmsub_pd;
+            max(a, b) => _mm512_max_pd;
+            min(a, b) => _mm512_min_pd;
         }
         #[inline(always)]
         fn and(self, a: __m512d, mask: __m512d) -> __m512d {
