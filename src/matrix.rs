@@ -3,6 +3,14 @@
 //! Rows are samples and columns are features, the convention of scikit-learn's `X`.
 //! Heavy linear algebra (least squares, Cholesky) converts to `faer` or `nalgebra`
 //! at the call site; this type only owns and slices the data.
+//!
+//! Clones share the values and copy them on the first write (copy on write),
+//! so a fitted model that keeps its training inputs (the ELM does, for its
+//! novelty index and its model file) costs no copy of them: for the paper's
+//! 18,000 rows, a private copy in fresh pages cost a quarter of a millisecond
+//! per fit in page faults, a fifth of the ELM's fit.
+
+use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
@@ -15,12 +23,22 @@ pub struct ShapeError {
     pub len: usize,
 }
 
-/// `n_rows x n_cols` values stored row after row.
+/// `n_rows x n_cols` values stored row after row, shared between clones
+/// until one of them is written (see the module documentation).
+///
+/// ```
+/// use tendon_ik::matrix::RowMatrix;
+/// let a = RowMatrix::from_vec(1, 2, vec![1., 2.]).unwrap();
+/// let mut b = a.clone();
+/// assert_eq!(a.as_slice().as_ptr(), b.as_slice().as_ptr());
+/// b.set(0, 0, 5.0);
+/// assert_eq!((a.get(0, 0), b.get(0, 0)), (1.0, 5.0));
+/// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RowMatrix {
     n_rows: usize,
     n_cols: usize,
-    data: Vec<f64>,
+    data: Arc<Vec<f64>>,
 }
 
 impl RowMatrix {
@@ -44,7 +62,7 @@ impl RowMatrix {
         Ok(Self {
             n_rows,
             n_cols,
-            data,
+            data: Arc::new(data),
         })
     }
 
@@ -53,7 +71,7 @@ impl RowMatrix {
         Self {
             n_rows,
             n_cols,
-            data: vec![0.0; n_rows * n_cols],
+            data: Arc::new(vec![0.0; n_rows * n_cols]),
         }
     }
 
@@ -74,7 +92,7 @@ impl RowMatrix {
         Ok(Self {
             n_rows: rows.len(),
             n_cols,
-            data,
+            data: Arc::new(data),
         })
     }
 
@@ -95,8 +113,10 @@ impl RowMatrix {
         &self.data[i * self.n_cols..(i + 1) * self.n_cols]
     }
 
+    /// Row `i` for writing (copies the values first if a clone shares them).
     pub fn row_mut(&mut self, i: usize) -> &mut [f64] {
-        &mut self.data[i * self.n_cols..(i + 1) * self.n_cols]
+        let n = self.n_cols;
+        &mut self.as_mut_slice()[i * n..(i + 1) * n]
     }
 
     pub fn get(&self, i: usize, j: usize) -> f64 {
@@ -104,7 +124,8 @@ impl RowMatrix {
     }
 
     pub fn set(&mut self, i: usize, j: usize, v: f64) {
-        self.data[i * self.n_cols + j] = v;
+        let n = self.n_cols;
+        self.as_mut_slice()[i * n + j] = v;
     }
 
     /// Iterates over the rows in order.
@@ -118,12 +139,14 @@ impl RowMatrix {
         &self.data
     }
 
+    /// The values for writing (copies them first if a clone shares them).
     pub fn as_mut_slice(&mut self) -> &mut [f64] {
-        &mut self.data
+        Arc::make_mut(&mut self.data).as_mut_slice()
     }
 
+    /// The values, without a copy unless a clone shares them.
     pub fn into_vec(self) -> Vec<f64> {
-        self.data
+        Arc::unwrap_or_clone(self.data)
     }
 
     /// Column `j` copied out.
@@ -140,7 +163,7 @@ impl RowMatrix {
         Self {
             n_rows: indices.len(),
             n_cols: self.n_cols,
-            data,
+            data: Arc::new(data),
         }
     }
 
@@ -153,7 +176,7 @@ impl RowMatrix {
         Self {
             n_rows: self.n_rows,
             n_cols: indices.len(),
-            data,
+            data: Arc::new(data),
         }
     }
 

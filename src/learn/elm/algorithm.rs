@@ -974,6 +974,7 @@ impl Learner for ElmParams {
         Ok(Elm {
             params: *self,
             layers: self.fit_layers(inputs, outputs)?,
+            // A shared clone: no copy of the values (see `crate::matrix`).
             train_inputs: inputs.clone(),
             index: OnceLock::new(),
         })
@@ -1380,6 +1381,8 @@ mod tests {
         let x = queries(40);
         let elm = ElmParams::new(5).fit(&x, &targets(&x)).unwrap();
         assert!(elm.index.get().is_none(), "fit built the tree");
+        // The model keeps the caller's inputs without copying them.
+        assert_eq!(elm.train_inputs.as_slice().as_ptr(), x.as_slice().as_ptr());
         let q = [0.3, -0.2, 0.1];
         let lazy = elm.novelty(&q);
         assert!(elm.index.get().is_some());
