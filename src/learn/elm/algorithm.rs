@@ -460,7 +460,11 @@ impl BlockJob<'_> {
             let a = &mut scratch[..x.len() / d * w];
             p.hidden_rows::<S, A>(s, x, w, a);
             for (row, y) in a.chunks_exact_mut(w).zip(y.chunks_exact(m)) {
-                row.as_flattened_mut()[l..l + m].copy_from_slice(y);
+                // Element by element: a copy call per row of two values
+                // cost 3% of a fit.
+                for (o, y) in row.as_flattened_mut()[l..l + m].iter_mut().zip(y) {
+                    *o = *y;
+                }
             }
             consume(a);
         }
