@@ -135,6 +135,13 @@ impl RowMatrix {
         self.data.chunks_exact(n).take(self.n_rows)
     }
 
+    /// Iterates over the rows for writing (copies the values first if a clone
+    /// shares them, once, where [`row_mut`](Self::row_mut) checks per row).
+    pub fn rows_mut(&mut self) -> impl ExactSizeIterator<Item = &mut [f64]> + '_ {
+        let (n, rows) = (self.n_cols.max(1), self.n_rows);
+        self.as_mut_slice().chunks_exact_mut(n).take(rows)
+    }
+
     pub fn as_slice(&self) -> &[f64] {
         &self.data
     }

@@ -91,8 +91,8 @@ impl MinMaxScaler {
     /// Transforms every row of `data`.
     pub fn transform(&self, data: &RowMatrix) -> RowMatrix {
         let mut out = RowMatrix::zeros(data.n_rows(), data.n_cols());
-        for i in 0..data.n_rows() {
-            self.transform_into(data.row(i), out.row_mut(i));
+        for (x, o) in data.rows().zip(out.rows_mut()) {
+            self.transform_into(x, o);
         }
         out
     }
@@ -100,8 +100,8 @@ impl MinMaxScaler {
     /// Inverse-transforms every row of `data`.
     pub fn inverse(&self, data: &RowMatrix) -> RowMatrix {
         let mut out = RowMatrix::zeros(data.n_rows(), data.n_cols());
-        for i in 0..data.n_rows() {
-            self.inverse_into(data.row(i), out.row_mut(i));
+        for (x, o) in data.rows().zip(out.rows_mut()) {
+            self.inverse_into(x, o);
         }
         out
     }

@@ -55,8 +55,8 @@ pub trait Regressor: Send + Sync {
     /// Predicts every row of `inputs` (`n x n_inputs`), giving `n x n_outputs`.
     fn predict_batch(&self, inputs: &RowMatrix) -> RowMatrix {
         let mut out = RowMatrix::zeros(inputs.n_rows(), self.n_outputs());
-        for i in 0..inputs.n_rows() {
-            self.predict_into(inputs.row(i), out.row_mut(i));
+        for (x, o) in inputs.rows().zip(out.rows_mut()) {
+            self.predict_into(x, o);
         }
         out
     }

@@ -392,8 +392,8 @@ impl IkModel {
     pub fn predict_batch(&self, inputs: &RowMatrix) -> Result<(RowMatrix, usize), ModelError> {
         let mut out = RowMatrix::zeros(inputs.n_rows(), self.output_columns.len());
         let mut n_clamped = 0;
-        for i in 0..inputs.n_rows() {
-            if self.predict_clamped(inputs.row(i), out.row_mut(i))? {
+        for (x, o) in inputs.rows().zip(out.rows_mut()) {
+            if self.predict_clamped(x, o)? {
                 n_clamped += 1;
             }
         }

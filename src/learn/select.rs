@@ -172,10 +172,9 @@ pub fn joint_normalized(model: &IkModel, inputs: &RowMatrix, outputs: &RowMatrix
     let y = model.output_scaler.transform(outputs);
     let d = x.n_cols() + y.n_cols();
     let mut joint = RowMatrix::zeros(x.n_rows(), d);
-    for i in 0..x.n_rows() {
-        let r = joint.row_mut(i);
-        r[..x.n_cols()].copy_from_slice(x.row(i));
-        r[x.n_cols()..].copy_from_slice(y.row(i));
+    for ((r, x), y) in joint.rows_mut().zip(x.rows()).zip(y.rows()) {
+        r[..x.len()].copy_from_slice(x);
+        r[x.len()..].copy_from_slice(y);
     }
     joint
 }

@@ -223,8 +223,9 @@ fn lloyd<D: Dim>(
             }
         }
         let mut sums = RowMatrix::zeros(k, d);
-        for (i, r) in x.rows().enumerate() {
-            for (s, v) in sums.row_mut(labels[i]).iter_mut().zip(r) {
+        let sum_rows = sums.as_mut_slice();
+        for (r, &c) in x.rows().zip(&labels) {
+            for (s, v) in sum_rows[c * d..(c + 1) * d].iter_mut().zip(r) {
                 *s += v;
             }
         }
