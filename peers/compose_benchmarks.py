@@ -126,6 +126,12 @@ def pair_table(ours, peer):
         ok = o <= RMSE_SLACK * p
         rows.append(f"| {label} (normalised units) | {o:.5f} | {p:.5f} | ours/peer {o / p:.3f} | ≤ {RMSE_SLACK:.2f} | {verdict(ok)} |")
         checks.append((label, ok, f"ours/peer {o / p:.3f}", None, None))
+    # The fastest single fit of every round, beside the median the verdict is
+    # on: this machine's slow phases only ever add time, so the fastest fit
+    # is the closest to each side's undisturbed cost (timeit's advice).
+    o_min, p_min = min(ours.get("fit_runs_all_s") or [ours["fit_s"]]), min(peer.get("fit_runs_all_s") or [peer["fit_s"]])
+    rows.insert(1, f"| fastest fit of all rounds | {fmt_time(o_min)} | {fmt_time(p_min)} | "
+                   f"{fmt_ratio(p_min / o_min)} | (information) | |")
     oi, pi = ours.get("em_iterations") or [], peer.get("em_iterations") or []
     if oi and pi:
         o_it = sum(ours["fit_runs_s"]) / sum(oi)
@@ -193,6 +199,7 @@ def merge_rounds(paths):
         same = [r["learners"][i] for r in rounds]
         assert all(l["name"] == learner["name"] for l in same), "rounds list different learners"
         best_fit = min(same, key=lambda l: l["fit_s"])
+        learner["fit_runs_all_s"] = [t for l in same for t in l["fit_runs_s"]]
         learner["fit_s"], learner["fit_runs_s"] = best_fit["fit_s"], best_fit["fit_runs_s"]
         learner["batch_s"] = min(l["batch_s"] for l in same)
         learner["single_query_s"] = min(l["single_query_s"] for l in same)

@@ -477,14 +477,26 @@ pub fn exp_many<S: Lanes, const K: usize>(s: S, x: [S::V; K]) -> [S::V; K] {
     for x in x.iter_mut() {
         *x = s.min(s.splat(709.0), s.max(s.splat(-708.0), *x));
     }
-    exp_clamped::<S, K, false>(s, x)
+    exp_clamped::<S, K, false, false>(s, x)
 }
 
 /// `e^x`, or `e^-x` if `NEGATED` (the bits of `e^x` at `-x`, without the
-/// negation), for `x` (or `-x`) already in [-708, 709]: the activations
-/// clamp for their own reasons, and each operation saved is 3% of H.
+/// negation), plus one if `PLUS_ONE` (the activations' denominators), for
+/// `x` (or `-x`) already in [-708, 709]: the activations clamp for their own
+/// reasons, and each operation saved is 3% of H.
+///
+/// `2^k` scales the table entry before the polynomial is ready rather than
+/// the result after it, and the one is added to that entry, so neither step
+/// lengthens the chain of dependent operations, which bounds an activation's
+/// speed. Scaling by `2^k` is exact while the result stays normal, which the
+/// clamp ensures, so `e^x` has the bits it had with the scaling last; with
+/// the one, `2^k T + 1` is rounded before the fused step adds `2^k T (e^r -
+/// 1)`, an error below 1 ulp of the denominator as before.
 #[inline(always)]
-fn exp_clamped<S: Lanes, const K: usize, const NEGATED: bool>(s: S, x: [S::V; K]) -> [S::V; K] {
+fn exp_clamped<S: Lanes, const K: usize, const NEGATED: bool, const PLUS_ONE: bool>(
+    s: S,
+    x: [S::V; K],
+) -> [S::V; K] {
     let sign = if NEGATED { -1.0 } else { 1.0 };
     let mut t = x;
     for t in t.iter_mut() {
@@ -513,8 +525,13 @@ fn exp_clamped<S: Lanes, const K: usize, const NEGATED: bool>(s: S, x: [S::V; K]
         // rounding out of the product with T.
         let em1 = s.mul_add(tail, r2, r);
         let table = s.lookup16(&EXP2_SIXTEENTHS, t);
-        let v = s.mul_add(table, em1, table);
-        *e = s.scale_pow2(v, s.mul(k, s.splat(-1.0 / 16.0)));
+        let scaled = s.scale_pow2(table, s.mul(k, s.splat(-1.0 / 16.0)));
+        let base = if PLUS_ONE {
+            s.add(scaled, s.splat(1.0))
+        } else {
+            scaled
+        };
+        *e = s.mul_add(scaled, em1, base);
     }
     e
 }
@@ -557,11 +574,7 @@ pub fn sigmoid_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
     for a in a.iter_mut() {
         *a = s.min(s.splat(708.0), s.max(s.splat(-354.0), *a));
     }
-    let mut d = exp_clamped::<S, K, true>(s, a);
-    for d in d.iter_mut() {
-        *d = s.add(s.splat(1.0), *d);
-    }
-    reciprocals(s, d)
+    reciprocals(s, exp_clamped::<S, K, true, true>(s, a))
 }
 
 /// `tanh a = 1 - 2 / (e^{2a} + 1)` on eight lanes: within a few ulp of 1 in
@@ -583,11 +596,7 @@ pub fn tanh_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
         let a1 = s.min(s.splat(177.0), *a);
         *a = s.max(s.splat(-708.0), s.add(a1, a1));
     }
-    let mut d = exp_clamped::<S, K, false>(s, a);
-    for d in d.iter_mut() {
-        *d = s.add(*d, one);
-    }
-    let mut y = reciprocals(s, d);
+    let mut y = reciprocals(s, exp_clamped::<S, K, false, true>(s, a));
     for y in y.iter_mut() {
         *y = s.sub(one, s.add(*y, *y));
     }
@@ -679,8 +688,8 @@ mod tests {
         let args: Vec<f64> = arguments().iter().map(|a| a.clamp(-708.0, 708.0)).collect();
         for x in args.as_chunks::<8>().0 {
             let minus = x.map(|v| -v);
-            let [negated] = exp_clamped::<_, 1, true>(Scalar, [*x]);
-            let [plain] = exp_clamped::<_, 1, false>(Scalar, [minus]);
+            let [negated] = exp_clamped::<_, 1, true, false>(Scalar, [*x]);
+            let [plain] = exp_clamped::<_, 1, false, false>(Scalar, [minus]);
             for (n, p) in negated.iter().zip(plain) {
                 // A NaN's sign bit is not specified by the operations (debug
                 // and release builds differ): both must be NaN, no more.
