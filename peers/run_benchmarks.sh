@@ -9,7 +9,7 @@
 #   PEERS_PYTHON=/path/to/python  use an existing interpreter with the pinned
 #                                 peers instead of creating peers/.venv
 #   BENCH_SEED=1                  collection and split seed
-#   BENCH_ROUNDS=2                rounds of both sides, alternating (each time
+#   BENCH_ROUNDS=4                rounds of both sides, alternating (each time
 #                                 reported is the lower of the rounds' medians)
 #   BENCH_QUICK=1                 few repeats and small scaling sizes (checks the
 #                                 plumbing in about a minute; numbers not for committing)
@@ -54,7 +54,7 @@ echo "== collect (seed $seed) and split"
 "$bin/examples/peer_bench" split --data "$work/data.csv" --train "$work/train.csv" \
   --test "$work/test.csv" --test-rows 2000 --seed "$seed"
 
-rounds="${BENCH_ROUNDS:-2}"
+rounds="${BENCH_ROUNDS:-4}"
 coretype="${OPENBLAS_CORETYPE:-}"
 l2size="${OPENBLAS_L2_SIZE:-}"
 if [ -n "${BENCH_KEEP_OPENBLAS_ENV:-}" ]; then
