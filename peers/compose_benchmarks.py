@@ -286,7 +286,9 @@ def main():
             f"- Rounds: each side ran {rust['rounds']} times, alternating (Rust, Python, Rust, ...), and every time "
             "below (fit, batch, single query, BIC sweep) is the lower of the rounds' medians, so a slow phase of this "
             "shared machine lands on one round of one side rather than on the verdict; the fit runs listed are those of "
-            "the round reported."
+            "the round reported. Each fit table also lists the fastest single fit of all rounds on each side, for "
+            "information: slow phases only ever add time, so it is the closest to each side's undisturbed cost, but "
+            "the verdicts stay on the medians."
         )
     md.append("- Batch: median over repeated predictions of all 2,000 test rows in one call (`Regressor::predict_batch`; `predict(X)` in Python).")
     md.append(
