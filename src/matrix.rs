@@ -203,8 +203,9 @@ const FINITE_BLOCK: usize = 64;
 /// The index of the first block of [`FINITE_BLOCK`] values of `data` that
 /// holds a non-finite one. A branch-free test per block vectorises (a plain
 /// `position` does not, and on the paper's data it cost 5% of an ELM fit),
-/// and compiled for the CPU's vector width it is 4x cheaper again; only a
-/// failing block is searched value by value.
+/// and compiled for the CPU's vector width it costs half as much again
+/// (measured: 2.3% of an ELM fit before, 1.2% after); only a failing block
+/// is searched value by value.
 fn find_non_finite_block(data: &[f64], out: &mut Option<usize>) {
     crate::simd::dispatch_lanes!(first_non_finite_block, data: &[f64], out: &mut Option<usize>);
 }
