@@ -199,3 +199,20 @@ fn sweep_k_scores_each_k_like_a_separate_fit() {
     assert!(scores[3].mean_rmse > scores[1].mean_rmse);
     assert!(sweep_k(&tx, &ty, &qx, &qy, &[0], Weights::Distance).is_err());
 }
+
+/// A batch of several rayon blocks (1,000 rows, not a multiple of the block)
+/// gives, row for row, the bits of single queries.
+#[test]
+fn a_parallel_batch_gives_the_bits_of_single_queries() {
+    let xs: Vec<f64> = (0..3 * 700).map(|i| (i as f64 * 0.731).sin()).collect();
+    let ys: Vec<f64> = (0..2 * 700).map(|i| (i as f64 * 0.377).cos()).collect();
+    let model = KnnParams::new(3).fit(&mat(3, xs), &mat(2, ys)).unwrap();
+    let q = mat(3, (0..3 * 1000).map(|i| (i as f64 * 0.517).cos()).collect());
+    let batch = model.predict_batch(&q);
+    assert_eq!((batch.n_rows(), batch.n_cols()), (1000, 2));
+    let mut one = [0.0; 2];
+    for r in 0..q.n_rows() {
+        model.predict_into(q.row(r), &mut one);
+        assert_eq!(batch.row(r), &one[..], "row {r}");
+    }
+}

@@ -17,7 +17,13 @@ pub mod metrics;
 pub mod model;
 pub mod select;
 
+use rayon::prelude::*;
+
 use crate::matrix::RowMatrix;
+
+/// Rows per rayon task in [`Regressor::predict_batch`]: enough work (a KNN
+/// query is about a microsecond) that scheduling costs a few percent at most.
+const BATCH_ROWS_PER_TASK: usize = 256;
 
 /// How far a query lies from what the model was trained on.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -52,12 +58,28 @@ pub trait Regressor: Send + Sync {
         Novelty::NotApplicable
     }
 
-    /// Predicts every row of `inputs` (`n x n_inputs`), giving `n x n_outputs`.
+    /// Predicts every row of `inputs` (`n x n_inputs`), giving `n x n_outputs`:
+    /// [`predict_into`](Self::predict_into) on blocks of rows spread over the
+    /// rayon pool. Rows are independent, so the bits do not depend on the
+    /// number of threads.
     fn predict_batch(&self, inputs: &RowMatrix) -> RowMatrix {
-        let mut out = RowMatrix::zeros(inputs.n_rows(), self.n_outputs());
-        for (x, o) in inputs.rows().zip(out.rows_mut()) {
-            self.predict_into(x, o);
+        let (d, m) = (inputs.n_cols(), self.n_outputs());
+        let mut out = RowMatrix::zeros(inputs.n_rows(), m);
+        if d == 0 || m == 0 || inputs.n_rows() <= BATCH_ROWS_PER_TASK {
+            for (x, o) in inputs.rows().zip(out.rows_mut()) {
+                self.predict_into(x, o);
+            }
+            return out;
         }
+        inputs
+            .as_slice()
+            .par_chunks(BATCH_ROWS_PER_TASK * d)
+            .zip(out.as_mut_slice().par_chunks_mut(BATCH_ROWS_PER_TASK * m))
+            .for_each(|(x, o)| {
+                for (x, o) in x.chunks_exact(d).zip(o.chunks_exact_mut(m)) {
+                    self.predict_into(x, o);
+                }
+            });
         out
     }
 }

@@ -113,6 +113,26 @@ macro_rules! trees {
                 }
             }
 
+            /// The index of the second-nearest point to `query` (the nearest
+            /// other point when `query` is a training point), by kiddo's own
+            /// best-first search; fit-time only, as it allocates. None for the
+            /// linear fallback or a single point.
+            fn second_nearest(&self, query: &[f64]) -> Option<usize> {
+                match self {
+                    $(Tree::$variant(tree) => {
+                        let mut q = [0.0; $dim];
+                        q.copy_from_slice(query);
+                        let two = std::num::NonZeroUsize::new(2).expect("2 is not zero");
+                        tree.query(&q)
+                            .nearest_n::<SquaredEuclidean<f64>>(two)
+                            .execute()
+                            .get(1)
+                            .map(|hit| hit.item as usize)
+                    })*
+                    Tree::Linear => None,
+                }
+            }
+
             #[inline]
             fn near_one(&self, query: &[f64]) -> Option<usize> {
                 match self {
@@ -296,9 +316,16 @@ impl NeighbourIndex {
         let m = n.min(64);
         let mut d: Vec<f64> = (0..m)
             .filter_map(|j| {
-                let mut two = [Neighbour::EMPTY; 2];
-                self.k_nearest_into(self.points.row(j * n / m), &mut two[..n.min(2)]);
-                let d = two[1].dist_sq.sqrt();
+                let row = self.points.row(j * n / m);
+                let d_sq = match self.tree.second_nearest(row) {
+                    Some(i) => dist_sq(row, self.points.row(i)),
+                    None => {
+                        let mut two = [Neighbour::EMPTY; 2];
+                        self.k_nearest_into(row, &mut two[..n.min(2)]);
+                        two[1].dist_sq
+                    }
+                };
+                let d = d_sq.sqrt();
                 (d > 0.0 && d.is_finite()).then_some(d)
             })
             .collect();
@@ -403,6 +430,48 @@ mod tests {
                 assert_tree_matches_scan(&idx, &q, k);
             }
         }
+    }
+
+    /// The spacing by brute force: the median, over the sampled rows, of the
+    /// distance to the second-nearest point (the row itself is the nearest),
+    /// skipping rows whose second-nearest point coincides with them.
+    fn spacing_by_scan(points: &RowMatrix) -> Option<f64> {
+        let n = points.n_rows();
+        let m = n.min(64);
+        let mut d: Vec<f64> = (0..m)
+            .filter_map(|j| {
+                let row = points.row(j * n / m);
+                let mut all: Vec<f64> = points.rows().map(|r| dist_sq(row, r)).collect();
+                all.sort_by(f64::total_cmp);
+                let d = all.get(1)?.sqrt();
+                (d > 0.0).then_some(d)
+            })
+            .collect();
+        d.sort_by(f64::total_cmp);
+        d.get(d.len() / 2).copied()
+    }
+
+    #[test]
+    fn the_spacing_is_the_median_distance_to_the_second_nearest_point() {
+        // Circles sampled densely along their arcs, with every 7th point
+        // doubled, so some samples see a duplicate as their second nearest.
+        let mut rows: Vec<[f64; 3]> = (0..900)
+            .map(|i| {
+                let r = 0.3 + 0.1 * (i / 150) as f64;
+                let phi = i as f64 * 0.042;
+                [0.05 * (i / 150) as f64, r * phi.cos(), r * phi.sin()]
+            })
+            .collect();
+        for i in (0..rows.len()).step_by(7) {
+            rows[i + 1] = rows[i];
+        }
+        let points = RowMatrix::from_rows(3, &rows).unwrap();
+        let expected = spacing_by_scan(&points).unwrap();
+        let idx = NeighbourIndex::new(points).unwrap();
+        assert!(idx.uses_tree());
+        assert_eq!(idx.spacing, expected);
+        // Far below the bounding box's guess: the points lie on curves.
+        assert!(idx.spacing < 0.5 * bounding_box_spacing(idx.points()));
     }
 
     #[test]
