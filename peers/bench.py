@@ -188,6 +188,16 @@ def main():
             "deterministic",
         )
     )
+    # For information: the same batch with sklearn's queries spread over every
+    # core (ours uses every core by default; sklearn's n_jobs=None is one).
+    jobs = os.cpu_count() or 1
+    knn.set_params(n_jobs=jobs)
+    knn.predict(test_in)
+    batch_all, _ = time_runs(args.repeats, lambda _: knn.predict(test_in))
+    knn.set_params(n_jobs=None)
+    learners[-1]["batch_all_cores_s"] = statistics.median(batch_all)
+    learners[-1]["batch_all_cores_jobs"] = jobs
+    print(f"knn_sklearn: batch with n_jobs={jobs} {learners[-1]['batch_all_cores_s']:.5f} s", file=sys.stderr, flush=True)
 
     gms = []
 

@@ -132,6 +132,11 @@ def pair_table(ours, peer):
     o_min, p_min = min(ours.get("fit_runs_all_s") or [ours["fit_s"]]), min(peer.get("fit_runs_all_s") or [peer["fit_s"]])
     rows.insert(1, f"| fastest fit of all rounds | {fmt_time(o_min)} | {fmt_time(p_min)} | "
                    f"{fmt_ratio(p_min / o_min)} | (information) | |")
+    if peer.get("batch_all_cores_s"):
+        p_all = peer["batch_all_cores_s"]
+        at = next(i for i, r in enumerate(rows) if r.startswith("| batch predict")) + 1
+        rows.insert(at, f"| batch predict, peer with n_jobs={peer['batch_all_cores_jobs']} | {fmt_time(ours['batch_s'])} | "
+                        f"{fmt_time(p_all)} | {fmt_ratio(p_all / ours['batch_s'])} | (information) | |")
     oi, pi = ours.get("em_iterations") or [], peer.get("em_iterations") or []
     if oi and pi:
         o_it = sum(ours["fit_runs_s"]) / sum(oi)
@@ -202,6 +207,8 @@ def merge_rounds(paths):
         learner["fit_runs_all_s"] = [t for l in same for t in l["fit_runs_s"]]
         learner["fit_s"], learner["fit_runs_s"] = best_fit["fit_s"], best_fit["fit_runs_s"]
         learner["batch_s"] = min(l["batch_s"] for l in same)
+        if learner.get("batch_all_cores_s"):
+            learner["batch_all_cores_s"] = min(l["batch_all_cores_s"] for l in same)
         learner["single_query_s"] = min(l["single_query_s"] for l in same)
     best_sweep = min((r["bic_sweep"] for r in rounds), key=lambda b: b["time_s"])
     merged["bic_sweep"]["time_s"], merged["bic_sweep"]["runs_s"] = best_sweep["time_s"], best_sweep["runs_s"]
@@ -291,6 +298,12 @@ def main():
             "the verdicts stay on the medians."
         )
     md.append("- Batch: median over repeated predictions of all 2,000 test rows in one call (`Regressor::predict_batch`; `predict(X)` in Python).")
+    md.append(
+        "- Threads: ours spreads the ELM fit, the EM and every batch prediction over rayon's pool (one thread per core); "
+        "a single query is one thread. The peers run with their defaults and the BLAS threads chosen above, so "
+        "scikit-learn's KNN queries run on one thread (`n_jobs=None`); the KNN table also shows its batch with "
+        "`n_jobs` set to the core count, for information."
+    )
     md.append(
         f"- Single query: Rust, the median over at least {r['query_passes']} passes of the mean time of one `Regressor::predict_into` call "
         f"over the 2,000 test rows called one at a time (clock read per pass, not per call, because a read costs as much as a KNN query); "
