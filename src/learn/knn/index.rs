@@ -21,7 +21,19 @@
 //! training-row index, so the tree and the scan return the same neighbours bit
 //! for bit.
 
-use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use kiddo::{Eytzinger, KdTree, SquaredEuclidean, VecOfArenas};
+
+/// Points per leaf. kiddo's `ImmutableKdTree` is this tree with 32; 64
+/// builds the paper's 18,000 points about 25% faster (one level fewer to
+/// partition) and answers their queries as fast or a little faster
+/// (measured, interleaved: 1.05 against 1.35 ms per fit, 0.91 against
+/// 0.93 us per KNN query); 128 makes queries 20% slower.
+const BUCKET: usize = 64;
+
+/// kiddo's immutable layout (Eytzinger-ordered stems, leaves in arenas)
+/// with [`BUCKET`] points per leaf, for `D` input dimensions.
+type TreeOf<const D: usize> =
+    KdTree<f64, u32, Eytzinger, VecOfArenas<f64, u32, D, BUCKET>, D, BUCKET>;
 
 use crate::matrix::RowMatrix;
 
@@ -71,7 +83,7 @@ macro_rules! trees {
     ($($variant:ident => $dim:literal),* $(,)?) => {
         /// The k-d tree, monomorphised on the input dimension kiddo needs at compile time.
         enum Tree {
-            $($variant(ImmutableKdTree<f64, $dim>),)*
+            $($variant(TreeOf<$dim>),)*
             Linear,
         }
 
@@ -88,7 +100,7 @@ macro_rules! trees {
                                 a
                             })
                             .collect();
-                        Tree::$variant(ImmutableKdTree::new_from_slice(&rows).map_err(err)?)
+                        Tree::$variant(TreeOf::<$dim>::new_from_slice(&rows).map_err(err)?)
                     })*
                     _ => Tree::Linear,
                 })
