@@ -128,3 +128,40 @@ fn the_training_hash_changes_with_the_data() {
     assert_ne!(a.training_data_sha256, b.training_data_sha256);
     assert_eq!(a.training_data_sha256.len(), 64);
 }
+
+/// A batch of several rayon blocks, with every 97th query far outside the
+/// workspace: row for row the bits of single queries, and the clamped rows
+/// counted exactly; a NaN anywhere refuses the whole batch, naming its column.
+#[test]
+fn a_parallel_batch_matches_single_queries_and_counts_clamping() {
+    let n = 1000;
+    let q: Vec<f64> = (0..n)
+        .flat_map(|i| {
+            let t = i as f64 * 0.013;
+            let far = if i % 97 == 0 { 900.0 } else { 0.0 };
+            [
+                45.0 + 4.0 * t.cos(),
+                25.0 * t.sin() + far,
+                25.0 * (1.3 * t).cos() - far,
+            ]
+        })
+        .collect();
+    let q = RowMatrix::from_vec(n, 3, q).unwrap();
+    for m in all_models() {
+        let (batch, n_clamped) = m.predict_batch(&q).unwrap();
+        let mut expected_clamped = 0;
+        let mut one = [0.0; 2];
+        for r in 0..n {
+            expected_clamped += usize::from(m.predict_clamped(q.row(r), &mut one).unwrap());
+            assert_eq!(batch.row(r), &one[..], "{} row {r}", m.kind());
+        }
+        assert_eq!(n_clamped, expected_clamped, "{}", m.kind());
+        if m.kind() != "knn" {
+            assert!(n_clamped > 0, "{}: the far rows should clamp", m.kind());
+        }
+        let mut bad = q.clone();
+        bad.set(700, 2, f64::NAN);
+        let e = m.predict_batch(&bad).unwrap_err();
+        assert!(e.to_string().contains("'z_mm'"), "{e}");
+    }
+}

@@ -21,9 +21,10 @@ use rayon::prelude::*;
 
 use crate::matrix::RowMatrix;
 
-/// Rows per rayon task in [`Regressor::predict_batch`]: enough work (a KNN
+/// Rows per rayon task in [`Regressor::predict_batch`] and
+/// [`model::IkModel::predict_batch`]: enough work (a KNN
 /// query is about a microsecond) that scheduling costs a few percent at most.
-const BATCH_ROWS_PER_TASK: usize = 256;
+pub(crate) const BATCH_ROWS_PER_TASK: usize = 256;
 
 /// How far a query lies from what the model was trained on.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

@@ -10,13 +10,14 @@
 
 use std::path::Path;
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::elm::{Elm, ElmParams};
 use super::gmr::{Gmr, GmrParams};
 use super::knn::{Knn, KnnParams};
-use super::{Learner, Novelty, Regressor};
+use super::{BATCH_ROWS_PER_TASK, Learner, Novelty, Regressor};
 use crate::dataset::scaling::{MinMaxScaler, ScalingError};
 use crate::matrix::RowMatrix;
 
@@ -389,13 +390,33 @@ impl IkModel {
 
     /// Predicts every row of `inputs` (`n x d_in`) into an `n x d_out` matrix and
     /// counts the rows where clamping happened.
+    ///
+    /// Blocks of rows run on the rayon pool; rows are independent, so the
+    /// output does not depend on the number of threads, and the error
+    /// returned is that of the first failing block in row order.
     pub fn predict_batch(&self, inputs: &RowMatrix) -> Result<(RowMatrix, usize), ModelError> {
-        let mut out = RowMatrix::zeros(inputs.n_rows(), self.output_columns.len());
+        let (d, m) = (inputs.n_cols(), self.output_columns.len());
+        let mut out = RowMatrix::zeros(inputs.n_rows(), m);
+        if inputs.n_rows() == 0 {
+            return Ok((out, 0));
+        }
+        // Every row has this width: refuse a wrong one before splitting rows.
+        self.check_query(inputs.row(0), m)?;
+        let per_block: Vec<Result<usize, ModelError>> = inputs
+            .as_slice()
+            .par_chunks(BATCH_ROWS_PER_TASK * d)
+            .zip(out.as_mut_slice().par_chunks_mut(BATCH_ROWS_PER_TASK * m))
+            .map(|(x, o)| {
+                let mut n_clamped = 0;
+                for (x, o) in x.chunks_exact(d).zip(o.chunks_exact_mut(m)) {
+                    n_clamped += usize::from(self.predict_clamped(x, o)?);
+                }
+                Ok(n_clamped)
+            })
+            .collect();
         let mut n_clamped = 0;
-        for (x, o) in inputs.rows().zip(out.rows_mut()) {
-            if self.predict_clamped(x, o)? {
-                n_clamped += 1;
-            }
+        for block in per_block {
+            n_clamped += block?;
         }
         Ok((out, n_clamped))
     }
