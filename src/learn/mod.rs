@@ -21,10 +21,22 @@ use rayon::prelude::*;
 
 use crate::matrix::RowMatrix;
 
-/// Rows per rayon task in [`Regressor::predict_batch`] and
-/// [`model::IkModel::predict_batch`]: enough work (a KNN
-/// query is about a microsecond) that scheduling costs a few percent at most.
+/// Rows per rayon task in the batch predictions: enough work (a KNN query is
+/// about a microsecond) that scheduling costs a few percent at most.
 pub(crate) const BATCH_ROWS_PER_TASK: usize = 256;
+
+/// Matching blocks of [`BATCH_ROWS_PER_TASK`] rows of `inputs` and `out` (as
+/// flat slices), for the rayon pool. Both need at least one column.
+pub(crate) fn par_row_blocks<'a>(
+    inputs: &'a RowMatrix,
+    out: &'a mut RowMatrix,
+) -> impl IndexedParallelIterator<Item = (&'a [f64], &'a mut [f64])> {
+    let (d, m) = (inputs.n_cols(), out.n_cols());
+    inputs
+        .as_slice()
+        .par_chunks(BATCH_ROWS_PER_TASK * d)
+        .zip(out.as_mut_slice().par_chunks_mut(BATCH_ROWS_PER_TASK * m))
+}
 
 /// How far a query lies from what the model was trained on.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -72,15 +84,11 @@ pub trait Regressor: Send + Sync {
             }
             return out;
         }
-        inputs
-            .as_slice()
-            .par_chunks(BATCH_ROWS_PER_TASK * d)
-            .zip(out.as_mut_slice().par_chunks_mut(BATCH_ROWS_PER_TASK * m))
-            .for_each(|(x, o)| {
-                for (x, o) in x.chunks_exact(d).zip(o.chunks_exact_mut(m)) {
-                    self.predict_into(x, o);
-                }
-            });
+        par_row_blocks(inputs, &mut out).for_each(|(x, o)| {
+            for (x, o) in x.chunks_exact(d).zip(o.chunks_exact_mut(m)) {
+                self.predict_into(x, o);
+            }
+        });
         out
     }
 }

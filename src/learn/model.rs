@@ -17,7 +17,7 @@ use sha2::{Digest, Sha256};
 use super::elm::{Elm, ElmParams};
 use super::gmr::{Gmr, GmrParams};
 use super::knn::{Knn, KnnParams};
-use super::{BATCH_ROWS_PER_TASK, Learner, Novelty, Regressor};
+use super::{Learner, Novelty, Regressor, par_row_blocks};
 use crate::dataset::scaling::{MinMaxScaler, ScalingError};
 use crate::matrix::RowMatrix;
 
@@ -402,10 +402,7 @@ impl IkModel {
         }
         // Every row has this width: refuse a wrong one before splitting rows.
         self.check_query(inputs.row(0), m)?;
-        let per_block: Vec<Result<usize, ModelError>> = inputs
-            .as_slice()
-            .par_chunks(BATCH_ROWS_PER_TASK * d)
-            .zip(out.as_mut_slice().par_chunks_mut(BATCH_ROWS_PER_TASK * m))
+        let per_block: Vec<Result<usize, ModelError>> = par_row_blocks(inputs, &mut out)
             .map(|(x, o)| {
                 let mut n_clamped = 0;
                 for (x, o) in x.chunks_exact(d).zip(o.chunks_exact_mut(m)) {

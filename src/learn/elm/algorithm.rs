@@ -15,7 +15,7 @@ use super::errors::ElmError;
 use super::hyperparams::{Activation, ElmParams};
 use crate::learn::data::{check_matrix, check_paired, check_width};
 use crate::learn::knn::index::NeighbourIndex;
-use crate::learn::{Learner, Novelty, Regressor};
+use crate::learn::{Learner, Novelty, Regressor, par_row_blocks};
 use crate::matrix::RowMatrix;
 use crate::simd::{
     Lanes, clear_upper_vector_state, dispatch_lanes, exp_many, reduce_sum, sigmoid_many, tanh_many,
@@ -507,10 +507,6 @@ fn augmented_block_kernel<S: Lanes>(s: S, job: &BlockJob, out: &mut [Chunk]) {
     with_neuron!(job.activation, run::<S>(s, job, out))
 }
 
-/// Rows per parallel task in a batch prediction: enough that a task costs
-/// far more than handing it to a thread.
-const ROWS_PER_TASK: usize = 256;
-
 impl Layers {
     fn new(
         activation: Activation,
@@ -577,11 +573,7 @@ impl Layers {
             }
             return;
         }
-        inputs
-            .as_slice()
-            .par_chunks(ROWS_PER_TASK * d)
-            .zip(out.as_mut_slice().par_chunks_mut(ROWS_PER_TASK * m))
-            .for_each(|(x, o)| self.predict_block(x, o));
+        par_row_blocks(inputs, out).for_each(|(x, o)| self.predict_block(x, o));
     }
 
     fn predict_block(&self, inputs: &[f64], out: &mut [f64]) {
@@ -1491,7 +1483,7 @@ mod tests {
     #[test]
     fn batch_gives_the_bits_of_single_queries() {
         // Several parallel tasks and a short last one.
-        let x = queries(3 * ROWS_PER_TASK + 37);
+        let x = queries(3 * crate::learn::BATCH_ROWS_PER_TASK + 37);
         for activation in ACTIVATIONS {
             let layers = layers(activation, 5);
             let mut batch = RowMatrix::zeros(x.n_rows(), 5);
