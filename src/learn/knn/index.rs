@@ -30,6 +30,8 @@ use kiddo::{Eytzinger, KdTree, SquaredEuclidean, VecOfArenas};
 /// 0.93 us per KNN query); 128 makes queries 20% slower.
 const BUCKET: usize = 64;
 
+const TWO: std::num::NonZeroUsize = std::num::NonZeroUsize::new(2).unwrap();
+
 /// kiddo's immutable layout (Eytzinger-ordered stems, leaves in arenas)
 /// with [`BUCKET`] points per leaf, for `D` input dimensions.
 type TreeOf<const D: usize> =
@@ -134,9 +136,8 @@ macro_rules! trees {
                     $(Tree::$variant(tree) => {
                         let mut q = [0.0; $dim];
                         q.copy_from_slice(query);
-                        let two = std::num::NonZeroUsize::new(2).expect("2 is not zero");
                         tree.query(&q)
-                            .nearest_n::<SquaredEuclidean<f64>>(two)
+                            .nearest_n::<SquaredEuclidean<f64>>(TWO)
                             .execute()
                             .get(1)
                             .map(|hit| hit.item as usize)
