@@ -672,17 +672,39 @@ impl<'a> Augmented<'a> {
             .map(|b| f(&self.job(b)))
             .collect()
     }
-}
 
-/// Sums per-block matrices (as chunk vectors of one length) in block order.
-fn sum_in_order(parts: Vec<Vec<Chunk>>, len: usize) -> Vec<f64> {
-    let mut total = vec![0.0; len * BLOCK];
-    for part in &parts {
-        for (t, v) in total.iter_mut().zip(part.as_flattened()) {
-            *t += v;
+    /// The sum over blocks of what `f(job, part)` adds to a zeroed `part`
+    /// of `len` chunks, in parallel. Blocks are summed pairwise in a fixed
+    /// tree (each range split at its middle), so the order of every sum
+    /// depends on the number of blocks alone, never on the thread count; and
+    /// the sums run on the worker threads, on parts still in their caches
+    /// (summing every part at the end, on one thread, was 3% of a fit).
+    fn sum_blocks(&self, len: usize, f: impl Fn(&BlockJob, &mut [Chunk]) + Sync) -> Vec<f64> {
+        fn tree(
+            aug: &Augmented,
+            range: std::ops::Range<usize>,
+            len: usize,
+            f: &(impl Fn(&BlockJob, &mut [Chunk]) + Sync),
+        ) -> Vec<Chunk> {
+            if range.len() <= 1 {
+                let mut part = vec![[0.0; BLOCK]; len];
+                if let Some(b) = range.clone().next() {
+                    f(&aug.job(b), &mut part);
+                }
+                return part;
+            }
+            let mid = range.start + range.len() / 2;
+            let (mut left, right) = rayon::join(
+                || tree(aug, range.start..mid, len, f),
+                || tree(aug, mid..range.end, len, f),
+            );
+            for (l, r) in left.as_flattened_mut().iter_mut().zip(right.as_flattened()) {
+                *l += r;
+            }
+            left
         }
+        tree(self, 0..self.blocks.len(), len, &f).into_flattened()
     }
-    total
 }
 
 fn gram_block(job: &BlockJob, g: &mut [Chunk]) {
@@ -702,12 +724,7 @@ fn augmented_block(job: &BlockJob, out: &mut [Chunk]) {
 fn normal_equations(aug: &Augmented) -> (DMatrix<f64>, DMatrix<f64>) {
     let w = aug.width;
     let (l, m) = (aug.hidden.n_hidden(), aug.outputs.n_cols());
-    let parts = aug.map_blocks(|job| {
-        let mut g = vec![[0.0; BLOCK]; BLOCK * w * w];
-        gram_block(job, &mut g);
-        g
-    });
-    let g = sum_in_order(parts, BLOCK * w * w);
+    let g = aug.sum_blocks(BLOCK * w * w, gram_block);
     let cols = w * BLOCK;
     let upper = |i: usize, j: usize| g[i.min(j) * cols + i.max(j)];
     (
@@ -764,12 +781,7 @@ fn solve_refined(aug: &Augmented) -> Option<DMatrix<f64>> {
                 beta_t[(i / BLOCK) * slots + j][i % BLOCK] = beta[(i, j)];
             }
         }
-        let parts = aug.map_blocks(|job| {
-            let mut hr = vec![[0.0; BLOCK]; nc * slots];
-            residual_block(job, &beta_t, &mut hr);
-            hr
-        });
-        let hr = sum_in_order(parts, nc * slots);
+        let hr = aug.sum_blocks(nc * slots, |job, hr| residual_block(job, &beta_t, hr));
         let delta = chol.solve(&DMatrix::from_fn(l, m, |i, j| {
             hr[((i / BLOCK) * slots + j) * BLOCK + i % BLOCK]
         }));
@@ -1412,12 +1424,9 @@ mod tests {
                 beta_t[(i / BLOCK) * OUTPUT_GROUP + j][i % BLOCK] = beta[(i, j)];
             }
         }
-        let parts = aug.map_blocks(|job| {
-            let mut hr = vec![[0.0; BLOCK]; nc * OUTPUT_GROUP];
-            residual_block(job, &beta_t, &mut hr);
-            hr
+        let hr = aug.sum_blocks(nc * OUTPUT_GROUP, |job, hr| {
+            residual_block(job, &beta_t, hr)
         });
-        let hr = sum_in_order(parts, nc * OUTPUT_GROUP);
         for i in 0..11 {
             for j in 0..11 {
                 let plain: f64 = (0..700).map(|r| h.get(r, i) * h.get(r, j)).sum();
