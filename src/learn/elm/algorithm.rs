@@ -38,10 +38,14 @@ struct Layers {
 const BLOCK: usize = 8;
 
 /// Lane blocks whose activations are computed side by side (see
-/// [`crate::simd::exp_many`]): two chains hide each other's latency and
-/// share one division (measured: 4 made neither the fit nor a query
-/// faster, and a query 2x slower).
-const GROUP: usize = 2;
+/// [`crate::simd::exp_many`]): independent chains hide each other's
+/// latency. Measured against 2 (which share one division): 3 made a single
+/// query 7% and a batch 5% faster, the fit no slower; 4 made a query 2x
+/// slower (registers spill).
+const GROUP: usize = 3;
+
+// `for_hidden_groups` finishes with at most one group of 2 and one of 1.
+const _: () = assert!(GROUP <= 3);
 
 /// Outputs accumulated per pass over the neurons in a prediction (more
 /// outputs recompute the hidden layer once per group of this many): the
@@ -122,7 +126,8 @@ impl Packed {
     }
 
     /// Calls `f(c0, h)` for the lane blocks of input `x` in order, in groups
-    /// of [`GROUP`] computed side by side (the last one alone if odd).
+    /// of [`GROUP`] computed side by side, then what is left in a group of 2
+    /// and one of 1.
     #[inline(always)]
     fn for_hidden_groups<S: Lanes, A: Neuron>(
         &self,
@@ -135,6 +140,10 @@ impl Packed {
         while c + GROUP <= nc {
             f(c, &self.hidden_group::<S, A, GROUP>(s, c, x));
             c += GROUP;
+        }
+        if c + 2 <= nc {
+            f(c, &self.hidden_group::<S, A, 2>(s, c, x));
+            c += 2;
         }
         if c < nc {
             f(c, &self.hidden_group::<S, A, 1>(s, c, x));
