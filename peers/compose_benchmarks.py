@@ -14,7 +14,10 @@ import os
 import platform
 import subprocess
 
-# (label, our learner, peer learner, peer's name)
+# (label, our learner, peer learner, peer's name). The issue's targets compare
+# fits "with the same data and hyperparameters"; a pair listed in
+# OTHER_HYPERPARAMETERS does not (our library default against the peer's), so
+# its fit ratio is shown for information, as the GMM default's is below.
 PAIRS = [
     ("KNN regression", "knn", "knn_sklearn", "sklearn KNeighborsRegressor(n_neighbors=2, weights=\"distance\", algorithm=\"kd_tree\")"),
     ("GMR, EM fit by sklearn, conditioned by gmr", "gmr_restarts1", "gmr_sklearn_em",
@@ -27,6 +30,11 @@ PAIRS = [
      "the same hpelm run; ours is the library default: no ridge, the normal equations refined with residuals "
      "computed from H (a second pass), which brings beta from about 1e-5 to within 1e-9 of the least-squares solution"),
 ]
+OTHER_HYPERPARAMETERS = {
+    "ELM, our default least squares":
+        "information: not hpelm's hyperparameters (no ridge, and a second pass over H for 9 digits); "
+        "the fit target applies to the same-hyperparameters row above",
+}
 FIT_TARGET, BATCH_TARGET, QUERY_TARGET, SWEEP_TARGET, RMSE_SLACK = 5.0, 2.0, 100.0, 10.0, 1.05
 
 
@@ -103,15 +111,23 @@ def by_name(side):
     return {l["name"]: l for l in side["learners"]}
 
 
-def pair_table(ours, peer):
+def pair_table(ours, peer, fit_information=None):
+    """The pair's table rows and its checks `(row, ok, measured, ratio, target)`;
+    with `fit_information` (why the fit target does not apply) the fit row is
+    shown for information and its check has `ok` None."""
     rows = []
     fit_ratio = peer["fit_s"] / ours["fit_s"]
     batch_ratio = peer["batch_s"] / ours["batch_s"]
     query_ratio = peer["single_query_s"] / ours["single_query_s"]
     checks = []
-    rows.append(f"| fit (18,000 rows) | {fmt_time(ours['fit_s'])} | {fmt_time(peer['fit_s'])} | "
-                f"{fmt_ratio(fit_ratio)} | ≥ {FIT_TARGET:g}x | {verdict(fit_ratio >= FIT_TARGET, fit_ratio, FIT_TARGET)} |")
-    checks.append(("fit", fit_ratio >= FIT_TARGET, fmt_ratio(fit_ratio), fit_ratio, FIT_TARGET))
+    if fit_information:
+        rows.append(f"| fit (18,000 rows) | {fmt_time(ours['fit_s'])} | {fmt_time(peer['fit_s'])} | "
+                    f"{fmt_ratio(fit_ratio)} | (information) | |")
+        checks.append(("fit", None, fmt_ratio(fit_ratio), fit_ratio, FIT_TARGET))
+    else:
+        rows.append(f"| fit (18,000 rows) | {fmt_time(ours['fit_s'])} | {fmt_time(peer['fit_s'])} | "
+                    f"{fmt_ratio(fit_ratio)} | ≥ {FIT_TARGET:g}x | {verdict(fit_ratio >= FIT_TARGET, fit_ratio, FIT_TARGET)} |")
+        checks.append(("fit", fit_ratio >= FIT_TARGET, fmt_ratio(fit_ratio), fit_ratio, FIT_TARGET))
     rows.append(f"| batch predict (2,000 queries) | {fmt_time(ours['batch_s'])} | {fmt_time(peer['batch_s'])} | "
                 f"{fmt_ratio(batch_ratio)} | ≥ {BATCH_TARGET:g}x | {verdict(batch_ratio >= BATCH_TARGET, batch_ratio, BATCH_TARGET)} |")
     checks.append(("batch", batch_ratio >= BATCH_TARGET, fmt_ratio(batch_ratio), batch_ratio, BATCH_TARGET))
@@ -315,7 +331,8 @@ def main():
         "- Same hyperparameters: the head-to-head GMM uses one EM start (sklearn's default `n_init=1`), max 100 iterations, "
         "tol 1e-3 on the mean log-likelihood, reg_covar 1e-6, k-means initialisation; our library default of 3 restarts is shown beside it. "
         "ELM: 45 sigmoid neurons, compared twice: with hpelm's own solve and ridge (the same algorithm and "
-        "hyperparameters), and with our default, plain least squares to 9 digits, which costs a second pass over H."
+        "hyperparameters, the row the fit target applies to), and with our default, plain least squares to 9 digits, "
+        "which costs a second pass over H (its fit ratio for information, like the GMM default's)."
     )
     md.append("")
 
@@ -326,9 +343,11 @@ def main():
     for label, o, pname, peer_desc in PAIRS:
         if o not in ours or pname not in theirs:
             continue
-        table, checks = pair_table(ours[o], theirs[pname])
+        information = OTHER_HYPERPARAMETERS.get(label)
+        table, checks = pair_table(ours[o], theirs[pname], information)
         for what, ok, measured, ratio, target in checks:
-            summary.append(f"| {label} | {what} | {measured} | {verdict(ok, ratio, target)} |")
+            shown = information if ok is None else verdict(ok, ratio, target)
+            summary.append(f"| {label} | {what} | {measured} | {shown} |")
         sections.append((label, peer_desc, ours[o], theirs[pname], table))
     rs, ps = rust["bic_sweep"], peers["bic_sweep"]
     sweep_ratio = ps["time_s"] / rs["time_s"]
