@@ -41,7 +41,7 @@ const BLOCK: usize = 8;
 /// [`crate::simd::exp_many`]): independent chains hide each other's
 /// latency. Measured against 2 (which share one division): 3 made a single
 /// query 7% and a batch 5% faster, the fit no slower; 4 made a query 2x
-/// slower (registers spill).
+/// slower and 6 no faster than 3.
 const GROUP: usize = 3;
 
 // `for_hidden_groups` finishes with at most one group of 2 and one of 1.
