@@ -918,7 +918,7 @@ fn to_row_matrix(m: &DMatrix<f64>) -> RowMatrix {
 }
 
 /// Ridge regression `(H'H + lambda I) beta = H'Y` by Cholesky, with
-/// `[H | Y]'[H | Y]` accumulated per block in parallel and summed in block order.
+/// `[H | Y]'[H | Y]` accumulated per block in parallel and summed in a fixed tree.
 fn solve_ridge(
     hidden: &Layers,
     inputs: &RowMatrix,
