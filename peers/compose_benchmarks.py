@@ -121,13 +121,13 @@ def pair_table(ours, peer, fit_information=None):
     query_ratio = peer["single_query_s"] / ours["single_query_s"]
     checks = []
     if fit_information:
-        rows.append(f"| fit (18,000 rows) | {fmt_time(ours['fit_s'])} | {fmt_time(peer['fit_s'])} | "
-                    f"{fmt_ratio(fit_ratio)} | (information) | |")
-        checks.append(("fit", None, fmt_ratio(fit_ratio), fit_ratio, FIT_TARGET))
+        fit_ok, fit_target, fit_verdict = None, "(information)", ""
     else:
-        rows.append(f"| fit (18,000 rows) | {fmt_time(ours['fit_s'])} | {fmt_time(peer['fit_s'])} | "
-                    f"{fmt_ratio(fit_ratio)} | ≥ {FIT_TARGET:g}x | {verdict(fit_ratio >= FIT_TARGET, fit_ratio, FIT_TARGET)} |")
-        checks.append(("fit", fit_ratio >= FIT_TARGET, fmt_ratio(fit_ratio), fit_ratio, FIT_TARGET))
+        fit_ok = fit_ratio >= FIT_TARGET
+        fit_target, fit_verdict = f"≥ {FIT_TARGET:g}x", verdict(fit_ok, fit_ratio, FIT_TARGET)
+    rows.append(f"| fit (18,000 rows) | {fmt_time(ours['fit_s'])} | {fmt_time(peer['fit_s'])} | "
+                f"{fmt_ratio(fit_ratio)} | {fit_target} | {fit_verdict} |")
+    checks.append(("fit", fit_ok, fmt_ratio(fit_ratio), fit_ratio, FIT_TARGET))
     rows.append(f"| batch predict (2,000 queries) | {fmt_time(ours['batch_s'])} | {fmt_time(peer['batch_s'])} | "
                 f"{fmt_ratio(batch_ratio)} | ≥ {BATCH_TARGET:g}x | {verdict(batch_ratio >= BATCH_TARGET, batch_ratio, BATCH_TARGET)} |")
     checks.append(("batch", batch_ratio >= BATCH_TARGET, fmt_ratio(batch_ratio), batch_ratio, BATCH_TARGET))
