@@ -411,10 +411,8 @@ impl IkModel {
                 Ok(n_clamped)
             })
             .collect();
-        let mut n_clamped = 0;
-        for block in per_block {
-            n_clamped += block?;
-        }
+        // Summed in row order, stopping at the first error.
+        let n_clamped = per_block.into_iter().sum::<Result<usize, ModelError>>()?;
         Ok((out, n_clamped))
     }
 
