@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 /// Failure to write an output file, naming the file.
 #[derive(Debug, thiserror::Error)]
-#[error("cannot write {}: {source}", path.display())]
+#[error("cannot write {}", path.display())]
 pub struct WriteError {
     pub path: PathBuf,
     #[source]

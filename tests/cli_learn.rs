@@ -192,6 +192,44 @@ fn bad_training_data_is_refused_with_its_place() {
     train_fails(&text, &[], "expected a finite number, found 'five'");
 }
 
+/// The error chain is printed once: each layer says what it was doing, the
+/// operating system's reason comes last and only once.
+#[test]
+fn file_errors_name_the_file_and_give_the_cause_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let absent = dir.path().join("absent.csv");
+    let blocker = write(dir.path(), "plain", "not a folder");
+    let cases = [
+        (
+            vec!["train", "--model", "knn", "--out", "m.json", "--data"],
+            absent.clone(),
+            format!("cannot read {}", absent.display()),
+        ),
+        (
+            vec!["collect", "--samples", "1500", "--out"],
+            blocker.join("d.csv"),
+            format!("cannot write {}", blocker.join("d.csv").display()),
+        ),
+        (
+            vec!["reproduce", "--quick", "--quiet", "--out"],
+            blocker.join("results"),
+            "plain".to_string(),
+        ),
+    ];
+    for (args, path, needle) in cases {
+        let out = bin()
+            .current_dir(dir.path())
+            .args(&args)
+            .arg(&path)
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{args:?} succeeded");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&needle), "{args:?}: {err}");
+        assert_eq!(err.matches("(os error").count(), 1, "{args:?}: {err}");
+    }
+}
+
 #[test]
 fn dedup_drops_repeated_rows_instead() {
     let dir = tempfile::tempdir().unwrap();

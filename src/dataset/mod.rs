@@ -12,7 +12,7 @@ use crate::matrix::RowMatrix;
 /// Errors about data files and columns; every variant names where the problem is.
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
-    #[error("cannot read {file}: {source}")]
+    #[error("cannot read {file}")]
     Io {
         file: String,
         #[source]

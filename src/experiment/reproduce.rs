@@ -96,15 +96,15 @@ impl ReproduceConfig {
 /// Why a reproduction stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum ExperimentError {
-    #[error("data collection failed: {0}")]
+    #[error("data collection failed")]
     Collect(#[from] CollectError),
-    #[error("preprocessing failed: {0}")]
+    #[error("preprocessing failed")]
     Filter(#[from] FilterError),
-    #[error("dataset: {0}")]
+    #[error("dataset")]
     Dataset(#[from] crate::dataset::DatasetError),
-    #[error("learning failed: {0}")]
+    #[error("learning failed")]
     Model(#[from] ModelError),
-    #[error("tracking with {method} failed: {source}")]
+    #[error("tracking with {method} failed")]
     Tracking {
         method: String,
         #[source]

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 /// A robot description that cannot be used. Every variant names the field or file.
 #[derive(Debug, thiserror::Error)]
 pub enum RobotError {
-    #[error("cannot read robot file {}: {source}", path.display())]
+    #[error("cannot read robot file {}", path.display())]
     Io {
         path: PathBuf,
         #[source]

@@ -28,6 +28,6 @@ pub enum ElmError {
     NotPositiveDefinite { ridge: f64 },
     #[error("the SVD of the hidden layer's R factor did not converge: try a ridge penalty > 0")]
     SvdFailed,
-    #[error("the neighbour index for novelty could not be built: {0}")]
+    #[error("the neighbour index for novelty could not be built")]
     Index(#[from] IndexError),
 }

@@ -13,6 +13,6 @@ pub enum KnnError {
     KTooLarge { k: usize, max: usize },
     #[error("k = {k} but only {n_rows} training rows: k must not exceed the number of rows")]
     TooFewRows { k: usize, n_rows: usize },
-    #[error("the neighbour index could not be built: {0}")]
+    #[error("the neighbour index could not be built")]
     Index(#[from] IndexError),
 }
