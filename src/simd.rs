@@ -748,6 +748,51 @@ mod tests {
         }
     }
 
+    /// The activations on `K` vectors at once, where neighbouring vectors
+    /// share a division, against libm: the same bounds as one vector alone,
+    /// with every lane's neighbours at the far end of the range too (the
+    /// products of denominators are largest there).
+    #[test]
+    fn activations_sharing_a_division_stay_as_accurate() {
+        fn check<const K: usize>() {
+            let mut args = arguments();
+            args.retain(|a| !a.is_nan());
+            for far in [-354.0, -360.0, 177.0, 708.0] {
+                args.extend(std::iter::repeat_n(far, 8 * K));
+            }
+            args.truncate(args.len() / (8 * K) * (8 * K));
+            for group in args.chunks_exact(8 * K) {
+                let v: [[f64; 8]; K] =
+                    std::array::from_fn(|j| group[8 * j..8 * j + 8].try_into().expect("8 lanes"));
+                let sig = sigmoid_many(Scalar, v.map(|c| Scalar.load(&c)));
+                let th = tanh_many(Scalar, v.map(|c| Scalar.load(&c)));
+                for j in 0..K {
+                    let (mut s, mut t) = ([0.0; 8], [0.0; 8]);
+                    Scalar.store(sig[j], &mut s);
+                    Scalar.store(th[j], &mut t);
+                    for ((a, s), t) in v[j].iter().zip(s).zip(t) {
+                        let libm = 1.0 / (1.0 + (-a).exp());
+                        if *a > -354.0 {
+                            assert!(
+                                (s - libm).abs() <= 4.0 * f64::EPSILON * libm,
+                                "K = {K}: sigmoid({a}) = {s}, libm {libm}"
+                            );
+                        } else {
+                            assert!((0.0..3e-154).contains(&s), "K = {K}: sigmoid({a}) = {s}");
+                        }
+                        assert!(
+                            (t - a.tanh()).abs() <= 4.0 * f64::EPSILON,
+                            "K = {K}: tanh({a}) = {t}"
+                        );
+                    }
+                }
+            }
+        }
+        check::<2>();
+        check::<3>();
+        check::<5>();
+    }
+
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn vector_backends_give_the_bits_of_the_scalar_one() {
