@@ -9,3 +9,18 @@ fn example_robot_file_is_the_default_robot() {
     let m = RobotModel::from_toml_file(&path).unwrap();
     assert_eq!(m.params(), &RobotParams::default());
 }
+
+#[test]
+fn a_description_missing_a_field_is_refused_with_the_field_and_where_the_list_is() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/robot.toml");
+    let full = std::fs::read_to_string(path).unwrap();
+    let without: String = full
+        .lines()
+        .filter(|l| !l.starts_with("friction_coefficient"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    assert_ne!(without, full, "the example names friction_coefficient");
+    let e = RobotModel::from_toml_str(&without).unwrap_err().to_string();
+    assert!(e.contains("missing field `friction_coefficient`"), "{e}");
+    assert!(e.contains("examples/robot.toml"), "{e}");
+}

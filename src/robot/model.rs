@@ -44,9 +44,19 @@ impl RobotModel {
 
     /// Parses and validates a TOML robot description held in memory.
     pub fn from_toml_str(text: &str) -> Result<Self, RobotError> {
-        let params: RobotParams = toml::from_str(text).map_err(|e| RobotError::Parse {
-            path: "<memory>".into(),
-            message: e.message().to_string(),
+        let params: RobotParams = toml::from_str(text).map_err(|e| {
+            let mut message = e.message().to_string();
+            if message.starts_with("missing field") {
+                // A description of someone's robot must not silently take
+                // the paper's numbers, so say where the full list is.
+                message.push_str(
+                    " (every field is required: examples/robot.toml lists them with the paper's values)",
+                );
+            }
+            RobotError::Parse {
+                path: "<memory>".into(),
+                message,
+            }
         })?;
         Self::new(params)
     }
