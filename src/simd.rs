@@ -729,23 +729,28 @@ mod tests {
                 (e - clamped.exp()).abs() <= 2.0 * f64::EPSILON * clamped.exp(),
                 "exp({a})"
             );
-            let libm = 1.0 / (1.0 + (-a).exp());
-            if *a > -354.0 {
-                assert!(
-                    (s - libm).abs() <= 4.0 * f64::EPSILON * libm,
-                    "sigmoid({a})"
-                );
-            } else {
-                // The clamp: sigmoid(-354) rather than less, far below
-                // anything a weighted sum can see.
-                assert!((0.0..3e-154).contains(s), "sigmoid({a}) = {s}");
-            }
-            assert!(
-                (t - a.tanh()).abs() <= 4.0 * f64::EPSILON,
-                "tanh({a}): {t} vs {}",
-                a.tanh()
-            );
+            assert_activations_accurate(*a, *s, *t, "one vector");
         }
+    }
+
+    /// `sigmoid(a) = s` within 4 eps relative above the clamp at -354 (below
+    /// it, the value at -354, far below anything a weighted sum can see),
+    /// `tanh(a) = t` within 4 eps absolute, against libm.
+    fn assert_activations_accurate(a: f64, s: f64, t: f64, case: &str) {
+        let libm = 1.0 / (1.0 + (-a).exp());
+        if a > -354.0 {
+            assert!(
+                (s - libm).abs() <= 4.0 * f64::EPSILON * libm,
+                "{case}: sigmoid({a}) = {s}, libm {libm}"
+            );
+        } else {
+            assert!((0.0..3e-154).contains(&s), "{case}: sigmoid({a}) = {s}");
+        }
+        assert!(
+            (t - a.tanh()).abs() <= 4.0 * f64::EPSILON,
+            "{case}: tanh({a}) = {t}, libm {}",
+            a.tanh()
+        );
     }
 
     /// The activations on `K` vectors at once, where neighbouring vectors
@@ -771,19 +776,7 @@ mod tests {
                     Scalar.store(sig[j], &mut s);
                     Scalar.store(th[j], &mut t);
                     for ((a, s), t) in v[j].iter().zip(s).zip(t) {
-                        let libm = 1.0 / (1.0 + (-a).exp());
-                        if *a > -354.0 {
-                            assert!(
-                                (s - libm).abs() <= 4.0 * f64::EPSILON * libm,
-                                "K = {K}: sigmoid({a}) = {s}, libm {libm}"
-                            );
-                        } else {
-                            assert!((0.0..3e-154).contains(&s), "K = {K}: sigmoid({a}) = {s}");
-                        }
-                        assert!(
-                            (t - a.tanh()).abs() <= 4.0 * f64::EPSILON,
-                            "K = {K}: tanh({a}) = {t}"
-                        );
+                        assert_activations_accurate(*a, s, t, &format!("K = {K}"));
                     }
                 }
             }
