@@ -1,3 +1,4 @@
+use anyhow::Context;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -45,7 +46,7 @@ pub fn run(a: PredictArgs) -> anyhow::Result<ExitCode> {
         let row = out.row_mut(i);
         let info = model
             .predict(x.row(i), &mut row[..d_out])
-            .map_err(|e| anyhow::anyhow!("{}: data row {}: {e}", a.input.display(), i + 1))?;
+            .with_context(|| format!("{}: data row {}", a.input.display(), i + 1))?;
         let mut k = d_out;
         if has_std {
             model.predict_std(x.row(i), &mut row[k..k + d_out])?;
