@@ -762,10 +762,11 @@ mod tests {
         fn check<const K: usize>() {
             let mut args = arguments();
             args.retain(|a| !a.is_nan());
+            // Whole groups first, so each run of far values below is one group.
+            args.truncate(args.len() / (8 * K) * (8 * K));
             for far in [-354.0, -360.0, 177.0, 708.0] {
                 args.extend(std::iter::repeat_n(far, 8 * K));
             }
-            args.truncate(args.len() / (8 * K) * (8 * K));
             for group in args.chunks_exact(8 * K) {
                 let v: [[f64; 8]; K] =
                     std::array::from_fn(|j| group[8 * j..8 * j + 8].try_into().expect("8 lanes"));

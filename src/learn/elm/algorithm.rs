@@ -697,8 +697,8 @@ impl<'a> Augmented<'a> {
         ) -> Vec<Chunk> {
             if range.len() <= 1 {
                 let mut part = vec![[0.0; BLOCK]; len];
-                if let Some(b) = range.clone().next() {
-                    f(&aug.job(b), &mut part);
+                if !range.is_empty() {
+                    f(&aug.job(range.start), &mut part);
                 }
                 return part;
             }
