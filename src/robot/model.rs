@@ -45,8 +45,15 @@ impl RobotModel {
     /// Parses and validates a TOML robot description held in memory.
     pub fn from_toml_str(text: &str) -> Result<Self, RobotError> {
         let params: RobotParams = toml::from_str(text).map_err(|e| {
-            let mut message = e.message().to_string();
-            if message.starts_with("missing field") {
+            // A field missing from the top level spans the whole document:
+            // its position would point at line 1, which says nothing.
+            let mut message = match e.span() {
+                Some(span) if span.start > 0 => {
+                    format!("{}: {}", toml_position(text, span.start), e.message())
+                }
+                _ => e.message().to_string(),
+            };
+            if e.message().starts_with("missing field") {
                 // A description of someone's robot must not silently take
                 // the paper's numbers, so say where the full list is.
                 message.push_str(
@@ -131,4 +138,22 @@ impl RobotModel {
         };
         self.params.tendon_pretension_n * c0 - slack
     }
+}
+
+/// `line L, column C (`the line`)` for byte `at` of `text`: a wrong value is
+/// found by its line, and the line names its key (the parser's own message
+/// says only what was expected).
+fn toml_position(text: &str, at: usize) -> String {
+    let at = (0..=at.min(text.len()))
+        .rev()
+        .find(|&i| text.is_char_boundary(i))
+        .unwrap_or(0);
+    let before = &text[..at];
+    let start = before.rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next().unwrap_or("").trim();
+    format!(
+        "line {}, column {} (`{line}`)",
+        before.matches('\n').count() + 1,
+        before[start..].chars().count() + 1
+    )
 }
