@@ -16,11 +16,18 @@ use serde::{Deserialize, Serialize};
 
 /// Error raised when the data length does not match the stated shape.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("matrix of {n_rows} x {n_cols} needs {} values, got {len}", n_rows * n_cols)]
+#[error("matrix of {n_rows} x {n_cols} needs {} values, got {len}", needed(*n_rows, *n_cols))]
 pub struct ShapeError {
     pub n_rows: usize,
     pub n_cols: usize,
     pub len: usize,
+}
+
+/// `n_rows * n_cols` in words, for shapes read from a file that overflow.
+fn needed(n_rows: usize, n_cols: usize) -> String {
+    n_rows
+        .checked_mul(n_cols)
+        .map_or_else(|| "more than 2^64".to_string(), |n| n.to_string())
 }
 
 /// `n_rows x n_cols` values stored row after row, shared between clones
@@ -35,10 +42,29 @@ pub struct ShapeError {
 /// assert_eq!((a.get(0, 0), b.get(0, 0)), (1.0, 5.0));
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "StoredMatrix")]
 pub struct RowMatrix {
     n_rows: usize,
     n_cols: usize,
     data: Arc<Vec<f64>>,
+}
+
+/// A [`RowMatrix`] as a model file holds it, checked by
+/// [`RowMatrix::from_vec`] on the way in: a file whose shape and values
+/// disagree would otherwise index past the values at the first query.
+#[derive(Deserialize)]
+struct StoredMatrix {
+    n_rows: usize,
+    n_cols: usize,
+    data: Vec<f64>,
+}
+
+impl TryFrom<StoredMatrix> for RowMatrix {
+    type Error = ShapeError;
+
+    fn try_from(m: StoredMatrix) -> Result<Self, ShapeError> {
+        Self::from_vec(m.n_rows, m.n_cols, m.data)
+    }
 }
 
 impl RowMatrix {
@@ -52,7 +78,7 @@ impl RowMatrix {
     /// assert!(RowMatrix::from_vec(2, 2, vec![1.0]).is_err());
     /// ```
     pub fn from_vec(n_rows: usize, n_cols: usize, data: Vec<f64>) -> Result<Self, ShapeError> {
-        if data.len() != n_rows * n_cols {
+        if n_rows.checked_mul(n_cols) != Some(data.len()) {
             return Err(ShapeError {
                 n_rows,
                 n_cols,
@@ -241,6 +267,22 @@ mod tests {
         big.set(47, 0, f64::NAN);
         assert_eq!(big.first_non_finite(), Some((43, 1)));
         assert_eq!(RowMatrix::zeros(50, 3).first_non_finite(), None);
+    }
+
+    #[test]
+    fn a_stored_matrix_whose_shape_and_values_disagree_is_refused() {
+        let m = RowMatrix::from_vec(2, 3, vec![1., 2., 3., 4., 5., 6.]).unwrap();
+        let json = serde_json::to_string(&m).unwrap();
+        assert_eq!(serde_json::from_str::<RowMatrix>(&json).unwrap(), m);
+        let short = r#"{"n_rows":600,"n_cols":3,"data":[1.0,2.0]}"#;
+        let e = serde_json::from_str::<RowMatrix>(short).unwrap_err();
+        assert!(
+            e.to_string().contains("600 x 3 needs 1800 values, got 2"),
+            "{e}"
+        );
+        let huge = format!(r#"{{"n_rows":{},"n_cols":3,"data":[]}}"#, usize::MAX);
+        let e = serde_json::from_str::<RowMatrix>(&huge).unwrap_err();
+        assert!(e.to_string().contains("needs more than 2^64 values"), "{e}");
     }
 
     #[test]

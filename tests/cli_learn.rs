@@ -151,10 +151,19 @@ fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
     p
 }
 
+/// `train --model knn` (k = 2 unless `extra` sets `--k`) on `data` fails
+/// with `needle` in its message and writes no model file.
 fn train_fails(data: &Path, extra: &[&str], needle: &str) {
     let out_model = data.with_extension("model.json");
+    let k: &[&str] = if extra.contains(&"--k") {
+        &[]
+    } else {
+        &["--k", "2"]
+    };
     bin()
-        .args(["train", "--model", "knn", "--k", "2", "--data"])
+        .args(["train", "--model", "knn"])
+        .args(k)
+        .arg("--data")
         .arg(data)
         .arg("--out")
         .arg(&out_model)
@@ -187,7 +196,11 @@ fn bad_training_data_is_refused_with_its_place() {
     );
     train_fails(&dup, &[], "row 3 repeats row 1");
     let few = write(d, "few.csv", &format!("{head}1,2,3,4,5\n2,3,4,5,6\n"));
-    train_fails(&few, &["--test-fraction", "0", "--k", "5"], "k");
+    train_fails(
+        &few,
+        &["--test-fraction", "0", "--k", "5"],
+        "k = 5 but only 2 training rows",
+    );
     let text = write(d, "text.csv", &format!("{head}1,2,3,4,five\n"));
     train_fails(&text, &[], "expected a finite number, found 'five'");
 }
@@ -289,6 +302,22 @@ fn broken_model_files_and_queries_are_refused() {
     eval(&alien, "not a tendon-ik model");
     let garbage = write(dir.path(), "garbage.json", "\u{1}\u{2}binary");
     eval(&garbage, "not a valid model file");
+    // Fewer stored values than the stated shape: refused on loading, naming
+    // the field, rather than indexing past the values at the first query.
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let outputs = &mut json["fitted"]["knn"]["outputs"];
+    let rows = outputs["n_rows"]
+        .as_u64()
+        .expect("a KNN model stores its outputs");
+    outputs["data"].as_array_mut().unwrap().truncate(30);
+    let short = write(dir.path(), "short.json", &json.to_string());
+    eval(
+        &short,
+        &format!(
+            "invalid contents at `fitted.knn.outputs`: matrix of {rows} x 2 needs {} values, got 30",
+            2 * rows
+        ),
+    );
     // A query file without the model's input columns.
     let q = write(dir.path(), "q.csv", "x_mm,y_mm\n1,2\n");
     bin()

@@ -472,8 +472,10 @@ impl IkModel {
                 "format version {version} is older than {FORMAT_VERSION} and no longer read; retrain the model"
             )));
         }
-        let model: Self =
-            serde_json::from_value(value).map_err(|e| err(format!("invalid contents: {e}")))?;
+        // The path names the field at fault (`fitted.Knn.outputs`, say),
+        // which serde_json's own message does not.
+        let model: Self = serde_path_to_error::deserialize(value)
+            .map_err(|e| err(format!("invalid contents at `{}`: {}", e.path(), e.inner())))?;
         model.validate().map_err(err)?;
         Ok(model)
     }
