@@ -87,6 +87,46 @@ fn queries_of_the_wrong_width_or_with_nan_are_refused() {
     }
 }
 
+/// Up to `FAR_LIMIT` half-ranges from the training inputs every learner
+/// still answers with numbers (the limit's promise); beyond it, and where the
+/// scaling itself overflows, the query is refused naming its column, where
+/// KNN's weights would otherwise be 0/0 and GMR's responsibilities NaN.
+#[test]
+fn queries_beyond_the_far_limit_are_refused_and_inside_it_give_numbers() {
+    use tendon_ik::learn::model::FAR_LIMIT;
+    for m in all_models() {
+        let s = &m.input_scaler;
+        let raw = |j: usize, scaled: f64| s.min[j] + (scaled + 1.0) * 0.5 * (s.max[j] - s.min[j]);
+        let centre = [0, 1, 2].map(|j| raw(j, 0.0));
+        for j in 0..3 {
+            for sign in [-1.0, 1.0] {
+                let mut q = centre;
+                q[j] = raw(j, sign * 0.9 * FAR_LIMIT);
+                let (mut out, mut std) = ([0.0; 2], [0.0; 2]);
+                let info = m.predict(&q, &mut out).unwrap();
+                assert!(out.iter().all(|v| v.is_finite()), "{}: {out:?}", m.kind());
+                let novelty = match info.novelty {
+                    Novelty::InputLogDensity(v) | Novelty::NearestInputDistance(v) => v,
+                    other => panic!("{}: unexpected novelty {other:?}", m.kind()),
+                };
+                assert!(novelty.is_finite(), "{}: novelty {novelty}", m.kind());
+                if m.predict_std(&q, &mut std).unwrap() {
+                    assert!(std.iter().all(|v| v.is_finite()), "{}: {std:?}", m.kind());
+                }
+                q[j] = raw(j, sign * 2.0 * FAR_LIMIT);
+                let column = ["'x_mm'", "'y_mm'", "'z_mm'"][j];
+                for value in [q[j], sign * f64::MAX] {
+                    q[j] = value;
+                    let e = m.predict(&q, &mut out).unwrap_err();
+                    assert!(matches!(e, ModelError::FarQuery { index, .. } if index == j));
+                    assert!(e.to_string().contains(column), "{e}");
+                    assert!(m.predict_std(&q, &mut std).is_err());
+                }
+            }
+        }
+    }
+}
+
 #[test]
 fn far_targets_are_clamped_and_flagged_as_novel() {
     for m in all_models() {

@@ -29,6 +29,13 @@ pub const FORMAT_VERSION: u32 = 1;
 /// its scaled copies on the stack so a control loop allocates nothing.
 pub const MAX_IO: usize = 16;
 
+/// The farthest a query may lie from the training inputs, in half-ranges
+/// from their centre (the model's scaled units): squared distances over
+/// [`MAX_IO`] inputs stay finite up to here, so every learner's weights and
+/// responsibilities are numbers (a query of 1e160 in any column would
+/// overflow them to NaN). A kilometre from a 100 mm workspace is only 2e4.
+pub const FAR_LIMIT: f64 = 1e150;
+
 /// Errors from fitting, using, saving and loading a model.
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
@@ -46,6 +53,17 @@ pub enum ModelError {
         column: String,
         value: f64,
     },
+    #[error(
+        "query value {index} ('{column}') is {value:e}: {scaled:.1e} half-ranges of the training inputs from their centre, beyond {FAR_LIMIT:.0e}, where distances overflow"
+    )]
+    FarQuery {
+        index: usize,
+        column: String,
+        value: f64,
+        scaled: f64,
+    },
+    #[error("the prediction of '{column}' is not a finite number ({value})")]
+    NonFiniteOutput { column: String, value: f64 },
     #[error(
         "training {what} column '{column}' is constant ({value}): it carries no information; leave it out"
     )]
@@ -329,6 +347,29 @@ impl IkModel {
         Ok(())
     }
 
+    /// `x[..d_in]` = the query scaled as the learner saw its training inputs,
+    /// after [`check_query`](Self::check_query); refused beyond [`FAR_LIMIT`].
+    fn scaled_query(
+        &self,
+        input: &[f64],
+        output_len: usize,
+        x: &mut [f64; MAX_IO],
+    ) -> Result<(), ModelError> {
+        self.check_query(input, output_len)?;
+        let x = &mut x[..input.len()];
+        self.input_scaler.transform_into(input, x);
+        // NaN and infinity (an overflow of the scaling itself) fail too.
+        match x.iter().position(|v| v.is_nan() || v.abs() > FAR_LIMIT) {
+            Some(i) => Err(ModelError::FarQuery {
+                index: i,
+                column: self.input_columns[i].clone(),
+                value: input[i],
+                scaled: x[i],
+            }),
+            None => Ok(()),
+        }
+    }
+
     /// Predicts the outputs for one query in raw units, clamped to the training
     /// range of each output, and reports the query's novelty. Allocation-free.
     ///
@@ -338,7 +379,7 @@ impl IkModel {
         let clamped = self.predict_clamped(input, output)?;
         let mut x = [0.0; MAX_IO];
         let d_in = input.len();
-        self.input_scaler.transform_into(input, &mut x[..d_in]);
+        self.scaled_query(input, output.len(), &mut x)?;
         Ok(PredictionInfo {
             clamped,
             novelty: self.fitted.regressor().novelty(&x[..d_in]),
@@ -348,17 +389,21 @@ impl IkModel {
     /// Like [`predict`](Self::predict) without the novelty search; returns whether
     /// an output was clamped. This is the control-loop path.
     pub fn predict_clamped(&self, input: &[f64], output: &mut [f64]) -> Result<bool, ModelError> {
-        self.check_query(input, output.len())?;
         let reg = self.fitted.regressor();
         let (d_in, d_out) = (input.len(), output.len());
         let mut x = [0.0; MAX_IO];
         let mut z = [0.0; MAX_IO];
-        self.input_scaler.transform_into(input, &mut x[..d_in]);
+        self.scaled_query(input, d_out, &mut x)?;
         reg.predict_into(&x[..d_in], &mut z[..d_out]);
         let mut clamped = false;
-        for v in &mut z[..d_out] {
-            // A non-finite prediction is a bug in a learner; clamping would hide it.
-            debug_assert!(v.is_finite(), "learner produced a non-finite output");
+        for (j, v) in z[..d_out].iter_mut().enumerate() {
+            // Clamping would turn an infinity into a plausible command.
+            if !v.is_finite() {
+                return Err(ModelError::NonFiniteOutput {
+                    column: self.output_columns[j].clone(),
+                    value: *v,
+                });
+            }
             if *v > 1.0 || *v < -1.0 {
                 clamped = true;
                 *v = v.clamp(-1.0, 1.0);
@@ -371,10 +416,9 @@ impl IkModel {
     /// Per-output predictive standard deviation in raw units, where the learner has
     /// one (GMR); `Ok(false)` otherwise.
     pub fn predict_std(&self, input: &[f64], std: &mut [f64]) -> Result<bool, ModelError> {
-        self.check_query(input, std.len())?;
         let mut x = [0.0; MAX_IO];
         let d_in = input.len();
-        self.input_scaler.transform_into(input, &mut x[..d_in]);
+        self.scaled_query(input, std.len(), &mut x)?;
         if !self
             .fitted
             .regressor()
@@ -383,6 +427,13 @@ impl IkModel {
             return Ok(false);
         }
         for (j, s) in std.iter_mut().enumerate() {
+            // `f64::max` would turn a NaN variance into a confident 0.
+            if s.is_nan() || *s == f64::INFINITY {
+                return Err(ModelError::NonFiniteOutput {
+                    column: format!("{} (its variance)", self.output_columns[j]),
+                    value: *s,
+                });
+            }
             *s = s.max(0.0).sqrt() * self.output_scaler.half_range(j);
         }
         Ok(true)
