@@ -75,7 +75,7 @@ fn track_prints_json_with_the_rmse_fields() {
         rmse > 1.0 && rmse_true > 1.0 && v["clamped_steps"].is_u64(),
         "{v}"
     );
-    // With every effect off CC-IK is exact up to the stage loop.
+    // With only lag on, CC-IK is exact up to the lag and the stage loop.
     let out = bin()
         .args([
             "track", "--ik", "cc", "--json", "--laps", "1", "--only", "lag",
@@ -89,6 +89,61 @@ fn track_prints_json_with_the_rmse_fields() {
         .assert()
         .failure()
         .stderr(predicate::str::contains("unknown effect 'gravity'"));
+}
+
+/// A learned model drives the tracking when its columns are the tip and the
+/// servos in the robot's order, and is refused when they are swapped (it
+/// would drive the robot mirrored).
+#[test]
+fn track_with_a_learned_model_checks_its_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data.csv");
+    bin()
+        .args(["collect", "--seed", "2", "--out"])
+        .arg(&data)
+        .assert()
+        .success();
+    let train = |name: &str, outputs: &str| {
+        let model = dir.path().join(name);
+        bin()
+            .args(["train", "--model", "knn", "--k", "2", "--outputs", outputs])
+            .arg("--data")
+            .arg(&data)
+            .arg("--out")
+            .arg(&model)
+            .assert()
+            .success();
+        model
+    };
+    let rmse = |args: &[&std::ffi::OsStr]| {
+        let out = bin()
+            .args(["track", "--json", "--laps", "1"])
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["tracking_rmse_true_mm"].as_f64().unwrap()
+    };
+    let knn = train("knn.json", "right,left");
+    let (learned, cc) = (
+        rmse(&["--model".as_ref(), knn.as_os_str()]),
+        rmse(&["--ik".as_ref(), "cc".as_ref()]),
+    );
+    assert!(learned < 0.5 * cc, "KNN {learned} mm against CC {cc} mm");
+    let swapped = train("swapped.json", "left,right");
+    bin()
+        .args(["track", "--model"])
+        .arg(&swapped)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains(
+            "to the servos (right,left); this one maps x_mm,y_mm,z_mm -> left,right",
+        ));
 }
 
 fn robot_file_with(dir: &std::path::Path, from: &str, to: &str) -> std::path::PathBuf {

@@ -3,6 +3,7 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use tendon_ik::control::{Circle, FeedbackConfig, PiFeedback, TrackingConfig, track, track_with};
+use tendon_ik::dataset::collect::{SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS};
 use tendon_ik::kinematics::cc::CcIk;
 use tendon_ik::learn::Regressor;
 use tendon_ik::learn::model::IkModel;
@@ -81,12 +82,22 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     let (ik, ik_name): (&dyn Regressor, String) = match &args.model {
         Some(path) => {
             learned = IkModel::load(path)?;
-            if learned.input_columns.len() != 3 || learned.output_columns.len() != 2 {
+            // The robot takes the servos in this order and the tip in the
+            // tracker's axes: a model whose columns are merely three and two
+            // (`--outputs left,right`, say) would drive it mirrored.
+            let (inputs, outputs) = (&learned.input_columns, &learned.output_columns);
+            let tip_ok = [TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS]
+                .iter()
+                .any(|t| inputs == t);
+            if !tip_ok || *outputs != SERVO_COLUMNS {
                 anyhow::bail!(
-                    "{}: tracking needs a model from the tip (3 inputs) to the two servos (2 outputs); this one maps {} -> {}",
+                    "{}: tracking needs a model from the tip ({} or {}) to the servos ({}); this one maps {} -> {}",
                     path.display(),
-                    learned.input_columns.join(","),
-                    learned.output_columns.join(",")
+                    TIP_MEASURED_COLUMNS.join(","),
+                    TIP_TRUE_COLUMNS.join(","),
+                    SERVO_COLUMNS.join(","),
+                    inputs.join(","),
+                    outputs.join(",")
                 );
             }
             (&learned, learned.kind().to_string())

@@ -9,12 +9,13 @@
 //! default 20,000 samples are 32.5 ms apart; the physics steps once per sample.
 //!
 //! ```
-//! use tendon_ik::dataset::collect::{collect, CollectParams, COLUMNS};
+//! use tendon_ik::dataset::collect::{collect, CollectParams, COLUMNS, SERVO_COLUMNS};
 //! use tendon_ik::robot::{RobotModel, RobotParams};
 //! let model = RobotModel::new(RobotParams::default()).unwrap();
 //! let out = collect(&model, &CollectParams { samples: 650, ..CollectParams::default() }).unwrap();
 //! assert_eq!(out.table.n_rows(), 650);
 //! assert_eq!(out.table.columns, COLUMNS);
+//! assert_eq!(&out.table.columns[4..6], SERVO_COLUMNS);
 //! ```
 
 use crate::dataset::Table;
@@ -35,6 +36,13 @@ pub const COLUMNS: [&str; 10] = [
     "y_true_mm",
     "z_true_mm",
 ];
+
+/// The measured tip's columns in [`COLUMNS`]: the learners' default inputs.
+pub const TIP_MEASURED_COLUMNS: [&str; 3] = ["x_mm", "y_mm", "z_mm"];
+/// The true tip's columns in [`COLUMNS`] (what the tracker's noise hides).
+pub const TIP_TRUE_COLUMNS: [&str; 3] = ["x_true_mm", "y_true_mm", "z_true_mm"];
+/// The servo commands' columns in [`COLUMNS`], in [`crate::robot::ServoCommand`]'s order.
+pub const SERVO_COLUMNS: [&str; 2] = ["right", "left"];
 
 /// The protocol's knobs; the defaults are the paper's.
 #[derive(Debug, Clone, PartialEq)]
