@@ -146,6 +146,26 @@ fn track_with_a_learned_model_checks_its_columns() {
         ));
 }
 
+/// Counts too large to hold in memory are refused with the limit, not
+/// attempted (a capacity overflow used to panic).
+#[test]
+fn counts_beyond_what_fits_in_memory_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d.csv");
+    bin()
+        .args(["collect", "--samples", "1000000000000000000", "--out"])
+        .arg(&out)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("must be at most 10,000,000"));
+    assert!(!out.exists());
+    bin()
+        .args(["track", "--laps", "10000000000000000"])
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("track fewer laps"));
+}
+
 fn robot_file_with(dir: &std::path::Path, from: &str, to: &str) -> std::path::PathBuf {
     let text = std::fs::read_to_string(EXAMPLE).unwrap();
     assert!(text.contains(from), "{from}");

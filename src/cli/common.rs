@@ -205,20 +205,40 @@ pub fn parse_range(spec: &str) -> anyhow::Result<Vec<usize>> {
             .ok_or_else(bad)
     };
     let values: Vec<usize> = if let Some((a, b)) = spec.split_once('-') {
-        (num(a)?..=num(b)?).collect()
+        bounded(num(a)?..=num(b)?, spec)?
     } else if spec.contains(':') {
         let parts: Vec<&str> = spec.split(':').collect();
         if parts.len() != 3 {
             return Err(bad());
         }
-        (num(parts[0])?..=num(parts[1])?)
-            .step_by(num(parts[2])?)
-            .collect()
+        bounded(
+            (num(parts[0])?..=num(parts[1])?).step_by(num(parts[2])?),
+            spec,
+        )?
     } else {
-        spec.split(',').map(num).collect::<anyhow::Result<_>>()?
+        let values = spec
+            .split(',')
+            .map(num)
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        bounded(values.into_iter(), spec)?
     };
     if values.is_empty() {
         return Err(bad());
+    }
+    Ok(values)
+}
+
+/// The most values a `--range` may list: a sweep fits one model per value.
+const MAX_RANGE_VALUES: usize = 1000;
+
+/// The values `--range` lists, at most [`MAX_RANGE_VALUES`], without
+/// materialising a range of 10^19 values first.
+fn bounded(values: impl Iterator<Item = usize>, spec: &str) -> anyhow::Result<Vec<usize>> {
+    let values: Vec<usize> = values.take(MAX_RANGE_VALUES + 1).collect();
+    if values.len() > MAX_RANGE_VALUES {
+        bail!(
+            "--range '{spec}' lists more than {MAX_RANGE_VALUES} values: one model is fitted per value"
+        );
     }
     Ok(values)
 }
@@ -233,6 +253,11 @@ mod tests {
         assert_eq!(parse_range("5:20:5").unwrap(), vec![5, 10, 15, 20]);
         assert_eq!(parse_range("2,9").unwrap(), vec![2, 9]);
         assert!(parse_range("0-3").is_err());
+        let e = parse_range("1-18446744073709551615")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("more than 1000 values"), "{e}");
+        assert_eq!(parse_range("1-1000").unwrap().len(), 1000);
         assert!(parse_range("4-1").is_err());
         assert!(parse_range("x").is_err());
     }

@@ -22,5 +22,7 @@ mod tracking;
 mod trajectory;
 
 pub use feedback::{FeedbackConfig, PiFeedback};
-pub use tracking::{Controller, OpenLoop, TrackingConfig, TrackingResult, track, track_with};
+pub use tracking::{
+    Controller, MAX_TRACKED_STEPS, OpenLoop, TrackingConfig, TrackingResult, track, track_with,
+};
 pub use trajectory::Circle;

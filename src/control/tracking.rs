@@ -32,6 +32,10 @@ impl Controller for OpenLoop {
     }
 }
 
+/// The most physics steps one tracking run may take, warm-up included (the
+/// scored ones record four 3-vectors each: about 1 GB at the limit).
+pub const MAX_TRACKED_STEPS: usize = 10_000_000;
+
 /// How to run a tracking experiment.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct TrackingConfig {
@@ -110,8 +114,20 @@ pub fn track_with(
         });
     }
     let steps_per_lap = (reference.period_s() / cfg.dt_s).round().max(1.0) as usize;
-    let warm = cfg.warmup_laps * steps_per_lap;
-    let total = warm + cfg.laps * steps_per_lap;
+    let too_long = || SimError::TooManySteps {
+        laps: cfg.warmup_laps.saturating_add(cfg.laps),
+        steps_per_lap,
+    };
+    let warm = cfg
+        .warmup_laps
+        .checked_mul(steps_per_lap)
+        .ok_or_else(too_long)?;
+    let total = cfg
+        .laps
+        .checked_mul(steps_per_lap)
+        .and_then(|n| n.checked_add(warm))
+        .filter(|&n| n <= MAX_TRACKED_STEPS)
+        .ok_or_else(too_long)?;
     let mut state = RobotState::new(model, seed);
     // The stage starts where the CC model puts the first target; the P loop corrects it.
     let mut insertion = cc::inverse_projected(model, reference.target(0.0))

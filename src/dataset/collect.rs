@@ -44,6 +44,9 @@ pub const TIP_TRUE_COLUMNS: [&str; 3] = ["x_true_mm", "y_true_mm", "z_true_mm"];
 /// The servo commands' columns in [`COLUMNS`], in [`crate::robot::ServoCommand`]'s order.
 pub const SERVO_COLUMNS: [&str; 2] = ["right", "left"];
 
+/// The most samples one collection holds in memory (10 columns of f64 each).
+pub const MAX_SAMPLES: usize = 10_000_000;
+
 /// The protocol's knobs; the defaults are the paper's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CollectParams {
@@ -111,7 +114,17 @@ impl CollectParams {
                 "must be at least 1",
             );
         }
-        if self.samples < 2 * self.bend_steps * self.insertions {
+        if self.samples > MAX_SAMPLES {
+            return bad(
+                "samples",
+                self.samples.to_string(),
+                "must be at most 10,000,000 (a table of 800 MB)",
+            );
+        }
+        let per_sweep = 2usize
+            .saturating_mul(self.bend_steps)
+            .saturating_mul(self.insertions);
+        if self.samples < per_sweep {
             return bad(
                 "samples",
                 self.samples.to_string(),

@@ -57,4 +57,9 @@ pub enum SimError {
     },
     #[error("step {step}: time step dt_s = {dt_s} must be finite and > 0")]
     BadTimeStep { step: u64, dt_s: f64 },
+    #[error(
+        "{laps} laps of {steps_per_lap} steps are more than the {} steps a tracking run may take: track fewer laps or take longer steps",
+        crate::control::MAX_TRACKED_STEPS
+    )]
+    TooManySteps { laps: usize, steps_per_lap: usize },
 }
