@@ -18,7 +18,8 @@ pub struct SelectArgs {
     /// ELM: seeds per hidden size, for the mean and spread of the accuracy.
     #[arg(long, default_value_t = 10)]
     repeats: usize,
-    /// Where to draw the selection curve (default: select_<model>.svg).
+    /// Where to draw the selection curve (default: select_components.svg,
+    /// select_k.svg or select_hidden.svg, after the swept parameter).
     #[arg(long)]
     out: Option<PathBuf>,
     /// Print the sweep as one JSON object.

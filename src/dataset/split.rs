@@ -4,8 +4,9 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 
-/// Row indices of a shuffled split: `test_fraction` of the rows (rounded, at
-/// least one when there are two or more rows) go to `test`.
+/// Row indices of a shuffled split: `test_fraction` of the rows (rounded; when
+/// the fraction is above 0 and there are two or more rows, at least one and at
+/// most all but one) go to `test`.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Split {
     pub train: Vec<usize>,
