@@ -24,8 +24,8 @@ fn one_step(bencher: divan::Bencher) {
         k = k.wrapping_add(1);
         let a = f64::from(k) * 0.02;
         let cmd = ServoCommand {
-            right: 40.0 * a.cos(),
-            left: 40.0 * a.sin(),
+            right_deg: 40.0 * a.cos(),
+            left_deg: 40.0 * a.sin(),
             insertion_mm: 20.0,
         };
         divan::black_box(step(&model, &mut state, cmd, 0.0325).unwrap())

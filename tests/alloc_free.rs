@@ -139,8 +139,8 @@ fn robot_step_allocates_nothing() {
     let cmd = |k: usize| {
         let a = k as f64 * 0.03;
         ServoCommand {
-            right: 60.0 * a.cos(),
-            left: 60.0 * a.sin(),
+            right_deg: 60.0 * a.cos(),
+            left_deg: 60.0 * a.sin(),
             insertion_mm: 20.0,
         }
     };

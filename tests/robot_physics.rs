@@ -12,10 +12,10 @@ fn model(effects: Effects) -> RobotModel {
     .unwrap()
 }
 
-fn cmd(right: f64, left: f64, insertion_mm: f64) -> ServoCommand {
+fn cmd(right_deg: f64, left_deg: f64, insertion_mm: f64) -> ServoCommand {
     ServoCommand {
-        right,
-        left,
+        right_deg,
+        left_deg,
         insertion_mm,
     }
 }
@@ -176,13 +176,16 @@ fn beyond_travel_is_clamped_and_flagged() {
     let mut s = RobotState::new(&m, 0);
     let out = step(&m, &mut s, cmd(500.0, -500.0, 99.0), 0.03).unwrap();
     assert!(out.clamped);
-    assert_eq!(out.applied.right, m.servo_travel_deg());
-    assert_eq!(out.applied.left, -m.servo_travel_deg());
+    assert_eq!(out.applied.right_deg, m.servo_travel_deg());
+    assert_eq!(out.applied.left_deg, -m.servo_travel_deg());
     assert_eq!(out.applied.insertion_mm, m.insertion_range_mm().1);
     let inside = step(&m, &mut s, cmd(10.0, 10.0, 10.0), 0.03).unwrap();
     assert!(!inside.clamped);
     let e = step(&m, &mut s, cmd(f64::NAN, 0.0, 0.0), 0.03).unwrap_err();
-    assert!(e.to_string().contains("right"), "{e}");
+    assert!(
+        e.to_string().contains("command field `right_deg` is NaN"),
+        "{e}"
+    );
 }
 
 #[test]

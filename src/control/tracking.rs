@@ -153,8 +153,8 @@ pub fn track_with(
         let goal = controller.ik_target(t, r, last_measured);
         ik.predict_into(&goal, &mut out_cmd);
         let cmd = ServoCommand {
-            right: out_cmd[0],
-            left: out_cmd[1],
+            right_deg: out_cmd[0],
+            left_deg: out_cmd[1],
             insertion_mm: insertion,
         };
         let out = step(model, &mut state, cmd, cfg.dt_s)?;

@@ -74,8 +74,8 @@ pub fn command_for(
     let p = model.params();
     let k = p.tendon_guide_radius_mm / p.pulley_radius_mm;
     ServoCommand {
-        right: (k * bend_rad * direction_rad.cos()).to_degrees(),
-        left: (k * bend_rad * direction_rad.sin()).to_degrees(),
+        right_deg: (k * bend_rad * direction_rad.cos()).to_degrees(),
+        left_deg: (k * bend_rad * direction_rad.sin()).to_degrees(),
         insertion_mm,
     }
 }
@@ -83,7 +83,7 @@ pub fn command_for(
 /// CC forward kinematics: command to tip position, mm. Commands are taken as given
 /// (no clamping: the model is a closed form, not the robot).
 pub fn forward(model: &RobotModel, cmd: ServoCommand) -> [f64; 3] {
-    let [ty, tz] = bend_vector_rad(model, cmd.right, cmd.left);
+    let [ty, tz] = bend_vector_rad(model, cmd.right_deg, cmd.left_deg);
     let theta = ty.hypot(tz);
     let phi = tz.atan2(ty);
     let (axial, rho) = arc_offsets_mm(model, theta);
@@ -219,8 +219,8 @@ impl Regressor for CcIk {
         let tip = [input[0], input[1], input[2]];
         match inverse_projected(&self.model, tip) {
             Ok(sol) => {
-                output[0] = sol.command.right;
-                output[1] = sol.command.left;
+                output[0] = sol.command.right_deg;
+                output[1] = sol.command.left_deg;
             }
             Err(_) => {
                 output[0] = 0.0;
@@ -311,7 +311,7 @@ mod tests {
         let s = inverse_projected(&m, [45.0, 0.0, 400.0]).unwrap();
         assert!(s.projected);
         assert!((s.direction_rad - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
-        assert!(s.command.left.abs() <= m.servo_travel_deg() + 1e-9);
+        assert!(s.command.left_deg.abs() <= m.servo_travel_deg() + 1e-9);
         let ik = CcIk::new(&m);
         let mut out = [0.0; 2];
         for q in [
@@ -329,6 +329,8 @@ mod tests {
         let m = model();
         let a = command_for(&m, -0.5, 0.3, 10.0);
         let b = command_for(&m, 0.5, 0.3 + std::f64::consts::PI, 10.0);
-        assert!((a.right - b.right).abs() < 1e-12 && (a.left - b.left).abs() < 1e-12);
+        assert!(
+            (a.right_deg - b.right_deg).abs() < 1e-12 && (a.left_deg - b.left_deg).abs() < 1e-12
+        );
     }
 }

@@ -9,7 +9,7 @@
 //! use tendon_ik::robot::{step, Effects, RobotModel, RobotParams, RobotState, ServoCommand};
 //! let model = RobotModel::new(RobotParams::default()).unwrap();
 //! let mut state = RobotState::new(&model, 7);
-//! let cmd = ServoCommand { right: 30.0, left: 0.0, insertion_mm: 20.0 };
+//! let cmd = ServoCommand { right_deg: 30.0, left_deg: 0.0, insertion_mm: 20.0 };
 //! let mut out = step(&model, &mut state, cmd, 0.03).unwrap();
 //! for _ in 0..100 {
 //!     out = step(&model, &mut state, cmd, 0.03).unwrap();

@@ -14,12 +14,12 @@ use super::errors::{SimError, StateSnapshot};
 use super::model::{RobotModel, TENDON_DIR};
 use super::state::RobotState;
 
-/// Servo and stage command. `right`/`left` are servo angles in degrees (positive
-/// right bends toward +y, positive left toward +z); `insertion_mm` is the stage position.
+/// Servo and stage command: the servo angles in degrees (positive
+/// right bends toward +y, positive left toward +z) and the stage position.
 #[derive(Debug, Clone, Copy, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct ServoCommand {
-    pub right: f64,
-    pub left: f64,
+    pub right_deg: f64,
+    pub left_deg: f64,
     pub insertion_mm: f64,
 }
 
@@ -362,8 +362,8 @@ pub fn step(
         });
     }
     for (field, value) in [
-        ("right", cmd.right),
-        ("left", cmd.left),
+        ("right_deg", cmd.right_deg),
+        ("left_deg", cmd.left_deg),
         ("insertion_mm", cmd.insertion_mm),
     ] {
         if !value.is_finite() {
@@ -376,15 +376,15 @@ pub fn step(
     }
     let travel = p.servo_travel_deg;
     let applied = ServoCommand {
-        right: cmd.right.clamp(-travel, travel),
-        left: cmd.left.clamp(-travel, travel),
+        right_deg: cmd.right_deg.clamp(-travel, travel),
+        left_deg: cmd.left_deg.clamp(-travel, travel),
         insertion_mm: cmd
             .insertion_mm
             .clamp(p.insertion_min_mm, p.insertion_max_mm),
     };
     let clamped = applied != cmd;
 
-    let mut servo_out = [applied.right, applied.left];
+    let mut servo_out = [applied.right_deg, applied.left_deg];
     if fx.backlash {
         let half = p.backlash_deg / 2.0;
         for (out, prev) in servo_out.iter_mut().zip(state.servo_out_deg) {
