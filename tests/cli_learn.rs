@@ -1,12 +1,10 @@
 //! train, predict, evaluate and select end to end, and how they refuse bad input.
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 use std::path::{Path, PathBuf};
 
-fn bin() -> Command {
-    Command::cargo_bin("tendon-ik").unwrap()
-}
+mod common;
+use common::{bin, success_json};
 
 /// A small dataset from the virtual robot, shared by the tests of this file.
 fn dataset(dir: &Path) -> PathBuf {
@@ -19,10 +17,6 @@ fn dataset(dir: &Path) -> PathBuf {
     p
 }
 
-fn json_of(out: &[u8]) -> serde_json::Value {
-    serde_json::from_slice(out).expect("stdout is one JSON object")
-}
-
 #[test]
 fn train_predict_evaluate_round_trip_for_every_learner() {
     let dir = tempfile::tempdir().unwrap();
@@ -33,21 +27,15 @@ fn train_predict_evaluate_round_trip_for_every_learner() {
         ("elm", "--hidden", "30"),
     ] {
         let model_file = dir.path().join(format!("{model}.json"));
-        let out = bin()
-            .args([
-                "train", "--model", model, flag, value, "--seed", "2", "--json", "--data",
-            ])
-            .arg(&data)
-            .arg("--out")
-            .arg(&model_file)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        let j = success_json(
+            bin()
+                .args([
+                    "train", "--model", model, flag, value, "--seed", "2", "--json", "--data",
+                ])
+                .arg(&data)
+                .arg("--out")
+                .arg(&model_file),
         );
-        let j = json_of(&out.stdout);
         assert!(j["train_time_s"].as_f64().unwrap() > 0.0);
         assert_eq!(j["model"], model);
         assert_eq!(j["train_rows"], 1350);
@@ -76,15 +64,13 @@ fn train_predict_evaluate_round_trip_for_every_learner() {
         );
         assert_eq!(text.lines().count(), 1501);
 
-        let out = bin()
-            .args(["evaluate", "--json", "--model"])
-            .arg(&model_file)
-            .arg("--data")
-            .arg(&data)
-            .output()
-            .unwrap();
-        assert!(out.status.success());
-        let e = json_of(&out.stdout);
+        let e = success_json(
+            bin()
+                .args(["evaluate", "--json", "--model"])
+                .arg(&model_file)
+                .arg("--data")
+                .arg(&data),
+        );
         assert_eq!(e["rows"], 1500);
         assert!(e["metrics"]["left"]["r2"].as_f64().unwrap() > 0.9);
     }
@@ -94,15 +80,13 @@ fn train_predict_evaluate_round_trip_for_every_learner() {
 fn train_without_a_hyperparameter_selects_one() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
-    let out = bin()
-        .args(["train", "--model", "knn", "--json", "--data"])
-        .arg(&data)
-        .arg("--out")
-        .arg(dir.path().join("m.json"))
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let j = json_of(&out.stdout);
+    let j = success_json(
+        bin()
+            .args(["train", "--model", "knn", "--json", "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(dir.path().join("m.json")),
+    );
     assert_eq!(j["selected"]["parameter"], "k");
     let k = j["selected"]["value"].as_u64().unwrap();
     assert!((1..=10).contains(&k));
@@ -114,21 +98,15 @@ fn select_draws_the_curve_and_reports_the_choice() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
     let svg = dir.path().join("sel.svg");
-    let out = bin()
-        .args([
-            "select", "--model", "gmr", "--range", "1-4", "--json", "--data",
-        ])
-        .arg(&data)
-        .arg("--out")
-        .arg(&svg)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let j = success_json(
+        bin()
+            .args([
+                "select", "--model", "gmr", "--range", "1-4", "--json", "--data",
+            ])
+            .arg(&data)
+            .arg("--out")
+            .arg(&svg),
     );
-    let j = json_of(&out.stdout);
     let points = j["sweep"]["points"].as_array().unwrap();
     assert_eq!(points.len(), 4);
     let best = j["sweep"]["best"].as_u64().unwrap();
@@ -338,20 +316,14 @@ fn denoise_filters_the_measured_tip_before_fitting() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
     let hash = |extra: &[&str]| {
-        let out = bin()
-            .args(["train", "--model", "knn", "--k", "2", "--json", "--data"])
-            .arg(&data)
-            .arg("--out")
-            .arg(dir.path().join("m.json"))
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        json_of(&out.stdout)["training_data_sha256"]
+        success_json(
+            bin()
+                .args(["train", "--model", "knn", "--k", "2", "--json", "--data"])
+                .arg(&data)
+                .arg("--out")
+                .arg(dir.path().join("m.json"))
+                .args(extra),
+        )["training_data_sha256"]
             .as_str()
             .unwrap()
             .to_string()

@@ -1,11 +1,9 @@
 //! The robot's commands end to end: collect, plot-dataset, track, and refusals.
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 
-fn bin() -> Command {
-    Command::cargo_bin("tendon-ik").unwrap()
-}
+mod common;
+use common::{bin, success_json};
 
 const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/robot.toml");
 
@@ -63,12 +61,7 @@ fn collect_is_deterministic_and_plots() {
 
 #[test]
 fn track_prints_json_with_the_rmse_fields() {
-    let out = bin()
-        .args(["track", "--ik", "cc", "--json", "--laps", "1"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = success_json(bin().args(["track", "--ik", "cc", "--json", "--laps", "1"]));
     let rmse = v["tracking_rmse_mm"].as_f64().unwrap();
     let rmse_true = v["tracking_rmse_true_mm"].as_f64().unwrap();
     assert!(
@@ -76,13 +69,9 @@ fn track_prints_json_with_the_rmse_fields() {
         "{v}"
     );
     // With only lag on, CC-IK is exact up to the lag and the stage loop.
-    let out = bin()
-        .args([
-            "track", "--ik", "cc", "--json", "--laps", "1", "--only", "lag",
-        ])
-        .output()
-        .unwrap();
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = success_json(bin().args([
+        "track", "--ik", "cc", "--json", "--laps", "1", "--only", "lag",
+    ]));
     assert!(v["tracking_rmse_true_mm"].as_f64().unwrap() < rmse_true);
     bin()
         .args(["track", "--disable", "gravity"])
@@ -116,17 +105,7 @@ fn track_with_a_learned_model_checks_its_columns() {
         model
     };
     let rmse = |args: &[&std::ffi::OsStr]| {
-        let out = bin()
-            .args(["track", "--json", "--laps", "1"])
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = success_json(bin().args(["track", "--json", "--laps", "1"]).args(args));
         v["tracking_rmse_true_mm"].as_f64().unwrap()
     };
     let knn = train("knn.json", "right,left");
