@@ -23,7 +23,7 @@ pub struct ShapeError {
     pub len: usize,
 }
 
-/// `n_rows * n_cols` in words, for shapes read from a file that overflow.
+/// `n_rows * n_cols` for the message: a shape read from a file may overflow it.
 fn needed(n_rows: usize, n_cols: usize) -> String {
     n_rows
         .checked_mul(n_cols)

@@ -376,25 +376,29 @@ impl IkModel {
     /// `input.len()` must equal the number of input columns, `output.len()` the
     /// number of output columns.
     pub fn predict(&self, input: &[f64], output: &mut [f64]) -> Result<PredictionInfo, ModelError> {
-        let clamped = self.predict_clamped(input, output)?;
         let mut x = [0.0; MAX_IO];
-        let d_in = input.len();
         self.scaled_query(input, output.len(), &mut x)?;
+        let x = &x[..input.len()];
         Ok(PredictionInfo {
-            clamped,
-            novelty: self.fitted.regressor().novelty(&x[..d_in]),
+            clamped: self.predict_scaled(x, output)?,
+            novelty: self.fitted.regressor().novelty(x),
         })
     }
 
     /// Like [`predict`](Self::predict) without the novelty search; returns whether
     /// an output was clamped. This is the control-loop path.
     pub fn predict_clamped(&self, input: &[f64], output: &mut [f64]) -> Result<bool, ModelError> {
-        let reg = self.fitted.regressor();
-        let (d_in, d_out) = (input.len(), output.len());
         let mut x = [0.0; MAX_IO];
+        self.scaled_query(input, output.len(), &mut x)?;
+        self.predict_scaled(&x[..input.len()], output)
+    }
+
+    /// The outputs in raw units for the checked, scaled query `x`, clamped
+    /// to the training range; returns whether one was clamped.
+    fn predict_scaled(&self, x: &[f64], output: &mut [f64]) -> Result<bool, ModelError> {
+        let d_out = output.len();
         let mut z = [0.0; MAX_IO];
-        self.scaled_query(input, d_out, &mut x)?;
-        reg.predict_into(&x[..d_in], &mut z[..d_out]);
+        self.fitted.regressor().predict_into(x, &mut z[..d_out]);
         let mut clamped = false;
         for (j, v) in z[..d_out].iter_mut().enumerate() {
             // Clamping would turn an infinity into a plausible command.
@@ -428,7 +432,7 @@ impl IkModel {
         }
         for (j, s) in std.iter_mut().enumerate() {
             // `f64::max` would turn a NaN variance into a confident 0.
-            if s.is_nan() || *s == f64::INFINITY {
+            if !s.is_finite() {
                 return Err(ModelError::NonFiniteOutput {
                     column: format!("{} (its variance)", self.output_columns[j]),
                     value: *s,
@@ -523,7 +527,7 @@ impl IkModel {
                 "format version {version} is older than {FORMAT_VERSION} and no longer read; retrain the model"
             )));
         }
-        // The path names the field at fault (`fitted.Knn.outputs`, say),
+        // The path names the field at fault (`fitted.knn.outputs`, say),
         // which serde_json's own message does not.
         let model: Self = serde_path_to_error::deserialize(value)
             .map_err(|e| err(format!("invalid contents at `{}`: {}", e.path(), e.inner())))?;
