@@ -51,28 +51,50 @@ fn table_html(t: &Table1) -> String {
     s
 }
 
-/// Observations computed from this run's numbers, for the "how it differs" section.
-fn observations(t: &Table1) -> Vec<String> {
-    let mut out = Vec::new();
-    let learned: Vec<_> = t.methods.iter().filter(|m| m.name != "CC-IK").collect();
-    if let Some(best) = learned
+/// The learned IK that tracks best, as "NAME at X mm".
+fn best_learned(rows: &[(&str, f64)]) -> Option<String> {
+    rows.iter()
+        .filter(|(name, _)| *name != "CC-IK")
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(name, rmse)| format!("{name} at {rmse:.2} mm"))
+}
+
+/// CC-IK's tracking RMSE, and the least improvement of a learned IK on it in
+/// %, rounded down to 0.1 so that "at least" holds.
+fn cc_and_least_improvement(rows: &[(&str, f64)]) -> Option<(f64, f64)> {
+    let cc = rows.iter().find(|(name, _)| *name == "CC-IK")?.1;
+    let worst = rows
         .iter()
-        .min_by(|a, b| a.tracking_rmse_mm.total_cmp(&b.tracking_rmse_mm))
-    {
+        .filter(|(name, _)| *name != "CC-IK")
+        .map(|(_, rmse)| *rmse)
+        .reduce(f64::max)?;
+    Some((cc, (1000.0 * (1.0 - worst / cc)).floor() / 10.0))
+}
+
+/// Observations computed from this run's numbers and the paper's Table 1
+/// ([`PAPER_TABLE1`]), for the "how it differs" section.
+fn observations(t: &Table1) -> Vec<String> {
+    let ours: Vec<(&str, f64)> = t
+        .methods
+        .iter()
+        .map(|m| (m.name.as_str(), m.tracking_rmse_mm))
+        .collect();
+    let paper: Vec<(&str, f64)> = PAPER_TABLE1
+        .iter()
+        .map(|p| (p.name, p.tracking_rmse_mm))
+        .collect();
+    let mut out = Vec::new();
+    if let (Some(b), Some(p)) = (best_learned(&ours), best_learned(&paper)) {
         out.push(format!(
-            "Best open-loop tracker here: {} at {:.2} mm (the paper's best was KNNR at 2.15 mm).",
-            best.name, best.tracking_rmse_mm
+            "Best open-loop tracker here: {b} (the paper's best: {p})."
         ));
     }
-    if let Some(cc) = t.methods.iter().find(|m| m.name == "CC-IK") {
-        let worst = learned
-            .iter()
-            .map(|m| m.tracking_rmse_mm)
-            .fold(0.0, f64::max);
+    if let (Some((cc, least)), Some((paper_cc, paper_least))) = (
+        cc_and_least_improvement(&ours),
+        cc_and_least_improvement(&paper),
+    ) {
         out.push(format!(
-            "CC-IK tracks at {:.2} mm against 8.34 mm on the hardware; every learned IK improves on it by at least {:.0} % (the paper: over 75 %).",
-            cc.tracking_rmse_mm,
-            100.0 * (1.0 - worst / cc.tracking_rmse_mm)
+            "CC-IK tracks at {cc:.2} mm against {paper_cc:.2} mm on the hardware; every learned IK improves on it by at least {least:.1} % (in the paper by at least {paper_least:.1} %)."
         ));
     }
     out
@@ -164,6 +186,21 @@ pub fn report_html(r: &Reproduction, robot_toml: &str, figures: &[(String, Strin
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn improvements_are_computed_and_rounded_down() {
+        let paper: Vec<(&str, f64)> = PAPER_TABLE1
+            .iter()
+            .map(|p| (p.name, p.tracking_rmse_mm))
+            .collect();
+        // GMR's 2.5556 mm against CC-IK's 8.3359 mm: 69.34 %.
+        assert_eq!(cc_and_least_improvement(&paper), Some((8.3359, 69.3)));
+        assert_eq!(best_learned(&paper).as_deref(), Some("KNNR at 2.15 mm"));
+        // 75.63 % is "at least 75.6 %", never 75.7 % or 76 %.
+        let ours = [("CC-IK", 8.061), ("KNNR", 1.964), ("GMR", 1.5)];
+        assert_eq!(cc_and_least_improvement(&ours), Some((8.061, 75.6)));
+        assert_eq!(cc_and_least_improvement(&ours[1..]), None);
+    }
 
     #[test]
     fn escape_neutralises_markup() {
