@@ -114,6 +114,16 @@ fn track_with_a_learned_model_checks_its_columns() {
         rmse(&["--ik".as_ref(), "cc".as_ref()]),
     );
     assert!(learned < 0.5 * cc, "KNN {learned} mm against CC {cc} mm");
+    // The summary line names the model as the command line gave it.
+    bin()
+        .args(["track", "--laps", "1", "--model"])
+        .arg(&knn)
+        .assert()
+        .success()
+        .stdout(predicate::str::starts_with(format!(
+            "track --model {} (knn): RMSE",
+            knn.display()
+        )));
     let swapped = train("swapped.json", "left,right");
     bin()
         .args(["track", "--model"])

@@ -157,7 +157,11 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         outln!("{obj}");
     } else {
         outln!(
-            "track --ik {ik_name}{}: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
+            "track {}{}: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
+            match &args.model {
+                Some(path) => format!("--model {} ({ik_name})", path.display()),
+                None => format!("--ik {ik_name}"),
+            },
             if feedback.is_some() {
                 " closed loop"
             } else {

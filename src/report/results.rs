@@ -44,7 +44,12 @@ pub fn write_reproduction(
     let mut figures: Vec<(String, String, String)> = Vec::new(); // (file, caption, svg)
     figures.push((
         "fig03_dataset.svg".into(),
-        "Figure 3: the collected dataset — the measured tip in three projections and the servo commands.".into(),
+        match r.config.filter {
+            Some((window, order)) => format!(
+                "Figure 3: the collected dataset as the learners see it, the measured tip de-noised by the Savitzky–Golay filter (window {window}, order {order}) — in three projections, and the servo commands."
+            ),
+            None => "Figure 3: the collected dataset — the measured tip in three projections and the servo commands.".into(),
+        },
         figure3_svg(&r.dataset)?,
     ));
     if let Some(gmr) = r.learned.iter().find(|m| m.name == "GMR") {
