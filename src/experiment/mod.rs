@@ -27,7 +27,8 @@ pub struct MethodRow {
     /// ELM: the spread (standard deviation) of the accuracies over repeated seeds.
     pub accuracy_right_std_pct: Option<f64>,
     pub accuracy_left_std_pct: Option<f64>,
-    /// How many seeds the accuracy and training time average over.
+    /// How many seeds the accuracy averages over (the training time is the
+    /// one fit of the model that is tracked).
     pub repeats: Option<usize>,
     pub train_time_s: Option<f64>,
     pub tracking_rmse_mm: f64,
