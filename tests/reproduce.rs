@@ -40,6 +40,7 @@ fn quick_reproduction_writes_table_figures_and_report() {
     for field in [
         "accuracy_right_pct",
         "accuracy_left_pct",
+        "accuracy_pooled_pct",
         "train_time_s",
         "hyperparameters",
     ] {
@@ -63,6 +64,18 @@ fn quick_reproduction_writes_table_figures_and_report() {
                 .unwrap_or_else(|| panic!("{name}.{field} missing"));
             assert!(v.is_finite() && v >= 0.0, "{name}.{field} = {v}");
         }
+        // One RMSE over both commands lies between the two commands' own
+        // (for the ELM, means over the same seeds, so the bound holds too).
+        let acc = |f: &str| m[f].as_f64().unwrap();
+        let (r, l, pooled) = (
+            acc("accuracy_right_pct"),
+            acc("accuracy_left_pct"),
+            acc("accuracy_pooled_pct"),
+        );
+        assert!(
+            r.min(l) <= pooled && pooled <= r.max(l),
+            "{name}: pooled {pooled} outside [{l}, {r}]"
+        );
         // The paper's claim: a learned IK cuts CC-IK's error by far.
         let open = m["tracking_rmse_mm"].as_f64().unwrap();
         assert!(

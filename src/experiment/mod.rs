@@ -27,6 +27,9 @@ pub struct MethodRow {
     /// ELM: the spread (standard deviation) of the accuracies over repeated seeds.
     pub accuracy_right_std_pct: Option<f64>,
     pub accuracy_left_std_pct: Option<f64>,
+    /// One accuracy over both outputs (one RMSE over both normalised
+    /// commands): how the paper's single ELM figure is read (docs/METRICS.md).
+    pub accuracy_pooled_pct: Option<f64>,
     /// How many seeds the accuracy averages over (the training time is the
     /// one fit of the model that is tracked).
     pub repeats: Option<usize>,

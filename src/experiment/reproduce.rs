@@ -21,7 +21,7 @@ use crate::dataset::filter::{FilterError, SavitzkyGolay, denoise};
 use crate::dataset::split::train_test_split;
 use crate::kinematics::cc::CcIk;
 use crate::learn::Regressor;
-use crate::learn::metrics::{OutputMetrics, score};
+use crate::learn::metrics::{OutputMetrics, pooled_accuracy_pct, score};
 use crate::learn::model::{IkModel, ModelError};
 use crate::learn::select::{ModelKind, Sweep, ValidationSplit, sweep};
 use crate::matrix::RowMatrix;
@@ -314,11 +314,11 @@ pub fn reproduce(
             let hyper = ModelKind::Elm.hyperparameters(elm_hidden, seed.wrapping_add(r));
             let m = IkModel::fit(&hyper, &train_x, &train_y, &in_cols, &out_cols)?;
             let (pred, _) = m.predict_batch(&test_x)?;
-            let acc: Vec<f64> = score(&test_y, &pred, &m.output_scaler)
-                .iter()
-                .map(|s| s.accuracy_pct)
-                .collect();
+            let metrics = score(&test_y, &pred, &m.output_scaler);
+            let mut acc: Vec<f64> = metrics.iter().map(|s| s.accuracy_pct).collect();
+            acc.push(pooled_accuracy_pct(&metrics));
             progress.advance();
+            // Right, left, pooled.
             Ok(acc)
         })
         .collect::<Result<Vec<_>, ModelError>>()?;
@@ -362,18 +362,18 @@ pub fn reproduce(
         .zip(&tracking)
         .map(|(m, t)| {
             let is_elm = m.name == "ELM";
-            let (acc_r, sd_r, acc_l, sd_l) = if is_elm {
-                let r: Vec<f64> = elm_runs.iter().map(|a| a[0]).collect();
-                let l: Vec<f64> = elm_runs.iter().map(|a| a[1]).collect();
-                let (mr, sr) = mean_std(&r);
-                let (ml, sl) = mean_std(&l);
-                (mr, Some(sr), ml, Some(sl))
+            let (acc_r, sd_r, acc_l, sd_l, pooled) = if is_elm {
+                let column =
+                    |j: usize| mean_std(&elm_runs.iter().map(|a| a[j]).collect::<Vec<_>>());
+                let ((mr, sr), (ml, sl), (mp, _)) = (column(0), column(1), column(2));
+                (mr, Some(sr), ml, Some(sl), mp)
             } else {
                 (
                     m.test_metrics[0].accuracy_pct,
                     None,
                     m.test_metrics[1].accuracy_pct,
                     None,
+                    pooled_accuracy_pct(&m.test_metrics),
                 )
             };
             MethodRow {
@@ -385,6 +385,7 @@ pub fn reproduce(
                 accuracy_left_pct: Some(acc_l),
                 accuracy_right_std_pct: sd_r,
                 accuracy_left_std_pct: sd_l,
+                accuracy_pooled_pct: Some(pooled),
                 repeats: Some(if is_elm { config.elm_repeats } else { 1 }),
                 train_time_s: Some(m.model.train_time_s),
                 tracking_rmse_mm: t.open_loop.rmse_mm,
@@ -403,6 +404,7 @@ pub fn reproduce(
         accuracy_left_pct: None,
         accuracy_right_std_pct: None,
         accuracy_left_std_pct: None,
+        accuracy_pooled_pct: None,
         repeats: None,
         train_time_s: None,
         tracking_rmse_mm: cc_t.open_loop.rmse_mm,

@@ -90,6 +90,30 @@ pub fn score(
         .collect()
 }
 
+/// The accuracy of one RMSE over every normalised output at once,
+/// `100 * (1 - sqrt(mean_j rmse_normalized_j^2))`: what the ELM reference
+/// code reports, and so the reading of the paper's single ELM figure
+/// (docs/METRICS.md). The outputs were scored on the same rows.
+///
+/// ```
+/// use tendon_ik::dataset::scaling::MinMaxScaler;
+/// use tendon_ik::learn::metrics::{pooled_accuracy_pct, score};
+/// use tendon_ik::matrix::RowMatrix;
+/// let truth = RowMatrix::from_vec(2, 2, vec![0.0, 0.0, 10.0, 10.0]).unwrap();
+/// let pred = RowMatrix::from_vec(2, 2, vec![1.0, 0.0, 9.0, 10.0]).unwrap();
+/// let m = score(&truth, &pred, &MinMaxScaler::fit(&truth).unwrap());
+/// // Normalised RMSEs 0.2 and 0: pooled sqrt(0.02) = 0.1414.
+/// assert!((pooled_accuracy_pct(&m) - 100.0 * (1.0 - 0.02f64.sqrt())).abs() < 1e-12);
+/// ```
+pub fn pooled_accuracy_pct(metrics: &[OutputMetrics]) -> f64 {
+    let mean_sq = metrics
+        .iter()
+        .map(|m| m.rmse_normalized.powi(2))
+        .sum::<f64>()
+        / metrics.len() as f64;
+    100.0 * (1.0 - mean_sq.sqrt())
+}
+
 /// Root mean square of the Euclidean distances between paired 3-D points
 /// (the paper's tracking error, equation 16).
 pub fn rmse_3d(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {

@@ -22,6 +22,35 @@ fn paper(name: &str) -> Option<&'static PaperRow> {
     PAPER_TABLE1.iter().find(|p| p.name == name)
 }
 
+/// The accuracy pooled over both motors for every method that has one, beside
+/// the paper's single ELM figure, which is read as pooled (docs/METRICS.md).
+pub(crate) fn pooled_note(t: &Table1) -> Option<String> {
+    let figures: Vec<String> = t
+        .methods
+        .iter()
+        .filter_map(|m| {
+            let pooled = m.accuracy_pooled_pct?;
+            let paper = match paper(&m.name) {
+                // The paper's ELM row gives one figure for both motors.
+                Some(p)
+                    if p.accuracy_left_pct.is_some()
+                        && p.accuracy_left_pct == p.accuracy_right_pct =>
+                {
+                    format!(" (paper {})", opt(p.accuracy_left_pct, 2))
+                }
+                _ => String::new(),
+            };
+            Some(format!("{} {pooled:.2} %{paper}", m.name))
+        })
+        .collect();
+    (!figures.is_empty()).then(|| {
+        format!(
+            "Accuracy pooled over both motors (one RMSE over both normalised commands, the reading of the paper's single ELM figure): {}.",
+            figures.join(", ")
+        )
+    })
+}
+
 /// Renders Table 1: one row per method, "ours / paper" where the paper has a figure.
 ///
 /// ```
@@ -34,7 +63,8 @@ fn paper(name: &str) -> Option<&'static PaperRow> {
 ///         name: "CC-IK".into(), hyperparameters: serde_json::Value::Null,
 ///         hyperparameters_summary: "none".into(),
 ///         accuracy_right_pct: None, accuracy_left_pct: None,
-///         accuracy_right_std_pct: None, accuracy_left_std_pct: None, repeats: None,
+///         accuracy_right_std_pct: None, accuracy_left_std_pct: None,
+///         accuracy_pooled_pct: None, repeats: None,
 ///         train_time_s: None, tracking_rmse_mm: 7.5, tracking_rmse_true_mm: 7.25,
 ///         closed_loop_rmse_mm: 1.0, closed_loop_rmse_true_mm: 1.125,
 ///     }],
@@ -85,6 +115,9 @@ pub fn table1_markdown(t: &Table1) -> String {
             m.closed_loop_rmse_mm,
             m.closed_loop_rmse_true_mm,
         );
+    }
+    if let Some(note) = pooled_note(t) {
+        let _ = writeln!(s, "\n{note}");
     }
     s
 }
