@@ -537,10 +537,11 @@ struct EmRun {
 /// The M-step: weights, means and covariances of `k` components from the
 /// moments about `shift` (`k x d`), with `reg_covar` on every diagonal.
 ///
-/// A component that received exactly no responsibility keeps its `previous`
-/// mean and covariance (scikit-learn would move it to the origin with
-/// covariance `reg_covar * I`, from where it can latch onto a single point and
-/// inflate the likelihood); its weight becomes negligible either way.
+/// A component whose responsibility mass is below [`EMPTY_COMPONENT_MASS`]
+/// keeps its `previous` mean and covariance: its new mean would be pulled
+/// toward the origin by the guard itself (scikit-learn moves it there, with
+/// covariance `reg_covar * I`, from where it can latch onto a single point
+/// and inflate the likelihood); its weight becomes negligible either way.
 fn m_step(
     moments: &Moments,
     shift: &[f64],
@@ -560,7 +561,7 @@ fn m_step(
         let (raw_mass, first, second) = (s[0], &s[1..1 + d], &s[1 + d..]);
         let mass = raw_mass + EMPTY_COMPONENT_MASS;
         weights.push(mass);
-        if let (0.0, Some(prev)) = (raw_mass, previous) {
+        if let (true, Some(prev)) = (raw_mass < EMPTY_COMPONENT_MASS, previous) {
             means.push(prev.means[c].clone());
             covariances.push(prev.covariances[c].clone());
             factors.push(prev.factors[c].clone());
@@ -1047,5 +1048,40 @@ impl Learner for GmrParams {
         let joint = RowMatrix::from_vec(inputs.n_rows(), d, joint)
             .map_err(|e| GmrError::InvalidParts(e.to_string()))?;
         Gmr::from_gmm(self.gmm.fit(&joint)?, inputs.n_cols())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A component left with a sliver of responsibility keeps its place: the
+    /// guard's `10 eps` would otherwise pull its mean to the origin.
+    #[test]
+    fn a_component_with_almost_no_mass_keeps_its_mean_and_covariance() {
+        let d = 2;
+        let previous = Gmm::from_parts(
+            vec![0.5, 0.5],
+            vec![
+                DVector::from_vec(vec![3.0, -2.0]),
+                DVector::from_vec(vec![-1.0, 1.0]),
+            ],
+            vec![DMatrix::identity(d, d) * 0.5, DMatrix::identity(d, d)],
+        )
+        .unwrap();
+        let mut moments = Moments::zeros(2, d);
+        // Component 0: mass 1e-20 at (3, -2); component 1: mass 10 about
+        // (-1, 1) with unit scatter. Moments about the origin: mass, the
+        // first moment, then the upper triangle of the second.
+        moments.stats[..6].copy_from_slice(&[1e-20, 3e-20, -2e-20, 9e-20, -6e-20, 4e-20]);
+        moments.stats[6..].copy_from_slice(&[10.0, -10.0, 10.0, 20.0, -10.0, 20.0]);
+        let g = m_step(&moments, &[0.0; 4], 2, Some(&previous), 1e-6, 1).unwrap();
+        assert_eq!(g.means[0], previous.means[0]);
+        assert_eq!(g.covariances[0], previous.covariances[0]);
+        assert!(g.weights[0] < 1e-14, "{:?}", g.weights);
+        let (mean, cov) = (&g.means[1], &g.covariances[1]);
+        assert!((mean[0] + 1.0).abs() < 1e-12 && (mean[1] - 1.0).abs() < 1e-12);
+        let expected = DMatrix::identity(d, d) * (1.0 + 1e-6);
+        assert!((cov - expected).amax() < 1e-12, "{cov}");
     }
 }
