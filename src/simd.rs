@@ -129,6 +129,11 @@ pub fn clear_upper_vector_state() {
 /// x86 rule, so `max(lo, x)` keeps a NaN `x`).
 pub trait Lanes: Copy + Send + Sync + 'static {
     type V: Copy;
+    /// Values of `V` the CPU's vector registers hold at once (32 zmm for
+    /// AVX-512, 16 ymm two to a `V` for AVX2): kernels that keep
+    /// accumulators in registers size their tiles by it, since a tile that
+    /// does not fit is spilled to the stack on every step.
+    const REGISTERS: usize;
     fn splat(self, v: f64) -> Self::V;
     fn load(self, s: &[f64; 8]) -> Self::V;
     fn store(self, v: Self::V, out: &mut [f64; 8]);
@@ -153,6 +158,16 @@ pub trait Lanes: Copy + Send + Sync + 'static {
     /// `v * 2^floor(y)` for `floor(y)` in [-1022, 1023] and a normal result,
     /// which is exact; NaN `v` stays NaN.
     fn scale_pow2(self, v: Self::V, y: Self::V) -> Self::V;
+    /// `v * 2^floor(n / 16)` for `t = n + SHIFTER` and `neg_n = -n`, `n`
+    /// in [-16_368, 16_383] and a normal result: the scaling of
+    /// [`exp_lanes`], which has both forms of `n` at hand. By default
+    /// [`Lanes::scale_pow2`] of `n / 16`; a backend without a fused
+    /// scaling builds the power of two from `t`'s bits instead, exactly.
+    #[inline(always)]
+    fn scale_pow2_sixteenths(self, v: Self::V, t: Self::V, neg_n: Self::V) -> Self::V {
+        let _ = t;
+        self.scale_pow2(v, self.mul(neg_n, self.splat(-1.0 / 16.0)))
+    }
 }
 
 /// The portable backend: plain arrays, which LLVM vectorises as far as the
@@ -176,6 +191,8 @@ macro_rules! scalar_lanes {
 
 impl Lanes for Scalar {
     type V = [f64; 8];
+    // The baseline target's 16 xmm registers, four to a `V`.
+    const REGISTERS: usize = 4;
     #[inline(always)]
     fn splat(self, v: f64) -> [f64; 8] {
         [v; 8]
@@ -260,6 +277,7 @@ mod x86 {
     // 8 values of the array they are given.
     impl Lanes for Avx512 {
         type V = __m512d;
+        const REGISTERS: usize = 32;
         #[inline(always)]
         fn splat(self, v: f64) -> __m512d {
             unsafe { _mm512_set1_pd(v) }
@@ -335,6 +353,7 @@ mod x86 {
     // values of the array they are given (two halves of 4).
     impl Lanes for Avx2 {
         type V = [__m256d; 2];
+        const REGISTERS: usize = 8;
         #[inline(always)]
         fn splat(self, v: f64) -> [__m256d; 2] {
             unsafe { [_mm256_set1_pd(v); 2] }
@@ -374,6 +393,26 @@ mod x86 {
                 _mm256_i64gather_pd::<8>(table.as_ptr(), i)
             };
             [one(t[0]), one(t[1])]
+        }
+        #[inline(always)]
+        fn scale_pow2_sixteenths(
+            self,
+            v: [__m256d; 2],
+            t: [__m256d; 2],
+            _neg_n: [__m256d; 2],
+        ) -> [__m256d; 2] {
+            let one = |v: __m256d, t: __m256d| unsafe {
+                // t's bits minus SHIFTER's are n; plus 16 * 1023, n + 16368 =
+                // 16 (floor(n / 16) + 1023) + (n mod 16) >= 0, so a logical
+                // shift by 4 leaves the biased exponent (three integer steps
+                // for the floor, the shifter and the conversion before).
+                let biased = _mm256_srli_epi64::<4>(_mm256_sub_epi64(
+                    _mm256_castpd_si256(t),
+                    _mm256_set1_epi64x(SHIFTER.to_bits() as i64 - 16 * 1023),
+                ));
+                _mm256_mul_pd(v, _mm256_castsi256_pd(_mm256_slli_epi64::<52>(biased)))
+            };
+            [one(v[0], t[0]), one(v[1], t[1])]
         }
         #[inline(always)]
         fn scale_pow2(self, v: [__m256d; 2], y: [__m256d; 2]) -> [__m256d; 2] {
@@ -525,7 +564,7 @@ fn exp_clamped<S: Lanes, const K: usize, const NEGATED: bool, const PLUS_ONE: bo
         // rounding out of the product with T.
         let em1 = s.mul_add(tail, r2, r);
         let table = s.lookup16(&EXP2_SIXTEENTHS, t);
-        let scaled = s.scale_pow2(table, s.mul(k, s.splat(-1.0 / 16.0)));
+        let scaled = s.scale_pow2_sixteenths(table, t, k);
         let base = if PLUS_ONE {
             s.add(scaled, s.splat(1.0))
         } else {

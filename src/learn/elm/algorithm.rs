@@ -334,45 +334,70 @@ fn hidden_rows_kernel<S: Lanes>(
 const SUB_ROWS: usize = 64;
 
 /// `g += a'a` on and above the diagonal's tiles, for `a` given as rows of
-/// `width` chunks and `g` as `8 width` rows of `width` chunks. Each 8 x 8
-/// tile of `g` is accumulated in registers over the rows, one fused step per
-/// row in row order, then added to `g`: the order of every sum is fixed by
-/// the shapes alone. Tiles are taken up to three side by side (24
-/// accumulators), so each row's 8 broadcast values of chunk `ib` serve 24
-/// fused steps instead of 8 and the loads stop limiting.
+/// `width` chunks and `g` as `8 width` rows of `width` chunks. Each tile of
+/// `g` is accumulated in registers over the rows, one fused step per row in
+/// row order, then added to `g`: the order of every sum is fixed by the
+/// shapes alone, whatever the tile size. With 32 registers tiles are 8 rows
+/// by up to three chunks side by side (24 accumulators), so each row's 8
+/// broadcast values of chunk `ib` serve 24 fused steps instead of 8 and the
+/// loads stop limiting; AVX2's 16 ymm hold 4 rows by one chunk (8 ymm), and
+/// the 8 x 3 tile there spilled on every step (a fit took twice as long).
 #[inline(always)]
 fn gram_kernel<S: Lanes>(s: S, a: &[Chunk], width: usize, g: &mut [Chunk]) {
+    if S::REGISTERS >= 32 {
+        gram_kernel_tiled::<S, 8, 3>(s, a, width, g);
+    } else {
+        // 16 ymm: 4 rows of one chunk are 8 accumulators, beside the two
+        // halves of the column chunk and a broadcast.
+        gram_kernel_tiled::<S, 4, 1>(s, a, width, g);
+    }
+}
+
+/// [`gram_kernel`] in tiles of `R` rows (of a chunk of 8) by `J` chunks.
+#[inline(always)]
+fn gram_kernel_tiled<S: Lanes, const R: usize, const J: usize>(
+    s: S,
+    a: &[Chunk],
+    width: usize,
+    g: &mut [Chunk],
+) {
+    const { assert!(BLOCK.is_multiple_of(R) && J >= 1) };
     for ib in 0..width {
-        let mut jb = ib;
-        while jb + 3 <= width {
-            gram_tiles::<S, 3>(s, a, width, ib, jb, g);
-            jb += 3;
-        }
-        match width - jb {
-            2 => gram_tiles::<S, 2>(s, a, width, ib, jb, g),
-            1 => gram_tiles::<S, 1>(s, a, width, ib, jb, g),
-            _ => {}
+        for t0 in (0..BLOCK).step_by(R) {
+            let mut jb = ib;
+            while jb + J <= width {
+                gram_tiles::<S, R, J>(s, a, width, (ib, t0), jb, g);
+                jb += J;
+            }
+            if J > 2 && jb + 2 <= width {
+                gram_tiles::<S, R, 2>(s, a, width, (ib, t0), jb, g);
+                jb += 2;
+            }
+            while jb < width {
+                gram_tiles::<S, R, 1>(s, a, width, (ib, t0), jb, g);
+                jb += 1;
+            }
         }
     }
 }
 
-/// Tiles `(ib, jb..jb + J)` of [`gram_kernel`].
+/// Tiles `(rows t0..t0 + R of chunk ib, chunks jb..jb + J)` of [`gram_kernel`].
 #[inline(always)]
-fn gram_tiles<S: Lanes, const J: usize>(
+fn gram_tiles<S: Lanes, const R: usize, const J: usize>(
     s: S,
     a: &[Chunk],
     width: usize,
-    ib: usize,
+    (ib, t0): (usize, usize),
     jb: usize,
     g: &mut [Chunk],
 ) {
-    let mut acc = [[s.splat(0.0); J]; BLOCK];
+    let mut acc = [[s.splat(0.0); J]; R];
     for row in a.chunks_exact(width) {
         let mut v = [s.splat(0.0); J];
         for (v, c) in v.iter_mut().zip(&row[jb..jb + J]) {
             *v = s.load(c);
         }
-        for (acc, l) in acc.iter_mut().zip(&row[ib]) {
+        for (acc, l) in acc.iter_mut().zip(&row[ib][t0..t0 + R]) {
             let l = s.splat(*l);
             for (acc, v) in acc.iter_mut().zip(&v) {
                 *acc = s.mul_add(l, *v, *acc);
@@ -381,7 +406,7 @@ fn gram_tiles<S: Lanes, const J: usize>(
     }
     for (t, acc) in acc.iter().enumerate() {
         for (j, acc) in acc.iter().enumerate() {
-            let g = &mut g[(ib * BLOCK + t) * width + jb + j];
+            let g = &mut g[(ib * BLOCK + t0 + t) * width + jb + j];
             s.store(s.add(s.load(g), *acc), g);
         }
     }
@@ -1413,6 +1438,41 @@ mod tests {
         other.build_novelty_index();
         assert!(other.index.get().is_some());
         assert_eq!(other.novelty(&q), lazy);
+    }
+
+    /// Every tile shape gives the same bits, the plain sums on and above the
+    /// diagonal's tiles, whatever the width's remainder after whole groups
+    /// (the 8 x 3 shape of 32 registers runs here even without AVX-512).
+    #[test]
+    fn gram_tiles_of_every_shape_give_the_same_bits_and_the_plain_sums() {
+        fn gram<const R: usize, const J: usize>(a: &[Chunk], width: usize) -> Vec<u64> {
+            let mut g = vec![[0.0; BLOCK]; BLOCK * width * width];
+            gram_kernel_tiled::<crate::simd::Scalar, R, J>(crate::simd::Scalar, a, width, &mut g);
+            g.as_flattened().iter().map(|v| v.to_bits()).collect()
+        }
+        for width in [1, 4, 5, 6, 7] {
+            let rows = 70;
+            let a: Vec<Chunk> = (0..rows * width)
+                .map(|i| std::array::from_fn(|t| (((i * 8 + t) * 37 % 101) as f64 - 50.0) / 7.0))
+                .collect();
+            let wide = gram::<8, 3>(&a, width);
+            assert_eq!(gram::<4, 1>(&a, width), wide, "width {width}");
+            assert_eq!(gram::<8, 1>(&a, width), wide, "width {width}");
+            assert_eq!(gram::<2, 2>(&a, width), wide, "width {width}");
+            let cols = BLOCK * width;
+            let value = |r: usize, i: usize| a[r * width + i / BLOCK][i % BLOCK];
+            for i in 0..cols {
+                for j in 0..cols {
+                    let got = f64::from_bits(wide[i * cols + j]);
+                    if j / BLOCK >= i / BLOCK {
+                        let plain: f64 = (0..rows).map(|r| value(r, i) * value(r, j)).sum();
+                        assert!((got - plain).abs() < 1e-9 * plain.abs().max(1.0), "{i} {j}");
+                    } else {
+                        assert_eq!(got, 0.0, "below the diagonal's tiles: {i} {j}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
