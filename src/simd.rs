@@ -7,8 +7,10 @@
 //!   gives the same bits whichever backend [`dispatch_lanes!`] picks.
 //! - [`exp_lanes`] (a table and a short polynomial, for kernels written
 //!   against `Lanes`) and the scalar [`exp`] (no table, so loops over it
-//!   auto-vectorise): branch-free `e^x` within 2 ulp; the activations built
-//!   on the first, with one division for two vectors.
+//!   auto-vectorise): branch-free `e^x` within 2 ulp. The activations
+//!   [`sigmoid_lanes`] and [`tanh_lanes`] take `e^x` as a Pade ratio
+//!   instead (their quotient absorbs its division, and it needs no table),
+//!   with one division for two vectors.
 //! - [`dispatch!`]: an auto-vectorised kernel compiled for the widest unit.
 
 /// Calls `kernel(args)` compiled for the widest vector unit the CPU has, then
@@ -158,6 +160,14 @@ pub trait Lanes: Copy + Send + Sync + 'static {
     /// `v * 2^floor(y)` for `floor(y)` in [-1022, 1023] and a normal result,
     /// which is exact; NaN `v` stays NaN.
     fn scale_pow2(self, v: Self::V, y: Self::V) -> Self::V;
+    /// `v * 2^n` for `t = n + SHIFTER`, `n` in [-1022, 1023] and a normal
+    /// result (the scaling of `exp_ratio`). By default
+    /// [`Lanes::scale_pow2`] of `t - SHIFTER`, which is exact; a backend
+    /// without a fused scaling builds the power of two from `t`'s bits.
+    #[inline(always)]
+    fn scale_pow2_shifted(self, v: Self::V, t: Self::V) -> Self::V {
+        self.scale_pow2(v, self.sub(t, self.splat(SHIFTER)))
+    }
     /// `v * 2^floor(n / 16)` for `t = n + SHIFTER` and `neg_n = -n`, `n`
     /// in [-16_368, 16_383] and a normal result: the scaling of
     /// [`exp_lanes`], which has both forms of `n` at hand. By default
@@ -395,6 +405,18 @@ mod x86 {
             [one(t[0]), one(t[1])]
         }
         #[inline(always)]
+        fn scale_pow2_shifted(self, v: [__m256d; 2], t: [__m256d; 2]) -> [__m256d; 2] {
+            let one = |v: __m256d, t: __m256d| unsafe {
+                // t's bits minus SHIFTER's are n: plus 1023, the biased exponent.
+                let biased = _mm256_sub_epi64(
+                    _mm256_castpd_si256(t),
+                    _mm256_set1_epi64x(SHIFTER.to_bits() as i64 - 1023),
+                );
+                _mm256_mul_pd(v, _mm256_castsi256_pd(_mm256_slli_epi64::<52>(biased)))
+            };
+            [one(v[0], t[0]), one(v[1], t[1])]
+        }
+        #[inline(always)]
         fn scale_pow2_sixteenths(
             self,
             v: [__m256d; 2],
@@ -516,32 +538,23 @@ pub fn exp_many<S: Lanes, const K: usize>(s: S, x: [S::V; K]) -> [S::V; K] {
     for x in x.iter_mut() {
         *x = s.min(s.splat(709.0), s.max(s.splat(-708.0), *x));
     }
-    exp_clamped::<S, K, false, false>(s, x)
+    exp_clamped::<S, K>(s, x)
 }
 
-/// `e^x`, or `e^-x` if `NEGATED` (the bits of `e^x` at `-x`, without the
-/// negation), plus one if `PLUS_ONE` (the activations' denominators), for
-/// `x` (or `-x`) already in [-708, 709]: the activations clamp for their own
-/// reasons, and each operation saved is 3% of H.
+/// `e^x` for `x` already in [-708, 709] (see [`exp_many`]).
 ///
 /// `2^k` scales the table entry before the polynomial is ready rather than
-/// the result after it, and the one is added to that entry, so neither step
-/// lengthens the chain of dependent operations, which bounds an activation's
-/// speed. Scaling by `2^k` is exact while the result stays normal, which the
-/// clamp ensures, so `e^x` has the bits it had with the scaling last; with
-/// the one, `2^k T + 1` is rounded before the fused step adds `2^k T (e^r -
-/// 1)`, an error below 1 ulp of the denominator as before.
+/// the result after it, so the step does not lengthen the chain of
+/// dependent operations, which bounds the speed. Scaling by `2^k` is exact
+/// while the result stays normal, which the clamp ensures, so `e^x` has the
+/// bits it had with the scaling last.
 #[inline(always)]
-fn exp_clamped<S: Lanes, const K: usize, const NEGATED: bool, const PLUS_ONE: bool>(
-    s: S,
-    x: [S::V; K],
-) -> [S::V; K] {
-    let sign = if NEGATED { -1.0 } else { 1.0 };
+fn exp_clamped<S: Lanes, const K: usize>(s: S, x: [S::V; K]) -> [S::V; K] {
     let mut t = x;
     for t in t.iter_mut() {
         *t = s.mul_add(
             *t,
-            s.splat(sign * 16.0 * std::f64::consts::LOG2_E),
+            s.splat(16.0 * std::f64::consts::LOG2_E),
             s.splat(SHIFTER),
         );
     }
@@ -550,12 +563,7 @@ fn exp_clamped<S: Lanes, const K: usize, const NEGATED: bool, const PLUS_ONE: bo
     for ((e, x), t) in e.iter_mut().zip(x).zip(t) {
         // k = -(16 k + j), exactly.
         let k = s.sub(s.splat(SHIFTER), t);
-        // x + k ln2_hi / 16, or for -x: -(x - k ln2_hi / 16), the same bits.
-        let high = if NEGATED {
-            s.neg_mul_add(k, s.splat(-LN2_HI / 16.0), x)
-        } else {
-            s.mul_add(k, s.splat(LN2_HI / 16.0), x)
-        };
+        let high = s.mul_add(k, s.splat(LN2_HI / 16.0), x);
         let r = s.mul_add(k, s.splat(LN2_LO / 16.0), high);
         let q = |i: usize| s.mul_add(c(i + 1), r, c(i));
         let r2 = s.mul(r, r);
@@ -565,81 +573,122 @@ fn exp_clamped<S: Lanes, const K: usize, const NEGATED: bool, const PLUS_ONE: bo
         let em1 = s.mul_add(tail, r2, r);
         let table = s.lookup16(&EXP2_SIXTEENTHS, t);
         let scaled = s.scale_pow2_sixteenths(table, t, k);
-        let base = if PLUS_ONE {
-            s.add(scaled, s.splat(1.0))
-        } else {
-            scaled
-        };
-        *e = s.mul_add(scaled, em1, base);
+        *e = s.mul_add(scaled, em1, scaled);
     }
     e
 }
 
-/// `1 / d` for every lane of `d`, two vectors for one division: `1/d0 =
-/// d1 / (d0 d1)` and `1/d1 = d0 / (d0 d1)` (the division is the slowest
-/// operation in an activation, its unit the bottleneck of the ELM's hidden
-/// layer). Needs `d0 d1` finite and normal: the callers keep `1 <= d <=
-/// 1 + e^354`. Within 2 ulp.
+/// The Pade approximant of degree (6, 6) of `e^r`: its numerator's
+/// coefficients `p_j = (12 - j)! 6! / (12! j! (6 - j)!)`, and `e^r = P(r) /
+/// P(-r)` within 2e-19 relative for `|r| <= ln 2 / 2`.
+const EXP_PADE: [f64; 7] = [
+    1.0,
+    0.5,
+    5.0 / 44.0,
+    1.0 / 66.0,
+    1.0 / 792.0,
+    1.0 / 15_840.0,
+    1.0 / 665_280.0,
+];
+
+/// `e^x` as a ratio `(p, q)`, `e^x = p / q`, for `x` already in [-708,
+/// 354]: `x = n ln 2 + r` with `|r| <= ln 2 / 2` (the split of `ln 2` as in
+/// [`exp`]), `p = 2^n P(r)` and `q = P(-r)` in [0.84, 1.19], `P` the Pade
+/// numerator [`EXP_PADE`] in its even and odd parts. The activations need a
+/// quotient anyway, so the ratio costs them no division of its own, and it
+/// needs neither a table (a gather on AVX2, a fifth of an activation on Zen
+/// 3) nor a polynomial of the degree 13 that `e^r` alone would.
 #[inline(always)]
-fn reciprocals<S: Lanes, const K: usize>(s: S, d: [S::V; K]) -> [S::V; K] {
+fn exp_ratio<S: Lanes, const K: usize>(s: S, x: [S::V; K]) -> ([S::V; K], [S::V; K]) {
+    let c = |i: usize| s.splat(EXP_PADE[i]);
+    let (mut p, mut q) = (x, x);
+    for ((p, q), x) in p.iter_mut().zip(q.iter_mut()).zip(x) {
+        let t = s.mul_add(x, s.splat(std::f64::consts::LOG2_E), s.splat(SHIFTER));
+        // -n, exactly.
+        let k = s.sub(s.splat(SHIFTER), t);
+        let r = s.mul_add(k, s.splat(LN2_LO), s.mul_add(k, s.splat(LN2_HI), x));
+        let r2 = s.mul(r, r);
+        let even = s.mul_add(s.mul_add(s.mul_add(c(6), r2, c(4)), r2, c(2)), r2, c(0));
+        let odd = s.mul(s.mul_add(s.mul_add(c(5), r2, c(3)), r2, c(1)), r);
+        *p = s.scale_pow2_shifted(s.add(even, odd), t);
+        *q = s.sub(even, odd);
+    }
+    (p, q)
+}
+
+/// `n / d` for every lane, two vectors for one division: `n0/d0 = n0 d1 /
+/// (d0 d1)` and `n1/d1 = n1 d0 / (d0 d1)` (the division is the slowest
+/// operation in an activation, its unit the bottleneck of the ELM's hidden
+/// layer). Needs `d0 d1` and `n d` finite and normal: the callers keep `d`
+/// in [0.84, 1.2 e^354] and `|n| <= d`.
+#[inline(always)]
+fn quotients<S: Lanes, const K: usize>(s: S, n: [S::V; K], d: [S::V; K]) -> [S::V; K] {
     let one = s.splat(1.0);
-    let mut y = d;
+    let mut y = n;
     let mut j = 0;
     while j + 2 <= K {
         let inv = s.div(one, s.mul(d[j], d[j + 1]));
-        y[j] = s.mul(d[j + 1], inv);
-        y[j + 1] = s.mul(d[j], inv);
+        y[j] = s.mul(s.mul(n[j], d[j + 1]), inv);
+        y[j + 1] = s.mul(s.mul(n[j + 1], d[j]), inv);
         j += 2;
     }
     if j < K {
-        y[j] = s.div(one, d[j]);
+        y[j] = s.div(n[j], d[j]);
     }
     y
 }
 
-/// `1 / (1 + e^-a)` on eight lanes, within 4 eps for `a > -354`; below, the
-/// value at -354 (2e-154; the clamp keeps two denominators' product finite
-/// for [`reciprocals`]).
+/// `1 / (1 + e^-a) = e^a / (e^a + 1)` on eight lanes, within 4 eps relative
+/// for `a > -708`; below, the value at -708 (3e-308), and above 354 the
+/// value there (1, as from 37 on).
 #[inline(always)]
 pub fn sigmoid_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
     let [y] = sigmoid_many(s, [a]);
     y
 }
 
-/// [`sigmoid_lanes`] on `K` vectors at once (see [`exp_many`]).
+/// [`sigmoid_lanes`] on `K` vectors at once (see [`exp_many`]): `p / (p +
+/// q)` for `e^a = p / q` (`exp_ratio`).
 #[inline(always)]
 pub fn sigmoid_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
     let mut a = a;
     for a in a.iter_mut() {
-        *a = s.min(s.splat(708.0), s.max(s.splat(-354.0), *a));
+        *a = s.min(s.splat(354.0), s.max(s.splat(-708.0), *a));
     }
-    reciprocals(s, exp_clamped::<S, K, true, true>(s, a))
+    let (p, q) = exp_ratio(s, a);
+    let mut d = p;
+    for (d, q) in d.iter_mut().zip(q) {
+        *d = s.add(*d, q);
+    }
+    quotients(s, p, d)
 }
 
-/// `tanh a = 1 - 2 / (e^{2a} + 1)` on eight lanes: within a few ulp of 1 in
+/// `tanh a = (e^{2a} - 1) / (e^{2a} + 1)` on eight lanes: within 4 eps in
 /// absolute terms (near 0 the relative error grows like `eps / |a|`, which
 /// a hidden layer, whose outputs are weighted sums, cannot tell). `a` is
-/// clamped to 177 (for [`reciprocals`]), where tanh is 1 in f64 already.
+/// clamped to 177, where tanh is 1 in f64 already.
 #[inline(always)]
 pub fn tanh_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
     let [y] = tanh_many(s, [a]);
     y
 }
 
-/// [`tanh_lanes`] on `K` vectors at once (see [`exp_many`]).
+/// [`tanh_lanes`] on `K` vectors at once (see [`exp_many`]): `(p - q) /
+/// (p + q)` for `e^{2a} = p / q` (`exp_ratio`).
 #[inline(always)]
 pub fn tanh_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
-    let one = s.splat(1.0);
     let mut a = a;
     for a in a.iter_mut() {
         let a1 = s.min(s.splat(177.0), *a);
         *a = s.max(s.splat(-708.0), s.add(a1, a1));
     }
-    let mut y = reciprocals(s, exp_clamped::<S, K, false, true>(s, a));
-    for y in y.iter_mut() {
-        *y = s.sub(one, s.add(*y, *y));
+    let (p, q) = exp_ratio(s, a);
+    let (mut n, mut d) = (p, p);
+    for ((n, d), q) in n.iter_mut().zip(d.iter_mut()).zip(q) {
+        *n = s.sub(*n, q);
+        *d = s.add(*d, q);
     }
-    y
+    quotients(s, n, d)
 }
 
 /// The sum of the eight lanes in one fixed tree (halves added lane-wise, as
@@ -677,7 +726,20 @@ mod tests {
     /// Arguments across exp's range, NaN and the clamps included.
     fn arguments() -> Vec<f64> {
         let mut v: Vec<f64> = (0..=4000).map(|i| (i as f64 - 2000.0) / 2.9).collect();
-        v.extend([f64::NAN, 1e6, -1e6, 0.0, -0.0, 709.5, -708.5]);
+        // Densely where activations are neither 0 nor 1, at steps that fall
+        // on every part of the reduced range.
+        v.extend((0..20_000).map(|i| -40.0 + i as f64 * 0.004_012_345_678_9));
+        v.extend([
+            f64::NAN,
+            1e6,
+            -1e6,
+            0.0,
+            -0.0,
+            709.5,
+            -708.5,
+            -709.0,
+            -707.9,
+        ]);
         while !v.len().is_multiple_of(8) {
             v.push(1.0);
         }
@@ -723,25 +785,6 @@ mod tests {
     }
 
     #[test]
-    fn the_negated_exp_gives_the_bits_of_exp_at_minus_x() {
-        let args: Vec<f64> = arguments().iter().map(|a| a.clamp(-708.0, 708.0)).collect();
-        for x in args.as_chunks::<8>().0 {
-            let minus = x.map(|v| -v);
-            let [negated] = exp_clamped::<_, 1, true, false>(Scalar, [*x]);
-            let [plain] = exp_clamped::<_, 1, false, false>(Scalar, [minus]);
-            for (n, p) in negated.iter().zip(plain) {
-                // A NaN's sign bit is not specified by the operations (debug
-                // and release builds differ): both must be NaN, no more.
-                if n.is_nan() {
-                    assert!(p.is_nan(), "{x:?}");
-                } else {
-                    assert_eq!(n.to_bits(), p.to_bits(), "{x:?}");
-                }
-            }
-        }
-    }
-
-    #[test]
     fn the_table_holds_sixteenths_of_an_octave() {
         for (j, t) in EXP2_SIXTEENTHS.iter().enumerate() {
             let libm = (j as f64 / 16.0).exp2();
@@ -772,18 +815,22 @@ mod tests {
         }
     }
 
-    /// `sigmoid(a) = s` within 4 eps relative above the clamp at -354 (below
-    /// it, the value at -354, far below anything a weighted sum can see),
-    /// `tanh(a) = t` within 4 eps absolute, against libm.
+    /// `sigmoid(a) = s` within 4 eps relative above the clamp at -708 (below
+    /// it, the value at -708), `tanh(a) = t` within 4 eps absolute, against
+    /// libm.
     fn assert_activations_accurate(a: f64, s: f64, t: f64, case: &str) {
         let libm = 1.0 / (1.0 + (-a).exp());
-        if a > -354.0 {
+        if a > -708.0 {
             assert!(
                 (s - libm).abs() <= 4.0 * f64::EPSILON * libm,
                 "{case}: sigmoid({a}) = {s}, libm {libm}"
             );
         } else {
-            assert!((0.0..3e-154).contains(&s), "{case}: sigmoid({a}) = {s}");
+            let floor = 1.0 / (1.0 + 708f64.exp());
+            assert!(
+                (s - floor).abs() <= 4.0 * f64::EPSILON * floor,
+                "{case}: sigmoid({a}) = {s}"
+            );
         }
         assert!(
             (t - a.tanh()).abs() <= 4.0 * f64::EPSILON,
@@ -803,7 +850,7 @@ mod tests {
             args.retain(|a| !a.is_nan());
             // Whole groups first, so each run of far values below is one group.
             args.truncate(args.len() / (8 * K) * (8 * K));
-            for far in [-354.0, -360.0, 177.0, 708.0] {
+            for far in [-708.0, -710.0, -360.0, 177.0, 354.0, 708.0] {
                 args.extend(std::iter::repeat_n(far, 8 * K));
             }
             for group in args.chunks_exact(8 * K) {
