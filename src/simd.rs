@@ -489,17 +489,17 @@ macro_rules! dispatch_lanes {
 pub(crate) use dispatch_lanes;
 
 /// `e^x` on eight lanes within about 2 ulp, for kernels written against
-/// [`Lanes`] (the ELM's activations); [`exp`] is the scalar function for
+/// [`Lanes`] (the ELM's RBF neurons); [`exp`] is the scalar function for
 /// loops the compiler vectorises. The clamp to [-708, 709] and NaN are as
 /// for [`exp`].
 ///
 /// `x = (16 k + j) ln 2 / 16 + r` with `|r| <= ln 2 / 32` (the split of
 /// `ln 2` as in [`exp`]), so `e^x = 2^k 2^(j/16) e^r`: `2^(j/16)` from a
-/// 16-entry table (one permute across two registers), `e^r` by its Taylor
-/// series to degree 7 (truncation below 2e-18 relative) in Estrin's
-/// scheme, `2^k` applied exactly. Against [`exp`]'s degree 13 and no table,
-/// this is 9 fewer operations and a chain 2 steps shorter, and H for the
-/// ELM is mostly this function.
+/// 16-entry table (one permute across two registers on AVX-512, a gather
+/// on AVX2), `e^r` by its Taylor series to degree 7 (truncation below
+/// 2e-18 relative) in Estrin's scheme, `2^k` applied exactly. Against
+/// [`exp`]'s degree 13 and no table, this is 9 fewer operations and a chain
+/// 2 steps shorter. (Sigmoid and tanh neurons use `exp_ratio` instead.)
 #[inline(always)]
 pub fn exp_lanes<S: Lanes>(s: S, x: S::V) -> S::V {
     let [e] = exp_many(s, [x]);
