@@ -174,8 +174,7 @@ pub trait Lanes: Copy + Send + Sync + 'static {
     /// [`Lanes::scale_pow2`] of `n / 16`; a backend without a fused
     /// scaling builds the power of two from `t`'s bits instead, exactly.
     #[inline(always)]
-    fn scale_pow2_sixteenths(self, v: Self::V, t: Self::V, neg_n: Self::V) -> Self::V {
-        let _ = t;
+    fn scale_pow2_sixteenths(self, v: Self::V, _t: Self::V, neg_n: Self::V) -> Self::V {
         self.scale_pow2(v, self.mul(neg_n, self.splat(-1.0 / 16.0)))
     }
 }
@@ -406,15 +405,8 @@ mod x86 {
         }
         #[inline(always)]
         fn scale_pow2_shifted(self, v: [__m256d; 2], t: [__m256d; 2]) -> [__m256d; 2] {
-            let one = |v: __m256d, t: __m256d| unsafe {
-                // t's bits minus SHIFTER's are n: plus 1023, the biased exponent.
-                let biased = _mm256_sub_epi64(
-                    _mm256_castpd_si256(t),
-                    _mm256_set1_epi64x(SHIFTER.to_bits() as i64 - 1023),
-                );
-                _mm256_mul_pd(v, _mm256_castsi256_pd(_mm256_slli_epi64::<52>(biased)))
-            };
-            [one(v[0], t[0]), one(v[1], t[1])]
+            // t's bits minus SHIFTER's are n: plus 1023, the biased exponent.
+            times_pow2_of_bits::<0>(v, t, SHIFTER.to_bits() as i64 - 1023)
         }
         #[inline(always)]
         fn scale_pow2_sixteenths(
@@ -423,18 +415,10 @@ mod x86 {
             t: [__m256d; 2],
             _neg_n: [__m256d; 2],
         ) -> [__m256d; 2] {
-            let one = |v: __m256d, t: __m256d| unsafe {
-                // t's bits minus SHIFTER's are n; plus 16 * 1023, n + 16368 =
-                // 16 (floor(n / 16) + 1023) + (n mod 16) >= 0, so a logical
-                // shift by 4 leaves the biased exponent (three integer steps
-                // for the floor, the shifter and the conversion before).
-                let biased = _mm256_srli_epi64::<4>(_mm256_sub_epi64(
-                    _mm256_castpd_si256(t),
-                    _mm256_set1_epi64x(SHIFTER.to_bits() as i64 - 16 * 1023),
-                ));
-                _mm256_mul_pd(v, _mm256_castsi256_pd(_mm256_slli_epi64::<52>(biased)))
-            };
-            [one(v[0], t[0]), one(v[1], t[1])]
+            // Plus 16 * 1023, n + 16368 = 16 (floor(n / 16) + 1023) + (n mod
+            // 16) >= 0, so a logical shift by 4 leaves the biased exponent
+            // (integer steps for the floor, the shifter and the conversion).
+            times_pow2_of_bits::<4>(v, t, SHIFTER.to_bits() as i64 - 16 * 1023)
         }
         #[inline(always)]
         fn scale_pow2(self, v: [__m256d; 2], y: [__m256d; 2]) -> [__m256d; 2] {
@@ -449,6 +433,27 @@ mod x86 {
             };
             [one(v[0], y[0]), one(v[1], y[1])]
         }
+    }
+
+    /// `v * 2^e` per lane, for `e + 1023 = (bits(t) - offset) >> DOWN` in
+    /// [1, 2046] (an exact scaling by a power of two built in the exponent
+    /// field).
+    #[inline(always)]
+    fn times_pow2_of_bits<const DOWN: i32>(
+        v: [__m256d; 2],
+        t: [__m256d; 2],
+        offset: i64,
+    ) -> [__m256d; 2] {
+        // SAFETY: called only by `Avx2`'s methods, and an `Avx2` exists only
+        // after `detect` found AVX2.
+        let one = |v: __m256d, t: __m256d| unsafe {
+            let biased = _mm256_srli_epi64::<DOWN>(_mm256_sub_epi64(
+                _mm256_castpd_si256(t),
+                _mm256_set1_epi64x(offset),
+            ));
+            _mm256_mul_pd(v, _mm256_castsi256_pd(_mm256_slli_epi64::<52>(biased)))
+        };
+        [one(v[0], t[0]), one(v[1], t[1])]
     }
 }
 
