@@ -157,26 +157,15 @@ pub trait Lanes: Copy + Send + Sync + 'static {
     /// `table[i]` per lane, `i` the low 4 bits of the lane's bit pattern
     /// (for `t = n + SHIFTER`, `n mod 16`).
     fn lookup16(self, table: &[f64; 16], t: Self::V) -> Self::V;
-    /// `v * 2^floor(y)` for `floor(y)` in [-1022, 1023] and a normal result,
-    /// which is exact; NaN `v` stays NaN.
-    fn scale_pow2(self, v: Self::V, y: Self::V) -> Self::V;
     /// `v * 2^n` for `t = n + SHIFTER`, `n` in [-1022, 1023] and a normal
-    /// result (the scaling of `exp_ratio`). By default
-    /// [`Lanes::scale_pow2`] of `t - SHIFTER`, which is exact; a backend
-    /// without a fused scaling builds the power of two from `t`'s bits.
-    #[inline(always)]
-    fn scale_pow2_shifted(self, v: Self::V, t: Self::V) -> Self::V {
-        self.scale_pow2(v, self.sub(t, self.splat(SHIFTER)))
-    }
-    /// `v * 2^floor(n / 16)` for `t = n + SHIFTER` and `neg_n = -n`, `n`
-    /// in [-16_368, 16_383] and a normal result: the scaling of
-    /// [`exp_lanes`], which has both forms of `n` at hand. By default
-    /// [`Lanes::scale_pow2`] of `n / 16`; a backend without a fused
-    /// scaling builds the power of two from `t`'s bits instead, exactly.
-    #[inline(always)]
-    fn scale_pow2_sixteenths(self, v: Self::V, _t: Self::V, neg_n: Self::V) -> Self::V {
-        self.scale_pow2(v, self.mul(neg_n, self.splat(-1.0 / 16.0)))
-    }
+    /// result, which is exact (the scaling of `exp_ratio`); NaN `v` stays
+    /// NaN.
+    fn scale_pow2_shifted(self, v: Self::V, t: Self::V) -> Self::V;
+    /// `v * 2^floor(n / 16)` for `t = n + SHIFTER` and `neg_n = -n`, `n` in
+    /// [-16_368, 16_383] and a normal result, which is exact (the scaling of
+    /// [`exp_lanes`], which has both forms of `n` at hand); NaN `v` stays
+    /// NaN.
+    fn scale_pow2_sixteenths(self, v: Self::V, t: Self::V, neg_n: Self::V) -> Self::V;
 }
 
 /// The portable backend: plain arrays, which LLVM vectorises as far as the
@@ -224,7 +213,11 @@ impl Lanes for Scalar {
         max(a, b) => if a > b { a } else { b };
         min(a, b) => if a < b { a } else { b };
         and(a, b) => f64::from_bits(a.to_bits() & b.to_bits());
-        scale_pow2(v, y) => v * pow2(y.floor());
+        scale_pow2_shifted(v, t) => v * pow2_of_shifted(t);
+        scale_pow2_sixteenths(v, t, neg_n) => {
+            let _ = t;
+            v * pow2((neg_n * (-1.0 / 16.0)).floor())
+        };
     }
     #[inline(always)]
     fn lookup16(self, table: &[f64; 16], t: [f64; 8]) -> [f64; 8] {
@@ -327,9 +320,14 @@ mod x86 {
                 _mm512_permutex2var_pd(lo, _mm512_castpd_si512(t), hi)
             }
         }
+        // scalef multiplies by 2^floor(y) in one step.
         #[inline(always)]
-        fn scale_pow2(self, v: __m512d, y: __m512d) -> __m512d {
-            unsafe { _mm512_scalef_pd(v, y) }
+        fn scale_pow2_shifted(self, v: __m512d, t: __m512d) -> __m512d {
+            unsafe { _mm512_scalef_pd(v, _mm512_sub_pd(t, _mm512_set1_pd(SHIFTER))) }
+        }
+        #[inline(always)]
+        fn scale_pow2_sixteenths(self, v: __m512d, _t: __m512d, neg_n: __m512d) -> __m512d {
+            unsafe { _mm512_scalef_pd(v, _mm512_mul_pd(neg_n, _mm512_set1_pd(-1.0 / 16.0))) }
         }
     }
 
@@ -419,19 +417,6 @@ mod x86 {
             // 16) >= 0, so a logical shift by 4 leaves the biased exponent
             // (integer steps for the floor, the shifter and the conversion).
             times_pow2_of_bits::<4>(v, t, SHIFTER.to_bits() as i64 - 16 * 1023)
-        }
-        #[inline(always)]
-        fn scale_pow2(self, v: [__m256d; 2], y: [__m256d; 2]) -> [__m256d; 2] {
-            let one = |v: __m256d, y: __m256d| unsafe {
-                // floor(y) + SHIFTER holds floor(y) + 2^51 in its low bits.
-                let t = _mm256_add_pd(_mm256_floor_pd(y), _mm256_set1_pd(SHIFTER));
-                let k = _mm256_sub_epi64(
-                    _mm256_castpd_si256(t),
-                    _mm256_set1_epi64x(SHIFTER.to_bits() as i64 - 1023),
-                );
-                _mm256_mul_pd(v, _mm256_castsi256_pd(_mm256_slli_epi64::<52>(k)))
-            };
-            [one(v[0], y[0]), one(v[1], y[1])]
         }
     }
 
