@@ -93,6 +93,25 @@ pub trait Regressor: Send + Sync {
     }
 }
 
+/// Hyperparameters as a user sets them, checked once into the type that alone
+/// can [`fit`](Learner::fit) (linfa's `ParamGuard`): every learner has an
+/// unchecked `XParams` with setters and a checked `XValidParams` with getters,
+/// and the setter, the getter, the serialized field and the CLI flag share one
+/// name.
+pub trait ParamGuard {
+    /// The validated hyperparameters, which implement [`Learner`].
+    type Checked;
+    type Error: std::error::Error + Send + Sync + 'static;
+
+    /// Validates what can be checked without data, borrowing.
+    fn check_ref(&self) -> Result<&Self::Checked, Self::Error>;
+
+    /// Validates what can be checked without data, consuming.
+    fn check(self) -> Result<Self::Checked, Self::Error>
+    where
+        Self: Sized;
+}
+
 /// Validated hyperparameters that fit a [`Regressor`] from paired rows:
 /// `inputs` is `n x d_in`, `outputs` is `n x d_out`, row `i` of each is one sample.
 pub trait Learner {
