@@ -5,7 +5,7 @@
         --scaling scaling.json --run-info run.json --out BENCHMARKS.md
 
 Every number in the file comes from those JSON files; nothing is typed in here
-except the issue's targets.
+except the project's speed targets (the constants below).
 """
 
 import argparse
@@ -14,7 +14,7 @@ import os
 import platform
 import subprocess
 
-# (label, our learner, peer learner, peer's name). The issue's targets compare
+# (label, our learner, peer learner, peer's name). The speed targets compare
 # fits "with the same data and hyperparameters"; a pair listed in
 # OTHER_HYPERPARAMETERS does not (our library default against the peer's), so
 # its fit ratio is shown for information, as the GMM default's is below.
@@ -283,7 +283,7 @@ def main():
     md.append(
         f"- OPENBLAS_CORETYPE / OPENBLAS_L2_SIZE in the calling environment: "
         f"{info['openblas_coretype'] or 'unset'} / {info['openblas_l2_size'] or 'unset'}; "
-        f"{'unset for the Python side so that current numpy picks its own kernel (as the env README advises for benchmarking)' if info['openblas_unset'] else 'left as they were for the Python side'}; "
+        f"{'unset for the Python side so that current numpy picks its own kernel (an inherited override would pin a kernel chosen for another CPU)' if info['openblas_unset'] else 'left as they were for the Python side'}; "
         f"seen by bench.py: {peers['env']['OPENBLAS_CORETYPE'] or 'unset'} / {peers['env']['OPENBLAS_L2_SIZE'] or 'unset'}"
     )
     md.append("")
@@ -336,7 +336,7 @@ def main():
     )
     md.append("")
 
-    md.append("## Summary against the issue's targets")
+    md.append("## Summary against the project's speed targets")
     md.append("")
     summary = ["| comparison | row | measured | verdict |", "|---|---|---|---|"]
     sections = []
