@@ -13,7 +13,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::knn::KnnParams;
-use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
 #[global_allocator]
@@ -91,36 +91,30 @@ mod elm {
     #[divan::bench]
     fn fit_18k_45_hidden(bencher: Bencher) {
         let (x, y) = data(N_TRAIN, 1);
-        bencher.bench(|| {
-            ElmParams::new(45)
-                .fit(black_box(&x), black_box(&y))
-                .unwrap()
-        });
+        let params = ElmParams::new(45).check().unwrap();
+        bencher.bench(|| params.fit(black_box(&x), black_box(&y)).unwrap());
     }
 
     #[divan::bench]
     fn fit_18k_45_hidden_ridge(bencher: Bencher) {
         let (x, y) = data(N_TRAIN, 1);
-        bencher.bench(|| {
-            ElmParams::new(45)
-                .ridge(1e-3)
-                .fit(black_box(&x), black_box(&y))
-                .unwrap()
-        });
+        let params = ElmParams::new(45).ridge(1e-3).check().unwrap();
+        bencher.bench(|| params.fit(black_box(&x), black_box(&y)).unwrap());
     }
 
     #[divan::bench]
     fn query_one(bencher: Bencher) {
         let (x, y) = data(N_TRAIN, 1);
         let (q, _) = data(N_BATCH, 2);
-        single_queries(bencher, &ElmParams::new(45).fit(&x, &y).unwrap(), &q);
+        let model = ElmParams::new(45).check().unwrap().fit(&x, &y).unwrap();
+        single_queries(bencher, &model, &q);
     }
 
     #[divan::bench]
     fn batch_2000(bencher: Bencher) {
         let (x, y) = data(N_TRAIN, 1);
         let (q, _) = data(N_BATCH, 2);
-        let model = ElmParams::new(45).fit(&x, &y).unwrap();
+        let model = ElmParams::new(45).check().unwrap().fit(&x, &y).unwrap();
         bencher.bench(|| model.predict_batch(black_box(&q)));
     }
 }
@@ -133,11 +127,8 @@ mod scaling {
     #[divan::bench(args = ROWS, sample_count = 5, sample_size = 1)]
     fn elm_fit_45(bencher: Bencher, n: usize) {
         let (x, y) = data(n, 3);
-        bencher.bench(|| {
-            ElmParams::new(45)
-                .fit(black_box(&x), black_box(&y))
-                .unwrap()
-        });
+        let params = ElmParams::new(45).check().unwrap();
+        bencher.bench(|| params.fit(black_box(&x), black_box(&y)).unwrap());
     }
 
     #[divan::bench(args = ROWS, sample_count = 5, sample_size = 1)]

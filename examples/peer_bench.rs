@@ -27,7 +27,7 @@ use tendon_ik::dataset::split::train_test_split;
 use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::gmr::{GmmParams, GmrParams, best_by_bic, sweep_components};
 use tendon_ik::learn::knn::KnnParams;
-use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
 use bench_util::{median, rmse_per_output, single_query_s, time_runs};
@@ -242,9 +242,10 @@ fn run(
     }
 
     let mut elms = Vec::new();
-    ElmParams::new(45).fit(&train_in, &train_out)?;
+    ElmParams::new(45).check()?.fit(&train_in, &train_out)?;
+    let elm_seeded = |r: usize| ElmParams::new(45).seed(r as u64).check();
     let (fit_runs, _) = time_runs(repeats, |r| {
-        if let Ok(m) = ElmParams::new(45).seed(r as u64).fit(&train_in, &train_out) {
+        if let Ok(m) = elm_seeded(r).and_then(|p| p.fit(&train_in, &train_out)) {
             elms.push(m);
         }
     });
@@ -275,13 +276,11 @@ fn run(
     let mut ne = Vec::new();
     ElmParams::new(45)
         .ridge(hpelm_norm)
+        .check()?
         .fit(&train_in, &train_out)?;
+    let ne_seeded = |r: usize| ElmParams::new(45).ridge(hpelm_norm).seed(r as u64).check();
     let (fit_runs, _) = time_runs(repeats, |r| {
-        if let Ok(m) = ElmParams::new(45)
-            .ridge(hpelm_norm)
-            .seed(r as u64)
-            .fit(&train_in, &train_out)
-        {
+        if let Ok(m) = ne_seeded(r).and_then(|p| p.fit(&train_in, &train_out)) {
             ne.push(m);
         }
     });

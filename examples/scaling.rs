@@ -28,7 +28,7 @@ use tendon_ik::dataset::split::train_test_split;
 use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::gmr::GmrParams;
 use tendon_ik::learn::knn::KnnParams;
-use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 use tendon_ik::report::svg::{Series, SeriesStyle, draw_xy};
 use tendon_ik::robot::{RobotModel, RobotParams};
@@ -249,7 +249,10 @@ fn main() -> Result<()> {
     std::fs::write("/proc/self/clear_refs", "5").context("resetting VmHWM")?;
     let (rss_before, _) = rss_mib()?;
     let fit_start = Instant::now();
-    let elm = ElmParams::new(45).seed(0).fit(&pool_in, &pool_out)?;
+    let elm = ElmParams::new(45)
+        .seed(0)
+        .check()?
+        .fit(&pool_in, &pool_out)?;
     let elm_fit_s = fit_start.elapsed().as_secs_f64();
     let (_, hwm_fit) = rss_mib()?;
     drop(elm);
@@ -288,7 +291,12 @@ fn main() -> Result<()> {
         );
         knn.push(p);
         let p = measure(
-            |r| ElmParams::new(45).seed(r as u64),
+            |r| {
+                ElmParams::new(45)
+                    .seed(r as u64)
+                    .check()
+                    .expect("45 neurons, no ridge")
+            },
             |_| 0,
             data,
             n,

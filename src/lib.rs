@@ -19,4 +19,4 @@ pub mod learn;
 pub mod matrix;
 pub mod report;
 pub mod robot;
-pub mod simd;
+pub(crate) mod simd;

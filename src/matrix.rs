@@ -1,14 +1,13 @@
 //! A dense row-major `f64` matrix: the one shape every learner consumes.
 //!
 //! Rows are samples and columns are features, the convention of scikit-learn's `X`.
-//! Heavy linear algebra (least squares, Cholesky) converts to `faer` or `nalgebra`
+//! Heavy linear algebra (least squares, Cholesky) converts to `nalgebra`
 //! at the call site; this type only owns and slices the data.
 //!
 //! Clones share the values and copy them on the first write (copy on write),
 //! so a fitted model that keeps its training inputs (the ELM does, for its
-//! novelty index and its model file) costs no copy of them: for the paper's
-//! 18,000 rows, a private copy in fresh pages cost a quarter of a millisecond
-//! per fit in page faults, a fifth of the ELM's fit.
+//! novelty index and its model file) costs no copy of them: a private copy
+//! in fresh pages would cost a fit its page faults.
 
 use std::sync::Arc;
 
@@ -228,16 +227,14 @@ const FINITE_BLOCK: usize = 64;
 
 /// The index of the first block of [`FINITE_BLOCK`] values of `data` that
 /// holds a non-finite one. A branch-free test per block vectorises (a plain
-/// `position` does not, and on the paper's data it cost 5% of an ELM fit),
-/// and compiled for the CPU's vector width it costs half as much again
-/// (measured: 2.3% of an ELM fit before, 1.2% after); only a failing block
-/// is searched value by value.
+/// `position` does not, which a fit would notice), compiled for the CPU's
+/// vector width; only a failing block is searched value by value.
 fn find_non_finite_block(data: &[f64], out: &mut Option<usize>) {
-    crate::simd::dispatch_lanes!(first_non_finite_block, data: &[f64], out: &mut Option<usize>);
+    crate::simd::dispatch!(first_non_finite_block, data: &[f64], out: &mut Option<usize>);
 }
 
 #[inline(always)]
-fn first_non_finite_block<S: crate::simd::Lanes>(_: S, data: &[f64], out: &mut Option<usize>) {
+fn first_non_finite_block(data: &[f64], out: &mut Option<usize>) {
     let all_finite = |c: &[f64]| c.iter().fold(true, |ok, v| ok & v.is_finite());
     *out = data.chunks(FINITE_BLOCK).position(|c| !all_finite(c));
 }

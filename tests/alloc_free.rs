@@ -11,7 +11,7 @@ use tendon_ik::learn::elm::{Activation, ElmParams};
 use tendon_ik::learn::gmr::GmrParams;
 use tendon_ik::learn::knn::{KnnParams, Weights};
 use tendon_ik::learn::model::{Hyperparameters, IkModel};
-use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 use tendon_ik::robot::{RobotModel, RobotParams, RobotState, ServoCommand, step};
 
@@ -81,7 +81,14 @@ fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<(String, Box<dyn Regressor>)> {
     for act in [Activation::Sigmoid, Activation::Tanh, Activation::Rbf] {
         v.push((
             format!("elm {act:?}"),
-            Box::new(ElmParams::new(45).activation(act).fit(x, y).unwrap()),
+            Box::new(
+                ElmParams::new(45)
+                    .activation(act)
+                    .check()
+                    .unwrap()
+                    .fit(x, y)
+                    .unwrap(),
+            ),
         ));
     }
     v.push((

@@ -6,7 +6,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tendon_ik::learn::data::DataError;
 use tendon_ik::learn::elm::{Activation, Elm, ElmError, ElmParams, sweep_hidden};
-use tendon_ik::learn::{Learner, Novelty, Regressor};
+use tendon_ik::learn::{Learner, Novelty, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
 /// `n x 3` inputs uniform in [-1, 1] and `n x 2` outputs of a nonlinear map
@@ -40,6 +40,8 @@ fn output_weights_equal_a_direct_pseudo_inverse_solve_of_the_same_h() {
             .activation(act)
             .seed(3)
             .block_rows(64)
+            .check()
+            .unwrap()
             .fit(&x, &y)
             .unwrap();
         let h = to_na(&elm.hidden_matrix(&x));
@@ -59,6 +61,8 @@ fn ridge_output_weights_equal_a_direct_regularised_solve() {
         .ridge(lambda)
         .seed(5)
         .block_rows(50)
+        .check()
+        .unwrap()
         .fit(&x, &y)
         .unwrap();
     let h = to_na(&elm.hidden_matrix(&x));
@@ -77,9 +81,24 @@ fn ridge_output_weights_equal_a_direct_regularised_solve() {
 #[test]
 fn same_seed_gives_the_same_bits_and_another_seed_differs() {
     let (x, y) = data(500, 3);
-    let a = ElmParams::new(45).seed(11).fit(&x, &y).unwrap();
-    let b = ElmParams::new(45).seed(11).fit(&x, &y).unwrap();
-    let c = ElmParams::new(45).seed(12).fit(&x, &y).unwrap();
+    let a = ElmParams::new(45)
+        .seed(11)
+        .check()
+        .unwrap()
+        .fit(&x, &y)
+        .unwrap();
+    let b = ElmParams::new(45)
+        .seed(11)
+        .check()
+        .unwrap()
+        .fit(&x, &y)
+        .unwrap();
+    let c = ElmParams::new(45)
+        .seed(12)
+        .check()
+        .unwrap()
+        .fit(&x, &y)
+        .unwrap();
     assert_eq!(a.input_weights(), b.input_weights());
     assert_eq!(a.biases(), b.biases());
     let bits = |m: &RowMatrix| m.as_slice().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
@@ -121,6 +140,8 @@ fn every_activation_beats_a_linear_fit_on_a_nonlinear_map() {
         let elm = ElmParams::new(45)
             .activation(act)
             .seed(1)
+            .check()
+            .unwrap()
             .fit(&x, &y)
             .unwrap();
         let e = rmse(&elm, &tx, &ty);
@@ -137,8 +158,13 @@ fn streaming_in_blocks_equals_the_single_block_solve_on_50k_rows() {
     let (x, y) = data(50_000, 6);
     for ridge in [0.0, 1e-2] {
         let base = ElmParams::new(45).seed(2).ridge(ridge);
-        let whole = base.block_rows(50_000).fit(&x, &y).unwrap();
-        let streamed = base.block_rows(1_000).fit(&x, &y).unwrap();
+        let whole = base
+            .block_rows(50_000)
+            .check()
+            .unwrap()
+            .fit(&x, &y)
+            .unwrap();
+        let streamed = base.block_rows(1_000).check().unwrap().fit(&x, &y).unwrap();
         let (a, b) = (
             to_na(whole.output_weights()),
             to_na(streamed.output_weights()),
@@ -151,7 +177,7 @@ fn streaming_in_blocks_equals_the_single_block_solve_on_50k_rows() {
 #[test]
 fn fewer_rows_than_neurons_interpolates_with_the_minimum_norm_solution() {
     let (x, y) = data(10, 7);
-    let elm = ElmParams::new(45).fit(&x, &y).unwrap();
+    let elm = ElmParams::new(45).check().unwrap().fit(&x, &y).unwrap();
     let p = elm.predict_batch(&x);
     for (a, b) in p.as_slice().iter().zip(y.as_slice()) {
         assert!((a - b).abs() < 1e-8, "{a} vs {b}");
@@ -164,10 +190,7 @@ fn fewer_rows_than_neurons_interpolates_with_the_minimum_norm_solution() {
 #[test]
 fn bad_parameters_and_data_are_refused_with_position() {
     let (x, y) = data(20, 8);
-    assert_eq!(
-        ElmParams::new(0).fit(&x, &y).unwrap_err(),
-        ElmError::ZeroHidden
-    );
+    assert_eq!(ElmParams::new(0).check().unwrap_err(), ElmError::ZeroHidden);
     assert!(matches!(
         ElmParams::new(5).ridge(-1.0).check(),
         Err(ElmError::BadRidge(_))
@@ -182,7 +205,11 @@ fn bad_parameters_and_data_are_refused_with_position() {
     );
     let mut bad = x.clone();
     bad.set(13, 2, f64::NAN);
-    let err = ElmParams::new(5).fit(&bad, &y).unwrap_err();
+    let err = ElmParams::new(5)
+        .check()
+        .unwrap()
+        .fit(&bad, &y)
+        .unwrap_err();
     assert!(matches!(
         err,
         ElmError::Data(DataError::NonFinite {
@@ -195,7 +222,11 @@ fn bad_parameters_and_data_are_refused_with_position() {
     assert!(err.to_string().contains("row 13, column 2"));
     let short = RowMatrix::zeros(19, 2);
     assert!(matches!(
-        ElmParams::new(5).fit(&x, &short).unwrap_err(),
+        ElmParams::new(5)
+            .check()
+            .unwrap()
+            .fit(&x, &short)
+            .unwrap_err(),
         ElmError::Data(DataError::RowMismatch {
             inputs: 20,
             outputs: 19
@@ -203,11 +234,13 @@ fn bad_parameters_and_data_are_refused_with_position() {
     ));
     assert_eq!(
         ElmParams::new(5)
+            .check()
+            .unwrap()
             .fit(&RowMatrix::zeros(0, 3), &RowMatrix::zeros(0, 2))
             .unwrap_err(),
         ElmError::Empty
     );
-    let elm = ElmParams::new(5).fit(&x, &y).unwrap();
+    let elm = ElmParams::new(5).check().unwrap().fit(&x, &y).unwrap();
     assert!(matches!(
         elm.try_predict_batch(&RowMatrix::zeros(1, 4)).unwrap_err(),
         ElmError::Data(DataError::WidthMismatch {
@@ -235,6 +268,8 @@ fn serde_round_trip_predicts_the_same_bits_and_refuses_bad_shapes() {
     let elm = ElmParams::new(12)
         .activation(Activation::Rbf)
         .seed(4)
+        .check()
+        .unwrap()
         .fit(&x, &y)
         .unwrap();
     let json = serde_json::to_string(&elm).unwrap();
@@ -256,7 +291,7 @@ fn serde_round_trip_predicts_the_same_bits_and_refuses_bad_shapes() {
 fn novelty_is_the_distance_to_the_nearest_training_input() {
     let x = RowMatrix::from_vec(2, 3, vec![0., 0., 0., 10., 10., 10.]).unwrap();
     let y = RowMatrix::from_vec(2, 1, vec![0., 1.]).unwrap();
-    let elm = ElmParams::new(3).fit(&x, &y).unwrap();
+    let elm = ElmParams::new(3).check().unwrap().fit(&x, &y).unwrap();
     assert_eq!(
         elm.novelty(&[0.0, 3.0, 4.0]),
         Novelty::NearestInputDistance(5.0)
@@ -278,7 +313,12 @@ fn sweep_hidden_is_deterministic_and_matches_separate_fits() {
     // The seeds are base.seed + r: recompute the four 10-neuron fits by hand.
     let runs: Vec<f64> = (0..4)
         .map(|r| {
-            let m = ElmParams::new(10).seed(100 + r).fit(&x, &y).unwrap();
+            let m = ElmParams::new(10)
+                .seed(100 + r)
+                .check()
+                .unwrap()
+                .fit(&x, &y)
+                .unwrap();
             let p = m.predict_batch(&vx);
             ((0..200)
                 .map(|i| (p.get(i, 0) - vy.get(i, 0)).powi(2))
@@ -299,7 +339,12 @@ fn sweep_hidden_is_deterministic_and_matches_separate_fits() {
 fn fits_are_bit_identical_on_one_thread_and_on_many() {
     let (x, y) = data(5_000, 12);
     for ridge in [0.0, 1e-2] {
-        let params = ElmParams::new(30).ridge(ridge).block_rows(500).seed(9);
+        let params = ElmParams::new(30)
+            .ridge(ridge)
+            .block_rows(500)
+            .seed(9)
+            .check()
+            .unwrap();
         let one = rayon::ThreadPoolBuilder::new()
             .num_threads(1)
             .build()

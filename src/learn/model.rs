@@ -17,7 +17,7 @@ use sha2::{Digest, Sha256};
 use super::elm::{Elm, ElmParams};
 use super::gmr::{Gmr, GmrParams};
 use super::knn::{Knn, KnnParams};
-use super::{Learner, Novelty, Regressor, par_row_blocks};
+use super::{Learner, Novelty, ParamGuard, Regressor, par_row_blocks};
 use crate::dataset::scaling::{MinMaxScaler, ScalingError};
 use crate::matrix::RowMatrix;
 
@@ -119,19 +119,22 @@ impl Hyperparameters {
                     super::knn::Weights::Uniform => "uniform",
                 }
             ),
-            Self::Elm(p) => {
-                let ridge = p.ridge_penalty();
-                format!(
-                    "H = {}, {:?}{}",
-                    p.hidden_size(),
-                    p.activation_fn(),
-                    if ridge > 0.0 {
-                        format!(", ridge {ridge:e}")
-                    } else {
-                        String::new()
-                    }
-                )
-            }
+            Self::Elm(p) => match p.check_ref() {
+                Ok(p) => {
+                    let ridge = p.ridge();
+                    format!(
+                        "H = {}, {:?}{}",
+                        p.n_hidden(),
+                        p.activation(),
+                        if ridge > 0.0 {
+                            format!(", ridge {ridge:e}")
+                        } else {
+                            String::new()
+                        }
+                    )
+                }
+                Err(e) => format!("invalid: {e}"),
+            },
         }
     }
 
@@ -291,7 +294,11 @@ impl IkModel {
         let fitted = match hyper {
             Hyperparameters::Gmr(p) => Fitted::Gmr(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
             Hyperparameters::Knn(p) => Fitted::Knn(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
-            Hyperparameters::Elm(p) => Fitted::Elm(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
+            Hyperparameters::Elm(p) => Fitted::Elm(
+                p.check_ref()
+                    .and_then(|p| p.fit(&x, &y))
+                    .map_err(|e| fit_err(&e))?,
+            ),
         };
         // The training time is the learner's fit, as the paper times it: the
         // ELM's novelty tree below is not part of learning the map.

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::errors::ElmError;
+use crate::learn::ParamGuard;
 
 /// The hidden neurons' activation `g`; `w_i` and `b_i` are the random input
 /// weights and bias of neuron `i`, `x` the input row.
@@ -19,8 +20,10 @@ pub enum Activation {
     Rbf,
 }
 
-/// Hyperparameters of the extreme learning machine. Build with
-/// [`ElmParams::new`] and the setters, validate with [`ElmParams::check`].
+/// Hyperparameters of the extreme learning machine as a user sets them.
+/// Build with [`ElmParams::new`] and the setters, then [`check`](ParamGuard::check)
+/// them into the [`ElmValidParams`] that fit; the getters there carry the
+/// setters' names, and so do the serialized fields.
 ///
 /// - `n_hidden`: hidden neurons (default 45, the paper's choice).
 /// - `activation`: default [`Activation::Sigmoid`].
@@ -28,8 +31,8 @@ pub enum Activation {
 ///   output weights are the least-squares solution `H^+ Y` (the paper's
 ///   H-dagger): Cholesky of `H'H` and iterative refinement with residuals
 ///   computed from H itself until the estimated error is below 1e-9 of
-///   beta, one extra pass over H for the paper's 45 sigmoids (the normal
-///   equations alone are about 1e-5 off there); when `H'H` is too ill-conditioned for that (a
+///   beta (the normal equations alone are not accurate enough for the
+///   paper's 45 sigmoids); when `H'H` is too ill-conditioned for that (a
 ///   rank-deficient H, say) the fit falls back to a streamed QR factorisation
 ///   of `[H | Y]` and an SVD of the small R factor, giving the minimum-norm
 ///   solution. With `lambda > 0` they solve `(H'H + lambda I) beta = H'Y` by
@@ -40,8 +43,24 @@ pub enum Activation {
 /// - `block_rows`: at most this many rows of H are computed at a time
 ///   (default 1024; the rows are split into equal blocks); memory is
 ///   O(block_rows x n_hidden) whatever the number of training rows.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ElmParams {
+///
+/// ```
+/// use tendon_ik::learn::ParamGuard;
+/// use tendon_ik::learn::elm::{ElmError, ElmParams};
+/// let checked = ElmParams::new(30).ridge(0.5).check().unwrap();
+/// assert_eq!((checked.n_hidden(), checked.ridge()), (30, 0.5));
+/// assert_eq!(ElmParams::new(0).check().unwrap_err(), ElmError::ZeroHidden);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(transparent)]
+pub struct ElmParams(ElmValidParams);
+
+/// Hyperparameters of the extreme learning machine that passed
+/// [`ElmParams`]'s check: the only type that can [`fit`](crate::learn::Learner::fit).
+/// It serializes as [`ElmParams`] does and is read back only through
+/// [`ElmParams`] and its check.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ElmValidParams {
     n_hidden: usize,
     activation: Activation,
     ridge: f64,
@@ -49,83 +68,125 @@ pub struct ElmParams {
     block_rows: usize,
 }
 
+/// The serialized fields of [`ElmParams`], read unchecked (the check comes
+/// after, with an error naming the field): [`ElmValidParams`] has no
+/// `Deserialize`, so a file cannot produce one that skipped the check.
+#[derive(Deserialize)]
+struct ElmFields {
+    n_hidden: usize,
+    activation: Activation,
+    ridge: f64,
+    seed: u64,
+    block_rows: usize,
+}
+
+impl<'de> Deserialize<'de> for ElmParams {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let f = ElmFields::deserialize(d)?;
+        Ok(ElmParams(ElmValidParams {
+            n_hidden: f.n_hidden,
+            activation: f.activation,
+            ridge: f.ridge,
+            seed: f.seed,
+            block_rows: f.block_rows,
+        }))
+    }
+}
+
 impl Default for ElmParams {
     fn default() -> Self {
-        Self {
+        Self(ElmValidParams {
             n_hidden: 45,
             activation: Activation::Sigmoid,
             ridge: 0.0,
             seed: 0,
             block_rows: 1024,
-        }
+        })
     }
 }
 
 impl ElmParams {
     /// `n_hidden` sigmoid neurons, no ridge, seed 0.
     pub fn new(n_hidden: usize) -> Self {
-        Self {
-            n_hidden,
-            ..Self::default()
-        }
+        Self::default().n_hidden(n_hidden)
     }
 
     pub fn n_hidden(mut self, n_hidden: usize) -> Self {
-        self.n_hidden = n_hidden;
+        self.0.n_hidden = n_hidden;
         self
     }
 
     pub fn activation(mut self, activation: Activation) -> Self {
-        self.activation = activation;
+        self.0.activation = activation;
         self
     }
 
     pub fn ridge(mut self, ridge: f64) -> Self {
-        self.ridge = ridge;
+        self.0.ridge = ridge;
         self
     }
 
     pub fn seed(mut self, seed: u64) -> Self {
-        self.seed = seed;
+        self.0.seed = seed;
         self
     }
 
     pub fn block_rows(mut self, block_rows: usize) -> Self {
-        self.block_rows = block_rows;
+        self.0.block_rows = block_rows;
         self
     }
+}
 
-    pub fn hidden_size(&self) -> usize {
+impl ParamGuard for ElmParams {
+    type Checked = ElmValidParams;
+    type Error = ElmError;
+
+    /// Validates: `n_hidden >= 1`, `ridge` finite and `>= 0`, `block_rows >= 1`.
+    fn check_ref(&self) -> Result<&ElmValidParams, ElmError> {
+        let p = &self.0;
+        if p.n_hidden == 0 {
+            return Err(ElmError::ZeroHidden);
+        }
+        if !p.ridge.is_finite() || p.ridge < 0.0 {
+            return Err(ElmError::BadRidge(p.ridge));
+        }
+        if p.block_rows == 0 {
+            return Err(ElmError::ZeroBlockRows);
+        }
+        Ok(p)
+    }
+
+    fn check(self) -> Result<ElmValidParams, ElmError> {
+        self.check_ref()?;
+        Ok(self.0)
+    }
+}
+
+impl ElmValidParams {
+    pub fn n_hidden(&self) -> usize {
         self.n_hidden
     }
 
-    pub fn activation_fn(&self) -> Activation {
+    pub fn activation(&self) -> Activation {
         self.activation
     }
 
-    pub fn ridge_penalty(&self) -> f64 {
+    pub fn ridge(&self) -> f64 {
         self.ridge
     }
 
-    pub fn rng_seed(&self) -> u64 {
+    pub fn seed(&self) -> u64 {
         self.seed
     }
 
-    pub fn rows_per_block(&self) -> usize {
+    pub fn block_rows(&self) -> usize {
         self.block_rows
     }
+}
 
-    /// Validates: `n_hidden >= 1`, `ridge` finite and `>= 0`, `block_rows >= 1`.
-    pub fn check(&self) -> Result<&Self, ElmError> {
-        if self.n_hidden == 0 {
-            return Err(ElmError::ZeroHidden);
-        }
-        if !self.ridge.is_finite() || self.ridge < 0.0 {
-            return Err(ElmError::BadRidge(self.ridge));
-        }
-        if self.block_rows == 0 {
-            return Err(ElmError::ZeroBlockRows);
-        }
-        Ok(self)
+impl From<ElmValidParams> for ElmParams {
+    /// Back to the builder, to change a setting and check again.
+    fn from(p: ElmValidParams) -> Self {
+        Self(p)
     }
 }

@@ -4,8 +4,8 @@
 //! `beta = H^+ Y` where `H` (`n x L`) holds every neuron's output for every
 //! training row.
 //!
-//! H is never held whole: each pass computes it 64 rows at a time, vectorised
-//! across neurons (see [`crate::simd`]), and folds it into `[H | Y]'[H | Y]`;
+//! H is never held whole: each pass computes it a few dozen rows at a time,
+//! vectorised across neurons, and folds it into `[H | Y]'[H | Y]`;
 //! the least-squares solve then refines the normal equations' answer with
 //! residuals from H itself, one pass per step (a QR factorisation of
 //! `[H | Y]` takes over when H is too ill-conditioned for that). So a
@@ -17,7 +17,7 @@
 //!
 //! ```
 //! use tendon_ik::learn::elm::{Activation, ElmParams};
-//! use tendon_ik::learn::{Learner, Regressor};
+//! use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 //! use tendon_ik::matrix::RowMatrix;
 //!
 //! // A 21 x 21 grid over [-1, 1]^2 (441 x 2 inputs), 441 x 1 outputs of a
@@ -25,20 +25,36 @@
 //! let grid: Vec<[f64; 2]> = (0..441).map(|i| [(i / 21) as f64 / 10.0 - 1.0, (i % 21) as f64 / 10.0 - 1.0]).collect();
 //! let x = RowMatrix::from_rows(2, &grid).unwrap();
 //! let y = RowMatrix::from_vec(441, 1, x.rows().map(|r| (2.0 * r[0]).sin() * r[1]).collect()).unwrap();
-//! let elm = ElmParams::new(30).activation(Activation::Sigmoid).seed(7).fit(&x, &y).unwrap();
+//! let elm = ElmParams::new(30).activation(Activation::Sigmoid).seed(7).check().unwrap().fit(&x, &y).unwrap();
 //! assert_eq!(elm.output_weights().n_rows(), 30);
 //! let mut out = [0.0];
 //! elm.predict_into(&[0.5, 0.5], &mut out);
 //! assert!((out[0] - 1f64.sin() * 0.5).abs() < 0.02, "{}", out[0]);
 //! // Same seed, same bits.
-//! let again = ElmParams::new(30).seed(7).fit(&x, &y).unwrap();
+//! let again = ElmParams::new(30).seed(7).check().unwrap().fit(&x, &y).unwrap();
 //! assert_eq!(again.output_weights(), elm.output_weights());
 //! ```
+//!
+//! The files, one concern each: `hyperparams` (the settings and
+//! their check), `packed` (the neuron-major lane layout and the neuron
+//! kernels), `layers` (the drawn hidden layer and the solved output layer,
+//! and predictions through them), `stream` (blocks of `[H | Y]` and the Gram
+//! and residual passes over them), `solve` (refined normal equations, the QR
+//! fallback, ridge), `model` (the fitted [`Elm`], its file form and the
+//! learner traits) and `sweep` ([`sweep_hidden`]).
 
-mod algorithm;
 mod errors;
 mod hyperparams;
+mod layers;
+mod model;
+mod packed;
+mod solve;
+mod stream;
+mod sweep;
+#[cfg(test)]
+mod testing;
 
-pub use algorithm::{Elm, HiddenScore, Spread, sweep_hidden};
 pub use errors::ElmError;
-pub use hyperparams::{Activation, ElmParams};
+pub use hyperparams::{Activation, ElmParams, ElmValidParams};
+pub use model::Elm;
+pub use sweep::{HiddenScore, Spread, sweep_hidden};

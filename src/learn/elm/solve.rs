@@ -1,0 +1,249 @@
+//! The output weights from the streamed `[H | Y]`: least squares by the
+//! refined normal equations with a QR fallback, or ridge by Cholesky.
+//!
+//! The solve works in nalgebra's `DMatrix` from the Gram sums to beta:
+//! the Cholesky factorisation of the default solve and the SVD of the
+//! fallback are nalgebra's; faer's QR is called on a buffer of its own
+//! inside [`r_factor`], and the result becomes a [`RowMatrix`] only at the
+//! end, for the fitted model.
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::qr::no_pivoting::factor as qr;
+use faer::{Mat, Par};
+use nalgebra::DMatrix;
+
+use super::errors::ElmError;
+use super::layers::Layers;
+use super::packed::{BLOCK, OUTPUT_GROUP};
+use super::stream::{Augmented, augmented_block, gram_block, residual_block};
+use crate::matrix::RowMatrix;
+use crate::simd::clear_upper_vector_state;
+
+/// The normal equations' pieces: `G = H'H` (`L x L`) and `C = H'Y`
+/// (`L x m`), from the upper triangle of `[H | Y]'[H | Y]`.
+pub(super) fn normal_equations(aug: &Augmented) -> (DMatrix<f64>, DMatrix<f64>) {
+    let w = aug.width;
+    let (l, m) = (aug.hidden.n_hidden(), aug.outputs.n_cols());
+    let g = aug.sum_blocks(BLOCK * w * w, gram_block);
+    let cols = w * BLOCK;
+    let upper = |i: usize, j: usize| g[i.min(j) * cols + i.max(j)];
+    (
+        DMatrix::from_fn(l, l, upper),
+        DMatrix::from_fn(l, m, |i, j| upper(i, l + j)),
+    )
+}
+
+/// Refinement steps the least-squares solve takes at most.
+const MAX_REFINEMENTS: usize = 6;
+
+/// The refinement ends when the error it leaves, estimated as the step
+/// times the contraction factor, is below this fraction of the solution.
+/// For the paper's 45 sigmoids that is one step, which leaves beta far
+/// closer to the QR solve's than any prediction can tell, where the normal
+/// equations alone are visibly off; a second step would reach the QR
+/// solve's accuracy for another full pass over H.
+const CONVERGED: f64 = 1e-9;
+
+/// Refinement that stops shrinking with corrections above this fraction of
+/// the solution has not converged, and the fit solves by QR instead.
+const STAGNATION_LIMIT: f64 = 1e-8;
+
+/// Least squares `beta = H^+ Y` by the semi-normal equations with iterative
+/// refinement: Cholesky of `G = H'H`, then `beta += G^-1 H'(Y - H beta)` with
+/// the residual computed from H itself. Each step cuts the error by about
+/// `cond(H)^2 eps` or better, and the fixed point is the least-squares solution to the
+/// accuracy of a QR solve, for one more pass over H per step instead of a
+/// factorisation of it; the steps stop at [`CONVERGED`]. Returns None, and
+/// the caller solves by QR, when `G` is not positive definite or the
+/// corrections do not shrink (rank-deficient or badly conditioned H: beyond
+/// about 1e7).
+pub(super) fn solve_refined(aug: &Augmented) -> Option<DMatrix<f64>> {
+    let (l, m) = (aug.hidden.n_hidden(), aug.outputs.n_cols());
+    let nc = aug.hidden.packed.n_chunks;
+    let (g, c) = normal_equations(aug);
+    let chol = g.cholesky()?;
+    let diag = chol.l_dirty().diagonal();
+    let (dmax, dmin) = (diag.max(), diag.min());
+    // cond(G) >= (dmax / dmin)^2: past 1 / (16 eps) refinement cannot converge.
+    if dmin.is_nan() || dmin <= 0.0 || (dmax / dmin).powi(2) * 16.0 * f64::EPSILON > 1.0 {
+        return None;
+    }
+    let mut beta = chol.solve(&c);
+    let slots = m.div_ceil(OUTPUT_GROUP) * OUTPUT_GROUP;
+    let cond_floor = (dmax / dmin).powi(2) * f64::EPSILON;
+    let (mut previous, mut contraction) = (f64::INFINITY, None);
+    for _ in 0..MAX_REFINEMENTS {
+        let mut beta_t = vec![[0.0; BLOCK]; nc * slots];
+        for j in 0..m {
+            for i in 0..l {
+                beta_t[(i / BLOCK) * slots + j][i % BLOCK] = beta[(i, j)];
+            }
+        }
+        let hr = aug.sum_blocks(nc * slots, |job, hr| residual_block(job, &beta_t, hr));
+        let delta = chol.solve(&DMatrix::from_fn(l, m, |i, j| {
+            hr[((i / BLOCK) * slots + j) * BLOCK + i % BLOCK]
+        }));
+        beta += &delta;
+        let (step, size) = (delta.amax(), beta.amax());
+        if !step.is_finite() || !size.is_finite() {
+            return None;
+        }
+        // The error left is about the contraction factor times this step.
+        // The factor is about cond(G) eps, which the Cholesky diagonal bounds
+        // from below, and about the relative size of the first correction
+        // (the initial solve's error has the same origin): take the larger.
+        let factor = contraction.get_or_insert((step / size).max(cond_floor));
+        if *factor * step <= CONVERGED * size {
+            return Some(beta);
+        }
+        if step > 0.25 * previous {
+            // The corrections stopped shrinking: this is the rounding floor
+            // of the residual, which bounds a QR solve's accuracy too, unless
+            // it is large, when G was too ill-conditioned to converge.
+            return (step <= STAGNATION_LIMIT * size).then_some(beta);
+        }
+        previous = step;
+    }
+    (previous <= STAGNATION_LIMIT * beta.amax()).then_some(beta)
+}
+
+/// The `p x p` upper-triangular R of the QR factorisation of the `rows x p`
+/// matrix whose entry `(i, j)` is `value(i, j)`, computed sequentially so
+/// its bits are reproducible. faer factors it in a `Mat` of its own: faer's
+/// blocked kernels split their loops by the buffer's alignment, which its
+/// own allocation fixes, so R keeps its bits whatever the caller holds.
+fn r_factor(rows: usize, p: usize, value: impl Fn(usize, usize) -> f64) -> DMatrix<f64> {
+    // Zero rows leave R unchanged and give faer a tall matrix.
+    let mut a = Mat::<f64>::from_fn(
+        rows.max(p),
+        p,
+        |i, j| if i < rows { value(i, j) } else { 0.0 },
+    );
+    let rows = a.nrows();
+    let bs = qr::recommended_block_size::<f64>(rows, p);
+    let mut coeff = Mat::<f64>::zeros(bs, p);
+    let mut mem = MemBuffer::new(qr::qr_in_place_scratch::<f64>(
+        rows,
+        p,
+        bs,
+        Par::Seq,
+        Default::default(),
+    ));
+    qr::qr_in_place(
+        a.as_mut(),
+        coeff.as_mut(),
+        Par::Seq,
+        MemStack::new(&mut mem),
+        Default::default(),
+    );
+    clear_upper_vector_state();
+    // Below the diagonal faer leaves its Householder vectors; R is the rest.
+    DMatrix::from_fn(p, p, |i, j| if i <= j { a[(i, j)] } else { 0.0 })
+}
+
+/// Least squares `beta = H^+ Y` with H streamed in blocks (TSQR): each block of
+/// `[H | Y]` is reduced to its R factor, in parallel, and the stacked R factors,
+/// in block order, are reduced once more, so no more than a block of H per
+/// thread is ever held. Then `R_HH beta = R_HY` is solved through the SVD of
+/// the `L x L` factor, with singular values below `max(n, L) * eps * s_max`
+/// treated as zero (NumPy's rank rule), which gives the minimum-norm solution
+/// when H is rank-deficient. The block layout and the reduction order depend
+/// only on `n` and `block_rows`, so the result is the same on any thread count.
+pub(super) fn solve_qr(aug: &Augmented) -> Result<DMatrix<f64>, ElmError> {
+    let (n, l, m) = (
+        aug.inputs.n_rows(),
+        aug.hidden.n_hidden(),
+        aug.outputs.n_cols(),
+    );
+    let (p, w) = (l + m, aug.width * BLOCK);
+    let parts: Vec<DMatrix<f64>> = aug.map_blocks(|job| {
+        let rows = job.inputs.len() / aug.inputs.n_cols();
+        let mut a = vec![[0.0; BLOCK]; rows * aug.width];
+        augmented_block(job, &mut a);
+        let a = a.as_flattened();
+        r_factor(rows, p, |i, j| a[i * w + j])
+    });
+    let r = if parts.len() == 1 {
+        parts
+            .into_iter()
+            .next()
+            .unwrap_or_else(|| DMatrix::zeros(p, p))
+    } else {
+        r_factor(p * parts.len(), p, |i, j| parts[i / p][(i % p, j)])
+    };
+    let r_hh = r.view((0, 0), (l, l)).into_owned();
+    let r_hy = r.view((0, l), (l, m)).into_owned();
+    let svd = nalgebra::linalg::SVD::try_new(r_hh, true, true, f64::EPSILON, 0)
+        .ok_or(ElmError::SvdFailed)?;
+    let s_max = svd.singular_values.max();
+    let tol = n.max(l) as f64 * f64::EPSILON * s_max;
+    svd.solve(&r_hy, tol).map_err(|_| ElmError::SvdFailed)
+}
+
+/// The least-squares output weights (see [`solve_refined`] and [`solve_qr`]),
+/// `L x m`.
+pub(super) fn solve_least_squares(
+    hidden: &Layers,
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    block_rows: usize,
+) -> Result<RowMatrix, ElmError> {
+    let aug = Augmented::new(hidden, inputs, outputs, block_rows);
+    let beta = match solve_refined(&aug) {
+        Some(beta) => beta,
+        None => solve_qr(&aug)?,
+    };
+    Ok(to_row_matrix(&beta))
+}
+
+fn to_row_matrix(m: &DMatrix<f64>) -> RowMatrix {
+    let (r, c) = m.shape();
+    RowMatrix::from_vec(r, c, (0..r * c).map(|k| m[(k / c, k % c)]).collect())
+        .expect("r x c values")
+}
+
+/// Ridge regression `(H'H + lambda I) beta = H'Y` by Cholesky, with
+/// `[H | Y]'[H | Y]` accumulated per block in parallel and summed in a fixed tree.
+pub(super) fn solve_ridge(
+    hidden: &Layers,
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    block_rows: usize,
+    ridge: f64,
+) -> Result<RowMatrix, ElmError> {
+    let aug = Augmented::new(hidden, inputs, outputs, block_rows);
+    let (mut g, c) = normal_equations(&aug);
+    for i in 0..g.nrows() {
+        g[(i, i)] += ridge;
+    }
+    let chol = g
+        .cholesky()
+        .ok_or(ElmError::NotPositiveDefinite { ridge })?;
+    Ok(to_row_matrix(&chol.solve(&c)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::elm::Activation;
+    use crate::learn::elm::testing::*;
+
+    #[test]
+    fn refined_normal_equations_equal_the_qr_solve_and_defer_to_it_when_rank_deficient() {
+        let x = queries(700);
+        let y = targets(&x);
+        let layers = layers(Activation::Sigmoid, 0);
+        let aug = Augmented::new(&layers, &x, &y, 250);
+        let refined = solve_refined(&aug).expect("well-conditioned: no fallback");
+        let qr = solve_qr(&aug).unwrap();
+        let scale = qr.amax();
+        assert!(
+            (&refined - &qr).amax() < 1e-9 * scale,
+            "{}",
+            (&refined - &qr).amax()
+        );
+        // 5 rows for 11 neurons: H'H is singular, only QR gives the minimum norm.
+        let (x5, y5) = (queries(5), targets(&queries(5)));
+        assert!(solve_refined(&Augmented::new(&layers, &x5, &y5, 250)).is_none());
+    }
+}
