@@ -74,7 +74,7 @@ pub(super) fn sigmoid_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
     y
 }
 
-/// [`sigmoid_lanes`] on `K` vectors at once (see [`exp_many`]): `p / (p +
+/// `sigmoid_lanes` on `K` vectors at once (see [`exp_many`]): `p / (p +
 /// q)` for `e^a = p / q` (`exp_ratio`).
 #[inline(always)]
 pub fn sigmoid_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
@@ -101,7 +101,7 @@ pub(super) fn tanh_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
     y
 }
 
-/// [`tanh_lanes`] on `K` vectors at once (see [`exp_many`]): `(p - q) /
+/// `tanh_lanes` on `K` vectors at once (see [`exp_many`]): `(p - q) /
 /// (p + q)` for `e^{2a} = p / q` (`exp_ratio`).
 #[inline(always)]
 pub fn tanh_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {

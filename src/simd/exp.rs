@@ -93,7 +93,7 @@ pub(super) const EXP2_SIXTEENTHS: [f64; 16] = [
     f64::from_bits(0x3ffe_a4af_a2a4_90da),
 ];
 
-/// [`exp_lanes`] on `K` vectors at once, step by step across all of them:
+/// `exp_lanes` on `K` vectors at once, step by step across all of them:
 /// each is a long chain of dependent operations, and independent chains side
 /// by side keep the vector units busy while each waits on its last step.
 /// (Plain loops over the arrays, not `array::map`, which is not always

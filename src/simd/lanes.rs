@@ -40,7 +40,7 @@ pub trait Lanes: Copy + Send + Sync + 'static {
     fn scale_pow2_shifted(self, v: Self::V, t: Self::V) -> Self::V;
     /// `v * 2^floor(n / 16)` for `t = n + SHIFTER` and `neg_n = -n`, `n` in
     /// [-16_368, 16_383] and a normal result, which is exact (the scaling of
-    /// [`exp_lanes`], which has both forms of `n` at hand); NaN `v` stays
+    /// `exp_lanes`, which has both forms of `n` at hand); NaN `v` stays
     /// NaN.
     fn scale_pow2_sixteenths(self, v: Self::V, t: Self::V, neg_n: Self::V) -> Self::V;
 }

@@ -190,3 +190,40 @@ impl From<ElmValidParams> for ElmParams {
         Self(p)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Model files written before the split into `ElmParams` and
+    /// `ElmValidParams` hold exactly this form; the field names are the
+    /// setters' and the getters'.
+    #[test]
+    fn the_serialized_form_is_the_setters_names_and_old_files_still_load() {
+        let old = r#"{"n_hidden":12,"activation":"Rbf","ridge":0.25,"seed":7,"block_rows":300}"#;
+        let p = ElmParams::new(12)
+            .activation(Activation::Rbf)
+            .ridge(0.25)
+            .seed(7)
+            .block_rows(300);
+        assert_eq!(serde_json::to_string(&p).unwrap(), old);
+        let checked = p.check().unwrap();
+        assert_eq!(serde_json::to_string(&checked).unwrap(), old);
+        let back: ElmParams = serde_json::from_str(old).unwrap();
+        assert_eq!(back, p);
+        let v = back.check_ref().unwrap();
+        assert_eq!(
+            (
+                v.n_hidden(),
+                v.activation(),
+                v.ridge(),
+                v.seed(),
+                v.block_rows()
+            ),
+            (12, Activation::Rbf, 0.25, 7, 300)
+        );
+        // Read unchecked, refused by the check with the field's own error.
+        let zero: ElmParams = serde_json::from_str(&old.replace(":12,", ":0,")).unwrap();
+        assert_eq!(zero.check_ref().unwrap_err(), ElmError::ZeroHidden);
+    }
+}

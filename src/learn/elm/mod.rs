@@ -8,12 +8,12 @@
 //! vectorised across neurons, and folds it into `[H | Y]'[H | Y]`;
 //! the least-squares solve then refines the normal equations' answer with
 //! residuals from H itself, one pass per step (a QR factorisation of
-//! `[H | Y]` takes over when H is too ill-conditioned for that). So a
-//! million training rows need only a few MiB beyond the data. Blocks of
-//! `block_rows` rows are reduced in
+//! `[H | Y]` takes over when H is too ill-conditioned for that). So the
+//! memory a fit needs beyond the data grows with the block size, not with
+//! the number of training rows. Blocks of `block_rows` rows are reduced in
 //! parallel with rayon in a fixed order, so the bits do not depend on the
-//! thread count. [`sweep_hidden`] chooses the hidden size and reports the spread over
-//! repeated seeds, as the paper's 100 repeated trainings do.
+//! thread count. [`sweep_hidden`] chooses the hidden size and reports the
+//! spread over repeated seeds, as the paper's 100 repeated trainings do.
 //!
 //! ```
 //! use tendon_ik::learn::elm::{Activation, ElmParams};

@@ -58,8 +58,8 @@ impl Learner for ElmValidParams {
     type Error = ElmError;
 
     /// `inputs` is `n x d_in`, `outputs` is `n x d_out`, both finite, n >= 1.
-    /// H is streamed in blocks of `block_rows`, so 1,000,000 rows of 45 neurons
-    /// need only a few MiB beyond the data themselves. The novelty index over
+    /// H is streamed in blocks of `block_rows`, so the memory beyond the data
+    /// is O(block_rows x n_hidden) per thread. The novelty index over
     /// the training inputs is built on the first [`Regressor::novelty`] call
     /// or by [`Elm::build_novelty_index`].
     fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Elm, ElmError> {
