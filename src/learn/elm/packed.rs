@@ -11,9 +11,8 @@ pub(super) const BLOCK: usize = 8;
 
 /// Lane blocks whose activations are computed side by side (see
 /// [`crate::simd::exp_many`]): independent chains hide each other's
-/// latency. Three beat two (which share one division) and more than three
-/// gained nothing or spilled registers; BENCHMARKS.md and the commit that
-/// chose it hold the figures.
+/// latency. Three beat two (which share one division), four was slower
+/// and six no faster; commit 723532d holds the figures.
 const GROUP: usize = 3;
 
 // `for_hidden_groups` finishes with at most one group of 2 and one of 1.
