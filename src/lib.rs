@@ -8,7 +8,9 @@
 //! constant-curvature baseline.
 //!
 //! Data flows `robot` -> [`dataset`] (collect, filter, split, scale) -> [`learn`]
-//! -> [`control`] (tracking on the virtual robot) -> [`experiment`] -> [`report`].
+//! -> [`control`] (tracking on the virtual robot) -> [`experiment`] -> [`report`];
+//! [`workflow`] holds what the command-line tool runs (train, select, evaluate,
+//! predict) as library functions returning typed results.
 
 pub mod control;
 pub mod dataset;
@@ -20,3 +22,4 @@ pub mod matrix;
 pub mod report;
 pub mod robot;
 pub mod simd;
+pub mod workflow;

@@ -61,8 +61,8 @@ fn saved_and_loaded_models_predict_the_same_bits() {
         let p = dir.path().join(format!("{}.json", m.kind()));
         m.save(&p).unwrap();
         let back = IkModel::load(&p).unwrap();
-        assert_eq!(back.training_data_sha256, m.training_data_sha256);
-        assert_eq!(back.hyperparameters, m.hyperparameters);
+        assert_eq!(back.training_data_sha256(), m.training_data_sha256());
+        assert_eq!(back.hyperparameters(), m.hyperparameters());
         let (a, _) = m.predict_batch(&x).unwrap();
         let (b, _) = back.predict_batch(&x).unwrap();
         assert_eq!(a, b, "{}", m.kind());
@@ -95,7 +95,7 @@ fn queries_of_the_wrong_width_or_with_nan_are_refused() {
 fn queries_beyond_the_far_limit_are_refused_and_inside_it_give_numbers() {
     use tendon_ik::learn::model::FAR_LIMIT;
     for m in all_models() {
-        let s = &m.input_scaler;
+        let s = m.input_scaler();
         let raw = |j: usize, scaled: f64| s.min[j] + (scaled + 1.0) * 0.5 * (s.max[j] - s.min[j]);
         let centre = [0, 1, 2].map(|j| raw(j, 0.0));
         for j in 0..3 {
@@ -136,7 +136,7 @@ fn far_targets_are_clamped_and_flagged_as_novel() {
         let info_far = m.predict(&[45.0, 900.0, -900.0], &mut far).unwrap();
         for (j, v) in far.iter().enumerate() {
             assert!(v.is_finite());
-            assert!(*v >= m.output_scaler.min[j] - 1e-9 && *v <= m.output_scaler.max[j] + 1e-9);
+            assert!(*v >= m.output_scaler().min[j] - 1e-9 && *v <= m.output_scaler().max[j] + 1e-9);
         }
         match (info_near.novelty, info_far.novelty) {
             (Novelty::InputLogDensity(a), Novelty::InputLogDensity(b)) => assert!(b < a),
@@ -165,8 +165,8 @@ fn the_training_hash_changes_with_the_data() {
     let a = IkModel::fit(&h, &x, &y, &cols_in, &cols_out).unwrap();
     y.set(7, 1, y.get(7, 1) + 1e-9);
     let b = IkModel::fit(&h, &x, &y, &cols_in, &cols_out).unwrap();
-    assert_ne!(a.training_data_sha256, b.training_data_sha256);
-    assert_eq!(a.training_data_sha256.len(), 64);
+    assert_ne!(a.training_data_sha256(), b.training_data_sha256());
+    assert_eq!(a.training_data_sha256().len(), 64);
 }
 
 /// A batch of several rayon blocks, with every 97th query far outside the
@@ -204,4 +204,74 @@ fn a_parallel_batch_matches_single_queries_and_counts_clamping() {
         let e = m.predict_batch(&bad).unwrap_err();
         assert!(e.to_string().contains("'z_mm'"), "{e}");
     }
+}
+
+/// A learner's refusal stays whole beneath the model's error: a caller can
+/// downcast the `source()` to the learner's own error type, and the shape
+/// checks shared with the learners come through as `DataError`.
+#[test]
+fn fit_errors_keep_the_learners_error_as_their_source() {
+    use std::error::Error as _;
+    use tendon_ik::learn::data::DataError;
+    use tendon_ik::learn::knn::KnnError;
+    let (x, y) = data();
+    let cols_in = names(&["x_mm", "y_mm", "z_mm"]);
+    let cols_out = names(&["right", "left"]);
+    let (x2, y2) = (x.select_rows(&[0, 1]), y.select_rows(&[0, 1]));
+    let e = IkModel::fit(
+        &Hyperparameters::Knn(KnnParams::new(5)),
+        &x2,
+        &y2,
+        &cols_in,
+        &cols_out,
+    )
+    .unwrap_err();
+    assert!(matches!(e, ModelError::Fit { kind: "knn", .. }), "{e:?}");
+    let source = e.source().expect("the learner's error is the source");
+    assert!(source.downcast_ref::<KnnError>().is_some(), "{source:?}");
+    assert!(
+        source.to_string().contains("only 2 training rows"),
+        "{source}"
+    );
+    assert!(!e.to_string().contains("only 2"), "not repeated: {e}");
+
+    let e = IkModel::fit(
+        &Hyperparameters::Elm(ElmParams::new(0)),
+        &x,
+        &y,
+        &cols_in,
+        &cols_out,
+    )
+    .unwrap_err();
+    assert!(matches!(e, ModelError::Params { kind: "elm", .. }), "{e:?}");
+    assert!(e.source().is_some());
+
+    let e = IkModel::fit(
+        &Hyperparameters::Knn(KnnParams::new(2)),
+        &x,
+        &y.select_rows(&[0, 1, 2]),
+        &cols_in,
+        &cols_out,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(e, ModelError::Data(DataError::RowMismatch { .. })),
+        "{e:?}"
+    );
+
+    let mut bad = x.clone();
+    bad.set(0, 1, f64::INFINITY);
+    let e = IkModel::fit(
+        &Hyperparameters::Knn(KnnParams::new(2)),
+        &bad,
+        &y,
+        &cols_in,
+        &cols_out,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("row 1, column 'y_mm' is inf"),
+        "1-based, by name: {e}"
+    );
 }

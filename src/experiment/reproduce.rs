@@ -112,21 +112,8 @@ pub enum ExperimentError {
     },
 }
 
-/// Receives progress of the long stages (the CLI draws bars).
-pub trait Progress: Sync {
-    /// A new stage of `total` units starts.
-    fn begin(&self, stage: &str, total: u64);
-    /// One unit of the current stage is done.
-    fn advance(&self);
-}
-
-/// Progress that goes nowhere.
-pub struct Silent;
-
-impl Progress for Silent {
-    fn begin(&self, _stage: &str, _total: u64) {}
-    fn advance(&self) {}
-}
+/// Receives progress of the long stages; the same trait as the workflows take.
+pub use crate::workflow::{Progress, Silent};
 
 /// One learned method's results beside its Table 1 row.
 #[derive(Debug, Clone)]
@@ -141,7 +128,7 @@ pub struct LearnedMethod {
 impl LearnedMethod {
     /// Which learner this is.
     pub fn model_kind(&self) -> ModelKind {
-        match self.model.fitted {
+        match self.model.fitted() {
             crate::learn::model::Fitted::Gmr(_) => ModelKind::Gmr,
             crate::learn::model::Fitted::Knn(_) => ModelKind::Knn,
             crate::learn::model::Fitted::Elm(_) => ModelKind::Elm,
@@ -289,7 +276,7 @@ pub fn reproduce(
         let hyper = s.kind.hyperparameters(s.best, seed);
         let model = IkModel::fit(&hyper, &train_x, &train_y, &in_cols, &out_cols)?;
         let (pred, _) = model.predict_batch(&test_x)?;
-        let test_metrics = score(&test_y, &pred, &model.output_scaler);
+        let test_metrics = score(&test_y, &pred, model.output_scaler());
         let mut errs = RowMatrix::zeros(test_y.n_rows(), test_y.n_cols());
         for i in 0..test_y.n_rows() {
             for j in 0..test_y.n_cols() {
@@ -314,7 +301,7 @@ pub fn reproduce(
             let hyper = ModelKind::Elm.hyperparameters(elm_hidden, seed.wrapping_add(r));
             let m = IkModel::fit(&hyper, &train_x, &train_y, &in_cols, &out_cols)?;
             let (pred, _) = m.predict_batch(&test_x)?;
-            let metrics = score(&test_y, &pred, &m.output_scaler);
+            let metrics = score(&test_y, &pred, m.output_scaler());
             let mut acc: Vec<f64> = metrics.iter().map(|s| s.accuracy_pct).collect();
             acc.push(pooled_accuracy_pct(&metrics));
             progress.advance();
@@ -378,16 +365,16 @@ pub fn reproduce(
             };
             MethodRow {
                 name: m.name.to_string(),
-                hyperparameters: serde_json::to_value(&m.model.hyperparameters)
+                hyperparameters: serde_json::to_value(m.model.hyperparameters())
                     .unwrap_or(serde_json::Value::Null),
-                hyperparameters_summary: m.model.hyperparameters.summary(),
+                hyperparameters_summary: m.model.hyperparameters().summary(),
                 accuracy_right_pct: Some(acc_r),
                 accuracy_left_pct: Some(acc_l),
                 accuracy_right_std_pct: sd_r,
                 accuracy_left_std_pct: sd_l,
                 accuracy_pooled_pct: Some(pooled),
                 repeats: Some(if is_elm { config.elm_repeats } else { 1 }),
-                train_time_s: Some(m.model.train_time_s),
+                train_time_s: Some(m.model.train_time_s()),
                 tracking_rmse_mm: t.open_loop.rmse_mm,
                 tracking_rmse_true_mm: t.open_loop.rmse_true_mm,
                 closed_loop_rmse_mm: t.closed_loop.rmse_mm,

@@ -140,17 +140,20 @@ fn evaluate_candidate(
     )?;
     let acc = |x: &RowMatrix, y: &RowMatrix| -> Result<Vec<f64>, ModelError> {
         let (pred, _) = model.predict_batch(x)?;
-        Ok(score(y, &pred, &model.output_scaler)
+        Ok(score(y, &pred, model.output_scaler())
             .into_iter()
             .map(|m| m.accuracy_pct)
             .collect())
     };
     let train_acc = acc(data.train_inputs, data.train_outputs)?;
     let val_acc = acc(data.val_inputs, data.val_outputs)?;
-    let criteria = match &model.fitted {
+    let criteria = match model.fitted() {
         Fitted::Gmr(g) => {
             let joint = joint_normalized(&model, data.train_inputs, data.train_outputs);
-            let fit_err = |e: super::gmr::GmrError| ModelError::Fit(e.to_string());
+            let fit_err = |e: super::gmr::GmrError| ModelError::Fit {
+                kind: "gmr",
+                source: e.into(),
+            };
             Some((
                 g.gmm().bic(&joint).map_err(fit_err)?,
                 g.gmm().aic(&joint).map_err(fit_err)?,
@@ -162,14 +165,14 @@ fn evaluate_candidate(
         train_acc,
         val_acc,
         criteria,
-        fit_time_s: model.train_time_s,
+        fit_time_s: model.train_time_s(),
     })
 }
 
 /// The training rows as the GMM saw them: `[inputs, outputs]` normalised.
 pub fn joint_normalized(model: &IkModel, inputs: &RowMatrix, outputs: &RowMatrix) -> RowMatrix {
-    let x = model.input_scaler.transform(inputs);
-    let y = model.output_scaler.transform(outputs);
+    let x = model.input_scaler().transform(inputs);
+    let y = model.output_scaler().transform(outputs);
     let d = x.n_cols() + y.n_cols();
     let mut joint = RowMatrix::zeros(x.n_rows(), d);
     for ((r, x), y) in joint.rows_mut().zip(x.rows()).zip(y.rows()) {
@@ -193,9 +196,7 @@ pub fn sweep(
     progress: &(dyn Fn() + Sync),
 ) -> Result<Sweep, ModelError> {
     if values.is_empty() {
-        return Err(ModelError::Fit(
-            "the sweep range is empty: give at least one value".into(),
-        ));
+        return Err(ModelError::EmptySweep);
     }
     let repeats = if kind == ModelKind::Elm {
         repeats.max(1)

@@ -123,7 +123,7 @@ pub struct CircleGeneralization {
 
 /// Queries `model` at `n` points of one lap of `circle`.
 pub fn generalize_along(model: &IkModel, circle: &Reference, n: usize) -> CircleGeneralization {
-    let d = model.output_columns.len();
+    let d = model.output_columns().len();
     let mut mean = RowMatrix::zeros(n, d);
     let mut std = RowMatrix::zeros(n, d);
     let mut phase_rad = Vec::with_capacity(n);
@@ -170,14 +170,14 @@ pub fn figure4_svg(
 ) -> Result<String, PlotError> {
     let name = "Figure 4";
     let err = draw_err(name);
-    let Fitted::Gmr(gmr) = &model.fitted else {
+    let Fitted::Gmr(gmr) = model.fitted() else {
         return Err(PlotError::Draw {
             title: name.into(),
             message: format!("needs a GMR model, got {}", model.kind()),
         });
     };
     let gmm = gmr.gmm();
-    let s = &model.input_scaler;
+    let s = model.input_scaler();
     let raw = |j: usize, z: f64| s.min[j] + (z + 1.0) * 0.5 * (s.max[j] - s.min[j]);
     let scale = |j: usize| 0.5 * (s.max[j] - s.min[j]);
     let mut ellipses = Vec::new();
@@ -260,7 +260,7 @@ pub fn figure4_svg(
             .legend(|(x, y)| Cross::new((x + 7, y), 4, BLACK.stroke_width(2)));
         draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, name)?;
         // Right: commands along the circle with their band.
-        let d = model.output_columns.len();
+        let d = model.output_columns().len();
         let (mut ylo, mut yhi) = (f64::INFINITY, f64::NEG_INFINITY);
         for i in 0..along.mean.n_rows() {
             for j in 0..d {
@@ -310,7 +310,7 @@ pub fn figure4_svg(
                     c.stroke_width(2),
                 ))
                 .map_err(|e| err(&e))?
-                .label(model.output_columns[j].clone())
+                .label(model.output_columns()[j].clone())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
                 });

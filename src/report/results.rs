@@ -40,7 +40,7 @@ pub fn write_reproduction(
     robot: &RobotModel,
 ) -> Result<Vec<PathBuf>, ReportError> {
     prepare_output_dir(dir)?;
-    let out_cols: Vec<String> = r.learned[0].model.output_columns.clone();
+    let out_cols: Vec<String> = r.learned[0].model.output_columns().to_vec();
     let mut figures: Vec<(String, String, String)> = Vec::new(); // (file, caption, svg)
     figures.push((
         "fig03_dataset.svg".into(),

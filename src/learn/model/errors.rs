@@ -1,0 +1,127 @@
+//! Everything that can go wrong fitting, querying, saving or loading a model.
+
+use super::{FAR_LIMIT, MAX_IO};
+use crate::learn::data::DataError;
+
+/// A learner's own error, kept whole as the `source()` of [`ModelError::Fit`].
+pub type LearnerError = Box<dyn std::error::Error + Send + Sync + 'static>;
+
+/// Errors from fitting, using, saving and loading a model.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// A shape check of [`crate::learn::data`] failed where no column name helps
+    /// (rows that do not pair, a matrix without columns).
+    #[error(transparent)]
+    Data(#[from] DataError),
+    #[error("{what} has {got} columns; at most {MAX_IO} are supported")]
+    TooWide { what: &'static str, got: usize },
+    #[error("query has {got} values, the model expects {expected} ({columns})")]
+    WidthMismatch {
+        expected: usize,
+        got: usize,
+        columns: String,
+    },
+    #[error("query value {index} ('{column}') is {value}: expected a finite number")]
+    NonFiniteQuery {
+        index: usize,
+        column: String,
+        value: f64,
+    },
+    #[error(
+        "query value {index} ('{column}') is {value:e}: {scaled:.1e} half-ranges of the training inputs from their centre, beyond {FAR_LIMIT:.0e}, where distances overflow"
+    )]
+    FarQuery {
+        index: usize,
+        column: String,
+        value: f64,
+        scaled: f64,
+    },
+    #[error("the prediction of '{column}' is not a finite number ({value})")]
+    NonFiniteOutput { column: String, value: f64 },
+    #[error(
+        "training {what} column '{column}' is constant ({value}): it carries no information; leave it out"
+    )]
+    ConstantColumn {
+        what: &'static str,
+        column: String,
+        value: f64,
+    },
+    #[error("no training rows: give at least one")]
+    NoRows,
+    /// [`DataError::NonFinite`] found by [`crate::learn::data::check_paired`],
+    /// told with the column's name; `row` is 1-based.
+    #[error("training data row {row}, column '{column}' is {value}: expected a finite number")]
+    NonFiniteTraining {
+        row: usize,
+        column: String,
+        value: f64,
+    },
+    #[error("invalid {kind} hyperparameters")]
+    Params {
+        kind: &'static str,
+        #[source]
+        source: LearnerError,
+    },
+    #[error("cannot fit {kind}")]
+    Fit {
+        kind: &'static str,
+        #[source]
+        source: LearnerError,
+    },
+    #[error("the sweep range is empty: give at least one value")]
+    EmptySweep,
+    #[error("cannot read model file {file}")]
+    Read {
+        file: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("model file {file}: the file is truncated")]
+    Truncated {
+        file: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("model file {file}: not a valid model file")]
+    NotJson {
+        file: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error(
+        "model file {file}: 'format' is {found:?}, expected \"{}\": this is not a tendon-ik model",
+        super::FORMAT
+    )]
+    NotAModel { file: String, found: Option<String> },
+    #[error("model file {file}: missing 'format_version'")]
+    NoVersion { file: String },
+    #[error(
+        "model file {file}: format version {version} is newer than this tendon-ik ({} reads version {}); upgrade tendon-ik",
+        env!("CARGO_PKG_VERSION"),
+        super::FORMAT_VERSION
+    )]
+    Newer { file: String, version: u64 },
+    #[error(
+        "model file {file}: format version {version} is older than {} and no longer read; retrain the model",
+        super::FORMAT_VERSION
+    )]
+    Older { file: String, version: u64 },
+    /// `field` is the path of the offending field, e.g. `fitted.knn.outputs`.
+    #[error("model file {file}: invalid contents at `{field}`")]
+    Contents {
+        file: String,
+        field: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error("model file {file}: {reason}")]
+    Inconsistent { file: String, reason: String },
+    #[error("cannot serialise the model for {file}")]
+    Serialize {
+        file: String,
+        #[source]
+        source: serde_json::Error,
+    },
+    #[error(transparent)]
+    Write(#[from] crate::fsutil::WriteError),
+}

@@ -1,0 +1,99 @@
+//! Which learner a model holds: its hyperparameters and its fitted state.
+
+use serde::{Deserialize, Serialize};
+
+use super::ModelError;
+use crate::learn::Regressor;
+use crate::learn::elm::{Elm, ElmParams};
+use crate::learn::gmr::{Gmr, GmrParams};
+use crate::learn::knn::{Knn, KnnParams};
+
+/// Which learner, with its hyperparameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Hyperparameters {
+    Gmr(GmrParams),
+    Knn(KnnParams),
+    Elm(ElmParams),
+}
+
+impl Hyperparameters {
+    /// A short human-readable form, e.g. `K = 9` or `k = 2, distance-weighted`.
+    ///
+    /// ```
+    /// use tendon_ik::learn::knn::KnnParams;
+    /// use tendon_ik::learn::model::Hyperparameters;
+    /// assert_eq!(Hyperparameters::Knn(KnnParams::new(2)).summary(), "k = 2, distance-weighted");
+    /// ```
+    pub fn summary(&self) -> String {
+        match self {
+            Self::Gmr(p) => format!(
+                "K = {} ({} restarts, reg {:e})",
+                p.gmm.n_components, p.gmm.n_restarts, p.gmm.reg_covar
+            ),
+            Self::Knn(p) => format!(
+                "k = {}, {}",
+                p.n_neighbours(),
+                match p.weighting() {
+                    crate::learn::knn::Weights::Distance => "distance-weighted",
+                    crate::learn::knn::Weights::Uniform => "uniform",
+                }
+            ),
+            Self::Elm(p) => {
+                let ridge = p.ridge_penalty();
+                format!(
+                    "H = {}, {:?}{}",
+                    p.hidden_size(),
+                    p.activation_fn(),
+                    if ridge > 0.0 {
+                        format!(", ridge {ridge:e}")
+                    } else {
+                        String::new()
+                    }
+                )
+            }
+        }
+    }
+
+    /// Validates the hyperparameters before any data is touched; the
+    /// learner's own error is the `source()`.
+    pub fn check(&self) -> Result<(), ModelError> {
+        let params = |source: super::LearnerError| ModelError::Params {
+            kind: self.kind(),
+            source,
+        };
+        match self {
+            Self::Gmr(p) => p.check().map_err(|e| params(e.into())),
+            Self::Knn(p) => p.check().map(|_| ()).map_err(|e| params(e.into())),
+            Self::Elm(p) => p.check().map(|_| ()).map_err(|e| params(e.into())),
+        }
+    }
+
+    /// `"gmr"`, `"knn"` or `"elm"`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Gmr(_) => "gmr",
+            Self::Knn(_) => "knn",
+            Self::Elm(_) => "elm",
+        }
+    }
+}
+
+/// The fitted learner inside a model.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Fitted {
+    Gmr(Gmr),
+    Knn(Knn),
+    Elm(Elm),
+}
+
+impl Fitted {
+    pub(super) fn regressor(&self) -> &dyn Regressor {
+        match self {
+            Self::Gmr(m) => m,
+            Self::Knn(m) => m,
+            Self::Elm(m) => m,
+        }
+    }
+}

@@ -1,0 +1,132 @@
+//! A fitted inverse-kinematics model as one self-describing, versioned file.
+//!
+//! [`IkModel`] wraps a fitted learner with what a robot needs around it: the
+//! input and output column names, the [-1, 1] scalers fitted on the training rows
+//! (the paper's normalisation), a hash of the training data, and clamping of the
+//! predicted commands to the actuator range seen in training.
+//!
+//! The file is JSON: human-readable, diffable, and `serde_json` reports the line
+//! and column of a corrupt or truncated file.
+//!
+//! One concern per file: [`fit`](IkModel::fit) and the training checks in
+//! `fit.rs`, the query checks, scaling and prediction in `predict.rs`, the
+//! file format in `file.rs`, the learner choice in `hyperparameters.rs`.
+
+mod errors;
+mod file;
+mod fit;
+mod hyperparameters;
+mod predict;
+
+use serde::{Deserialize, Serialize};
+
+pub use errors::{LearnerError, ModelError};
+pub use fit::data_hash;
+pub use hyperparameters::{Fitted, Hyperparameters};
+pub use predict::PredictionInfo;
+
+use crate::dataset::scaling::MinMaxScaler;
+
+/// The `format` field of every model file.
+pub const FORMAT: &str = "tendon-ik-model";
+/// Bumped whenever the layout of the file changes incompatibly.
+pub const FORMAT_VERSION: u32 = 1;
+/// Widest input or output vector a model accepts; the single-query path keeps
+/// its scaled copies on the stack so a control loop allocates nothing.
+pub const MAX_IO: usize = 16;
+
+/// The farthest a query may lie from the training inputs, in half-ranges
+/// from their centre (the model's scaled units): squared distances over
+/// [`MAX_IO`] inputs stay finite up to here, so every learner's weights and
+/// responsibilities are numbers (a query of 1e160 in any column would
+/// overflow them to NaN). A kilometre from a 100 mm workspace is only 2e4.
+pub const FAR_LIMIT: f64 = 1e150;
+
+/// A fitted model with its column names, scalers and provenance.
+///
+/// Immutable once built: made only by [`fit`](Self::fit) or read by
+/// [`load`](Self::load), so its parts always agree; read through the getters,
+/// named like the fields of the file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct IkModel {
+    format: String,
+    format_version: u32,
+    crate_version: String,
+    hyperparameters: Hyperparameters,
+    input_columns: Vec<String>,
+    output_columns: Vec<String>,
+    input_scaler: MinMaxScaler,
+    output_scaler: MinMaxScaler,
+    training_data_sha256: String,
+    training_rows: usize,
+    train_time_s: f64,
+    fitted: Fitted,
+}
+
+impl IkModel {
+    /// `"gmr"`, `"knn"` or `"elm"`.
+    pub fn kind(&self) -> &'static str {
+        self.hyperparameters.kind()
+    }
+
+    /// Always [`FORMAT`].
+    pub fn format(&self) -> &str {
+        &self.format
+    }
+
+    /// The layout version of the file, [`FORMAT_VERSION`].
+    pub fn format_version(&self) -> u32 {
+        self.format_version
+    }
+
+    /// The tendon-ik version that fitted the model.
+    pub fn crate_version(&self) -> &str {
+        &self.crate_version
+    }
+
+    /// The learner and the hyperparameters it was fitted with.
+    pub fn hyperparameters(&self) -> &Hyperparameters {
+        &self.hyperparameters
+    }
+
+    /// The names of the input columns, in the order a query gives them.
+    pub fn input_columns(&self) -> &[String] {
+        &self.input_columns
+    }
+
+    /// The names of the output columns, in the order predictions come.
+    pub fn output_columns(&self) -> &[String] {
+        &self.output_columns
+    }
+
+    /// The [-1, 1] scaler fitted on the training inputs.
+    pub fn input_scaler(&self) -> &MinMaxScaler {
+        &self.input_scaler
+    }
+
+    /// The [-1, 1] scaler fitted on the training outputs; predictions are
+    /// clamped to its range.
+    pub fn output_scaler(&self) -> &MinMaxScaler {
+        &self.output_scaler
+    }
+
+    /// SHA-256 of the training rows (column names, then every value's bits).
+    pub fn training_data_sha256(&self) -> &str {
+        &self.training_data_sha256
+    }
+
+    /// How many rows the learner was fitted on.
+    pub fn training_rows(&self) -> usize {
+        self.training_rows
+    }
+
+    /// Wall time of the fit itself, excluding scaling and hashing.
+    pub fn train_time_s(&self) -> f64 {
+        self.train_time_s
+    }
+
+    /// The fitted learner, working in the scaled units.
+    pub fn fitted(&self) -> &Fitted {
+        &self.fitted
+    }
+}

@@ -1,0 +1,171 @@
+//! Reading the rows a learner is trained or judged on: columns chosen by name,
+//! an optional de-noising of the measured tip, and exact duplicates refused or
+//! dropped.
+
+use std::path::PathBuf;
+
+use super::WorkflowError;
+use crate::dataset::filter::{self, SavitzkyGolay};
+use crate::dataset::io::read_csv;
+use crate::dataset::{find_duplicate_rows, unique_row_indices};
+use crate::matrix::RowMatrix;
+
+/// Default input columns: the measured tip written by `collect`.
+pub const DEFAULT_INPUTS: &str = "x_mm,y_mm,z_mm";
+/// Default output columns: the two servo commands written by `collect`.
+pub const DEFAULT_OUTPUTS: &str = "right,left";
+
+/// Which file and columns to read, and how to clean them; built by
+/// [`DataConfig::new`], which checks the column lists.
+#[derive(Debug, Clone)]
+pub struct DataConfig {
+    data: PathBuf,
+    inputs: Vec<String>,
+    outputs: Vec<String>,
+    dedup: bool,
+    denoise: bool,
+}
+
+/// Inputs and outputs read from a CSV by column name.
+#[derive(Debug, Clone)]
+pub struct LoadedData {
+    pub inputs: RowMatrix,
+    pub outputs: RowMatrix,
+    pub input_columns: Vec<String>,
+    pub output_columns: Vec<String>,
+    /// Exact duplicate rows dropped by `dedup` (0 without it).
+    pub dropped_duplicates: usize,
+}
+
+fn check_names(names: &[String], what: &'static str) -> Result<(), WorkflowError> {
+    if names.is_empty() || names.iter().any(|c| c.trim().is_empty()) {
+        return Err(WorkflowError::EmptyColumnName { what });
+    }
+    for (i, c) in names.iter().enumerate() {
+        if names[..i].contains(c) {
+            return Err(WorkflowError::RepeatedColumn {
+                what,
+                column: c.clone(),
+            });
+        }
+    }
+    Ok(())
+}
+
+impl DataConfig {
+    /// Reads the columns `inputs` and `outputs` of the CSV file `data`: names
+    /// that are not blank, none repeated, none both an input and an output.
+    pub fn new(
+        data: impl Into<PathBuf>,
+        inputs: Vec<String>,
+        outputs: Vec<String>,
+    ) -> Result<Self, WorkflowError> {
+        check_names(&inputs, "inputs")?;
+        check_names(&outputs, "outputs")?;
+        if let Some(c) = inputs.iter().find(|c| outputs.contains(c)) {
+            return Err(WorkflowError::InputIsOutput { column: c.clone() });
+        }
+        Ok(Self {
+            data: data.into(),
+            inputs,
+            outputs,
+            dedup: false,
+            denoise: false,
+        })
+    }
+
+    /// Drop exact duplicate rows instead of refusing the file.
+    pub fn dedup(mut self, dedup: bool) -> Self {
+        self.dedup = dedup;
+        self
+    }
+
+    /// De-noise the measured tip first, as the paper preprocesses: a
+    /// Savitzky-Golay filter (window 11, quadratic) within each sweep of a file
+    /// written by `collect`.
+    pub fn denoise(mut self, denoise: bool) -> Self {
+        self.denoise = denoise;
+        self
+    }
+
+    /// The CSV file.
+    pub fn data(&self) -> &std::path::Path {
+        &self.data
+    }
+
+    /// The input column names.
+    pub fn inputs(&self) -> &[String] {
+        &self.inputs
+    }
+
+    /// The output column names.
+    pub fn outputs(&self) -> &[String] {
+        &self.outputs
+    }
+
+    /// Reads the file, selects the named columns, and refuses exact duplicate
+    /// rows unless `dedup` drops them.
+    pub fn load(&self) -> Result<LoadedData, WorkflowError> {
+        let path = &self.data;
+        let mut table = read_csv(path)?;
+        if self.denoise {
+            table = filter::denoise(&table, &SavitzkyGolay::default()).map_err(|source| {
+                WorkflowError::Denoise {
+                    file: path.display().to_string(),
+                    source,
+                }
+            })?;
+        }
+        let mut x = table.select(&self.inputs)?;
+        let mut y = table.select(&self.outputs)?;
+        let mut all = self.inputs.clone();
+        all.extend(self.outputs.iter().cloned());
+        let joint = table.select(&all)?;
+        let mut dropped_duplicates = 0;
+        if self.dedup {
+            let keep = unique_row_indices(&joint);
+            if keep.len() < joint.n_rows() {
+                dropped_duplicates = joint.n_rows() - keep.len();
+                x = x.select_rows(&keep);
+                y = y.select_rows(&keep);
+            }
+        } else if let Some((a, b)) = find_duplicate_rows(&joint) {
+            return Err(WorkflowError::DuplicateRow {
+                file: path.display().to_string(),
+                row: b + 1,
+                first: a + 1,
+                columns: all.join(","),
+            });
+        }
+        Ok(LoadedData {
+            inputs: x,
+            outputs: y,
+            input_columns: self.inputs.clone(),
+            output_columns: self.outputs.clone(),
+            dropped_duplicates,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names(v: &[&str]) -> Vec<String> {
+        v.iter().map(|s| s.to_string()).collect()
+    }
+
+    #[test]
+    fn column_lists_refuse_blanks_repeats_and_overlap() {
+        let ok = DataConfig::new("d.csv", names(&["a", "b"]), names(&["c"]));
+        assert!(ok.is_ok());
+        let e = |i: &[&str], o: &[&str]| {
+            DataConfig::new("d.csv", names(i), names(o))
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(e(&["a", ""], &["c"]).contains("empty column name"));
+        assert!(e(&["a", "a"], &["c"]).contains("names column 'a' twice"));
+        assert!(e(&["a"], &["c", "a"]).contains("'a' is both an input and an output"));
+    }
+}

@@ -1,0 +1,66 @@
+//! Why a workflow stopped. Messages name the configuration field the way the
+//! command line spells it (the field, its setter and its flag share one name).
+
+use crate::dataset::DatasetError;
+use crate::dataset::filter::FilterError;
+use crate::fsutil::WriteError;
+use crate::learn::model::ModelError;
+use crate::report::svg::PlotError;
+
+/// Errors of the train, select, evaluate and predict workflows.
+#[derive(Debug, thiserror::Error)]
+pub enum WorkflowError {
+    #[error(
+        "--{what} has an empty column name: give names separated by commas, e.g. {}",
+        super::DEFAULT_INPUTS
+    )]
+    EmptyColumnName { what: &'static str },
+    #[error("--{what} names column '{column}' twice")]
+    RepeatedColumn { what: &'static str, column: String },
+    #[error("column '{column}' is both an input and an output")]
+    InputIsOutput { column: String },
+    #[error("--test-fraction {0} is outside [0, 0.9)")]
+    TestFraction(f64),
+    #[error("--repeats must be at least 1")]
+    NoRepeats,
+    #[error(
+        "--denoise needs the columns `collect` writes (x_mm, y_mm, z_mm, right, left, insertion_mm) in {file}"
+    )]
+    Denoise {
+        file: String,
+        #[source]
+        source: FilterError,
+    },
+    /// `row` and `first` are data rows counted from 1 (the row after the header is 1).
+    #[error(
+        "{file}: data row {row} repeats row {first} exactly in columns {columns}: a sample logged twice biases the fit; remove it or pass --dedup"
+    )]
+    DuplicateRow {
+        file: String,
+        row: usize,
+        first: usize,
+        columns: String,
+    },
+    #[error("fitting {kind} on {file}")]
+    Fit {
+        kind: &'static str,
+        file: String,
+        #[source]
+        source: ModelError,
+    },
+    #[error("{file}: data row {row}")]
+    Predict {
+        file: String,
+        row: usize,
+        #[source]
+        source: ModelError,
+    },
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error(transparent)]
+    Write(#[from] WriteError),
+}

@@ -1,0 +1,41 @@
+//! The command-line workflows as library functions: each takes a validated,
+//! typed configuration and returns a typed result that serialises to the JSON
+//! the CLI prints with `--json`. The binary only parses arguments, calls one of
+//! these and prints; a binding for another language calls the same functions.
+//!
+//! Layering: this module sits above [`learn`](crate::learn) and
+//! [`dataset`](crate::dataset) (it reads files, splits, selects, fits and
+//! scores) and below the binary; `learn` imports nothing from here.
+//!
+//! Progress of long sweeps is reported through [`Progress`], which the binary
+//! implements with progress bars; [`Silent`] reports nothing.
+
+mod data;
+mod errors;
+mod evaluate;
+mod predict;
+mod select;
+mod train;
+
+pub use data::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, LoadedData};
+pub use errors::WorkflowError;
+pub use evaluate::{EvaluateReport, evaluate};
+pub use predict::{PredictReport, predict};
+pub use select::{SelectConfig, SelectReport, select, sweep_rows};
+pub use train::{Selected, TestScores, TrainConfig, TrainReport, train};
+
+/// Receives progress of the long stages (the CLI draws bars).
+pub trait Progress: Sync {
+    /// A new stage of `total` units starts.
+    fn begin(&self, stage: &str, total: u64);
+    /// One unit of the current stage is done.
+    fn advance(&self);
+}
+
+/// Progress that goes nowhere.
+pub struct Silent;
+
+impl Progress for Silent {
+    fn begin(&self, _stage: &str, _total: u64) {}
+    fn advance(&self) {}
+}
