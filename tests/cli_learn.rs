@@ -362,3 +362,116 @@ fn a_closed_stdout_ends_the_command_quietly() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert_eq!(out.status.code(), Some(0), "{stderr}");
 }
+
+/// A reader that takes one byte and closes the pipe (`... --json | head -c1`):
+/// the output is far longer than a pipe holds, so the tool's write meets the
+/// closed pipe; it must end with success and say nothing on stderr.
+#[test]
+fn a_reader_that_stops_early_ends_the_command_with_success() {
+    use std::io::Read;
+    let dir = tempfile::tempdir().unwrap();
+    let rows: String = (0..60)
+        .map(|i| {
+            let t = i as f64 * 0.1;
+            format!("{t},{},{},{},{}\n", t.sin(), t.cos(), 2.0 * t, t * t)
+        })
+        .collect();
+    let data = write(
+        dir.path(),
+        "d.csv",
+        &format!("x_mm,y_mm,z_mm,right,left\n{rows}"),
+    );
+    // 1000 sweep points of KNN on 54 rows: quick to fit, several hundred
+    // kilobytes of JSON.
+    let range = vec!["1,2,3,4"; 250].join(",");
+    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("tendon-ik"))
+        .args(["select", "--model", "knn", "--json", "--range", &range])
+        .arg("--data")
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("s.svg"))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut stdout = child.stdout.take().unwrap();
+    let mut first = [0u8; 1];
+    stdout.read_exact(&mut first).unwrap();
+    assert_eq!(&first, b"{");
+    drop(stdout);
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        !stderr.contains("error") && !stderr.contains("panicked"),
+        "{stderr}"
+    );
+    // The same run read to the end is that long: the test exercises the pipe.
+    let full = bin()
+        .args(["select", "--model", "knn", "--json", "--range", &range])
+        .arg("--data")
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("s.svg"))
+        .output()
+        .unwrap();
+    assert!(full.stdout.len() > 256 * 1024, "{}", full.stdout.len());
+}
+
+/// `train` checks its output folder before it reads or fits anything: with
+/// an output under a plain file, the error is about that folder even though
+/// the fit would fail too.
+#[test]
+fn train_refuses_an_unwritable_output_folder_before_fitting() {
+    let dir = tempfile::tempdir().unwrap();
+    let blocker = write(dir.path(), "plain", "not a folder");
+    let few = write(
+        dir.path(),
+        "few.csv",
+        "x_mm,y_mm,z_mm,right,left\n1,2,3,4,5\n2,3,4,5,6\n",
+    );
+    let out = bin()
+        .args([
+            "train",
+            "--model",
+            "knn",
+            "--k",
+            "5",
+            "--test-fraction",
+            "0",
+        ])
+        .arg("--data")
+        .arg(&few)
+        .arg("--out")
+        .arg(blocker.join("sub").join("m.json"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(&format!("cannot write {}", blocker.join("sub").display())),
+        "{err}"
+    );
+    assert!(
+        !err.contains("training rows"),
+        "checked before fitting: {err}"
+    );
+    // A folder that does not exist yet is made, as `reproduce` makes its own.
+    let fresh = dir.path().join("new").join("m.json");
+    let data_rows: String = (0..20)
+        .map(|i| format!("{i},{},{},{},{}\n", i * 2, i * i, i + 7, 3 * i))
+        .collect();
+    let ok = write(
+        dir.path(),
+        "ok.csv",
+        &format!("x_mm,y_mm,z_mm,right,left\n{data_rows}"),
+    );
+    bin()
+        .args(["train", "--model", "knn", "--k", "2", "--data"])
+        .arg(&ok)
+        .arg("--out")
+        .arg(&fresh)
+        .assert()
+        .success();
+    assert!(fresh.exists());
+}

@@ -61,7 +61,7 @@ fn collect_is_deterministic_and_plots() {
 
 #[test]
 fn track_prints_json_with_the_rmse_fields() {
-    let v = success_json(bin().args(["track", "--ik", "cc", "--json", "--laps", "1"]));
+    let v = success_json(bin().args(["track", "--json", "--laps", "1"]));
     let rmse = v["tracking_rmse_mm"].as_f64().unwrap();
     let rmse_true = v["tracking_rmse_true_mm"].as_f64().unwrap();
     assert!(
@@ -69,9 +69,7 @@ fn track_prints_json_with_the_rmse_fields() {
         "{v}"
     );
     // With only lag on, CC-IK is exact up to the lag and the stage loop.
-    let v = success_json(bin().args([
-        "track", "--ik", "cc", "--json", "--laps", "1", "--only", "lag",
-    ]));
+    let v = success_json(bin().args(["track", "--json", "--laps", "1", "--only", "lag"]));
     assert!(v["tracking_rmse_true_mm"].as_f64().unwrap() < rmse_true);
     bin()
         .args(["track", "--disable", "gravity"])
@@ -109,10 +107,7 @@ fn track_with_a_learned_model_checks_its_columns() {
         v["tracking_rmse_true_mm"].as_f64().unwrap()
     };
     let knn = train("knn.json", "right,left");
-    let (learned, cc) = (
-        rmse(&["--model".as_ref(), knn.as_os_str()]),
-        rmse(&["--ik".as_ref(), "cc".as_ref()]),
-    );
+    let (learned, cc) = (rmse(&["--model".as_ref(), knn.as_os_str()]), rmse(&[]));
     assert!(learned < 0.5 * cc, "KNN {learned} mm against CC {cc} mm");
     // The summary line names the model as the command line gave it.
     bin()
@@ -193,7 +188,7 @@ fn bad_robot_files_are_refused_naming_the_field() {
     for (from, to, field) in cases {
         let p = robot_file_with(dir.path(), from, to);
         bin()
-            .args(["track", "--ik", "cc", "--laps", "1", "--robot"])
+            .args(["track", "--laps", "1", "--robot"])
             .arg(&p)
             .assert()
             .failure()

@@ -43,6 +43,6 @@ pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
         out.sample_period_s,
         out.clamped,
         start.elapsed().as_secs_f64()
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }

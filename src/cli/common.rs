@@ -1,34 +1,20 @@
-//! Pieces shared by the subcommands: column lists, data loading with the
-//! checks every learner needs, and progress bars.
+//! Pieces shared by the subcommands: the data flags, parsing of lists and
+//! ranges, progress bars and printing. Everything past parsing is in
+//! [`tendon_ik::workflow`].
 
-use std::path::{Path, PathBuf};
+use std::io::Write;
+use std::path::PathBuf;
+use std::sync::Mutex;
 
-use anyhow::{Context, bail};
+use anyhow::bail;
 use indicatif::{ProgressBar, ProgressStyle};
-use tendon_ik::dataset::filter::{self, SavitzkyGolay};
-use tendon_ik::dataset::{find_duplicate_rows, io::read_csv, unique_row_indices};
-use tendon_ik::learn::select::{ModelKind, Sweep, ValidationSplit, sweep};
-use tendon_ik::matrix::RowMatrix;
+use tendon_ik::learn::select::ModelKind;
+use tendon_ik::workflow::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, Progress};
 
-/// Default input columns: the measured tip written by `collect`.
-pub const DEFAULT_INPUTS: &str = "x_mm,y_mm,z_mm";
-/// Default output columns: the two servo commands written by `collect`.
-pub const DEFAULT_OUTPUTS: &str = "right,left";
-
-/// Splits a comma-separated column list, refusing empty names and repeats.
-pub fn parse_columns(list: &str, what: &str) -> anyhow::Result<Vec<String>> {
-    let cols: Vec<String> = list.split(',').map(|c| c.trim().to_string()).collect();
-    if cols.iter().any(String::is_empty) {
-        bail!(
-            "--{what} '{list}' has an empty column name: give names separated by commas, e.g. {DEFAULT_INPUTS}"
-        );
-    }
-    for (i, c) in cols.iter().enumerate() {
-        if cols[..i].contains(c) {
-            bail!("--{what} names column '{c}' twice");
-        }
-    }
-    Ok(cols)
+/// Splits a comma-separated column list; the names are checked by
+/// [`DataConfig::new`].
+pub fn split_columns(list: &str) -> Vec<String> {
+    list.split(',').map(|c| c.trim().to_string()).collect()
 }
 
 /// The data and learner options `train` and `select` share.
@@ -59,111 +45,16 @@ pub struct DataArgs {
 }
 
 impl DataArgs {
-    /// Reads the named columns of `--data`.
-    pub fn load(&self) -> anyhow::Result<Xy> {
-        load_xy(
+    /// The library's data configuration for these flags.
+    pub fn config(&self) -> anyhow::Result<DataConfig> {
+        Ok(DataConfig::new(
             &self.data,
-            &self.inputs,
-            &self.outputs,
-            self.dedup,
-            self.denoise,
-        )
+            split_columns(&self.inputs),
+            split_columns(&self.outputs),
+        )?
+        .dedup(self.dedup)
+        .denoise(self.denoise))
     }
-}
-
-impl DataArgs {
-    /// Sweeps `values` of the learner's hyperparameter on a validation split of
-    /// the rows of `xy` (rows the caller may show it), with a progress bar.
-    pub fn sweep(
-        &self,
-        values: &[usize],
-        repeats: usize,
-        xy: &Xy,
-        split_seed: u64,
-        quiet: bool,
-    ) -> anyhow::Result<Sweep> {
-        let validation = ValidationSplit::new(&xy.inputs, &xy.outputs, split_seed);
-        let repeats = if self.model == ModelKind::Elm {
-            repeats
-        } else {
-            1
-        };
-        let pb = progress((values.len() * repeats) as u64, "sweeping", quiet);
-        let s = sweep(
-            self.model,
-            values,
-            repeats,
-            self.seed,
-            &validation.data(&xy.input_columns, &xy.output_columns),
-            &|| pb.inc(1),
-        )?;
-        pb.finish_and_clear();
-        Ok(s)
-    }
-}
-
-/// Inputs and outputs read from a CSV by column name.
-pub struct Xy {
-    pub inputs: RowMatrix,
-    pub outputs: RowMatrix,
-    pub input_columns: Vec<String>,
-    pub output_columns: Vec<String>,
-}
-
-/// Reads `path`, selects the named columns, and refuses exact duplicate rows
-/// unless `dedup` drops them.
-pub fn load_xy(
-    path: &Path,
-    inputs: &str,
-    outputs: &str,
-    dedup: bool,
-    denoise: bool,
-) -> anyhow::Result<Xy> {
-    let input_columns = parse_columns(inputs, "inputs")?;
-    let output_columns = parse_columns(outputs, "outputs")?;
-    if let Some(c) = input_columns.iter().find(|c| output_columns.contains(c)) {
-        bail!("column '{c}' is both an input and an output");
-    }
-    let mut table = read_csv(path)?;
-    if denoise {
-        table = filter::denoise(&table, &SavitzkyGolay::default()).with_context(|| {
-            format!(
-                "--denoise needs the columns `collect` writes (x_mm, y_mm, z_mm, right, left, insertion_mm) in {}",
-                path.display()
-            )
-        })?;
-    }
-    let mut x = table.select(&input_columns)?;
-    let mut y = table.select(&output_columns)?;
-    let mut all = input_columns.clone();
-    all.extend(output_columns.iter().cloned());
-    let joint = table.select(&all)?;
-    if dedup {
-        let keep = unique_row_indices(&joint);
-        if keep.len() < joint.n_rows() {
-            eprintln!(
-                "{}: dropped {} exact duplicate rows",
-                path.display(),
-                joint.n_rows() - keep.len()
-            );
-            x = x.select_rows(&keep);
-            y = y.select_rows(&keep);
-        }
-    } else if let Some((a, b)) = find_duplicate_rows(&joint) {
-        bail!(
-            "{}: data row {} repeats row {} exactly in columns {}: a sample logged twice biases the fit; remove it or pass --dedup",
-            path.display(),
-            b + 1,
-            a + 1,
-            all.join(",")
-        );
-    }
-    Ok(Xy {
-        inputs: x,
-        outputs: y,
-        input_columns,
-        output_columns,
-    })
 }
 
 /// A progress bar on stderr, hidden when `quiet` (JSON output) or stderr is not a terminal.
@@ -181,12 +72,44 @@ pub fn progress(len: u64, message: &str, quiet: bool) -> ProgressBar {
     pb
 }
 
-/// Writes `value` to stdout as one JSON object.
-pub fn print_json(value: &serde_json::Value) -> anyhow::Result<()> {
-    outln!(
-        "{}",
-        serde_json::to_string_pretty(value).context("serialising JSON")?
-    );
+/// The workflows' [`Progress`] as one indicatif bar, replaced at each stage.
+pub struct Bars {
+    quiet: bool,
+    bar: Mutex<ProgressBar>,
+}
+
+impl Bars {
+    /// Bars on stderr, or none when `quiet`.
+    pub fn new(quiet: bool) -> Self {
+        Self {
+            quiet,
+            bar: Mutex::new(ProgressBar::hidden()),
+        }
+    }
+
+    /// Clears the last bar.
+    pub fn finish(&self) {
+        self.bar.lock().expect("progress lock").finish_and_clear();
+    }
+}
+
+impl Progress for Bars {
+    fn begin(&self, stage: &str, total: u64) {
+        let mut bar = self.bar.lock().expect("progress lock");
+        bar.finish_and_clear();
+        *bar = progress(total, stage, self.quiet);
+    }
+
+    fn advance(&self) {
+        self.bar.lock().expect("progress lock").inc(1);
+    }
+}
+
+/// Writes `value` to stdout as one pretty JSON object. A closed stdout comes
+/// back as the `io::Error` it is, for `main` to recognise.
+pub fn print_json(value: &impl serde::Serialize) -> anyhow::Result<()> {
+    let text = serde_json::to_string_pretty(value)?;
+    writeln!(std::io::stdout().lock(), "{text}")?;
     Ok(())
 }
 
@@ -263,9 +186,8 @@ mod tests {
     }
 
     #[test]
-    fn column_lists_refuse_blanks_and_repeats() {
-        assert_eq!(parse_columns("a, b", "inputs").unwrap(), vec!["a", "b"]);
-        assert!(parse_columns("a,,b", "inputs").is_err());
-        assert!(parse_columns("a,a", "inputs").is_err());
+    fn column_lists_are_split_and_trimmed() {
+        assert_eq!(split_columns("a, b"), vec!["a", "b"]);
+        assert_eq!(split_columns("a,,b"), vec!["a", "", "b"]);
     }
 }

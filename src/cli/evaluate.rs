@@ -1,10 +1,8 @@
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use serde_json::json;
-use tendon_ik::dataset::io::read_csv;
-use tendon_ik::learn::metrics::score;
-use tendon_ik::learn::model::IkModel;
+use tendon_ik::workflow::evaluate;
 
 use super::common::print_json;
 
@@ -22,46 +20,32 @@ pub struct EvaluateArgs {
 }
 
 pub fn run(a: EvaluateArgs) -> anyhow::Result<ExitCode> {
-    let model = IkModel::load(&a.model)?;
-    let table = read_csv(&a.data)?;
-    let x = table.select(&model.input_columns)?;
-    let y = table.select(&model.output_columns)?;
-    let (pred, clamped) = model.predict_batch(&x)?;
-    let metrics = score(&y, &pred, &model.output_scaler);
+    let r = evaluate(&a.model, &a.data)?;
     if a.json {
-        print_json(&json!({
-            "model": model.kind(),
-            "hyperparameters": model.hyperparameters,
-            "rows": x.n_rows(),
-            "clamped_rows": clamped,
-            "metrics": model.output_columns.iter().zip(&metrics)
-                .map(|(c, m)| (c.clone(), json!(m))).collect::<serde_json::Map<_, _>>(),
-        }))?;
-    } else {
-        outln!(
-            "{} model on {} rows of {} ({} predictions clamped to the training range)",
-            model.kind(),
-            x.n_rows(),
-            a.data.display(),
-            clamped
-        );
-        outln!(
-            "{:>12} {:>12} {:>12} {:>12} {:>10}",
-            "output",
-            "accuracy %",
-            "RMSE",
-            "MAE",
-            "R2"
-        );
-        for (c, m) in model.output_columns.iter().zip(&metrics) {
-            outln!(
-                "{c:>12} {:>12.3} {:>12.5} {:>12.5} {:>10.5}",
-                m.accuracy_pct,
-                m.rmse,
-                m.mae,
-                m.r2
-            );
-        }
+        print_json(&r)?;
+        return Ok(ExitCode::SUCCESS);
+    }
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
+        "{} model on {} rows of {} ({} predictions clamped to the training range)",
+        r.model,
+        r.rows,
+        a.data.display(),
+        r.clamped_rows
+    )?;
+    writeln!(
+        out,
+        "{:>12} {:>12} {:>12} {:>12} {:>10}",
+        "output", "accuracy %", "RMSE", "MAE", "R2"
+    )?;
+    for c in &r.output_columns {
+        let m = &r.metrics[c];
+        writeln!(
+            out,
+            "{c:>12} {:>12.3} {:>12.5} {:>12.5} {:>10.5}",
+            m.accuracy_pct, m.rmse, m.mae, m.r2
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,18 +1,13 @@
 //! Command-line front end: a clap-derive [`Cli`] per subcommand, each turned into
 //! the library's validated configuration in its own file.
 
-/// `println!` that ends the process quietly when stdout has been closed
-/// (`tendon-ik ... | head`), instead of panicking on the broken pipe.
+/// `println!` that returns the `io::Result` of the write instead of panicking:
+/// `outln!(...)?` hands a closed stdout (`tendon-ik ... | head`) up to `main`,
+/// which ends quietly on a broken pipe.
 macro_rules! outln {
     ($($arg:tt)*) => {{
         use std::io::Write as _;
-        if let Err(e) = writeln!(std::io::stdout().lock(), $($arg)*) {
-            if e.kind() == std::io::ErrorKind::BrokenPipe {
-                std::process::exit(0);
-            }
-            eprintln!("error: cannot write to standard output: {e}");
-            std::process::exit(2);
-        }
+        writeln!(std::io::stdout().lock(), $($arg)*)
     }};
 }
 

@@ -23,6 +23,6 @@ pub fn run(args: PlotDatasetArgs) -> anyhow::Result<ExitCode> {
         "plot-dataset: {} rows drawn to {}",
         table.n_rows(),
         args.out.display()
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }

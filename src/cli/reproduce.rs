@@ -1,14 +1,12 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Mutex;
 
-use indicatif::ProgressBar;
-use tendon_ik::experiment::reproduce::{Progress, ReproduceConfig, reproduce};
+use tendon_ik::experiment::reproduce::{ReproduceConfig, reproduce};
 use tendon_ik::report::results::{prepare_output_dir, write_reproduction};
 use tendon_ik::report::table::table1_markdown;
 use tendon_ik::robot::{RobotModel, RobotParams};
 
-use super::common::progress;
+use super::common::Bars;
 
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {
@@ -29,24 +27,6 @@ pub struct ReproduceArgs {
     quiet: bool,
 }
 
-/// One indicatif bar, replaced at each stage.
-struct Bars {
-    quiet: bool,
-    bar: Mutex<ProgressBar>,
-}
-
-impl Progress for Bars {
-    fn begin(&self, stage: &str, total: u64) {
-        let mut bar = self.bar.lock().expect("progress lock");
-        bar.finish_and_clear();
-        *bar = progress(total, stage, self.quiet);
-    }
-
-    fn advance(&self) {
-        self.bar.lock().expect("progress lock").inc(1);
-    }
-}
-
 pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     // Fail on an unwritable folder before minutes of work, not after.
     prepare_output_dir(&a.out)?;
@@ -59,25 +39,22 @@ pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     } else {
         ReproduceConfig::paper(a.seed)
     };
-    let bars = Bars {
-        quiet: a.quiet,
-        bar: Mutex::new(ProgressBar::hidden()),
-    };
+    let bars = Bars::new(a.quiet);
     let r = reproduce(&robot, &config, &bars)?;
-    bars.bar.lock().expect("progress lock").finish_and_clear();
+    bars.finish();
     let written = write_reproduction(&a.out, &r, &robot)?;
-    outln!("{}", table1_markdown(&r.table));
+    outln!("{}", table1_markdown(&r.table))?;
     let stages: Vec<String> = r
         .stage_times_s
         .iter()
         .map(|(n, t)| format!("{n} {t:.1} s"))
         .collect();
-    outln!("stages: {}", stages.join(", "));
+    outln!("stages: {}", stages.join(", "))?;
     outln!(
         "wrote {} files to {} (report: {})",
         written.len(),
         a.out.display(),
         a.out.join("report.html").display()
-    );
+    )?;
     Ok(ExitCode::SUCCESS)
 }

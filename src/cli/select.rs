@@ -1,12 +1,10 @@
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use serde_json::json;
-use tendon_ik::fsutil::write_atomic;
+use tendon_ik::workflow::{SelectConfig, select};
 
-use tendon_ik::report::selection::selection_svg;
-
-use super::common::{DataArgs, parse_range, print_json};
+use super::common::{Bars, DataArgs, parse_range, print_json};
 
 #[derive(Debug, clap::Args)]
 pub struct SelectArgs {
@@ -28,49 +26,49 @@ pub struct SelectArgs {
 }
 
 pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
-    let values = match &a.range {
-        Some(r) => parse_range(r)?,
-        None => a.data.model.default_range(),
-    };
-    if a.repeats == 0 {
-        anyhow::bail!("--repeats must be at least 1");
+    let mut config = SelectConfig::new(a.data.config()?, a.data.model)
+        .repeats(a.repeats)?
+        .seed(a.data.seed);
+    if let Some(r) = &a.range {
+        config = config.values(parse_range(r)?)?;
     }
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("select_{}.svg", a.data.model.parameter())));
-    let xy = a.data.load()?;
-    let s = a.data.sweep(&values, a.repeats, &xy, a.data.seed, a.json)?;
-    let svg = selection_svg(&s, &xy.output_columns)?;
-    write_atomic(&out, svg.as_bytes())?;
+    if let Some(out) = &a.out {
+        config = config.out(out);
+    }
+    let bars = Bars::new(a.json);
+    let r = select(&config, &bars)?;
+    bars.finish();
     if a.json {
-        print_json(&json!({ "sweep": s, "figure": out.display().to_string() }))?;
-    } else {
-        outln!(
-            "{} sweep over {} ({}):",
-            a.data.model.parameter(),
-            values.len(),
-            s.criterion
-        );
-        for p in &s.points {
-            let acc: Vec<String> = p
-                .validation_accuracy_pct
-                .iter()
-                .map(|v| format!("{v:.2}"))
-                .collect();
-            let bic = p.bic.map(|b| format!("  BIC {b:.1}")).unwrap_or_default();
-            outln!(
-                "  {:>4}: validation accuracy % [{}]{bic}",
-                p.value,
-                acc.join(", ")
-            );
-        }
-        outln!(
-            "chose {} = {}; curve -> {}",
-            s.parameter,
-            s.best,
-            out.display()
-        );
+        print_json(&r)?;
+        return Ok(ExitCode::SUCCESS);
     }
+    let s = &r.sweep;
+    let mut out = std::io::stdout().lock();
+    writeln!(
+        out,
+        "{} sweep over {} ({}):",
+        s.parameter,
+        s.points.len(),
+        s.criterion
+    )?;
+    for p in &s.points {
+        let acc: Vec<String> = p
+            .validation_accuracy_pct
+            .iter()
+            .map(|v| format!("{v:.2}"))
+            .collect();
+        let bic = p.bic.map(|b| format!("  BIC {b:.1}")).unwrap_or_default();
+        writeln!(
+            out,
+            "  {:>4}: validation accuracy % [{}]{bic}",
+            p.value,
+            acc.join(", ")
+        )?;
+    }
+    writeln!(
+        out,
+        "chose {} = {}; curve -> {}",
+        s.parameter, s.best, r.figure
+    )?;
     Ok(ExitCode::SUCCESS)
 }

@@ -9,18 +9,10 @@ use tendon_ik::learn::Regressor;
 use tendon_ik::learn::model::IkModel;
 use tendon_ik::robot::{EFFECT_NAMES, Effects, RobotModel, RobotParams};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum IkKind {
-    /// The constant-curvature baseline.
-    Cc,
-}
-
 #[derive(Debug, clap::Args)]
 pub struct TrackArgs {
-    /// Which analytic inverse kinematics drives the servos (when no --model is given).
-    #[arg(long, value_enum, default_value = "cc", conflicts_with = "model")]
-    ik: IkKind,
-    /// A learned model file from `train` (inputs x_mm,y_mm,z_mm; outputs right,left).
+    /// A learned model file from `train` (inputs x_mm,y_mm,z_mm; outputs right,left);
+    /// without it the constant-curvature baseline (CC-IK) drives the servos.
     #[arg(long)]
     model: Option<PathBuf>,
     /// Close the loop: PI correction of the IK target on the measured tip error.
@@ -85,7 +77,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             // The robot takes the servos in this order and the tip in the
             // tracker's axes: a model whose columns are merely three and two
             // (`--outputs left,right`, say) would drive it mirrored.
-            let (inputs, outputs) = (&learned.input_columns, &learned.output_columns);
+            let (inputs, outputs) = (learned.input_columns(), learned.output_columns());
             let tip_ok = [TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS]
                 .iter()
                 .any(|t| inputs == t);
@@ -102,12 +94,10 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             }
             (&learned, learned.kind().to_string())
         }
-        None => match args.ik {
-            IkKind::Cc => {
-                cc = CcIk::new(&model);
-                (&cc, "cc".to_string())
-            }
-        },
+        None => {
+            cc = CcIk::new(&model);
+            (&cc, "cc".to_string())
+        }
     };
     let feedback = args.closed_loop.then(|| {
         let d = FeedbackConfig::default();
@@ -154,13 +144,13 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             "clamped_steps": res.clamped_steps,
             "effects_on": effects_on,
         });
-        outln!("{obj}");
+        outln!("{obj}")?;
     } else {
         outln!(
             "track {}{}: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
             match &args.model {
                 Some(path) => format!("--model {} ({ik_name})", path.display()),
-                None => format!("--ik {ik_name}"),
+                None => "CC-IK".to_string(),
             },
             if feedback.is_some() {
                 " closed loop"
@@ -173,7 +163,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             res.t_s.len(),
             res.clamped_steps,
             effects_on.join(", ")
-        );
+        )?;
     }
     Ok(ExitCode::SUCCESS)
 }
