@@ -105,10 +105,12 @@ impl Progress for Bars {
     }
 }
 
-/// Writes `value` to stdout as one pretty JSON object. A closed stdout comes
-/// back as the `io::Error` it is, for `main` to recognise.
+/// Writes `value` to stdout as one pretty JSON object, keys sorted at every
+/// level (through `serde_json::Value`), so the bytes are those the CLI printed
+/// when it built its objects with `json!`. A closed stdout comes back as the
+/// `io::Error` it is, for `main` to recognise.
 pub fn print_json(value: &impl serde::Serialize) -> anyhow::Result<()> {
-    let text = serde_json::to_string_pretty(value)?;
+    let text = serde_json::to_string_pretty(&serde_json::to_value(value)?)?;
     writeln!(std::io::stdout().lock(), "{text}")?;
     Ok(())
 }

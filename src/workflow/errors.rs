@@ -41,7 +41,9 @@ pub enum WorkflowError {
         first: usize,
         columns: String,
     },
-    #[error("fitting {kind} on {file}")]
+    /// The model's error says what failed ("cannot fit knn", a constant
+    /// column, ...); this layer adds the file.
+    #[error("{file}")]
     Fit {
         kind: &'static str,
         file: String,

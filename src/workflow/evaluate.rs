@@ -11,7 +11,7 @@ use crate::learn::metrics::{OutputMetrics, score};
 use crate::learn::model::{Hyperparameters, IkModel};
 
 /// Scores of a model on a file; serialised, the object `evaluate --json`
-/// prints (keys in alphabetical order, as they always were).
+/// prints.
 #[derive(Debug, Clone, Serialize)]
 pub struct EvaluateReport {
     /// Rows whose prediction was clamped to the training range.

@@ -83,8 +83,7 @@ pub struct TestScores {
     pub metrics: BTreeMap<String, OutputMetrics>,
 }
 
-/// What `train` did. Serialised, it is the object `train --json` prints;
-/// fields are in alphabetical order, as the keys of that object always were.
+/// What `train` did. Serialised, it is the object `train --json` prints.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrainReport {
     pub hyperparameters: Hyperparameters,
