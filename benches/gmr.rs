@@ -14,8 +14,8 @@ use tendon_ik::dataset::collect::{CollectParams, collect};
 use tendon_ik::dataset::filter::{SavitzkyGolay, denoise};
 use tendon_ik::dataset::scaling::MinMaxScaler;
 use tendon_ik::dataset::split::train_test_split;
-use tendon_ik::learn::Regressor;
-use tendon_ik::learn::gmr::{GmmParams, Gmr, sweep_components};
+use tendon_ik::learn::gmr::{GmmParams, GmmValidParams, Gmr, sweep_components};
+use tendon_ik::learn::{ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 use tendon_ik::robot::{RobotModel, RobotParams};
 
@@ -74,8 +74,10 @@ static QUERIES: LazyLock<RowMatrix> = LazyLock::new(|| {
         .select_cols(&[0, 1, 2])
 });
 static PARAMS: LazyLock<GmmParams> = LazyLock::new(|| GmmParams::new(K).seed(3).n_restarts(1));
+static CHECKED: LazyLock<GmmValidParams> =
+    LazyLock::new(|| PARAMS.clone().check().expect("valid EM settings"));
 static MODEL: LazyLock<Gmr> = LazyLock::new(|| {
-    let gmm = PARAMS.fit(&JOINT).expect("fit");
+    let gmm = CHECKED.fit(&JOINT).expect("fit");
     Gmr::from_gmm(gmm, 3).expect("3 inputs")
 });
 
@@ -88,7 +90,7 @@ fn main() {
         gmm.converged(),
         gmm.mean_log_likelihood(&JOINT).expect("score")
     );
-    let toy = PARAMS.fit(&TOY).expect("toy fit");
+    let toy = CHECKED.fit(&TOY).expect("toy fit");
     eprintln!(
         "EM K={K} on {N_ROWS}x5 toy rows: {} iterations, converged {}",
         toy.n_iter(),
@@ -100,20 +102,20 @@ fn main() {
 /// One EM fit on the robot rows, one restart (k-means++ init included).
 #[divan::bench(sample_count = 10)]
 fn em_fit_k9_single_restart() -> Gmr {
-    Gmr::from_gmm(PARAMS.fit(&JOINT).expect("fit"), 3).expect("3 inputs")
+    Gmr::from_gmm(CHECKED.fit(&JOINT).expect("fit"), 3).expect("3 inputs")
 }
 
 /// The same on the toy rows.
 #[divan::bench(sample_count = 10)]
 fn em_fit_k9_single_restart_toy() -> Gmr {
-    Gmr::from_gmm(PARAMS.fit(&TOY).expect("fit"), 3).expect("3 inputs")
+    Gmr::from_gmm(CHECKED.fit(&TOY).expect("fit"), 3).expect("3 inputs")
 }
 
 /// One EM fit forced to run all 100 iterations (`tol = 0`): the worst case of
 /// the default `max_iter`, for data that converge slowly.
 #[divan::bench(sample_count = 5)]
 fn em_fit_k9_100_iterations() -> usize {
-    let params = PARAMS.clone().tol(0.0).max_iter(100);
+    let params = PARAMS.clone().tol(0.0).max_iter(100).check().expect("valid");
     params.fit(&JOINT).expect("fit").n_iter()
 }
 

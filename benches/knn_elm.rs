@@ -13,7 +13,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::knn::KnnParams;
-use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
 #[global_allocator]
@@ -66,21 +66,21 @@ mod knn {
     #[divan::bench]
     fn build_18k(bencher: Bencher) {
         let (x, y) = data(N_TRAIN, 1);
-        bencher.bench(|| KnnParams::new(2).fit(black_box(&x), black_box(&y)).unwrap());
+        bencher.bench(|| KnnParams::new(2).check().unwrap().fit(black_box(&x), black_box(&y)).unwrap());
     }
 
     #[divan::bench(args = [1, 2, 5])]
     fn query_one(bencher: Bencher, k: usize) {
         let (x, y) = data(N_TRAIN, 1);
         let (q, _) = data(N_BATCH, 2);
-        single_queries(bencher, &KnnParams::new(k).fit(&x, &y).unwrap(), &q);
+        single_queries(bencher, &KnnParams::new(k).check().unwrap().fit(&x, &y).unwrap(), &q);
     }
 
     #[divan::bench]
     fn batch_2000_k2(bencher: Bencher) {
         let (x, y) = data(N_TRAIN, 1);
         let (q, _) = data(N_BATCH, 2);
-        let model = KnnParams::new(2).fit(&x, &y).unwrap();
+        let model = KnnParams::new(2).check().unwrap().fit(&x, &y).unwrap();
         bencher.bench(|| model.predict_batch(black_box(&q)));
     }
 }
@@ -143,14 +143,14 @@ mod scaling {
     #[divan::bench(args = ROWS, sample_count = 5, sample_size = 1)]
     fn knn_build(bencher: Bencher, n: usize) {
         let (x, y) = data(n, 3);
-        bencher.bench(|| KnnParams::new(2).fit(black_box(&x), black_box(&y)).unwrap());
+        bencher.bench(|| KnnParams::new(2).check().unwrap().fit(black_box(&x), black_box(&y)).unwrap());
     }
 
     #[divan::bench(args = ROWS)]
     fn knn_query_one_k2(bencher: Bencher, n: usize) {
         let (x, y) = data(n, 3);
         let (q, _) = data(N_BATCH, 4);
-        let model = KnnParams::new(2).fit(&x, &y).unwrap();
+        let model = KnnParams::new(2).check().unwrap().fit(&x, &y).unwrap();
         let mut out = [0.0; 2];
         let mut i = 0;
         bencher.bench_local(|| {

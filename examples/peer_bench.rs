@@ -27,7 +27,7 @@ use tendon_ik::dataset::split::train_test_split;
 use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::gmr::{GmmParams, GmrParams, best_by_bic, sweep_components};
 use tendon_ik::learn::knn::KnnParams;
-use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
 use bench_util::{median, rmse_per_output, single_query_s, time_runs};
@@ -191,7 +191,7 @@ fn run(
 
     // The millisecond fits (KNN, ELM) get one untimed fit first, as bench.py
     // gives its peers: the first fits of a series ran up to 2x slower.
-    let knn_params = KnnParams::new(2);
+    let knn_params = KnnParams::new(2).check()?;
     knn_params.fit(&train_in, &train_out)?;
     let (fit_runs, _) = time_runs(repeats, |_| knn_params.fit(&train_in, &train_out));
     let knn = knn_params.fit(&train_in, &train_out)?;
@@ -215,7 +215,8 @@ fn run(
             let m = GmrParams::new(9)
                 .seed(r as u64)
                 .n_restarts(restarts)
-                .fit(&train_in, &train_out);
+                .check()
+                .and_then(|p| p.fit(&train_in, &train_out));
             if let Ok(m) = m {
                 n_iter.push(m.gmm().n_iter());
                 models.push(m);
@@ -224,12 +225,12 @@ fn run(
         if models.len() != fit_runs.len() {
             bail!("a GMM fit with {restarts} restart(s) failed");
         }
-        let defaults = GmmParams::new(9);
+        let defaults = GmmParams::new(9).check()?;
         learners.push(summarise(
             &format!("gmr_restarts{restarts}"),
             json!({"n_components": 9, "covariance": "full", "n_restarts": restarts,
-                   "max_iter": defaults.max_iter, "tol": defaults.tol,
-                   "reg_covar": defaults.reg_covar, "init": "k-means (k-means++ seeding)"}),
+                   "max_iter": defaults.max_iter(), "tol": defaults.tol(),
+                   "reg_covar": defaults.reg_covar(), "init": "k-means (k-means++ seeding)"}),
             fit_runs,
             &models,
             &test_in,

@@ -28,7 +28,7 @@ use tendon_ik::dataset::split::train_test_split;
 use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::gmr::GmrParams;
 use tendon_ik::learn::knn::KnnParams;
-use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 use tendon_ik::report::svg::{Series, SeriesStyle, draw_xy};
 use tendon_ik::robot::{RobotModel, RobotParams};
@@ -274,7 +274,7 @@ fn main() -> Result<()> {
     let (mut knn, mut gmr, mut elm) = (Vec::new(), Vec::new(), Vec::new());
     for &n in &cli.sizes {
         let p = measure(
-            |_| KnnParams::new(2),
+            |_| KnnParams::new(2).check().expect("k = 2 is valid"),
             |_| 0,
             data,
             n,
@@ -303,7 +303,13 @@ fn main() -> Result<()> {
         elm.push(p);
         if n <= cli.gmm_max_rows {
             let p = measure(
-                |r| GmrParams::new(9).n_restarts(1).seed(r as u64),
+                |r| {
+                    GmrParams::new(9)
+                        .n_restarts(1)
+                        .seed(r as u64)
+                        .check()
+                        .expect("valid EM settings")
+                },
                 |m| m.gmm().n_iter(),
                 data,
                 n,

@@ -11,7 +11,7 @@ use tendon_ik::learn::elm::{Activation, ElmParams};
 use tendon_ik::learn::gmr::GmrParams;
 use tendon_ik::learn::knn::{KnnParams, Weights};
 use tendon_ik::learn::model::{Hyperparameters, IkModel};
-use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 use tendon_ik::robot::{RobotModel, RobotParams, RobotState, ServoCommand, step};
 
@@ -74,7 +74,7 @@ fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<(String, Box<dyn Regressor>)> {
         for w in [Weights::Distance, Weights::Uniform] {
             v.push((
                 format!("knn k={k} {w:?}"),
-                Box::new(KnnParams::new(k).weights(w).fit(x, y).unwrap()),
+                Box::new(KnnParams::new(k).weights(w).check().unwrap().fit(x, y).unwrap()),
             ));
         }
     }
@@ -86,7 +86,7 @@ fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<(String, Box<dyn Regressor>)> {
     }
     v.push((
         "gmr K=9".into(),
-        Box::new(GmrParams::new(9).seed(1).fit(x, y).unwrap()),
+        Box::new(GmrParams::new(9).seed(1).check().unwrap().fit(x, y).unwrap()),
     ));
     let cols = |p: &str, n: usize| (0..n).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
     for hyper in [

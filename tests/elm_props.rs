@@ -192,7 +192,7 @@ fn bad_parameters_and_data_are_refused_with_position() {
             ..
         })
     ));
-    assert!(err.to_string().contains("row 13, column 2"));
+    assert!(err.to_string().contains("row 14, column 2"));
     let short = RowMatrix::zeros(19, 2);
     assert!(matches!(
         ElmParams::new(5).fit(&x, &short).unwrap_err(),

@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::Deserialize;
 use tendon_ik::learn::Regressor;
 use tendon_ik::learn::gmr::{GmmParams, Gmr};
-use tendon_ik::learn::{Learner, Novelty};
+use tendon_ik::learn::{Learner, Novelty, ParamGuard};
 use tendon_ik::matrix::RowMatrix;
 
 #[derive(Deserialize)]
@@ -144,6 +144,8 @@ fn our_em_reaches_at_least_sklearns_log_likelihood() {
         let gmm = GmmParams::new(fit.n_components)
             .seed(5)
             .n_restarts(4)
+            .check()
+            .unwrap()
             .fit(&x)
             .unwrap();
         let ours = gmm.mean_log_likelihood(&x).unwrap();
@@ -169,8 +171,9 @@ fn learner_fit_on_split_columns_equals_fit_on_joint_rows() {
     let inputs = x.select_cols(&[0, 1, 2]);
     let outputs = x.select_cols(&[3, 4]);
     let params = tendon_ik::learn::gmr::GmrParams::new(3).seed(2);
+    let params = params.check().unwrap();
     let model = params.fit(&inputs, &outputs).unwrap();
-    let gmm = params.gmm.fit(&x).unwrap();
+    let gmm = params.gmm().fit(&x).unwrap();
     assert_eq!(model.gmm(), &gmm);
     assert_eq!((model.n_inputs(), model.n_outputs()), (3, 2));
 }

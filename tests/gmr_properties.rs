@@ -4,8 +4,9 @@ use nalgebra::{DMatrix, DVector};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
+use tendon_ik::learn::data::DataError;
 use tendon_ik::learn::gmr::{GmmParams, Gmr, GmrError, GmrParams, best_by_bic, sweep_components};
-use tendon_ik::learn::{Learner, Novelty, Regressor};
+use tendon_ik::learn::{Learner, Novelty, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
@@ -43,7 +44,7 @@ fn three_blobs(per: usize, seed: u64) -> RowMatrix {
 fn one_component_is_the_sample_gaussian_and_its_closed_form_conditional() {
     let x = correlated(500, 1);
     let reg = 1e-6;
-    let gmm = GmmParams::new(1).reg_covar(reg).fit(&x).unwrap();
+    let gmm = GmmParams::new(1).reg_covar(reg).check().unwrap().fit(&x).unwrap();
     let n = x.n_rows() as f64;
     let mean = DVector::from_fn(3, |j, _| x.column(j).iter().sum::<f64>() / n);
     let mut cov = DMatrix::zeros(3, 3);
@@ -102,7 +103,7 @@ fn same_seed_gives_the_same_bits_whatever_the_thread_count() {
             .build()
             .unwrap();
         pool.install(|| {
-            let gmm = params.fit(&x).unwrap();
+            let gmm = params.clone().check().unwrap().fit(&x).unwrap();
             let sweep = sweep_components(&x, 2..=4, &params).unwrap();
             (serde_json::to_string(&gmm).unwrap(), sweep)
         })
@@ -118,16 +119,16 @@ fn same_seed_gives_the_same_bits_whatever_the_thread_count() {
     }
     // The seed matters: another seed starts k-means elsewhere.
     let other =
-        serde_json::to_string(&params.clone().seed(12).n_restarts(1).fit(&x).unwrap()).unwrap();
-    let first = serde_json::to_string(&params.clone().n_restarts(1).fit(&x).unwrap()).unwrap();
+        serde_json::to_string(&params.clone().seed(12).n_restarts(1).check().unwrap().fit(&x).unwrap()).unwrap();
+    let first = serde_json::to_string(&params.clone().n_restarts(1).check().unwrap().fit(&x).unwrap()).unwrap();
     assert_ne!(other, first);
 }
 
 #[test]
 fn more_restarts_never_lower_the_training_likelihood() {
     let x = three_blobs(60, 2);
-    let one = GmmParams::new(5).seed(7).n_restarts(1).fit(&x).unwrap();
-    let many = GmmParams::new(5).seed(7).n_restarts(6).fit(&x).unwrap();
+    let one = GmmParams::new(5).seed(7).n_restarts(1).check().unwrap().fit(&x).unwrap();
+    let many = GmmParams::new(5).seed(7).n_restarts(6).check().unwrap().fit(&x).unwrap();
     let (l1, l6) = (
         one.mean_log_likelihood(&x).unwrap(),
         many.mean_log_likelihood(&x).unwrap(),
@@ -138,7 +139,7 @@ fn more_restarts_never_lower_the_training_likelihood() {
 #[test]
 fn duplicated_rows_and_collapsing_components_stay_finite() {
     let same = RowMatrix::from_rows(3, &[[0.5, -1.0, 2.0]; 20]).unwrap();
-    let gmm = GmmParams::new(3).fit(&same).unwrap();
+    let gmm = GmmParams::new(3).check().unwrap().fit(&same).unwrap();
     assert!(
         gmm.covariances()
             .iter()
@@ -156,6 +157,8 @@ fn duplicated_rows_and_collapsing_components_stay_finite() {
     let x = RowMatrix::from_rows(3, &rows).unwrap();
     let model = GmrParams::new(3)
         .seed(1)
+        .check()
+        .unwrap()
         .fit(&x.select_cols(&[0, 1]), &x.select_cols(&[2]))
         .unwrap();
     let smallest = model
@@ -184,6 +187,8 @@ fn duplicated_rows_and_collapsing_components_stay_finite() {
 fn a_query_beyond_every_component_gives_a_finite_answer_and_minus_infinite_density() {
     let x = correlated(200, 5);
     let model = GmrParams::new(2)
+        .check()
+        .unwrap()
         .fit(&x.select_cols(&[0, 1]), &x.select_cols(&[2]))
         .unwrap();
     let far = [1e160, -1e160];
@@ -206,6 +211,8 @@ fn serde_round_trip_is_exact_and_tampered_files_are_errors() {
     let x = correlated(200, 6);
     let model = GmrParams::new(3)
         .seed(4)
+        .check()
+        .unwrap()
         .fit(&x.select_cols(&[0, 1]), &x.select_cols(&[2]))
         .unwrap();
     let json = serde_json::to_string(&model).unwrap();
@@ -255,7 +262,7 @@ fn bad_hyperparameters_name_the_field() {
     ];
     let x = correlated(20, 0);
     for (p, field) in cases {
-        let err = p.fit(&x).unwrap_err();
+        let err = p.check().and_then(|p| p.fit(&x)).unwrap_err();
         assert!(
             matches!(&err, GmrError::InvalidParam { field: f, .. } if *f == field),
             "{err}"
@@ -271,7 +278,7 @@ fn bad_hyperparameters_name_the_field() {
 fn bad_data_is_refused_with_row_and_column() {
     let x = correlated(10, 0);
     assert_eq!(
-        GmmParams::new(11).fit(&x).unwrap_err(),
+        GmmParams::new(11).check().and_then(|p| p.fit(&x)).unwrap_err(),
         GmrError::TooFewRows {
             rows: 10,
             n_components: 11
@@ -280,50 +287,55 @@ fn bad_data_is_refused_with_row_and_column() {
     let mut bad = x.clone();
     bad.set(7, 2, f64::INFINITY);
     assert_eq!(
-        GmmParams::new(2).fit(&bad).unwrap_err(),
-        GmrError::NonFinite {
+        GmmParams::new(2).check().and_then(|p| p.fit(&bad)).unwrap_err(),
+        GmrError::Data(DataError::NonFinite {
             what: "data",
             row: 7,
-            col: 2
-        }
+            column: 2,
+            value: f64::INFINITY
+        })
     );
     let inputs = x.select_cols(&[0, 1]);
     let mut outputs = x.select_cols(&[2]);
     outputs.set(4, 0, f64::NAN);
-    let err = GmrParams::new(2).fit(&inputs, &outputs).unwrap_err();
-    assert_eq!(
+    let err = GmrParams::new(2).check().and_then(|p| p.fit(&inputs, &outputs)).unwrap_err();
+    // matches!, not assert_eq!: the stored value is NaN, which equals nothing.
+    assert!(matches!(
         err,
-        GmrError::NonFinite {
+        GmrError::Data(DataError::NonFinite {
             what: "outputs",
             row: 4,
-            col: 0
-        }
-    );
-    assert!(err.to_string().contains("row 4, column 0"));
+            column: 0,
+            value
+        }) if value.is_nan()
+    ));
+    assert!(err.to_string().contains("row 5, column 0"));
     let short = x.select_rows(&[0, 1, 2]).select_cols(&[2]);
     assert!(matches!(
-        GmrParams::new(2).fit(&inputs, &short).unwrap_err(),
-        GmrError::RowMismatch {
+        GmrParams::new(2).check().and_then(|p| p.fit(&inputs, &short)).unwrap_err(),
+        GmrError::Data(DataError::RowMismatch {
             inputs: 10,
             outputs: 3
-        }
+        })
     ));
 
     let model = GmrParams::new(1)
+        .check()
+        .unwrap()
         .fit(&inputs, &x.select_cols(&[2]))
         .unwrap();
     let mut y = [0.0];
     assert!(matches!(
         model.predict_checked(&[1.0], &mut y).unwrap_err(),
-        GmrError::WidthMismatch {
+        GmrError::Data(DataError::WidthMismatch {
             expected: 2,
-            got: 1,
+            found: 1,
             ..
-        }
+        })
     ));
     assert!(matches!(
         model.predict_checked(&[1.0, f64::NAN], &mut y).unwrap_err(),
-        GmrError::NonFinite { col: 1, .. }
+        GmrError::Data(DataError::NonFinite { column: 1, .. })
     ));
     assert!(model.gmm().mean_log_likelihood(&inputs).is_err());
     assert!(Gmr::from_gmm(model.gmm().clone(), 0).is_err());
@@ -339,7 +351,7 @@ fn one_component_fit_is_the_sample_moments_in_1_5_and_10_dimensions() {
             .map(|i| (i % d) as f64 + normal(&mut rng) * (1.0 + (i % d) as f64 * 0.1))
             .collect();
         let x = RowMatrix::from_vec(n, d, data).unwrap();
-        let gmm = GmmParams::new(1).reg_covar(0.0).fit(&x).unwrap();
+        let gmm = GmmParams::new(1).reg_covar(0.0).check().unwrap().fit(&x).unwrap();
         let mean = DVector::from_fn(d, |j, _| x.column(j).iter().sum::<f64>() / n as f64);
         let mut cov = DMatrix::zeros(d, d);
         let mut ll = 0.0;

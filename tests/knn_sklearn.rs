@@ -5,7 +5,7 @@ use std::path::Path;
 
 use tendon_ik::dataset::io::read_csv;
 use tendon_ik::learn::knn::{KnnParams, Weights};
-use tendon_ik::learn::{Learner, Regressor};
+use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
 fn fixture(name: &str) -> tendon_ik::dataset::Table {
@@ -21,7 +21,7 @@ fn check(weights: Weights, k: usize, file: &str) {
     let y = train.select(&["y0", "y1"]).unwrap();
     let queries: RowMatrix = fixture("queries.csv").data;
     let expected = fixture(file);
-    let model = KnnParams::new(k).weights(weights).fit(&x, &y).unwrap();
+    let model = KnnParams::new(k).weights(weights).check().unwrap().fit(&x, &y).unwrap();
     assert!(expected.n_rows() > 60, "{file} lost its rows");
     let mut out = [0.0; 2];
     let mut brute = [0.0; 2];

@@ -3,16 +3,24 @@
 
 use crate::matrix::RowMatrix;
 
-/// Training or query rows that no learner can use.
+/// Training or query rows that no learner can use: the one vocabulary of
+/// shape and finiteness errors, which every learner's error wraps.
+///
+/// Row and column fields are 0-based indices into the matrix; the messages
+/// count rows from 1, as a person does ("inputs row 1" is the first row).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum DataError {
     #[error("inputs have {inputs} rows but outputs have {outputs}: they must pair row by row")]
     RowMismatch { inputs: usize, outputs: usize },
     #[error("{what} have zero columns: give at least one column")]
     NoColumns { what: &'static str },
-    #[error("{what} row {row}, column {column} is {value}: every value must be finite")]
+    #[error(
+        "{what} row {row_1}, column {column} is {value}: every value must be finite",
+        row_1 = .row + 1
+    )]
     NonFinite {
         what: &'static str,
+        /// 0-based; printed 1-based.
         row: usize,
         column: usize,
         value: f64,
@@ -25,7 +33,7 @@ pub enum DataError {
     },
 }
 
-/// `m` has at least one column and only finite values (0-based row and column).
+/// `m` has at least one column and only finite values.
 pub fn check_matrix(what: &'static str, m: &RowMatrix) -> Result<(), DataError> {
     if m.n_cols() == 0 {
         return Err(DataError::NoColumns { what });
@@ -60,6 +68,27 @@ pub fn check_width(what: &'static str, m: &RowMatrix, expected: usize) -> Result
             what,
             expected,
             found: m.n_cols(),
+        });
+    }
+    Ok(())
+}
+
+/// `row` (one query, or one row of a matrix of width `expected`) has
+/// `expected` values, all finite; a bad value is reported as row 0.
+pub fn check_row(what: &'static str, row: &[f64], expected: usize) -> Result<(), DataError> {
+    if row.len() != expected {
+        return Err(DataError::WidthMismatch {
+            what,
+            expected,
+            found: row.len(),
+        });
+    }
+    if let Some(column) = row.iter().position(|v| !v.is_finite()) {
+        return Err(DataError::NonFinite {
+            what,
+            row: 0,
+            column,
+            value: row[column],
         });
     }
     Ok(())
@@ -100,5 +129,36 @@ mod tests {
             })
         ));
         assert!(check_matrix("inputs", &RowMatrix::zeros(2, 0)).is_err());
+        assert!(matches!(
+            check_row("query", &[0.0, f64::INFINITY], 2),
+            Err(DataError::NonFinite {
+                what: "query",
+                row: 0,
+                column: 1,
+                ..
+            })
+        ));
+        assert!(matches!(
+            check_row("query", &[0.0], 2),
+            Err(DataError::WidthMismatch {
+                expected: 2,
+                found: 1,
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn messages_count_rows_from_one() {
+        let mut m = RowMatrix::zeros(3, 2);
+        m.set(0, 1, f64::NAN);
+        let first = check_matrix("inputs", &m).unwrap_err().to_string();
+        assert!(first.starts_with("inputs row 1, column 1 is NaN"), "{first}");
+        m.set(0, 1, 0.0);
+        m.set(2, 0, f64::INFINITY);
+        let last = check_matrix("inputs", &m).unwrap_err().to_string();
+        assert!(last.starts_with("inputs row 3, column 0 is inf"), "{last}");
+        let query = check_row("query", &[f64::NAN], 1).unwrap_err().to_string();
+        assert!(query.starts_with("query row 1, column 0"), "{query}");
     }
 }

@@ -12,6 +12,7 @@
 pub mod data;
 pub mod elm;
 pub mod gmr;
+pub mod index;
 pub mod knn;
 pub mod metrics;
 pub mod model;

@@ -17,7 +17,7 @@ use sha2::{Digest, Sha256};
 use super::elm::{Elm, ElmParams};
 use super::gmr::{Gmr, GmrParams};
 use super::knn::{Knn, KnnParams};
-use super::{Learner, Novelty, Regressor, par_row_blocks};
+use super::{Learner, Novelty, ParamGuard, Regressor, par_row_blocks};
 use crate::dataset::scaling::{MinMaxScaler, ScalingError};
 use crate::matrix::RowMatrix;
 
@@ -107,18 +107,26 @@ impl Hyperparameters {
     /// ```
     pub fn summary(&self) -> String {
         match self {
-            Self::Gmr(p) => format!(
-                "K = {} ({} restarts, reg {:e})",
-                p.gmm.n_components, p.gmm.n_restarts, p.gmm.reg_covar
-            ),
-            Self::Knn(p) => format!(
-                "k = {}, {}",
-                p.n_neighbours(),
-                match p.weighting() {
-                    super::knn::Weights::Distance => "distance-weighted",
-                    super::knn::Weights::Uniform => "uniform",
-                }
-            ),
+            Self::Gmr(p) => match p.check_ref() {
+                Ok(p) => format!(
+                    "K = {} ({} restarts, reg {:e})",
+                    p.n_components(),
+                    p.n_restarts(),
+                    p.reg_covar()
+                ),
+                Err(e) => e.to_string(),
+            },
+            Self::Knn(p) => match p.check_ref() {
+                Ok(p) => format!(
+                    "k = {}, {}",
+                    p.k(),
+                    match p.weights() {
+                        super::knn::Weights::Distance => "distance-weighted",
+                        super::knn::Weights::Uniform => "uniform",
+                    }
+                ),
+                Err(e) => e.to_string(),
+            },
             Self::Elm(p) => {
                 let ridge = p.ridge_penalty();
                 format!(
@@ -138,8 +146,8 @@ impl Hyperparameters {
     /// Validates the hyperparameters before any data is touched.
     pub fn check(&self) -> Result<(), ModelError> {
         let r = match self {
-            Self::Gmr(p) => p.check().map_err(|e| e.to_string()),
-            Self::Knn(p) => p.check().map(|_| ()).map_err(|e| e.to_string()),
+            Self::Gmr(p) => p.check_ref().map(|_| ()).map_err(|e| e.to_string()),
+            Self::Knn(p) => p.check_ref().map(|_| ()).map_err(|e| e.to_string()),
             Self::Elm(p) => p.check().map(|_| ()).map_err(|e| e.to_string()),
         };
         r.map_err(ModelError::Fit)
@@ -289,8 +297,16 @@ impl IkModel {
         let start = std::time::Instant::now();
         let fit_err = |e: &dyn std::fmt::Display| ModelError::Fit(e.to_string());
         let fitted = match hyper {
-            Hyperparameters::Gmr(p) => Fitted::Gmr(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
-            Hyperparameters::Knn(p) => Fitted::Knn(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
+            Hyperparameters::Gmr(p) => Fitted::Gmr(
+                p.check_ref()
+                    .and_then(|p| p.fit(&x, &y))
+                    .map_err(|e| fit_err(&e))?,
+            ),
+            Hyperparameters::Knn(p) => Fitted::Knn(
+                p.check_ref()
+                    .and_then(|p| p.fit(&x, &y))
+                    .map_err(|e| fit_err(&e))?,
+            ),
             Hyperparameters::Elm(p) => Fitted::Elm(p.fit(&x, &y).map_err(|e| fit_err(&e))?),
         };
         // The training time is the learner's fit, as the paper times it: the

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use super::errors::ElmError;
 use super::hyperparams::{Activation, ElmParams};
 use crate::learn::data::{check_matrix, check_paired, check_width};
-use crate::learn::knn::index::NeighbourIndex;
+use crate::learn::index::NeighbourIndex;
 use crate::learn::{Learner, Novelty, Regressor, par_row_blocks};
 use crate::matrix::RowMatrix;
 use crate::simd::{

@@ -1,6 +1,6 @@
 //! What can go wrong configuring, fitting or loading an extreme learning machine.
 
-use crate::learn::knn::index::IndexError;
+use crate::learn::index::IndexError;
 
 /// Errors of [`super::ElmParams`] and [`super::Elm`]; each names what to change.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

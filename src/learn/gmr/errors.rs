@@ -15,26 +15,9 @@ pub enum GmrError {
         "{rows} training rows cannot fit {n_components} components: use at least {n_components} rows or fewer components"
     )]
     TooFewRows { rows: usize, n_components: usize },
-    /// A NaN or infinite value in the named matrix.
-    #[error("{what} has a non-finite value at row {row}, column {col}: remove or repair that row")]
-    NonFinite {
-        what: &'static str,
-        row: usize,
-        col: usize,
-    },
-    /// The inputs and outputs given to `fit` disagree on the number of samples.
-    #[error("inputs have {inputs} rows but outputs have {outputs}: they must be paired row by row")]
-    RowMismatch { inputs: usize, outputs: usize },
-    /// A matrix with no columns (nothing to model).
-    #[error("{what} has no columns: give at least one input and one output column")]
-    NoColumns { what: &'static str },
-    /// A matrix or query has the wrong number of columns.
-    #[error("{what} has {got} columns, expected {expected}")]
-    WidthMismatch {
-        what: &'static str,
-        expected: usize,
-        got: usize,
-    },
+    /// A shape or finiteness problem in the rows given to fit or query.
+    #[error(transparent)]
+    Data(#[from] crate::learn::data::DataError),
     /// A covariance lost positive definiteness during EM.
     #[error(
         "covariance of component {component} is not positive definite at EM iteration {iteration}: increase reg_covar (now {reg_covar}) or scale the data"

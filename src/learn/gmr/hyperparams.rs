@@ -1,80 +1,180 @@
-//! Hyperparameters of the mixture fit, validated by `check()` before any work.
+//! Hyperparameters of the mixture fit as a user sets them ([`GmmParams`],
+//! [`GmrParams`]) and once checked ([`GmmValidParams`], [`GmrValidParams`],
+//! the only forms that fit).
 
 use serde::{Deserialize, Serialize};
 
 use super::errors::GmrError;
+use crate::learn::ParamGuard;
+
+/// The serialized form of [`GmmParams`] and [`GmmValidParams`]: each field
+/// named like its setter and its getter.
+#[derive(Serialize, Deserialize)]
+struct GmmFields {
+    n_components: usize,
+    seed: u64,
+    n_restarts: usize,
+    max_iter: usize,
+    tol: f64,
+    reg_covar: f64,
+}
+
+impl From<GmmFields> for GmmParams {
+    fn from(f: GmmFields) -> Self {
+        Self(GmmValidParams {
+            n_components: f.n_components,
+            seed: f.seed,
+            n_restarts: f.n_restarts,
+            max_iter: f.max_iter,
+            tol: f.tol,
+            reg_covar: f.reg_covar,
+        })
+    }
+}
+
+impl From<GmmParams> for GmmFields {
+    fn from(p: GmmParams) -> Self {
+        p.0.into()
+    }
+}
+
+impl From<GmmValidParams> for GmmFields {
+    fn from(p: GmmValidParams) -> Self {
+        Self {
+            n_components: p.n_components,
+            seed: p.seed,
+            n_restarts: p.n_restarts,
+            max_iter: p.max_iter,
+            tol: p.tol,
+            reg_covar: p.reg_covar,
+        }
+    }
+}
+
+/// Checked EM settings, the only form that can
+/// [`fit`](GmmValidParams::fit) a [`Gmm`](super::Gmm); made by
+/// [`check`](ParamGuard::check) on a [`GmmParams`], whose setters' names the
+/// getters share.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(into = "GmmFields")]
+pub struct GmmValidParams {
+    n_components: usize,
+    seed: u64,
+    n_restarts: usize,
+    max_iter: usize,
+    tol: f64,
+    reg_covar: f64,
+}
+
+impl GmmValidParams {
+    pub fn n_components(&self) -> usize {
+        self.n_components
+    }
+
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    pub fn n_restarts(&self) -> usize {
+        self.n_restarts
+    }
+
+    pub fn max_iter(&self) -> usize {
+        self.max_iter
+    }
+
+    pub fn tol(&self) -> f64 {
+        self.tol
+    }
+
+    pub fn reg_covar(&self) -> f64 {
+        self.reg_covar
+    }
+}
 
 /// How to fit a [`Gmm`](super::Gmm) by EM. Defaults follow scikit-learn's
 /// `GaussianMixture` (`tol = 1e-3`, `reg_covar = 1e-6`, `max_iter = 100`) except
-/// that several restarts are the default, as the issue asks.
+/// that several restarts are the default.
 ///
 /// ```
+/// use tendon_ik::learn::ParamGuard;
 /// use tendon_ik::learn::gmr::GmmParams;
-/// let p = GmmParams::new(9).seed(7).n_restarts(2);
-/// assert!(p.check().is_ok());
+/// let p = GmmParams::new(9).seed(7).n_restarts(2).check().unwrap();
+/// assert_eq!((p.n_components(), p.seed(), p.n_restarts()), (9, 7, 2));
 /// assert!(GmmParams::new(0).check().is_err());
 /// assert!(GmmParams::new(3).tol(-1.0).check().is_err());
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct GmmParams {
-    pub n_components: usize,
-    pub seed: u64,
-    pub n_restarts: usize,
-    pub max_iter: usize,
-    pub tol: f64,
-    pub reg_covar: f64,
-}
+#[serde(from = "GmmFields", into = "GmmFields")]
+pub struct GmmParams(GmmValidParams);
 
 impl GmmParams {
     pub fn new(n_components: usize) -> Self {
-        Self {
+        Self(GmmValidParams {
             n_components,
             seed: 0,
             n_restarts: 3,
             max_iter: 100,
             tol: 1e-3,
             reg_covar: 1e-6,
-        }
+        })
     }
 
     pub fn n_components(mut self, n_components: usize) -> Self {
-        self.n_components = n_components;
+        self.0.n_components = n_components;
         self
     }
 
     /// Seed of the k-means++ initialisation; restart `r` uses ChaCha stream `r`.
     pub fn seed(mut self, seed: u64) -> Self {
-        self.seed = seed;
+        self.0.seed = seed;
         self
     }
 
     /// Independent EM runs from different initialisations; the one with the
     /// highest training log-likelihood is kept.
     pub fn n_restarts(mut self, n_restarts: usize) -> Self {
-        self.n_restarts = n_restarts;
+        self.0.n_restarts = n_restarts;
         self
     }
 
     pub fn max_iter(mut self, max_iter: usize) -> Self {
-        self.max_iter = max_iter;
+        self.0.max_iter = max_iter;
         self
     }
 
     /// EM stops when the mean log-likelihood per sample changes by less than this.
     pub fn tol(mut self, tol: f64) -> Self {
-        self.tol = tol;
+        self.0.tol = tol;
         self
     }
 
     /// Added to every covariance diagonal after each M-step so that a
     /// component collapsing onto few (or duplicated) points stays invertible.
     pub fn reg_covar(mut self, reg_covar: f64) -> Self {
-        self.reg_covar = reg_covar;
+        self.0.reg_covar = reg_covar;
         self
     }
+}
+
+impl ParamGuard for GmmParams {
+    type Checked = GmmValidParams;
+    type Error = GmrError;
 
     /// Validates every field, naming the first bad one and what to change.
-    pub fn check(&self) -> Result<(), GmrError> {
+    fn check_ref(&self) -> Result<&GmmValidParams, GmrError> {
+        validate(&self.0)?;
+        Ok(&self.0)
+    }
+
+    fn check(self) -> Result<GmmValidParams, GmrError> {
+        self.check_ref()?;
+        Ok(self.0)
+    }
+}
+
+/// The checks of [`GmmParams`], shared with [`GmrParams`].
+fn validate(p: &GmmValidParams) -> Result<(), GmrError> {
         let bad = |field, value: String, expected| {
             Err(GmrError::InvalidParam {
                 field,
@@ -82,31 +182,30 @@ impl GmmParams {
                 expected,
             })
         };
-        if self.n_components == 0 {
+        if p.n_components == 0 {
             return bad("n_components", "0".into(), "set n_components to 1 or more");
         }
-        if self.n_restarts == 0 {
+        if p.n_restarts == 0 {
             return bad("n_restarts", "0".into(), "set n_restarts to 1 or more");
         }
-        if self.max_iter == 0 {
+        if p.max_iter == 0 {
             return bad("max_iter", "0".into(), "set max_iter to 1 or more");
         }
-        if !(self.tol.is_finite() && self.tol >= 0.0) {
+        if !(p.tol.is_finite() && p.tol >= 0.0) {
             return bad(
                 "tol",
-                self.tol.to_string(),
+                p.tol.to_string(),
                 "set tol to a finite value >= 0 (e.g. 1e-3)",
             );
         }
-        if !(self.reg_covar.is_finite() && self.reg_covar >= 0.0) {
+        if !(p.reg_covar.is_finite() && p.reg_covar >= 0.0) {
             return bad(
                 "reg_covar",
-                self.reg_covar.to_string(),
+                p.reg_covar.to_string(),
                 "set reg_covar to a finite value >= 0 (e.g. 1e-6)",
             );
         }
         Ok(())
-    }
 }
 
 impl Default for GmmParams {
@@ -116,52 +215,156 @@ impl Default for GmmParams {
     }
 }
 
+/// The serialized form of [`GmrParams`] and [`GmrValidParams`].
+#[derive(Serialize, Deserialize)]
+struct GmrFields {
+    gmm: GmmParams,
+}
+
+impl From<GmrFields> for GmrParams {
+    fn from(f: GmrFields) -> Self {
+        Self(GmrValidParams { gmm: f.gmm.0 })
+    }
+}
+
+impl From<GmrParams> for GmrFields {
+    fn from(p: GmrParams) -> Self {
+        p.0.into()
+    }
+}
+
+impl From<GmrValidParams> for GmrFields {
+    fn from(p: GmrValidParams) -> Self {
+        Self {
+            gmm: GmmParams(p.gmm),
+        }
+    }
+}
+
+/// Checked hyperparameters of Gaussian mixture regression, the only form
+/// that can [`fit`](crate::learn::Learner::fit) a [`Gmr`](super::Gmr).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(into = "GmrFields")]
+pub struct GmrValidParams {
+    gmm: GmmValidParams,
+}
+
+impl GmrValidParams {
+    /// The EM settings of the joint mixture.
+    pub fn gmm(&self) -> &GmmValidParams {
+        &self.gmm
+    }
+
+    pub fn n_components(&self) -> usize {
+        self.gmm.n_components
+    }
+
+    pub fn seed(&self) -> u64 {
+        self.gmm.seed
+    }
+
+    pub fn n_restarts(&self) -> usize {
+        self.gmm.n_restarts
+    }
+
+    pub fn max_iter(&self) -> usize {
+        self.gmm.max_iter
+    }
+
+    pub fn tol(&self) -> f64 {
+        self.gmm.tol
+    }
+
+    pub fn reg_covar(&self) -> f64 {
+        self.gmm.reg_covar
+    }
+}
+
 /// Hyperparameters of Gaussian mixture regression: the mixture fit on the joint
-/// `[input, output]` rows. Fit with [`Learner::fit`](crate::learn::Learner::fit).
+/// `[input, output]` rows. [`check`](ParamGuard::check) them, then fit with
+/// [`Learner::fit`](crate::learn::Learner::fit).
+///
+/// ```
+/// use tendon_ik::learn::ParamGuard;
+/// use tendon_ik::learn::gmr::{GmmParams, GmrParams};
+/// let p = GmrParams::new(4).seed(3).check().unwrap();
+/// assert_eq!((p.n_components(), p.seed(), p.n_restarts()), (4, 3, 3));
+/// assert_eq!(GmrParams::new(4).seed(3), GmrParams::default().gmm(GmmParams::new(4).seed(3)));
+/// ```
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-pub struct GmrParams {
-    pub gmm: GmmParams,
+#[serde(from = "GmrFields", into = "GmrFields")]
+pub struct GmrParams(GmrValidParams);
+
+impl Default for GmrValidParams {
+    fn default() -> Self {
+        Self {
+            gmm: GmmParams::default().0,
+        }
+    }
 }
 
 impl GmrParams {
     pub fn new(n_components: usize) -> Self {
-        Self {
-            gmm: GmmParams::new(n_components),
-        }
+        Self(GmrValidParams {
+            gmm: GmmParams::new(n_components).0,
+        })
+    }
+
+    /// All the EM settings at once.
+    pub fn gmm(mut self, gmm: GmmParams) -> Self {
+        self.0.gmm = gmm.0;
+        self
+    }
+
+    pub fn n_components(mut self, n_components: usize) -> Self {
+        self.0.gmm.n_components = n_components;
+        self
     }
 
     pub fn seed(mut self, seed: u64) -> Self {
-        self.gmm.seed = seed;
+        self.0.gmm.seed = seed;
         self
     }
 
     pub fn n_restarts(mut self, n_restarts: usize) -> Self {
-        self.gmm.n_restarts = n_restarts;
+        self.0.gmm.n_restarts = n_restarts;
         self
     }
 
     pub fn max_iter(mut self, max_iter: usize) -> Self {
-        self.gmm.max_iter = max_iter;
+        self.0.gmm.max_iter = max_iter;
         self
     }
 
     pub fn tol(mut self, tol: f64) -> Self {
-        self.gmm.tol = tol;
+        self.0.gmm.tol = tol;
         self
     }
 
     pub fn reg_covar(mut self, reg_covar: f64) -> Self {
-        self.gmm.reg_covar = reg_covar;
+        self.0.gmm.reg_covar = reg_covar;
         self
     }
+}
 
-    pub fn check(&self) -> Result<(), GmrError> {
-        self.gmm.check()
+impl ParamGuard for GmrParams {
+    type Checked = GmrValidParams;
+    type Error = GmrError;
+
+    /// Validates the mixture's settings, naming the first bad field.
+    fn check_ref(&self) -> Result<&GmrValidParams, GmrError> {
+        validate(&self.0.gmm)?;
+        Ok(&self.0)
+    }
+
+    fn check(self) -> Result<GmrValidParams, GmrError> {
+        self.check_ref()?;
+        Ok(self.0)
     }
 }
 
 impl From<GmmParams> for GmrParams {
     fn from(gmm: GmmParams) -> Self {
-        Self { gmm }
+        Self::default().gmm(gmm)
     }
 }

@@ -1,11 +1,12 @@
 //! k-means with k-means++ seeding: the initial partition EM starts from.
 
+use nalgebra::Dim;
 use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::columns::{BLOCK_ROWS, CHUNK_ROWS, Columns};
-use super::mvn::{Dim, LANES, dispatch_dim};
+use super::mvn::{LANES, dispatch_dim};
 use crate::matrix::RowMatrix;
 
 /// Lloyd iterations stop here even if labels still move; EM refines the rest.
@@ -36,7 +37,7 @@ fn mean_column_variance(x: &RowMatrix) -> f64 {
 
 #[inline(always)]
 fn dist_sq<D: Dim>(dim: D, a: &[f64], b: &[f64]) -> f64 {
-    let d = dim.get();
+    let d = dim.value();
     a[..d]
         .iter()
         .zip(&b[..d])
@@ -136,7 +137,7 @@ fn assign_dim<D: Dim>(
     best: &mut [f64],
     changed: &mut bool,
 ) {
-    let d = dim.get();
+    let d = dim.value();
     let k = job.centres.len() / d;
     for (b, xt) in job.data.chunks_exact(d * BLOCK_ROWS).enumerate() {
         let valid = job.cols.valid(job.first_block + b);

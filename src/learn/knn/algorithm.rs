@@ -4,10 +4,10 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::errors::KnnError;
-use super::hyperparams::{KnnParams, MAX_K, Weights};
-use super::index::{Neighbour, NeighbourIndex};
+use super::hyperparams::{KnnParams, KnnValidParams, MAX_K, Weights};
+use crate::learn::index::{Neighbour, NeighbourIndex};
 use crate::learn::data::{check_matrix, check_paired, check_width};
-use crate::learn::{Learner, Novelty, Regressor};
+use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
 /// A fitted KNN regressor: the training rows (`n x d_in` inputs, `n x d_out`
@@ -18,7 +18,7 @@ use crate::matrix::RowMatrix;
 #[derive(Debug, Clone, Deserialize)]
 #[serde(try_from = "KnnData")]
 pub struct Knn {
-    params: KnnParams,
+    params: KnnValidParams,
     index: NeighbourIndex,
     outputs: RowMatrix,
 }
@@ -32,7 +32,7 @@ struct KnnData {
 
 #[derive(Serialize)]
 struct KnnDataRef<'a> {
-    params: &'a KnnParams,
+    params: &'a KnnValidParams,
     inputs: &'a RowMatrix,
     outputs: &'a RowMatrix,
 }
@@ -51,23 +51,21 @@ impl Serialize for Knn {
 impl TryFrom<KnnData> for Knn {
     type Error = KnnError;
     fn try_from(d: KnnData) -> Result<Self, KnnError> {
-        d.params.fit(&d.inputs, &d.outputs)
+        d.params.check()?.fit(&d.inputs, &d.outputs)
     }
 }
 
-/// Checks a pair of training matrices; shared by KNN and its k sweep.
-impl Learner for KnnParams {
+impl Learner for KnnValidParams {
     type Model = Knn;
     type Error = KnnError;
 
     /// Stores the rows and builds the tree. `inputs` is `n x d_in`, `outputs`
     /// is `n x d_out`; needs `n >= k` and finite values.
     fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Knn, KnnError> {
-        self.check()?;
         check_paired(inputs, outputs)?;
-        if inputs.n_rows() < self.n_neighbours() {
+        if inputs.n_rows() < self.k() {
             return Err(KnnError::TooFewRows {
-                k: self.n_neighbours(),
+                k: self.k(),
                 n_rows: inputs.n_rows(),
             });
         }
@@ -80,7 +78,7 @@ impl Learner for KnnParams {
 }
 
 impl Knn {
-    pub fn params(&self) -> &KnnParams {
+    pub fn params(&self) -> &KnnValidParams {
         &self.params
     }
 
@@ -97,7 +95,7 @@ impl Knn {
     /// The same prediction as [`Regressor::predict_into`], found by scanning
     /// every training row instead of the tree: the test oracle.
     pub fn predict_brute_into(&self, input: &[f64], output: &mut [f64]) {
-        self.predict_with(self.params.n_neighbours(), input, output, true);
+        self.predict_with(self.params.k(), input, output, true);
     }
 
     /// Checked batch prediction: `inputs` is `n x d_in`, the result `n x d_out`.
@@ -135,7 +133,7 @@ impl Knn {
         // As scikit-learn does: if any weight is infinite (a query on a training
         // input), those neighbours share the prediction equally and the rest get none.
         let exact = nb.iter().take_while(|n| weight(n).is_infinite()).count();
-        let (chosen, uniform) = match self.params.weighting() {
+        let (chosen, uniform) = match self.params.weights() {
             Weights::Uniform => (nb, true),
             Weights::Distance if exact > 0 => (&nb[..exact], true),
             Weights::Distance => (nb, false),
@@ -165,7 +163,7 @@ impl Regressor for Knn {
     /// A non-finite query writes NaN (use [`Knn::try_predict_batch`] to have
     /// it refused instead).
     fn predict_into(&self, input: &[f64], output: &mut [f64]) {
-        self.predict_with(self.params.n_neighbours(), input, output, false);
+        self.predict_with(self.params.k(), input, output, false);
     }
 
     /// [`Novelty::NearestInputDistance`]: the Euclidean distance to the nearest
@@ -213,6 +211,7 @@ pub fn sweep_k(
     }
     let model = KnnParams::new(k_max)
         .weights(weights)
+        .check()?
         .fit(train_in, train_out)?;
     check_paired(val_in, val_out)?;
     check_width("validation inputs", val_in, model.n_inputs())?;

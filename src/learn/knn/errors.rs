@@ -1,6 +1,6 @@
 //! What can go wrong configuring, fitting or loading a KNN regressor.
 
-use super::index::IndexError;
+use crate::learn::index::IndexError;
 
 /// Errors of [`super::KnnParams`] and [`super::Knn`]; each names what to change.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

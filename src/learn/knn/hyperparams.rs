@@ -1,8 +1,10 @@
-//! The KNN regressor's hyperparameters.
+//! The KNN regressor's hyperparameters: [`KnnParams`] as a user sets them,
+//! [`KnnValidParams`] once checked.
 
 use serde::{Deserialize, Serialize};
 
 use super::errors::KnnError;
+use crate::learn::ParamGuard;
 
 /// The largest supported k: neighbours are collected in a stack buffer of this
 /// size so that a query allocates nothing.
@@ -20,63 +22,122 @@ pub enum Weights {
     Uniform,
 }
 
-/// Hyperparameters of k-nearest-neighbours regression. Build with
-/// [`KnnParams::new`] and the setters, validate with [`KnnParams::check`]
-/// (`fit` calls it too).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct KnnParams {
+/// The serialized form of both [`KnnParams`] and [`KnnValidParams`]: each
+/// field named like its setter and its getter.
+#[derive(Serialize, Deserialize)]
+struct KnnFields {
     k: usize,
     weights: Weights,
 }
 
+impl From<KnnFields> for KnnParams {
+    fn from(f: KnnFields) -> Self {
+        Self(KnnValidParams {
+            k: f.k,
+            weights: f.weights,
+        })
+    }
+}
+
+impl From<KnnParams> for KnnFields {
+    fn from(p: KnnParams) -> Self {
+        p.0.into()
+    }
+}
+
+impl From<KnnValidParams> for KnnFields {
+    fn from(p: KnnValidParams) -> Self {
+        Self {
+            k: p.k,
+            weights: p.weights,
+        }
+    }
+}
+
+/// Checked hyperparameters of k-nearest-neighbours regression, the only form
+/// that can [`fit`](crate::learn::Learner::fit): `1 <= k <= MAX_K`. Made by
+/// [`check`](ParamGuard::check) on a [`KnnParams`]; each getter is named like
+/// its setter and its serialized field. Not deserializable: what is read from
+/// a file is a [`KnnParams`], checked again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(into = "KnnFields")]
+pub struct KnnValidParams {
+    k: usize,
+    weights: Weights,
+}
+
+impl KnnValidParams {
+    /// Neighbours averaged per prediction.
+    pub fn k(&self) -> usize {
+        self.k
+    }
+
+    pub fn weights(&self) -> Weights {
+        self.weights
+    }
+}
+
+/// Hyperparameters of k-nearest-neighbours regression as a user sets them.
+/// Build with [`KnnParams::new`] and the setters, then
+/// [`check`](ParamGuard::check) them into the [`KnnValidParams`] that fit.
+///
+/// ```
+/// use tendon_ik::learn::ParamGuard;
+/// use tendon_ik::learn::knn::{KnnParams, Weights};
+/// let p = KnnParams::new(3).weights(Weights::Uniform).check().unwrap();
+/// assert_eq!((p.k(), p.weights()), (3, Weights::Uniform));
+/// assert!(KnnParams::new(0).check().is_err());
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(from = "KnnFields", into = "KnnFields")]
+pub struct KnnParams(KnnValidParams);
+
 impl Default for KnnParams {
     /// k = 2 with inverse-distance weights, the paper's choice.
     fn default() -> Self {
-        Self {
+        Self(KnnValidParams {
             k: 2,
             weights: Weights::Distance,
-        }
+        })
     }
 }
 
 impl KnnParams {
     /// `k` neighbours with inverse-distance weights.
     pub fn new(k: usize) -> Self {
-        Self {
-            k,
-            ..Self::default()
-        }
+        Self::default().k(k)
     }
 
     pub fn k(mut self, k: usize) -> Self {
-        self.k = k;
+        self.0.k = k;
         self
     }
 
     pub fn weights(mut self, weights: Weights) -> Self {
-        self.weights = weights;
+        self.0.weights = weights;
         self
     }
+}
 
-    pub fn n_neighbours(&self) -> usize {
-        self.k
-    }
-
-    pub fn weighting(&self) -> Weights {
-        self.weights
-    }
+impl ParamGuard for KnnParams {
+    type Checked = KnnValidParams;
+    type Error = KnnError;
 
     /// Validates what can be checked without data: 1 <= k <= [`MAX_K`].
-    pub fn check(&self) -> Result<&Self, KnnError> {
-        if self.k == 0 {
+    fn check_ref(&self) -> Result<&KnnValidParams, KnnError> {
+        if self.0.k == 0 {
             return Err(KnnError::ZeroK);
         }
-        if self.k > MAX_K {
+        if self.0.k > MAX_K {
             return Err(KnnError::KTooLarge {
-                k: self.k,
+                k: self.0.k,
                 max: MAX_K,
             });
         }
-        Ok(self)
+        Ok(&self.0)
+    }
+
+    fn check(self) -> Result<KnnValidParams, KnnError> {
+        self.check_ref().copied()
     }
 }

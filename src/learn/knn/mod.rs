@@ -7,19 +7,19 @@
 //! returns the mean of their outputs instead of dividing by zero.
 //!
 //! Neighbours are found with a kiddo k-d tree for inputs of 1 to
-//! [`index::MAX_TREE_DIM`] dimensions and by a linear scan beyond that; the
+//! [`MAX_TREE_DIM`](crate::learn::index::MAX_TREE_DIM) dimensions and by a linear scan beyond that; the
 //! scan ([`Knn::predict_brute_into`]) is also the oracle the tree is tested
 //! against. A query allocates nothing; k is limited to [`MAX_K`].
 //!
 //! ```
 //! use tendon_ik::learn::knn::{KnnParams, Weights};
-//! use tendon_ik::learn::{Learner, Novelty, Regressor};
+//! use tendon_ik::learn::{Learner, Novelty, ParamGuard, Regressor};
 //! use tendon_ik::matrix::RowMatrix;
 //!
 //! // 4 x 2 inputs, 4 x 1 outputs.
 //! let x = RowMatrix::from_vec(4, 2, vec![0., 0., 1., 0., 0., 1., 1., 1.]).unwrap();
 //! let y = RowMatrix::from_vec(4, 1, vec![0., 1., 2., 3.]).unwrap();
-//! let knn = KnnParams::new(2).weights(Weights::Distance).fit(&x, &y).unwrap();
+//! let knn = KnnParams::new(2).weights(Weights::Distance).check().unwrap().fit(&x, &y).unwrap();
 //!
 //! let mut out = [0.0];
 //! knn.predict_into(&[0.25, 0.0], &mut out); // 0.25 from row 0, 0.75 from row 1
@@ -27,14 +27,13 @@
 //! knn.predict_into(&[1.0, 1.0], &mut out); // exactly row 3
 //! assert_eq!(out[0], 3.0);
 //! assert_eq!(knn.novelty(&[1.0, 4.0]), Novelty::NearestInputDistance(3.0));
-//! assert!(KnnParams::new(5).fit(&x, &y).is_err()); // k above the 4 rows
+//! assert!(KnnParams::new(5).check().unwrap().fit(&x, &y).is_err()); // k above the 4 rows
 //! ```
 
 mod algorithm;
 mod errors;
 mod hyperparams;
-pub mod index;
 
 pub use algorithm::{KScore, Knn, sweep_k};
 pub use errors::KnnError;
-pub use hyperparams::{KnnParams, MAX_K, Weights};
+pub use hyperparams::{KnnParams, KnnValidParams, MAX_K, Weights};

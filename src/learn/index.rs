@@ -1,6 +1,8 @@
 //! Exact k-nearest-neighbour search over a fixed set of points, allocation-free
 //! per query: a kiddo k-d tree for 1 to [`MAX_TREE_DIM`] dimensions, a linear
-//! scan beyond that, and the linear scan kept public as the oracle.
+//! scan beyond that, and the linear scan kept public as the oracle. Shared by
+//! the KNN regressor and the ELM's novelty (distance to the nearest training
+//! input).
 //!
 //! kiddo 6's `nearest_n` returns a fresh `Vec` on every call, which a 1 kHz
 //! control loop cannot afford. Its radius query can instead *visit* every point
@@ -23,11 +25,10 @@
 
 use kiddo::{Eytzinger, KdTree, SquaredEuclidean, VecOfArenas};
 
-/// Points per leaf. kiddo's `ImmutableKdTree` is this tree with 32; 64
-/// builds the paper's 18,000 points about 25% faster (one level fewer to
-/// partition) and answers their queries as fast or a little faster
-/// (measured, interleaved: 1.05 against 1.35 ms per fit, 0.91 against
-/// 0.93 us per KNN query); 128 makes queries 20% slower.
+/// Points per leaf. kiddo's `ImmutableKdTree` is this tree with 32; 64 has
+/// one level fewer to partition at build time without slowing the queries
+/// on the paper's data, while 128 makes each leaf scan long enough to slow
+/// them (the figures are in commit 81a8513, which chose 64).
 const BUCKET: usize = 64;
 
 const TWO: std::num::NonZeroUsize = std::num::NonZeroUsize::new(2).unwrap();
@@ -37,6 +38,7 @@ const TWO: std::num::NonZeroUsize = std::num::NonZeroUsize::new(2).unwrap();
 type TreeOf<const D: usize> =
     KdTree<f64, u32, Eytzinger, VecOfArenas<f64, u32, D, BUCKET>, D, BUCKET>;
 
+use crate::learn::data::{DataError, check_matrix};
 use crate::matrix::RowMatrix;
 
 /// Input dimensions from 1 up to this many are searched with a k-d tree; more
@@ -67,16 +69,10 @@ impl Neighbour {
 pub enum IndexError {
     #[error("cannot index zero points: give at least one training row")]
     Empty,
-    #[error("points have zero columns: give at least one input column")]
-    NoColumns,
+    #[error(transparent)]
+    Data(#[from] DataError),
     #[error("{n_rows} points exceed the k-d tree's limit of {limit} rows")]
     TooManyRows { n_rows: usize, limit: usize },
-    #[error("point {row}, column {column} is {value}: every coordinate must be finite")]
-    NonFinite {
-        row: usize,
-        column: usize,
-        value: f64,
-    },
     #[error("the k-d tree could not be built: {0}")]
     Construction(String),
 }
@@ -222,22 +218,13 @@ impl NeighbourIndex {
         if points.n_rows() == 0 {
             return Err(IndexError::Empty);
         }
-        if points.n_cols() == 0 {
-            return Err(IndexError::NoColumns);
-        }
         if points.n_rows() > u32::MAX as usize {
             return Err(IndexError::TooManyRows {
                 n_rows: points.n_rows(),
                 limit: u32::MAX as usize,
             });
         }
-        if let Some((row, column)) = points.first_non_finite() {
-            return Err(IndexError::NonFinite {
-                row,
-                column,
-                value: points.get(row, column),
-            });
-        }
+        check_matrix("points", &points)?;
         let tree = Tree::build(&points)?;
         let mut index = Self {
             spacing: bounding_box_spacing(&points),
@@ -513,11 +500,12 @@ mod tests {
         let err = NeighbourIndex::new(pts).unwrap_err();
         assert!(matches!(
             err,
-            IndexError::NonFinite {
+            IndexError::Data(DataError::NonFinite {
+                what: "points",
                 row: 1,
                 column: 0,
                 ..
-            }
+            })
         ));
     }
 }
