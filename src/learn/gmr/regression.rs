@@ -135,33 +135,47 @@ impl Gmr {
         &self.gmm
     }
 
-    /// Writes `sum_k h_k (A_k x + B_k)` into `mean` and returns the
-    /// log-sum-exp of `ln w_k + ln N(x | mu_e, Sigma_ee)`, i.e. `ln p(x)`.
-    /// When every component's density underflows (an input absurdly far away)
-    /// the responsibilities fall back to the weights, so no NaN comes out.
+    /// Writes `sum_k h_k (A_k x + B_k)` into `mean` and returns `ln p(x)`.
     #[inline]
     fn mean_into(&self, x: &[f64], mean: &mut [f64]) -> f64 {
-        mean.fill(0.0);
+        self.mix_into(x, mean, |c, j| c.mean_at(j, x))
+    }
+
+    /// Writes `sum_k h_k(x) term(k, j)` into `out[j]` for every `j`, and
+    /// returns the log-sum-exp of `ln w_k + ln N(x | mu_e, Sigma_ee)`, i.e.
+    /// `ln p(x)`: the responsibilities are never formed, each sum is kept
+    /// relative to the largest term seen so far (see [`OnlineLogSumExp`]).
+    /// When every component's density underflows (an input absurdly far
+    /// away) the responsibilities fall back to the weights, so no NaN comes
+    /// out. The one place the regression guards its weighting.
+    #[inline]
+    fn mix_into(
+        &self,
+        x: &[f64],
+        out: &mut [f64],
+        term: impl Fn(&RegressionComponent, usize) -> f64,
+    ) -> f64 {
+        out.fill(0.0);
         let mut lse = OnlineLogSumExp::new();
         for c in &self.components {
             let (rescale, w) = lse.push(c.log_weight + c.input.log_density(x));
             if rescale != 1.0 {
-                mean.iter_mut().for_each(|m| *m *= rescale);
+                out.iter_mut().for_each(|o| *o *= rescale);
             }
             if w != 0.0 {
-                for (j, m) in mean.iter_mut().enumerate() {
-                    *m += w * c.mean_at(j, x);
+                for (j, o) in out.iter_mut().enumerate() {
+                    *o += w * term(c, j);
                 }
             }
         }
         let norm = lse.scaled_sum();
         if norm > 0.0 {
-            mean.iter_mut().for_each(|m| *m /= norm);
+            out.iter_mut().for_each(|o| *o /= norm);
         } else {
             for c in &self.components {
                 let w = c.log_weight.exp();
-                for (j, m) in mean.iter_mut().enumerate() {
-                    *m += w * c.mean_at(j, x);
+                for (j, o) in out.iter_mut().enumerate() {
+                    *o += w * term(c, j);
                 }
             }
         }
@@ -223,32 +237,11 @@ impl Gmr {
 
     fn variance_with(&self, x: &[f64], mean: &mut [f64], variance: &mut [f64]) {
         self.mean_into(x, mean);
-        variance.fill(0.0);
-        let mut lse = OnlineLogSumExp::new();
-        for c in &self.components {
-            let (rescale, w) = lse.push(c.log_weight + c.input.log_density(x));
-            if rescale != 1.0 {
-                variance.iter_mut().for_each(|v| *v *= rescale);
-            }
-            if w != 0.0 {
-                for (j, v) in variance.iter_mut().enumerate() {
-                    let dm = c.mean_at(j, x) - mean[j];
-                    *v += w * (c.cond_var[j] + dm * dm);
-                }
-            }
-        }
-        let norm = lse.scaled_sum();
-        if norm > 0.0 {
-            variance.iter_mut().for_each(|v| *v /= norm);
-        } else {
-            for c in &self.components {
-                let w = c.log_weight.exp();
-                for (j, v) in variance.iter_mut().enumerate() {
-                    let dm = c.mean_at(j, x) - mean[j];
-                    *v += w * (c.cond_var[j] + dm * dm);
-                }
-            }
-        }
+        let mean = &*mean;
+        self.mix_into(x, variance, |c, j| {
+            let dm = c.mean_at(j, x) - mean[j];
+            c.cond_var[j] + dm * dm
+        });
     }
 }
 
@@ -312,5 +305,53 @@ impl Learner for GmrValidParams {
         let joint = RowMatrix::from_vec(inputs.n_rows(), d, joint)
             .map_err(|e| GmrError::InvalidParts(e.to_string()))?;
         Gmr::from_gmm(self.gmm().fit(&joint)?, inputs.n_cols())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two components on one input and one output, with different slopes.
+    fn two_lines() -> Gmr {
+        Gmr::from_parts(
+            vec![0.3, 0.7],
+            vec![
+                DVector::from_vec(vec![0.0, 0.0]),
+                DVector::from_vec(vec![2.0, 4.0]),
+            ],
+            vec![
+                DMatrix::from_row_slice(2, 2, &[1.0, 0.5, 0.5, 1.0]),
+                DMatrix::from_row_slice(2, 2, &[0.5, -0.2, -0.2, 0.3]),
+            ],
+            1,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn the_mix_weights_by_responsibility_and_falls_back_to_the_weights() {
+        let g = two_lines();
+        let x = [0.7];
+        let h = g.responsibilities(&x).unwrap();
+        let mut out = [0.0];
+        let ln_p = g.mix_into(&x, &mut out, |c, j| c.mean_at(j, &x));
+        let direct: f64 = h.iter().zip(&g.components).map(|(h, c)| h * c.mean_at(0, &x)).sum();
+        assert!((out[0] - direct).abs() < 1e-12, "{} vs {direct}", out[0]);
+        assert_eq!(g.novelty(&x), Novelty::InputLogDensity(ln_p));
+        assert!(ln_p.is_finite());
+
+        // So far out that every density underflows to zero: the weights take over.
+        let far = [1e160];
+        let ln_p = g.mix_into(&far, &mut out, |c, j| c.mean_at(j, &far));
+        assert_eq!(ln_p, f64::NEG_INFINITY);
+        let by_weight = 0.3 * g.components[0].mean_at(0, &far) + 0.7 * g.components[1].mean_at(0, &far);
+        assert!(out[0].is_finite());
+        assert!((out[0] - by_weight).abs() <= 1e-12 * by_weight.abs(), "{} vs {by_weight}", out[0]);
+        // The spread between the two lines out there squares past f64's
+        // range: the variance may be +inf, but never NaN.
+        let mut var = [0.0];
+        assert!(g.predict_variance_into(&far, &mut var));
+        assert!(var[0] >= 0.0, "{var:?}");
     }
 }
