@@ -368,3 +368,46 @@ impl From<GmmParams> for GmrParams {
         Self::default().gmm(gmm)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use serde_json::json;
+
+    use super::*;
+
+    #[test]
+    fn the_file_form_keeps_the_setters_names_and_is_checked_on_use() {
+        let p = GmrParams::new(5)
+            .seed(2)
+            .n_restarts(4)
+            .max_iter(50)
+            .tol(1e-4)
+            .reg_covar(1e-7);
+        let fields = json!({"n_components": 5, "seed": 2, "n_restarts": 4,
+                            "max_iter": 50, "tol": 1e-4, "reg_covar": 1e-7});
+        let v = serde_json::to_value(&p).unwrap();
+        assert_eq!(v, json!({ "gmm": fields }));
+        assert_eq!(serde_json::from_value::<GmrParams>(v.clone()).unwrap(), p);
+        assert_eq!(serde_json::to_value(p.clone().check().unwrap()).unwrap(), v);
+        let gmm = GmmParams::new(5)
+            .seed(2)
+            .n_restarts(4)
+            .max_iter(50)
+            .tol(1e-4)
+            .reg_covar(1e-7);
+        assert_eq!(serde_json::to_value(&gmm).unwrap(), fields);
+        assert_eq!(GmrParams::from(gmm), p);
+
+        // A file is read unchecked; check() then names the bad field.
+        let mut bad = fields.clone();
+        bad["n_components"] = json!(0);
+        let bad: GmrParams = serde_json::from_value(json!({ "gmm": bad })).unwrap();
+        assert!(matches!(
+            bad.check(),
+            Err(GmrError::InvalidParam {
+                field: "n_components",
+                ..
+            })
+        ));
+    }
+}
