@@ -115,7 +115,12 @@ fn em_fit_k9_single_restart_toy() -> Gmr {
 /// the default `max_iter`, for data that converge slowly.
 #[divan::bench(sample_count = 5)]
 fn em_fit_k9_100_iterations() -> usize {
-    let params = PARAMS.clone().tol(0.0).max_iter(100).check().expect("valid");
+    let params = PARAMS
+        .clone()
+        .tol(0.0)
+        .max_iter(100)
+        .check()
+        .expect("valid");
     params.fit(&JOINT).expect("fit").n_iter()
 }
 

@@ -66,14 +66,24 @@ mod knn {
     #[divan::bench]
     fn build_18k(bencher: Bencher) {
         let (x, y) = data(N_TRAIN, 1);
-        bencher.bench(|| KnnParams::new(2).check().unwrap().fit(black_box(&x), black_box(&y)).unwrap());
+        bencher.bench(|| {
+            KnnParams::new(2)
+                .check()
+                .unwrap()
+                .fit(black_box(&x), black_box(&y))
+                .unwrap()
+        });
     }
 
     #[divan::bench(args = [1, 2, 5])]
     fn query_one(bencher: Bencher, k: usize) {
         let (x, y) = data(N_TRAIN, 1);
         let (q, _) = data(N_BATCH, 2);
-        single_queries(bencher, &KnnParams::new(k).check().unwrap().fit(&x, &y).unwrap(), &q);
+        single_queries(
+            bencher,
+            &KnnParams::new(k).check().unwrap().fit(&x, &y).unwrap(),
+            &q,
+        );
     }
 
     #[divan::bench]
@@ -143,7 +153,13 @@ mod scaling {
     #[divan::bench(args = ROWS, sample_count = 5, sample_size = 1)]
     fn knn_build(bencher: Bencher, n: usize) {
         let (x, y) = data(n, 3);
-        bencher.bench(|| KnnParams::new(2).check().unwrap().fit(black_box(&x), black_box(&y)).unwrap());
+        bencher.bench(|| {
+            KnnParams::new(2)
+                .check()
+                .unwrap()
+                .fit(black_box(&x), black_box(&y))
+                .unwrap()
+        });
     }
 
     #[divan::bench(args = ROWS)]

@@ -74,7 +74,14 @@ fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<(String, Box<dyn Regressor>)> {
         for w in [Weights::Distance, Weights::Uniform] {
             v.push((
                 format!("knn k={k} {w:?}"),
-                Box::new(KnnParams::new(k).weights(w).check().unwrap().fit(x, y).unwrap()),
+                Box::new(
+                    KnnParams::new(k)
+                        .weights(w)
+                        .check()
+                        .unwrap()
+                        .fit(x, y)
+                        .unwrap(),
+                ),
             ));
         }
     }
@@ -86,7 +93,14 @@ fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<(String, Box<dyn Regressor>)> {
     }
     v.push((
         "gmr K=9".into(),
-        Box::new(GmrParams::new(9).seed(1).check().unwrap().fit(x, y).unwrap()),
+        Box::new(
+            GmrParams::new(9)
+                .seed(1)
+                .check()
+                .unwrap()
+                .fit(x, y)
+                .unwrap(),
+        ),
     ));
     let cols = |p: &str, n: usize| (0..n).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
     for hyper in [

@@ -44,7 +44,12 @@ fn three_blobs(per: usize, seed: u64) -> RowMatrix {
 fn one_component_is_the_sample_gaussian_and_its_closed_form_conditional() {
     let x = correlated(500, 1);
     let reg = 1e-6;
-    let gmm = GmmParams::new(1).reg_covar(reg).check().unwrap().fit(&x).unwrap();
+    let gmm = GmmParams::new(1)
+        .reg_covar(reg)
+        .check()
+        .unwrap()
+        .fit(&x)
+        .unwrap();
     let n = x.n_rows() as f64;
     let mean = DVector::from_fn(3, |j, _| x.column(j).iter().sum::<f64>() / n);
     let mut cov = DMatrix::zeros(3, 3);
@@ -118,17 +123,47 @@ fn same_seed_gives_the_same_bits_whatever_the_thread_count() {
         );
     }
     // The seed matters: another seed starts k-means elsewhere.
-    let other =
-        serde_json::to_string(&params.clone().seed(12).n_restarts(1).check().unwrap().fit(&x).unwrap()).unwrap();
-    let first = serde_json::to_string(&params.clone().n_restarts(1).check().unwrap().fit(&x).unwrap()).unwrap();
+    let other = serde_json::to_string(
+        &params
+            .clone()
+            .seed(12)
+            .n_restarts(1)
+            .check()
+            .unwrap()
+            .fit(&x)
+            .unwrap(),
+    )
+    .unwrap();
+    let first = serde_json::to_string(
+        &params
+            .clone()
+            .n_restarts(1)
+            .check()
+            .unwrap()
+            .fit(&x)
+            .unwrap(),
+    )
+    .unwrap();
     assert_ne!(other, first);
 }
 
 #[test]
 fn more_restarts_never_lower_the_training_likelihood() {
     let x = three_blobs(60, 2);
-    let one = GmmParams::new(5).seed(7).n_restarts(1).check().unwrap().fit(&x).unwrap();
-    let many = GmmParams::new(5).seed(7).n_restarts(6).check().unwrap().fit(&x).unwrap();
+    let one = GmmParams::new(5)
+        .seed(7)
+        .n_restarts(1)
+        .check()
+        .unwrap()
+        .fit(&x)
+        .unwrap();
+    let many = GmmParams::new(5)
+        .seed(7)
+        .n_restarts(6)
+        .check()
+        .unwrap()
+        .fit(&x)
+        .unwrap();
     let (l1, l6) = (
         one.mean_log_likelihood(&x).unwrap(),
         many.mean_log_likelihood(&x).unwrap(),
@@ -278,7 +313,10 @@ fn bad_hyperparameters_name_the_field() {
 fn bad_data_is_refused_with_row_and_column() {
     let x = correlated(10, 0);
     assert_eq!(
-        GmmParams::new(11).check().and_then(|p| p.fit(&x)).unwrap_err(),
+        GmmParams::new(11)
+            .check()
+            .and_then(|p| p.fit(&x))
+            .unwrap_err(),
         GmrError::TooFewRows {
             rows: 10,
             n_components: 11
@@ -287,7 +325,10 @@ fn bad_data_is_refused_with_row_and_column() {
     let mut bad = x.clone();
     bad.set(7, 2, f64::INFINITY);
     assert_eq!(
-        GmmParams::new(2).check().and_then(|p| p.fit(&bad)).unwrap_err(),
+        GmmParams::new(2)
+            .check()
+            .and_then(|p| p.fit(&bad))
+            .unwrap_err(),
         GmrError::Data(DataError::NonFinite {
             what: "data",
             row: 7,
@@ -298,7 +339,10 @@ fn bad_data_is_refused_with_row_and_column() {
     let inputs = x.select_cols(&[0, 1]);
     let mut outputs = x.select_cols(&[2]);
     outputs.set(4, 0, f64::NAN);
-    let err = GmrParams::new(2).check().and_then(|p| p.fit(&inputs, &outputs)).unwrap_err();
+    let err = GmrParams::new(2)
+        .check()
+        .and_then(|p| p.fit(&inputs, &outputs))
+        .unwrap_err();
     // matches!, not assert_eq!: the stored value is NaN, which equals nothing.
     assert!(matches!(
         err,
@@ -312,7 +356,10 @@ fn bad_data_is_refused_with_row_and_column() {
     assert!(err.to_string().contains("row 5, column 0"));
     let short = x.select_rows(&[0, 1, 2]).select_cols(&[2]);
     assert!(matches!(
-        GmrParams::new(2).check().and_then(|p| p.fit(&inputs, &short)).unwrap_err(),
+        GmrParams::new(2)
+            .check()
+            .and_then(|p| p.fit(&inputs, &short))
+            .unwrap_err(),
         GmrError::Data(DataError::RowMismatch {
             inputs: 10,
             outputs: 3
@@ -351,7 +398,12 @@ fn one_component_fit_is_the_sample_moments_in_1_5_and_10_dimensions() {
             .map(|i| (i % d) as f64 + normal(&mut rng) * (1.0 + (i % d) as f64 * 0.1))
             .collect();
         let x = RowMatrix::from_vec(n, d, data).unwrap();
-        let gmm = GmmParams::new(1).reg_covar(0.0).check().unwrap().fit(&x).unwrap();
+        let gmm = GmmParams::new(1)
+            .reg_covar(0.0)
+            .check()
+            .unwrap()
+            .fit(&x)
+            .unwrap();
         let mean = DVector::from_fn(d, |j, _| x.column(j).iter().sum::<f64>() / n as f64);
         let mut cov = DMatrix::zeros(d, d);
         let mut ll = 0.0;

@@ -77,9 +77,18 @@ fn uniform_weights_give_the_plain_mean() {
 fn bad_parameters_and_data_are_refused_with_position() {
     let x = mat(2, vec![0., 0., 1., 1., 2., 2.]);
     let y = mat(1, vec![0., 1., 2.]);
-    assert_eq!(KnnParams::new(0).check().and_then(|p| p.fit(&x, &y)).unwrap_err(), KnnError::ZeroK);
     assert_eq!(
-        KnnParams::new(4).check().and_then(|p| p.fit(&x, &y)).unwrap_err(),
+        KnnParams::new(0)
+            .check()
+            .and_then(|p| p.fit(&x, &y))
+            .unwrap_err(),
+        KnnError::ZeroK
+    );
+    assert_eq!(
+        KnnParams::new(4)
+            .check()
+            .and_then(|p| p.fit(&x, &y))
+            .unwrap_err(),
         KnnError::TooFewRows { k: 4, n_rows: 3 }
     );
     assert!(matches!(
@@ -88,7 +97,10 @@ fn bad_parameters_and_data_are_refused_with_position() {
     ));
     let mut bad = x.clone();
     bad.set(2, 1, f64::INFINITY);
-    let err = KnnParams::new(1).check().and_then(|p| p.fit(&bad, &y)).unwrap_err();
+    let err = KnnParams::new(1)
+        .check()
+        .and_then(|p| p.fit(&bad, &y))
+        .unwrap_err();
     assert!(matches!(
         err,
         KnnError::Data(DataError::NonFinite {
@@ -102,7 +114,10 @@ fn bad_parameters_and_data_are_refused_with_position() {
     let mut bad_y = y.clone();
     bad_y.set(1, 0, f64::NAN);
     assert!(matches!(
-        KnnParams::new(1).check().and_then(|p| p.fit(&x, &bad_y)).unwrap_err(),
+        KnnParams::new(1)
+            .check()
+            .and_then(|p| p.fit(&x, &bad_y))
+            .unwrap_err(),
         KnnError::Data(DataError::NonFinite {
             what: "outputs",
             row: 1,
@@ -144,7 +159,11 @@ fn bad_parameters_and_data_are_refused_with_position() {
 #[test]
 fn novelty_is_the_nearest_input_distance() {
     let x = mat(3, vec![0., 0., 0., 10., 0., 0.]);
-    let m = KnnParams::new(1).check().unwrap().fit(&x, &mat(1, vec![0., 1.])).unwrap();
+    let m = KnnParams::new(1)
+        .check()
+        .unwrap()
+        .fit(&x, &mat(1, vec![0., 1.]))
+        .unwrap();
     assert_eq!(m.novelty(&[0., 3., 4.]), Novelty::NearestInputDistance(5.0));
 }
 
@@ -209,7 +228,11 @@ fn sweep_k_scores_each_k_like_a_separate_fit() {
 fn a_parallel_batch_gives_the_bits_of_single_queries() {
     let xs: Vec<f64> = (0..3 * 700).map(|i| (i as f64 * 0.731).sin()).collect();
     let ys: Vec<f64> = (0..2 * 700).map(|i| (i as f64 * 0.377).cos()).collect();
-    let model = KnnParams::new(3).check().unwrap().fit(&mat(3, xs), &mat(2, ys)).unwrap();
+    let model = KnnParams::new(3)
+        .check()
+        .unwrap()
+        .fit(&mat(3, xs), &mat(2, ys))
+        .unwrap();
     let q = mat(3, (0..3 * 1000).map(|i| (i as f64 * 0.517).cos()).collect());
     let batch = model.predict_batch(&q);
     assert_eq!((batch.n_rows(), batch.n_cols()), (1000, 2));

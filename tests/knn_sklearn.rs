@@ -21,7 +21,12 @@ fn check(weights: Weights, k: usize, file: &str) {
     let y = train.select(&["y0", "y1"]).unwrap();
     let queries: RowMatrix = fixture("queries.csv").data;
     let expected = fixture(file);
-    let model = KnnParams::new(k).weights(weights).check().unwrap().fit(&x, &y).unwrap();
+    let model = KnnParams::new(k)
+        .weights(weights)
+        .check()
+        .unwrap()
+        .fit(&x, &y)
+        .unwrap();
     assert!(expected.n_rows() > 60, "{file} lost its rows");
     let mut out = [0.0; 2];
     let mut brute = [0.0; 2];

@@ -153,7 +153,10 @@ mod tests {
         let mut m = RowMatrix::zeros(3, 2);
         m.set(0, 1, f64::NAN);
         let first = check_matrix("inputs", &m).unwrap_err().to_string();
-        assert!(first.starts_with("inputs row 1, column 1 is NaN"), "{first}");
+        assert!(
+            first.starts_with("inputs row 1, column 1 is NaN"),
+            "{first}"
+        );
         m.set(0, 1, 0.0);
         m.set(2, 0, f64::INFINITY);
         let last = check_matrix("inputs", &m).unwrap_err().to_string();

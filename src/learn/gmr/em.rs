@@ -342,7 +342,14 @@ fn em_once(
         let moments = e_step(cols, &gmm, true);
         let score = moments.ll / n as f64;
         let shift: Vec<f64> = gmm.means.iter().flat_map(|m| m.iter().copied()).collect();
-        gmm = m_step(&moments, &shift, k, Some(&gmm), params.reg_covar(), iteration)?;
+        gmm = m_step(
+            &moments,
+            &shift,
+            k,
+            Some(&gmm),
+            params.reg_covar(),
+            iteration,
+        )?;
         gmm.n_iter = iteration;
         if (score - previous).abs() < params.tol() {
             gmm.converged = true;

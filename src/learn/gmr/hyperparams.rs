@@ -175,37 +175,37 @@ impl ParamGuard for GmmParams {
 
 /// The checks of [`GmmParams`], shared with [`GmrParams`].
 fn validate(p: &GmmValidParams) -> Result<(), GmrError> {
-        let bad = |field, value: String, expected| {
-            Err(GmrError::InvalidParam {
-                field,
-                value,
-                expected,
-            })
-        };
-        if p.n_components == 0 {
-            return bad("n_components", "0".into(), "set n_components to 1 or more");
-        }
-        if p.n_restarts == 0 {
-            return bad("n_restarts", "0".into(), "set n_restarts to 1 or more");
-        }
-        if p.max_iter == 0 {
-            return bad("max_iter", "0".into(), "set max_iter to 1 or more");
-        }
-        if !(p.tol.is_finite() && p.tol >= 0.0) {
-            return bad(
-                "tol",
-                p.tol.to_string(),
-                "set tol to a finite value >= 0 (e.g. 1e-3)",
-            );
-        }
-        if !(p.reg_covar.is_finite() && p.reg_covar >= 0.0) {
-            return bad(
-                "reg_covar",
-                p.reg_covar.to_string(),
-                "set reg_covar to a finite value >= 0 (e.g. 1e-6)",
-            );
-        }
-        Ok(())
+    let bad = |field, value: String, expected| {
+        Err(GmrError::InvalidParam {
+            field,
+            value,
+            expected,
+        })
+    };
+    if p.n_components == 0 {
+        return bad("n_components", "0".into(), "set n_components to 1 or more");
+    }
+    if p.n_restarts == 0 {
+        return bad("n_restarts", "0".into(), "set n_restarts to 1 or more");
+    }
+    if p.max_iter == 0 {
+        return bad("max_iter", "0".into(), "set max_iter to 1 or more");
+    }
+    if !(p.tol.is_finite() && p.tol >= 0.0) {
+        return bad(
+            "tol",
+            p.tol.to_string(),
+            "set tol to a finite value >= 0 (e.g. 1e-3)",
+        );
+    }
+    if !(p.reg_covar.is_finite() && p.reg_covar >= 0.0) {
+        return bad(
+            "reg_covar",
+            p.reg_covar.to_string(),
+            "set reg_covar to a finite value >= 0 (e.g. 1e-6)",
+        );
+    }
+    Ok(())
 }
 
 impl Default for GmmParams {

@@ -336,7 +336,11 @@ mod tests {
         let h = g.responsibilities(&x).unwrap();
         let mut out = [0.0];
         let ln_p = g.mix_into(&x, &mut out, |c, j| c.mean_at(j, &x));
-        let direct: f64 = h.iter().zip(&g.components).map(|(h, c)| h * c.mean_at(0, &x)).sum();
+        let direct: f64 = h
+            .iter()
+            .zip(&g.components)
+            .map(|(h, c)| h * c.mean_at(0, &x))
+            .sum();
         assert!((out[0] - direct).abs() < 1e-12, "{} vs {direct}", out[0]);
         assert_eq!(g.novelty(&x), Novelty::InputLogDensity(ln_p));
         assert!(ln_p.is_finite());
@@ -345,9 +349,14 @@ mod tests {
         let far = [1e160];
         let ln_p = g.mix_into(&far, &mut out, |c, j| c.mean_at(j, &far));
         assert_eq!(ln_p, f64::NEG_INFINITY);
-        let by_weight = 0.3 * g.components[0].mean_at(0, &far) + 0.7 * g.components[1].mean_at(0, &far);
+        let by_weight =
+            0.3 * g.components[0].mean_at(0, &far) + 0.7 * g.components[1].mean_at(0, &far);
         assert!(out[0].is_finite());
-        assert!((out[0] - by_weight).abs() <= 1e-12 * by_weight.abs(), "{} vs {by_weight}", out[0]);
+        assert!(
+            (out[0] - by_weight).abs() <= 1e-12 * by_weight.abs(),
+            "{} vs {by_weight}",
+            out[0]
+        );
         // The spread between the two lines out there squares past f64's
         // range: the variance may be +inf, but never NaN.
         let mut var = [0.0];

@@ -5,8 +5,8 @@ use serde::{Deserialize, Serialize};
 
 use super::errors::KnnError;
 use super::hyperparams::{KnnParams, KnnValidParams, MAX_K, Weights};
-use crate::learn::index::{Neighbour, NeighbourIndex};
 use crate::learn::data::{check_matrix, check_paired, check_width};
+use crate::learn::index::{Neighbour, NeighbourIndex};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 

@@ -155,7 +155,8 @@ mod tests {
         assert_eq!(v, json!({"k": 3, "weights": "Uniform"}));
         assert_eq!(serde_json::from_value::<KnnParams>(v.clone()).unwrap(), p);
         assert_eq!(serde_json::to_value(p.check().unwrap()).unwrap(), v);
-        let bad: KnnParams = serde_json::from_value(json!({"k": 0, "weights": "Distance"})).unwrap();
+        let bad: KnnParams =
+            serde_json::from_value(json!({"k": 0, "weights": "Distance"})).unwrap();
         assert_eq!(bad.check(), Err(KnnError::ZeroK));
     }
 }
