@@ -277,7 +277,7 @@ fn main() -> Result<()> {
     let (mut knn, mut gmr, mut elm) = (Vec::new(), Vec::new(), Vec::new());
     for &n in &cli.sizes {
         let p = measure(
-            |_| KnnParams::new(2),
+            |_| KnnParams::new(2).check().expect("k = 2 is valid"),
             |_| 0,
             data,
             n,
@@ -311,7 +311,13 @@ fn main() -> Result<()> {
         elm.push(p);
         if n <= cli.gmm_max_rows {
             let p = measure(
-                |r| GmrParams::new(9).n_restarts(1).seed(r as u64),
+                |r| {
+                    GmrParams::new(9)
+                        .n_restarts(1)
+                        .seed(r as u64)
+                        .check()
+                        .expect("valid EM settings")
+                },
                 |m| m.gmm().n_iter(),
                 data,
                 n,

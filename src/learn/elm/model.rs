@@ -11,7 +11,7 @@ use super::hyperparams::{ElmParams, ElmValidParams};
 use super::layers::{Layers, draw_hidden};
 use super::solve::{solve_least_squares, solve_ridge};
 use crate::learn::data::{check_matrix, check_paired, check_width};
-use crate::learn::knn::index::NeighbourIndex;
+use crate::learn::index::NeighbourIndex;
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 

@@ -104,8 +104,16 @@ impl IkModel {
             source,
         };
         let fitted = match hyper {
-            Hyperparameters::Gmr(p) => Fitted::Gmr(p.fit(&x, &y).map_err(|e| fit_err(e.into()))?),
-            Hyperparameters::Knn(p) => Fitted::Knn(p.fit(&x, &y).map_err(|e| fit_err(e.into()))?),
+            Hyperparameters::Gmr(p) => Fitted::Gmr(
+                p.check_ref()
+                    .and_then(|p| p.fit(&x, &y))
+                    .map_err(|e| fit_err(e.into()))?,
+            ),
+            Hyperparameters::Knn(p) => Fitted::Knn(
+                p.check_ref()
+                    .and_then(|p| p.fit(&x, &y))
+                    .map_err(|e| fit_err(e.into()))?,
+            ),
             Hyperparameters::Elm(p) => Fitted::Elm(
                 p.check_ref()
                     .and_then(|p| p.fit(&x, &y))

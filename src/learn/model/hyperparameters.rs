@@ -27,18 +27,26 @@ impl Hyperparameters {
     /// ```
     pub fn summary(&self) -> String {
         match self {
-            Self::Gmr(p) => format!(
-                "K = {} ({} restarts, reg {:e})",
-                p.gmm.n_components, p.gmm.n_restarts, p.gmm.reg_covar
-            ),
-            Self::Knn(p) => format!(
-                "k = {}, {}",
-                p.n_neighbours(),
-                match p.weighting() {
-                    crate::learn::knn::Weights::Distance => "distance-weighted",
-                    crate::learn::knn::Weights::Uniform => "uniform",
-                }
-            ),
+            Self::Gmr(p) => match p.check_ref() {
+                Ok(p) => format!(
+                    "K = {} ({} restarts, reg {:e})",
+                    p.n_components(),
+                    p.n_restarts(),
+                    p.reg_covar()
+                ),
+                Err(e) => format!("invalid: {e}"),
+            },
+            Self::Knn(p) => match p.check_ref() {
+                Ok(p) => format!(
+                    "k = {}, {}",
+                    p.k(),
+                    match p.weights() {
+                        crate::learn::knn::Weights::Distance => "distance-weighted",
+                        crate::learn::knn::Weights::Uniform => "uniform",
+                    }
+                ),
+                Err(e) => format!("invalid: {e}"),
+            },
             Self::Elm(p) => match p.check_ref() {
                 Ok(p) => {
                     let ridge = p.ridge();
@@ -66,9 +74,9 @@ impl Hyperparameters {
             source,
         };
         match self {
-            Self::Gmr(p) => p.check().map_err(|e| params(e.into())),
-            Self::Knn(p) => p.check().map(|_| ()).map_err(|e| params(e.into())),
-            Self::Elm(p) => p.check().map(|_| ()).map_err(|e| params(e.into())),
+            Self::Gmr(p) => p.check_ref().map(|_| ()).map_err(|e| params(e.into())),
+            Self::Knn(p) => p.check_ref().map(|_| ()).map_err(|e| params(e.into())),
+            Self::Elm(p) => p.check_ref().map(|_| ()).map_err(|e| params(e.into())),
         }
     }
 
