@@ -4,8 +4,8 @@ use sha2::{Digest, Sha256};
 
 use super::{FORMAT, FORMAT_VERSION, Fitted, Hyperparameters, IkModel, MAX_IO, ModelError};
 use crate::dataset::scaling::{MinMaxScaler, ScalingError};
-use crate::learn::{Learner, ParamGuard};
 use crate::learn::data::{DataError, check_paired};
+use crate::learn::{Learner, ParamGuard};
 use crate::matrix::RowMatrix;
 
 /// SHA-256 over the column names and the bits of every value, row by row.

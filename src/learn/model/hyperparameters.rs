@@ -3,10 +3,10 @@
 use serde::{Deserialize, Serialize};
 
 use super::ModelError;
-use crate::learn::{ParamGuard, Regressor};
 use crate::learn::elm::{Elm, ElmParams};
 use crate::learn::gmr::{Gmr, GmrParams};
 use crate::learn::knn::{Knn, KnnParams};
+use crate::learn::{ParamGuard, Regressor};
 
 /// Which learner, with its hyperparameters.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
