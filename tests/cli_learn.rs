@@ -158,7 +158,7 @@ fn bad_training_data_is_refused_with_its_place() {
     let d = dir.path();
     let head = "x_mm,y_mm,z_mm,right,left\n";
     let nan = write(d, "nan.csv", &format!("{head}1,2,3,4,5\n1,2,NaN,4,5\n"));
-    train_fails(&nan, &[], "row 2, column 'z_mm'");
+    train_fails(&nan, &[], "row 3, column 'z_mm'");
     let missing = write(d, "missing.csv", "x_mm,y_mm,right,left\n1,2,3,4\n");
     train_fails(&missing, &[], "no column named 'z_mm'");
     let constant = write(

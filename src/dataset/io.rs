@@ -1,86 +1,195 @@
-//! CSV in and out. Any CSV with a header of column names and numeric fields reads;
-//! errors name the file, the 1-based data row and the column.
+//! CSV in and out. Any CSV with a header of column names and numeric fields
+//! reads; `-` is standard input. Errors name the file, the row as a spreadsheet
+//! counts it (the header is row 1, the first data row is row 2) and the column.
+//!
+//! [`read_csv_columns`] parses only the columns asked for, so a text value, an
+//! empty cell or a repeated header name in any other column does not reject the
+//! file; [`read_csv`] parses every column.
 
+use std::collections::HashMap;
 use std::path::Path;
 
 use super::{DatasetError, Table};
-use crate::fsutil::write_atomic_with;
+use crate::fsutil::{is_stdio, write_atomic_with};
 use crate::matrix::RowMatrix;
 
-/// Reads a headed CSV of finite numbers.
+/// How standard input is named in messages.
+pub const STDIN_NAME: &str = "standard input";
+
+/// Longest field echoed back in a message; a runaway field is cut.
+const MAX_SHOWN_VALUE: usize = 40;
+/// Most column names listed when one is missing.
+const MAX_LISTED_COLUMNS: usize = 30;
+
+/// Reads a headed CSV of finite numbers, every column; `-` is standard input.
 pub fn read_csv(path: &Path) -> Result<Table, DatasetError> {
+    read_path(path, None::<&[&str]>)
+}
+
+/// Reads only the columns `names`, in that order, from a headed CSV; `-` is
+/// standard input. Other columns may hold anything; a used name that appears
+/// twice in the header, or is missing, is refused naming it.
+pub fn read_csv_columns<S: AsRef<str>>(path: &Path, names: &[S]) -> Result<Table, DatasetError> {
+    read_path(path, Some(names))
+}
+
+fn read_path<S: AsRef<str>>(path: &Path, names: Option<&[S]>) -> Result<Table, DatasetError> {
+    if is_stdio(path) {
+        return read_from(std::io::stdin().lock(), STDIN_NAME, names);
+    }
     let file = path.display().to_string();
     let f = std::fs::File::open(path).map_err(|source| DatasetError::Io {
         file: file.clone(),
         source,
     })?;
-    read_csv_from(f, &file)
+    read_from(f, &file, names)
 }
 
-/// Reads a headed CSV from any reader; `name` is used in error messages.
+/// Reads a headed CSV from any reader, every column; `name` is used in messages.
 pub fn read_csv_from(reader: impl std::io::Read, name: &str) -> Result<Table, DatasetError> {
-    let csv_err = |e: csv::Error| DatasetError::Csv {
-        file: name.to_string(),
-        message: e.to_string(),
+    read_from(reader, name, None::<&[&str]>)
+}
+
+/// Reads the columns `names` of a headed CSV from any reader.
+pub fn read_csv_columns_from<S: AsRef<str>>(
+    reader: impl std::io::Read,
+    name: &str,
+    names: &[S],
+) -> Result<Table, DatasetError> {
+    read_from(reader, name, Some(names))
+}
+
+fn read_from<S: AsRef<str>>(
+    reader: impl std::io::Read,
+    name: &str,
+    names: Option<&[S]>,
+) -> Result<Table, DatasetError> {
+    let file = || name.to_string();
+    let csv_err = |source: csv::Error| DatasetError::Csv {
+        file: file(),
+        source,
     };
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(true)
         .trim(csv::Trim::All)
         .from_reader(reader);
-    let columns: Vec<String> = rdr
-        .headers()
-        .map_err(csv_err)?
-        .iter()
-        .map(str::to_string)
-        .collect();
-    for (i, c) in columns.iter().enumerate() {
-        if columns[..i].contains(c) {
-            return Err(DatasetError::DuplicateColumn {
-                file: name.to_string(),
-                column: c.clone(),
-            });
-        }
+    let header = rdr.byte_headers().map_err(csv_err)?.clone();
+    let mut all = Vec::with_capacity(header.len());
+    for (j, h) in header.iter().enumerate() {
+        let h = std::str::from_utf8(h).map_err(|_| DatasetError::HeaderNotUtf8 {
+            file: file(),
+            position: j + 1,
+        })?;
+        all.push(h.to_string());
     }
-    let n_cols = columns.len();
+    let (columns, idx) = match names {
+        None => {
+            let mut seen = std::collections::HashSet::with_capacity(all.len());
+            if let Some(c) = all.iter().find(|c| !seen.insert(c.as_str())) {
+                return Err(DatasetError::DuplicateColumn {
+                    file: file(),
+                    column: c.clone(),
+                });
+            }
+            (all.clone(), (0..all.len()).collect::<Vec<_>>())
+        }
+        Some(names) => {
+            // name -> (first position, seen more than once)
+            let mut pos: HashMap<&str, (usize, bool)> = HashMap::with_capacity(all.len());
+            for (j, c) in all.iter().enumerate() {
+                pos.entry(c.as_str())
+                    .and_modify(|e| e.1 = true)
+                    .or_insert((j, false));
+            }
+            let mut idx = Vec::with_capacity(names.len());
+            for n in names {
+                let n = n.as_ref();
+                match pos.get(n) {
+                    Some(&(_, true)) => {
+                        return Err(DatasetError::DuplicateColumn {
+                            file: file(),
+                            column: n.to_string(),
+                        });
+                    }
+                    Some(&(j, false)) => idx.push(j),
+                    None => {
+                        return Err(DatasetError::MissingColumn {
+                            file: file(),
+                            column: n.to_string(),
+                            available: list_columns(&all),
+                        });
+                    }
+                }
+            }
+            (names.iter().map(|n| n.as_ref().to_string()).collect(), idx)
+        }
+    };
+    let n_fields = all.len();
     let mut data = Vec::new();
     let mut n_rows = 0;
-    let mut record = csv::StringRecord::new();
-    while rdr.read_record(&mut record).map_err(csv_err)? {
+    let mut record = csv::ByteRecord::new();
+    while rdr.read_byte_record(&mut record).map_err(csv_err)? {
         n_rows += 1;
-        if record.len() != n_cols {
+        // The header is row 1 of the file, so data row i (1-based) is row i + 1.
+        let row = n_rows + 1;
+        if record.len() != n_fields {
             return Err(DatasetError::RaggedRow {
-                file: name.to_string(),
-                row: n_rows,
-                expected: n_cols,
+                file: file(),
+                row,
+                expected: n_fields,
                 found: record.len(),
             });
         }
-        for (j, field) in record.iter().enumerate() {
-            match field.parse::<f64>() {
-                Ok(v) if v.is_finite() => data.push(v),
-                _ => {
+        for (k, &j) in idx.iter().enumerate() {
+            let field = &record[j];
+            match parse_finite(field) {
+                Some(v) => data.push(v),
+                None => {
                     return Err(DatasetError::BadValue {
-                        file: name.to_string(),
-                        row: n_rows,
-                        column: columns[j].clone(),
-                        value: field.to_string(),
+                        file: file(),
+                        row,
+                        column: columns[k].clone(),
+                        value: shown(field),
                     });
                 }
             }
         }
     }
     if n_rows == 0 {
-        return Err(DatasetError::Empty {
-            file: name.to_string(),
-        });
+        return Err(DatasetError::Empty { file: file() });
     }
-    let data = RowMatrix::from_vec(n_rows, n_cols, data).expect("shape built row by row");
+    let data = RowMatrix::from_vec(n_rows, columns.len(), data).expect("shape built row by row");
     Ok(Table::new(columns, data, name))
 }
 
-/// Writes `table` to `path` whole or not at all. Numbers use Rust's shortest
-/// round-trip formatting, so reading the file back gives the same bits.
+fn parse_finite(field: &[u8]) -> Option<f64> {
+    let v: f64 = std::str::from_utf8(field).ok()?.parse().ok()?;
+    v.is_finite().then_some(v)
+}
+
+fn shown(field: &[u8]) -> String {
+    let s = String::from_utf8_lossy(field);
+    match s.char_indices().nth(MAX_SHOWN_VALUE) {
+        Some((cut, _)) => format!("{}...", &s[..cut]),
+        None => s.into_owned(),
+    }
+}
+
+fn list_columns(all: &[String]) -> String {
+    if all.len() <= MAX_LISTED_COLUMNS {
+        return all.join(", ");
+    }
+    format!(
+        "{}, ... and {} more",
+        all[..MAX_LISTED_COLUMNS].join(", "),
+        all.len() - MAX_LISTED_COLUMNS
+    )
+}
+
+/// Writes `table` to `path` whole or not at all (`-` is standard output).
+/// Numbers use Rust's shortest round-trip formatting, so reading the file back
+/// gives the same bits.
 pub fn write_csv(path: &Path, table: &Table) -> Result<(), DatasetError> {
     write_atomic_with(path, |w| write_csv_to(w, &table.columns, &table.data))?;
     Ok(())
@@ -127,24 +236,30 @@ mod tests {
     }
 
     #[test]
-    fn bad_value_names_file_row_and_column() {
+    fn bad_value_names_file_spreadsheet_row_and_column() {
+        // "3,abc" is the third line of the file: row 3 as a spreadsheet counts.
         let e = read_csv_from("x,y\n1,2\n3,abc\n".as_bytes(), "d.csv").unwrap_err();
         let msg = e.to_string();
         assert!(
-            msg.contains("d.csv") && msg.contains("row 2") && msg.contains("'y'"),
+            msg.contains("d.csv") && msg.contains("row 3,") && msg.contains("'y'"),
             "{msg}"
         );
     }
 
     #[test]
     fn nan_and_inf_are_refused() {
-        for bad in ["NaN", "inf", "-inf"] {
+        for bad in ["NaN", "inf", "-inf", "1e309", "infinity"] {
             let text = format!("x\n{bad}\n");
-            assert!(matches!(
-                read_csv_from(text.as_bytes(), "f"),
-                Err(DatasetError::BadValue { row: 1, .. })
-            ));
+            assert!(
+                matches!(
+                    read_csv_from(text.as_bytes(), "f"),
+                    Err(DatasetError::BadValue { row: 2, .. })
+                ),
+                "{bad}"
+            );
         }
+        let t = read_csv_from("x\n1e308\n-0\n".as_bytes(), "f").unwrap();
+        assert_eq!(t.data.column(0), [1e308, -0.0]);
     }
 
     #[test]
@@ -153,7 +268,7 @@ mod tests {
         assert!(matches!(
             e,
             DatasetError::RaggedRow {
-                row: 1,
+                row: 2,
                 expected: 2,
                 found: 1,
                 ..
@@ -161,6 +276,10 @@ mod tests {
         ));
         let t = read_csv_from("x,y\n1,2\n".as_bytes(), "f").unwrap();
         let e = t.select(&["z"]).unwrap_err().to_string();
+        assert!(e.contains("'z'") && e.contains("x, y"), "{e}");
+        let e = read_csv_columns_from("x,y\n1,2\n".as_bytes(), "f", &["z"])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("'z'") && e.contains("x, y"), "{e}");
     }
 
@@ -174,5 +293,54 @@ mod tests {
             read_csv_from("x,x\n1,2\n".as_bytes(), "f"),
             Err(DatasetError::DuplicateColumn { .. })
         ));
+    }
+
+    #[test]
+    fn unused_columns_may_hold_anything() {
+        let text = "note,x,dup,y,dup\nhello,1,a,2,\n,3,b,4,c\n";
+        let t = read_csv_columns_from(text.as_bytes(), "f", &["y", "x"]).unwrap();
+        assert_eq!(t.columns, ["y", "x"]);
+        assert_eq!(t.data.row(0), [2.0, 1.0]);
+        assert_eq!(t.data.row(1), [4.0, 3.0]);
+        assert!(
+            read_csv_from(text.as_bytes(), "f").is_err(),
+            "all columns are parsed"
+        );
+        // Non-UTF-8 bytes in an unused column are fine too.
+        let bytes = b"x,junk\n1,\xff\xfe\n";
+        assert_eq!(
+            read_csv_columns_from(&bytes[..], "f", &["x"])
+                .unwrap()
+                .data
+                .row(0),
+            [1.0]
+        );
+    }
+
+    #[test]
+    fn a_repeated_used_name_is_refused_naming_it() {
+        let e =
+            read_csv_columns_from("x,y,x\n1,2,3\n".as_bytes(), "f.csv", &["y", "x"]).unwrap_err();
+        assert!(
+            matches!(&e, DatasetError::DuplicateColumn { column, .. } if column == "x"),
+            "{e}"
+        );
+        assert!(e.to_string().contains("f.csv"), "{e}");
+    }
+
+    #[test]
+    fn a_bad_value_in_a_used_column_names_the_column() {
+        let e = read_csv_columns_from("a,b\n1,2\nz,\n".as_bytes(), "f", &["b"]).unwrap_err();
+        assert!(
+            matches!(&e, DatasetError::BadValue { row: 3, column, value, .. } if column == "b" && value.is_empty()),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_long_bad_value_is_cut_in_the_message() {
+        let long = "q".repeat(10_000);
+        let e = read_csv_from(format!("x\n{long}\n").as_bytes(), "f").unwrap_err();
+        assert!(e.to_string().len() < 200, "{e}");
     }
 }

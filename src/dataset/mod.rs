@@ -9,7 +9,9 @@ pub mod split;
 
 use crate::matrix::RowMatrix;
 
-/// Errors about data files and columns; every variant names where the problem is.
+/// Errors about data files and columns; every variant names where the problem
+/// is. Rows are counted as a spreadsheet counts them: the header is row 1, the
+/// first data row is row 2.
 #[derive(Debug, thiserror::Error)]
 pub enum DatasetError {
     #[error("cannot read {file}")]
@@ -18,8 +20,14 @@ pub enum DatasetError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{file}: {message}")]
-    Csv { file: String, message: String },
+    #[error("{file}: cannot be read as CSV")]
+    Csv {
+        file: String,
+        #[source]
+        source: csv::Error,
+    },
+    #[error("{file}: header field {position} is not valid UTF-8 text")]
+    HeaderNotUtf8 { file: String, position: usize },
     #[error("{file}: row {row}, column '{column}': expected a finite number, found '{value}'")]
     BadValue {
         file: String,
