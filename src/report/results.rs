@@ -1,6 +1,7 @@
 //! Writes a reproduction to its folder: figures first, then the HTML page, then
-//! Table 1. Every file is written whole or not at all, so an interrupted run
-//! leaves no half-written table.
+//! Table 1, all into a staging folder beside the target that is swapped in
+//! whole ([`replace_dir_with`]), so a results folder is always one run's, old
+//! or new: a failed or interrupted run leaves the old folder as it was.
 
 use std::path::{Path, PathBuf};
 
@@ -11,7 +12,7 @@ use super::selection::selection_svg;
 use super::svg::PlotError;
 use super::table::table1_markdown;
 use crate::experiment::reproduce::Reproduction;
-use crate::fsutil::{WriteError, ensure_writable_dir, write_atomic};
+use crate::fsutil::{Staging, WriteError, ensure_writable_dir, replace_dir_with, resolve_symlinks};
 use crate::robot::RobotModel;
 
 /// Why the results could not be written.
@@ -27,10 +28,44 @@ pub enum ReportError {
     Serialize { what: &'static str, message: String },
 }
 
-/// Checks that `dir` and `dir/figures` can be written, before any long work.
+/// The file every reproduction writes; a folder holding it is one a run may replace.
+const MARKER: &str = "table1.json";
+
+/// Checks, before any long work, that `dir` can be replaced by a run's folder:
+/// its parent folder exists (it is created) and accepts new entries, and `dir`
+/// is absent, empty or a previous reproduction's folder. A folder holding other
+/// files is refused, since the swap would delete them.
 pub fn prepare_output_dir(dir: &Path) -> Result<(), WriteError> {
-    ensure_writable_dir(dir)?;
-    ensure_writable_dir(&dir.join("figures"))
+    let err = |source| WriteError {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let target = resolve_symlinks(dir).map_err(err)?;
+    match std::fs::symlink_metadata(&target) {
+        Ok(m) if m.is_dir() => {
+            let mut entries = std::fs::read_dir(&target).map_err(err)?;
+            if entries.next().is_some() && !target.join(MARKER).is_file() {
+                return Err(err(std::io::Error::new(
+                    std::io::ErrorKind::AlreadyExists,
+                    format!(
+                        "the folder holds files that no reproduction wrote (it has no {MARKER}); a run replaces the whole folder, so give a new or empty one"
+                    ),
+                )));
+            }
+        }
+        Ok(_) => {
+            return Err(err(std::io::Error::new(
+                std::io::ErrorKind::AlreadyExists,
+                "exists and is not a folder",
+            )));
+        }
+        Err(_) => {}
+    }
+    let parent = match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    ensure_writable_dir(&parent).map_err(|e| err(e.source))
 }
 
 /// Writes every output of `r` under `dir`; returns the paths written, in order.
@@ -40,6 +75,15 @@ pub fn write_reproduction(
     robot: &RobotModel,
 ) -> Result<Vec<PathBuf>, ReportError> {
     prepare_output_dir(dir)?;
+    replace_dir_with(dir, |staging| write_into(staging, r, robot))
+}
+
+/// Renders and writes every file of `r` into `staging`.
+fn write_into(
+    staging: &Staging,
+    r: &Reproduction,
+    robot: &RobotModel,
+) -> Result<Vec<PathBuf>, ReportError> {
     let out_cols: Vec<String> = r.learned[0].model.output_columns.clone();
     let mut figures: Vec<(String, String, String)> = Vec::new(); // (file, caption, svg)
     figures.push((
@@ -99,9 +143,7 @@ pub fn write_reproduction(
     ));
     let mut written = Vec::new();
     for (file, _, svg) in &figures {
-        let p = dir.join("figures").join(file);
-        write_atomic(&p, svg.as_bytes())?;
-        written.push(p);
+        written.push(staging.write(Path::new("figures").join(file), svg.as_bytes())?);
     }
     let robot_toml = toml::to_string(robot.params()).map_err(|e| ReportError::Serialize {
         what: "robot parameters",
@@ -109,18 +151,39 @@ pub fn write_reproduction(
     })?;
     let inline: Vec<(String, String)> = figures.into_iter().map(|(_, c, s)| (c, s)).collect();
     let html = report_html(r, &robot_toml, &inline);
-    let p = dir.join("report.html");
-    write_atomic(&p, html.as_bytes())?;
-    written.push(p);
+    written.push(staging.write("report.html", html.as_bytes())?);
     let json = serde_json::to_vec_pretty(&r.table).map_err(|e| ReportError::Serialize {
         what: "Table 1",
         message: e.to_string(),
     })?;
-    let p = dir.join("table1.json");
-    write_atomic(&p, &json)?;
-    written.push(p);
-    let p = dir.join("table1.md");
-    write_atomic(&p, table1_markdown(&r.table).as_bytes())?;
-    written.push(p);
+    written.push(staging.write(MARKER, &json)?);
+    written.push(staging.write("table1.md", table1_markdown(&r.table).as_bytes())?);
     Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_new_empty_or_previous_results_folder_may_be_replaced() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(prepare_output_dir(&dir.path().join("new/results")).is_ok());
+        assert!(dir.path().join("new").is_dir(), "the parent is made");
+        let empty = dir.path().join("empty");
+        std::fs::create_dir(&empty).unwrap();
+        assert!(prepare_output_dir(&empty).is_ok());
+        let previous = dir.path().join("previous");
+        std::fs::create_dir(&previous).unwrap();
+        std::fs::write(previous.join(MARKER), b"{}").unwrap();
+        std::fs::write(previous.join("table1.md"), b"").unwrap();
+        assert!(prepare_output_dir(&previous).is_ok());
+        let foreign = dir.path().join("home");
+        std::fs::create_dir(&foreign).unwrap();
+        std::fs::write(foreign.join("thesis.tex"), b"mine").unwrap();
+        let e = prepare_output_dir(&foreign).unwrap_err();
+        assert!(e.to_string().contains("home"), "{e}");
+        assert!(e.source.to_string().contains(MARKER), "{e:?}");
+        assert_eq!(std::fs::read(foreign.join("thesis.tex")).unwrap(), b"mine");
+    }
 }
