@@ -135,7 +135,10 @@ impl TempFile {
 
     /// Gives the file the mode of the file it replaces, or 0644 for a new one:
     /// outputs are ordinary documents, readable by group and world.
-    pub(crate) fn set_mode_like(&self, existing: Option<&std::fs::Metadata>) -> std::io::Result<()> {
+    pub(crate) fn set_mode_like(
+        &self,
+        existing: Option<&std::fs::Metadata>,
+    ) -> std::io::Result<()> {
         #[cfg(unix)]
         {
             use std::os::unix::fs::PermissionsExt;

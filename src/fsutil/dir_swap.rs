@@ -179,7 +179,11 @@ mod tests {
         assert_eq!(std::fs::read(out.join("a.txt")).unwrap(), b"A");
         assert_eq!(files_under(&out), ["a.txt", "figures/f.svg"]);
         assert_eq!(files_under(dir.path()).len(), 2, "no staging left");
-        assert!(cleanup::live_paths().iter().all(|p| !p.starts_with(dir.path())));
+        assert!(
+            cleanup::live_paths()
+                .iter()
+                .all(|p| !p.starts_with(dir.path()))
+        );
     }
 
     #[test]
@@ -204,7 +208,12 @@ mod tests {
         let link = dir.path().join("link");
         std::os::unix::fs::symlink(&real, &link).unwrap();
         replace_dir_with(&link, |s| s.write("new.txt", b"B").map(|_| ())).unwrap();
-        assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
         assert_eq!(files_under(&real), ["new.txt"]);
     }
 

@@ -204,6 +204,19 @@ mod tests {
         assert_eq!(mode(&p), 0o600);
     }
 
+    /// Only the classification is checked on a real device: a regressed write
+    /// run as root would rename a plain file over /dev/null, as the old code did.
+    #[cfg(unix)]
+    #[test]
+    fn devices_and_fifos_are_streamed_into() {
+        let m = std::fs::metadata("/dev/null").unwrap();
+        assert!(is_stream(m.file_type()));
+        let dir = tempfile::tempdir().unwrap();
+        assert!(!is_stream(
+            std::fs::metadata(dir.path()).unwrap().file_type()
+        ));
+    }
+
     #[cfg(unix)]
     #[test]
     fn a_symlink_loop_is_an_error_not_a_hang() {

@@ -121,8 +121,7 @@ mod tests {
         assert!(refuse_output_naming_input(&new, &[&input]).is_ok());
         assert!(refuse_output_naming_input(Path::new("-"), &[Path::new("-")]).is_ok());
         assert!(
-            refuse_output_naming_input(&dir.path().join("a.csv"), &[Path::new("missing")])
-                .is_ok()
+            refuse_output_naming_input(&dir.path().join("a.csv"), &[Path::new("missing")]).is_ok()
         );
     }
 
