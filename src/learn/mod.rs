@@ -1,8 +1,11 @@
 //! The learners behind one interface.
 //!
-//! Every algorithm lives in its own folder (`hyperparams.rs`, `algorithm.rs`,
-//! `errors.rs`, as in linfa): a `Params` builder is validated by `check()`, and
-//! `fit` returns a separate fitted type, so no "is fitted" flag exists.
+//! Every algorithm lives in its own folder (as in linfa): `hyperparams.rs`, an
+//! `errors.rs` whose error wraps the shared [`data::DataError`], and a file per
+//! concern of the algorithm. An unchecked `XParams` builder is validated by
+//! [`ParamGuard::check`] into the `XValidParams` that alone can
+//! [`fit`](Learner::fit), which returns a separate fitted type, so no "is
+//! fitted" flag exists.
 //!
 //! The algorithms themselves work on whatever numbers they are given; the
 //! paper's normalisation to [-1, 1], the stored column names and the clamping to
@@ -22,8 +25,9 @@ use rayon::prelude::*;
 
 use crate::matrix::RowMatrix;
 
-/// Rows per rayon task in the batch predictions: enough work (a KNN query is
-/// about a microsecond) that scheduling costs a few percent at most.
+/// Rows per rayon task in the batch predictions: enough queries per task that
+/// the pool's scheduling is small beside them, few enough that a 2,000-row
+/// batch still spreads over every core.
 pub(crate) const BATCH_ROWS_PER_TASK: usize = 256;
 
 /// Matching blocks of [`BATCH_ROWS_PER_TASK`] rows of `inputs` and `out` (as
