@@ -211,3 +211,67 @@ fn bad_robot_files_are_refused_naming_the_field() {
         .stderr(predicate::str::contains("allowed range is > 0 mm"));
     assert!(!out.exists());
 }
+
+/// Issue 16: a soft, long, high-friction robot inside the allowed ranges wrote
+/// NaN tip columns and exited 0. `collect` must either succeed with every
+/// value finite or fail, naming the step or the refused field, and write
+/// nothing. Past the friction feedback limit it is refused; the same robot
+/// with friction just inside the limit is collected.
+#[test]
+fn collect_with_a_soft_long_robot_writes_finite_columns_or_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(EXAMPLE).unwrap();
+    let cases = [
+        ("2.0", "100", "20.0", "1.0"),
+        ("10.0", "60", "50.0", "1.0"),
+        ("2.0", "100", "20.0", "0.0003"),
+        ("10.0", "60", "50.0", "0.001"),
+    ];
+    let mut collected = 0;
+    for (stiffness, joints, pretension, friction) in cases {
+        let robot = text
+            .replace(
+                "joint_stiffness_nmm_per_rad = 50.0",
+                &format!("joint_stiffness_nmm_per_rad = {stiffness}"),
+            )
+            .replace("n_joints = 21", &format!("n_joints = {joints}"))
+            .replace(
+                "friction_coefficient = 0.2",
+                &format!("friction_coefficient = {friction}"),
+            )
+            .replace(
+                "tendon_pretension_n = 1.0",
+                &format!("tendon_pretension_n = {pretension}"),
+            );
+        let p = dir.path().join("soft.toml");
+        std::fs::write(&p, robot).unwrap();
+        let out = dir
+            .path()
+            .join(format!("soft-{stiffness}-{joints}-{friction}.csv"));
+        let run = bin()
+            .args(["collect", "--samples", "2600", "--robot"])
+            .arg(&p)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap();
+        if run.status.success() {
+            collected += 1;
+            let csv = std::fs::read_to_string(&out).unwrap();
+            for (i, line) in csv.lines().enumerate().skip(1) {
+                for cell in line.split(',') {
+                    let v: f64 = cell.parse().unwrap();
+                    assert!(v.is_finite(), "row {} of {}: {line}", i + 1, out.display());
+                }
+            }
+        } else {
+            let err = String::from_utf8_lossy(&run.stderr);
+            assert!(
+                err.contains("did not converge") || err.contains("friction feedback gain"),
+                "{err}"
+            );
+            assert!(!out.exists(), "a failed collect left {}", out.display());
+        }
+    }
+    assert_eq!(collected, 2, "the robots inside the friction limit are collected");
+}

@@ -3,6 +3,9 @@
 
 use std::path::PathBuf;
 
+use super::params::RobotParams;
+use super::physics::ServoCommand;
+
 /// A robot description that cannot be used. Every variant names the field or file.
 #[derive(Debug, thiserror::Error)]
 pub enum RobotError {
@@ -27,6 +30,10 @@ pub enum RobotError {
 /// What the state looked like when a step failed, for the error message and for debugging.
 #[derive(Debug, Clone, PartialEq)]
 pub struct StateSnapshot {
+    /// The command the step was given (before clamping).
+    pub command: ServoCommand,
+    /// The robot that was being simulated.
+    pub params: RobotParams,
     /// Per joint `[toward +y, toward +z]` bend, in rad (`n_joints x 2`).
     pub bend_rad: Vec<[f64; 2]>,
     /// Servo-end tension of the tendons at 0, 90, 180 and 270 degrees, in N.
@@ -40,8 +47,10 @@ pub struct StateSnapshot {
 pub enum SimError {
     #[error(
         "step {step}: the tendon equilibrium did not converge after {iterations} Newton iterations \
-         (residual {residual_mm:.3e} mm); tensions {:?} N, pulls {:?} mm",
-        snapshot.tension_n, snapshot.pull_mm
+         (best residual {residual_mm:.3e} mm) under command right_deg {}, left_deg {}, \
+         insertion_mm {}; robot {}; tensions {:?} N, pulls {:?} mm",
+        snapshot.command.right_deg, snapshot.command.left_deg, snapshot.command.insertion_mm,
+        robot_summary(&snapshot.params), snapshot.tension_n, snapshot.pull_mm
     )]
     NonConvergence {
         step: u64,
@@ -62,4 +71,22 @@ pub enum SimError {
         crate::control::MAX_TRACKED_STEPS
     )]
     TooManySteps { laps: usize, steps_per_lap: usize },
+}
+
+/// The parameters that decide whether the equilibrium is hard to find.
+fn robot_summary(p: &RobotParams) -> String {
+    format!(
+        "n_joints {}, joint_stiffness_nmm_per_rad {}, friction_coefficient {}, \
+         tendon_pretension_n {}, tendon_axial_stiffness_n {}, joint_pitch_mm {}, \
+         tendon_guide_radius_mm {}, solver_tolerance_mm {:e}, solver_max_iterations {}",
+        p.n_joints,
+        p.joint_stiffness_nmm_per_rad,
+        p.friction_coefficient,
+        p.tendon_pretension_n,
+        p.tendon_axial_stiffness_n,
+        p.joint_pitch_mm,
+        p.tendon_guide_radius_mm,
+        p.solver_tolerance_mm,
+        p.solver_max_iterations
+    )
 }

@@ -24,16 +24,18 @@
 //! # let _ = Effects::none();
 //! ```
 
+mod dual;
 mod errors;
 mod model;
 mod params;
 mod physics;
+mod solver;
 mod state;
 mod tracker;
 
 pub use errors::{RobotError, SimError, StateSnapshot};
 pub use model::RobotModel;
-pub use params::{EFFECT_NAMES, Effects, RobotParams};
+pub use params::{EFFECT_NAMES, Effects, MAX_FRICTION_GAIN, MAX_LENGTH_MM, RobotParams};
 pub use physics::{ServoCommand, StepOutput, step};
 pub use state::RobotState;
 pub use tracker::Tracker;

@@ -126,6 +126,15 @@ impl RobotModel {
         }
     }
 
+    /// The equilibrium of the straight robot with no pull and no friction
+    /// direction: every tendon at `e0 / C_0` (no less than zero with slack on).
+    pub(crate) fn straight_tension_n(&self) -> [f64; 4] {
+        let c0 = self.free_compliance_mm_per_n()
+            + self.n_joints() as f64 * self.segment_compliance_mm_per_n();
+        let t = self.rest_stretch_mm() / c0;
+        [if self.params.effects.slack { t.max(0.0) } else { t }; 4]
+    }
+
     /// Stretch of a straight, frictionless tendon at assembly pretension minus its
     /// loose length: the `e0` of docs/ROBOT.md, in mm.
     pub(crate) fn rest_stretch_mm(&self) -> f64 {

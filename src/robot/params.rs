@@ -186,12 +186,28 @@ impl Default for RobotParams {
     }
 }
 
+/// The friction feedback gain a robot must stay below (see [`RobotParams::check`]).
+pub const MAX_FRICTION_GAIN: f64 = 1.0;
+
+/// Lengths, in mm, beyond which a position or noise level is refused: far past
+/// any manipulator, and small enough that sums of squares over the longest
+/// run stay finite.
+pub const MAX_LENGTH_MM: f64 = 1e6;
+
 fn field_err(field: &'static str, value: impl std::fmt::Display, allowed: &str) -> RobotError {
     RobotError::InvalidField {
         field,
         value: value.to_string(),
         allowed: allowed.to_string(),
     }
+}
+
+/// `[low, 1e6] mm` and why.
+fn bounded_length(low: &str) -> String {
+    format!(
+        "{low} ..= {MAX_LENGTH_MM:e} mm (a kilometre: beyond it squared distances \
+         overflow in the error metrics)"
+    )
 }
 
 fn positive(field: &'static str, v: f64, unit: &str) -> Result<(), RobotError> {
@@ -266,9 +282,46 @@ impl RobotParams {
             self.tendon_initial_slack_mm,
             "mm",
         )?;
+        for (field, v) in [
+            ("joint_outer_diameter_mm", self.joint_outer_diameter_mm),
+            ("joint_pitch_mm", self.joint_pitch_mm),
+            ("tendon_free_length_mm", self.tendon_free_length_mm),
+            ("tendon_initial_slack_mm", self.tendon_initial_slack_mm),
+            ("pulley_radius_mm", self.pulley_radius_mm),
+        ] {
+            if v > MAX_LENGTH_MM {
+                return Err(field_err(field, v, &bounded_length("0 mm")));
+            }
+        }
         let mu = self.friction_coefficient;
         if !(mu.is_finite() && (0.0..=2.0).contains(&mu)) {
             return Err(field_err("friction_coefficient", mu, "0 ..= 2"));
+        }
+        if self.effects.friction && mu > 0.0 {
+            // A bend adds wrap at every later guide; a released tendon sliding
+            // outward gains tension with wrap (capstan), and that tension bends
+            // the joints further. Its loop gain is mu * r_g * N * T_pre / k_j:
+            // at 1 or more a bend feeds itself and the quasi-static chain has no
+            // equilibrium near the commanded pose (it would snap through to
+            // joint bends far past any spherical joint's range).
+            let gain = mu * r * self.n_joints as f64 * self.tendon_pretension_n
+                / self.joint_stiffness_nmm_per_rad;
+            if !(gain < MAX_FRICTION_GAIN) {
+                let limit = MAX_FRICTION_GAIN * self.joint_stiffness_nmm_per_rad
+                    / (r * self.n_joints as f64 * self.tendon_pretension_n);
+                return Err(field_err(
+                    "friction_coefficient",
+                    mu,
+                    &format!(
+                        "below {limit:.4} for this robot: the friction feedback gain \
+                         friction_coefficient * tendon_guide_radius_mm * n_joints * \
+                         tendon_pretension_n / joint_stiffness_nmm_per_rad is {gain:.4} and must \
+                         be below {MAX_FRICTION_GAIN} (beyond it a released tendon's capstan \
+                         gain bends the section further than the bend that caused it: no \
+                         equilibrium near the commanded pose; docs/ROBOT.md, \"Ranges\")"
+                    ),
+                ));
+            }
         }
         let w = self.entry_wrap_rad;
         if !(w.is_finite() && (0.0..=std::f64::consts::PI).contains(&w)) {
@@ -285,29 +338,30 @@ impl RobotParams {
             return Err(field_err("backlash_deg", b, "0 ..= 20 deg"));
         }
         non_negative("lag_time_constant_s", self.lag_time_constant_s, "s")?;
-        if !self.insertion_min_mm.is_finite() {
-            return Err(field_err(
-                "insertion_min_mm",
-                self.insertion_min_mm,
-                "a finite number of mm",
-            ));
+        for (field, v) in [
+            ("insertion_min_mm", self.insertion_min_mm),
+            ("insertion_max_mm", self.insertion_max_mm),
+            ("base_x_at_zero_insertion_mm", self.base_x_at_zero_insertion_mm),
+        ] {
+            if !(v.is_finite() && v.abs() <= MAX_LENGTH_MM) {
+                return Err(field_err(field, v, &bounded_length(&format!("-{MAX_LENGTH_MM:e} mm"))));
+            }
         }
-        if !(self.insertion_max_mm.is_finite() && self.insertion_max_mm > self.insertion_min_mm) {
+        if self.insertion_max_mm <= self.insertion_min_mm {
             return Err(field_err(
                 "insertion_max_mm",
                 self.insertion_max_mm,
                 &format!("> insertion_min_mm = {} mm", self.insertion_min_mm),
             ));
         }
-        if !self.base_x_at_zero_insertion_mm.is_finite() {
-            return Err(field_err(
-                "base_x_at_zero_insertion_mm",
-                self.base_x_at_zero_insertion_mm,
-                "a finite number of mm",
-            ));
+        for (field, v) in [
+            ("tracker_bias_rms_mm", self.tracker_bias_rms_mm),
+            ("tracker_jitter_rms_mm", self.tracker_jitter_rms_mm),
+        ] {
+            if !(v.is_finite() && (0.0..=MAX_LENGTH_MM).contains(&v)) {
+                return Err(field_err(field, v, &bounded_length("0 mm")));
+            }
         }
-        non_negative("tracker_bias_rms_mm", self.tracker_bias_rms_mm, "mm")?;
-        non_negative("tracker_jitter_rms_mm", self.tracker_jitter_rms_mm, "mm")?;
         let tol = self.solver_tolerance_mm;
         if !(tol.is_finite() && tol > 0.0 && tol <= 1e-3) {
             return Err(field_err("solver_tolerance_mm", tol, "(0, 1e-3] mm"));

@@ -8,10 +8,12 @@
 //! dual numbers over the four tensions) and a backtracking line search solves
 //! it, warm-started from the previous step.
 
-use std::ops::{Add, Mul, Neg, Sub};
+use std::ops::Sub;
 
+use super::dual::D;
 use super::errors::{SimError, StateSnapshot};
 use super::model::{RobotModel, TENDON_DIR};
+use super::solver::{Failure, Loading, Settings, solve};
 use super::state::RobotState;
 
 /// Servo and stage command: the servo angles in degrees (positive
@@ -48,77 +50,6 @@ pub struct StepOutput {
 /// Jacobian exists at the straight pose.
 const WRAP_SMOOTHING_RAD: f64 = 1e-3;
 
-/// A value with its derivatives with respect to the four tensions.
-#[derive(Debug, Clone, Copy)]
-struct D {
-    v: f64,
-    d: [f64; 4],
-}
-
-impl D {
-    fn c(v: f64) -> Self {
-        Self { v, d: [0.0; 4] }
-    }
-    fn var(v: f64, i: usize) -> Self {
-        let mut d = [0.0; 4];
-        d[i] = 1.0;
-        Self { v, d }
-    }
-    /// `f(self)` given `f` and `f'` at `self.v`.
-    fn chain(self, f: f64, df: f64) -> Self {
-        Self {
-            v: f,
-            d: self.d.map(|x| x * df),
-        }
-    }
-    fn exp(self) -> Self {
-        let e = self.v.exp();
-        self.chain(e, e)
-    }
-    fn scale(self, k: f64) -> Self {
-        Self {
-            v: self.v * k,
-            d: self.d.map(|x| x * k),
-        }
-    }
-}
-
-impl Add for D {
-    type Output = D;
-    fn add(self, o: D) -> D {
-        let mut d = self.d;
-        for (a, b) in d.iter_mut().zip(o.d) {
-            *a += b;
-        }
-        D { v: self.v + o.v, d }
-    }
-}
-
-impl Sub for D {
-    type Output = D;
-    fn sub(self, o: D) -> D {
-        self + (-o)
-    }
-}
-
-impl Neg for D {
-    type Output = D;
-    fn neg(self) -> D {
-        self.scale(-1.0)
-    }
-}
-
-impl Mul for D {
-    type Output = D;
-    fn mul(self, o: D) -> D {
-        let mut d = [0.0; 4];
-        for (k, dk) in d.iter_mut().enumerate() {
-            *dk = self.d[k] * o.v + self.v * o.d[k];
-        }
-        D { v: self.v * o.v, d }
-    }
-}
-
 /// `cos(b/2) - 1` as a function of `q = b^2`, with its derivative in `q`.
 fn cos_half_m1(q: f64) -> (f64, f64) {
     if q < 1e-4 {
@@ -152,12 +83,12 @@ fn sinc_half(q: f64) -> (f64, f64) {
 /// bends into `bend` and the tip-joint tensions into `tip_t`.
 fn residual(
     model: &RobotModel,
-    pull_mm: &[f64; 4],
-    dir: &[f64; 4],
+    load: &Loading,
     t: &[f64; 4],
     bend: &mut [[f64; 2]],
     tip_t: &mut [f64; 4],
 ) -> ([f64; 4], [[f64; 4]; 4]) {
+    let (pull_mm, dir) = (&load.pull_mm, &load.dir);
     let p = model.params();
     let fx = p.effects;
     let r = p.tendon_guide_radius_mm;
@@ -257,44 +188,6 @@ fn fischer_burmeister(a: D, b: D) -> D {
         v: a.v + b.v - r,
         d,
     }
-}
-
-/// Solves `a x = b` for a 4 x 4 system by Gaussian elimination with partial
-/// pivoting; `None` when a pivot vanishes.
-fn solve4(mut a: [[f64; 4]; 4], mut b: [f64; 4]) -> Option<[f64; 4]> {
-    for col in 0..4 {
-        let piv = (col..4).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        if a[piv][col].abs() < 1e-300 || !a[piv][col].is_finite() {
-            return None;
-        }
-        a.swap(col, piv);
-        b.swap(col, piv);
-        for row in col + 1..4 {
-            let m = a[row][col] / a[col][col];
-            let pivot_row = a[col];
-            for (v, pv) in a[row].iter_mut().zip(pivot_row).skip(col) {
-                *v -= m * pv;
-            }
-            b[row] -= m * b[col];
-        }
-    }
-    let mut x = [0.0; 4];
-    for row in (0..4).rev() {
-        let mut s = b[row];
-        for k in row + 1..4 {
-            s -= a[row][k] * x[k];
-        }
-        x[row] = s / a[row][row];
-    }
-    x.iter().all(|v| v.is_finite()).then_some(x)
-}
-
-fn norm2(f: &[f64; 4]) -> f64 {
-    f.iter().map(|x| x * x).sum::<f64>().sqrt()
-}
-
-fn norm_inf(f: &[f64; 4]) -> f64 {
-    f.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 /// Tip position from the joint bends: `tip = base + sum_k R_1..R_k (pitch, 0, 0)`,
@@ -408,55 +301,41 @@ pub fn step(
             (dir[i] + (pull[i] - state.pull_mm[i]) / p.friction_presliding_mm).clamp(-1.0, 1.0);
     }
 
-    let mut t = state.tension_n;
+    let target = Loading { pull_mm: pull, dir };
+    let previous = Loading {
+        pull_mm: state.pull_mm,
+        dir: state.friction_dir,
+    };
+    let settings = Settings {
+        tolerance_mm: p.solver_tolerance_mm,
+        max_iterations: p.solver_max_iterations,
+        non_negative: fx.slack,
+    };
     let mut tip_t = [0.0; 4];
-    let (mut f, mut jac) = residual(model, &pull, &dir, &t, &mut state.bend_rad, &mut tip_t);
-    let mut iterations = 0;
-    while norm_inf(&f) > p.solver_tolerance_mm {
-        if iterations >= p.solver_max_iterations {
-            return Err(non_convergence(
-                state,
-                step_no,
-                iterations,
-                norm_inf(&f),
-                t,
-                pull,
-            ));
-        }
-        iterations += 1;
-        let Some(delta) = solve4(jac, f.map(|x| -x)) else {
-            return Err(non_convergence(
-                state,
-                step_no,
-                iterations,
-                norm_inf(&f),
-                t,
-                pull,
-            ));
-        };
-        let f0 = norm2(&f);
-        let mut alpha = 1.0;
-        loop {
-            let mut trial = [0.0; 4];
-            for i in 0..4 {
-                trial[i] = t[i] + alpha * delta[i];
-                if fx.slack {
-                    trial[i] = trial[i].max(0.0);
-                }
-            }
-            let (ft, jt) = residual(model, &pull, &dir, &trial, &mut state.bend_rad, &mut tip_t);
-            if norm2(&ft) <= (1.0 - 1e-4 * alpha) * f0 || alpha < 1e-3 {
-                t = trial;
-                f = ft;
-                jac = jt;
-                break;
-            }
-            alpha *= 0.5;
-        }
-    }
+    let bend = &mut state.bend_rad;
+    let mut res = |load: &Loading, t: &[f64; 4]| residual(model, load, t, bend, &mut tip_t);
+    let solved = solve(
+        &mut res,
+        &target,
+        (&previous, state.tension_n),
+        model.straight_tension_n(),
+        &settings,
+    );
+    let (t, iterations) = match solved {
+        Ok(ok) => ok,
+        Err(fail) => return Err(non_convergence(model, state, step_no, cmd, fail, pull)),
+    };
 
     let base_x = p.base_x_at_zero_insertion_mm + applied.insertion_mm;
     let tip_true_mm = tip_from_bends(&state.bend_rad, p.joint_pitch_mm, base_x);
+    if !(tip_true_mm.iter().all(|v| v.is_finite()) && t.iter().all(|v| v.is_finite())) {
+        let fail = Failure {
+            iterations,
+            residual_mm: f64::INFINITY,
+            tension_n: t,
+        };
+        return Err(non_convergence(model, state, step_no, cmd, fail, pull));
+    }
     let tip_measured_mm = state.tracker.measure(tip_true_mm);
     let mut total = [0.0; 2];
     for b in &state.bend_rad {
@@ -487,20 +366,22 @@ fn play(out: f64, input: f64, half: f64) -> f64 {
 }
 
 fn non_convergence(
+    model: &RobotModel,
     state: &RobotState,
     step: u64,
-    iterations: usize,
-    residual_mm: f64,
-    tension_n: [f64; 4],
+    command: ServoCommand,
+    fail: Failure,
     pull_mm: [f64; 4],
 ) -> SimError {
     SimError::NonConvergence {
         step,
-        iterations,
-        residual_mm,
+        iterations: fail.iterations,
+        residual_mm: fail.residual_mm,
         snapshot: Box::new(StateSnapshot {
+            command,
+            params: model.params().clone(),
             bend_rad: state.bend_rad.clone(),
-            tension_n,
+            tension_n: fail.tension_n,
             pull_mm,
         }),
     }
