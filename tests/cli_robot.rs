@@ -189,6 +189,27 @@ fn bad_robot_files_are_refused_naming_the_field() {
             "tendon_free_length_mm",
         ),
         ("lag = true", "lag = true\ngravity = true", "gravity"),
+        // Issue 16: these gave RMSE inf with exit 0.
+        (
+            "tracker_jitter_rms_mm = 1.072",
+            "tracker_jitter_rms_mm = 1e300",
+            "tracker_jitter_rms_mm",
+        ),
+        (
+            "tracker_bias_rms_mm = 0.9",
+            "tracker_bias_rms_mm = 1e300",
+            "tracker_bias_rms_mm",
+        ),
+        (
+            "base_x_at_zero_insertion_mm = -40.0",
+            "base_x_at_zero_insertion_mm = 1e300",
+            "base_x_at_zero_insertion_mm",
+        ),
+        (
+            "joint_pitch_mm = 3.5",
+            "joint_pitch_mm = 1e300",
+            "joint_pitch_mm",
+        ),
     ];
     for (from, to, field) in cases {
         let p = robot_file_with(dir.path(), from, to);
@@ -273,5 +294,8 @@ fn collect_with_a_soft_long_robot_writes_finite_columns_or_nothing() {
             assert!(!out.exists(), "a failed collect left {}", out.display());
         }
     }
-    assert_eq!(collected, 2, "the robots inside the friction limit are collected");
+    assert_eq!(
+        collected, 2,
+        "the robots inside the friction limit are collected"
+    );
 }

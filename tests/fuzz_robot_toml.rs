@@ -178,6 +178,12 @@ fn mutated_robot_files_never_panic_and_never_succeed_with_nan() {
         }
     }
     // The fuzz must reach the simulator, not only the parser.
-    assert!(counts.get("stepped").copied().unwrap_or(0) > CASES / 20, "{counts:?}");
-    assert!(counts.get("refused").copied().unwrap_or(0) > CASES / 10, "{counts:?}");
+    assert!(
+        counts.get("stepped").copied().unwrap_or(0) > CASES / 20,
+        "{counts:?}"
+    );
+    assert!(
+        counts.get("refused").copied().unwrap_or(0) > CASES / 10,
+        "{counts:?}"
+    );
 }

@@ -74,4 +74,3 @@ impl Mul for D {
         D { v: self.v * o.v, d }
     }
 }
-

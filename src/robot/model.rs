@@ -132,7 +132,11 @@ impl RobotModel {
         let c0 = self.free_compliance_mm_per_n()
             + self.n_joints() as f64 * self.segment_compliance_mm_per_n();
         let t = self.rest_stretch_mm() / c0;
-        [if self.params.effects.slack { t.max(0.0) } else { t }; 4]
+        [if self.params.effects.slack {
+            t.max(0.0)
+        } else {
+            t
+        }; 4]
     }
 
     /// Stretch of a straight, frictionless tendon at assembly pretension minus its

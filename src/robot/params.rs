@@ -341,10 +341,17 @@ impl RobotParams {
         for (field, v) in [
             ("insertion_min_mm", self.insertion_min_mm),
             ("insertion_max_mm", self.insertion_max_mm),
-            ("base_x_at_zero_insertion_mm", self.base_x_at_zero_insertion_mm),
+            (
+                "base_x_at_zero_insertion_mm",
+                self.base_x_at_zero_insertion_mm,
+            ),
         ] {
             if !(v.is_finite() && v.abs() <= MAX_LENGTH_MM) {
-                return Err(field_err(field, v, &bounded_length(&format!("-{MAX_LENGTH_MM:e} mm"))));
+                return Err(field_err(
+                    field,
+                    v,
+                    &bounded_length(&format!("-{MAX_LENGTH_MM:e} mm")),
+                ));
             }
         }
         if self.insertion_max_mm <= self.insertion_min_mm {

@@ -35,7 +35,9 @@ impl Loading {
             return *to;
         }
         Loading {
-            pull_mm: std::array::from_fn(|i| self.pull_mm[i] + s * (to.pull_mm[i] - self.pull_mm[i])),
+            pull_mm: std::array::from_fn(|i| {
+                self.pull_mm[i] + s * (to.pull_mm[i] - self.pull_mm[i])
+            }),
             dir: std::array::from_fn(|i| self.dir[i] + s * (to.dir[i] - self.dir[i])),
         }
     }
@@ -312,7 +314,10 @@ mod tests {
     fn a_nan_residual_is_never_converged() {
         assert_eq!(norm_inf(&[f64::NAN; 4]), f64::INFINITY);
         assert_eq!(norm_inf(&[0.0, f64::NAN, 0.0, 0.0]), f64::INFINITY);
-        assert_eq!(norm_inf(&[0.0, -2.0, 1.0, f64::NEG_INFINITY]), f64::INFINITY);
+        assert_eq!(
+            norm_inf(&[0.0, -2.0, 1.0, f64::NEG_INFINITY]),
+            f64::INFINITY
+        );
         assert_eq!(norm_inf(&[0.0, -2.0, 1.0, 0.5]), 2.0);
     }
 
