@@ -138,7 +138,10 @@ fn a_step_that_cannot_converge_names_step_command_and_robot() {
     };
     let mut err = None;
     for _ in 0..20 {
+        let before = (state.tension_n(), state.step_index());
         if let Err(e) = step(&model, &mut state, cmd, 0.0325) {
+            // The failed step leaves the history as it was.
+            assert_eq!((state.tension_n(), state.step_index()), before);
             err = Some(e);
             break;
         }
@@ -158,8 +161,6 @@ fn a_step_that_cannot_converge_names_step_command_and_robot() {
     ] {
         assert!(msg.contains(needle), "`{needle}` missing from: {msg}");
     }
-    // The failed step leaves the history as it was: the same step can be retried.
-    assert_eq!(state.tension_n().iter().all(|t| t.is_finite()), true);
     let collected = collect(&model, &CollectParams::default());
     assert!(
         matches!(

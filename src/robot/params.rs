@@ -306,7 +306,7 @@ impl RobotParams {
             // joint bends far past any spherical joint's range).
             let gain = mu * r * self.n_joints as f64 * self.tendon_pretension_n
                 / self.joint_stiffness_nmm_per_rad;
-            if !(gain < MAX_FRICTION_GAIN) {
+            if gain.is_nan() || gain >= MAX_FRICTION_GAIN {
                 let limit = MAX_FRICTION_GAIN * self.joint_stiffness_nmm_per_rad
                     / (r * self.n_joints as f64 * self.tendon_pretension_n);
                 return Err(field_err(
