@@ -95,24 +95,25 @@ pub fn write_atomic_with(
         fill(&mut lock).map_err(err)?;
         return lock.flush().map_err(err);
     }
+    // Asked of the name itself, the kernel following every link: a link into
+    // /proc (`/dev/stdout` -> `/proc/self/fd/1` -> `pipe:[..]`) has a target
+    // that is no path, so only the kernel can tell it leads to a pipe.
+    if std::fs::metadata(path).is_ok_and(|m| is_stream(m.file_type())) {
+        let f = std::fs::OpenOptions::new()
+            .write(true)
+            .open(path)
+            .map_err(err)?;
+        let mut buf = std::io::BufWriter::new(f);
+        fill(&mut buf).map_err(err)?;
+        return buf.flush().map_err(err);
+    }
     let target = resolve_symlinks(path).map_err(err)?;
     let existing = std::fs::metadata(&target).ok();
-    if let Some(m) = &existing {
-        if m.is_dir() {
-            return Err(err(std::io::Error::new(
-                std::io::ErrorKind::IsADirectory,
-                "it is a folder",
-            )));
-        }
-        if is_stream(m.file_type()) {
-            let f = std::fs::OpenOptions::new()
-                .write(true)
-                .open(&target)
-                .map_err(err)?;
-            let mut buf = std::io::BufWriter::new(f);
-            fill(&mut buf).map_err(err)?;
-            return buf.flush().map_err(err);
-        }
+    if existing.as_ref().is_some_and(|m| m.is_dir()) {
+        return Err(err(std::io::Error::new(
+            std::io::ErrorKind::IsADirectory,
+            "it is a folder",
+        )));
     }
     let mut tmp = cleanup::TempFile::create_beside(&target).map_err(err)?;
     {
