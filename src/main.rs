@@ -6,6 +6,9 @@ mod cli;
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
+    // First thing, so a signal during long work (before any write) also exits
+    // with 128 + its number and removes whatever temp file is in flight.
+    tendon_ik::fsutil::cleanup::install_signal_cleanup();
     match cli::run() {
         Ok(code) => code,
         // `tendon-ik ... | head` closes stdout early: what was asked for has

@@ -4,11 +4,14 @@ use std::time::Instant;
 
 use tendon_ik::dataset::collect::{CollectParams, collect};
 use tendon_ik::dataset::io::write_csv;
+use tendon_ik::fsutil::refuse_output_naming_input;
 use tendon_ik::robot::{RobotModel, RobotParams};
+
+use super::common::{shown_output, summary};
 
 #[derive(Debug, clap::Args)]
 pub struct CollectArgs {
-    /// Output CSV (written whole or not at all).
+    /// Output CSV (written whole or not at all; `-`: standard output).
     #[arg(long)]
     out: PathBuf,
     /// Seeds the tracker session.
@@ -23,6 +26,7 @@ pub struct CollectArgs {
 }
 
 pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
+    refuse_output_naming_input(&args.out, args.robot.as_slice())?;
     let model = match &args.robot {
         Some(p) => RobotModel::from_toml_file(p)?,
         None => RobotModel::new(RobotParams::default())?,
@@ -36,13 +40,16 @@ pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
     let start = Instant::now();
     let out = collect(&model, &params)?;
     write_csv(&args.out, &out.table)?;
-    outln!(
-        "collect: {} rows to {} (sample period {:.4} s), {} clamped commands, {:.2} s wall time",
-        out.table.n_rows(),
-        args.out.display(),
-        out.sample_period_s,
-        out.clamped,
-        start.elapsed().as_secs_f64()
+    summary(
+        &args.out,
+        format_args!(
+            "collect: {} rows to {} (sample period {:.4} s), {} clamped commands, {:.2} s wall time",
+            out.table.n_rows(),
+            shown_output(&args.out),
+            out.sample_period_s,
+            out.clamped,
+            start.elapsed().as_secs_f64()
+        ),
     )?;
     Ok(ExitCode::SUCCESS)
 }

@@ -3,13 +3,33 @@
 //! [`tendon_ik::workflow`].
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use anyhow::bail;
 use indicatif::{ProgressBar, ProgressStyle};
+use tendon_ik::fsutil::is_stdio;
 use tendon_ik::learn::select::ModelKind;
 use tendon_ik::workflow::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, Progress};
+
+/// How an output path is named in a summary: `-` is standard output.
+pub fn shown_output(path: &Path) -> String {
+    if is_stdio(path) {
+        "standard output".into()
+    } else {
+        path.display().to_string()
+    }
+}
+
+/// Prints a subcommand's one-line summary: to stdout, or to stderr when the
+/// output itself goes to stdout (`--out -`), where the line would mix into it.
+pub fn summary(out: &Path, line: std::fmt::Arguments) -> std::io::Result<()> {
+    if is_stdio(out) {
+        writeln!(std::io::stderr().lock(), "{line}")
+    } else {
+        writeln!(std::io::stdout().lock(), "{line}")
+    }
+}
 
 /// Splits a comma-separated column list; the names are checked by
 /// [`DataConfig::new`].
@@ -20,7 +40,8 @@ pub fn split_columns(list: &str) -> Vec<String> {
 /// The data and learner options `train` and `select` share.
 #[derive(Debug, clap::Args)]
 pub struct DataArgs {
-    /// CSV with a header; inputs and outputs are chosen by column name.
+    /// CSV with a header (`-`: standard input); inputs and outputs are chosen
+    /// by column name, other columns are ignored.
     #[arg(long)]
     pub data: PathBuf,
     /// Learner: gmr (components, by BIC), knn (k) or elm (hidden size).

@@ -1,4 +1,4 @@
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use tendon_ik::experiment::reproduce::{ReproduceConfig, reproduce};
@@ -7,6 +7,24 @@ use tendon_ik::report::table::table1_markdown;
 use tendon_ik::robot::{RobotModel, RobotParams};
 
 use super::common::Bars;
+
+/// Refuses an input file that lies inside the results folder: the run
+/// replaces the whole folder, which would delete the input.
+fn refuse_input_inside(out: &Path, input: &Path) -> anyhow::Result<()> {
+    // A folder that does not exist yet holds nothing; a missing input fails
+    // with its own error when it is read.
+    let (Ok(dir), Ok(file)) = (std::fs::canonicalize(out), std::fs::canonicalize(input)) else {
+        return Ok(());
+    };
+    if file.starts_with(&dir) {
+        anyhow::bail!(
+            "--robot {} lies inside --out {}: a run replaces the whole folder and would delete it; move the robot file or choose another folder",
+            input.display(),
+            out.display()
+        );
+    }
+    Ok(())
+}
 
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {
@@ -28,6 +46,9 @@ pub struct ReproduceArgs {
 }
 
 pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
+    if let Some(robot) = &a.robot {
+        refuse_input_inside(&a.out, robot)?;
+    }
     // Fail on an unwritable folder before minutes of work, not after.
     prepare_output_dir(&a.out)?;
     let robot = match &a.robot {

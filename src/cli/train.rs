@@ -45,6 +45,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
             model.parameter()
         );
     }
+    tendon_ik::fsutil::refuse_output_naming_input(&a.out, &[&a.data.data])?;
     let config = TrainConfig::new(a.data.config()?, model, &a.out)
         .value(given)
         .test_fraction(a.test_fraction)?
