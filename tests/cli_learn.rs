@@ -172,7 +172,7 @@ fn bad_training_data_is_refused_with_its_place() {
         "dup.csv",
         &format!("{head}1,2,3,4,5\n2,3,4,5,6\n1,2,3,4,5\n3,1,2,3,4\n"),
     );
-    train_fails(&dup, &[], "row 3 repeats row 1");
+    train_fails(&dup, &[], "row 4 repeats row 2");
     let few = write(d, "few.csv", &format!("{head}1,2,3,4,5\n2,3,4,5,6\n"));
     train_fails(
         &few,

@@ -6,14 +6,18 @@ use std::path::PathBuf;
 
 use super::WorkflowError;
 use crate::dataset::filter::{self, SavitzkyGolay};
-use crate::dataset::io::read_csv;
-use crate::dataset::{find_duplicate_rows, unique_row_indices};
+use crate::dataset::io::read_csv_columns;
+use crate::dataset::{DatasetError, find_duplicate_rows, unique_row_indices};
 use crate::matrix::RowMatrix;
 
 /// Default input columns: the measured tip written by `collect`.
 pub const DEFAULT_INPUTS: &str = "x_mm,y_mm,z_mm";
 /// Default output columns: the two servo commands written by `collect`.
 pub const DEFAULT_OUTPUTS: &str = "right,left";
+
+/// The columns the de-noising filter reads: the measured tip it smooths and
+/// the commands and insertion that split the file into sweeps.
+const DENOISE_COLUMNS: [&str; 6] = ["x_mm", "y_mm", "z_mm", "right", "left", "insertion_mm"];
 
 /// Which file and columns to read, and how to clean them; built by
 /// [`DataConfig::new`], which checks the column lists.
@@ -103,23 +107,37 @@ impl DataConfig {
         &self.outputs
     }
 
-    /// Reads the file, selects the named columns, and refuses exact duplicate
-    /// rows unless `dedup` drops them.
+    /// Reads the named columns of the file (any other column may hold
+    /// anything), and refuses exact duplicate rows unless `dedup` drops them.
     pub fn load(&self) -> Result<LoadedData, WorkflowError> {
         let path = &self.data;
-        let mut table = read_csv(path)?;
+        let mut all = self.inputs.clone();
+        all.extend(self.outputs.iter().cloned());
+        let mut wanted = all.clone();
         if self.denoise {
-            table = filter::denoise(&table, &SavitzkyGolay::default()).map_err(|source| {
-                WorkflowError::Denoise {
-                    file: path.display().to_string(),
-                    source,
-                }
-            })?;
+            wanted.extend(
+                DENOISE_COLUMNS
+                    .iter()
+                    .filter(|c| !all.iter().any(|a| a == *c))
+                    .map(|c| c.to_string()),
+            );
+        }
+        let denoise_err = |source| WorkflowError::Denoise {
+            file: path.display().to_string(),
+            source,
+        };
+        let mut table = read_csv_columns(path, &wanted).map_err(|e| match e {
+            // A column only the filter needs is missing: say why it is needed.
+            DatasetError::MissingColumn { ref column, .. } if !all.contains(column) => {
+                denoise_err(e.into())
+            }
+            e => e.into(),
+        })?;
+        if self.denoise {
+            table = filter::denoise(&table, &SavitzkyGolay::default()).map_err(denoise_err)?;
         }
         let mut x = table.select(&self.inputs)?;
         let mut y = table.select(&self.outputs)?;
-        let mut all = self.inputs.clone();
-        all.extend(self.outputs.iter().cloned());
         let joint = table.select(&all)?;
         let mut dropped_duplicates = 0;
         if self.dedup {
@@ -132,8 +150,9 @@ impl DataConfig {
         } else if let Some((a, b)) = find_duplicate_rows(&joint) {
             return Err(WorkflowError::DuplicateRow {
                 file: path.display().to_string(),
-                row: b + 1,
-                first: a + 1,
+                // Spreadsheet rows: the header is row 1.
+                row: b + 2,
+                first: a + 2,
                 columns: all.join(","),
             });
         }

@@ -3,7 +3,7 @@
 
 use crate::dataset::DatasetError;
 use crate::dataset::filter::FilterError;
-use crate::fsutil::WriteError;
+use crate::fsutil::{OutputIsInput, WriteError};
 use crate::learn::model::ModelError;
 use crate::report::svg::PlotError;
 
@@ -31,9 +31,9 @@ pub enum WorkflowError {
         #[source]
         source: FilterError,
     },
-    /// `row` and `first` are data rows counted from 1 (the row after the header is 1).
+    /// `row` and `first` are spreadsheet rows (the header is row 1).
     #[error(
-        "{file}: data row {row} repeats row {first} exactly in columns {columns}: a sample logged twice biases the fit; remove it or pass --dedup"
+        "{file}: row {row} repeats row {first} exactly in columns {columns}: a sample logged twice biases the fit; remove it or pass --dedup"
     )]
     DuplicateRow {
         file: String,
@@ -50,7 +50,8 @@ pub enum WorkflowError {
         #[source]
         source: ModelError,
     },
-    #[error("{file}: data row {row}")]
+    /// `row` is a spreadsheet row (the header is row 1).
+    #[error("{file}: row {row}")]
     Predict {
         file: String,
         row: usize,
@@ -65,4 +66,6 @@ pub enum WorkflowError {
     Plot(#[from] PlotError),
     #[error(transparent)]
     Write(#[from] WriteError),
+    #[error(transparent)]
+    OutputIsInput(#[from] OutputIsInput),
 }

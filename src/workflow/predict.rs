@@ -6,8 +6,8 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::WorkflowError;
-use crate::dataset::io::{read_csv, write_csv_to};
-use crate::fsutil::write_atomic_with;
+use crate::dataset::io::{read_csv_columns, write_csv_to};
+use crate::fsutil::{refuse_output_naming_input, write_atomic_with};
 use crate::learn::Novelty;
 use crate::learn::model::IkModel;
 use crate::matrix::RowMatrix;
@@ -26,11 +26,12 @@ pub struct PredictReport {
 /// Predicts every row of the CSV `input` (its columns named as the model's
 /// inputs; others are ignored) with the model file `model` and writes `out`:
 /// the output columns, `<name>_std` where the model has a spread, `clamped`
-/// and the novelty. `out` is written whole or not at all.
+/// and the novelty. `out` is written whole or not at all, and refused before
+/// anything is read if it names `model` or `input`.
 pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, WorkflowError> {
+    refuse_output_naming_input(out, &[input, model])?;
     let model = IkModel::load(model)?;
-    let table = read_csv(input)?;
-    let x = table.select(model.input_columns())?;
+    let x = read_csv_columns(input, model.input_columns())?.data;
     let d_out = model.output_columns().len();
     let mut columns: Vec<String> = model.output_columns().to_vec();
     let mut std = vec![0.0; d_out];
@@ -54,7 +55,7 @@ pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, 
             .predict(x.row(i), &mut row[..d_out])
             .map_err(|source| WorkflowError::Predict {
                 file: file(),
-                row: i + 1,
+                row: i + 2,
                 source,
             })?;
         let mut k = d_out;
@@ -63,7 +64,7 @@ pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, 
                 .predict_std(x.row(i), &mut row[k..k + d_out])
                 .map_err(|source| WorkflowError::Predict {
                     file: file(),
-                    row: i + 1,
+                    row: i + 2,
                     source,
                 })?;
             k += d_out;
