@@ -552,3 +552,64 @@ fn reproduce_refuses_a_robot_file_inside_its_results_folder() {
     );
     assert_eq!(names_in(&results), ["robot.toml", "table1.json"]);
 }
+
+fn files_with_bytes(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.push((
+                    p.strip_prefix(dir).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                ));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// `reproduce` interrupted by SIGTERM exits 143 and leaves the previous run's
+/// folder exactly as it was, with nothing staged beside it.
+#[cfg(unix)]
+#[test]
+fn an_interrupted_reproduction_keeps_the_old_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let results = dir.path().join("results");
+    ok(
+        bin()
+            .args(["reproduce", "--quick", "--quiet", "--seed", "1", "--out"])
+            .arg(&results),
+        None,
+    );
+    let before = files_with_bytes(&results);
+    assert!(before.iter().any(|(p, _)| p == Path::new("table1.json")));
+    let mut child = bin()
+        .args(["reproduce", "--quick", "--quiet", "--seed", "2", "--out"])
+        .arg(&results)
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "reproduce ended too soon"
+    );
+    let st = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let st = child.wait().unwrap();
+    assert_eq!(st.code(), Some(143), "{st}");
+    assert!(
+        files_with_bytes(&results) == before,
+        "the old results changed"
+    );
+    assert_eq!(names_in(dir.path()), ["results"]);
+}
