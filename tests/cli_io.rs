@@ -326,14 +326,35 @@ fn collect_streams_into_a_fifo_and_it_stays_a_fifo() {
 #[cfg(target_os = "linux")]
 #[test]
 fn collect_streams_into_dev_stdout() {
-    let stdout = ok(
+    let (success, stdout, stderr) = run(
         bin().args(["collect", "--samples", "300", "--out", "/dev/stdout"]),
         None,
     );
-    let text = String::from_utf8(stdout).unwrap();
-    let (csv, summary) = text.rsplit_once("collect: ").expect("the summary follows");
-    assert!(summary.contains("300 rows to /dev/stdout"), "{summary}");
-    assert_eq!(parse(csv.as_bytes()).n_rows(), 300);
+    assert!(success, "{stderr}");
+    assert_eq!(parse(&stdout).n_rows(), 300, "only the CSV on stdout");
+    assert!(stderr.contains("300 rows to /dev/stdout"), "{stderr}");
+}
+
+/// Standard output redirected to a file (`> out.csv`): `--out /dev/stdout`
+/// writes into the file the shell opened, not a new one renamed over it,
+/// and the summary goes to stderr.
+#[cfg(target_os = "linux")]
+#[test]
+fn collect_to_dev_stdout_redirected_to_a_file_writes_that_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.csv");
+    let file = std::fs::File::create(&out).unwrap();
+    let st = bin()
+        .args(["collect", "--samples", "300", "--out", "/dev/stdout"])
+        .stdout(file)
+        .stderr(Stdio::piped())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&st.stderr);
+    assert!(st.status.success(), "{stderr}");
+    assert!(stderr.contains("300 rows to /dev/stdout"), "{stderr}");
+    assert_eq!(parse(&std::fs::read(&out).unwrap()).n_rows(), 300);
+    assert_eq!(names_in(dir.path()), ["out.csv"]);
 }
 
 /// A copy of `data` with columns no command uses: text, empty cells, a name

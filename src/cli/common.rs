@@ -8,7 +8,7 @@ use std::sync::Mutex;
 
 use anyhow::bail;
 use indicatif::{ProgressBar, ProgressStyle};
-use tendon_ik::fsutil::is_stdio;
+use tendon_ik::fsutil::{is_stdio, is_stdout};
 use tendon_ik::learn::select::ModelKind;
 use tendon_ik::workflow::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, Progress};
 
@@ -22,9 +22,10 @@ pub fn shown_output(path: &Path) -> String {
 }
 
 /// Prints a subcommand's one-line summary: to stdout, or to stderr when the
-/// output itself goes to stdout (`--out -`), where the line would mix into it.
+/// output itself goes to stdout (`--out -`, `/dev/stdout`), where the line
+/// would mix into it.
 pub fn summary(out: &Path, line: std::fmt::Arguments) -> std::io::Result<()> {
-    if is_stdio(out) {
+    if is_stdout(out) {
         writeln!(std::io::stderr().lock(), "{line}")
     } else {
         writeln!(std::io::stdout().lock(), "{line}")

@@ -40,6 +40,31 @@ pub fn is_stdio(path: &Path) -> bool {
     path.as_os_str() == "-"
 }
 
+/// Whether `path` names standard output: `-`, or another name for the pipe,
+/// terminal or file it is (`/dev/stdout`, `/proc/self/fd/1`, the file a shell
+/// redirected it to), compared by device and inode. Writing such a name
+/// through standard output keeps the bytes in order with anything else the
+/// process prints there, and tells a caller to print its summary elsewhere.
+pub fn is_stdout(path: &Path) -> bool {
+    if is_stdio(path) {
+        return true;
+    }
+    #[cfg(unix)]
+    {
+        use std::os::fd::AsFd;
+        use std::os::unix::fs::MetadataExt;
+        let Ok(fd) = std::io::stdout().as_fd().try_clone_to_owned() else {
+            return false;
+        };
+        let Ok(out) = std::fs::File::from(fd).metadata() else {
+            return false;
+        };
+        std::fs::metadata(path).is_ok_and(|m| m.dev() == out.dev() && m.ino() == out.ino())
+    }
+    #[cfg(not(unix))]
+    false
+}
+
 /// Symlinks may be chained; past this many the name is refused as a loop, as
 /// the kernel does (`ELOOP`).
 const MAX_LINKS: usize = 40;
@@ -79,7 +104,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), WriteError> {
     write_atomic_with(path, |w| w.write_all(bytes))
 }
 
-/// Streams through `fill` into `path`: `-` is standard output, a FIFO or a
+/// Streams through `fill` into `path`: `-` (or any name of it, see
+/// [`is_stdout`]) is standard output, a FIFO or a
 /// device is written directly, anything else goes through a temporary file
 /// beside the (symlink-resolved) target that is renamed over it once complete.
 /// If `fill` fails, the target is left untouched and the temp file is removed.
@@ -89,7 +115,7 @@ pub fn write_atomic_with(
 ) -> Result<(), WriteError> {
     let err = |source| WriteError::new(path, source);
     cleanup::install_signal_cleanup();
-    if is_stdio(path) {
+    if is_stdout(path) {
         let stdout = std::io::stdout();
         let mut lock = stdout.lock();
         fill(&mut lock).map_err(err)?;
@@ -216,6 +242,16 @@ mod tests {
         assert!(!is_stream(
             std::fs::metadata(dir.path()).unwrap().file_type()
         ));
+    }
+
+    #[test]
+    fn only_names_of_standard_output_are_standard_output() {
+        assert!(is_stdout(Path::new("-")));
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.csv");
+        std::fs::write(&p, b"x").unwrap();
+        assert!(!is_stdout(&p));
+        assert!(!is_stdout(&dir.path().join("missing.csv")));
     }
 
     #[cfg(unix)]
