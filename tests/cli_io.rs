@@ -11,6 +11,9 @@ use tendon_ik::dataset::Table;
 use tendon_ik::dataset::collect::COLUMNS;
 use tendon_ik::dataset::io::read_csv_from;
 
+mod common;
+use common::{files_with_bytes, names_in, send_signal};
+
 const EXAMPLE_ROBOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/robot.toml");
 
 fn bin() -> Command {
@@ -70,15 +73,6 @@ fn parse(bytes: &[u8]) -> Table {
             String::from_utf8_lossy(&bytes[..bytes.len().min(2000)])
         )
     })
-}
-
-fn names_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 /// A collected dataset of `rows` rows and a KNN (k = 1) model trained on it.
@@ -511,11 +505,7 @@ fn a_signal_before_any_write_exits_with_its_status() {
         child.try_wait().unwrap().is_none(),
         "collect ended too soon"
     );
-    let st = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(st.success());
+    send_signal(&child, "TERM");
     let st = child.wait().unwrap();
     assert_eq!(st.code(), Some(143), "{st}");
     assert!(names_in(dir.path()).is_empty());
@@ -574,26 +564,6 @@ fn reproduce_refuses_a_robot_file_inside_its_results_folder() {
     assert_eq!(names_in(&results), ["robot.toml", "table1.json"]);
 }
 
-fn files_with_bytes(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.push((
-                    p.strip_prefix(dir).unwrap().to_path_buf(),
-                    std::fs::read(&p).unwrap(),
-                ));
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
 /// `reproduce` interrupted by SIGTERM exits 143 and leaves the previous run's
 /// folder exactly as it was, with nothing staged beside it.
 #[cfg(unix)]
@@ -621,11 +591,7 @@ fn an_interrupted_reproduction_keeps_the_old_results() {
         child.try_wait().unwrap().is_none(),
         "reproduce ended too soon"
     );
-    let st = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(st.success());
+    send_signal(&child, "TERM");
     let st = child.wait().unwrap();
     assert_eq!(st.code(), Some(143), "{st}");
     assert!(

@@ -5,17 +5,10 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+mod common;
+use common::{files_under, names_in, send_signal};
 use tendon_ik::dataset::io::read_csv;
 use tendon_ik::fsutil::{ensure_writable_dir, write_atomic};
-
-fn names_in(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
-}
 
 #[cfg(unix)]
 #[test]
@@ -202,17 +195,16 @@ fn interrupted_collect_leaves_old_output(signal: &str, code: i32) {
             panic!("collect ended ({st}) before its temp file was seen");
         }
         if names_in(dir.path()).len() > 1 {
-            let st = std::process::Command::new("kill")
-                .args([&format!("-{signal}"), &child.id().to_string()])
-                .status()
-                .unwrap();
-            assert!(st.success());
+            send_signal(&child, signal);
             sent = true;
             break;
         }
     }
-    assert!(sent, "no temp file appeared in time");
+    if !sent {
+        let _ = child.kill();
+    }
     let st = child.wait().unwrap();
+    assert!(sent, "no temp file appeared in time");
     assert_eq!(st.code(), Some(code), "{st}");
     assert_eq!(names_in(dir.path()), ["out.csv"], "temp file left behind");
     assert_eq!(std::fs::read(&out).unwrap(), b"OLD");
@@ -228,23 +220,6 @@ fn sigint_mid_write_removes_the_temp_file_and_exits_130() {
 #[test]
 fn sigterm_mid_write_removes_the_temp_file_and_exits_143() {
     interrupted_collect_leaves_old_output("TERM", 143);
-}
-
-fn files_under(dir: &Path) -> Vec<String> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                out.push(p.strip_prefix(dir).unwrap().display().to_string());
-            }
-        }
-    }
-    out.sort();
-    out
 }
 
 /// A second run into a results folder replaces it whole: a file only the
