@@ -51,8 +51,8 @@ pub enum Activation {
 /// assert_eq!((checked.n_hidden(), checked.ridge()), (30, 0.5));
 /// assert_eq!(ElmParams::new(0).check().unwrap_err(), ElmError::ZeroHidden);
 /// ```
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-#[serde(transparent)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(from = "ElmFields")]
 pub struct ElmParams(ElmValidParams);
 
 /// Hyperparameters of the extreme learning machine that passed
@@ -80,16 +80,15 @@ struct ElmFields {
     block_rows: usize,
 }
 
-impl<'de> Deserialize<'de> for ElmParams {
-    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        let f = ElmFields::deserialize(d)?;
-        Ok(ElmParams(ElmValidParams {
+impl From<ElmFields> for ElmParams {
+    fn from(f: ElmFields) -> Self {
+        ElmParams(ElmValidParams {
             n_hidden: f.n_hidden,
             activation: f.activation,
             ridge: f.ridge,
             seed: f.seed,
             block_rows: f.block_rows,
-        }))
+        })
     }
 }
 

@@ -9,7 +9,7 @@ use crate::learn::ParamGuard;
 
 /// The serialized form of [`GmmParams`] and [`GmmValidParams`]: each field
 /// named like its setter and its getter.
-#[derive(Serialize, Deserialize)]
+#[derive(Deserialize)]
 struct GmmFields {
     n_components: usize,
     seed: u64,
@@ -32,31 +32,11 @@ impl From<GmmFields> for GmmParams {
     }
 }
 
-impl From<GmmParams> for GmmFields {
-    fn from(p: GmmParams) -> Self {
-        p.0.into()
-    }
-}
-
-impl From<GmmValidParams> for GmmFields {
-    fn from(p: GmmValidParams) -> Self {
-        Self {
-            n_components: p.n_components,
-            seed: p.seed,
-            n_restarts: p.n_restarts,
-            max_iter: p.max_iter,
-            tol: p.tol,
-            reg_covar: p.reg_covar,
-        }
-    }
-}
-
 /// Checked EM settings, the only form that can
 /// [`fit`](GmmValidParams::fit) a [`Gmm`](super::Gmm); made by
 /// [`check`](ParamGuard::check) on a [`GmmParams`], whose setters' names the
 /// getters share.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(into = "GmmFields")]
 pub struct GmmValidParams {
     n_components: usize,
     seed: u64,
@@ -105,7 +85,7 @@ impl GmmValidParams {
 /// assert!(GmmParams::new(3).tol(-1.0).check().is_err());
 /// ```
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(from = "GmmFields", into = "GmmFields")]
+#[serde(from = "GmmFields")]
 pub struct GmmParams(GmmValidParams);
 
 impl GmmParams {
@@ -216,7 +196,7 @@ impl Default for GmmParams {
 }
 
 /// The serialized form of [`GmrParams`] and [`GmrValidParams`].
-#[derive(Serialize, Deserialize)]
+#[derive(Deserialize)]
 struct GmrFields {
     gmm: GmmParams,
 }
@@ -227,24 +207,9 @@ impl From<GmrFields> for GmrParams {
     }
 }
 
-impl From<GmrParams> for GmrFields {
-    fn from(p: GmrParams) -> Self {
-        p.0.into()
-    }
-}
-
-impl From<GmrValidParams> for GmrFields {
-    fn from(p: GmrValidParams) -> Self {
-        Self {
-            gmm: GmmParams(p.gmm),
-        }
-    }
-}
-
 /// Checked hyperparameters of Gaussian mixture regression, the only form
 /// that can [`fit`](crate::learn::Learner::fit) a [`Gmr`](super::Gmr).
 #[derive(Debug, Clone, PartialEq, Serialize)]
-#[serde(into = "GmrFields")]
 pub struct GmrValidParams {
     gmm: GmmValidParams,
 }
@@ -292,7 +257,7 @@ impl GmrValidParams {
 /// assert_eq!(GmrParams::new(4).seed(3), GmrParams::default().gmm(GmmParams::new(4).seed(3)));
 /// ```
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(from = "GmrFields", into = "GmrFields")]
+#[serde(from = "GmrFields")]
 pub struct GmrParams(GmrValidParams);
 
 impl Default for GmrValidParams {

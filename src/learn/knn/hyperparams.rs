@@ -24,7 +24,7 @@ pub enum Weights {
 
 /// The serialized form of both [`KnnParams`] and [`KnnValidParams`]: each
 /// field named like its setter and its getter.
-#[derive(Serialize, Deserialize)]
+#[derive(Deserialize)]
 struct KnnFields {
     k: usize,
     weights: Weights,
@@ -39,28 +39,12 @@ impl From<KnnFields> for KnnParams {
     }
 }
 
-impl From<KnnParams> for KnnFields {
-    fn from(p: KnnParams) -> Self {
-        p.0.into()
-    }
-}
-
-impl From<KnnValidParams> for KnnFields {
-    fn from(p: KnnValidParams) -> Self {
-        Self {
-            k: p.k,
-            weights: p.weights,
-        }
-    }
-}
-
 /// Checked hyperparameters of k-nearest-neighbours regression, the only form
 /// that can [`fit`](crate::learn::Learner::fit): `1 <= k <= MAX_K`. Made by
 /// [`check`](ParamGuard::check) on a [`KnnParams`]; each getter is named like
 /// its setter and its serialized field. Not deserializable: what is read from
 /// a file is a [`KnnParams`], checked again.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(into = "KnnFields")]
 pub struct KnnValidParams {
     k: usize,
     weights: Weights,
@@ -89,7 +73,7 @@ impl KnnValidParams {
 /// assert!(KnnParams::new(0).check().is_err());
 /// ```
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(from = "KnnFields", into = "KnnFields")]
+#[serde(from = "KnnFields")]
 pub struct KnnParams(KnnValidParams);
 
 impl Default for KnnParams {
