@@ -275,3 +275,110 @@ fn fit_errors_keep_the_learners_error_as_their_source() {
         "1-based, by name: {e}"
     );
 }
+
+/// A saved model of each learner as JSON, for the loading tests to corrupt.
+fn model_json() -> Vec<(IkModel, serde_json::Value)> {
+    all_models()
+        .into_iter()
+        .map(|m| {
+            let dir = tempfile::tempdir().unwrap();
+            let p = dir.path().join("m.json");
+            m.save(&p).unwrap();
+            let v = serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
+            (m, v)
+        })
+        .collect()
+}
+
+fn load_err(v: &serde_json::Value) -> String {
+    let e = IkModel::from_json_bytes(v.to_string().as_bytes(), "m.json")
+        .expect_err("the corrupt model must be refused");
+    let mut text = e.to_string();
+    let mut s = std::error::Error::source(&e);
+    while let Some(inner) = s {
+        text.push_str(": ");
+        text.push_str(&inner.to_string());
+        s = inner.source();
+    }
+    text
+}
+
+/// Scalers whose `min` and `max` differ in length used to pass loading and
+/// index past the shorter one at the first query.
+#[test]
+fn scalers_with_min_and_max_of_different_lengths_are_refused_naming_the_field() {
+    for (_, v) in model_json() {
+        for field in ["input_scaler", "output_scaler"] {
+            for side in ["min", "max"] {
+                let mut bad = v.clone();
+                bad[field][side].as_array_mut().unwrap().pop();
+                let e = load_err(&bad);
+                assert!(e.contains(field) && e.contains(side), "{field}.{side}: {e}");
+            }
+        }
+    }
+}
+
+/// +-1e308 is finite, but its span is not: every prediction came back
+/// `NaN` or `inf`.
+#[test]
+fn a_scaler_whose_span_overflows_is_refused() {
+    for (_, v) in model_json() {
+        let mut bad = v.clone();
+        bad["output_scaler"]["min"][0] = serde_json::json!(-1e308);
+        bad["output_scaler"]["max"][0] = serde_json::json!(1e308);
+        let e = load_err(&bad);
+        assert!(e.contains("output_scaler") && e.contains("overflow"), "{e}");
+    }
+}
+
+#[test]
+fn repeated_or_shared_column_names_and_a_wrong_kind_are_refused() {
+    for (m, v) in model_json() {
+        let mut dup = v.clone();
+        dup["input_columns"][1] = dup["input_columns"][0].clone();
+        let e = load_err(&dup);
+        assert!(e.contains("input_columns") && e.contains("'x_mm' twice"), "{e}");
+        let mut dup = v.clone();
+        dup["output_columns"][1] = dup["output_columns"][0].clone();
+        let e = load_err(&dup);
+        assert!(e.contains("output_columns") && e.contains("'right' twice"), "{e}");
+        let mut both = v.clone();
+        both["output_columns"][0] = serde_json::json!("y_mm");
+        let e = load_err(&both);
+        assert!(e.contains("'y_mm' is both an input and an output"), "{e}");
+        let other = if m.kind() == "knn" { "elm" } else { "knn" };
+        let mut kind = v.clone();
+        kind["hyperparameters"] = match other {
+            "knn" => serde_json::to_value(Hyperparameters::Knn(KnnParams::new(2))).unwrap(),
+            _ => serde_json::to_value(Hyperparameters::Elm(ElmParams::new(30))).unwrap(),
+        };
+        let e = load_err(&kind);
+        assert!(
+            e.contains(&format!("hyperparameters.kind is '{other}'"))
+                && e.contains(&format!("fitted learner is '{}'", m.kind())),
+            "{e}"
+        );
+    }
+}
+
+#[test]
+fn a_negative_or_fractional_format_version_is_reported_as_what_it_is() {
+    let (_, v) = model_json().remove(1);
+    for (version, shown) in [
+        (serde_json::json!(-1), "-1"),
+        (serde_json::json!(1.5), "1.5"),
+        (serde_json::json!("1"), "\"1\""),
+    ] {
+        let mut bad = v.clone();
+        bad["format_version"] = version;
+        let e = load_err(&bad);
+        assert!(
+            e.contains(&format!("'format_version' is {shown}")) && !e.contains("missing"),
+            "{e}"
+        );
+    }
+    let mut none = v.clone();
+    none.as_object_mut().unwrap().remove("format_version");
+    assert!(load_err(&none).contains("missing 'format_version'"));
+}

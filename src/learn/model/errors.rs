@@ -1,6 +1,6 @@
 //! Everything that can go wrong fitting, querying, saving or loading a model.
 
-use super::{FAR_LIMIT, MAX_IO};
+use super::{FAR_LIMIT, MAX_IO, MAX_MODEL_BYTES};
 use crate::learn::data::DataError;
 
 /// A learner's own error, kept whole as the `source()` of [`ModelError::Fit`].
@@ -96,6 +96,15 @@ pub enum ModelError {
     #[error("model file {file}: missing 'format_version'")]
     NoVersion { file: String },
     #[error(
+        "model file {file}: 'format_version' is {found}: expected a whole number (this tendon-ik reads {})",
+        super::FORMAT_VERSION
+    )]
+    BadVersion { file: String, found: String },
+    #[error(
+        "model file {file} is {bytes} bytes; at most {MAX_MODEL_BYTES} are read (docs/LIMITS.md)"
+    )]
+    TooLarge { file: String, bytes: u64 },
+    #[error(
         "model file {file}: format version {version} is newer than this tendon-ik ({} reads version {}); upgrade tendon-ik",
         env!("CARGO_PKG_VERSION"),
         super::FORMAT_VERSION
@@ -114,8 +123,13 @@ pub enum ModelError {
         #[source]
         source: serde_json::Error,
     },
-    #[error("model file {file}: {reason}")]
-    Inconsistent { file: String, reason: String },
+    /// `field` is the part of the file at fault, `reason` what is wrong with it.
+    #[error("model file {file}: invalid `{field}`: {reason}")]
+    Inconsistent {
+        file: String,
+        field: &'static str,
+        reason: String,
+    },
     #[error("cannot serialise the model for {file}")]
     Serialize {
         file: String,

@@ -1,10 +1,29 @@
 //! The model file: pretty JSON, written atomically, read with its format and
 //! version checked before its contents and its parts checked against each
 //! other after.
+//!
+//! Reading deserialises straight into the typed structs (no `serde_json::Value`
+//! of the whole file, which costs many times the file's size in memory): a
+//! first pass reads only `format` and `format_version` and skips the rest
+//! without storing it, the second reads the model.
 
+use std::collections::HashSet;
 use std::path::Path;
 
-use super::{FORMAT, FORMAT_VERSION, IkModel, MAX_IO, ModelError};
+use serde::Deserialize;
+
+use super::{FORMAT, FORMAT_VERSION, IkModel, MAX_IO, MAX_MODEL_BYTES, ModelError};
+use crate::dataset::scaling::MinMaxScaler;
+
+/// The two fields checked before the contents; serde skips every other field
+/// without storing it.
+#[derive(Deserialize)]
+struct Header {
+    #[serde(default)]
+    format: Option<serde_json::Value>,
+    #[serde(default)]
+    format_version: Option<serde_json::Value>,
+}
 
 impl IkModel {
     /// Serialises to pretty JSON and writes it atomically.
@@ -17,20 +36,37 @@ impl IkModel {
         Ok(())
     }
 
-    /// Reads a model file, checking its format and version before its contents.
+    /// Reads a model file, checking its size, then its format and version,
+    /// before its contents.
     pub fn load(path: &Path) -> Result<Self, ModelError> {
         let file = path.display().to_string();
-        let bytes = std::fs::read(path).map_err(|source| ModelError::Read {
+        let read = |source| ModelError::Read {
             file: file.clone(),
             source,
-        })?;
+        };
+        // A regular file that claims more than the cap is refused before a
+        // byte of it is read; a pipe is read and measured.
+        let meta = std::fs::metadata(path).map_err(read)?;
+        if meta.is_file() && meta.len() > MAX_MODEL_BYTES {
+            return Err(ModelError::TooLarge {
+                file,
+                bytes: meta.len(),
+            });
+        }
+        let bytes = std::fs::read(path).map_err(read)?;
         Self::from_json_bytes(&bytes, &file)
     }
 
     /// Parses a model from JSON bytes; `file` names the source in errors.
     pub fn from_json_bytes(bytes: &[u8], file: &str) -> Result<Self, ModelError> {
         let file = || file.to_string();
-        let value: serde_json::Value = serde_json::from_slice(bytes).map_err(|source| {
+        if bytes.len() as u64 > MAX_MODEL_BYTES {
+            return Err(ModelError::TooLarge {
+                file: file(),
+                bytes: bytes.len() as u64,
+            });
+        }
+        let syntax = |source: serde_json::Error| {
             if source.is_eof() {
                 ModelError::Truncated {
                     file: file(),
@@ -42,20 +78,27 @@ impl IkModel {
                     source,
                 }
             }
-        })?;
-        match value.get("format").and_then(|f| f.as_str()) {
-            Some(FORMAT) => {}
+        };
+        let header: Header = serde_json::from_slice(bytes).map_err(syntax)?;
+        match header.format.as_ref() {
+            Some(serde_json::Value::String(f)) if f == FORMAT => {}
             other => {
                 return Err(ModelError::NotAModel {
                     file: file(),
-                    found: other.map(String::from),
+                    found: other.map(|v| match v {
+                        serde_json::Value::String(s) => s.clone(),
+                        v => v.to_string(),
+                    }),
                 });
             }
         }
-        let version = value
-            .get("format_version")
-            .and_then(|v| v.as_u64())
-            .ok_or_else(|| ModelError::NoVersion { file: file() })?;
+        let version = match header.format_version {
+            None => return Err(ModelError::NoVersion { file: file() }),
+            Some(v) => v.as_u64().ok_or_else(|| ModelError::BadVersion {
+                file: file(),
+                found: v.to_string(),
+            })?,
+        };
         if version > u64::from(FORMAT_VERSION) {
             return Err(ModelError::Newer {
                 file: file(),
@@ -70,7 +113,8 @@ impl IkModel {
         }
         // The path names the field at fault (`fitted.knn.outputs`, say),
         // which serde_json's own message does not.
-        let model: Self = serde_path_to_error::deserialize(value).map_err(|e| {
+        let mut de = serde_json::Deserializer::from_slice(bytes);
+        let model: Self = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let field = e.path().to_string();
             ModelError::Contents {
                 file: file(),
@@ -78,47 +122,121 @@ impl IkModel {
                 source: e.into_inner(),
             }
         })?;
+        de.end().map_err(syntax)?;
         model
             .validate()
-            .map_err(|reason| ModelError::Inconsistent {
+            .map_err(|(field, reason)| ModelError::Inconsistent {
                 file: file(),
+                field,
                 reason,
             })?;
         Ok(model)
     }
 
-    fn validate(&self) -> Result<(), String> {
+    /// The checks across the parts of a file: `Err((field, what is wrong))`.
+    fn validate(&self) -> Result<(), (&'static str, String)> {
+        let fitted = self.fitted.kind();
+        if self.hyperparameters.kind() != fitted {
+            return Err((
+                "hyperparameters.kind",
+                format!(
+                    "hyperparameters.kind is '{}' but the fitted learner is '{fitted}'",
+                    self.hyperparameters.kind()
+                ),
+            ));
+        }
+        check_scaler("input_scaler", &self.input_scaler)?;
+        check_scaler("output_scaler", &self.output_scaler)?;
         let reg = self.fitted.regressor();
         if reg.n_inputs() != self.input_columns.len() || self.input_scaler.dim() != reg.n_inputs() {
-            return Err(format!(
-                "inconsistent input width: {} columns, scaler {}, learner {}",
-                self.input_columns.len(),
-                self.input_scaler.dim(),
-                reg.n_inputs()
+            return Err((
+                "input_columns",
+                format!(
+                    "inconsistent input width: {} columns, scaler {}, learner {}",
+                    self.input_columns.len(),
+                    self.input_scaler.dim(),
+                    reg.n_inputs()
+                ),
             ));
         }
         if reg.n_outputs() != self.output_columns.len()
             || self.output_scaler.dim() != reg.n_outputs()
         {
-            return Err(format!(
-                "inconsistent output width: {} columns, scaler {}, learner {}",
-                self.output_columns.len(),
-                self.output_scaler.dim(),
-                reg.n_outputs()
+            return Err((
+                "output_columns",
+                format!(
+                    "inconsistent output width: {} columns, scaler {}, learner {}",
+                    self.output_columns.len(),
+                    self.output_scaler.dim(),
+                    reg.n_outputs()
+                ),
             ));
         }
         if reg.n_inputs() > MAX_IO || reg.n_outputs() > MAX_IO {
-            return Err(format!("more than {MAX_IO} inputs or outputs"));
+            return Err((
+                "fitted",
+                format!("more than {MAX_IO} inputs or outputs"),
+            ));
         }
-        for s in [&self.input_scaler, &self.output_scaler] {
-            for (lo, hi) in s.min.iter().zip(&s.max) {
-                if !(lo.is_finite() && hi.is_finite() && hi > lo) {
-                    return Err(format!(
-                        "scaler range [{lo}, {hi}] is not a finite interval"
-                    ));
-                }
-            }
+        check_names("input_columns", &self.input_columns)?;
+        check_names("output_columns", &self.output_columns)?;
+        if let Some(c) = self
+            .input_columns
+            .iter()
+            .find(|c| self.output_columns.contains(c))
+        {
+            return Err((
+                "output_columns",
+                format!("column '{c}' is both an input and an output"),
+            ));
         }
         Ok(())
     }
+}
+
+/// Blank or repeated names would make a query's columns ambiguous.
+fn check_names(field: &'static str, names: &[String]) -> Result<(), (&'static str, String)> {
+    let mut seen = HashSet::with_capacity(names.len());
+    for c in names {
+        if c.trim().is_empty() {
+            return Err((field, "a column name is blank".into()));
+        }
+        if !seen.insert(c.as_str()) {
+            return Err((field, format!("names column '{c}' twice")));
+        }
+    }
+    Ok(())
+}
+
+/// `min` and `max` pair up, each pair is a finite interval, and its span
+/// (`max - min`, which scaling divides and multiplies by) is finite too.
+fn check_scaler(field: &'static str, s: &MinMaxScaler) -> Result<(), (&'static str, String)> {
+    if s.min.len() != s.max.len() {
+        return Err((
+            field,
+            format!(
+                "{field}.min has {} values but {field}.max has {}",
+                s.min.len(),
+                s.max.len()
+            ),
+        ));
+    }
+    for (j, (lo, hi)) in s.min.iter().zip(&s.max).enumerate() {
+        if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+            return Err((
+                field,
+                format!("{field} column {j}: range [{lo}, {hi}] is not a finite interval"),
+            ));
+        }
+        // Scaling computes `2 (x - min)` for x up to `max`.
+        if !(2.0 * (hi - lo)).is_finite() {
+            return Err((
+                field,
+                format!(
+                    "{field} column {j}: range [{lo:e}, {hi:e}] overflows when scaled (twice its span is beyond f64)"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }

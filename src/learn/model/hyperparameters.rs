@@ -100,6 +100,15 @@ pub enum Fitted {
 }
 
 impl Fitted {
+    /// `"gmr"`, `"knn"` or `"elm"`, as [`Hyperparameters::kind`].
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Self::Gmr(_) => "gmr",
+            Self::Knn(_) => "knn",
+            Self::Elm(_) => "elm",
+        }
+    }
+
     pub(super) fn regressor(&self) -> &dyn Regressor {
         match self {
             Self::Gmr(m) => m,

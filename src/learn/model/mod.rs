@@ -35,6 +35,13 @@ pub const FORMAT_VERSION: u32 = 1;
 /// its scaled copies on the stack so a control loop allocates nothing.
 pub const MAX_IO: usize = 16;
 
+/// The largest model file read, in bytes (4 GiB): more than twice the pretty
+/// JSON of a KNN model of `collect`'s most samples
+/// ([`MAX_SAMPLES`](crate::dataset::collect::MAX_SAMPLES) rows of three
+/// inputs and two outputs, about 30 bytes a number), so every model `train`
+/// can write loads, while a larger file is refused before it is read.
+pub const MAX_MODEL_BYTES: u64 = 4 << 30;
+
 /// The farthest a query may lie from the training inputs, in half-ranges
 /// from their centre (the model's scaled units): squared distances over
 /// [`MAX_IO`] inputs stay finite up to here, so every learner's weights and

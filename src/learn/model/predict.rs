@@ -109,6 +109,15 @@ impl IkModel {
             }
         }
         self.output_scaler.inverse_into(&z[..d_out], output);
+        // Loading checks the scaler's span, so this holds for every model
+        // read or fitted; checked anyway, as a figure in raw units is what
+        // reaches a file or a robot.
+        if let Some(j) = output.iter().position(|v| !v.is_finite()) {
+            return Err(ModelError::NonFiniteOutput {
+                column: self.output_columns[j].clone(),
+                value: output[j],
+            });
+        }
         Ok(clamped)
     }
 
@@ -134,6 +143,12 @@ impl IkModel {
                 });
             }
             *s = s.max(0.0).sqrt() * self.output_scaler.half_range(j);
+            if !s.is_finite() {
+                return Err(ModelError::NonFiniteOutput {
+                    column: format!("{}_std", self.output_columns[j]),
+                    value: *s,
+                });
+            }
         }
         Ok(true)
     }
