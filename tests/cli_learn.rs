@@ -172,7 +172,7 @@ fn bad_training_data_is_refused_with_its_place() {
         "dup.csv",
         &format!("{head}1,2,3,4,5\n2,3,4,5,6\n1,2,3,4,5\n3,1,2,3,4\n"),
     );
-    train_fails(&dup, &[], "row 3 repeats row 1");
+    train_fails(&dup, &[], "row 4 repeats row 2");
     let few = write(d, "few.csv", &format!("{head}1,2,3,4,5\n2,3,4,5,6\n"));
     train_fails(
         &few,
@@ -474,4 +474,85 @@ fn train_refuses_an_unwritable_output_folder_before_fitting() {
         .assert()
         .success();
     assert!(fresh.exists());
+}
+
+/// Synthetic rows `x_mm,y_mm,z_mm,right,left` that vary in every column.
+fn synthetic(n: usize) -> String {
+    let mut s = String::from("x_mm,y_mm,z_mm,right,left\n");
+    for i in 0..n {
+        let t = i as f64 * 0.37;
+        s.push_str(&format!(
+            "{},{},{},{},{}\n",
+            t.sin() * 30.0,
+            (1.3 * t).cos() * 30.0,
+            40.0 + t.sin(),
+            10.0 * (0.5 * t).sin(),
+            10.0 * (0.7 * t).cos()
+        ));
+    }
+    s
+}
+
+/// Replaces the value of `column` on CSV row `row` (header = row 1).
+fn set_cell(text: &str, row: usize, column: usize, value: &str) -> String {
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut cells: Vec<&str> = lines[row - 1].split(',').collect();
+    cells[column] = value;
+    lines[row - 1] = cells.join(",");
+    lines.join("\n") + "\n"
+}
+
+/// 1e308 is finite but scaling it overflowed: the message named the
+/// learner's matrix position ("inputs row 48, column 0 is inf").
+#[test]
+fn a_value_that_overflows_scaling_is_refused_with_its_csv_row_and_column_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = set_cell(&synthetic(80), 49, 0, "1e308");
+    let data = write(dir.path(), "big.csv", &text);
+    train_fails(&data, &[], "row 49, column 'x_mm'");
+    train_fails(&data, &[], "overflow");
+    let text = set_cell(&synthetic(80), 12, 4, "-1.797e308");
+    let data = write(dir.path(), "big_out.csv", &text);
+    train_fails(&data, &["--test-fraction", "0"], "row 12, column 'left'");
+}
+
+/// Truth values near 1e154 or at 1.797e308 made the metrics overflow:
+/// "accuracy -inf %, RMSE inf, R2 NaN" with exit 0.
+#[test]
+fn evaluate_never_prints_a_non_finite_metric_with_success() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = synthetic(200);
+    let data = write(dir.path(), "d.csv", &text);
+    let model = dir.path().join("m.json");
+    bin()
+        .args(["train", "--model", "knn", "--k", "2", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&model)
+        .assert()
+        .success();
+    for (value, row) in [("1.797e308", 30), ("1e154", 31), ("-3e160", 7)] {
+        let bad = write(dir.path(), "e.csv", &set_cell(&text, row, 3, value));
+        for json in [false, true] {
+            let mut cmd = bin();
+            cmd.args(["evaluate", "--model"])
+                .arg(&model)
+                .arg("--data")
+                .arg(&bad);
+            if json {
+                cmd.arg("--json");
+            }
+            let out = cmd.output().unwrap();
+            let (stdout, stderr) = (
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr),
+            );
+            assert!(!out.status.success(), "{value}: {stdout}");
+            assert!(
+                stderr.contains(&format!("row {row}")) && stderr.contains("'right'"),
+                "{value}: {stderr}"
+            );
+            assert!(!stdout.contains("inf") && !stdout.contains("NaN"), "{stdout}");
+        }
+    }
 }

@@ -382,3 +382,24 @@ fn a_negative_or_fractional_format_version_is_reported_as_what_it_is() {
     none.as_object_mut().unwrap().remove("format_version");
     assert!(load_err(&none).contains("missing 'format_version'"));
 }
+
+/// 1e308 is finite, so it passed the training checks, but `2 (x - min)`
+/// overflowed: the learner then reported "inputs row 48, column 0 is inf".
+#[test]
+fn a_training_value_that_overflows_scaling_is_named_as_such() {
+    let (mut x, y) = data();
+    x.set(47, 0, 1.7e308);
+    let e = IkModel::fit(
+        &Hyperparameters::Knn(KnnParams::new(2)),
+        &x,
+        &y,
+        &names(&["x_mm", "y_mm", "z_mm"]),
+        &names(&["right", "left"]),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("row 48, column 'x_mm'") && e.contains("overflowed"),
+        "{e}"
+    );
+}

@@ -5,6 +5,11 @@ use serde::{Deserialize, Serialize};
 
 use crate::matrix::RowMatrix;
 
+/// The largest magnitude scaling represents: for values within it,
+/// `x - min`, `2 (x - min)` and `max - min` are all finite, so every value of
+/// a column scales to a number. A quarter of `f64::MAX`.
+pub const MAX_SCALABLE: f64 = f64::MAX / 4.0;
+
 /// A column with no spread cannot be normalised.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScalingError {

@@ -90,6 +90,24 @@ pub fn score(
         .collect()
 }
 
+/// The first figure of `metrics` that is not a finite number, as
+/// `(output index, metric name, value)`: errors that overflow `f64` make
+/// them infinite or NaN, and such a figure must never be reported.
+pub fn first_non_finite(metrics: &[OutputMetrics]) -> Option<(usize, &'static str, f64)> {
+    metrics.iter().enumerate().find_map(|(j, m)| {
+        [
+            ("RMSE", m.rmse),
+            ("MAE", m.mae),
+            ("R2", m.r2),
+            ("normalised RMSE", m.rmse_normalized),
+            ("accuracy", m.accuracy_pct),
+        ]
+        .into_iter()
+        .find(|(_, v)| !v.is_finite())
+        .map(|(name, v)| (j, name, v))
+    })
+}
+
 /// The accuracy of one RMSE over every normalised output at once,
 /// `100 * (1 - sqrt(mean_j rmse_normalized_j^2))`: what the ELM reference
 /// code reports, and so the reading of the paper's single ELM figure
@@ -154,6 +172,17 @@ mod tests {
         assert_relative_eq!(m.r2, 0.0, epsilon = 1e-12);
         assert_relative_eq!(m.mae, 1.5);
         assert_relative_eq!(m.rmse, (14.0f64 / 4.0).sqrt());
+    }
+
+    #[test]
+    fn overflowing_errors_are_found_by_name() {
+        let t = RowMatrix::from_vec(2, 2, vec![0., 0., 1., 1e300]).unwrap();
+        let p = RowMatrix::from_vec(2, 2, vec![0., 0., 1., -1e300]).unwrap();
+        let s = MinMaxScaler::fit(&RowMatrix::from_vec(2, 2, vec![0., 0., 1., 1.]).unwrap())
+            .unwrap();
+        let m = score(&t, &p, &s);
+        assert_eq!(first_non_finite(&m[..1]), None);
+        assert_eq!(first_non_finite(&m), Some((1, "RMSE", f64::INFINITY)));
     }
 
     #[test]

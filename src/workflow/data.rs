@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use super::WorkflowError;
 use crate::dataset::filter::{self, SavitzkyGolay};
 use crate::dataset::io::read_csv;
+use crate::dataset::scaling::MAX_SCALABLE;
 use crate::dataset::{find_duplicate_rows, unique_row_indices};
 use crate::matrix::RowMatrix;
 
@@ -46,6 +47,26 @@ fn check_names(names: &[String], what: &'static str) -> Result<(), WorkflowError
             return Err(WorkflowError::RepeatedColumn {
                 what,
                 column: c.clone(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Values beyond [`MAX_SCALABLE`] would scale to infinity (the learner then
+/// saw "inputs row 48, column 0 is inf"): refused here, by CSV row and name.
+fn check_scalable(
+    m: &RowMatrix,
+    columns: &[String],
+    path: &std::path::Path,
+) -> Result<(), WorkflowError> {
+    for (i, r) in m.rows().enumerate() {
+        if let Some(j) = r.iter().position(|v| v.abs() > MAX_SCALABLE) {
+            return Err(WorkflowError::BeyondScaling {
+                file: path.display().to_string(),
+                row: i + 2,
+                column: columns[j].clone(),
+                value: r[j],
             });
         }
     }
@@ -121,6 +142,7 @@ impl DataConfig {
         let mut all = self.inputs.clone();
         all.extend(self.outputs.iter().cloned());
         let joint = table.select(&all)?;
+        check_scalable(&joint, &all, path)?;
         let mut dropped_duplicates = 0;
         if self.dedup {
             let keep = unique_row_indices(&joint);
@@ -132,8 +154,8 @@ impl DataConfig {
         } else if let Some((a, b)) = find_duplicate_rows(&joint) {
             return Err(WorkflowError::DuplicateRow {
                 file: path.display().to_string(),
-                row: b + 1,
-                first: a + 1,
+                row: b + 2,
+                first: a + 2,
                 columns: all.join(","),
             });
         }

@@ -31,9 +31,9 @@ pub enum WorkflowError {
         #[source]
         source: FilterError,
     },
-    /// `row` and `first` are data rows counted from 1 (the row after the header is 1).
+    /// `row` and `first` are CSV rows (the header is row 1).
     #[error(
-        "{file}: data row {row} repeats row {first} exactly in columns {columns}: a sample logged twice biases the fit; remove it or pass --dedup"
+        "{file}: row {row} repeats row {first} exactly in columns {columns}: a sample logged twice biases the fit; remove it or pass --dedup"
     )]
     DuplicateRow {
         file: String,
@@ -50,7 +50,39 @@ pub enum WorkflowError {
         #[source]
         source: ModelError,
     },
-    #[error("{file}: data row {row}")]
+    /// `row` is the CSV row (the header is row 1).
+    #[error(
+        "{file}: row {row}, column '{column}' is {value:e}: beyond +-{:e}, where scaling to [-1, 1] overflows",
+        crate::dataset::scaling::MAX_SCALABLE
+    )]
+    BeyondScaling {
+        file: String,
+        row: usize,
+        column: String,
+        value: f64,
+    },
+    /// `row` is the CSV row (the header is row 1).
+    #[error(
+        "{file}: row {row}, column '{column}' is {value:e}: {scaled:.1e} half-ranges of the model's training outputs from their centre, beyond {:.0e}, where the error metrics overflow",
+        crate::learn::model::FAR_LIMIT
+    )]
+    FarTruth {
+        file: String,
+        row: usize,
+        column: String,
+        value: f64,
+        scaled: f64,
+    },
+    #[error(
+        "the {metric} of '{column}' is {value}: the prediction errors overflow; the data lies too far from the model's training range"
+    )]
+    NonFiniteMetric {
+        column: String,
+        metric: &'static str,
+        value: f64,
+    },
+    /// `row` is the CSV row (the header is row 1).
+    #[error("{file}: row {row}")]
     Predict {
         file: String,
         row: usize,

@@ -7,8 +7,9 @@ use serde::Serialize;
 
 use super::WorkflowError;
 use crate::dataset::io::read_csv;
-use crate::learn::metrics::{OutputMetrics, score};
-use crate::learn::model::{Hyperparameters, IkModel};
+use crate::learn::metrics::{OutputMetrics, first_non_finite, score};
+use crate::learn::model::{FAR_LIMIT, Hyperparameters, IkModel};
+use crate::matrix::RowMatrix;
 
 /// Scores of a model on a file; serialised, the object `evaluate --json`
 /// prints.
@@ -27,6 +28,65 @@ pub struct EvaluateReport {
     pub output_columns: Vec<String>,
 }
 
+/// Predicts every row of `x` (read from `file`); a failure names the CSV
+/// row. The batch runs in parallel; only after a failure are the rows
+/// walked in order to find the first failing one.
+pub(super) fn predict_rows(
+    model: &IkModel,
+    x: &RowMatrix,
+    file: &Path,
+) -> Result<(RowMatrix, usize), WorkflowError> {
+    match model.predict_batch(x) {
+        Ok(r) => Ok(r),
+        Err(batch) => {
+            let mut out = vec![0.0; model.output_columns().len()];
+            for (i, row) in x.rows().enumerate() {
+                if let Err(source) = model.predict_clamped(row, &mut out) {
+                    return Err(WorkflowError::Predict {
+                        file: file.display().to_string(),
+                        row: i + 2,
+                        source,
+                    });
+                }
+            }
+            Err(batch.into())
+        }
+    }
+}
+
+/// Scores `pred` against `truth` (the CSV rows of `file`), refusing truth
+/// values whose errors would overflow and any figure that is not finite.
+pub(super) fn checked_score(
+    model: &IkModel,
+    truth: &RowMatrix,
+    pred: &RowMatrix,
+    file: &Path,
+) -> Result<Vec<OutputMetrics>, WorkflowError> {
+    let scaler = model.output_scaler();
+    let mut z = vec![0.0; truth.n_cols()];
+    for (i, r) in truth.rows().enumerate() {
+        scaler.transform_into(r, &mut z);
+        if let Some(j) = z.iter().position(|v| !(v.abs() <= FAR_LIMIT)) {
+            return Err(WorkflowError::FarTruth {
+                file: file.display().to_string(),
+                row: i + 2,
+                column: model.output_columns()[j].clone(),
+                value: r[j],
+                scaled: z[j],
+            });
+        }
+    }
+    let metrics = score(truth, pred, scaler);
+    if let Some((j, metric, value)) = first_non_finite(&metrics) {
+        return Err(WorkflowError::NonFiniteMetric {
+            column: model.output_columns()[j].clone(),
+            metric,
+            value,
+        });
+    }
+    Ok(metrics)
+}
+
 /// Loads the model file `model`, predicts every row of the CSV `data` and
 /// scores the predictions against its output columns.
 pub fn evaluate(model: &Path, data: &Path) -> Result<EvaluateReport, WorkflowError> {
@@ -34,8 +94,8 @@ pub fn evaluate(model: &Path, data: &Path) -> Result<EvaluateReport, WorkflowErr
     let table = read_csv(data)?;
     let x = table.select(model.input_columns())?;
     let y = table.select(model.output_columns())?;
-    let (pred, clamped_rows) = model.predict_batch(&x)?;
-    let metrics = score(&y, &pred, model.output_scaler());
+    let (pred, clamped_rows) = predict_rows(&model, &x, data)?;
+    let metrics = checked_score(&model, &y, &pred, data)?;
     Ok(EvaluateReport {
         clamped_rows,
         hyperparameters: model.hyperparameters().clone(),

@@ -54,7 +54,7 @@ pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, 
             .predict(x.row(i), &mut row[..d_out])
             .map_err(|source| WorkflowError::Predict {
                 file: file(),
-                row: i + 1,
+                row: i + 2,
                 source,
             })?;
         let mut k = d_out;
@@ -63,7 +63,7 @@ pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, 
                 .predict_std(x.row(i), &mut row[k..k + d_out])
                 .map_err(|source| WorkflowError::Predict {
                     file: file(),
-                    row: i + 1,
+                    row: i + 2,
                     source,
                 })?;
             k += d_out;

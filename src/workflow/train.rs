@@ -10,7 +10,7 @@ use super::select::sweep_rows;
 use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::dataset::split::train_test_split;
 use crate::fsutil::ensure_writable_dir;
-use crate::learn::metrics::{OutputMetrics, score};
+use crate::learn::metrics::{OutputMetrics, first_non_finite, score};
 use crate::learn::model::{Hyperparameters, IkModel};
 use crate::learn::select::ModelKind;
 
@@ -174,6 +174,15 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
         );
         let (pred, clamped_rows) = model.predict_batch(&tx)?;
         let metrics = score(&ty, &pred, model.output_scaler());
+        // The rows are bounded by MAX_SCALABLE, yet a test row far outside
+        // the training range can still overflow the squared errors.
+        if let Some((j, metric, value)) = first_non_finite(&metrics) {
+            return Err(WorkflowError::NonFiniteMetric {
+                column: xy.output_columns[j].clone(),
+                metric,
+                value,
+            });
+        }
         Some(TestScores {
             clamped_rows,
             metrics: xy.output_columns.iter().cloned().zip(metrics).collect(),

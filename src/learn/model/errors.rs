@@ -56,6 +56,17 @@ pub enum ModelError {
         column: String,
         value: f64,
     },
+    /// `row` is 1-based.
+    #[error(
+        "training {what} row {row}, column '{column}' is {value:e}: scaling it to [-1, 1] overflowed (values up to +-{:e} scale)",
+        crate::dataset::scaling::MAX_SCALABLE
+    )]
+    ScalingOverflow {
+        what: &'static str,
+        row: usize,
+        column: String,
+        value: f64,
+    },
     #[error("invalid {kind} hyperparameters")]
     Params {
         kind: &'static str,

@@ -98,6 +98,20 @@ impl IkModel {
         let output_scaler = fit_scaler(outputs, "output", output_columns)?;
         let x = input_scaler.transform(inputs);
         let y = output_scaler.transform(outputs);
+        for (what, m, raw, cols) in [
+            ("inputs", &x, inputs, input_columns),
+            ("outputs", &y, outputs, output_columns),
+        ] {
+            if let Some(i) = m.rows().position(|r| r.iter().any(|v| !v.is_finite())) {
+                let j = m.row(i).iter().position(|v| !v.is_finite()).unwrap_or(0);
+                return Err(ModelError::ScalingOverflow {
+                    what,
+                    row: i + 1,
+                    column: cols[j].clone(),
+                    value: raw.get(i, j),
+                });
+            }
+        }
         let start = std::time::Instant::now();
         let fit_err = |source: super::LearnerError| ModelError::Fit {
             kind: hyper.kind(),
