@@ -556,3 +556,46 @@ fn evaluate_never_prints_a_non_finite_metric_with_success() {
         }
     }
 }
+
+/// `--hidden 100000` aborted on an 80 GB allocation, `--hidden` of
+/// u64::MAX panicked on a capacity overflow, `--repeats 1000000000`
+/// allocated 16 GB: each is refused up front with the limit.
+#[test]
+fn sizes_that_cannot_fit_are_refused_before_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = write(dir.path(), "d.csv", &synthetic(300));
+    for (hidden, needle) in [
+        ("100000", "at most 10000 hidden neurons"),
+        ("18446744073709551615", "at most 10000 hidden neurons"),
+    ] {
+        bin()
+            .args(["train", "--model", "elm", "--hidden", hidden, "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(dir.path().join("m.json"))
+            .assert()
+            .failure()
+            .code(2)
+            .stderr(predicate::str::contains(needle));
+    }
+    bin()
+        .args(["select", "--model", "elm", "--repeats", "1000000000", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("s.svg"))
+        .timeout(std::time::Duration::from_secs(20))
+        .assert()
+        .failure()
+        .code(2)
+        .stderr(predicate::str::contains("at most 100 seeds"));
+    bin()
+        .args(["select", "--model", "elm", "--repeats", "100", "--range", "1-1000", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("s.svg"))
+        .timeout(std::time::Duration::from_secs(20))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("more than 10000 fits"));
+    assert!(!dir.path().join("m.json").exists() && !dir.path().join("s.svg").exists());
+}

@@ -15,6 +15,16 @@ use super::metrics::score;
 use super::model::{Fitted, Hyperparameters, IkModel, ModelError};
 use crate::matrix::RowMatrix;
 
+/// The most seeds per ELM hidden size: the spread of the mean accuracy
+/// shrinks as one over the square root of the repeats, so a hundred already
+/// pins it to a tenth of one run's spread, and each repeat is a full fit.
+pub const MAX_REPEATS: usize = 100;
+
+/// The most fits one sweep runs (values times repeats): every fit is a whole
+/// training, so a sweep past this runs for hours; the paper's sweeps need a
+/// few hundred.
+pub const MAX_SWEEP_FITS: usize = 10_000;
+
 /// Which learner a sweep is for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -203,6 +213,15 @@ pub fn sweep(
     } else {
         1
     };
+    if repeats > MAX_REPEATS {
+        return Err(ModelError::TooManyRepeats(repeats));
+    }
+    if values.len().saturating_mul(repeats) > MAX_SWEEP_FITS {
+        return Err(ModelError::TooManyFits {
+            values: values.len(),
+            repeats,
+        });
+    }
     let jobs: Vec<(usize, u64)> = values
         .iter()
         .flat_map(|&v| (0..repeats as u64).map(move |r| (v, seed.wrapping_add(r))))

@@ -51,6 +51,9 @@ impl SelectConfig {
         if repeats == 0 {
             return Err(WorkflowError::NoRepeats);
         }
+        if repeats > crate::learn::select::MAX_REPEATS {
+            return Err(crate::learn::model::ModelError::TooManyRepeats(repeats).into());
+        }
         self.repeats = repeats;
         Ok(self)
     }

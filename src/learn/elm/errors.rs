@@ -1,5 +1,6 @@
 //! What can go wrong configuring, fitting or loading an extreme learning machine.
 
+use super::hyperparams::MAX_HIDDEN;
 use crate::learn::index::IndexError;
 
 /// Errors of [`super::ElmParams`] and [`super::Elm`]; each names what to change.
@@ -9,6 +10,10 @@ pub enum ElmError {
     Data(#[from] crate::learn::data::DataError),
     #[error("n_hidden = 0: the hidden layer needs at least one neuron (the paper used 45)")]
     ZeroHidden,
+    #[error(
+        "n_hidden = {0}: at most {MAX_HIDDEN} hidden neurons (H'H alone holds n_hidden^2 values; the paper used 45)"
+    )]
+    TooManyHidden(usize),
     #[error("ridge = {0}: the ridge penalty must be finite and >= 0 (0 = plain least squares)")]
     BadRidge(f64),
     #[error("block_rows = 0: the streaming solve needs blocks of at least one row")]

@@ -5,6 +5,13 @@ use serde::{Deserialize, Serialize};
 use super::errors::ElmError;
 use crate::learn::ParamGuard;
 
+/// The most hidden neurons: `H'H` and the R factor of the least-squares
+/// fallback are `n_hidden^2` values each (800 MB apiece at the cap), and
+/// the paper's 45 neurons are far below it. Larger sizes are refused before
+/// anything is allocated; the memory budget of `IkModel::fit` may refuse
+/// smaller ones on a smaller machine.
+pub const MAX_HIDDEN: usize = 10_000;
+
 /// The hidden neurons' activation `g`; `w_i` and `b_i` are the random input
 /// weights and bias of neuron `i`, `x` the input row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -141,11 +148,14 @@ impl ParamGuard for ElmParams {
     type Checked = ElmValidParams;
     type Error = ElmError;
 
-    /// Validates: `n_hidden >= 1`, `ridge` finite and `>= 0`, `block_rows >= 1`.
+    /// Validates: `1 <= n_hidden <= MAX_HIDDEN`, `ridge` finite and `>= 0`, `block_rows >= 1`.
     fn check_ref(&self) -> Result<&ElmValidParams, ElmError> {
         let p = &self.0;
         if p.n_hidden == 0 {
             return Err(ElmError::ZeroHidden);
+        }
+        if p.n_hidden > MAX_HIDDEN {
+            return Err(ElmError::TooManyHidden(p.n_hidden));
         }
         if !p.ridge.is_finite() || p.ridge < 0.0 {
             return Err(ElmError::BadRidge(p.ridge));

@@ -55,6 +55,6 @@ mod sweep;
 mod testing;
 
 pub use errors::ElmError;
-pub use hyperparams::{Activation, ElmParams, ElmValidParams};
+pub use hyperparams::{Activation, ElmParams, ElmValidParams, MAX_HIDDEN};
 pub use model::Elm;
 pub use sweep::{HiddenScore, Spread, sweep_hidden};

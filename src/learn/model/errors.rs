@@ -2,6 +2,7 @@
 
 use super::{FAR_LIMIT, MAX_IO, MAX_MODEL_BYTES};
 use crate::learn::data::DataError;
+use crate::learn::select::{MAX_REPEATS, MAX_SWEEP_FITS};
 
 /// A learner's own error, kept whole as the `source()` of [`ModelError::Fit`].
 pub type LearnerError = Box<dyn std::error::Error + Send + Sync + 'static>;
@@ -67,6 +68,18 @@ pub enum ModelError {
         column: String,
         value: f64,
     },
+    #[error(
+        "{kind} with {summary} on {rows} rows needs about {} MB, more than the budget of {} MB (half the physical memory; docs/LIMITS.md): use a smaller size or fewer rows",
+        need_bytes / 1_000_000,
+        budget_bytes / 1_000_000
+    )]
+    OverBudget {
+        kind: &'static str,
+        summary: String,
+        rows: usize,
+        need_bytes: u128,
+        budget_bytes: u64,
+    },
     #[error("invalid {kind} hyperparameters")]
     Params {
         kind: &'static str,
@@ -81,6 +94,14 @@ pub enum ModelError {
     },
     #[error("the sweep range is empty: give at least one value")]
     EmptySweep,
+    #[error(
+        "--repeats {0}: at most {MAX_REPEATS} seeds per hidden size (each is a full fit; docs/LIMITS.md)"
+    )]
+    TooManyRepeats(usize),
+    #[error(
+        "{values} values x {repeats} repeats is more than {MAX_SWEEP_FITS} fits in one sweep (each is a full training; docs/LIMITS.md): sweep fewer values"
+    )]
+    TooManyFits { values: usize, repeats: usize },
     #[error("cannot read model file {file}")]
     Read {
         file: String,

@@ -94,6 +94,7 @@ impl IkModel {
     ) -> Result<Self, ModelError> {
         hyper.check()?;
         check_training(inputs, outputs, input_columns, output_columns)?;
+        super::budget::check_fit(hyper, inputs.n_rows(), inputs.n_cols(), outputs.n_cols())?;
         let input_scaler = fit_scaler(inputs, "input", input_columns)?;
         let output_scaler = fit_scaler(outputs, "output", output_columns)?;
         let x = input_scaler.transform(inputs);

@@ -12,6 +12,7 @@
 //! `fit.rs`, the query checks, scaling and prediction in `predict.rs`, the
 //! file format in `file.rs`, the learner choice in `hyperparameters.rs`.
 
+pub mod budget;
 mod errors;
 mod file;
 mod fit;
