@@ -565,8 +565,8 @@ fn sizes_that_cannot_fit_are_refused_before_allocating() {
     let dir = tempfile::tempdir().unwrap();
     let data = write(dir.path(), "d.csv", &synthetic(300));
     for (hidden, needle) in [
-        ("100000", "at most 10000 hidden neurons"),
-        ("18446744073709551615", "at most 10000 hidden neurons"),
+        ("100000", "from 1 to 10000"),
+        ("18446744073709551615", "from 1 to 10000"),
     ] {
         bin()
             .args(["train", "--model", "elm", "--hidden", hidden, "--data"])
@@ -587,7 +587,7 @@ fn sizes_that_cannot_fit_are_refused_before_allocating() {
         .assert()
         .failure()
         .code(2)
-        .stderr(predicate::str::contains("at most 100 seeds"));
+        .stderr(predicate::str::contains("from 1 to 100"));
     bin()
         .args(["select", "--model", "elm", "--repeats", "100", "--range", "1-1000", "--data"])
         .arg(&data)
@@ -598,4 +598,26 @@ fn sizes_that_cannot_fit_are_refused_before_allocating() {
         .failure()
         .stderr(predicate::str::contains("more than 10000 fits"));
     assert!(!dir.path().join("m.json").exists() && !dir.path().join("s.svg").exists());
+}
+
+/// `--k -1` and `--seed -1` gave clap's "unexpected argument '-1'".
+#[test]
+fn negative_numbers_for_sizes_and_seeds_state_the_accepted_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = write(dir.path(), "d.csv", &synthetic(100));
+    for (flag, value, needle) in [
+        ("--k", "-1", "from 1 to 64"),
+        ("--seed", "-1", "from 0 to 18446744073709551615"),
+        ("--k", "0", "from 1 to 64"),
+    ] {
+        bin()
+            .args(["train", "--model", "knn", flag, value, "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(dir.path().join("m.json"))
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(needle))
+            .stderr(predicate::str::contains("unexpected argument").not());
+    }
 }

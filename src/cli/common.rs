@@ -33,7 +33,7 @@ pub struct DataArgs {
     #[arg(long, default_value = DEFAULT_OUTPUTS)]
     pub outputs: String,
     /// Seed of the splits, the initialisation and the random ELM weights.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = super::numbers::seed)]
     pub seed: u64,
     /// Drop exact duplicate rows instead of refusing the file.
     #[arg(long)]

@@ -14,6 +14,7 @@ macro_rules! outln {
 mod collect;
 mod common;
 mod evaluate;
+mod numbers;
 mod plot_dataset;
 mod predict;
 mod reproduce;

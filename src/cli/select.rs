@@ -14,7 +14,7 @@ pub struct SelectArgs {
     #[arg(long)]
     range: Option<String>,
     /// ELM: seeds per hidden size, for the mean and spread of the accuracy.
-    #[arg(long, default_value_t = 10)]
+    #[arg(long, default_value_t = 10, allow_negative_numbers = true, value_parser = super::numbers::repeats)]
     repeats: usize,
     /// Where to draw the selection curve (default: select_components.svg,
     /// select_k.svg or select_hidden.svg, after the swept parameter).

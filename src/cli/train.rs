@@ -12,13 +12,13 @@ pub struct TrainArgs {
     #[command(flatten)]
     data: DataArgs,
     /// GMR: number of Gaussian components (chosen by BIC when absent).
-    #[arg(long, conflicts_with_all = ["k", "hidden"])]
+    #[arg(long, conflicts_with_all = ["k", "hidden"], allow_negative_numbers = true, value_parser = super::numbers::positive)]
     components: Option<usize>,
     /// KNN: number of neighbours (chosen on a validation split when absent).
-    #[arg(long, conflicts_with_all = ["components", "hidden"])]
+    #[arg(long, conflicts_with_all = ["components", "hidden"], allow_negative_numbers = true, value_parser = super::numbers::k)]
     k: Option<usize>,
     /// ELM: number of hidden neurons (chosen by a sweep when absent).
-    #[arg(long, conflicts_with_all = ["components", "k"])]
+    #[arg(long, conflicts_with_all = ["components", "k"], allow_negative_numbers = true, value_parser = super::numbers::hidden)]
     hidden: Option<usize>,
     /// Fraction of rows held out for the reported test scores (0 keeps all rows for training).
     #[arg(long, default_value_t = 0.1)]

@@ -236,4 +236,14 @@ mod tests {
         let zero: ElmParams = serde_json::from_str(&old.replace(":12,", ":0,")).unwrap();
         assert_eq!(zero.check_ref().unwrap_err(), ElmError::ZeroHidden);
     }
+
+    /// Past the cap the check refuses before any allocation (a size of
+    /// u64::MAX used to overflow a capacity).
+    #[test]
+    fn hidden_sizes_past_the_cap_are_refused() {
+        assert!(ElmParams::new(MAX_HIDDEN).check().is_ok());
+        for n in [MAX_HIDDEN + 1, usize::MAX] {
+            assert_eq!(ElmParams::new(n).check(), Err(ElmError::TooManyHidden(n)));
+        }
+    }
 }

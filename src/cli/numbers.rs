@@ -1,0 +1,56 @@
+//! Whole-number flags that state their accepted range: clap alone reads
+//! `--k -1` as an unknown flag ("unexpected argument '-1'"), and a value
+//! past the type's range as a bare parse error.
+
+/// Parses a whole number in `min..=max`, or says what is accepted.
+fn whole(s: &str, min: u64, max: u64) -> Result<u64, String> {
+    let expected = || format!("expected a whole number from {min} to {max}");
+    match s.trim().parse::<i128>() {
+        Ok(v) if v >= i128::from(min) && v <= i128::from(max) => Ok(v as u64),
+        Ok(v) => Err(format!("{v} is out of range: {}", expected())),
+        Err(_) => Err(format!("'{s}' is not a whole number: {}", expected())),
+    }
+}
+
+/// A seed: any `u64`.
+pub fn seed(s: &str) -> Result<u64, String> {
+    whole(s, 0, u64::MAX)
+}
+
+/// KNN's k: 1 to [`MAX_K`](tendon_ik::learn::knn::MAX_K).
+pub fn k(s: &str) -> Result<usize, String> {
+    whole(s, 1, tendon_ik::learn::knn::MAX_K as u64).map(|v| v as usize)
+}
+
+/// ELM's hidden size: 1 to [`MAX_HIDDEN`](tendon_ik::learn::elm::MAX_HIDDEN).
+pub fn hidden(s: &str) -> Result<usize, String> {
+    whole(s, 1, tendon_ik::learn::elm::MAX_HIDDEN as u64).map(|v| v as usize)
+}
+
+/// A count of at least one (components; its upper bound is the data's).
+pub fn positive(s: &str) -> Result<usize, String> {
+    whole(s, 1, usize::MAX as u64).map(|v| v as usize)
+}
+
+/// Seeds per ELM hidden size: 1 to
+/// [`MAX_REPEATS`](tendon_ik::learn::select::MAX_REPEATS).
+pub fn repeats(s: &str) -> Result<usize, String> {
+    whole(s, 1, tendon_ik::learn::select::MAX_REPEATS as u64).map(|v| v as usize)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn negative_and_oversized_values_state_the_range() {
+        assert_eq!(k("3"), Ok(3));
+        let e = k("-1").unwrap_err();
+        assert!(e.contains("-1 is out of range") && e.contains("from 1 to 64"), "{e}");
+        let e = seed("-1").unwrap_err();
+        assert!(e.contains("from 0 to 18446744073709551615"), "{e}");
+        assert_eq!(seed("18446744073709551615"), Ok(u64::MAX));
+        assert!(hidden("100000").unwrap_err().contains("from 1 to 10000"));
+        assert!(positive("two").unwrap_err().contains("not a whole number"));
+    }
+}
