@@ -621,3 +621,56 @@ fn negative_numbers_for_sizes_and_seeds_state_the_accepted_range() {
             .stderr(predicate::str::contains("unexpected argument").not());
     }
 }
+
+/// Two rows with the same inputs and different outputs were accepted
+/// silently, and KNN with k = 1 answered with one or the other depending on
+/// the seed's shuffle: now the lower CSV row wins whatever the seed, and
+/// `train` counts the conflicts.
+#[test]
+fn conflicting_duplicates_are_counted_and_k1_picks_the_lowest_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = synthetic(120);
+    // Row 122 repeats row 2's inputs with other outputs.
+    let first: Vec<String> = text.lines().nth(1).unwrap().split(',').map(String::from).collect();
+    text.push_str(&format!("{},{},{},99,-99\n", first[0], first[1], first[2]));
+    let data = write(dir.path(), "dup.csv", &text);
+    let query = write(
+        dir.path(),
+        "q.csv",
+        &format!("x_mm,y_mm,z_mm\n{},{},{}\n", first[0], first[1], first[2]),
+    );
+    for seed in ["1", "2", "3", "4", "5", "6"] {
+        let model = dir.path().join(format!("m{seed}.json"));
+        let j = success_json(
+            bin()
+                .args(["train", "--model", "knn", "--k", "1", "--test-fraction", "0"])
+                .args(["--seed", seed, "--json", "--data"])
+                .arg(&data)
+                .arg("--out")
+                .arg(&model),
+        );
+        assert_eq!(j["conflicting_duplicates"], 1, "{j}");
+        let out = dir.path().join("p.csv");
+        bin()
+            .args(["predict", "--model"])
+            .arg(&model)
+            .arg("--input")
+            .arg(&query)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .success();
+        let p = std::fs::read_to_string(&out).unwrap();
+        let right: f64 = p.lines().nth(1).unwrap().split(',').next().unwrap().parse().unwrap();
+        let expected: f64 = first[3].parse().unwrap();
+        assert!((right - expected).abs() < 1e-9, "seed {seed}: {right} vs {expected}");
+    }
+    bin()
+        .args(["train", "--model", "knn", "--k", "1", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("m.json"))
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("1 conflicting duplicate"));
+}

@@ -79,6 +79,13 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         r.train_time_s,
         r.out
     )?;
+    if r.conflicting_duplicates > 0 {
+        writeln!(
+            out,
+            "  {} conflicting duplicate rows: same inputs as an earlier row, other outputs (the earliest row wins ties)",
+            r.conflicting_duplicates
+        )?;
+    }
     if let Some(test) = &r.test {
         for c in &r.output_columns {
             let m = &test.metrics[c];

@@ -36,6 +36,27 @@ pub struct LoadedData {
     pub output_columns: Vec<String>,
     /// Exact duplicate rows dropped by `dedup` (0 without it).
     pub dropped_duplicates: usize,
+    /// Rows whose inputs repeat an earlier row's exactly with other outputs:
+    /// the map is not a function there, and KNN with k = 1 answers with
+    /// the earliest of them.
+    pub conflicting_duplicates: usize,
+}
+
+/// Rows of `x` equal to an earlier row whose row of `y` differs.
+fn count_conflicts(x: &RowMatrix, y: &RowMatrix) -> usize {
+    let bits = |r: &[f64]| r.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+    let mut first = std::collections::HashMap::with_capacity(x.n_rows());
+    let mut n = 0;
+    for (a, b) in x.rows().zip(y.rows()) {
+        let out = bits(b);
+        match first.entry(bits(a)) {
+            std::collections::hash_map::Entry::Occupied(e) => n += usize::from(*e.get() != out),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(out);
+            }
+        }
+    }
+    n
 }
 
 fn check_names(names: &[String], what: &'static str) -> Result<(), WorkflowError> {
@@ -160,6 +181,7 @@ impl DataConfig {
             });
         }
         Ok(LoadedData {
+            conflicting_duplicates: count_conflicts(&x, &y),
             inputs: x,
             outputs: y,
             input_columns: self.inputs.clone(),

@@ -99,6 +99,8 @@ pub struct TrainReport {
     pub train_rows: usize,
     pub train_time_s: f64,
     pub training_data_sha256: String,
+    /// Rows whose inputs repeat an earlier row's with other outputs.
+    pub conflicting_duplicates: usize,
     /// The name of the learner's hyperparameter and its value.
     #[serde(skip)]
     pub parameter: &'static str,
@@ -121,13 +123,17 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
     };
     ensure_writable_dir(&dir)?;
     let xy = config.data.load()?;
-    let split = train_test_split(xy.inputs.n_rows(), config.test_fraction, config.seed);
+    let mut split = train_test_split(xy.inputs.n_rows(), config.test_fraction, config.seed);
+    // The training rows keep the file's order, so ties between equal inputs
+    // (KNN's nearest neighbours) go to the lowest row whatever the seed.
+    split.train.sort_unstable();
     let train_rows = LoadedData {
         inputs: xy.inputs.select_rows(&split.train),
         outputs: xy.outputs.select_rows(&split.train),
         input_columns: xy.input_columns.clone(),
         output_columns: xy.output_columns.clone(),
         dropped_duplicates: xy.dropped_duplicates,
+        conflicting_duplicates: xy.conflicting_duplicates,
     };
     let kind = config.model;
     let (value, selected) = match config.value {
@@ -199,6 +205,7 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
         train_rows: model.training_rows(),
         train_time_s: model.train_time_s(),
         training_data_sha256: model.training_data_sha256().to_string(),
+        conflicting_duplicates: xy.conflicting_duplicates,
         parameter: kind.parameter(),
         value,
         output_columns: xy.output_columns,

@@ -238,3 +238,39 @@ pub fn sweep_k(
         })
         .collect())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Equal inputs with other outputs: k = 1 answers with the lowest
+    /// training row, through the tree and by brute force alike.
+    #[test]
+    fn ties_between_equal_inputs_go_to_the_lowest_row() {
+        let n = 200;
+        let mut x: Vec<f64> = (0..n).flat_map(|i| [i as f64, (i * i % 17) as f64]).collect();
+        let mut y: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        // Rows 150 and 199 repeat row 40's inputs.
+        for dup in [150, 199] {
+            x[2 * dup] = 40.0;
+            x[2 * dup + 1] = (40 * 40 % 17) as f64;
+            y[dup] = -1.0;
+        }
+        let x = RowMatrix::from_vec(n, 2, x).unwrap();
+        let y = RowMatrix::from_vec(n, 1, y).unwrap();
+        for weights in [Weights::Distance, Weights::Uniform] {
+            let m = KnnParams::new(1)
+                .weights(weights)
+                .check()
+                .unwrap()
+                .fit(&x, &y)
+                .unwrap();
+            for q in [[40.0, 2.0], [40.0, 2.0 + 1e-9]] {
+                let (mut a, mut b) = ([0.0], [0.0]);
+                m.predict_into(&q, &mut a);
+                m.predict_brute_into(&q, &mut b);
+                assert_eq!((a, b), ([40.0], [40.0]), "{weights:?} {q:?}");
+            }
+        }
+    }
+}
