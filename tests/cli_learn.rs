@@ -552,7 +552,10 @@ fn evaluate_never_prints_a_non_finite_metric_with_success() {
                 stderr.contains(&format!("row {row}")) && stderr.contains("'right'"),
                 "{value}: {stderr}"
             );
-            assert!(!stdout.contains("inf") && !stdout.contains("NaN"), "{stdout}");
+            assert!(
+                !stdout.contains("inf") && !stdout.contains("NaN"),
+                "{stdout}"
+            );
         }
     }
 }
@@ -579,7 +582,14 @@ fn sizes_that_cannot_fit_are_refused_before_allocating() {
             .stderr(predicate::str::contains(needle));
     }
     bin()
-        .args(["select", "--model", "elm", "--repeats", "1000000000", "--data"])
+        .args([
+            "select",
+            "--model",
+            "elm",
+            "--repeats",
+            "1000000000",
+            "--data",
+        ])
         .arg(&data)
         .arg("--out")
         .arg(dir.path().join("s.svg"))
@@ -589,7 +599,16 @@ fn sizes_that_cannot_fit_are_refused_before_allocating() {
         .code(2)
         .stderr(predicate::str::contains("from 1 to 100"));
     bin()
-        .args(["select", "--model", "elm", "--repeats", "100", "--range", "1-1000", "--data"])
+        .args([
+            "select",
+            "--model",
+            "elm",
+            "--repeats",
+            "100",
+            "--range",
+            "1-1000",
+            "--data",
+        ])
         .arg(&data)
         .arg("--out")
         .arg(dir.path().join("s.svg"))
@@ -631,7 +650,13 @@ fn conflicting_duplicates_are_counted_and_k1_picks_the_lowest_row() {
     let dir = tempfile::tempdir().unwrap();
     let mut text = synthetic(120);
     // Row 122 repeats row 2's inputs with other outputs.
-    let first: Vec<String> = text.lines().nth(1).unwrap().split(',').map(String::from).collect();
+    let first: Vec<String> = text
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(String::from)
+        .collect();
     text.push_str(&format!("{},{},{},99,-99\n", first[0], first[1], first[2]));
     let data = write(dir.path(), "dup.csv", &text);
     let query = write(
@@ -643,7 +668,15 @@ fn conflicting_duplicates_are_counted_and_k1_picks_the_lowest_row() {
         let model = dir.path().join(format!("m{seed}.json"));
         let j = success_json(
             bin()
-                .args(["train", "--model", "knn", "--k", "1", "--test-fraction", "0"])
+                .args([
+                    "train",
+                    "--model",
+                    "knn",
+                    "--k",
+                    "1",
+                    "--test-fraction",
+                    "0",
+                ])
                 .args(["--seed", seed, "--json", "--data"])
                 .arg(&data)
                 .arg("--out")
@@ -661,9 +694,20 @@ fn conflicting_duplicates_are_counted_and_k1_picks_the_lowest_row() {
             .assert()
             .success();
         let p = std::fs::read_to_string(&out).unwrap();
-        let right: f64 = p.lines().nth(1).unwrap().split(',').next().unwrap().parse().unwrap();
+        let right: f64 = p
+            .lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
         let expected: f64 = first[3].parse().unwrap();
-        assert!((right - expected).abs() < 1e-9, "seed {seed}: {right} vs {expected}");
+        assert!(
+            (right - expected).abs() < 1e-9,
+            "seed {seed}: {right} vs {expected}"
+        );
     }
     bin()
         .args(["train", "--model", "knn", "--k", "1", "--data"])

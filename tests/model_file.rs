@@ -338,11 +338,17 @@ fn repeated_or_shared_column_names_and_a_wrong_kind_are_refused() {
         let mut dup = v.clone();
         dup["input_columns"][1] = dup["input_columns"][0].clone();
         let e = load_err(&dup);
-        assert!(e.contains("input_columns") && e.contains("'x_mm' twice"), "{e}");
+        assert!(
+            e.contains("input_columns") && e.contains("'x_mm' twice"),
+            "{e}"
+        );
         let mut dup = v.clone();
         dup["output_columns"][1] = dup["output_columns"][0].clone();
         let e = load_err(&dup);
-        assert!(e.contains("output_columns") && e.contains("'right' twice"), "{e}");
+        assert!(
+            e.contains("output_columns") && e.contains("'right' twice"),
+            "{e}"
+        );
         let mut both = v.clone();
         both["output_columns"][0] = serde_json::json!("y_mm");
         let e = load_err(&both);

@@ -46,7 +46,10 @@ mod tests {
     fn negative_and_oversized_values_state_the_range() {
         assert_eq!(k("3"), Ok(3));
         let e = k("-1").unwrap_err();
-        assert!(e.contains("-1 is out of range") && e.contains("from 1 to 64"), "{e}");
+        assert!(
+            e.contains("-1 is out of range") && e.contains("from 1 to 64"),
+            "{e}"
+        );
         let e = seed("-1").unwrap_err();
         assert!(e.contains("from 0 to 18446744073709551615"), "{e}");
         assert_eq!(seed("18446744073709551615"), Ok(u64::MAX));

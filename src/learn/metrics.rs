@@ -178,8 +178,8 @@ mod tests {
     fn overflowing_errors_are_found_by_name() {
         let t = RowMatrix::from_vec(2, 2, vec![0., 0., 1., 1e300]).unwrap();
         let p = RowMatrix::from_vec(2, 2, vec![0., 0., 1., -1e300]).unwrap();
-        let s = MinMaxScaler::fit(&RowMatrix::from_vec(2, 2, vec![0., 0., 1., 1.]).unwrap())
-            .unwrap();
+        let s =
+            MinMaxScaler::fit(&RowMatrix::from_vec(2, 2, vec![0., 0., 1., 1.]).unwrap()).unwrap();
         let m = score(&t, &p, &s);
         assert_eq!(first_non_finite(&m[..1]), None);
         assert_eq!(first_non_finite(&m), Some((1, "RMSE", f64::INFINITY)));

@@ -248,7 +248,9 @@ mod tests {
     #[test]
     fn ties_between_equal_inputs_go_to_the_lowest_row() {
         let n = 200;
-        let mut x: Vec<f64> = (0..n).flat_map(|i| [i as f64, (i * i % 17) as f64]).collect();
+        let mut x: Vec<f64> = (0..n)
+            .flat_map(|i| [i as f64, (i * i % 17) as f64])
+            .collect();
         let mut y: Vec<f64> = (0..n).map(|i| i as f64).collect();
         // Rows 150 and 199 repeat row 40's inputs.
         for dup in [150, 199] {

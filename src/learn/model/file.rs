@@ -173,10 +173,7 @@ impl IkModel {
             ));
         }
         if reg.n_inputs() > MAX_IO || reg.n_outputs() > MAX_IO {
-            return Err((
-                "fitted",
-                format!("more than {MAX_IO} inputs or outputs"),
-            ));
+            return Err(("fitted", format!("more than {MAX_IO} inputs or outputs")));
         }
         check_names("input_columns", &self.input_columns)?;
         check_names("output_columns", &self.output_columns)?;
