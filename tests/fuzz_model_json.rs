@@ -193,22 +193,19 @@ fn check_predictions(m: &IkModel) -> Result<(), String> {
             .zip(&s.max)
             .map(|(lo, hi)| lo + t * (hi - lo))
             .collect();
-        if let Ok(info) = m.predict(&q, &mut out) {
-            if out.iter().any(|v| !v.is_finite()) {
-                return Err(format!("non-finite prediction {out:?} for {q:?}"));
-            }
-            let _ = info;
+        if m.predict(&q, &mut out).is_ok() && out.iter().any(|v| !v.is_finite()) {
+            return Err(format!("non-finite prediction {out:?} for {q:?}"));
         }
-        if let Ok(true) = m.predict_std(&q, &mut std) {
-            if std.iter().any(|v| !v.is_finite()) {
-                return Err(format!("non-finite spread {std:?} for {q:?}"));
-            }
+        if let Ok(true) = m.predict_std(&q, &mut std)
+            && std.iter().any(|v| !v.is_finite())
+        {
+            return Err(format!("non-finite spread {std:?} for {q:?}"));
         }
         let batch = RowMatrix::from_vec(1, q.len(), q.clone()).unwrap();
-        if let Ok((p, _)) = m.predict_batch(&batch) {
-            if p.as_slice().iter().any(|v| !v.is_finite()) {
-                return Err(format!("non-finite batch prediction for {q:?}"));
-            }
+        if let Ok((p, _)) = m.predict_batch(&batch)
+            && p.as_slice().iter().any(|v| !v.is_finite())
+        {
+            return Err(format!("non-finite batch prediction for {q:?}"));
         }
     }
     Ok(())

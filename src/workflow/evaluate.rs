@@ -66,7 +66,7 @@ pub(super) fn checked_score(
     let mut z = vec![0.0; truth.n_cols()];
     for (i, r) in truth.rows().enumerate() {
         scaler.transform_into(r, &mut z);
-        if let Some(j) = z.iter().position(|v| !(v.abs() <= FAR_LIMIT)) {
+        if let Some(j) = z.iter().position(|v| v.is_nan() || v.abs() > FAR_LIMIT) {
             return Err(WorkflowError::FarTruth {
                 file: file.display().to_string(),
                 row: i + 2,
