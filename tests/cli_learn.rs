@@ -718,3 +718,36 @@ fn conflicting_duplicates_are_counted_and_k1_picks_the_lowest_row() {
         .success()
         .stdout(predicate::str::contains("1 conflicting duplicate"));
 }
+
+/// An output scaler of +-1e308 passed the finite check and `predict` wrote
+/// `NaN,inf` with exit 0.
+#[test]
+fn predict_refuses_a_model_whose_output_scaler_overflows() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = write(dir.path(), "d.csv", &synthetic(100));
+    let model = dir.path().join("m.json");
+    bin()
+        .args(["train", "--model", "knn", "--k", "2", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&model)
+        .assert()
+        .success();
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    json["output_scaler"]["min"][0] = serde_json::json!(-1e308);
+    json["output_scaler"]["max"][0] = serde_json::json!(1e308);
+    let bad = write(dir.path(), "bad.json", &json.to_string());
+    let out = dir.path().join("p.csv");
+    bin()
+        .args(["predict", "--model"])
+        .arg(&bad)
+        .arg("--input")
+        .arg(&data)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("invalid `output_scaler`"));
+    assert!(!out.exists(), "nothing written");
+}

@@ -53,7 +53,16 @@ impl IkModel {
                 bytes: meta.len(),
             });
         }
-        let bytes = std::fs::read(path).map_err(read)?;
+        // A pipe or device has no length: read at most one byte past the cap.
+        let mut bytes = Vec::with_capacity(meta.len().min(MAX_MODEL_BYTES) as usize);
+        std::io::Read::read_to_end(
+            &mut std::io::Read::take(
+                std::fs::File::open(path).map_err(read)?,
+                MAX_MODEL_BYTES + 1,
+            ),
+            &mut bytes,
+        )
+        .map_err(read)?;
         Self::from_json_bytes(&bytes, &file)
     }
 
