@@ -384,6 +384,9 @@ fn a_negative_or_fractional_format_version_is_reported_as_what_it_is() {
             "{e}"
         );
     }
+    let mut rows = v.clone();
+    rows["training_rows"] = serde_json::json!(u64::MAX);
+    assert!(load_err(&rows).contains("training_rows is 18446744073709551615"));
     let mut none = v.clone();
     none.as_object_mut().unwrap().remove("format_version");
     assert!(load_err(&none).contains("missing 'format_version'"));

@@ -154,6 +154,20 @@ impl IkModel {
                 ),
             ));
         }
+        let stored = match &self.fitted {
+            super::Fitted::Knn(m) => Some(m.train_inputs().n_rows()),
+            super::Fitted::Elm(m) => Some(m.train_inputs().n_rows()),
+            super::Fitted::Gmr(_) => None,
+        };
+        if let Some(n) = stored.filter(|&n| n != self.training_rows) {
+            return Err((
+                "training_rows",
+                format!(
+                    "training_rows is {} but the learner stores {n} training rows",
+                    self.training_rows
+                ),
+            ));
+        }
         check_scaler("input_scaler", &self.input_scaler)?;
         check_scaler("output_scaler", &self.output_scaler)?;
         let reg = self.fitted.regressor();
