@@ -475,3 +475,279 @@ fn train_refuses_an_unwritable_output_folder_before_fitting() {
         .success();
     assert!(fresh.exists());
 }
+
+/// Synthetic rows `x_mm,y_mm,z_mm,right,left` that vary in every column.
+fn synthetic(n: usize) -> String {
+    let mut s = String::from("x_mm,y_mm,z_mm,right,left\n");
+    for i in 0..n {
+        let t = i as f64 * 0.37;
+        s.push_str(&format!(
+            "{},{},{},{},{}\n",
+            t.sin() * 30.0,
+            (1.3 * t).cos() * 30.0,
+            40.0 + t.sin(),
+            10.0 * (0.5 * t).sin(),
+            10.0 * (0.7 * t).cos()
+        ));
+    }
+    s
+}
+
+/// Replaces the value of `column` on CSV row `row` (header = row 1).
+fn set_cell(text: &str, row: usize, column: usize, value: &str) -> String {
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let mut cells: Vec<&str> = lines[row - 1].split(',').collect();
+    cells[column] = value;
+    lines[row - 1] = cells.join(",");
+    lines.join("\n") + "\n"
+}
+
+/// 1e308 is finite but scaling it overflowed: the message named the
+/// learner's matrix position ("inputs row 48, column 0 is inf").
+#[test]
+fn a_value_that_overflows_scaling_is_refused_with_its_csv_row_and_column_name() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = set_cell(&synthetic(80), 49, 0, "1e308");
+    let data = write(dir.path(), "big.csv", &text);
+    train_fails(&data, &[], "row 49, column 'x_mm'");
+    train_fails(&data, &[], "overflow");
+    let text = set_cell(&synthetic(80), 12, 4, "-1.797e308");
+    let data = write(dir.path(), "big_out.csv", &text);
+    train_fails(&data, &["--test-fraction", "0"], "row 12, column 'left'");
+}
+
+/// Truth values near 1e154 or at 1.797e308 made the metrics overflow:
+/// "accuracy -inf %, RMSE inf, R2 NaN" with exit 0.
+#[test]
+fn evaluate_never_prints_a_non_finite_metric_with_success() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = synthetic(200);
+    let data = write(dir.path(), "d.csv", &text);
+    let model = dir.path().join("m.json");
+    bin()
+        .args(["train", "--model", "knn", "--k", "2", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&model)
+        .assert()
+        .success();
+    for (value, row) in [("1.797e308", 30), ("1e154", 31), ("-3e160", 7)] {
+        let bad = write(dir.path(), "e.csv", &set_cell(&text, row, 3, value));
+        for json in [false, true] {
+            let mut cmd = bin();
+            cmd.args(["evaluate", "--model"])
+                .arg(&model)
+                .arg("--data")
+                .arg(&bad);
+            if json {
+                cmd.arg("--json");
+            }
+            let out = cmd.output().unwrap();
+            let (stdout, stderr) = (
+                String::from_utf8_lossy(&out.stdout),
+                String::from_utf8_lossy(&out.stderr),
+            );
+            assert!(!out.status.success(), "{value}: {stdout}");
+            assert!(
+                stderr.contains(&format!("row {row}")) && stderr.contains("'right'"),
+                "{value}: {stderr}"
+            );
+            assert!(
+                !stdout.contains("inf") && !stdout.contains("NaN"),
+                "{stdout}"
+            );
+        }
+    }
+}
+
+/// `--hidden 100000` aborted on an 80 GB allocation, `--hidden` of
+/// u64::MAX panicked on a capacity overflow, `--repeats 1000000000`
+/// allocated 16 GB: each is refused up front with the limit.
+#[test]
+fn sizes_that_cannot_fit_are_refused_before_allocating() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = write(dir.path(), "d.csv", &synthetic(300));
+    for (hidden, needle) in [
+        ("100000", "from 1 to 10000"),
+        ("18446744073709551615", "from 1 to 10000"),
+    ] {
+        bin()
+            .args(["train", "--model", "elm", "--hidden", hidden, "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(dir.path().join("m.json"))
+            .assert()
+            .failure()
+            .code(2)
+            .stderr(predicate::str::contains(needle));
+    }
+    bin()
+        .args([
+            "select",
+            "--model",
+            "elm",
+            "--repeats",
+            "1000000000",
+            "--data",
+        ])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("s.svg"))
+        .timeout(std::time::Duration::from_secs(20))
+        .assert()
+        .failure()
+        .code(2)
+        .stderr(predicate::str::contains("from 1 to 100"));
+    bin()
+        .args([
+            "select",
+            "--model",
+            "elm",
+            "--repeats",
+            "100",
+            "--range",
+            "1-1000",
+            "--data",
+        ])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("s.svg"))
+        .timeout(std::time::Duration::from_secs(20))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("more than 10000 fits"));
+    assert!(!dir.path().join("m.json").exists() && !dir.path().join("s.svg").exists());
+}
+
+/// `--k -1` and `--seed -1` gave clap's "unexpected argument '-1'".
+#[test]
+fn negative_numbers_for_sizes_and_seeds_state_the_accepted_range() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = write(dir.path(), "d.csv", &synthetic(100));
+    for (flag, value, needle) in [
+        ("--k", "-1", "from 1 to 64"),
+        ("--seed", "-1", "from 0 to 18446744073709551615"),
+        ("--k", "0", "from 1 to 64"),
+    ] {
+        bin()
+            .args(["train", "--model", "knn", flag, value, "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(dir.path().join("m.json"))
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(needle))
+            .stderr(predicate::str::contains("unexpected argument").not());
+    }
+}
+
+/// Two rows with the same inputs and different outputs were accepted
+/// silently, and KNN with k = 1 answered with one or the other depending on
+/// the seed's shuffle: now the lower CSV row wins whatever the seed, and
+/// `train` counts the conflicts.
+#[test]
+fn conflicting_duplicates_are_counted_and_k1_picks_the_lowest_row() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = synthetic(120);
+    // Row 122 repeats row 2's inputs with other outputs.
+    let first: Vec<String> = text
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(String::from)
+        .collect();
+    text.push_str(&format!("{},{},{},99,-99\n", first[0], first[1], first[2]));
+    let data = write(dir.path(), "dup.csv", &text);
+    let query = write(
+        dir.path(),
+        "q.csv",
+        &format!("x_mm,y_mm,z_mm\n{},{},{}\n", first[0], first[1], first[2]),
+    );
+    for seed in ["1", "2", "3", "4", "5", "6"] {
+        let model = dir.path().join(format!("m{seed}.json"));
+        let j = success_json(
+            bin()
+                .args([
+                    "train",
+                    "--model",
+                    "knn",
+                    "--k",
+                    "1",
+                    "--test-fraction",
+                    "0",
+                ])
+                .args(["--seed", seed, "--json", "--data"])
+                .arg(&data)
+                .arg("--out")
+                .arg(&model),
+        );
+        assert_eq!(j["conflicting_duplicates"], 1, "{j}");
+        let out = dir.path().join("p.csv");
+        bin()
+            .args(["predict", "--model"])
+            .arg(&model)
+            .arg("--input")
+            .arg(&query)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .success();
+        let p = std::fs::read_to_string(&out).unwrap();
+        let right: f64 = p
+            .lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        let expected: f64 = first[3].parse().unwrap();
+        assert!(
+            (right - expected).abs() < 1e-9,
+            "seed {seed}: {right} vs {expected}"
+        );
+    }
+    bin()
+        .args(["train", "--model", "knn", "--k", "1", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("m.json"))
+        .assert()
+        .success()
+        .stdout(predicate::str::contains("1 conflicting duplicate"));
+}
+
+/// An output scaler of +-1e308 passed the finite check and `predict` wrote
+/// `NaN,inf` with exit 0.
+#[test]
+fn predict_refuses_a_model_whose_output_scaler_overflows() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = write(dir.path(), "d.csv", &synthetic(100));
+    let model = dir.path().join("m.json");
+    bin()
+        .args(["train", "--model", "knn", "--k", "2", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&model)
+        .assert()
+        .success();
+    let mut json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&model).unwrap()).unwrap();
+    json["output_scaler"]["min"][0] = serde_json::json!(-1e308);
+    json["output_scaler"]["max"][0] = serde_json::json!(1e308);
+    let bad = write(dir.path(), "bad.json", &json.to_string());
+    let out = dir.path().join("p.csv");
+    bin()
+        .args(["predict", "--model"])
+        .arg(&bad)
+        .arg("--input")
+        .arg(&data)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("invalid `output_scaler`"));
+    assert!(!out.exists(), "nothing written");
+}

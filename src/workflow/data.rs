@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use super::WorkflowError;
 use crate::dataset::filter::{self, SavitzkyGolay};
 use crate::dataset::io::read_csv_columns;
+use crate::dataset::scaling::MAX_SCALABLE;
 use crate::dataset::{DatasetError, find_duplicate_rows, unique_row_indices};
 use crate::matrix::RowMatrix;
 
@@ -39,6 +40,27 @@ pub struct LoadedData {
     pub output_columns: Vec<String>,
     /// Exact duplicate rows dropped by `dedup` (0 without it).
     pub dropped_duplicates: usize,
+    /// Rows whose inputs repeat an earlier row's exactly with other outputs:
+    /// the map is not a function there, and KNN with k = 1 answers with
+    /// the earliest of them.
+    pub conflicting_duplicates: usize,
+}
+
+/// Rows of `x` equal to an earlier row whose row of `y` differs.
+fn count_conflicts(x: &RowMatrix, y: &RowMatrix) -> usize {
+    let bits = |r: &[f64]| r.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+    let mut first = std::collections::HashMap::with_capacity(x.n_rows());
+    let mut n = 0;
+    for (a, b) in x.rows().zip(y.rows()) {
+        let out = bits(b);
+        match first.entry(bits(a)) {
+            std::collections::hash_map::Entry::Occupied(e) => n += usize::from(*e.get() != out),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(out);
+            }
+        }
+    }
+    n
 }
 
 fn check_names(names: &[String], what: &'static str) -> Result<(), WorkflowError> {
@@ -50,6 +72,26 @@ fn check_names(names: &[String], what: &'static str) -> Result<(), WorkflowError
             return Err(WorkflowError::RepeatedColumn {
                 what,
                 column: c.clone(),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Values beyond [`MAX_SCALABLE`] would scale to infinity (the learner then
+/// saw "inputs row 48, column 0 is inf"): refused here, by CSV row and name.
+fn check_scalable(
+    m: &RowMatrix,
+    columns: &[String],
+    path: &std::path::Path,
+) -> Result<(), WorkflowError> {
+    for (i, r) in m.rows().enumerate() {
+        if let Some(j) = r.iter().position(|v| v.abs() > MAX_SCALABLE) {
+            return Err(WorkflowError::BeyondScaling {
+                file: path.display().to_string(),
+                row: i + 2,
+                column: columns[j].clone(),
+                value: r[j],
             });
         }
     }
@@ -139,6 +181,7 @@ impl DataConfig {
         let mut x = table.select(&self.inputs)?;
         let mut y = table.select(&self.outputs)?;
         let joint = table.select(&all)?;
+        check_scalable(&joint, &all, path)?;
         let mut dropped_duplicates = 0;
         if self.dedup {
             let keep = unique_row_indices(&joint);
@@ -157,6 +200,7 @@ impl DataConfig {
             });
         }
         Ok(LoadedData {
+            conflicting_duplicates: count_conflicts(&x, &y),
             inputs: x,
             outputs: y,
             input_columns: self.inputs.clone(),

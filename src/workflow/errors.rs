@@ -50,7 +50,38 @@ pub enum WorkflowError {
         #[source]
         source: ModelError,
     },
-    /// `row` is a spreadsheet row (the header is row 1).
+    /// `row` is the spreadsheet row (the header is row 1).
+    #[error(
+        "{file}: row {row}, column '{column}' is {value:e}: beyond +-{:e}, where scaling to [-1, 1] overflows",
+        crate::dataset::scaling::MAX_SCALABLE
+    )]
+    BeyondScaling {
+        file: String,
+        row: usize,
+        column: String,
+        value: f64,
+    },
+    /// `row` is the spreadsheet row (the header is row 1).
+    #[error(
+        "{file}: row {row}, column '{column}' is {value:e}: {scaled:.1e} half-ranges of the model's training outputs from their centre, beyond {:.0e}, where the error metrics overflow",
+        crate::learn::model::FAR_LIMIT
+    )]
+    FarTruth {
+        file: String,
+        row: usize,
+        column: String,
+        value: f64,
+        scaled: f64,
+    },
+    #[error(
+        "the {metric} of '{column}' is {value}: the prediction errors overflow; the data lies too far from the model's training range"
+    )]
+    NonFiniteMetric {
+        column: String,
+        metric: &'static str,
+        value: f64,
+    },
+    /// `row` is the spreadsheet row (the header is row 1).
     #[error("{file}: row {row}")]
     Predict {
         file: String,

@@ -1,7 +1,8 @@
 //! Everything that can go wrong fitting, querying, saving or loading a model.
 
-use super::{FAR_LIMIT, MAX_IO};
+use super::{FAR_LIMIT, MAX_IO, MAX_MODEL_BYTES};
 use crate::learn::data::DataError;
+use crate::learn::select::{MAX_REPEATS, MAX_SWEEP_FITS};
 
 /// A learner's own error, kept whole as the `source()` of [`ModelError::Fit`].
 pub type LearnerError = Box<dyn std::error::Error + Send + Sync + 'static>;
@@ -56,6 +57,29 @@ pub enum ModelError {
         column: String,
         value: f64,
     },
+    /// `row` is 1-based.
+    #[error(
+        "training {what} row {row}, column '{column}' is {value:e}: scaling it to [-1, 1] overflowed (values up to +-{:e} scale)",
+        crate::dataset::scaling::MAX_SCALABLE
+    )]
+    ScalingOverflow {
+        what: &'static str,
+        row: usize,
+        column: String,
+        value: f64,
+    },
+    #[error(
+        "{kind} with {summary} on {rows} rows needs about {} MB, more than the budget of {} MB (half the physical memory; docs/LIMITS.md): use a smaller size or fewer rows",
+        need_bytes / 1_000_000,
+        budget_bytes / 1_000_000
+    )]
+    OverBudget {
+        kind: &'static str,
+        summary: String,
+        rows: usize,
+        need_bytes: u128,
+        budget_bytes: u64,
+    },
     #[error("invalid {kind} hyperparameters")]
     Params {
         kind: &'static str,
@@ -70,6 +94,14 @@ pub enum ModelError {
     },
     #[error("the sweep range is empty: give at least one value")]
     EmptySweep,
+    #[error(
+        "--repeats {0}: at most {MAX_REPEATS} seeds per hidden size (each is a full fit; docs/LIMITS.md)"
+    )]
+    TooManyRepeats(usize),
+    #[error(
+        "{values} values x {repeats} repeats is more than {MAX_SWEEP_FITS} fits in one sweep (each is a full training; docs/LIMITS.md): sweep fewer values"
+    )]
+    TooManyFits { values: usize, repeats: usize },
     #[error("cannot read model file {file}")]
     Read {
         file: String,
@@ -96,6 +128,15 @@ pub enum ModelError {
     #[error("model file {file}: missing 'format_version'")]
     NoVersion { file: String },
     #[error(
+        "model file {file}: 'format_version' is {found}: expected a whole number (this tendon-ik reads {})",
+        super::FORMAT_VERSION
+    )]
+    BadVersion { file: String, found: String },
+    #[error(
+        "model file {file} is {bytes} bytes; at most {MAX_MODEL_BYTES} are read (docs/LIMITS.md)"
+    )]
+    TooLarge { file: String, bytes: u64 },
+    #[error(
         "model file {file}: format version {version} is newer than this tendon-ik ({} reads version {}); upgrade tendon-ik",
         env!("CARGO_PKG_VERSION"),
         super::FORMAT_VERSION
@@ -114,8 +155,13 @@ pub enum ModelError {
         #[source]
         source: serde_json::Error,
     },
-    #[error("model file {file}: {reason}")]
-    Inconsistent { file: String, reason: String },
+    /// `field` is the part of the file at fault, `reason` what is wrong with it.
+    #[error("model file {file}: invalid `{field}`: {reason}")]
+    Inconsistent {
+        file: String,
+        field: &'static str,
+        reason: String,
+    },
     #[error("cannot serialise the model for {file}")]
     Serialize {
         file: String,

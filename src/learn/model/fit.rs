@@ -94,10 +94,25 @@ impl IkModel {
     ) -> Result<Self, ModelError> {
         hyper.check()?;
         check_training(inputs, outputs, input_columns, output_columns)?;
+        super::budget::check_fit(hyper, inputs.n_rows(), inputs.n_cols(), outputs.n_cols())?;
         let input_scaler = fit_scaler(inputs, "input", input_columns)?;
         let output_scaler = fit_scaler(outputs, "output", output_columns)?;
         let x = input_scaler.transform(inputs);
         let y = output_scaler.transform(outputs);
+        for (what, m, raw, cols) in [
+            ("inputs", &x, inputs, input_columns),
+            ("outputs", &y, outputs, output_columns),
+        ] {
+            if let Some(i) = m.rows().position(|r| r.iter().any(|v| !v.is_finite())) {
+                let j = m.row(i).iter().position(|v| !v.is_finite()).unwrap_or(0);
+                return Err(ModelError::ScalingOverflow {
+                    what,
+                    row: i + 1,
+                    column: cols[j].clone(),
+                    value: raw.get(i, j),
+                });
+            }
+        }
         let start = std::time::Instant::now();
         let fit_err = |source: super::LearnerError| ModelError::Fit {
             kind: hyper.kind(),

@@ -12,6 +12,7 @@
 //! `fit.rs`, the query checks, scaling and prediction in `predict.rs`, the
 //! file format in `file.rs`, the learner choice in `hyperparameters.rs`.
 
+pub mod budget;
 mod errors;
 mod file;
 mod fit;
@@ -34,6 +35,13 @@ pub const FORMAT_VERSION: u32 = 1;
 /// Widest input or output vector a model accepts; the single-query path keeps
 /// its scaled copies on the stack so a control loop allocates nothing.
 pub const MAX_IO: usize = 16;
+
+/// The largest model file read, in bytes (4 GiB): more than twice the pretty
+/// JSON of a KNN model of `collect`'s most samples
+/// ([`MAX_SAMPLES`](crate::dataset::collect::MAX_SAMPLES) rows of three
+/// inputs and two outputs, about 30 bytes a number), so every model `train`
+/// can write loads, while a larger file is refused before it is read.
+pub const MAX_MODEL_BYTES: u64 = 4 << 30;
 
 /// The farthest a query may lie from the training inputs, in half-ranges
 /// from their centre (the model's scaled units): squared distances over
