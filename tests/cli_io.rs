@@ -423,6 +423,69 @@ fn columns_a_command_does_not_use_may_hold_anything() {
     );
 }
 
+/// `evaluate` reads only the model's columns: junk beside them changes
+/// nothing in its report.
+#[test]
+fn evaluate_ignores_columns_the_model_does_not_use() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, model) = data_and_model(dir.path(), 300);
+    let junk = dir.path().join("junk.csv");
+    with_junk_columns(&data, &junk, 50);
+    let report = |csv: &Path| {
+        ok(
+            bin()
+                .args(["evaluate", "--json", "--model"])
+                .arg(&model)
+                .arg("--data")
+                .arg(csv),
+            None,
+        )
+    };
+    assert_eq!(report(&junk), report(&data));
+}
+
+/// `train --out -` puts the model file alone on stdout (it loads), and its
+/// report, text or JSON, on stderr.
+#[test]
+fn train_to_dash_writes_only_the_model_to_standard_output() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, _) = data_and_model(dir.path(), 300);
+    for json in [false, true] {
+        let mut cmd = bin();
+        cmd.args([
+            "train", "--model", "knn", "--k", "2", "--out", "-", "--data",
+        ])
+        .arg(&data);
+        if json {
+            cmd.arg("--json");
+        }
+        let (success, stdout, stderr) = run(&mut cmd, None);
+        assert!(success, "{stderr}");
+        let m = tendon_ik::learn::model::IkModel::from_json_bytes(&stdout, "stdout")
+            .unwrap_or_else(|e| panic!("stdout is not one model file: {e}"));
+        assert_eq!(m.kind(), "knn");
+        let said = if json { "\"model\": \"knn\"" } else { "trained knn" };
+        assert!(stderr.contains(said), "{stderr}");
+    }
+}
+
+/// `select --out` naming its data is refused before the sweep, the data kept.
+#[test]
+fn select_refuses_an_output_naming_its_data() {
+    let dir = tempfile::tempdir().unwrap();
+    let (data, _) = data_and_model(dir.path(), 300);
+    let before = std::fs::read(&data).unwrap();
+    let err = fails(
+        bin()
+            .args(["select", "--model", "knn", "--range", "1-2", "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(&data),
+    );
+    assert!(err.contains(&*data.to_string_lossy()), "{err}");
+    assert_eq!(std::fs::read(&data).unwrap(), before);
+}
+
 /// The model's inputs after 100,000 columns of text: read right, whatever the
 /// width (the header is checked with a set, linear in the columns).
 #[test]

@@ -21,15 +21,20 @@ pub fn shown_output(path: &Path) -> String {
     }
 }
 
-/// Prints a subcommand's one-line summary: to stdout, or to stderr when the
-/// output itself goes to stdout (`--out -`, `/dev/stdout`), where the line
-/// would mix into it.
-pub fn summary(out: &Path, line: std::fmt::Arguments) -> std::io::Result<()> {
+/// Where a subcommand's report goes: stdout, or stderr when the output file
+/// itself goes to stdout (`--out -`, `/dev/stdout`), where the report would
+/// mix into it.
+pub fn report_stream(out: &Path) -> Box<dyn Write> {
     if is_stdout(out) {
-        writeln!(std::io::stderr().lock(), "{line}")
+        Box::new(std::io::stderr().lock())
     } else {
-        writeln!(std::io::stdout().lock(), "{line}")
+        Box::new(std::io::stdout().lock())
     }
+}
+
+/// Prints a subcommand's one-line summary to [`report_stream`].
+pub fn summary(out: &Path, line: std::fmt::Arguments) -> std::io::Result<()> {
+    writeln!(report_stream(out), "{line}")
 }
 
 /// Splits a comma-separated column list; the names are checked by
@@ -132,8 +137,13 @@ impl Progress for Bars {
 /// when it built its objects with `json!`. A closed stdout comes back as the
 /// `io::Error` it is, for `main` to recognise.
 pub fn print_json(value: &impl serde::Serialize) -> anyhow::Result<()> {
+    write_json(&mut std::io::stdout().lock(), value)
+}
+
+/// [`print_json`] to any stream.
+pub fn write_json(w: &mut dyn Write, value: &impl serde::Serialize) -> anyhow::Result<()> {
     let text = serde_json::to_string_pretty(&serde_json::to_value(value)?)?;
-    writeln!(std::io::stdout().lock(), "{text}")?;
+    writeln!(w, "{text}")?;
     Ok(())
 }
 

@@ -33,6 +33,7 @@ pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
         config = config.values(parse_range(r)?)?;
     }
     if let Some(out) = &a.out {
+        tendon_ik::fsutil::refuse_output_naming_input(out, &[&a.data.data])?;
         config = config.out(out);
     }
     let bars = Bars::new(a.json);

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use tendon_ik::learn::select::ModelKind;
 use tendon_ik::workflow::{TrainConfig, train};
 
-use super::common::{Bars, DataArgs, print_json};
+use super::common::{Bars, DataArgs, report_stream, write_json};
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
@@ -60,11 +60,12 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
             r.dropped_duplicates
         );
     }
+    // With `--out -` the model file is on stdout; the report goes beside it.
+    let mut out = report_stream(&a.out);
     if a.json {
-        print_json(&r)?;
+        write_json(&mut out, &r)?;
         return Ok(ExitCode::SUCCESS);
     }
-    let mut out = std::io::stdout().lock();
     writeln!(
         out,
         "trained {} ({} = {}{}) on {} rows in {:.4} s -> {}",

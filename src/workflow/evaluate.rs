@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::WorkflowError;
-use crate::dataset::io::read_csv;
+use crate::dataset::io::read_csv_columns;
 use crate::learn::metrics::{OutputMetrics, first_non_finite, score};
 use crate::learn::model::{FAR_LIMIT, Hyperparameters, IkModel};
 use crate::matrix::RowMatrix;
@@ -91,7 +91,8 @@ pub(super) fn checked_score(
 /// scores the predictions against its output columns.
 pub fn evaluate(model: &Path, data: &Path) -> Result<EvaluateReport, WorkflowError> {
     let model = IkModel::load(model)?;
-    let table = read_csv(data)?;
+    let wanted = [model.input_columns(), model.output_columns()].concat();
+    let table = read_csv_columns(data, &wanted)?;
     let x = table.select(model.input_columns())?;
     let y = table.select(model.output_columns())?;
     let (pred, clamped_rows) = predict_rows(&model, &x, data)?;
