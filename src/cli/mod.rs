@@ -39,7 +39,7 @@ enum Command {
     Collect(collect::CollectArgs),
     /// Draw a collected dataset (the paper's Figure 3) as SVG.
     PlotDataset(plot_dataset::PlotDatasetArgs),
-    /// Track the paper's 60 mm circle on the virtual robot with a learned model or CC-IK.
+    /// Track the paper's circle or another trajectory on the virtual robot with a learned model or CC-IK.
     Track(track::TrackArgs),
     /// Fit GMR, KNN regression or an ELM and save the model file.
     Train(train::TrainArgs),

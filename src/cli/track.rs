@@ -2,19 +2,64 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use tendon_ik::control::{Circle, FeedbackConfig, PiFeedback, TrackingConfig, track, track_with};
+use tendon_ik::control::{
+    ColumnMap, FeedbackConfig, Mapped, PiFeedback, Reference, ShapeParams, TRAJECTORY_NAMES,
+    TrackingConfig, Trajectory, track, track_with,
+};
+use tendon_ik::dataset::io::write_csv;
 use tendon_ik::dataset::collect::{SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS};
 use tendon_ik::kinematics::cc::CcIk;
 use tendon_ik::learn::Regressor;
 use tendon_ik::learn::model::IkModel;
 use tendon_ik::robot::{EFFECT_NAMES, Effects, RobotModel, RobotParams};
 
+const TRAJECTORY_HELP: &str = "\
+What the tip follows, in the y-z plane at x = 45 mm, centred where the paper's circle is:
+  circle        the paper's 60 mm circle, counter-clockwise (+y toward +z) [default]
+  circle-cw     the same circle clockwise
+  figure-eight  y = R sin(2 pi t/T), z = (R/2) sin(4 pi t/T): crosses at the centre
+  lines         back and forth through the centre: along y to +R and -R in the first
+                half lap, along z in the second, at constant speed
+  spiral        out from the centre to R and back in, --turns turns per lap
+or a CSV file with the header t_s,x_mm,y_mm,z_mm (time-ordered, seconds and mm; one
+lap is its first to last time, followed by linear interpolation; `-` is standard
+input; to read a file named like a shape, write ./NAME)";
+
 #[derive(Debug, clap::Args)]
 pub struct TrackArgs {
-    /// A learned model file from `train` (inputs x_mm,y_mm,z_mm; outputs right,left);
+    /// A learned model file from `train` (inputs x_mm,y_mm,z_mm; outputs right,left,
+    /// or other names given --tip-columns / --command-columns);
     /// without it the constant-curvature baseline (CC-IK) drives the servos.
     #[arg(long)]
     model: Option<PathBuf>,
+    #[arg(long, value_name = "NAME|FILE", default_value = "circle", long_help = TRAJECTORY_HELP)]
+    trajectory: String,
+    /// Time for one lap of a named trajectory, s [default: the paper's 10.005 s
+    /// (0.628 rad/s); the spiral 10.005 s per turn]
+    #[arg(long)]
+    period_s: Option<f64>,
+    /// Size of a named trajectory, mm: the circle's and spiral's radius, the
+    /// figure eight's half width, the lines' half length
+    #[arg(long, default_value_t = 30.0)]
+    radius_mm: f64,
+    /// Spiral: turns per lap (half of them out, half back in)
+    #[arg(long, default_value_t = 2.0)]
+    turns: f64,
+    /// Write one row per scored control step (CSV: t_s, x_ref_mm..z_ref_mm, the
+    /// applied right,left,insertion_mm, the measured x_mm..z_mm, the true
+    /// x_true_mm..z_true_mm); `-` is standard output
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// The model's input columns that are the robot's tip x,y,z, in that order
+    /// (for a model trained on columns not named as `collect` names them)
+    #[arg(long, value_name = "X,Y,Z", value_delimiter = ',', requires = "model")]
+    tip_columns: Option<Vec<String>>,
+    /// The model's output columns that are the robot's right,left servo, in that order
+    #[arg(long, value_name = "RIGHT,LEFT", value_delimiter = ',', requires = "model")]
+    command_columns: Option<Vec<String>>,
+    /// Laps run and not scored before the scored ones
+    #[arg(long, default_value_t = 1)]
+    warmup_laps: usize,
     /// Close the loop: PI correction of the IK target on the measured tip error.
     #[arg(long)]
     closed_loop: bool,
@@ -66,12 +111,60 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     }
     let cfg = TrackingConfig {
         laps: args.laps,
+        warmup_laps: args.warmup_laps,
         ..TrackingConfig::default()
     };
-    let reference = Circle::paper();
+    let shape = ShapeParams {
+        period_s: args.period_s,
+        radius_mm: args.radius_mm,
+        turns: args.turns,
+    };
+    let reference = match Trajectory::named(&args.trajectory, &shape) {
+        Some(t) => t?,
+        None => Trajectory::from_csv(std::path::Path::new(&args.trajectory)).with_context(|| {
+            format!(
+                "--trajectory {}: not one of {} and not a readable trajectory file",
+                args.trajectory,
+                TRAJECTORY_NAMES.join(", ")
+            )
+        })?,
+    };
+    // Outside a named shape these flags would be silently unused.
+    if matches!(reference, Trajectory::File(_))
+        && (args.period_s.is_some() || args.radius_mm != 30.0 || args.turns != 2.0)
+    {
+        anyhow::bail!(
+            "--period-s, --radius-mm and --turns shape a named trajectory; {} is a file",
+            args.trajectory
+        );
+    }
     let cc;
     let learned;
+    let mapped;
     let (ik, ik_name): (&dyn Regressor, String) = match &args.model {
+        Some(path) if args.tip_columns.is_some() || args.command_columns.is_some() => {
+            learned = IkModel::load(path)?;
+            let (inputs, outputs) = (learned.input_columns(), learned.output_columns());
+            // The side not given keeps `collect`'s names (either tip).
+            let tip: Vec<String> = match &args.tip_columns {
+                Some(t) => t.clone(),
+                None => [TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS]
+                    .into_iter()
+                    .find(|t| inputs == t)
+                    .unwrap_or(TIP_MEASURED_COLUMNS)
+                    .iter()
+                    .map(|c| c.to_string())
+                    .collect(),
+            };
+            let commands: Vec<String> = match &args.command_columns {
+                Some(c) => c.clone(),
+                None => SERVO_COLUMNS.iter().map(|c| c.to_string()).collect(),
+            };
+            let map = ColumnMap::new(inputs, outputs, &tip, &commands)
+                .with_context(|| format!("{}: mapping its columns onto the robot", path.display()))?;
+            mapped = Mapped::new(&learned, map);
+            (&mapped, learned.kind().to_string())
+        }
         Some(path) => {
             learned = IkModel::load(path)?;
             // The robot takes the servos in this order and the tip in the
@@ -83,7 +176,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
                 .any(|t| inputs == t);
             if !tip_ok || *outputs != SERVO_COLUMNS {
                 anyhow::bail!(
-                    "{}: tracking needs a model from the tip ({} or {}) to the servos ({}); this one maps {} -> {}",
+                    "{}: tracking needs a model from the tip ({} or {}) to the servos ({}); this one maps {} -> {} (map other names with --tip-columns and --command-columns)",
                     path.display(),
                     TIP_MEASURED_COLUMNS.join(","),
                     TIP_TRUE_COLUMNS.join(","),
@@ -122,6 +215,16 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         None => track(&model, ik, &reference, &cfg, args.seed),
     }
     .context("tracking run failed")?;
+    let max_error_mm = res.max_error_mm();
+    let max_error_true_mm = res.max_error_true_mm();
+    if !(res.rmse_mm.is_finite() && max_error_mm.is_finite() && max_error_true_mm.is_finite()) {
+        anyhow::bail!("tracking gave a non-finite tip error: the model's commands are not finite");
+    }
+    if let Some(out) = &args.out {
+        write_csv(out, &res.to_table("track")).with_context(|| {
+            format!("writing the tracking run to {}", out.display())
+        })?;
+    }
     let effects_on: Vec<&str> = EFFECT_NAMES
         .iter()
         .copied()
@@ -143,11 +246,17 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             "tracking_rmse_true_mm": res.rmse_true_mm,
             "clamped_steps": res.clamped_steps,
             "effects_on": effects_on,
+            "trajectory": args.trajectory,
+            "period_s": reference.period_s(),
+            "max_error_mm": max_error_mm,
+            "max_error_true_mm": max_error_true_mm,
+            "clamped_commands": res.clamped_steps,
+            "out": args.out.as_ref().map(|p| p.display().to_string()),
         });
         outln!("{obj}")?;
     } else {
         outln!(
-            "track {}{}: RMSE {:.3} mm measured, {:.3} mm true, over {} laps ({} samples, {} clamped; effects on: {})",
+            "track {}{} on {}: RMSE {:.3} mm measured, {:.3} mm true, max {:.3} / {:.3} mm, over {} laps ({} samples, {} clamped; effects on: {})",
             match &args.model {
                 Some(path) => format!("--model {} ({ik_name})", path.display()),
                 None => "CC-IK".to_string(),
@@ -157,8 +266,11 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             } else {
                 ""
             },
+            args.trajectory,
             res.rmse_mm,
             res.rmse_true_mm,
+            max_error_mm,
+            max_error_true_mm,
             cfg.laps,
             res.t_s.len(),
             res.clamped_steps,

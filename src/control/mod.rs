@@ -17,12 +17,25 @@
 //! assert!(res.rmse_true_mm < 0.5, "{}", res.rmse_true_mm);
 //! ```
 
+mod columns;
+mod errors;
 pub mod feedback;
+mod named;
+mod shapes;
 mod tracking;
 mod trajectory;
+mod trajectory_file;
 
 pub use feedback::{FeedbackConfig, PiFeedback};
+pub use columns::{ColumnMap, Mapped};
+pub use errors::{ColumnMapError, TrajectoryError};
+pub use named::{ShapeParams, TRAJECTORY_NAMES, Trajectory, default_period_s, paper_period_s};
+pub use shapes::{FigureEight, Lines, Spiral};
 pub use tracking::{
-    Controller, MAX_TRACKED_STEPS, OpenLoop, TrackingConfig, TrackingResult, track, track_with,
+    Controller, MAX_TRACKED_STEPS, OpenLoop, TRACKING_COLUMNS, TrackingConfig, TrackingResult,
+    track, track_with,
 };
-pub use trajectory::Circle;
+pub use trajectory::{
+    Circle, PAPER_ANGULAR_SPEED_RAD_PER_S, PAPER_CENTER_MM, PAPER_RADIUS_MM, Reference,
+};
+pub use trajectory_file::{Sampled, TRAJECTORY_COLUMNS};

@@ -4,7 +4,9 @@ use crate::kinematics::cc;
 use crate::learn::Regressor;
 use crate::robot::{RobotModel, RobotState, ServoCommand, SimError, step};
 
-use super::trajectory::Circle;
+use super::trajectory::Reference;
+use crate::dataset::Table;
+use crate::matrix::RowMatrix;
 
 /// Chooses the point the IK is asked for, given the reference and the last
 /// measurement (`None` before the first step). Closed-loop schemes implement this.
@@ -78,6 +80,64 @@ pub struct TrackingResult {
     pub clamped_steps: usize,
 }
 
+/// The columns of [`TrackingResult::to_table`]: time, the reference, the
+/// applied commands (named as `collect` names them), the measured and the true tip.
+pub const TRACKING_COLUMNS: [&str; 13] = [
+    "t_s",
+    "x_ref_mm",
+    "y_ref_mm",
+    "z_ref_mm",
+    "right",
+    "left",
+    "insertion_mm",
+    "x_mm",
+    "y_mm",
+    "z_mm",
+    "x_true_mm",
+    "y_true_mm",
+    "z_true_mm",
+];
+
+fn max_distance(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (0..3).map(|i| (p[i] - q[i]).powi(2)).sum::<f64>().sqrt())
+        .fold(0.0, f64::max)
+}
+
+impl TrackingResult {
+    /// Largest |measured - reference| over the scored steps, mm.
+    pub fn max_error_mm(&self) -> f64 {
+        max_distance(&self.measured_mm, &self.reference_mm)
+    }
+
+    /// Largest |true tip - reference| over the scored steps, mm.
+    pub fn max_error_true_mm(&self) -> f64 {
+        max_distance(&self.true_mm, &self.reference_mm)
+    }
+
+    /// One row per scored control step, columns [`TRACKING_COLUMNS`].
+    pub fn to_table(&self, source: &str) -> Table {
+        let n = self.t_s.len();
+        let mut data = Vec::with_capacity(n * TRACKING_COLUMNS.len());
+        for k in 0..n {
+            let c = self.commands[k];
+            data.push(self.t_s[k]);
+            data.extend_from_slice(&self.reference_mm[k]);
+            data.extend_from_slice(&[c.right_deg, c.left_deg, c.insertion_mm]);
+            data.extend_from_slice(&self.measured_mm[k]);
+            data.extend_from_slice(&self.true_mm[k]);
+        }
+        let data = RowMatrix::from_vec(n, TRACKING_COLUMNS.len(), data)
+            .expect("rows of TRACKING_COLUMNS.len() values");
+        Table::new(
+            TRACKING_COLUMNS.iter().map(|c| c.to_string()).collect(),
+            data,
+            source,
+        )
+    }
+}
+
 fn rms_distance(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     let s: f64 = a
         .iter()
@@ -87,11 +147,12 @@ fn rms_distance(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
     (s / a.len().max(1) as f64).sqrt()
 }
 
-/// Open-loop tracking of `reference` with `ik` (3 inputs -> `(right, left)`).
+/// Open-loop tracking of `reference` (any [`Reference`]: the paper's circle,
+/// a named trajectory, a file) with `ik` (3 inputs -> `(right, left)`).
 pub fn track(
     model: &RobotModel,
     ik: &dyn Regressor,
-    reference: &Circle,
+    reference: &dyn Reference,
     cfg: &TrackingConfig,
     seed: u64,
 ) -> Result<TrackingResult, SimError> {
@@ -102,7 +163,7 @@ pub fn track(
 pub fn track_with(
     model: &RobotModel,
     ik: &dyn Regressor,
-    reference: &Circle,
+    reference: &dyn Reference,
     cfg: &TrackingConfig,
     seed: u64,
     controller: &mut dyn Controller,

@@ -1,0 +1,181 @@
+//! Driving the robot with a model whose columns are named otherwise than
+//! `collect` names them: a mapping says which model input is the robot's x, y
+//! and z, and which model output is its right and left servo.
+
+use super::errors::ColumnMapError;
+use crate::learn::Regressor;
+
+/// Where each robot quantity sits among the model's columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ColumnMap {
+    /// `tip_at[a]`: the model input holding the robot's tip axis `a` (x, y, z).
+    pub tip_at: [usize; 3],
+    /// `command_at[s]`: the model output giving the robot's servo `s` (right, left).
+    pub command_at: [usize; 2],
+}
+
+fn positions<const N: usize, S: AsRef<str>>(
+    flag: &'static str,
+    side: &'static str,
+    robot: &[&str; N],
+    mapped: &[S],
+    model: &[String],
+) -> Result<[usize; N], ColumnMapError> {
+    let columns = || model.join(",");
+    if mapped.len() != N {
+        return Err(ColumnMapError::WrongCount {
+            flag,
+            given: mapped.len(),
+            expected: N,
+            robot: robot.join(","),
+        });
+    }
+    let mut at = [0; N];
+    for (k, name) in mapped.iter().enumerate() {
+        let name = name.as_ref();
+        if mapped[..k].iter().any(|m| m.as_ref() == name) {
+            return Err(ColumnMapError::Repeated {
+                flag,
+                name: name.to_string(),
+            });
+        }
+        at[k] = model
+            .iter()
+            .position(|c| c == name)
+            .ok_or_else(|| ColumnMapError::NotInModel {
+                flag,
+                name: name.to_string(),
+                side,
+                columns: columns(),
+            })?;
+    }
+    // Every model column must be fed (inputs) or used (outputs): a model with a
+    // fourth input would be given nothing for it.
+    if model.len() != N {
+        return Err(ColumnMapError::Unmapped {
+            flag,
+            side,
+            columns: columns(),
+            n_model: model.len(),
+            n_mapped: N,
+        });
+    }
+    Ok(at)
+}
+
+impl ColumnMap {
+    /// Maps the model's `inputs` and `outputs` onto the robot: `tip[a]` names
+    /// the input that is the robot's tip axis `a`, `commands[s]` the output
+    /// that is its servo `s`. Every model column must be mapped, once.
+    pub fn new<S: AsRef<str>>(
+        inputs: &[String],
+        outputs: &[String],
+        tip: &[S],
+        commands: &[S],
+    ) -> Result<Self, ColumnMapError> {
+        Ok(Self {
+            tip_at: positions("tip-columns", "inputs", &["x", "y", "z"], tip, inputs)?,
+            command_at: positions(
+                "command-columns",
+                "outputs",
+                &["right", "left"],
+                commands,
+                outputs,
+            )?,
+        })
+    }
+}
+
+/// A model seen through a [`ColumnMap`]: takes the robot's `(x, y, z)`, gives
+/// its `(right, left)`. Allocates nothing per query.
+pub struct Mapped<'a> {
+    inner: &'a dyn Regressor,
+    map: ColumnMap,
+}
+
+impl<'a> Mapped<'a> {
+    /// `inner` must have three inputs and two outputs (as a [`ColumnMap`] built
+    /// from its columns guarantees).
+    pub fn new(inner: &'a dyn Regressor, map: ColumnMap) -> Self {
+        assert_eq!((inner.n_inputs(), inner.n_outputs()), (3, 2));
+        Self { inner, map }
+    }
+}
+
+impl Regressor for Mapped<'_> {
+    fn n_inputs(&self) -> usize {
+        3
+    }
+    fn n_outputs(&self) -> usize {
+        2
+    }
+    fn predict_into(&self, input: &[f64], output: &mut [f64]) {
+        let mut x = [0.0; 3];
+        for (axis, &j) in self.map.tip_at.iter().enumerate() {
+            x[j] = input[axis];
+        }
+        let mut y = [0.0; 2];
+        self.inner.predict_into(&x, &mut y);
+        for (servo, &j) in self.map.command_at.iter().enumerate() {
+            output[servo] = y[j];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `(a, b, c) -> (a + 10 b, 100 c)`, so any permutation shows.
+    struct Probe;
+    impl Regressor for Probe {
+        fn n_inputs(&self) -> usize {
+            3
+        }
+        fn n_outputs(&self) -> usize {
+            2
+        }
+        fn predict_into(&self, i: &[f64], o: &mut [f64]) {
+            o[0] = i[0] + 10.0 * i[1];
+            o[1] = 100.0 * i[2];
+        }
+    }
+
+    fn s(v: &[&str]) -> Vec<String> {
+        v.iter().map(|x| x.to_string()).collect()
+    }
+
+    #[test]
+    fn permuted_columns_are_routed_to_the_right_axes() {
+        // Model inputs (pz, px, py), outputs (l, r).
+        let map = ColumnMap::new(
+            &s(&["pz", "px", "py"]),
+            &s(&["l", "r"]),
+            &["px", "py", "pz"],
+            &["r", "l"],
+        )
+        .unwrap();
+        assert_eq!(map.tip_at, [1, 2, 0]);
+        assert_eq!(map.command_at, [1, 0]);
+        let m = Mapped::new(&Probe, map);
+        let mut out = [0.0; 2];
+        // Robot (x, y, z) = (1, 2, 3) -> model (pz, px, py) = (3, 1, 2).
+        m.predict_into(&[1.0, 2.0, 3.0], &mut out);
+        // Model (l, r) = (3 + 10, 200): right = r = 200, left = l = 13.
+        assert_eq!(out, [200.0, 13.0]);
+    }
+
+    #[test]
+    fn bad_mappings_are_refused_naming_the_flag_and_column() {
+        let (i, o) = (s(&["a", "b", "c"]), s(&["r", "l"]));
+        let e = ColumnMap::new(&i, &o, &["a", "b"], &["r", "l"]).unwrap_err();
+        assert!(e.to_string().contains("--tip-columns: 2 names"), "{e}");
+        let e = ColumnMap::new(&i, &o, &["a", "b", "d"], &["r", "l"]).unwrap_err();
+        assert!(e.to_string().contains("'d'") && e.to_string().contains("a,b,c"), "{e}");
+        let e = ColumnMap::new(&i, &o, &["a", "a", "b"], &["r", "l"]).unwrap_err();
+        assert!(matches!(e, ColumnMapError::Repeated { .. }), "{e}");
+        let e = ColumnMap::new(&i, &s(&["r", "l", "q"]), &["a", "b", "c"], &["r", "l"])
+            .unwrap_err();
+        assert!(matches!(e, ColumnMapError::Unmapped { n_model: 3, .. }), "{e}");
+    }
+}
