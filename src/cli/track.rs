@@ -7,6 +7,9 @@ use tendon_ik::control::{
     TrackingConfig, Trajectory, track, track_with,
 };
 use tendon_ik::dataset::io::write_csv;
+use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input};
+
+use super::common::summary;
 use tendon_ik::dataset::collect::{SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS};
 use tendon_ik::kinematics::cc::CcIk;
 use tendon_ik::learn::Regressor;
@@ -55,7 +58,12 @@ pub struct TrackArgs {
     #[arg(long, value_name = "X,Y,Z", value_delimiter = ',', requires = "model")]
     tip_columns: Option<Vec<String>>,
     /// The model's output columns that are the robot's right,left servo, in that order
-    #[arg(long, value_name = "RIGHT,LEFT", value_delimiter = ',', requires = "model")]
+    #[arg(
+        long,
+        value_name = "RIGHT,LEFT",
+        value_delimiter = ',',
+        requires = "model"
+    )]
     command_columns: Option<Vec<String>>,
     /// Laps run and not scored before the scored ones
     #[arg(long, default_value_t = 1)]
@@ -109,6 +117,15 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     if args.laps == 0 {
         anyhow::bail!("--laps must be at least 1");
     }
+    if let Some(out) = &args.out {
+        let mut inputs: Vec<&std::path::Path> = Vec::new();
+        if !TRAJECTORY_NAMES.contains(&args.trajectory.as_str()) {
+            inputs.push(std::path::Path::new(&args.trajectory));
+        }
+        inputs.extend(args.model.as_deref());
+        inputs.extend(args.robot.as_deref());
+        refuse_output_naming_input(out, &inputs)?;
+    }
     let cfg = TrackingConfig {
         laps: args.laps,
         warmup_laps: args.warmup_laps,
@@ -121,13 +138,18 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     };
     let reference = match Trajectory::named(&args.trajectory, &shape) {
         Some(t) => t?,
-        None => Trajectory::from_csv(std::path::Path::new(&args.trajectory)).with_context(|| {
-            format!(
-                "--trajectory {}: not one of {} and not a readable trajectory file",
-                args.trajectory,
-                TRAJECTORY_NAMES.join(", ")
-            )
-        })?,
+        None => {
+            let path = std::path::Path::new(&args.trajectory);
+            if !is_stdio(path) && !path.exists() {
+                anyhow::bail!(
+                    "--trajectory {}: not a trajectory name ({}) nor an existing file",
+                    args.trajectory,
+                    TRAJECTORY_NAMES.join(", ")
+                );
+            }
+            Trajectory::from_csv(path)
+                .with_context(|| format!("--trajectory {}", args.trajectory))?
+        }
     };
     // Outside a named shape these flags would be silently unused.
     if matches!(reference, Trajectory::File(_))
@@ -160,8 +182,9 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
                 Some(c) => c.clone(),
                 None => SERVO_COLUMNS.iter().map(|c| c.to_string()).collect(),
             };
-            let map = ColumnMap::new(inputs, outputs, &tip, &commands)
-                .with_context(|| format!("{}: mapping its columns onto the robot", path.display()))?;
+            let map = ColumnMap::new(inputs, outputs, &tip, &commands).with_context(|| {
+                format!("{}: mapping its columns onto the robot", path.display())
+            })?;
             mapped = Mapped::new(&learned, map);
             (&mapped, learned.kind().to_string())
         }
@@ -221,9 +244,8 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         anyhow::bail!("tracking gave a non-finite tip error: the model's commands are not finite");
     }
     if let Some(out) = &args.out {
-        write_csv(out, &res.to_table("track")).with_context(|| {
-            format!("writing the tracking run to {}", out.display())
-        })?;
+        write_csv(out, &res.to_table("track"))
+            .with_context(|| format!("writing the tracking run to {}", out.display()))?;
     }
     let effects_on: Vec<&str> = EFFECT_NAMES
         .iter()
@@ -253,29 +275,40 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             "clamped_commands": res.clamped_steps,
             "out": args.out.as_ref().map(|p| p.display().to_string()),
         });
-        outln!("{obj}")?;
+        print_summary(&args.out, format_args!("{obj}"))?;
     } else {
-        outln!(
-            "track {}{} on {}: RMSE {:.3} mm measured, {:.3} mm true, max {:.3} / {:.3} mm, over {} laps ({} samples, {} clamped; effects on: {})",
-            match &args.model {
-                Some(path) => format!("--model {} ({ik_name})", path.display()),
-                None => "CC-IK".to_string(),
-            },
-            if feedback.is_some() {
-                " closed loop"
-            } else {
-                ""
-            },
-            args.trajectory,
-            res.rmse_mm,
-            res.rmse_true_mm,
-            max_error_mm,
-            max_error_true_mm,
-            cfg.laps,
-            res.t_s.len(),
-            res.clamped_steps,
-            effects_on.join(", ")
+        print_summary(
+            &args.out,
+            format_args!(
+                "track {}{} on {}: RMSE {:.3} mm measured, {:.3} mm true, max {:.3} / {:.3} mm, over {} laps ({} samples, {} clamped; effects on: {})",
+                match &args.model {
+                    Some(path) => format!("--model {} ({ik_name})", path.display()),
+                    None => "CC-IK".to_string(),
+                },
+                if feedback.is_some() {
+                    " closed loop"
+                } else {
+                    ""
+                },
+                args.trajectory,
+                res.rmse_mm,
+                res.rmse_true_mm,
+                max_error_mm,
+                max_error_true_mm,
+                cfg.laps,
+                res.t_s.len(),
+                res.clamped_steps,
+                effects_on.join(", ")
+            ),
         )?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The summary goes to stdout unless `--out` does.
+fn print_summary(out: &Option<PathBuf>, line: std::fmt::Arguments) -> std::io::Result<()> {
+    match out {
+        Some(p) => summary(p, line),
+        None => outln!("{line}"),
+    }
 }

@@ -171,11 +171,17 @@ mod tests {
         let e = ColumnMap::new(&i, &o, &["a", "b"], &["r", "l"]).unwrap_err();
         assert!(e.to_string().contains("--tip-columns: 2 names"), "{e}");
         let e = ColumnMap::new(&i, &o, &["a", "b", "d"], &["r", "l"]).unwrap_err();
-        assert!(e.to_string().contains("'d'") && e.to_string().contains("a,b,c"), "{e}");
+        assert!(
+            e.to_string().contains("'d'") && e.to_string().contains("a,b,c"),
+            "{e}"
+        );
         let e = ColumnMap::new(&i, &o, &["a", "a", "b"], &["r", "l"]).unwrap_err();
         assert!(matches!(e, ColumnMapError::Repeated { .. }), "{e}");
-        let e = ColumnMap::new(&i, &s(&["r", "l", "q"]), &["a", "b", "c"], &["r", "l"])
-            .unwrap_err();
-        assert!(matches!(e, ColumnMapError::Unmapped { n_model: 3, .. }), "{e}");
+        let e =
+            ColumnMap::new(&i, &s(&["r", "l", "q"]), &["a", "b", "c"], &["r", "l"]).unwrap_err();
+        assert!(
+            matches!(e, ColumnMapError::Unmapped { n_model: 3, .. }),
+            "{e}"
+        );
     }
 }

@@ -18,6 +18,14 @@ pub enum TrajectoryError {
         source: DatasetError,
     },
     #[error(
+        "trajectory file {file}, row 1 (the header): no column '{column}'; expected t_s,x_mm,y_mm,z_mm (found {found})"
+    )]
+    MissingColumn {
+        file: String,
+        column: String,
+        found: String,
+    },
+    #[error(
         "trajectory file {file}, row {row}, column t_s: {t_s} s is not after the previous row's {previous_t_s} s (rows must be in increasing time)"
     )]
     OutOfOrder {
@@ -26,7 +34,9 @@ pub enum TrajectoryError {
         t_s: f64,
         previous_t_s: f64,
     },
-    #[error("trajectory file {file}: {rows} data rows; expected at least 2 (a start and an end time)")]
+    #[error(
+        "trajectory file {file}: {rows} data rows; expected at least 2 (a start and an end time)"
+    )]
     TooShort { file: String, rows: usize },
 }
 
@@ -49,7 +59,9 @@ pub enum ColumnMapError {
     },
     #[error("--{flag}: column '{name}' is named twice")]
     Repeated { flag: &'static str, name: String },
-    #[error("the model's {side} ({columns}) are {n_model}; --{flag} maps {n_mapped} of them onto the robot")]
+    #[error(
+        "the model's {side} ({columns}) are {n_model}; --{flag} maps {n_mapped} of them onto the robot"
+    )]
     Unmapped {
         flag: &'static str,
         side: &'static str,

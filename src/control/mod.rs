@@ -26,9 +26,9 @@ mod tracking;
 mod trajectory;
 mod trajectory_file;
 
-pub use feedback::{FeedbackConfig, PiFeedback};
 pub use columns::{ColumnMap, Mapped};
 pub use errors::{ColumnMapError, TrajectoryError};
+pub use feedback::{FeedbackConfig, PiFeedback};
 pub use named::{ShapeParams, TRAJECTORY_NAMES, Trajectory, default_period_s, paper_period_s};
 pub use shapes::{FigureEight, Lines, Spiral};
 pub use tracking::{

@@ -211,6 +211,9 @@ mod tests {
             let e = Trajectory::named("lines", &q).unwrap().unwrap_err();
             assert!(e.to_string().contains("period_s"), "{e}");
         }
-        assert_eq!(get("spiral", ShapeParams::default()).period_s(), 2.0 * paper_period_s());
+        assert_eq!(
+            get("spiral", ShapeParams::default()).period_s(),
+            2.0 * paper_period_s()
+        );
     }
 }

@@ -5,6 +5,7 @@ use std::path::Path;
 
 use super::errors::TrajectoryError;
 use super::trajectory::Reference;
+use crate::dataset::DatasetError;
 use crate::dataset::io::{STDIN_NAME, read_csv_columns};
 use crate::fsutil::is_stdio;
 
@@ -33,11 +34,18 @@ impl Sampled {
         } else {
             path.display().to_string()
         };
-        let table = read_csv_columns(path, &TRAJECTORY_COLUMNS).map_err(|source| {
-            TrajectoryError::Read {
+        let table = read_csv_columns(path, &TRAJECTORY_COLUMNS).map_err(|source| match source {
+            DatasetError::MissingColumn {
+                column, available, ..
+            } => TrajectoryError::MissingColumn {
+                file: file.clone(),
+                column,
+                found: available,
+            },
+            source => TrajectoryError::Read {
                 file: file.clone(),
                 source,
-            }
+            },
         })?;
         let rows: Vec<[f64; 4]> = table
             .data
@@ -124,11 +132,18 @@ mod tests {
     fn rows_out_of_time_order_are_refused_naming_the_row() {
         let e = Sampled::from_rows(
             "f.csv".into(),
-            &[[0.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]],
+            &[
+                [0.0, 0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0, 0.0],
+                [1.0, 0.0, 0.0, 0.0],
+            ],
         )
         .unwrap_err();
         let msg = e.to_string();
-        assert!(msg.contains("f.csv") && msg.contains("row 4") && msg.contains("t_s"), "{msg}");
+        assert!(
+            msg.contains("f.csv") && msg.contains("row 4") && msg.contains("t_s"),
+            "{msg}"
+        );
         assert!(Sampled::from_rows("f".into(), &[[0.0; 4]]).is_err());
     }
 }

@@ -1,0 +1,361 @@
+//! `track` beyond the paper's circle: named trajectories, trajectory files,
+//! `--out`, and models whose columns are named otherwise.
+
+use std::path::Path;
+
+use predicates::prelude::*;
+
+mod common;
+use common::{bin, success_json};
+
+/// Today's `track --json` (CC-IK, default robot, seed 0, 3 laps), as the
+/// binary before `--trajectory` printed it.
+#[test]
+fn default_json_keeps_todays_numbers_and_keys() {
+    let v = success_json(bin().args(["track", "--json"]));
+    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 8.037910347841251);
+    assert_eq!(
+        v["tracking_rmse_true_mm"].as_f64().unwrap(),
+        7.95924304741132
+    );
+    assert_eq!(v["samples"], 924);
+    assert_eq!(v["clamped_steps"], 0);
+    assert_eq!(v["laps"], 3);
+    assert_eq!(v["warmup_laps"], 1);
+    assert_eq!(v["ik"], "cc");
+    assert!(v["closed_loop"].is_null());
+    assert_eq!(v["dt_s"].as_f64().unwrap(), 0.032514999999999995);
+    // The new keys.
+    assert_eq!(v["trajectory"], "circle");
+    assert_eq!(v["clamped_commands"], 0);
+    let max = v["max_error_mm"].as_f64().unwrap();
+    assert!(max >= 8.037910347841251 && max.is_finite(), "{v}");
+    // Naming the default changes nothing.
+    let named = success_json(bin().args(["track", "--json", "--trajectory", "circle"]));
+    assert_eq!(named, v);
+    // Closed loop, another seed and lap count: also today's numbers.
+    let v = success_json(bin().args([
+        "track",
+        "--json",
+        "--closed-loop",
+        "--seed",
+        "3",
+        "--laps",
+        "2",
+    ]));
+    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 1.4193118904342317);
+    assert_eq!(
+        v["tracking_rmse_true_mm"].as_f64().unwrap(),
+        1.191575879535787
+    );
+}
+
+/// `--out`'s rows: (header, rows of numbers), each checked finite.
+fn read_out(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|f| {
+                    let v: f64 = f.parse().unwrap();
+                    assert!(v.is_finite(), "{l}");
+                    v
+                })
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn named_trajectories_follow_their_shapes_in_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut refs = Vec::new();
+    for name in ["circle", "circle-cw", "figure-eight", "lines", "spiral"] {
+        let out = dir.path().join(format!("{name}.csv"));
+        let v = success_json(
+            bin()
+                .args([
+                    "track",
+                    "--json",
+                    "--laps",
+                    "1",
+                    "--period-s",
+                    "6",
+                    "--trajectory",
+                    name,
+                    "--out",
+                ])
+                .arg(&out),
+        );
+        let (header, rows) = read_out(&out);
+        assert_eq!(header[..4], ["t_s", "x_ref_mm", "y_ref_mm", "z_ref_mm"]);
+        assert_eq!(header.len(), 13);
+        assert_eq!(rows.len() as u64, v["samples"].as_u64().unwrap(), "{name}");
+        assert_eq!(v["period_s"].as_f64().unwrap(), 6.0);
+        // One lap of 6 s at the 32.5 ms control period.
+        assert_eq!(rows.len(), (6.0f64 / 0.032515).round() as usize);
+        for r in &rows {
+            assert_eq!(r[1], 45.0);
+            assert!(r[2].hypot(r[3]) <= 30.0 + 1e-9, "{name}: {r:?}");
+        }
+        refs.push(rows);
+    }
+    let (ccw, cw) = (&refs[0], &refs[1]);
+    for (a, b) in ccw.iter().zip(cw) {
+        assert_eq!(a[0], b[0]);
+        assert!((a[2] - b[2]).abs() < 1e-9 && (a[3] + b[3]).abs() < 1e-9);
+        assert!((a[2].hypot(a[3]) - 30.0).abs() < 1e-9);
+    }
+    // The commands differ: turning the other way is another motion.
+    assert!(ccw.iter().zip(cw).any(|(a, b)| a[5] != b[5]));
+    bin()
+        .args(["track", "--trajectory", "lines", "--period-s=-1"])
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("period_s = -1"));
+    bin()
+        .args(["track", "--trajectory", "square"])
+        .assert()
+        .failure()
+        .stderr(
+            predicate::str::contains("not a trajectory name")
+                .and(predicate::str::contains("figure-eight")),
+        );
+}
+
+#[test]
+fn bad_trajectory_files_are_refused_naming_file_row_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        (
+            "t_s,x_mm,y_mm,z_mm\n0,45,0,0\n1,45,abc,0\n",
+            ["row 3", "y_mm", "abc"],
+        ),
+        (
+            "t_s,x_mm,y_mm,z_mm\n0,45,0,0\n1,45,1,0\n0.5,45,0,0\n",
+            ["row 4", "t_s", "0.5"],
+        ),
+        (
+            "t_s,x_mm,y_mm,z_mm\n0,45,0,0\n1,45,1,0\n1,45,0,0\n",
+            ["row 4", "t_s", "not after"],
+        ),
+        (
+            "t_s,x_mm,y_mm\n0,45,0\n1,45,1\n",
+            ["row 1", "z_mm", "t_s,x_mm,y_mm,z_mm"],
+        ),
+        (
+            "t_s,x_mm,y_mm,z_mm\n0,45,0,inf\n1,45,1,0\n",
+            ["row 2", "z_mm", "inf"],
+        ),
+        (
+            "t_s,x_mm,y_mm,z_mm\n0,45,0,0\n",
+            ["1 data rows", "at least 2", ""],
+        ),
+    ];
+    for (k, (text, needles)) in cases.iter().enumerate() {
+        let p = dir.path().join(format!("bad{k}.csv"));
+        std::fs::write(&p, text).unwrap();
+        let out = dir.path().join(format!("out{k}.csv"));
+        let a = bin()
+            .args(["track", "--laps", "1", "--trajectory"])
+            .arg(&p)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .failure();
+        let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+        assert!(err.contains(&format!("bad{k}.csv")), "{err}");
+        for n in needles {
+            assert!(err.contains(n), "case {k}: {n:?} not in {err}");
+        }
+        assert!(!out.exists(), "no output after a refusal");
+        assert!(!err.contains("panicked"));
+    }
+}
+
+#[test]
+fn a_good_file_tracks_one_row_per_step_and_is_never_overwritten() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("square.csv");
+    // A 20 mm square, 2 s a side, starting and ending at its corner.
+    std::fs::write(
+        &traj,
+        "t_s,x_mm,y_mm,z_mm,note\n10,45,-10,-10,a\n12,45,10,-10,b\n14,45,10,10,c\n16,45,-10,10,d\n18,45,-10,-10,e\n",
+    )
+    .unwrap();
+    let out = dir.path().join("run.csv");
+    let v = success_json(
+        bin()
+            .args(["track", "--json", "--laps", "2", "--trajectory"])
+            .arg(&traj)
+            .arg("--out")
+            .arg(&out),
+    );
+    assert_eq!(v["period_s"].as_f64().unwrap(), 8.0);
+    let (header, rows) = read_out(&out);
+    let steps = (8.0f64 / 0.032515).round() as usize;
+    assert_eq!(rows.len(), 2 * steps);
+    assert_eq!(rows.len() as u64, v["samples"].as_u64().unwrap());
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+    // The first scored step is the start of lap 2 (to within the control
+    // period, laps being whole steps): the file's first corner.
+    let r0 = &rows[0];
+    assert!(
+        (r0[col("y_ref_mm")] + 10.0).abs() < 0.05 && (r0[col("z_ref_mm")] + 10.0).abs() < 0.05,
+        "{r0:?}"
+    );
+    // A quarter lap later (2 s): the second corner.
+    let q = rows
+        .iter()
+        .find(|r| (r[0] - r0[0] - 2.0).abs() < 0.02)
+        .unwrap();
+    assert!((q[col("y_ref_mm")] - 10.0).abs() < 0.5 && (q[col("z_ref_mm")] + 10.0).abs() < 0.5);
+    for r in &rows {
+        assert!(r[col("y_ref_mm")].abs() <= 10.0 + 1e-9 && r[col("z_ref_mm")].abs() <= 10.0 + 1e-9);
+    }
+    // Shape parameters do not apply to a file.
+    bin()
+        .args(["track", "--radius-mm", "5", "--trajectory"])
+        .arg(&traj)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("is a file"));
+    // The trajectory is an input: --out naming it is refused, the file kept.
+    let before = std::fs::read(&traj).unwrap();
+    bin()
+        .args(["track", "--trajectory"])
+        .arg(&traj)
+        .arg("--out")
+        .arg(&traj)
+        .assert()
+        .failure();
+    assert_eq!(std::fs::read(&traj).unwrap(), before);
+    // `--out -` streams the rows to stdout and the summary to stderr.
+    let a = bin()
+        .args(["track", "--laps", "1", "--trajectory", "-", "--out", "-"])
+        .write_stdin(before.clone())
+        .assert()
+        .success();
+    let o = a.get_output();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.starts_with("t_s,x_ref_mm"));
+    assert_eq!(text.lines().count(), steps + 1);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("RMSE"));
+}
+
+#[test]
+fn renamed_model_tracks_the_same_with_a_mapping_and_is_refused_without() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("d.csv");
+    bin()
+        .args(["collect", "--samples", "1300", "--seed", "4", "--out"])
+        .arg(&data)
+        .assert()
+        .success();
+    let text = std::fs::read_to_string(&data).unwrap();
+    let (header, body) = text.split_once('\n').unwrap();
+    let renamed_header = header
+        .replace("x_mm", "px")
+        .replace("y_mm", "py")
+        .replace("z_mm", "pz")
+        .replace("right", "servo_a")
+        .replace("left", "servo_b");
+    let renamed = dir.path().join("r.csv");
+    std::fs::write(&renamed, format!("{renamed_header}\n{body}")).unwrap();
+    let (orig, other) = (dir.path().join("o.json"), dir.path().join("r.json"));
+    bin()
+        .args(["train", "--model", "knn", "--k", "4", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&orig)
+        .assert()
+        .success();
+    // The renamed model's columns in another order too.
+    bin()
+        .args([
+            "train",
+            "--model",
+            "knn",
+            "--k",
+            "4",
+            "--inputs",
+            "px,py,pz",
+            "--outputs",
+            "servo_b,servo_a",
+            "--data",
+        ])
+        .arg(&renamed)
+        .arg("--out")
+        .arg(&other)
+        .assert()
+        .success();
+    let run = |model: &Path, extra: &[&str]| {
+        success_json(
+            bin()
+                .args([
+                    "track",
+                    "--json",
+                    "--laps",
+                    "1",
+                    "--trajectory",
+                    "figure-eight",
+                    "--model",
+                ])
+                .arg(model)
+                .args(extra),
+        )
+    };
+    let a = run(&orig, &[]);
+    let b = run(
+        &other,
+        &[
+            "--tip-columns",
+            "px,py,pz",
+            "--command-columns",
+            "servo_a,servo_b",
+        ],
+    );
+    for k in [
+        "tracking_rmse_mm",
+        "tracking_rmse_true_mm",
+        "max_error_mm",
+        "clamped_steps",
+    ] {
+        assert_eq!(a[k], b[k], "{k}: {a} vs {b}");
+    }
+    // Swapping the servos in the mapping drives the robot mirrored.
+    let c = run(
+        &other,
+        &[
+            "--tip-columns",
+            "px,py,pz",
+            "--command-columns",
+            "servo_b,servo_a",
+        ],
+    );
+    assert_ne!(a["tracking_rmse_mm"], c["tracking_rmse_mm"]);
+    bin()
+        .args(["track", "--laps", "1", "--model"])
+        .arg(&other)
+        .assert()
+        .failure()
+        .stderr(
+            predicate::str::contains("--tip-columns").and(predicate::str::contains("px,py,pz")),
+        );
+    bin()
+        .args([
+            "track",
+            "--laps",
+            "1",
+            "--tip-columns",
+            "px,py,qq",
+            "--model",
+        ])
+        .arg(&other)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("'qq'").and(predicate::str::contains("inputs")));
+}
