@@ -280,7 +280,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         print_summary(
             &args.out,
             format_args!(
-                "track {}{} on {}: RMSE {:.3} mm measured, {:.3} mm true, max {:.3} / {:.3} mm, over {} laps ({} samples, {} clamped; effects on: {})",
+                "track {}{}: RMSE {:.3} mm measured, {:.3} mm true, max {:.3} / {:.3} mm, on {} over {} laps ({} samples, {} clamped; effects on: {})",
                 match &args.model {
                     Some(path) => format!("--model {} ({ik_name})", path.display()),
                     None => "CC-IK".to_string(),
@@ -290,11 +290,11 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
                 } else {
                     ""
                 },
-                args.trajectory,
                 res.rmse_mm,
                 res.rmse_true_mm,
                 max_error_mm,
                 max_error_true_mm,
+                args.trajectory,
                 cfg.laps,
                 res.t_s.len(),
                 res.clamped_steps,
