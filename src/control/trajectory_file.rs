@@ -64,8 +64,8 @@ impl Sampled {
             });
         }
         for (i, w) in rows.windows(2).enumerate() {
-            // `!(a > b)` so a NaN from a caller is refused too.
-            if !(w[1][0] > w[0][0]) {
+            // Not `<=`: a NaN from a caller must be refused too.
+            if w[1][0].partial_cmp(&w[0][0]) != Some(std::cmp::Ordering::Greater) {
                 return Err(TrajectoryError::OutOfOrder {
                     file: source,
                     // Data row i + 1 (0-based) is spreadsheet row i + 3.
