@@ -464,7 +464,11 @@ fn train_to_dash_writes_only_the_model_to_standard_output() {
         let m = tendon_ik::learn::model::IkModel::from_json_bytes(&stdout, "stdout")
             .unwrap_or_else(|e| panic!("stdout is not one model file: {e}"));
         assert_eq!(m.kind(), "knn");
-        let said = if json { "\"model\": \"knn\"" } else { "trained knn" };
+        let said = if json {
+            "\"model\": \"knn\""
+        } else {
+            "trained knn"
+        };
         assert!(stderr.contains(said), "{stderr}");
     }
 }
