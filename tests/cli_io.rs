@@ -75,6 +75,24 @@ fn parse(bytes: &[u8]) -> Table {
     })
 }
 
+/// Starts `cmd`, sends it SIGTERM half a second later (it must still be
+/// running then) and returns how it ended.
+fn terminated_mid_run(cmd: &mut Command) -> std::process::ExitStatus {
+    let mut child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let running = child.try_wait().unwrap().is_none();
+    if running {
+        send_signal(&child, "TERM");
+    }
+    let st = child.wait().unwrap();
+    assert!(running, "the command ended before the signal: {st}");
+    st
+}
+
 /// A collected dataset of `rows` rows and a KNN (k = 1) model trained on it.
 fn data_and_model(dir: &Path, rows: usize) -> (PathBuf, PathBuf) {
     let data = dir.join("data.csv");
@@ -560,20 +578,11 @@ fn a_repeated_row_is_named_by_its_spreadsheet_row() {
 fn a_signal_before_any_write_exits_with_its_status() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.csv");
-    let mut child = bin()
-        .args(["collect", "--samples", "500000", "--out"])
-        .arg(&out)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(500));
-    assert!(
-        child.try_wait().unwrap().is_none(),
-        "collect ended too soon"
+    let st = terminated_mid_run(
+        bin()
+            .args(["collect", "--samples", "500000", "--out"])
+            .arg(&out),
     );
-    send_signal(&child, "TERM");
-    let st = child.wait().unwrap();
     assert_eq!(st.code(), Some(143), "{st}");
     assert!(names_in(dir.path()).is_empty());
 }
@@ -646,20 +655,11 @@ fn an_interrupted_reproduction_keeps_the_old_results() {
     );
     let before = files_with_bytes(&results);
     assert!(before.iter().any(|(p, _)| p == Path::new("table1.json")));
-    let mut child = bin()
-        .args(["reproduce", "--quick", "--quiet", "--seed", "2", "--out"])
-        .arg(&results)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(500));
-    assert!(
-        child.try_wait().unwrap().is_none(),
-        "reproduce ended too soon"
+    let st = terminated_mid_run(
+        bin()
+            .args(["reproduce", "--quick", "--quiet", "--seed", "2", "--out"])
+            .arg(&results),
     );
-    send_signal(&child, "TERM");
-    let st = child.wait().unwrap();
     assert_eq!(st.code(), Some(143), "{st}");
     assert!(
         files_with_bytes(&results) == before,
