@@ -93,6 +93,22 @@ fn terminated_mid_run(cmd: &mut Command) -> std::process::ExitStatus {
     st
 }
 
+/// `train` of a KNN with k = 1 on every row (no test split); the caller adds
+/// `--data` and `--out`.
+fn train_knn1() -> Command {
+    let mut c = bin();
+    c.args([
+        "train",
+        "--model",
+        "knn",
+        "--k",
+        "1",
+        "--test-fraction",
+        "0",
+    ]);
+    c
+}
+
 /// A collected dataset of `rows` rows and a KNN (k = 1) model trained on it.
 fn data_and_model(dir: &Path, rows: usize) -> (PathBuf, PathBuf) {
     let data = dir.join("data.csv");
@@ -105,16 +121,7 @@ fn data_and_model(dir: &Path, rows: usize) -> (PathBuf, PathBuf) {
         None,
     );
     ok(
-        bin()
-            .args([
-                "train",
-                "--model",
-                "knn",
-                "--k",
-                "1",
-                "--test-fraction",
-                "0",
-            ])
+        train_knn1()
             .arg("--data")
             .arg(&data)
             .arg("--out")
@@ -179,18 +186,7 @@ fn train_and_plot_dataset_read_dash() {
     let stdin = std::fs::read(&data).unwrap();
     let from_pipe = dir.path().join("piped.json");
     ok(
-        bin()
-            .args([
-                "train",
-                "--model",
-                "knn",
-                "--k",
-                "1",
-                "--test-fraction",
-                "0",
-            ])
-            .args(["--data", "-", "--out"])
-            .arg(&from_pipe),
+        train_knn1().args(["--data", "-", "--out"]).arg(&from_pipe),
         Some(&stdin),
     );
     let hash = |p: &Path| {
@@ -399,16 +395,7 @@ fn columns_a_command_does_not_use_may_hold_anything() {
     );
     let junk_model = dir.path().join("junk.json");
     ok(
-        bin()
-            .args([
-                "train",
-                "--model",
-                "knn",
-                "--k",
-                "1",
-                "--test-fraction",
-                "0",
-            ])
+        train_knn1()
             .arg("--data")
             .arg(&junk)
             .arg("--out")
