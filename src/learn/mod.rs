@@ -19,6 +19,7 @@ pub mod index;
 pub mod knn;
 pub mod metrics;
 pub mod model;
+pub mod novelty;
 pub mod select;
 
 use rayon::prelude::*;
@@ -65,8 +66,11 @@ pub trait Regressor: Send + Sync {
     /// Implementations allocate nothing: a 1 kHz control loop calls this.
     fn predict_into(&self, input: &[f64], output: &mut [f64]);
 
-    /// Writes the per-output predictive variance and returns true, where the
-    /// model has one (GMR); returns false and leaves `variance` alone otherwise.
+    /// Writes the per-output predictive variance, in the squared units of the
+    /// outputs, and returns true, where the model has one (GMR's conditional
+    /// variance, KNN's weighted spread of the neighbours, the spread of an ELM
+    /// ensemble); returns false and leaves `variance` alone otherwise.
+    /// Allocates nothing, as [`predict_into`](Self::predict_into).
     fn predict_variance_into(&self, _input: &[f64], _variance: &mut [f64]) -> bool {
         false
     }
@@ -74,6 +78,13 @@ pub trait Regressor: Send + Sync {
     /// How far `input` is from the training inputs.
     fn novelty(&self, _input: &[f64]) -> Novelty {
         Novelty::NotApplicable
+    }
+
+    /// The inputs the model was fitted on, in its units, where it keeps them
+    /// (KNN, ELM): the calibrated novelty of [`model`] measures against these
+    /// rows and stores them itself only for a model that does not.
+    fn training_inputs(&self) -> Option<&RowMatrix> {
+        None
     }
 
     /// Predicts every row of `inputs` (`n x n_inputs`), giving `n x n_outputs`:

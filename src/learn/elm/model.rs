@@ -262,6 +262,10 @@ impl Regressor for Elm {
             None => Novelty::NotApplicable,
         }
     }
+
+    fn training_inputs(&self) -> Option<&RowMatrix> {
+        Some(&self.train_inputs)
+    }
 }
 
 #[cfg(test)]

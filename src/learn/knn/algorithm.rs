@@ -121,33 +121,94 @@ impl Knn {
         self.combine(nb, output);
     }
 
-    /// Averages the neighbours' outputs; `nb` is sorted nearest first.
-    fn combine(&self, nb: &[Neighbour], output: &mut [f64]) {
-        output.fill(0.0);
-        let add = |output: &mut [f64], n: &Neighbour, w: f64| {
-            for (o, y) in output.iter_mut().zip(self.outputs.row(n.index)) {
-                *o += w * y;
-            }
-        };
-        let weight = |n: &Neighbour| 1.0 / n.dist_sq.sqrt();
+    /// The neighbours that carry weight and whether they share it equally;
+    /// `nb` is sorted nearest first.
+    fn weighted<'a>(&self, nb: &'a [Neighbour]) -> (&'a [Neighbour], bool) {
         // As scikit-learn does: if any weight is infinite (a query on a training
         // input), those neighbours share the prediction equally and the rest get none.
         let exact = nb.iter().take_while(|n| weight(n).is_infinite()).count();
-        let (chosen, uniform) = match self.params.weights() {
+        match self.params.weights() {
             Weights::Uniform => (nb, true),
             Weights::Distance if exact > 0 => (&nb[..exact], true),
             Weights::Distance => (nb, false),
-        };
+        }
+    }
+
+    /// Averages the neighbours' outputs; `nb` is sorted nearest first.
+    fn combine(&self, nb: &[Neighbour], output: &mut [f64]) {
+        output.fill(0.0);
+        let (chosen, uniform) = self.weighted(nb);
         let mut total = 0.0;
         for n in chosen {
             let w = if uniform { 1.0 } else { weight(n) };
-            add(output, n, w);
+            for (o, y) in output.iter_mut().zip(self.outputs.row(n.index)) {
+                *o += w * y;
+            }
             total += w;
         }
         for o in output.iter_mut() {
             *o /= total;
         }
     }
+
+    /// The spread of the neighbours' outputs about their weighted mean
+    /// `mean` (from [`combine`](Self::combine) on the same `nb`), with the
+    /// prediction's own weights: `sum w_i (y_i - mean)^2 / sum w_i`.
+    fn spread(&self, nb: &[Neighbour], mean: &[f64], variance: &mut [f64]) {
+        variance.fill(0.0);
+        let (chosen, uniform) = self.weighted(nb);
+        let mut total = 0.0;
+        for n in chosen {
+            let w = if uniform { 1.0 } else { weight(n) };
+            for ((v, y), m) in variance.iter_mut().zip(self.outputs.row(n.index)).zip(mean) {
+                *v += w * (y - m) * (y - m);
+            }
+            total += w;
+        }
+        for v in variance.iter_mut() {
+            *v /= total;
+        }
+    }
+
+    /// Like [`Regressor::predict_variance_into`], the neighbours found by
+    /// scanning every training row: the test oracle.
+    pub fn predict_variance_brute_into(&self, input: &[f64], variance: &mut [f64]) {
+        self.variance_with(input, variance, true);
+    }
+
+    fn variance_with(&self, input: &[f64], variance: &mut [f64], brute: bool) {
+        if input.iter().any(|v| !v.is_finite()) {
+            variance.fill(f64::NAN);
+            return;
+        }
+        let k = self.params.k();
+        let mut buf = [Neighbour::EMPTY; MAX_K];
+        let nb = &mut buf[..k];
+        if brute {
+            self.index.k_nearest_linear_into(input, nb);
+        } else {
+            self.index.k_nearest_into(input, nb);
+        }
+        let d_out = variance.len();
+        if d_out <= MAX_STACK_OUTPUTS {
+            let mut mean = [0.0; MAX_STACK_OUTPUTS];
+            self.combine(nb, &mut mean[..d_out]);
+            self.spread(nb, &mean[..d_out], variance);
+        } else {
+            let mut mean = vec![0.0; d_out];
+            self.combine(nb, &mut mean);
+            self.spread(nb, &mean, variance);
+        }
+    }
+}
+
+/// Outputs up to this many keep the mean of a variance query on the stack
+/// (an `IkModel` has at most 16); wider ones allocate it.
+const MAX_STACK_OUTPUTS: usize = 16;
+
+/// Inverse distance, infinite on a training input.
+fn weight(n: &Neighbour) -> f64 {
+    1.0 / n.dist_sq.sqrt()
 }
 
 impl Regressor for Knn {
@@ -166,10 +227,24 @@ impl Regressor for Knn {
         self.predict_with(self.params.k(), input, output, false);
     }
 
+    /// The weighted spread of the k neighbours' outputs about the
+    /// prediction, `sum w_i (y_i - yhat)^2 / sum w_i` with the prediction's
+    /// weights (so a query on a training input, which takes that row's
+    /// output, has the spread of the rows sharing its input: usually 0).
+    /// Allocates nothing for up to 16 outputs.
+    fn predict_variance_into(&self, input: &[f64], variance: &mut [f64]) -> bool {
+        self.variance_with(input, variance, false);
+        true
+    }
+
     /// [`Novelty::NearestInputDistance`]: the Euclidean distance to the nearest
     /// training input.
     fn novelty(&self, input: &[f64]) -> Novelty {
         Novelty::NearestInputDistance(self.index.nearest(input).dist_sq.sqrt())
+    }
+
+    fn training_inputs(&self) -> Option<&RowMatrix> {
+        Some(self.index.points())
     }
 }
 

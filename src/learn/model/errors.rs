@@ -162,6 +162,21 @@ pub enum ModelError {
         field: &'static str,
         reason: String,
     },
+    #[error("model file {file}: invalid `novelty_calibration`")]
+    Calibration {
+        file: String,
+        #[source]
+        source: crate::learn::novelty::CalibrationError,
+    },
+    #[error("this {kind} model has no predictive standard deviation: {hint}")]
+    NoSpread {
+        kind: &'static str,
+        hint: &'static str,
+    },
+    #[error(
+        "this {kind} model has no novelty calibration (a GMR file written before calibrated novelty, or a model of one training row): retrain it"
+    )]
+    NotCalibrated { kind: &'static str },
     #[error("cannot serialise the model for {file}")]
     Serialize {
         file: String,

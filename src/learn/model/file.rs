@@ -123,7 +123,7 @@ impl IkModel {
         // The path names the field at fault (`fitted.knn.outputs`, say),
         // which serde_json's own message does not.
         let mut de = serde_json::Deserializer::from_slice(bytes);
-        let model: Self = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let mut model: Self = serde_path_to_error::deserialize(&mut de).map_err(|e| {
             let field = e.path().to_string();
             ModelError::Contents {
                 file: file(),
@@ -139,6 +139,7 @@ impl IkModel {
                 field,
                 reason,
             })?;
+        model.attach_calibration(&file())?;
         Ok(model)
     }
 

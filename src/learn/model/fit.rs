@@ -143,6 +143,8 @@ impl IkModel {
             // index now, so the control path allocates nothing.
             elm.build_novelty_index();
         }
+        let learner_keeps = fitted.regressor().training_inputs().is_some();
+        let calibration = super::calibration::Calibration::fit(&x, learner_keeps);
         let mut all_cols = input_columns.to_vec();
         all_cols.extend_from_slice(output_columns);
         Ok(Self {
@@ -158,6 +160,7 @@ impl IkModel {
             training_rows: inputs.n_rows(),
             train_time_s,
             fitted,
+            calibration,
         })
     }
 }

@@ -13,6 +13,7 @@
 //! file format in `file.rs`, the learner choice in `hyperparameters.rs`.
 
 pub mod budget;
+mod calibration;
 mod errors;
 mod file;
 mod fit;
@@ -69,6 +70,13 @@ pub struct IkModel {
     training_rows: usize,
     train_time_s: f64,
     fitted: Fitted,
+    /// The calibrated novelty (`calibration.rs`); absent in older files.
+    #[serde(
+        default,
+        rename = "novelty_calibration",
+        skip_serializing_if = "calibration::Calibration::is_absent"
+    )]
+    calibration: calibration::Calibration,
 }
 
 impl IkModel {

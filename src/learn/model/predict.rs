@@ -14,6 +14,9 @@ pub struct PredictionInfo {
     pub clamped: bool,
     /// Distance from the training data, in the model's normalised input space.
     pub novelty: Novelty,
+    /// The calibrated novelty in [0, 1], the same scale for every learner
+    /// ([`crate::learn::novelty`]); `None` for a model without calibration.
+    pub novelty_score: Option<f64>,
 }
 
 impl IkModel {
@@ -44,7 +47,7 @@ impl IkModel {
 
     /// `x[..d_in]` = the query scaled as the learner saw its training inputs,
     /// after [`check_query`](Self::check_query); refused beyond [`FAR_LIMIT`].
-    fn scaled_query(
+    pub(super) fn scaled_query(
         &self,
         input: &[f64],
         output_len: usize,
@@ -77,6 +80,7 @@ impl IkModel {
         Ok(PredictionInfo {
             clamped: self.predict_scaled(x, output)?,
             novelty: self.fitted.regressor().novelty(x),
+            novelty_score: self.novelty_score_scaled(x),
         })
     }
 
@@ -121,8 +125,9 @@ impl IkModel {
         Ok(clamped)
     }
 
-    /// Per-output predictive standard deviation in raw units, where the learner has
-    /// one (GMR); `Ok(false)` otherwise.
+    /// Per-output predictive standard deviation in raw units (the output's
+    /// own unit), where the learner has one ([`Regressor::predict_variance_into`]:
+    /// GMR, KNN, an ELM ensemble); `Ok(false)` otherwise. Allocation-free.
     pub fn predict_std(&self, input: &[f64], std: &mut [f64]) -> Result<bool, ModelError> {
         let mut x = [0.0; MAX_IO];
         let d_in = input.len();

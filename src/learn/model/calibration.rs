@@ -1,0 +1,116 @@
+//! The calibrated novelty of a model ([`crate::learn::novelty`]): built at
+//! fit on the scaled training inputs, stored in the file as the sorted
+//! leave-one-out distances (with the inputs only when the learner does not
+//! keep them itself), rebuilt on load, and computed on load for a file
+//! written before it existed whose learner keeps its inputs (KNN, ELM).
+
+use std::sync::Arc;
+
+use super::{IkModel, MAX_IO, ModelError};
+use crate::learn::novelty::{NoveltyCalibration, StoredCalibration};
+use crate::matrix::RowMatrix;
+
+/// The calibration of a model, as [`IkModel`] holds it: the stored form
+/// (serialised) and the built one (an index over the inputs).
+#[derive(Debug, Clone, Default)]
+pub(super) struct Calibration {
+    pub(super) stored: Option<StoredCalibration>,
+    pub(super) built: Option<Arc<NoveltyCalibration>>,
+}
+
+impl Calibration {
+    /// Calibrates on the scaled training inputs `x`; `learner_keeps` says
+    /// whether the learner stores these rows itself (then the file does not
+    /// again). Fewer than two rows leave the model uncalibrated.
+    pub(super) fn fit(x: &RowMatrix, learner_keeps: bool) -> Self {
+        match NoveltyCalibration::fit(x) {
+            Ok(c) => Self {
+                stored: Some(StoredCalibration {
+                    loo_distances: c.loo_distances().to_vec(),
+                    inputs: (!learner_keeps).then(|| c.inputs().clone()),
+                }),
+                built: Some(Arc::new(c)),
+            },
+            Err(_) => Self::default(),
+        }
+    }
+}
+
+/// Serialised as its stored form; loading leaves `built` to
+/// [`IkModel::attach_calibration`], which knows the learner's inputs.
+impl serde::Serialize for Calibration {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.stored.serialize(s)
+    }
+}
+
+impl<'de> serde::Deserialize<'de> for Calibration {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        Ok(Self {
+            stored: Option::<StoredCalibration>::deserialize(d)?,
+            built: None,
+        })
+    }
+}
+
+impl Calibration {
+    pub(super) fn is_absent(&self) -> bool {
+        self.stored.is_none()
+    }
+}
+
+impl IkModel {
+    /// Builds the calibration after loading: from the stored distances and
+    /// the stored inputs or the learner's, or, for a file without one, fitted
+    /// on the learner's inputs where it keeps them.
+    pub(super) fn attach_calibration(&mut self, file: &str) -> Result<(), ModelError> {
+        let err = |source| ModelError::Calibration {
+            file: file.to_string(),
+            source,
+        };
+        let learner_inputs = self.fitted.regressor().training_inputs().cloned();
+        let n_inputs = self.input_columns.len();
+        self.calibration = match (self.calibration.stored.take(), learner_inputs) {
+            (Some(s), learner) => {
+                let inputs = match (s.inputs.clone(), learner) {
+                    (Some(x), _) | (None, Some(x)) => x,
+                    (None, None) => {
+                        return Err(err(crate::learn::novelty::CalibrationError::NoInputs));
+                    }
+                };
+                let built = NoveltyCalibration::from_parts(s.loo_distances.clone(), inputs, n_inputs)
+                    .map_err(err)?;
+                Calibration {
+                    stored: Some(s),
+                    built: Some(Arc::new(built)),
+                }
+            }
+            (None, Some(x)) => Calibration::fit(&x, true),
+            (None, None) => Calibration::default(),
+        };
+        Ok(())
+    }
+
+    /// The calibrated novelty, where the model has one.
+    pub fn novelty_calibration(&self) -> Option<&NoveltyCalibration> {
+        self.calibration.built.as_deref()
+    }
+
+    /// The calibrated novelty of one query in raw units, in [0, 1]: the
+    /// fraction of training points whose nearest other training point is
+    /// closer than the query's nearest training point, distances measured
+    /// in the scaled inputs ([`crate::learn::novelty`]). `Ok(None)` for a
+    /// model without calibration. Allocation-free.
+    pub fn novelty_score(&self, input: &[f64]) -> Result<Option<f64>, ModelError> {
+        let mut x = [0.0; MAX_IO];
+        self.scaled_query(input, self.output_columns.len(), &mut x)?;
+        Ok(self
+            .novelty_calibration()
+            .map(|c| c.score(&x[..input.len()])))
+    }
+
+    /// Like [`novelty_score`](Self::novelty_score) on the checked, scaled query `x`.
+    pub(super) fn novelty_score_scaled(&self, x: &[f64]) -> Option<f64> {
+        self.novelty_calibration().map(|c| c.score(x))
+    }
+}
