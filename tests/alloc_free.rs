@@ -99,6 +99,17 @@ fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<(String, Box<dyn Regressor>)> {
         ));
     }
     v.push((
+        "elm ensemble of 3".into(),
+        Box::new(
+            ElmParams::new(45)
+                .ensemble(3)
+                .check()
+                .unwrap()
+                .fit(x, y)
+                .unwrap(),
+        ),
+    ));
+    v.push((
         "gmr K=9".into(),
         Box::new(
             GmrParams::new(9)
@@ -180,4 +191,36 @@ fn the_counter_sees_allocations() {
     let v: Vec<u64> = std::hint::black_box((0..100).collect());
     assert!(allocations() > before);
     drop(v);
+}
+
+/// The model-level paths a researcher's loop calls per query: the
+/// prediction with its calibrated novelty, the standard deviation and the
+/// novelty score alone, for every learner with a spread.
+#[test]
+fn model_std_and_calibrated_novelty_allocate_nothing() {
+    let (x, y, queries) = data();
+    let cols = |p: &str, n: usize| (0..n).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
+    for hyper in [
+        Hyperparameters::Knn(KnnParams::new(5)),
+        Hyperparameters::Elm(ElmParams::new(45).ensemble(3)),
+        Hyperparameters::Gmr(GmrParams::new(9).seed(1)),
+    ] {
+        let m = IkModel::fit(&hyper, &x, &y, &cols("x", 3), &cols("y", 2)).unwrap();
+        let (mut out, mut std) = ([0.0; 2], [0.0; 2]);
+        let _ = m.predict(&queries[0], &mut out).unwrap();
+        assert!(m.predict_std(&queries[0], &mut std).unwrap());
+        let _ = m.novelty_score(&queries[0]).unwrap();
+        let before = allocations();
+        let mut checksum = 0.0;
+        for q in &queries {
+            let info = m.predict(q, &mut out).unwrap();
+            checksum += out[0] + info.novelty_score.unwrap();
+            m.predict_std(q, &mut std).unwrap();
+            checksum += std[0] + std[1];
+            checksum += m.novelty_score(q).unwrap().unwrap();
+        }
+        let after = allocations();
+        assert!(checksum.is_finite(), "{}", hyper.kind());
+        assert_eq!(after - before, 0, "{}: allocations", hyper.kind());
+    }
 }

@@ -57,7 +57,8 @@ fn train_predict_evaluate_round_trip_for_every_learner() {
         let text = std::fs::read_to_string(&pred).unwrap();
         let header = text.lines().next().unwrap();
         assert!(header.starts_with("right,left"), "{header}");
-        assert_eq!(header.contains("right_std"), model == "gmr", "{header}");
+        // The standard deviation is written with --std only, for every learner alike.
+        assert!(!header.contains("right_std"), "{header}");
         assert!(
             header.contains("clamped") && header.contains("novelty"),
             "{header}"

@@ -20,6 +20,11 @@ pub struct TrainArgs {
     /// ELM: number of hidden neurons (chosen by a sweep when absent).
     #[arg(long, conflicts_with_all = ["components", "k"], allow_negative_numbers = true, value_parser = super::numbers::hidden)]
     hidden: Option<usize>,
+    /// ELM: fit this many ELMs, with seeds --seed, --seed + 1, ..., and predict
+    /// their mean; their spread is the predictive standard deviation
+    /// (`predict --std`). 1 fits a single ELM.
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = super::numbers::positive)]
+    ensemble: usize,
     /// Fraction of rows held out for the reported test scores (0 keeps all rows for training).
     #[arg(long, default_value_t = 0.1)]
     test_fraction: f64,
@@ -45,11 +50,18 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
             model.parameter()
         );
     }
+    if a.ensemble != 1 && model != ModelKind::Elm {
+        anyhow::bail!(
+            "--ensemble belongs to --model elm, not --model {}",
+            model.name()
+        );
+    }
     tendon_ik::fsutil::refuse_output_naming_input(&a.out, &[&a.data.data])?;
     let config = TrainConfig::new(a.data.config()?, model, &a.out)
         .value(given)
         .test_fraction(a.test_fraction)?
-        .seed(a.data.seed);
+        .seed(a.data.seed)
+        .ensemble(a.ensemble);
     let bars = Bars::new(a.json);
     let r = train(&config, &bars)?;
     bars.finish();

@@ -21,6 +21,7 @@ pub mod metrics;
 pub mod model;
 pub mod novelty;
 pub mod select;
+pub mod uncertainty;
 
 use rayon::prelude::*;
 

@@ -21,6 +21,10 @@ pub enum WorkflowError {
     InputIsOutput { column: String },
     #[error("--test-fraction {0} is outside [0, 0.9)")]
     TestFraction(f64),
+    #[error(
+        "--novelty-threshold {0}: expected a number in [0, 1], the calibrated novelty's scale (0.99: farther out than 99 % of the training points are from their neighbours)"
+    )]
+    NoveltyThreshold(f64),
     #[error("--repeats must be at least 1")]
     NoRepeats,
     #[error(

@@ -9,6 +9,7 @@ use super::WorkflowError;
 use crate::dataset::io::read_csv_columns;
 use crate::learn::metrics::{OutputMetrics, first_non_finite, score};
 use crate::learn::model::{FAR_LIMIT, Hyperparameters, IkModel};
+use crate::learn::uncertainty::{StdCoverage, std_coverage};
 use crate::matrix::RowMatrix;
 
 /// Scores of a model on a file; serialised, the object `evaluate --json`
@@ -23,6 +24,10 @@ pub struct EvaluateReport {
     /// `"gmr"`, `"knn"` or `"elm"`.
     pub model: &'static str,
     pub rows: usize,
+    /// Per output column, how many errors fall within one and two predicted
+    /// standard deviations (0.683 and 0.954 if the spread is calibrated);
+    /// `None` for a model without a spread (a single ELM).
+    pub std_coverage: Option<BTreeMap<String, StdCoverage>>,
     /// The output columns in the model's order, for reading `metrics` in order.
     #[serde(skip)]
     pub output_columns: Vec<String>,
@@ -97,6 +102,17 @@ pub fn evaluate(model: &Path, data: &Path) -> Result<EvaluateReport, WorkflowErr
     let y = table.select(model.output_columns())?;
     let (pred, clamped_rows) = predict_rows(&model, &x, data)?;
     let metrics = checked_score(&model, &y, &pred, data)?;
+    let coverage = match model.predict_std_batch(&x)? {
+        Some(std) => Some(
+            model
+                .output_columns()
+                .iter()
+                .cloned()
+                .zip(std_coverage(&y, &pred, &std))
+                .collect(),
+        ),
+        None => None,
+    };
     Ok(EvaluateReport {
         clamped_rows,
         hyperparameters: model.hyperparameters().clone(),
@@ -108,6 +124,7 @@ pub fn evaluate(model: &Path, data: &Path) -> Result<EvaluateReport, WorkflowErr
             .collect(),
         model: model.kind(),
         rows: x.n_rows(),
+        std_coverage: coverage,
         output_columns: model.output_columns().to_vec(),
     })
 }

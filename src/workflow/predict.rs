@@ -1,5 +1,6 @@
 //! `predict`: the outputs of a saved model for every row of a CSV, with their
-//! spread where the model has one, a clamped flag and the novelty of each row.
+//! standard deviation when asked, a clamped flag, the novelty of each row and
+//! the rows beyond a novelty threshold marked and counted.
 
 use std::path::Path;
 
@@ -9,77 +10,160 @@ use super::WorkflowError;
 use crate::dataset::io::{read_csv_columns, write_csv_to};
 use crate::fsutil::{refuse_output_naming_input, write_atomic_with};
 use crate::learn::Novelty;
-use crate::learn::model::IkModel;
+use crate::learn::model::{IkModel, ModelError};
 use crate::matrix::RowMatrix;
 
-/// What `predict` wrote.
+/// What `predict` writes beside the outputs, past what every run writes.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PredictOptions {
+    std: bool,
+    novelty_threshold: Option<f64>,
+}
+
+impl PredictOptions {
+    /// Write `<name>_std`, the predictive standard deviation of each output in
+    /// its own unit; refused for a model without one (a single ELM).
+    pub fn std(mut self, std: bool) -> Self {
+        self.std = std;
+        self
+    }
+
+    /// Mark (column `novel`) and count the rows whose calibrated novelty is
+    /// above `threshold`, in [0, 1]; refused for a model without calibration.
+    pub fn novelty_threshold(mut self, threshold: Option<f64>) -> Result<Self, WorkflowError> {
+        if let Some(t) = threshold.filter(|t| !(0.0..=1.0).contains(t)) {
+            return Err(WorkflowError::NoveltyThreshold(t));
+        }
+        self.novelty_threshold = threshold;
+        Ok(self)
+    }
+}
+
+/// What `predict` wrote; serialised, the object `predict --json` prints.
 #[derive(Debug, Clone, Serialize)]
 pub struct PredictReport {
+    /// `"gmr"`, `"knn"` or `"elm"`.
+    pub model: &'static str,
     /// Rows predicted.
     pub rows: usize,
     /// Rows with an output clamped to the training range.
     pub clamped_rows: usize,
     /// The columns of the output file.
     pub columns: Vec<String>,
+    /// The largest calibrated novelty of any row; `None` for a model without
+    /// calibration or no rows.
+    pub max_novelty: Option<f64>,
+    /// The threshold given, if any.
+    pub novelty_threshold: Option<f64>,
+    /// Rows whose calibrated novelty is above the threshold (marked in the
+    /// `novel` column); `None` without a threshold.
+    pub novel_rows: Option<usize>,
+}
+
+/// Predicts every row of the CSV `input` with today's columns: the outputs,
+/// `clamped` and the novelty ([`predict_with`] and default options).
+pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, WorkflowError> {
+    predict_with(model, input, out, &PredictOptions::default())
 }
 
 /// Predicts every row of the CSV `input` (its columns named as the model's
 /// inputs; others are ignored) with the model file `model` and writes `out`:
-/// the output columns, `<name>_std` where the model has a spread, `clamped`
-/// and the novelty. `out` is written whole or not at all, and refused before
-/// anything is read if it names `model` or `input`.
-pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, WorkflowError> {
+/// the output columns, `<name>_std` with [`PredictOptions::std`], `clamped`,
+/// the learner's own novelty (`novelty_log_density` or `novelty_distance`),
+/// the calibrated `novelty` in [0, 1] where the model has one, and `novel`
+/// (1 beyond the threshold) with [`PredictOptions::novelty_threshold`].
+/// `out` is written whole or not at all, and refused before anything is
+/// read if it names `model` or `input`.
+pub fn predict_with(
+    model: &Path,
+    input: &Path,
+    out: &Path,
+    options: &PredictOptions,
+) -> Result<PredictReport, WorkflowError> {
     refuse_output_naming_input(out, &[input, model])?;
     let model = IkModel::load(model)?;
     let x = read_csv_columns(input, model.input_columns())?.data;
     let d_out = model.output_columns().len();
+    let kind = model.kind();
+    let calibrated = model.novelty_calibration().is_some();
+    if options.novelty_threshold.is_some() && !calibrated {
+        return Err(ModelError::NotCalibrated { kind }.into());
+    }
     let mut columns: Vec<String> = model.output_columns().to_vec();
-    let mut std = vec![0.0; d_out];
-    let has_std = model.predict_std(x.row(0), &mut std)?;
-    if has_std {
+    if options.std {
+        if x.n_rows() > 0 && !model.predict_std(x.row(0), &mut vec![0.0; d_out])? {
+            return Err(ModelError::NoSpread {
+                kind,
+                hint: "a single ELM has none; fit an ensemble (train --ensemble 5)",
+            }
+            .into());
+        }
         columns.extend(model.output_columns().iter().map(|c| format!("{c}_std")));
     }
     columns.push("clamped".into());
-    let novelty_column = match model.predict(x.row(0), &mut vec![0.0; d_out])?.novelty {
-        Novelty::InputLogDensity(_) => Some("novelty_log_density"),
-        Novelty::NearestInputDistance(_) => Some("novelty_distance"),
-        Novelty::NotApplicable => None,
+    let raw_novelty = match x.n_rows() {
+        0 => None,
+        _ => match model.predict(x.row(0), &mut vec![0.0; d_out])?.novelty {
+            Novelty::InputLogDensity(_) => Some("novelty_log_density"),
+            Novelty::NearestInputDistance(_) => Some("novelty_distance"),
+            Novelty::NotApplicable => None,
+        },
     };
-    columns.extend(novelty_column.map(String::from));
+    columns.extend(raw_novelty.map(String::from));
+    if calibrated {
+        columns.push("novelty".into());
+    }
+    if options.novelty_threshold.is_some() {
+        columns.push("novel".into());
+    }
     let mut values = RowMatrix::zeros(x.n_rows(), columns.len());
-    let mut clamped_rows = 0;
+    let (mut clamped_rows, mut novel_rows) = (0, 0);
+    let mut max_novelty: Option<f64> = None;
     let file = || input.display().to_string();
     for i in 0..x.n_rows() {
+        let at_row = |source| WorkflowError::Predict {
+            file: file(),
+            row: i + 2,
+            source,
+        };
         let row = values.row_mut(i);
-        let info = model
-            .predict(x.row(i), &mut row[..d_out])
-            .map_err(|source| WorkflowError::Predict {
-                file: file(),
-                row: i + 2,
-                source,
-            })?;
+        let info = model.predict(x.row(i), &mut row[..d_out]).map_err(at_row)?;
         let mut k = d_out;
-        if has_std {
+        if options.std {
             model
                 .predict_std(x.row(i), &mut row[k..k + d_out])
-                .map_err(|source| WorkflowError::Predict {
-                    file: file(),
-                    row: i + 2,
-                    source,
-                })?;
+                .map_err(at_row)?;
             k += d_out;
         }
         row[k] = f64::from(u8::from(info.clamped));
         clamped_rows += usize::from(info.clamped);
+        k += 1;
         match info.novelty {
-            Novelty::InputLogDensity(v) | Novelty::NearestInputDistance(v) => row[k + 1] = v,
+            Novelty::InputLogDensity(v) | Novelty::NearestInputDistance(v) => {
+                row[k] = v;
+                k += 1;
+            }
             Novelty::NotApplicable => {}
+        }
+        if let Some(score) = info.novelty_score {
+            row[k] = score;
+            k += 1;
+            max_novelty = Some(max_novelty.map_or(score, |m| m.max(score)));
+            if let Some(t) = options.novelty_threshold {
+                let novel = score > t;
+                row[k] = f64::from(u8::from(novel));
+                novel_rows += usize::from(novel);
+            }
         }
     }
     write_atomic_with(out, |w| write_csv_to(w, &columns, &values))?;
     Ok(PredictReport {
+        model: kind,
         rows: x.n_rows(),
         clamped_rows,
         columns,
+        max_novelty,
+        novelty_threshold: options.novelty_threshold,
+        novel_rows: options.novelty_threshold.map(|_| novel_rows),
     })
 }

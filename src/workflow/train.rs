@@ -26,6 +26,7 @@ pub struct TrainConfig {
     test_fraction: f64,
     seed: u64,
     out: PathBuf,
+    ensemble: usize,
 }
 
 impl TrainConfig {
@@ -39,6 +40,7 @@ impl TrainConfig {
             test_fraction: 0.1,
             seed: 1,
             out: out.into(),
+            ensemble: 1,
         }
     }
 
@@ -62,6 +64,14 @@ impl TrainConfig {
     /// Seed of the splits, the initialisation and the random ELM weights.
     pub fn seed(mut self, seed: u64) -> Self {
         self.seed = seed;
+        self
+    }
+
+    /// ELM: how many ELMs to fit (seeds `seed`, `seed + 1`, ...) and average,
+    /// their spread being the predictive standard deviation; 1 (the default)
+    /// fits one. Checked with the hyperparameters; the other learners ignore it.
+    pub fn ensemble(mut self, ensemble: usize) -> Self {
+        self.ensemble = ensemble;
         self
     }
 }
@@ -158,7 +168,10 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
             (s.best, Some(selected))
         }
     };
-    let hyper = kind.hyperparameters(value, config.seed);
+    let hyper = match kind.hyperparameters(value, config.seed) {
+        Hyperparameters::Elm(p) => Hyperparameters::Elm(p.ensemble(config.ensemble)),
+        other => other,
+    };
     let model = IkModel::fit(
         &hyper,
         &train_rows.inputs,

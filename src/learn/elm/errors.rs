@@ -1,6 +1,6 @@
 //! What can go wrong configuring, fitting or loading an extreme learning machine.
 
-use super::hyperparams::MAX_HIDDEN;
+use super::hyperparams::{MAX_ENSEMBLE, MAX_HIDDEN};
 use crate::learn::index::IndexError;
 
 /// Errors of [`super::ElmParams`] and [`super::Elm`]; each names what to change.
@@ -18,6 +18,8 @@ pub enum ElmError {
     BadRidge(f64),
     #[error("block_rows = 0: the streaming solve needs blocks of at least one row")]
     ZeroBlockRows,
+    #[error("ensemble = {0}: expected 1 to {MAX_ENSEMBLE} ELMs (1 is a single ELM)")]
+    BadEnsemble(usize),
     #[error("no training rows: give at least one")]
     Empty,
     #[error("{what} is {found} where {expected} was expected: the model file is inconsistent")]

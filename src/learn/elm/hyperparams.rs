@@ -12,6 +12,9 @@ use crate::learn::ParamGuard;
 /// smaller ones on a smaller machine.
 pub const MAX_HIDDEN: usize = 10_000;
 
+/// The most ELMs in one ensemble (`ensemble`): the paper's 100 repeats.
+pub const MAX_ENSEMBLE: usize = 100;
+
 /// The hidden neurons' activation `g`; `w_i` and `b_i` are the random input
 /// weights and bias of neuron `i`, `x` the input row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -47,6 +50,9 @@ pub enum Activation {
 ///   n x 0.1 for sigmoids) changes nothing: use 0 for plain least squares.
 /// - `seed`: the input weights and biases are drawn uniformly from [-1, 1] by
 ///   a ChaCha8 generator seeded with it (as in Huang's ELM reference code).
+/// - `ensemble`: how many ELMs to fit, member `i` with seed `seed + i` (the
+///   seeds of the sweep's repeats), predicting their mean; their spread is
+///   the predictive standard deviation. Default 1, a single ELM, bit for bit.
 /// - `block_rows`: at most this many rows of H are computed at a time
 ///   (default 1024; the rows are split into equal blocks); memory is
 ///   O(block_rows x n_hidden) whatever the number of training rows.
@@ -73,6 +79,17 @@ pub struct ElmValidParams {
     ridge: f64,
     seed: u64,
     block_rows: usize,
+    /// Omitted when 1, so a single ELM's file is what it always was.
+    #[serde(skip_serializing_if = "is_one")]
+    ensemble: usize,
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
+}
+
+fn one() -> usize {
+    1
 }
 
 /// The serialized fields of [`ElmParams`], read unchecked (the check comes
@@ -85,6 +102,9 @@ struct ElmFields {
     ridge: f64,
     seed: u64,
     block_rows: usize,
+    /// Absent in files written before ensembles: one ELM.
+    #[serde(default = "one")]
+    ensemble: usize,
 }
 
 impl From<ElmFields> for ElmParams {
@@ -95,6 +115,7 @@ impl From<ElmFields> for ElmParams {
             ridge: f.ridge,
             seed: f.seed,
             block_rows: f.block_rows,
+            ensemble: f.ensemble,
         })
     }
 }
@@ -107,6 +128,7 @@ impl Default for ElmParams {
             ridge: 0.0,
             seed: 0,
             block_rows: 1024,
+            ensemble: 1,
         })
     }
 }
@@ -141,13 +163,19 @@ impl ElmParams {
         self.0.block_rows = block_rows;
         self
     }
+
+    pub fn ensemble(mut self, ensemble: usize) -> Self {
+        self.0.ensemble = ensemble;
+        self
+    }
 }
 
 impl ParamGuard for ElmParams {
     type Checked = ElmValidParams;
     type Error = ElmError;
 
-    /// Validates: `1 <= n_hidden <= MAX_HIDDEN`, `ridge` finite and `>= 0`, `block_rows >= 1`.
+    /// Validates: `1 <= n_hidden <= MAX_HIDDEN`, `ridge` finite and `>= 0`,
+    /// `block_rows >= 1`, `1 <= ensemble <= MAX_ENSEMBLE`.
     fn check_ref(&self) -> Result<&ElmValidParams, ElmError> {
         let p = &self.0;
         if p.n_hidden == 0 {
@@ -161,6 +189,9 @@ impl ParamGuard for ElmParams {
         }
         if p.block_rows == 0 {
             return Err(ElmError::ZeroBlockRows);
+        }
+        if !(1..=MAX_ENSEMBLE).contains(&p.ensemble) {
+            return Err(ElmError::BadEnsemble(p.ensemble));
         }
         Ok(p)
     }
@@ -190,6 +221,12 @@ impl ElmValidParams {
 
     pub fn block_rows(&self) -> usize {
         self.block_rows
+    }
+
+    /// ELMs fitted with seeds `seed`, `seed + 1`, ... (the sweep's repeats)
+    /// and averaged; their spread is the predictive standard deviation.
+    pub fn ensemble(&self) -> usize {
+        self.ensemble
     }
 }
 

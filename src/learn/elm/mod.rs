@@ -43,6 +43,7 @@
 //! fallback, ridge), `model` (the fitted [`Elm`], its file form and the
 //! learner traits) and `sweep` ([`sweep_hidden`]).
 
+mod ensemble;
 mod errors;
 mod hyperparams;
 mod layers;
@@ -55,6 +56,6 @@ mod sweep;
 mod testing;
 
 pub use errors::ElmError;
-pub use hyperparams::{Activation, ElmParams, ElmValidParams, MAX_HIDDEN};
+pub use hyperparams::{Activation, ElmParams, ElmValidParams, MAX_ENSEMBLE, MAX_HIDDEN};
 pub use model::Elm;
 pub use sweep::{HiddenScore, Spread, sweep_hidden};

@@ -6,6 +6,7 @@ use std::sync::OnceLock;
 
 use serde::{Deserialize, Serialize};
 
+use super::ensemble::{self, MemberData};
 use super::errors::ElmError;
 use super::hyperparams::{ElmParams, ElmValidParams};
 use super::layers::{Layers, draw_hidden};
@@ -66,6 +67,7 @@ impl Learner for ElmValidParams {
         Ok(Elm {
             params: *self,
             layers: self.fit_layers(inputs, outputs)?,
+            members: self.fit_members(inputs, outputs)?,
             // A shared clone: no copy of the values (see `crate::matrix`).
             train_inputs: inputs.clone(),
             index: OnceLock::new(),
@@ -87,6 +89,8 @@ impl Learner for ElmValidParams {
 pub struct Elm {
     params: ElmValidParams,
     layers: Layers,
+    /// Ensemble members beyond the first (`ensemble.rs`); empty for one ELM.
+    members: Vec<Layers>,
     train_inputs: RowMatrix,
     /// None when the inputs cannot be indexed (beyond the tree's 2^32 rows).
     index: OnceLock<Option<Box<NeighbourIndex>>>,
@@ -99,6 +103,8 @@ struct ElmData {
     biases: Vec<f64>,
     output_weights: RowMatrix,
     train_inputs: RowMatrix,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    members: Vec<MemberData>,
 }
 
 #[derive(Serialize)]
@@ -108,6 +114,8 @@ struct ElmDataRef<'a> {
     biases: &'a [f64],
     output_weights: &'a RowMatrix,
     train_inputs: &'a RowMatrix,
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    members: Vec<MemberData>,
 }
 
 impl Serialize for Elm {
@@ -118,6 +126,7 @@ impl Serialize for Elm {
             biases: &self.layers.biases,
             output_weights: &self.layers.output_weights,
             train_inputs: &self.train_inputs,
+            members: self.members.iter().map(MemberData::of).collect(),
         }
         .serialize(s)
     }
@@ -157,15 +166,17 @@ impl TryFrom<ElmData> for Elm {
         check_matrix("output_weights", &d.output_weights)?;
         let biases = RowMatrix::from_vec(1, l, d.biases).expect("l values");
         check_matrix("biases", &biases)?;
+        // Rebuilds the derived neuron-major layout, which is not stored.
+        let layers = Layers::new(
+            params.activation(),
+            d.input_weights,
+            biases.into_vec(),
+            d.output_weights,
+        );
         Ok(Elm {
             params,
-            // Rebuilds the derived neuron-major layout, which is not stored.
-            layers: Layers::new(
-                params.activation(),
-                d.input_weights,
-                biases.into_vec(),
-                d.output_weights,
-            ),
+            members: ensemble::members_from_file(&params, &layers, d.members)?,
+            layers,
             index: OnceLock::from(Some(Box::new(NeighbourIndex::new(d.train_inputs.clone())?))),
             train_inputs: d.train_inputs,
         })
@@ -196,6 +207,25 @@ impl Elm {
     /// The solved output weights beta, `L x d_out`.
     pub fn output_weights(&self) -> &RowMatrix {
         &self.layers.output_weights
+    }
+
+    /// Member 0's layers (the whole model for one ELM).
+    pub(super) fn first_layers(&self) -> &Layers {
+        &self.layers
+    }
+
+    /// The ensemble's members beyond the first.
+    pub(super) fn ensemble_members(&self) -> &[Layers] {
+        &self.members
+    }
+
+    /// This ELM as member 0 of an ensemble with `members` after it.
+    pub(super) fn with_members(self, params: ElmValidParams, members: Vec<Layers>) -> Elm {
+        Elm {
+            params,
+            members,
+            ..self
+        }
     }
 
     /// The training inputs the novelty is measured against, `n x d_in`.
@@ -242,14 +272,20 @@ impl Regressor for Elm {
     /// nothing. A non-finite query gives NaN (use [`Elm::try_predict_batch`]
     /// to have it refused).
     fn predict_into(&self, input: &[f64], output: &mut [f64]) {
-        self.layers.predict_into(input, output);
+        ensemble::predict_mean_into(&self.layers, &self.members, input, output);
+    }
+
+    /// An ensemble's spread over its members (`ensemble >= 2`); a single ELM
+    /// has none and returns false.
+    fn predict_variance_into(&self, input: &[f64], variance: &mut [f64]) -> bool {
+        ensemble::variance_into(&self.layers, &self.members, input, variance)
     }
 
     /// `inputs` is `n x d_in`, the result `n x d_out`: the bits of
     /// [`Regressor::predict_into`] row by row.
     fn predict_batch(&self, inputs: &RowMatrix) -> RowMatrix {
         let mut out = RowMatrix::zeros(inputs.n_rows(), self.n_outputs());
-        self.layers.predict_batch(inputs, &mut out);
+        ensemble::predict_mean_batch(&self.layers, &self.members, inputs, &mut out);
         out
     }
 

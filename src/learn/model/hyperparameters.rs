@@ -51,13 +51,17 @@ impl Hyperparameters {
                 Ok(p) => {
                     let ridge = p.ridge();
                     format!(
-                        "H = {}, {:?}{}",
+                        "H = {}, {:?}{}{}",
                         p.n_hidden(),
                         p.activation(),
                         if ridge > 0.0 {
                             format!(", ridge {ridge:e}")
                         } else {
                             String::new()
+                        },
+                        match p.ensemble() {
+                            1 => String::new(),
+                            n => format!(", ensemble of {n}"),
                         }
                     )
                 }

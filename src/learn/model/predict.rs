@@ -158,6 +158,32 @@ impl IkModel {
         Ok(true)
     }
 
+    /// [`predict_std`](Self::predict_std) for every row of `inputs`
+    /// (`n x d_in`): `Ok(None)` for a model without a spread, else the
+    /// `n x d_out` standard deviations. Blocks of rows run on the rayon
+    /// pool; the error returned is that of the first failing block.
+    pub fn predict_std_batch(&self, inputs: &RowMatrix) -> Result<Option<RowMatrix>, ModelError> {
+        let (d, m) = (inputs.n_cols(), self.output_columns.len());
+        let mut out = RowMatrix::zeros(inputs.n_rows(), m);
+        if inputs.n_rows() == 0 {
+            return Ok(Some(out));
+        }
+        if !self.predict_std(inputs.row(0), out.row_mut(0))? {
+            return Ok(None);
+        }
+        par_row_blocks(inputs, &mut out)
+            .map(|(x, o)| {
+                for (x, o) in x.chunks_exact(d).zip(o.chunks_exact_mut(m)) {
+                    self.predict_std(x, o)?;
+                }
+                Ok(())
+            })
+            .collect::<Vec<Result<(), ModelError>>>()
+            .into_iter()
+            .collect::<Result<(), ModelError>>()?;
+        Ok(Some(out))
+    }
+
     /// Predicts every row of `inputs` (`n x d_in`) into an `n x d_out` matrix and
     /// counts the rows where clamping happened.
     ///

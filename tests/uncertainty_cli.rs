@@ -1,0 +1,242 @@
+//! `predict --std`, `--novelty-threshold`, `evaluate`'s coverage of the
+//! standard deviation and `train --ensemble`, end to end.
+
+use std::path::{Path, PathBuf};
+
+use predicates::prelude::*;
+
+mod common;
+use common::{bin, success_json};
+
+fn dataset(dir: &Path) -> PathBuf {
+    let p = dir.join("data.csv");
+    bin()
+        .args(["collect", "--samples", "600", "--seed", "3", "--out"])
+        .arg(&p)
+        .assert()
+        .success();
+    p
+}
+
+fn train(dir: &Path, data: &Path, name: &str, args: &[&str]) -> PathBuf {
+    let out = dir.join(format!("{name}.json"));
+    bin()
+        // Every row a training row: those rows are then at novelty 0.
+        .args(["train", "--seed", "2", "--test-fraction", "0", "--data"])
+        .arg(data)
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    out
+}
+
+/// The data's rows with a few queries far from the workspace appended.
+fn queries(dir: &Path, data: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(data).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (cx, cy, cz) = (col("x_mm"), col("y_mm"), col("z_mm"));
+    let mut out = String::from("x_mm,y_mm,z_mm\n");
+    for l in lines.take(100) {
+        let f: Vec<&str> = l.split(',').collect();
+        out.push_str(&format!("{},{},{}\n", f[cx], f[cy], f[cz]));
+    }
+    for far in ["300,300,300", "-250,0,90", "0,0,500"] {
+        out.push_str(far);
+        out.push('\n');
+    }
+    let p = dir.join("queries.csv");
+    std::fs::write(&p, out).unwrap();
+    p
+}
+
+fn table(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn predict_writes_std_columns_novelty_and_threshold_marks_for_every_learner() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    let q = queries(dir.path(), &data);
+    for (name, args) in [
+        ("gmr", &["--model", "gmr", "--components", "4"][..]),
+        ("knn", &["--model", "knn", "--k", "4"][..]),
+        ("elm", &["--model", "elm", "--hidden", "30", "--ensemble", "4"][..]),
+    ] {
+        let model = train(dir.path(), &data, name, args);
+        let out = dir.path().join(format!("{name}_pred.csv"));
+        let j = success_json(
+            bin()
+                .args(["predict", "--std", "--novelty-threshold", "0.99", "--json", "--model"])
+                .arg(&model)
+                .arg("--input")
+                .arg(&q)
+                .arg("--out")
+                .arg(&out),
+        );
+        let (header, rows) = table(&out);
+        let at = |c: &str| header.iter().position(|h| h == c).unwrap_or_else(|| panic!("{name}: no {c} in {header:?}"));
+        let (rs, ls, nov, mark) = (at("right_std"), at("left_std"), at("novelty"), at("novel"));
+        assert_eq!(rows.len(), 103);
+        let mut marked = 0;
+        for (i, r) in rows.iter().enumerate() {
+            assert!(r[rs] >= 0.0 && r[ls] >= 0.0, "{name} row {i}");
+            assert!((0.0..=1.0).contains(&r[nov]));
+            assert_eq!(r[mark], f64::from(u8::from(r[nov] > 0.99)), "{name} row {i}");
+            marked += r[mark] as usize;
+            if i < 100 {
+                assert_eq!(r[nov], 0.0, "{name} row {i}: a training row");
+            } else {
+                assert_eq!(r[nov], 1.0, "{name}: far query");
+            }
+        }
+        assert!(rows.iter().any(|r| r[rs] > 0.0), "{name}: all std 0");
+        assert_eq!(marked, 3);
+        assert_eq!(j["novel_rows"], 3);
+        assert_eq!(j["novelty_threshold"], 0.99);
+        assert_eq!(j["max_novelty"], 1.0);
+        assert_eq!(j["rows"], 103);
+
+        // Without the flags: no std and no marks, the novelty still there.
+        bin()
+            .args(["predict", "--model"])
+            .arg(&model)
+            .arg("--input")
+            .arg(&q)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .success()
+            .stderr(predicate::str::contains("beyond novelty").not());
+        let (header, _) = table(&out);
+        assert!(!header.iter().any(|h| h.ends_with("_std") || h == "novel"), "{header:?}");
+        assert!(header.iter().any(|h| h == "novelty"), "{header:?}");
+        // The summary counts what the threshold marks.
+        bin()
+            .args(["predict", "--novelty-threshold", "0.5", "--model"])
+            .arg(&model)
+            .arg("--input")
+            .arg(&q)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+            .success()
+            .stderr(predicate::str::contains("of 103 rows beyond novelty 0.5"));
+    }
+}
+
+#[test]
+fn a_single_elm_refuses_std_and_bad_thresholds_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    let model = train(dir.path(), &data, "elm", &["--model", "elm", "--hidden", "20"]);
+    let out = dir.path().join("pred.csv");
+    let run = |extra: &[&str]| {
+        bin()
+            .arg("predict")
+            .args(extra)
+            .arg("--model")
+            .arg(&model)
+            .arg("--input")
+            .arg(&data)
+            .arg("--out")
+            .arg(&out)
+            .assert()
+    };
+    run(&["--std"])
+        .failure()
+        .stderr(predicate::str::contains("no predictive standard deviation"))
+        .stderr(predicate::str::contains("--ensemble"));
+    for bad in ["1.5", "-0.1", "NaN"] {
+        run(&["--novelty-threshold", bad])
+            .failure()
+            .stderr(predicate::str::contains("--novelty-threshold"));
+    }
+    assert!(!out.exists(), "a refused run wrote its output");
+    bin()
+        .args(["train", "--model", "knn", "--k", "3", "--ensemble", "3", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("k.json"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("--ensemble belongs to --model elm"));
+}
+
+#[test]
+fn an_old_gmr_file_has_no_calibration_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/models");
+    let out = dir.path().join("pred.csv");
+    bin()
+        .args(["predict", "--novelty-threshold", "0.9", "--model"])
+        .arg(fixtures.join("gmr_v1.json"))
+        .arg("--input")
+        .arg(fixtures.join("queries.csv"))
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("no novelty calibration"));
+    // An old KNN file is calibrated on load.
+    let j = success_json(
+        bin()
+            .args(["predict", "--std", "--novelty-threshold", "0.9", "--json", "--model"])
+            .arg(fixtures.join("knn_v1.json"))
+            .arg("--input")
+            .arg(fixtures.join("queries.csv"))
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(j["novel_rows"].as_u64().is_some(), "{j}");
+}
+
+#[test]
+fn evaluate_reports_how_many_errors_fall_within_one_and_two_std() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    for (name, args, has) in [
+        ("gmr", &["--model", "gmr", "--components", "4"][..], true),
+        ("knn", &["--model", "knn", "--k", "5"][..], true),
+        ("elm3", &["--model", "elm", "--hidden", "30", "--ensemble", "3"][..], true),
+        ("elm", &["--model", "elm", "--hidden", "30"][..], false),
+    ] {
+        let model = train(dir.path(), &data, name, args);
+        let j = success_json(
+            bin()
+                .args(["evaluate", "--json", "--model"])
+                .arg(&model)
+                .arg("--data")
+                .arg(&data),
+        );
+        let cov = &j["std_coverage"];
+        assert_eq!(!cov.is_null(), has, "{name}: {cov}");
+        if has {
+            for c in ["right", "left"] {
+                let w1 = cov[c]["within_1_std"].as_f64().unwrap();
+                let w2 = cov[c]["within_2_std"].as_f64().unwrap();
+                assert!((0.0..=1.0).contains(&w1) && w1 <= w2 && w2 <= 1.0, "{name} {c}");
+                assert!(w2 > 0.0, "{name} {c}: no error within 2 std");
+                assert!(cov[c]["mean_std"].as_f64().unwrap() > 0.0);
+            }
+        }
+        bin()
+            .args(["evaluate", "--model"])
+            .arg(&model)
+            .arg("--data")
+            .arg(&data)
+            .assert()
+            .success()
+            .stdout(predicate::str::contains("within 1 %").count(usize::from(has)));
+    }
+}
