@@ -9,9 +9,13 @@ mod common;
 use common::{bin, success_json};
 
 fn dataset(dir: &Path) -> PathBuf {
-    let p = dir.join("data.csv");
+    collected(dir, "data.csv", "3")
+}
+
+fn collected(dir: &Path, name: &str, seed: &str) -> PathBuf {
+    let p = dir.join(name);
     bin()
-        .args(["collect", "--samples", "600", "--seed", "3", "--out"])
+        .args(["collect", "--samples", "600", "--seed", seed, "--out"])
         .arg(&p)
         .assert()
         .success();
@@ -71,13 +75,23 @@ fn predict_writes_std_columns_novelty_and_threshold_marks_for_every_learner() {
     for (name, args) in [
         ("gmr", &["--model", "gmr", "--components", "4"][..]),
         ("knn", &["--model", "knn", "--k", "4"][..]),
-        ("elm", &["--model", "elm", "--hidden", "30", "--ensemble", "4"][..]),
+        (
+            "elm",
+            &["--model", "elm", "--hidden", "30", "--ensemble", "4"][..],
+        ),
     ] {
         let model = train(dir.path(), &data, name, args);
         let out = dir.path().join(format!("{name}_pred.csv"));
         let j = success_json(
             bin()
-                .args(["predict", "--std", "--novelty-threshold", "0.99", "--json", "--model"])
+                .args([
+                    "predict",
+                    "--std",
+                    "--novelty-threshold",
+                    "0.99",
+                    "--json",
+                    "--model",
+                ])
                 .arg(&model)
                 .arg("--input")
                 .arg(&q)
@@ -85,14 +99,23 @@ fn predict_writes_std_columns_novelty_and_threshold_marks_for_every_learner() {
                 .arg(&out),
         );
         let (header, rows) = table(&out);
-        let at = |c: &str| header.iter().position(|h| h == c).unwrap_or_else(|| panic!("{name}: no {c} in {header:?}"));
+        let at = |c: &str| {
+            header
+                .iter()
+                .position(|h| h == c)
+                .unwrap_or_else(|| panic!("{name}: no {c} in {header:?}"))
+        };
         let (rs, ls, nov, mark) = (at("right_std"), at("left_std"), at("novelty"), at("novel"));
         assert_eq!(rows.len(), 103);
         let mut marked = 0;
         for (i, r) in rows.iter().enumerate() {
             assert!(r[rs] >= 0.0 && r[ls] >= 0.0, "{name} row {i}");
             assert!((0.0..=1.0).contains(&r[nov]));
-            assert_eq!(r[mark], f64::from(u8::from(r[nov] > 0.99)), "{name} row {i}");
+            assert_eq!(
+                r[mark],
+                f64::from(u8::from(r[nov] > 0.99)),
+                "{name} row {i}"
+            );
             marked += r[mark] as usize;
             if i < 100 {
                 assert_eq!(r[nov], 0.0, "{name} row {i}: a training row");
@@ -119,7 +142,10 @@ fn predict_writes_std_columns_novelty_and_threshold_marks_for_every_learner() {
             .success()
             .stderr(predicate::str::contains("beyond novelty").not());
         let (header, _) = table(&out);
-        assert!(!header.iter().any(|h| h.ends_with("_std") || h == "novel"), "{header:?}");
+        assert!(
+            !header.iter().any(|h| h.ends_with("_std") || h == "novel"),
+            "{header:?}"
+        );
         assert!(header.iter().any(|h| h == "novelty"), "{header:?}");
         // The summary counts what the threshold marks.
         bin()
@@ -139,7 +165,12 @@ fn predict_writes_std_columns_novelty_and_threshold_marks_for_every_learner() {
 fn a_single_elm_refuses_std_and_bad_thresholds_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
-    let model = train(dir.path(), &data, "elm", &["--model", "elm", "--hidden", "20"]);
+    let model = train(
+        dir.path(),
+        &data,
+        "elm",
+        &["--model", "elm", "--hidden", "20"],
+    );
     let out = dir.path().join("pred.csv");
     let run = |extra: &[&str]| {
         bin()
@@ -164,13 +195,24 @@ fn a_single_elm_refuses_std_and_bad_thresholds_are_refused() {
     }
     assert!(!out.exists(), "a refused run wrote its output");
     bin()
-        .args(["train", "--model", "knn", "--k", "3", "--ensemble", "3", "--data"])
+        .args([
+            "train",
+            "--model",
+            "knn",
+            "--k",
+            "3",
+            "--ensemble",
+            "3",
+            "--data",
+        ])
         .arg(&data)
         .arg("--out")
         .arg(dir.path().join("k.json"))
         .assert()
         .failure()
-        .stderr(predicate::str::contains("--ensemble belongs to --model elm"));
+        .stderr(predicate::str::contains(
+            "--ensemble belongs to --model elm",
+        ));
 }
 
 #[test]
@@ -191,7 +233,14 @@ fn an_old_gmr_file_has_no_calibration_and_says_so() {
     // An old KNN file is calibrated on load.
     let j = success_json(
         bin()
-            .args(["predict", "--std", "--novelty-threshold", "0.9", "--json", "--model"])
+            .args([
+                "predict",
+                "--std",
+                "--novelty-threshold",
+                "0.9",
+                "--json",
+                "--model",
+            ])
             .arg(fixtures.join("knn_v1.json"))
             .arg("--input")
             .arg(fixtures.join("queries.csv"))
@@ -205,10 +254,16 @@ fn an_old_gmr_file_has_no_calibration_and_says_so() {
 fn evaluate_reports_how_many_errors_fall_within_one_and_two_std() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
+    // Other rows of the same robot: on its own training rows KNN's spread is 0.
+    let other = collected(dir.path(), "other.csv", "4");
     for (name, args, has) in [
         ("gmr", &["--model", "gmr", "--components", "4"][..], true),
         ("knn", &["--model", "knn", "--k", "5"][..], true),
-        ("elm3", &["--model", "elm", "--hidden", "30", "--ensemble", "3"][..], true),
+        (
+            "elm3",
+            &["--model", "elm", "--hidden", "30", "--ensemble", "3"][..],
+            true,
+        ),
         ("elm", &["--model", "elm", "--hidden", "30"][..], false),
     ] {
         let model = train(dir.path(), &data, name, args);
@@ -217,7 +272,7 @@ fn evaluate_reports_how_many_errors_fall_within_one_and_two_std() {
                 .args(["evaluate", "--json", "--model"])
                 .arg(&model)
                 .arg("--data")
-                .arg(&data),
+                .arg(&other),
         );
         let cov = &j["std_coverage"];
         assert_eq!(!cov.is_null(), has, "{name}: {cov}");
@@ -225,7 +280,10 @@ fn evaluate_reports_how_many_errors_fall_within_one_and_two_std() {
             for c in ["right", "left"] {
                 let w1 = cov[c]["within_1_std"].as_f64().unwrap();
                 let w2 = cov[c]["within_2_std"].as_f64().unwrap();
-                assert!((0.0..=1.0).contains(&w1) && w1 <= w2 && w2 <= 1.0, "{name} {c}");
+                assert!(
+                    (0.0..=1.0).contains(&w1) && w1 <= w2 && w2 <= 1.0,
+                    "{name} {c}"
+                );
                 assert!(w2 > 0.0, "{name} {c}: no error within 2 std");
                 assert!(cov[c]["mean_std"].as_f64().unwrap() > 0.0);
             }
@@ -234,7 +292,7 @@ fn evaluate_reports_how_many_errors_fall_within_one_and_two_std() {
             .args(["evaluate", "--model"])
             .arg(&model)
             .arg("--data")
-            .arg(&data)
+            .arg(&other)
             .assert()
             .success()
             .stdout(predicate::str::contains("within 1 %").count(usize::from(has)));

@@ -12,21 +12,32 @@ use tendon_ik::learn::model::{Hyperparameters, IkModel};
 use tendon_ik::matrix::RowMatrix;
 
 /// 3 -> 2 data in raw units (the scaling to [-1, 1] is part of what is tested).
+/// Uniform in [0, 1), the `i`-th of a fixed pseudo-random stream (SplitMix64).
+fn uniform(i: u64) -> f64 {
+    let mut z = i.wrapping_add(1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Independent rows, uniform over a box: row `r` is the same for every `n`.
 fn data(n: usize) -> (RowMatrix, RowMatrix) {
-    let x: Vec<f64> = (0..3 * n)
-        .map(|i| {
-            let u = (i as f64 * 0.754_877_666).fract();
-            match i % 3 {
-                0 => 20.0 + 50.0 * u,
-                1 => -40.0 + 80.0 * u,
-                _ => 10.0 * u,
-            }
+    let x: Vec<f64> = (0..n as u64)
+        .flat_map(|r| {
+            let u = [0, 1, 2].map(|j| uniform(3 * r + j));
+            [20.0 + 50.0 * u[0], -40.0 + 80.0 * u[1], 10.0 * u[2]]
         })
         .collect();
     let x = RowMatrix::from_vec(n, 3, x).unwrap();
     let y: Vec<f64> = x
         .rows()
-        .flat_map(|r| [r[1] * 1.5 + 0.01 * r[0] * r[0], r[2] * 3.0 - 0.02 * r[1] * r[1]])
+        .flat_map(|r| {
+            [
+                r[1] * 1.5 + 0.01 * r[0] * r[0],
+                r[2] * 3.0 - 0.02 * r[1] * r[1],
+            ]
+        })
         .collect();
     (x, RowMatrix::from_vec(n, 2, y).unwrap())
 }
@@ -84,7 +95,11 @@ fn the_score_is_its_definition_and_the_same_for_every_learner() {
     let ms = models(&x, &y);
     for i in 0..30 {
         let t = i as f64 * 0.41;
-        let q = [45.0 + 30.0 * t.sin(), 50.0 * (0.7 * t).cos(), 5.0 + 8.0 * t.cos()];
+        let q = [
+            45.0 + 30.0 * t.sin(),
+            50.0 * (0.7 * t).cos(),
+            5.0 + 8.0 * t.cos(),
+        ];
         let want = brute_score(&ms[0], &x, &q);
         for m in &ms {
             let got = m.novelty_score(&q).unwrap().expect("calibrated");
@@ -98,7 +113,12 @@ fn a_training_point_scores_0_a_far_query_1_and_outward_is_monotone() {
     let (x, y) = data(500);
     for m in models(&x, &y) {
         for i in [0, 17, 499] {
-            assert_eq!(m.novelty_score(x.row(i)).unwrap(), Some(0.0), "{}", m.kind());
+            assert_eq!(
+                m.novelty_score(x.row(i)).unwrap(),
+                Some(0.0),
+                "{}",
+                m.kind()
+            );
         }
         let mut out = [0.0; 2];
         let info = m.predict(&[1e4, -1e4, 1e4], &mut out).unwrap();
@@ -113,14 +133,33 @@ fn a_training_point_scores_0_a_far_query_1_and_outward_is_monotone() {
         for s in 0..200 {
             let q = [start[0] + 0.25 * s as f64, start[1], start[2]];
             let score = m.novelty_score(&q).unwrap().unwrap();
-            assert!(score >= last, "{}: {score} after {last} at step {s}", m.kind());
+            assert!(
+                score >= last,
+                "{}: {score} after {last} at step {s}",
+                m.kind()
+            );
             last = score;
         }
         assert_eq!(last, 1.0, "{}: 50 mm beyond the data", m.kind());
-        // Halfway between neighbours is neither 0 nor 1.
-        let mid: Vec<f64> = (0..3).map(|j| 0.5 * (x.get(3, j) + x.get(4, j))).collect();
-        let s = m.novelty_score(&mid).unwrap().unwrap();
-        assert!(s > 0.0 && s < 1.0, "{}: {s}", m.kind());
+        // A query drawn as the training rows were is, by symmetry, as far
+        // from them as a training row is from the others: its score is
+        // uniform, so a tenth of such queries score above 0.9.
+        let (fresh, _) = data(1000);
+        let scores: Vec<f64> = (500..1000)
+            .map(|i| m.novelty_score(fresh.row(i)).unwrap().unwrap())
+            .collect();
+        let mean = scores.iter().sum::<f64>() / scores.len() as f64;
+        assert!(
+            (0.4..0.6).contains(&mean),
+            "{}: mean score {mean}",
+            m.kind()
+        );
+        let above = scores.iter().filter(|s| **s > 0.9).count() as f64 / 500.0;
+        assert!(
+            (0.05..0.15).contains(&above),
+            "{}: {above} above 0.9",
+            m.kind()
+        );
     }
 }
 
@@ -132,17 +171,23 @@ fn saved_and_loaded_models_score_the_same_bits() {
         let p = dir.path().join(format!("{}.json", m.kind()));
         m.save(&p).unwrap();
         let back = IkModel::load(&p).unwrap();
-        let v: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&p).unwrap()).unwrap();
         let cal = &v["novelty_calibration"];
         assert_eq!(cal["loo_distances"].as_array().unwrap().len(), 400);
         // Only GMR, which does not keep its training inputs, stores them here.
         assert_eq!(cal.get("inputs").is_some(), m.kind() == "gmr", "{cal}");
         for i in 0..40 {
             let t = i as f64 * 0.29;
-            let q = [45.0 + 40.0 * t.sin(), 60.0 * t.cos(), 5.0 + 9.0 * (2.0 * t).sin()];
+            let q = [
+                45.0 + 40.0 * t.sin(),
+                60.0 * t.cos(),
+                5.0 + 9.0 * (2.0 * t).sin(),
+            ];
             let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
-            let (ia, ib) = (m.predict(&q, &mut a).unwrap(), back.predict(&q, &mut b).unwrap());
+            let (ia, ib) = (
+                m.predict(&q, &mut a).unwrap(),
+                back.predict(&q, &mut b).unwrap(),
+            );
             assert_eq!((a, ia), (b, ib), "{}", m.kind());
             let (mut sa, mut sb) = ([0.0; 2], [0.0; 2]);
             assert_eq!(

@@ -12,12 +12,7 @@ use tendon_ik::matrix::RowMatrix;
 /// Inputs 0, 1, 2, 4 on a line; two outputs per row.
 fn line_data() -> (RowMatrix, RowMatrix) {
     let x = RowMatrix::from_vec(4, 1, vec![0.0, 1.0, 2.0, 4.0]).unwrap();
-    let y = RowMatrix::from_vec(
-        4,
-        2,
-        vec![0.0, 10.0, 2.0, 10.0, 6.0, 13.0, 100.0, 0.0],
-    )
-    .unwrap();
+    let y = RowMatrix::from_vec(4, 2, vec![0.0, 10.0, 2.0, 10.0, 6.0, 13.0, 100.0, 0.0]).unwrap();
     (x, y)
 }
 
@@ -58,8 +53,12 @@ fn knn_std_through_the_tree_equals_the_brute_force_scan() {
         .map(|i| (i as f64 * 0.618_033_988_7).fract() * 2.0 - 1.0)
         .collect();
     let x = RowMatrix::from_vec(n, 3, x).unwrap();
-    let y = RowMatrix::from_vec(n, 2, x.as_slice()[..2 * n].iter().map(|v| v.sin()).collect())
-        .unwrap();
+    let y = RowMatrix::from_vec(
+        n,
+        2,
+        x.as_slice()[..2 * n].iter().map(|v| v.sin()).collect(),
+    )
+    .unwrap();
     for k in [1, 4, 17] {
         let m = KnnParams::new(k).check().unwrap().fit(&x, &y).unwrap();
         for i in 0..50 {
@@ -77,10 +76,11 @@ fn knn_std_through_the_tree_equals_the_brute_force_scan() {
     }
 }
 
-/// 3 -> 2 training data on a jittered grid.
+/// 3 -> 2 training data spread evenly over [-1, 1]^3 (the R3 sequence).
 fn grid(n: usize) -> (RowMatrix, RowMatrix) {
-    let x: Vec<f64> = (0..3 * n)
-        .map(|i| (i as f64 * 0.754_877_666).fract() * 2.0 - 1.0)
+    let alpha = [0.819_172_513_4, 0.671_043_606_7, 0.549_700_477_9];
+    let x: Vec<f64> = (0..n)
+        .flat_map(|r| alpha.map(|a| (0.5 + r as f64 * a).fract() * 2.0 - 1.0))
         .collect();
     let x = RowMatrix::from_vec(n, 3, x).unwrap();
     let y: Vec<f64> = x
@@ -106,7 +106,10 @@ fn an_elm_ensemble_of_one_is_todays_elm_bit_for_bit() {
         serde_json::to_string(&one).unwrap()
     );
     let text = serde_json::to_string(&one).unwrap();
-    assert!(!text.contains("ensemble") && !text.contains("members"), "{text}");
+    assert!(
+        !text.contains("ensemble") && !text.contains("members"),
+        "{text}"
+    );
     let mut var = [7.0; 2];
     assert!(!one.predict_variance_into(&[0.1, 0.2, 0.3], &mut var));
     assert_eq!(var, [7.0; 2], "a single ELM has no spread to write");
@@ -117,7 +120,9 @@ fn an_ensemble_predicts_the_mean_and_the_spread_of_its_seeds() {
     let (x, y) = grid(400);
     let ens = elm(ElmParams::new(25).seed(3).ensemble(3), &x, &y);
     assert_eq!(ens.params().ensemble(), 3);
-    let members: Vec<Elm> = (3..6).map(|s| elm(ElmParams::new(25).seed(s), &x, &y)).collect();
+    let members: Vec<Elm> = (3..6)
+        .map(|s| elm(ElmParams::new(25).seed(s), &x, &y))
+        .collect();
     // Member 0 is the plain ELM of the same seed.
     assert_eq!(ens.output_weights(), members[0].output_weights());
     let (mut p, mut v) = ([0.0; 2], [0.0; 2]);
@@ -137,7 +142,9 @@ fn an_ensemble_predicts_the_mean_and_the_spread_of_its_seeds() {
             let mean = (each[0][j] + each[1][j] + each[2][j]) / 3.0;
             assert_eq!(p[j], mean, "output {j}");
             let var = each.iter().map(|o| (o[j] - mean).powi(2)).sum::<f64>() / 3.0;
-            assert!((v[j] - var).abs() <= 1e-12 * var.max(1e-300), "{} vs {var}", v[j]);
+            // Two ways of summing: equal up to rounding in the deviations.
+            let tol = 1e-14 * (mean.abs() + 1.0) * var.sqrt();
+            assert!((v[j] - var).abs() <= tol, "{} vs {var}", v[j]);
             assert!(v[j] > 0.0, "different seeds disagree somewhere");
         }
     }
@@ -170,7 +177,10 @@ fn members_that_coincide_have_no_spread() {
         Elm::from_members(vec![a.clone(), b]),
         Err(ElmError::Shape { .. })
     ));
-    assert_eq!(Elm::from_members(vec![]).unwrap_err(), ElmError::BadEnsemble(0));
+    assert_eq!(
+        Elm::from_members(vec![]).unwrap_err(),
+        ElmError::BadEnsemble(0)
+    );
     assert_eq!(
         ElmParams::new(5).ensemble(0).check().unwrap_err(),
         ElmError::BadEnsemble(0)
@@ -203,10 +213,14 @@ fn names(p: &str, n: usize) -> Vec<String> {
 fn the_models_std_is_in_the_outputs_own_units() {
     // Outputs in raw units far from [-1, 1]: the spread must come back in them.
     let (x, y) = line_data();
-    let y = RowMatrix::from_vec(4, 2, y.as_slice().iter().map(|v| 1000.0 + 3.0 * v).collect())
-        .unwrap();
-    let x = RowMatrix::from_vec(4, 1, x.as_slice().iter().map(|v| 50.0 + 10.0 * v).collect())
-        .unwrap();
+    let y = RowMatrix::from_vec(
+        4,
+        2,
+        y.as_slice().iter().map(|v| 1000.0 + 3.0 * v).collect(),
+    )
+    .unwrap();
+    let x =
+        RowMatrix::from_vec(4, 1, x.as_slice().iter().map(|v| 50.0 + 10.0 * v).collect()).unwrap();
     let m = IkModel::fit(
         &Hyperparameters::Knn(KnnParams::new(3)),
         &x,
@@ -234,9 +248,16 @@ fn every_learner_but_a_single_elm_has_a_std() {
         (Hyperparameters::Elm(ElmParams::new(20)), false),
     ] {
         let m = IkModel::fit(&hyper, &x, &y, &names("x", 3), &names("y", 2)).unwrap();
+        // Between the training rows (on one, KNN's spread is 0).
+        let q = RowMatrix::from_vec(
+            x.n_rows(),
+            3,
+            x.as_slice().iter().map(|v| 0.97 * v + 0.01).collect(),
+        )
+        .unwrap();
         let mut std = [0.0; 2];
-        assert_eq!(m.predict_std(x.row(7), &mut std).unwrap(), has, "{hyper:?}");
-        let batch = m.predict_std_batch(&x).unwrap();
+        assert_eq!(m.predict_std(q.row(7), &mut std).unwrap(), has, "{hyper:?}");
+        let batch = m.predict_std_batch(&q).unwrap();
         assert_eq!(batch.is_some(), has);
         if let Some(b) = batch {
             assert!(b.as_slice().iter().all(|s| s.is_finite() && *s >= 0.0));

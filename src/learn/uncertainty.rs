@@ -46,7 +46,11 @@ pub struct StdCoverage {
 /// ```
 pub fn std_coverage(truth: &RowMatrix, predicted: &RowMatrix, std: &RowMatrix) -> Vec<StdCoverage> {
     let shape = |m: &RowMatrix| (m.n_rows(), m.n_cols());
-    assert_eq!(shape(truth), shape(predicted), "std_coverage: shapes differ");
+    assert_eq!(
+        shape(truth),
+        shape(predicted),
+        "std_coverage: shapes differ"
+    );
     assert_eq!(shape(truth), shape(std), "std_coverage: shapes differ");
     let n = truth.n_rows().max(1) as f64;
     (0..truth.n_cols())
@@ -88,13 +92,21 @@ mod tests {
             0.5 * (lo + hi)
         };
         let sigma = 2.5;
-        let e: Vec<f64> = (0..n).map(|i| sigma * inv((i as f64 + 0.5) / n as f64)).collect();
+        let e: Vec<f64> = (0..n)
+            .map(|i| sigma * inv((i as f64 + 0.5) / n as f64))
+            .collect();
         let truth = RowMatrix::zeros(n, 1);
         let pred = RowMatrix::from_vec(n, 1, e).unwrap();
         let std = RowMatrix::from_vec(n, 1, vec![sigma; n]).unwrap();
         let c = std_coverage(&truth, &pred, &std)[0];
-        assert!((c.within_1_std - GAUSSIAN_WITHIN_1_STD).abs() < 1e-3, "{c:?}");
-        assert!((c.within_2_std - GAUSSIAN_WITHIN_2_STD).abs() < 1e-3, "{c:?}");
+        assert!(
+            (c.within_1_std - GAUSSIAN_WITHIN_1_STD).abs() < 1e-3,
+            "{c:?}"
+        );
+        assert!(
+            (c.within_2_std - GAUSSIAN_WITHIN_2_STD).abs() < 1e-3,
+            "{c:?}"
+        );
         assert!((c.rmse - sigma).abs() < 1e-2, "{c:?}");
     }
 
@@ -103,7 +115,8 @@ mod tests {
         let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
         let y = 1.0
             - t * (0.254_829_592
-                + t * (-0.284_496_736 + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))))
+                + t * (-0.284_496_736
+                    + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))))
                 * (-x * x).exp();
         y.copysign(x)
     }

@@ -157,6 +157,10 @@ impl Knn {
     fn spread(&self, nb: &[Neighbour], mean: &[f64], variance: &mut [f64]) {
         variance.fill(0.0);
         let (chosen, uniform) = self.weighted(nb);
+        if chosen.len() == 1 {
+            // `w y / w` need not be `y` to the last bit; one output has no spread.
+            return;
+        }
         let mut total = 0.0;
         for n in chosen {
             let w = if uniform { 1.0 } else { weight(n) };

@@ -78,8 +78,9 @@ impl IkModel {
                         return Err(err(crate::learn::novelty::CalibrationError::NoInputs));
                     }
                 };
-                let built = NoveltyCalibration::from_parts(s.loo_distances.clone(), inputs, n_inputs)
-                    .map_err(err)?;
+                let built =
+                    NoveltyCalibration::from_parts(s.loo_distances.clone(), inputs, n_inputs)
+                        .map_err(err)?;
                 Calibration {
                     stored: Some(s),
                     built: Some(Arc::new(built)),
