@@ -102,17 +102,14 @@ pub fn evaluate(model: &Path, data: &Path) -> Result<EvaluateReport, WorkflowErr
     let y = table.select(model.output_columns())?;
     let (pred, clamped_rows) = predict_rows(&model, &x, data)?;
     let metrics = checked_score(&model, &y, &pred, data)?;
-    let coverage = match model.predict_std_batch(&x)? {
-        Some(std) => Some(
-            model
-                .output_columns()
-                .iter()
-                .cloned()
-                .zip(std_coverage(&y, &pred, &std))
-                .collect(),
-        ),
-        None => None,
-    };
+    let coverage = model.predict_std_batch(&x)?.map(|std| {
+        model
+            .output_columns()
+            .iter()
+            .cloned()
+            .zip(std_coverage(&y, &pred, &std))
+            .collect()
+    });
     Ok(EvaluateReport {
         clamped_rows,
         hyperparameters: model.hyperparameters().clone(),
