@@ -2,7 +2,7 @@
 //! of the neighbours against a hand computation, the ELM ensemble against its
 //! members fitted one by one, and the model's figure in the outputs' units.
 
-use tendon_ik::learn::elm::{Elm, ElmError, ElmParams};
+use tendon_ik::learn::elm::{Activation, Elm, ElmError, ElmParams};
 use tendon_ik::learn::gmr::GmrParams;
 use tendon_ik::learn::knn::{KnnParams, Weights};
 use tendon_ik::learn::model::{Hyperparameters, IkModel, ModelError};
@@ -176,6 +176,19 @@ fn members_that_coincide_have_no_spread() {
     assert!(matches!(
         Elm::from_members(vec![a.clone(), b]),
         Err(ElmError::Shape { .. })
+    ));
+    // A member of another activation would be read back with the first's.
+    let tanh = elm(
+        ElmParams::new(20).seed(9).activation(Activation::Tanh),
+        &x,
+        &y,
+    );
+    assert!(matches!(
+        Elm::from_members(vec![a.clone(), tanh]),
+        Err(ElmError::Shape {
+            what: "members' activation",
+            ..
+        })
     ));
     assert_eq!(
         Elm::from_members(vec![]).unwrap_err(),

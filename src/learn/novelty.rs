@@ -48,8 +48,14 @@ pub enum CalibrationError {
         "loo_distances value {position} (counting from 1) is {value}: expected a finite distance >= 0, not below the one before"
     )]
     BadDistance { position: usize, value: f64 },
-    #[error("loo_distances holds {0} values: expected 1 to {MAX_QUANTILES}")]
-    BadLength(usize),
+    #[error(
+        "loo_distances holds {got} values for {rows} training rows: expected {expected} (every row's up to {MAX_QUANTILES}, that many quantiles beyond)"
+    )]
+    BadLength {
+        got: usize,
+        rows: usize,
+        expected: usize,
+    },
     #[error("no training inputs to measure against: the learner keeps none and `inputs` is absent")]
     NoInputs,
     #[error("the training inputs have {got} columns but the model takes {expected} inputs")]
@@ -94,8 +100,14 @@ impl NoveltyCalibration {
         inputs: RowMatrix,
         n_inputs: usize,
     ) -> Result<Self, CalibrationError> {
-        if loo_distances.is_empty() || loo_distances.len() > MAX_QUANTILES {
-            return Err(CalibrationError::BadLength(loo_distances.len()));
+        let rows = inputs.n_rows();
+        let expected = rows.min(MAX_QUANTILES);
+        if rows < 2 || loo_distances.len() != expected {
+            return Err(CalibrationError::BadLength {
+                got: loo_distances.len(),
+                rows,
+                expected,
+            });
         }
         let mut before = 0.0;
         for (i, &v) in loo_distances.iter().enumerate() {
@@ -209,7 +221,7 @@ mod tests {
         assert_eq!((q[0], q[MAX_QUANTILES - 1]), (0.0, (n - 1) as f64));
         assert!(q.windows(2).all(|w| w[0] < w[1]));
         // The score of a distance is its rank to within one stored step.
-        let c = NoveltyCalibration::from_parts(q, line(&[0.0]), 1).unwrap();
+        let c = NoveltyCalibration::from_parts(q, line(&sorted), 1).unwrap();
         for d in [10.5, 1234.5, 4321.5] {
             let exact = sorted.iter().filter(|&&v| v < d).count() as f64 / n as f64;
             assert!((c.score_distance(d) - exact).abs() <= 1.0 / 1000.0, "{d}");
@@ -220,7 +232,14 @@ mod tests {
     fn stored_parts_are_checked() {
         let x = line(&[0.0, 1.0]);
         for (bad, want) in [
-            (vec![], CalibrationError::BadLength(0)),
+            (
+                vec![],
+                CalibrationError::BadLength {
+                    got: 0,
+                    rows: 2,
+                    expected: 2,
+                },
+            ),
             (
                 vec![1.0, 0.5],
                 CalibrationError::BadDistance {
@@ -229,7 +248,7 @@ mod tests {
                 },
             ),
             (
-                vec![-1.0],
+                vec![-1.0, 0.0],
                 CalibrationError::BadDistance {
                     position: 1,
                     value: -1.0,
@@ -242,7 +261,7 @@ mod tests {
             );
         }
         assert_eq!(
-            NoveltyCalibration::from_parts(vec![1.0], x, 2).unwrap_err(),
+            NoveltyCalibration::from_parts(vec![1.0, 1.0], x, 2).unwrap_err(),
             CalibrationError::Width {
                 expected: 2,
                 got: 1

@@ -234,6 +234,13 @@ impl Elm {
         };
         let mut rest = first.ensemble_members().to_vec();
         for m in it {
+            if m.params().activation() != first.params().activation() {
+                return Err(ElmError::Shape {
+                    what: "members' activation",
+                    expected: format!("{:?}", first.params().activation()),
+                    found: format!("{:?}", m.params().activation()),
+                });
+            }
             if m.train_inputs() != first.train_inputs() {
                 return Err(ElmError::Shape {
                     what: "members' training inputs",
