@@ -213,6 +213,23 @@ fn a_single_elm_refuses_std_and_bad_thresholds_are_refused() {
         .stderr(predicate::str::contains(
             "--ensemble belongs to --model elm",
         ));
+    bin()
+        .args([
+            "train",
+            "--model",
+            "elm",
+            "--hidden",
+            "5",
+            "--ensemble",
+            "101",
+            "--data",
+        ])
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("e.json"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("from 1 to 100"));
 }
 
 #[test]

@@ -27,6 +27,11 @@ pub fn hidden(s: &str) -> Result<usize, String> {
     whole(s, 1, tendon_ik::learn::elm::MAX_HIDDEN as u64).map(|v| v as usize)
 }
 
+/// ELMs in one `--ensemble`: 1 to [`tendon_ik::learn::elm::MAX_ENSEMBLE`].
+pub fn ensemble(s: &str) -> Result<usize, String> {
+    whole(s, 1, tendon_ik::learn::elm::MAX_ENSEMBLE as u64).map(|v| v as usize)
+}
+
 /// A count of at least one (components; its upper bound is the data's).
 pub fn positive(s: &str) -> Result<usize, String> {
     whole(s, 1, usize::MAX as u64).map(|v| v as usize)

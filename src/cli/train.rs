@@ -23,7 +23,7 @@ pub struct TrainArgs {
     /// ELM: fit this many ELMs, with seeds --seed, --seed + 1, ..., and predict
     /// their mean; their spread is the predictive standard deviation
     /// (`predict --std`). 1 fits a single ELM.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = super::numbers::positive)]
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = super::numbers::ensemble)]
     ensemble: usize,
     /// Fraction of rows held out for the reported test scores (0 keeps all rows for training).
     #[arg(long, default_value_t = 0.1)]
