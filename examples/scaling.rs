@@ -19,7 +19,6 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use plotters::prelude::*;
 use serde::Serialize;
 use serde_json::json;
 use tendon_ik::dataset::collect::{CollectParams, collect};
@@ -30,7 +29,7 @@ use tendon_ik::learn::gmr::GmrParams;
 use tendon_ik::learn::knn::KnnParams;
 use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
-use tendon_ik::report::svg::{Series, SeriesStyle, draw_xy};
+use tendon_ik::report::svg::{Axes, Axis, Series, SeriesStyle, grid_svg};
 use tendon_ik::robot::{RobotModel, RobotParams};
 
 use bench_util::{median, rmse_per_output, single_query_s, time_runs};
@@ -170,38 +169,29 @@ fn plot(curves: &[Curve], path: &Path) -> Result<()> {
     let series = |f: &dyn Fn(&Point) -> f64| -> Vec<Series> {
         curves
             .iter()
-            .map(|c| Series {
-                name: c.learner.to_string(),
-                points: c
-                    .points
-                    .iter()
-                    .map(|p| ((p.rows as f64).log10(), f(p).log10()))
-                    .collect(),
-                style: SeriesStyle::Line,
+            .map(|c| {
+                Series::new(
+                    c.learner,
+                    c.points.iter().map(|p| (p.rows as f64, f(p))).collect(),
+                    SeriesStyle::Line,
+                )
             })
             .collect()
     };
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, (1100, 450)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
-        let panels = root.split_evenly((1, 2));
-        draw_xy(
-            &panels[0],
-            "Fit time (log-log)",
-            "log10 training rows",
-            "log10 fit time (s)",
-            &series(&|p| p.fit_s),
-        )?;
-        draw_xy(
-            &panels[1],
-            "Single-query latency (log-log)",
-            "log10 training rows",
-            "log10 latency (s)",
-            &series(&|p| p.single_query_s),
-        )?;
-        root.present().map_err(|e| anyhow::anyhow!("{e}"))?;
-    }
+    let panel = |title: &str, y: &str, f: &dyn Fn(&Point) -> f64| {
+        (
+            Axes::new(title, Axis::log("training rows"), Axis::log(y)),
+            series(f),
+        )
+    };
+    let svg = grid_svg(
+        "scaling",
+        (1, 2),
+        &[
+            panel("Fit time", "fit time / s", &|p| p.fit_s),
+            panel("Single-query latency", "latency / s", &|p| p.single_query_s),
+        ],
+    )?;
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir)?;
     }

@@ -1,161 +1,102 @@
-//! The selection curves (the paper's Figures 7, 11 and 12): accuracy of every
-//! output against the swept hyperparameter, and BIC/AIC for the GMM.
+//! The selection curves (the paper's Figures 7, 11 and 12): the validation
+//! accuracy of every output against the swept hyperparameter, with its spread
+//! over repeated seeds where there is one and the chosen value marked, and
+//! for the GMM a second panel with BIC and AIC. The training accuracy is not
+//! drawn: a flexible learner fits its training rows almost perfectly at every
+//! value, so it says nothing about the choice.
 
-use plotters::prelude::*;
-
-use super::svg::{PALETTE as COLORS, PlotError, draw_legend};
+use super::svg::{Axes, Axis, PALETTE, PlotError, Series, SeriesStyle, grid_svg};
 
 use crate::learn::select::Sweep;
 
-fn padded(lo: f64, hi: f64) -> (f64, f64) {
-    let pad = ((hi - lo) * 0.08).max(1e-6);
-    (lo - pad, hi + pad)
-}
-
-/// Draws `sweep` as an SVG document: training (dashed) and validation (solid)
-/// accuracy per output with the chosen value marked; for the GMM a second panel
-/// with BIC and AIC.
+/// Draws `sweep` as an SVG document.
 pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, PlotError> {
     let name = format!("selection curve ({})", sweep.parameter);
-    let err = |e: &dyn std::fmt::Display| PlotError::Draw {
-        title: name.clone(),
-        message: e.to_string(),
-    };
-    let has_ic = sweep.points.iter().all(|p| p.bic.is_some());
-    let mut svg = String::new();
-    {
-        let height = if has_ic { 760 } else { 420 };
-        let root = SVGBackend::with_string(&mut svg, (760, height)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| err(&e))?;
-        let panels = if has_ic {
-            root.split_evenly((2, 1))
-        } else {
-            vec![root.clone()]
+    let p = sweep.parameter;
+    let chosen = sweep.best as f64;
+    let mut acc = Vec::new();
+    let spread = sweep
+        .points
+        .iter()
+        .any(|pt| pt.validation_accuracy_std_pct.iter().any(|s| *s > 0.0));
+    for (j, out) in output_names.iter().enumerate() {
+        let c = PALETTE[j % PALETTE.len()];
+        let mean = |pt: &crate::learn::select::SweepPoint| pt.validation_accuracy_pct[j];
+        let sd = |pt: &crate::learn::select::SweepPoint| {
+            pt.validation_accuracy_std_pct.get(j).copied().unwrap_or(0.0)
         };
-        let xs: Vec<f64> = sweep.points.iter().map(|p| p.value as f64).collect();
-        let (x_lo, x_hi) = padded(xs[0], xs[xs.len() - 1]);
-        let accs = sweep
-            .points
-            .iter()
-            .flat_map(|p| {
-                p.validation_accuracy_pct
-                    .iter()
-                    .chain(&p.train_accuracy_pct)
-            })
-            .copied();
-        let (a_lo, a_hi) = accs.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-            (l.min(v), h.max(v))
-        });
-        let (a_lo, a_hi) = padded(a_lo, a_hi);
-        let mut chart = ChartBuilder::on(&panels[0])
-            .caption(
-                format!(
-                    "Prediction accuracy vs {} (chosen: {})",
-                    sweep.parameter, sweep.best
-                ),
-                ("sans-serif", 18),
-            )
-            .margin(12)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x_lo..x_hi, a_lo..a_hi)
-            .map_err(|e| err(&e))?;
-        chart
-            .configure_mesh()
-            .x_desc(sweep.parameter)
-            .y_desc("accuracy %")
-            .draw()
-            .map_err(|e| err(&e))?;
-        for (j, out) in output_names.iter().enumerate() {
-            let c = COLORS[j % COLORS.len()];
-            chart
-                .draw_series(LineSeries::new(
-                    sweep
-                        .points
-                        .iter()
-                        .map(|p| (p.value as f64, p.validation_accuracy_pct[j])),
-                    c.stroke_width(2),
-                ))
-                .map_err(|e| err(&e))?
-                .label(format!("{out} (validation)"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                });
-            chart
-                .draw_series(DashedLineSeries::new(
-                    sweep
-                        .points
-                        .iter()
-                        .map(|p| (p.value as f64, p.train_accuracy_pct[j])),
-                    6,
-                    4,
-                    c.stroke_width(1),
-                ))
-                .map_err(|e| err(&e))?
-                .label(format!("{out} (training)"))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1))
-                });
-            chart
-                .draw_series(
-                    sweep
-                        .points
-                        .iter()
-                        .filter(|p| p.value == sweep.best)
-                        .map(|p| {
-                            Circle::new(
-                                (p.value as f64, p.validation_accuracy_pct[j]),
-                                5,
-                                c.filled(),
-                            )
-                        }),
+        if spread {
+            let upper = sweep.points.iter().map(|pt| (pt.value as f64, mean(pt) + sd(pt)));
+            let lower = sweep.points.iter().rev().map(|pt| (pt.value as f64, mean(pt) - sd(pt)));
+            acc.push(
+                Series::new(
+                    if j == 0 { "±1 sd over seeds" } else { "" },
+                    upper.chain(lower).collect(),
+                    SeriesStyle::Band,
                 )
-                .map_err(|e| err(&e))?;
+                .color(c),
+            );
         }
-        draw_legend(&mut chart, SeriesLabelPosition::LowerRight, &name)?;
-        if has_ic {
-            let ics: Vec<(f64, f64, f64)> = sweep
+        acc.push(
+            Series::new(
+                format!("{out} (validation)"),
+                sweep.points.iter().map(|pt| (pt.value as f64, mean(pt))).collect(),
+                SeriesStyle::Line,
+            )
+            .color(c),
+        );
+        acc.push(
+            Series::new(
+                "",
+                sweep
+                    .points
+                    .iter()
+                    .filter(|pt| pt.value == sweep.best)
+                    .map(|pt| (chosen, mean(pt)))
+                    .collect(),
+                SeriesStyle::Marker,
+            )
+            .color(c),
+        );
+    }
+    let chosen_line = || {
+        Series::new(
+            format!("chosen {p} = {}", sweep.best),
+            vec![(chosen, 0.0)],
+            SeriesStyle::VLine,
+        )
+        .color(plotters::style::RGBColor(0, 0, 0))
+    };
+    acc.push(chosen_line());
+    let x_axis = || Axis::linear(p).integer();
+    let mut panels = vec![(
+        Axes::new(
+            format!("Validation accuracy vs {p}"),
+            x_axis(),
+            Axis::linear("accuracy / %"),
+        ),
+        acc,
+    )];
+    if sweep.points.iter().all(|pt| pt.bic.is_some() && pt.aic.is_some()) {
+        let curve = |f: fn(&crate::learn::select::SweepPoint) -> Option<f64>| {
+            sweep
                 .points
                 .iter()
-                .map(|p| (p.value as f64, p.bic.unwrap_or(0.0), p.aic.unwrap_or(0.0)))
-                .collect();
-            let (lo, hi) = ics
-                .iter()
-                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &(_, b, a)| {
-                    (l.min(b).min(a), h.max(b).max(a))
-                });
-            let (lo, hi) = padded(lo, hi);
-            let mut chart = ChartBuilder::on(&panels[1])
-                .caption(
-                    "Information criteria of the joint GMM (lower is better)",
-                    ("sans-serif", 18),
-                )
-                .margin(12)
-                .x_label_area_size(40)
-                .y_label_area_size(80)
-                .build_cartesian_2d(x_lo..x_hi, lo..hi)
-                .map_err(|e| err(&e))?;
-            chart
-                .configure_mesh()
-                .x_desc(sweep.parameter)
-                .y_desc("criterion")
-                .draw()
-                .map_err(|e| err(&e))?;
-            for (label, idx, c) in [("BIC", 1usize, COLORS[0]), ("AIC", 2, COLORS[1])] {
-                chart
-                    .draw_series(LineSeries::new(
-                        ics.iter().map(|t| (t.0, if idx == 1 { t.1 } else { t.2 })),
-                        c.stroke_width(2),
-                    ))
-                    .map_err(|e| err(&e))?
-                    .label(label)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                    });
-            }
-            draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, &name)?;
-        }
-        root.present().map_err(|e| err(&e))?;
+                .filter_map(|pt| Some((pt.value as f64, f(pt)?)))
+                .collect::<Vec<_>>()
+        };
+        panels.push((
+            Axes::new(
+                "Information criteria (lower is better)",
+                x_axis(),
+                Axis::linear("criterion"),
+            ),
+            vec![
+                Series::new("BIC", curve(|pt| pt.bic), SeriesStyle::Line).color(PALETTE[0]),
+                Series::new("AIC", curve(|pt| pt.aic), SeriesStyle::Dashed).color(PALETTE[1]),
+                chosen_line(),
+            ],
+        ));
     }
-    Ok(svg)
+    grid_svg(&name, (panels.len(), 1), &panels)
 }
