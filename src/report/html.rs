@@ -4,8 +4,85 @@
 use std::fmt::Write as _;
 
 use super::table::{opt, with_spread};
+use crate::dataset::io::format_number;
 use crate::experiment::reproduce::Reproduction;
 use crate::experiment::{PAPER_TABLE1, Table1};
+use crate::robot::RobotParams;
+
+/// The robot's parameters beside the report, loadable with `--robot`.
+pub const ROBOT_FILE: &str = "robot.toml";
+/// The experiment's configuration beside the report (JSON).
+pub const CONFIG_FILE: &str = "experiment.json";
+
+/// One figure of the page: its file (relative to the page), caption and SVG document.
+pub struct Figure {
+    pub file: String,
+    pub caption: String,
+    pub svg: String,
+}
+
+/// `value` flattened to `(dotted.key, text)` rows: numbers as the files write
+/// them, short lists on one line, long ones by their length.
+fn flatten(prefix: &str, value: &serde_json::Value, out: &mut Vec<(String, String)>) {
+    use serde_json::Value;
+    let key = |k: &str| {
+        if prefix.is_empty() {
+            k.to_string()
+        } else {
+            format!("{prefix}.{k}")
+        }
+    };
+    let scalar = |v: &Value| match v {
+        Value::Number(n) => n.as_f64().map_or_else(|| n.to_string(), format_number),
+        Value::String(s) => s.clone(),
+        Value::Null => "none".into(),
+        other => other.to_string(),
+    };
+    match value {
+        Value::Object(map) => {
+            for (k, v) in map {
+                flatten(&key(k), v, out);
+            }
+        }
+        Value::Array(items) if items.iter().all(|v| !v.is_object() && !v.is_array()) => {
+            let text = if items.len() <= 6 {
+                items.iter().map(scalar).collect::<Vec<_>>().join(", ")
+            } else {
+                format!("{} values (see the raw file)", items.len())
+            };
+            out.push((prefix.to_string(), text));
+        }
+        Value::Array(items) => {
+            for (i, v) in items.iter().enumerate() {
+                flatten(&format!("{prefix}[{i}]"), v, out);
+            }
+        }
+        v => out.push((prefix.to_string(), scalar(v))),
+    }
+}
+
+/// A compact table of `rows`, three name-value pairs per line.
+fn parameter_table(rows: &[(String, String)]) -> String {
+    let mut s = String::from("<table class=params><tbody>");
+    for chunk in rows.chunks(3) {
+        s.push_str("<tr>");
+        for (k, v) in chunk {
+            let _ = write!(s, "<th>{}</th><td>{}</td>", escape(k), escape(v));
+        }
+        s.push_str("</tr>");
+    }
+    s.push_str("</tbody></table>");
+    s
+}
+
+/// The parameters of `value` as [`parameter_table`].
+fn parameters_html(value: &impl serde::Serialize) -> String {
+    let mut rows = Vec::new();
+    if let Ok(v) = serde_json::to_value(value) {
+        flatten("", &v, &mut rows);
+    }
+    parameter_table(&rows)
+}
 
 /// Escapes text for HTML element content and attribute values.
 pub fn escape(s: &str) -> String {
@@ -100,8 +177,10 @@ fn observations(t: &Table1) -> Vec<String> {
     out
 }
 
-/// The whole page. `figures` are `(caption, svg document)` pairs, inlined.
-pub fn report_html(r: &Reproduction, robot_toml: &str, figures: &[(String, String)]) -> String {
+/// The whole page: the figures inlined, each linked to its file; the
+/// parameters of the run and the robot as compact tables, linked to the raw
+/// files [`CONFIG_FILE`] and [`ROBOT_FILE`] beside it.
+pub fn report_html(r: &Reproduction, robot: &RobotParams, figures: &[Figure]) -> String {
     let t = &r.table;
     let mut s = String::new();
     let _ = write!(
@@ -113,6 +192,7 @@ pub fn report_html(r: &Reproduction, robot_toml: &str, figures: &[(String, Strin
          td:first-child,td:nth-child(2){{text-align:left}}th{{background:#eef}}.paper{{background:#f6f6f6;color:#555}}\
          figure{{margin:1.5em 0}}figure svg{{max-width:100%;height:auto;border:1px solid #ddd}}\
          pre{{background:#f6f6f6;padding:0.8em;overflow:auto;font-size:0.85em}}code{{font-size:0.85em}}\
+         table.params th{{background:#f3f3fa;text-align:left;font-weight:normal;color:#444}}table.params td{{text-align:right}}\
          </style></head><body>"
     );
     let _ = write!(
@@ -157,19 +237,22 @@ pub fn report_html(r: &Reproduction, robot_toml: &str, figures: &[(String, Strin
          <em>measured</em> tip to the reference, so the tracker's per-session bias remains in the true-tip error.</li></ul>",
     );
     s.push_str("<h2>Figures</h2>");
-    for (caption, svg) in figures {
-        let body = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);
+    for f in figures {
+        let body = f.svg.find("<svg").map_or(f.svg.as_str(), |i| &f.svg[i..]);
         let _ = write!(
             s,
-            "<figure>{body}<figcaption>{}</figcaption></figure>",
-            escape(caption)
+            "<figure>{body}<figcaption>{} <a href=\"{}\">SVG</a></figcaption></figure>",
+            escape(&f.caption),
+            escape(&f.file)
         );
     }
     let _ = write!(
         s,
-        "<h2>Parameters</h2><h3>Experiment</h3><pre>{}</pre><h3>Robot (TOML, loadable with <code>--robot</code>)</h3><pre>{}</pre>",
-        escape(&serde_json::to_string_pretty(&r.config).unwrap_or_default()),
-        escape(robot_toml)
+        "<h2>Parameters</h2><h3>Experiment (<a href=\"{CONFIG_FILE}\">{CONFIG_FILE}</a>)</h3>{}\
+         <h3>Robot (<a href=\"{ROBOT_FILE}\">{ROBOT_FILE}</a>, loadable with <code>--robot</code>)</h3>{}\
+         <p>Raw results: <a href=\"table1.json\">table1.json</a>, <a href=\"table1.md\">table1.md</a>; every figure as an SVG file in <a href=\"figures/\">figures/</a>.</p>",
+        parameters_html(&r.config),
+        parameters_html(robot)
     );
     let _ = write!(
         s,
@@ -203,6 +286,26 @@ mod tests {
         let ours = [("CC-IK", 8.061), ("KNNR", 1.964), ("GMR", 1.5)];
         assert_eq!(cc_and_least_improvement(&ours), Some((8.061, 75.6)));
         assert_eq!(cc_and_least_improvement(&ours[1..]), None);
+    }
+
+    #[test]
+    fn parameters_flatten_to_one_row_per_leaf() {
+        let v = serde_json::json!({"a": {"b": -0.0, "c": [1.0, 2.5]}, "d": "x", "e": null, "f": [0, 1, 2, 3, 4, 5, 6]});
+        let mut rows = Vec::new();
+        flatten("", &v, &mut rows);
+        let rows: Vec<(&str, &str)> = rows.iter().map(|(k, v)| (k.as_str(), v.as_str())).collect();
+        assert_eq!(
+            rows,
+            [
+                ("a.b", "0"),
+                ("a.c", "1, 2.5"),
+                ("d", "x"),
+                ("e", "none"),
+                ("f", "7 values (see the raw file)")
+            ]
+        );
+        let t = parameter_table(&[("k".into(), "<v>".into())]);
+        assert!(t.contains("<th>k</th><td>&lt;v&gt;</td>"), "{t}");
     }
 
     #[test]

@@ -7,10 +7,11 @@ use std::path::{Path, PathBuf};
 
 use super::figure3::{Figure3Error, figure3_svg};
 use super::figures::{figure4_svg, test_errors_svg, tracking_svg};
-use super::html::report_html;
+use super::html::{CONFIG_FILE, Figure, ROBOT_FILE, report_html};
 use super::selection::selection_svg;
 use super::svg::PlotError;
 use super::table::table1_markdown;
+use crate::dataset::io::tidy_json;
 use crate::experiment::reproduce::Reproduction;
 use crate::fsutil::{Staging, WriteError, ensure_writable_dir, replace_dir_with, resolve_symlinks};
 use crate::robot::RobotModel;
@@ -103,23 +104,31 @@ fn write_into(
             figure4_svg(&gmr.model, &r.train_inputs, &r.reference)?,
         ));
     }
-    for (m, (fig_err, fig_sel)) in r
-        .learned
-        .iter()
-        .zip([("06", "07"), ("10", "11"), ("14", "12")])
-    {
+    for (m, (fig_err, fig_sel)) in r.learned.iter().zip([(6, 7), (10, 11), (14, 12)]) {
         let lower = m.name.to_lowercase();
         figures.push((
-            format!("fig{fig_err}_{lower}_test_errors.svg"),
-            format!("Figure {fig_err}: absolute test-set errors of {}.", m.name),
+            format!("fig{fig_err:02}_{lower}_test_errors.svg"),
+            format!(
+                "Figure {fig_err}: absolute test-set errors of {} — left, every test sample (outliers past the axis drawn at its edge and counted); right, their distribution on a log axis with the median and the 95th percentile.",
+                m.name
+            ),
             test_errors_svg(m.name, &m.test_abs_errors, &out_cols)?,
         ));
         if let Some(s) = r.sweeps.iter().find(|s| s.kind == m.model_kind()) {
             figures.push((
-                format!("fig{fig_sel}_{lower}_selection.svg"),
+                format!("fig{fig_sel:02}_{lower}_selection.svg"),
                 format!(
-                    "Figure {fig_sel}: selection of {}'s {} ({}); chosen {}.",
-                    m.name, s.parameter, s.criterion, s.best
+                    "Figure {fig_sel}: selection of {}'s {} ({}): validation accuracy{}, chosen {} = {}.",
+                    m.name,
+                    s.parameter,
+                    s.criterion,
+                    if s.points.iter().any(|p| p.validation_accuracy_std_pct.iter().any(|v| *v > 0.0)) {
+                        " with ±1 standard deviation over seeds"
+                    } else {
+                        ""
+                    },
+                    s.parameter,
+                    s.best
                 ),
                 selection_svg(s, &out_cols)?,
             ));
@@ -133,12 +142,12 @@ fn write_into(
         .collect();
     figures.push((
         "fig15_tracking_open_loop.svg".into(),
-        "Figure 15: the 60 mm circle tracked open loop (feedforward IK, equation 15) by each method.".into(),
+        "Figure 15: the 60 mm circle tracked open loop (feedforward IK, equation 15) by each method, in the y-z plane with equal scale.".into(),
         tracking_svg("Open-loop tracking", &open)?,
     ));
     figures.push((
-        "fig15_tracking_closed_loop.svg".into(),
-        "Beyond the paper: the same circle tracked closed loop (learned IK + PI correction on the measured tip).".into(),
+        "fig16_tracking_closed_loop.svg".into(),
+        "Figure 16 (beyond the paper): the same circle tracked closed loop (learned IK + PI correction on the measured tip).".into(),
         tracking_svg("Closed-loop tracking", &closed)?,
     ));
     let mut written = Vec::new();
@@ -149,10 +158,34 @@ fn write_into(
         what: "robot parameters",
         message: e.to_string(),
     })?;
-    let inline: Vec<(String, String)> = figures.into_iter().map(|(_, c, s)| (c, s)).collect();
-    let html = report_html(r, &robot_toml, &inline);
+    written.push(staging.write(ROBOT_FILE, robot_toml.as_bytes())?);
+    let mut config = serde_json::to_value(&r.config).map_err(|e| ReportError::Serialize {
+        what: "the experiment's configuration",
+        message: e.to_string(),
+    })?;
+    tidy_json(&mut config);
+    let config_json =
+        serde_json::to_vec_pretty(&config).map_err(|e| ReportError::Serialize {
+            what: "the experiment's configuration",
+            message: e.to_string(),
+        })?;
+    written.push(staging.write(CONFIG_FILE, &config_json)?);
+    let inline: Vec<Figure> = figures
+        .into_iter()
+        .map(|(file, caption, svg)| Figure {
+            file: format!("figures/{file}"),
+            caption,
+            svg,
+        })
+        .collect();
+    let html = report_html(r, robot.params(), &inline);
     written.push(staging.write("report.html", html.as_bytes())?);
-    let json = serde_json::to_vec_pretty(&r.table).map_err(|e| ReportError::Serialize {
+    let mut table = serde_json::to_value(&r.table).map_err(|e| ReportError::Serialize {
+        what: "Table 1",
+        message: e.to_string(),
+    })?;
+    tidy_json(&mut table);
+    let json = serde_json::to_vec_pretty(&table).map_err(|e| ReportError::Serialize {
         what: "Table 1",
         message: e.to_string(),
     })?;
