@@ -102,7 +102,7 @@ fn quick_reproduction_writes_table_figures_and_report() {
         "fig12_elm_selection.svg",
         "fig14_elm_test_errors.svg",
         "fig15_tracking_open_loop.svg",
-        "fig15_tracking_closed_loop.svg",
+        "fig16_tracking_closed_loop.svg",
     ] {
         let svg = std::fs::read_to_string(out.join("figures").join(fig)).unwrap();
         assert!(

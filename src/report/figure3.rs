@@ -39,9 +39,18 @@ pub fn figure3_svg(table: &Table) -> Result<String, Figure3Error> {
     };
     let mm = |a: &str| Axis::linear(format!("{a} / mm"));
     let panels = [
-        (Axes::new("Tip, top view (x-y)", mm("x"), mm("y")).equal(), pts(&x, &y)),
-        (Axes::new("Tip, side view (x-z)", mm("x"), mm("z")).equal(), pts(&x, &z)),
-        (Axes::new("Tip, front view (y-z)", mm("y"), mm("z")).equal(), pts(&y, &z)),
+        (
+            Axes::new("Tip, top view (x-y)", mm("x"), mm("y")).equal(),
+            pts(&x, &y),
+        ),
+        (
+            Axes::new("Tip, side view (x-z)", mm("x"), mm("z")).equal(),
+            pts(&x, &z),
+        ),
+        (
+            Axes::new("Tip, front view (y-z)", mm("y"), mm("z")).equal(),
+            pts(&y, &z),
+        ),
         (
             Axes::new(
                 "Servo commands",

@@ -85,8 +85,12 @@ pub fn error_panels(name: &str, unit: &str, errors: &[f64]) -> [(Axes, Vec<Serie
             SeriesStyle::VLine,
         )
         .color(PALETTE[2]),
-        Series::new(format!("95 % {p95:.2}"), vec![(p95, 0.0)], SeriesStyle::VLine)
-            .color(PALETTE[3]),
+        Series::new(
+            format!("95 % {p95:.2}"),
+            vec![(p95, 0.0)],
+            SeriesStyle::VLine,
+        )
+        .color(PALETTE[3]),
     ];
     [
         (
@@ -153,10 +157,18 @@ pub fn predicted_vs_measured_svg(
             )
             .equal(),
             vec![
-                Series::new("", t.iter().copied().zip(p.iter().copied()).collect(), SeriesStyle::Points(2))
-                    .color(PALETTE[0]),
-                Series::new("predicted = measured", vec![(lo, lo), (hi, hi)], SeriesStyle::Dashed)
-                    .color(PALETTE[1]),
+                Series::new(
+                    "",
+                    t.iter().copied().zip(p.iter().copied()).collect(),
+                    SeriesStyle::Points(2),
+                )
+                .color(PALETTE[0]),
+                Series::new(
+                    "predicted = measured",
+                    vec![(lo, lo), (hi, hi)],
+                    SeriesStyle::Dashed,
+                )
+                .color(PALETTE[1]),
             ],
         ));
         let errors: Vec<f64> = t.iter().zip(&p).map(|(a, b)| (a - b).abs()).collect();
@@ -291,16 +303,33 @@ pub fn figure4_svg(
         let label = if i == 0 { "2σ ellipses" } else { "" };
         left.push(Series::new(label, e, SeriesStyle::Line).color(PALETTE[0]));
     }
-    left.push(Series::new("component means", centers, SeriesStyle::Marker).color(RGBColor(0, 0, 0)));
+    left.push(
+        Series::new("component means", centers, SeriesStyle::Marker).color(RGBColor(0, 0, 0)),
+    );
     let along = generalize_along(model, circle, 200);
     let n = along.mean.n_rows();
     let mut right = Vec::new();
     for (j, out) in model.output_columns().iter().enumerate() {
         let c = PALETTE[j % PALETTE.len()];
-        let at = |i: usize, k: f64| (along.phase_rad[i], along.mean.get(i, j) + k * along.std.get(i, j));
-        let band: Vec<(f64, f64)> = (0..n).map(|i| at(i, 2.0)).chain((0..n).rev().map(|i| at(i, -2.0))).collect();
+        let at = |i: usize, k: f64| {
+            (
+                along.phase_rad[i],
+                along.mean.get(i, j) + k * along.std.get(i, j),
+            )
+        };
+        let band: Vec<(f64, f64)> = (0..n)
+            .map(|i| at(i, 2.0))
+            .chain((0..n).rev().map(|i| at(i, -2.0)))
+            .collect();
         right.push(Series::new("", band, SeriesStyle::Band).color(c));
-        right.push(Series::new(out.clone(), (0..n).map(|i| at(i, 0.0)).collect(), SeriesStyle::Line).color(c));
+        right.push(
+            Series::new(
+                out.clone(),
+                (0..n).map(|i| at(i, 0.0)).collect(),
+                SeriesStyle::Line,
+            )
+            .color(c),
+        );
     }
     grid_svg(
         name,
@@ -349,7 +378,11 @@ mod tests {
         let [(axes, samples), (_, dist)] = error_panels("left", "deg", &errors);
         let (_, hi) = axes.y.range.expect("clipped");
         assert!(hi < 5.0, "{hi}");
-        assert!(samples[1].name.starts_with("5 above"), "{}", samples[1].name);
+        assert!(
+            samples[1].name.starts_with("5 above"),
+            "{}",
+            samples[1].name
+        );
         assert_eq!(samples[1].points.len(), 5);
         assert_eq!(samples[0].points.len(), 95);
         assert_eq!(dist[0].points.last(), Some(&(80.0, 100.0)));

@@ -164,11 +164,10 @@ fn write_into(
         message: e.to_string(),
     })?;
     tidy_json(&mut config);
-    let config_json =
-        serde_json::to_vec_pretty(&config).map_err(|e| ReportError::Serialize {
-            what: "the experiment's configuration",
-            message: e.to_string(),
-        })?;
+    let config_json = serde_json::to_vec_pretty(&config).map_err(|e| ReportError::Serialize {
+        what: "the experiment's configuration",
+        message: e.to_string(),
+    })?;
     written.push(staging.write(CONFIG_FILE, &config_json)?);
     let inline: Vec<Figure> = figures
         .into_iter()

@@ -23,11 +23,21 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
         let c = PALETTE[j % PALETTE.len()];
         let mean = |pt: &crate::learn::select::SweepPoint| pt.validation_accuracy_pct[j];
         let sd = |pt: &crate::learn::select::SweepPoint| {
-            pt.validation_accuracy_std_pct.get(j).copied().unwrap_or(0.0)
+            pt.validation_accuracy_std_pct
+                .get(j)
+                .copied()
+                .unwrap_or(0.0)
         };
         if spread {
-            let upper = sweep.points.iter().map(|pt| (pt.value as f64, mean(pt) + sd(pt)));
-            let lower = sweep.points.iter().rev().map(|pt| (pt.value as f64, mean(pt) - sd(pt)));
+            let upper = sweep
+                .points
+                .iter()
+                .map(|pt| (pt.value as f64, mean(pt) + sd(pt)));
+            let lower = sweep
+                .points
+                .iter()
+                .rev()
+                .map(|pt| (pt.value as f64, mean(pt) - sd(pt)));
             acc.push(
                 Series::new(
                     if j == 0 { "±1 sd over seeds" } else { "" },
@@ -40,7 +50,11 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
         acc.push(
             Series::new(
                 format!("{out} (validation)"),
-                sweep.points.iter().map(|pt| (pt.value as f64, mean(pt))).collect(),
+                sweep
+                    .points
+                    .iter()
+                    .map(|pt| (pt.value as f64, mean(pt)))
+                    .collect(),
                 SeriesStyle::Line,
             )
             .color(c),
@@ -77,7 +91,11 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
         ),
         acc,
     )];
-    if sweep.points.iter().all(|pt| pt.bic.is_some() && pt.aic.is_some()) {
+    if sweep
+        .points
+        .iter()
+        .all(|pt| pt.bic.is_some() && pt.aic.is_some())
+    {
         let curve = |f: fn(&crate::learn::select::SweepPoint) -> Option<f64>| {
             sweep
                 .points

@@ -302,7 +302,10 @@ fn tick_label(v: f64, scale: Scale, step: f64) -> String {
         Scale::Linear => {
             let decimals = (-step.log10().floor()).max(0.0) as usize;
             let s = format!("{:.*}", decimals, v);
-            if s.trim_start_matches('-').chars().all(|c| c == '0' || c == '.') {
+            if s.trim_start_matches('-')
+                .chars()
+                .all(|c| c == '0' || c == '.')
+            {
                 // No "-0" or "-0.0" for a tick at zero.
                 s.trim_start_matches('-').to_string()
             } else {
@@ -323,7 +326,10 @@ fn axis_ticks(
     match axis.scale {
         Scale::Log10 => {
             let (bold, light) = log_ticks(lo, hi);
-            let labels = bold.iter().map(|v| tick_label(*v, Scale::Log10, 1.0)).collect();
+            let labels = bold
+                .iter()
+                .map(|v| tick_label(*v, Scale::Log10, 1.0))
+                .collect();
             (bold, light, labels)
         }
         Scale::Linear => {
@@ -374,7 +380,11 @@ impl Ranged for Ticked {
 fn legend_layout(series: &[Series], width: f64) -> (Vec<(usize, f64, usize)>, usize) {
     let mut out = Vec::new();
     let (mut row, mut x) = (0, 0.0);
-    for (i, s) in series.iter().enumerate().filter(|(_, s)| !s.name.is_empty()) {
+    for (i, s) in series
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| !s.name.is_empty())
+    {
         let w = legend_item_width(&s.name);
         if x > 0.0 && x + w > width {
             row += 1;
@@ -411,7 +421,10 @@ fn draw_swatch<DB: DrawingBackend>(
             c.stroke_width(3),
         )),
         SeriesStyle::Dashed | SeriesStyle::VLine => {
-            area.draw(&PathElement::new(vec![(x, y), (x + 10, y)], c.stroke_width(2)))?;
+            area.draw(&PathElement::new(
+                vec![(x, y), (x + 10, y)],
+                c.stroke_width(2),
+            ))?;
             area.draw(&PathElement::new(
                 vec![(x + 16, y), (x + 26, y)],
                 c.stroke_width(2),
@@ -579,7 +592,10 @@ pub fn draw_panel<DB: DrawingBackend>(
                 .draw_series(DashedLineSeries::new(pts, 8, 5, c.stroke_width(2)))
                 .map(|_| ()),
             SeriesStyle::Points(r) => chart
-                .draw_series(pts.into_iter().map(|p| Circle::new(p, r, c.mix(0.6).filled())))
+                .draw_series(
+                    pts.into_iter()
+                        .map(|p| Circle::new(p, r, c.mix(0.6).filled())),
+                )
                 .map(|_| ()),
             SeriesStyle::Above(r) => chart
                 .draw_series(
@@ -594,9 +610,18 @@ pub fn draw_panel<DB: DrawingBackend>(
                 .draw_series(pts.into_iter().map(|p| Circle::new(p, 7, c.filled())))
                 .map(|_| ()),
             SeriesStyle::VLine => chart
-                .draw_series(pts.into_iter().map(|p| {
-                    DashedLineSeries::new(vec![(p.0, yl), (p.0, yh)], 8, 5, c.stroke_width(2))
-                }).flatten())
+                .draw_series(
+                    pts.into_iter()
+                        .map(|p| {
+                            DashedLineSeries::new(
+                                vec![(p.0, yl), (p.0, yh)],
+                                8,
+                                5,
+                                c.stroke_width(2),
+                            )
+                        })
+                        .flatten(),
+                )
                 .map(|_| ()),
         }
         .map_err(|e| err(&e))?;
@@ -708,8 +733,12 @@ mod tests {
             })
             .collect();
         let axes = Axes::new("c", Axis::linear("y / mm"), Axis::linear("z / mm")).equal();
-        let svg = grid_svg("c", (1, 1), &[(axes, vec![Series::new("", circle, SeriesStyle::Line)])])
-            .unwrap();
+        let svg = grid_svg(
+            "c",
+            (1, 1),
+            &[(axes, vec![Series::new("", circle, SeriesStyle::Line)])],
+        )
+        .unwrap();
         // The polyline with the most points is the circle (the axes are lines of two).
         let pts: Vec<(f64, f64)> = svg
             .split("points=\"")
@@ -769,7 +798,14 @@ mod tests {
             .lines()
             .filter(|l| l.contains("<circle") && l.contains("r=\"2\""))
             .map(|l| -> f64 {
-                l.split("cy=\"").nth(1).unwrap().split('"').next().unwrap().parse().unwrap()
+                l.split("cy=\"")
+                    .nth(1)
+                    .unwrap()
+                    .split('"')
+                    .next()
+                    .unwrap()
+                    .parse()
+                    .unwrap()
             })
             .fold(f64::MAX, f64::min);
         assert!(text_y("first series") + TEXT_PX / 2.0 < top_dot - 4.0);
