@@ -9,14 +9,16 @@ mod common;
 use common::{bin, success_json};
 
 /// Today's `track --json` (CC-IK, default robot, seed 0, 3 laps), as the
-/// binary before `--trajectory` printed it.
+/// binary before `--trajectory` printed it, but for the control period that
+/// is now the decimal 0.032515 s rather than 650.3 / 20000 one ulp below it,
+/// which moves the last digits.
 #[test]
 fn default_json_keeps_todays_numbers_and_keys() {
     let v = success_json(bin().args(["track", "--json"]));
     assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 8.037910347841251);
     assert_eq!(
         v["tracking_rmse_true_mm"].as_f64().unwrap(),
-        7.95924304741132
+        7.959243047411321
     );
     assert_eq!(v["samples"], 924);
     assert_eq!(v["clamped_steps"], 0);
@@ -24,7 +26,7 @@ fn default_json_keeps_todays_numbers_and_keys() {
     assert_eq!(v["warmup_laps"], 1);
     assert_eq!(v["ik"], "cc");
     assert!(v["closed_loop"].is_null());
-    assert_eq!(v["dt_s"].as_f64().unwrap(), 0.032514999999999995);
+    assert_eq!(v["dt_s"].as_f64().unwrap(), 0.032515);
     // The new keys.
     assert_eq!(v["trajectory"], "circle");
     assert_eq!(v["clamped_commands"], 0);
@@ -43,10 +45,10 @@ fn default_json_keeps_todays_numbers_and_keys() {
         "--laps",
         "2",
     ]));
-    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 1.4193118904342317);
+    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 1.4193118904345396);
     assert_eq!(
         v["tracking_rmse_true_mm"].as_f64().unwrap(),
-        1.191575879535787
+        1.191575879535802
     );
 }
 

@@ -38,6 +38,22 @@ impl Controller for OpenLoop {
 /// scored ones record four 3-vectors each: about 1 GB at the limit).
 pub const MAX_TRACKED_STEPS: usize = 10_000_000;
 
+/// The time of control step `k`, `k dt_s`, as the nearest `f64` to the
+/// exact product when `dt_s` is a decimal of at most nine places: `k` times
+/// the whole number of its last places is exact, and one division by a power
+/// of ten rounds once, so step 308 of 0.032515 s is 10.01462 s rather than the
+/// 10.014619999999999 the floating-point product gives.
+pub fn step_time_s(k: usize, dt_s: f64) -> f64 {
+    for places in 0..=9 {
+        let scale = 10f64.powi(places);
+        let units = (dt_s * scale).round();
+        if units / scale == dt_s && units * (k as f64) < 9.0e15 {
+            return units * k as f64 / scale;
+        }
+    }
+    k as f64 * dt_s
+}
+
 /// How to run a tracking experiment.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct TrackingConfig {
@@ -57,7 +73,9 @@ impl Default for TrackingConfig {
         Self {
             laps: 3,
             warmup_laps: 1,
-            dt_s: 650.3 / 20_000.0,
+            // 650.3 s of protocol over 20,000 samples, written as the decimal
+            // it is: the quotient in floating point prints as 0.032514999999999995.
+            dt_s: 0.032515,
             insertion_gain_per_s: 2.0,
         }
     }
@@ -209,7 +227,7 @@ pub fn track_with(
     let mut last_measured = None;
     let mut out_cmd = [0.0; 2];
     for k in 0..total {
-        let t = k as f64 * cfg.dt_s;
+        let t = step_time_s(k, cfg.dt_s);
         let r = reference.target(t);
         let goal = controller.ik_target(t, r, last_measured);
         ik.predict_into(&goal, &mut out_cmd);
@@ -235,4 +253,19 @@ pub fn track_with(
     res.rmse_mm = rms_distance(&res.measured_mm, &res.reference_mm);
     res.rmse_true_mm = rms_distance(&res.true_mm, &res.reference_mm);
     Ok(res)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::step_time_s;
+
+    #[test]
+    fn step_times_are_the_decimals_they_stand_for() {
+        assert_eq!(step_time_s(308, 0.032515), 10.01462);
+        assert_eq!(step_time_s(3, 0.1), 0.3);
+        assert_eq!(step_time_s(0, 0.032515), 0.0);
+        // Not a short decimal: the plain product.
+        let dt = 1.0 / 3.0;
+        assert_eq!(step_time_s(7, dt), 7.0 * dt);
+    }
 }

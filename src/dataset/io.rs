@@ -69,9 +69,19 @@ fn read_from<S: AsRef<str>>(
         file: file(),
         source,
     };
+    let mut reader = std::io::BufReader::with_capacity(64 * 1024, reader);
+    let delimiter = {
+        use std::io::BufRead as _;
+        let head = reader.fill_buf().map_err(|source| DatasetError::Io {
+            file: file(),
+            source,
+        })?;
+        sniff_delimiter(head)
+    };
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .flexible(true)
+        .delimiter(delimiter)
         .trim(csv::Trim::All)
         .from_reader(reader);
     let header = rdr.byte_headers().map_err(csv_err)?.clone();
@@ -188,8 +198,8 @@ fn list_columns(all: &[String]) -> String {
 }
 
 /// Writes `table` to `path` whole or not at all (`-` is standard output).
-/// Numbers use Rust's shortest round-trip formatting, so reading the file back
-/// gives the same bits.
+/// Numbers are written by [`format_number`], so reading the file back gives
+/// the same values (negative zero reads back as zero).
 pub fn write_csv(path: &Path, table: &Table) -> Result<(), DatasetError> {
     write_atomic_with(path, |w| write_csv_to(w, &table.columns, &table.data))?;
     Ok(())
@@ -210,8 +220,7 @@ pub fn write_csv_to<S: AsRef<str>>(
             if j > 0 {
                 line.push(',');
             }
-            use std::fmt::Write as _;
-            write!(line, "{v}").expect("write to String");
+            line.push_str(&format_number(*v));
         }
         line.push('\n');
         w.write_all(line.as_bytes())?;
@@ -219,9 +228,95 @@ pub fn write_csv_to<S: AsRef<str>>(
     Ok(())
 }
 
+/// Negative zero as zero: a computed `-0.0` (a product or difference that
+/// rounded to nothing) means no more than `0` and is written as `0`.
+pub fn tidy(v: f64) -> f64 {
+    if v == 0.0 { 0.0 } else { v }
+}
+
+/// The text of a number in every CSV and JSON tendon-ik writes: the fewest
+/// digits that read back as the same `f64` (Rust's shortest round-trip), in
+/// plain or exponent notation, whichever is shorter, and `0` for negative zero.
+///
+/// ```
+/// use tendon_ik::dataset::io::format_number;
+/// assert_eq!(format_number(-0.0), "0");
+/// assert_eq!(format_number(0.1 + 0.2), "0.30000000000000004");
+/// assert_eq!(format_number(-7.105427357601002e-15), "-7.105427357601002e-15");
+/// assert_eq!(format_number(200.0), "200");
+/// assert_eq!(format_number(1e21), "1e21");
+/// ```
+pub fn format_number(v: f64) -> String {
+    let v = tidy(v);
+    let plain = format!("{v}");
+    let exp = format!("{v:e}");
+    if exp.len() < plain.len() { exp } else { plain }
+}
+
+/// Writes every negative zero in a JSON value as zero, so a JSON object
+/// reads as its CSV twin ([`format_number`]); serde_json already writes the
+/// shortest round-trip digits of every other number.
+pub fn tidy_json(value: &mut serde_json::Value) {
+    match value {
+        serde_json::Value::Number(n) => {
+            if n.as_f64() == Some(0.0) && n.is_f64() {
+                *n = serde_json::Number::from_f64(0.0).expect("zero is finite");
+            }
+        }
+        serde_json::Value::Array(items) => items.iter_mut().for_each(tidy_json),
+        serde_json::Value::Object(map) => map.values_mut().for_each(tidy_json),
+        _ => {}
+    }
+}
+
+/// The field separator of a CSV: the one of `,`, `;` and tab that the header
+/// line holds most often, comma on a tie. A spreadsheet in a locale whose
+/// decimal mark is a comma saves `;`-separated files, and a copy from a table
+/// gives tabs; either reads as well as a comma-separated file.
+fn sniff_delimiter(head: &[u8]) -> u8 {
+    let line = head.split(|&b| b == b'\n').next().unwrap_or(head);
+    let count = |d: u8| line.iter().filter(|&&b| b == d).count();
+    [b';', b'\t']
+        .into_iter()
+        .filter(|&d| count(d) > count(b','))
+        .max_by_key(|&d| count(d))
+        .unwrap_or(b',')
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn semicolon_and_tab_separated_files_read_like_comma_separated_ones() {
+        for text in [
+            "x;y\n1.5;2\n3;-4\n",
+            "x\ty\n1.5\t2\n3\t-4\n",
+            "x,y\n1.5,2\n3,-4\n",
+        ] {
+            let t = read_csv_from(text.as_bytes(), "f").unwrap();
+            assert_eq!(t.columns, ["x", "y"], "{text:?}");
+            assert_eq!(t.data.row(1), [3.0, -4.0], "{text:?}");
+        }
+        // A comma in a header name of a semicolon file does not win.
+        let t = read_csv_from("a,b;c;d\n1;2;3\n".as_bytes(), "f").unwrap();
+        assert_eq!(t.columns, ["a,b", "c", "d"]);
+    }
+
+    #[test]
+    fn numbers_are_written_short_and_without_negative_zero() {
+        let data =
+            RowMatrix::from_vec(1, 4, vec![-0.0, -7.105427357601002e-15, 200.0, 0.032515]).unwrap();
+        let mut out = Vec::new();
+        write_csv_to(&mut out, &["a", "b", "c", "d"], &data).unwrap();
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            "a,b,c,d\n0,-7.105427357601002e-15,200,0.032515\n"
+        );
+        let mut v = serde_json::json!({"a": -0.0, "b": [1.5, -0.0], "c": -2});
+        tidy_json(&mut v);
+        assert_eq!(v.to_string(), r#"{"a":0.0,"b":[1.5,0.0],"c":-2}"#);
+    }
 
     #[test]
     fn round_trip_keeps_every_bit() {
