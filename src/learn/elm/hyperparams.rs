@@ -15,15 +15,19 @@ pub const MAX_HIDDEN: usize = 10_000;
 /// The hidden neurons' activation `g`; `w_i` and `b_i` are the random input
 /// weights and bias of neuron `i`, `x` the input row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
 pub enum Activation {
     /// `1 / (1 + exp(-(w_i . x + b_i)))`, the paper's equation 14.
     #[default]
+    #[serde(alias = "Sigmoid")]
     Sigmoid,
     /// `tanh(w_i . x + b_i)`.
+    #[serde(alias = "Tanh")]
     Tanh,
     /// Gaussian `exp(-gamma_i |x - w_i|^2)`: `w_i` is the centre and
     /// `gamma_i = 1 / (2 sigma_i^2)` with width `sigma_i = 2^{b_i}`, so widths
     /// span 0.5 to 2, the scale of inputs normalised to [-1, 1].
+    #[serde(alias = "Rbf")]
     Rbf,
 }
 

@@ -12,13 +12,16 @@ pub const MAX_K: usize = 64;
 
 /// How the k neighbours' outputs are averaged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
 pub enum Weights {
     /// Weight each neighbour by the inverse of its Euclidean distance (the
     /// paper's equation 13, scikit-learn's `weights="distance"`). Neighbours at
     /// distance zero take all the weight, shared equally.
     #[default]
+    #[serde(alias = "Distance")]
     Distance,
     /// The plain mean of the k outputs (scikit-learn's `weights="uniform"`).
+    #[serde(alias = "Uniform")]
     Uniform,
 }
 
