@@ -2,6 +2,8 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use tendon_ik::fsutil::{refuse_output_naming_input, write_atomic};
+use tendon_ik::report::figures::predicted_vs_measured_svg;
 use tendon_ik::workflow::evaluate;
 
 use super::common::print_json;
@@ -17,10 +19,21 @@ pub struct EvaluateArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     json: bool,
+    /// Also draw, per output, predicted against measured and the error
+    /// distribution, as an SVG file (written whole or not at all).
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
 }
 
 pub fn run(a: EvaluateArgs) -> anyhow::Result<ExitCode> {
+    if let Some(plot) = &a.plot {
+        refuse_output_naming_input(plot, &[&a.model, &a.data])?;
+    }
     let r = evaluate(&a.model, &a.data)?;
+    if let Some(plot) = &a.plot {
+        let svg = predicted_vs_measured_svg(&r.measured, &r.predicted, &r.output_columns)?;
+        write_atomic(plot, svg.as_bytes())?;
+    }
     if a.json {
         print_json(&r)?;
         return Ok(ExitCode::SUCCESS);
@@ -39,13 +52,30 @@ pub fn run(a: EvaluateArgs) -> anyhow::Result<ExitCode> {
         "{:>12} {:>12} {:>12} {:>12} {:>10}",
         "output", "accuracy %", "RMSE", "MAE", "R2"
     )?;
+    let mut undefined = false;
     for c in &r.output_columns {
         let m = &r.metrics[c];
+        let r2 = m.r2.map_or_else(
+            || {
+                undefined = true;
+                "undefined".to_string()
+            },
+            |v| format!("{v:.5}"),
+        );
         writeln!(
             out,
-            "{c:>12} {:>12.3} {:>12.5} {:>12.5} {:>10.5}",
-            m.accuracy_pct, m.rmse, m.mae, m.r2
+            "{c:>12} {:>12.3} {:>12.5} {:>12.5} {r2:>10}",
+            m.accuracy_pct, m.rmse, m.mae
         )?;
+    }
+    if undefined {
+        writeln!(
+            out,
+            "R2 is undefined where the measured values do not vary (one row, or a constant column)."
+        )?;
+    }
+    if let Some(plot) = &a.plot {
+        writeln!(out, "plot: {}", plot.display())?;
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -6,8 +6,9 @@ use tendon_ik::control::{
     ColumnMap, FeedbackConfig, Mapped, PiFeedback, Reference, ShapeParams, TRAJECTORY_NAMES,
     TrackingConfig, Trajectory, track, track_with,
 };
-use tendon_ik::dataset::io::write_csv;
-use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input};
+use tendon_ik::dataset::io::{tidy_json, write_csv};
+use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input, write_atomic};
+use tendon_ik::report::figures::tracking_svg;
 
 use super::common::summary;
 use tendon_ik::dataset::collect::{SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS};
@@ -53,6 +54,10 @@ pub struct TrackArgs {
     /// x_true_mm..z_true_mm); `-` is standard output
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Draw the reference and the tracked tip (measured and true) in the y-z
+    /// plane as an SVG file (written whole or not at all)
+    #[arg(long, value_name = "FILE.svg")]
+    plot: Option<PathBuf>,
     /// The model's input columns that are the robot's tip x,y,z, in that order
     /// (for a model trained on columns not named as `collect` names them)
     #[arg(long, value_name = "X,Y,Z", value_delimiter = ',', requires = "model")]
@@ -117,7 +122,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     if args.laps == 0 {
         anyhow::bail!("--laps must be at least 1");
     }
-    if let Some(out) = &args.out {
+    for out in args.out.iter().chain(&args.plot) {
         let mut inputs: Vec<&std::path::Path> = Vec::new();
         if !TRAJECTORY_NAMES.contains(&args.trajectory.as_str()) {
             inputs.push(std::path::Path::new(&args.trajectory));
@@ -125,6 +130,9 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         inputs.extend(args.model.as_deref());
         inputs.extend(args.robot.as_deref());
         refuse_output_naming_input(out, &inputs)?;
+    }
+    if let (Some(out), Some(plot)) = (&args.out, &args.plot) {
+        refuse_output_naming_input(plot, &[out.as_path()])?;
     }
     let cfg = TrackingConfig {
         laps: args.laps,
@@ -247,6 +255,15 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         write_csv(out, &res.to_table("track"))
             .with_context(|| format!("writing the tracking run to {}", out.display()))?;
     }
+    if let Some(plot) = &args.plot {
+        let name = match &args.model {
+            Some(_) => ik_name.clone(),
+            None => "CC-IK".to_string(),
+        };
+        let title = format!("{name} on {}", args.trajectory);
+        let svg = tracking_svg(&title, &[(title.as_str(), &res)])?;
+        write_atomic(plot, svg.as_bytes())?;
+    }
     let effects_on: Vec<&str> = EFFECT_NAMES
         .iter()
         .copied()
@@ -256,7 +273,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         })
         .collect();
     if args.json {
-        let obj = serde_json::json!({
+        let mut obj = serde_json::json!({
             "ik": ik_name,
             "closed_loop": feedback,
             "seed": args.seed,
@@ -274,7 +291,9 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             "max_error_true_mm": max_error_true_mm,
             "clamped_commands": res.clamped_steps,
             "out": args.out.as_ref().map(|p| p.display().to_string()),
+            "plot": args.plot.as_ref().map(|p| p.display().to_string()),
         });
+        tidy_json(&mut obj);
         print_summary(&args.out, format_args!("{obj}"))?;
     } else {
         print_summary(

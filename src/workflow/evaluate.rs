@@ -19,13 +19,45 @@ pub struct EvaluateReport {
     pub clamped_rows: usize,
     pub hyperparameters: Hyperparameters,
     /// Per output column, by name.
-    pub metrics: BTreeMap<String, OutputMetrics>,
+    pub metrics: BTreeMap<String, EvaluatedOutput>,
     /// `"gmr"`, `"knn"` or `"elm"`.
     pub model: &'static str,
     pub rows: usize,
     /// The output columns in the model's order, for reading `metrics` in order.
     #[serde(skip)]
     pub output_columns: Vec<String>,
+    /// The measured outputs, `rows x outputs`, for `evaluate --plot`.
+    #[serde(skip)]
+    pub measured: RowMatrix,
+    /// The predictions of the same rows.
+    #[serde(skip)]
+    pub predicted: RowMatrix,
+}
+
+/// One output's scores as `evaluate` reports them. R2 compares the errors
+/// with the spread of the measured values; where they do not spread (one
+/// row, or a constant column) it is undefined, and `r2` is `None` (`null`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvaluatedOutput {
+    pub rmse: f64,
+    pub mae: f64,
+    pub r2: Option<f64>,
+    pub rmse_normalized: f64,
+    pub accuracy_pct: f64,
+}
+
+impl EvaluatedOutput {
+    /// `m`, with R2 only where `measured` (the output's column) varies.
+    pub fn new(m: OutputMetrics, measured: &[f64]) -> Self {
+        let varies = measured.iter().any(|v| *v != measured[0]);
+        Self {
+            rmse: m.rmse,
+            mae: m.mae,
+            r2: varies.then_some(m.r2),
+            rmse_normalized: m.rmse_normalized,
+            accuracy_pct: m.accuracy_pct,
+        }
+    }
 }
 
 /// Predicts every row of `x` (read from `file`); a failure names the CSV
@@ -105,9 +137,13 @@ pub fn evaluate(model: &Path, data: &Path) -> Result<EvaluateReport, WorkflowErr
             .iter()
             .cloned()
             .zip(metrics)
+            .enumerate()
+            .map(|(j, (name, m))| (name, EvaluatedOutput::new(m, &y.column(j))))
             .collect(),
         model: model.kind(),
         rows: x.n_rows(),
         output_columns: model.output_columns().to_vec(),
+        measured: y,
+        predicted: pred,
     })
 }
