@@ -81,6 +81,10 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         r.train_time_s,
         r.out
     )?;
+    writeln!(out, "  hyperparameters: {}", r.hyperparameters.summary())?;
+    if let Some(sel) = &r.selected {
+        writeln!(out, "  {}", choice_line(sel))?;
+    }
     if r.conflicting_duplicates > 0 {
         writeln!(
             out,
@@ -99,4 +103,29 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// Where the sweep's choice fell in the range it searched.
+fn choice_line(sel: &tendon_ik::workflow::Selected) -> String {
+    let p = sel.parameter;
+    let Some((first, last)) = sel.searched.first().zip(sel.searched.last()) else {
+        return format!("{p} = {} chosen by {}", sel.value, sel.criterion);
+    };
+    let n = sel.searched.len();
+    let pos = sel
+        .searched
+        .iter()
+        .position(|v| *v == sel.value)
+        .map_or(0, |i| i + 1);
+    let edge = if n > 1 && sel.value == *first {
+        ": at the low end of the range, a smaller value may do better"
+    } else if n > 1 && sel.value == *last {
+        ": at the high end of the range, a larger value may do better"
+    } else {
+        ""
+    };
+    format!(
+        "{p} = {} chosen by {} among {n} values of {p} from {first} to {last} (value {pos} of {n}){edge}",
+        sel.value, sel.criterion
+    )
 }

@@ -24,8 +24,9 @@ pub enum WorkflowError {
     #[error("--repeats must be at least 1")]
     NoRepeats,
     #[error(
-        "--denoise needs the columns `collect` writes (x_mm, y_mm, z_mm, right, left, insertion_mm) in {file}"
+        "--denoise needs the columns `collect` writes (x_mm, y_mm, z_mm, right, left, insertion_mm)"
     )]
+    /// `file` is named by the source, which says what is missing in it.
     Denoise {
         file: String,
         #[source]

@@ -72,6 +72,8 @@ pub struct Selected {
     pub criterion: &'static str,
     pub parameter: &'static str,
     pub value: usize,
+    /// The values swept, ascending.
+    pub searched: Vec<usize>,
 }
 
 /// Scores on the held-out test rows.
@@ -154,6 +156,7 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
                 criterion: s.criterion,
                 parameter: s.parameter,
                 value: s.best,
+                searched: s.points.iter().map(|p| p.value).collect(),
             };
             (s.best, Some(selected))
         }
