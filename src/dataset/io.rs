@@ -234,23 +234,29 @@ pub fn tidy(v: f64) -> f64 {
     if v == 0.0 { 0.0 } else { v }
 }
 
-/// The text of a number in every CSV and JSON tendon-ik writes: the fewest
-/// digits that read back as the same `f64` (Rust's shortest round-trip), in
-/// plain or exponent notation, whichever is shorter, and `0` for negative zero.
+/// The text of a number in every CSV tendon-ik writes: the fewest digits
+/// that read back as the same `f64` (Rust's shortest round-trip), `0` for
+/// negative zero, and, as JavaScript writes numbers, in plain notation from
+/// 1e-7 up to 1e21 and in exponent notation beyond, so that a rounding
+/// residue reads `-7.105427357601002e-15` rather than fourteen zeros and its
+/// digits.
 ///
 /// ```
 /// use tendon_ik::dataset::io::format_number;
 /// assert_eq!(format_number(-0.0), "0");
 /// assert_eq!(format_number(0.1 + 0.2), "0.30000000000000004");
 /// assert_eq!(format_number(-7.105427357601002e-15), "-7.105427357601002e-15");
-/// assert_eq!(format_number(200.0), "200");
+/// assert_eq!(format_number(5000.0), "5000");
+/// assert_eq!(format_number(1.5e-7), "0.00000015");
 /// assert_eq!(format_number(1e21), "1e21");
 /// ```
 pub fn format_number(v: f64) -> String {
     let v = tidy(v);
-    let plain = format!("{v}");
-    let exp = format!("{v:e}");
-    if exp.len() < plain.len() { exp } else { plain }
+    if v == 0.0 || (1e-7..1e21).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
 }
 
 /// Writes every negative zero in a JSON value as zero, so a JSON object
@@ -258,10 +264,8 @@ pub fn format_number(v: f64) -> String {
 /// shortest round-trip digits of every other number.
 pub fn tidy_json(value: &mut serde_json::Value) {
     match value {
-        serde_json::Value::Number(n) => {
-            if n.as_f64() == Some(0.0) && n.is_f64() {
-                *n = serde_json::Number::from_f64(0.0).expect("zero is finite");
-            }
+        serde_json::Value::Number(n) if n.is_f64() && n.as_f64() == Some(0.0) => {
+            *n = serde_json::Number::from_f64(0.0).expect("zero is finite");
         }
         serde_json::Value::Array(items) => items.iter_mut().for_each(tidy_json),
         serde_json::Value::Object(map) => map.values_mut().for_each(tidy_json),

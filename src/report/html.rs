@@ -33,7 +33,8 @@ fn flatten(prefix: &str, value: &serde_json::Value, out: &mut Vec<(String, Strin
         }
     };
     let scalar = |v: &Value| match v {
-        Value::Number(n) => n.as_f64().map_or_else(|| n.to_string(), format_number),
+        Value::Number(n) if n.is_f64() => n.as_f64().map_or_else(|| n.to_string(), format_number),
+        Value::Number(n) => n.to_string(),
         Value::String(s) => s.clone(),
         Value::Null => "none".into(),
         other => other.to_string(),

@@ -294,9 +294,9 @@ fn tick_label(v: f64, scale: Scale, step: f64) -> String {
             let value = (value / mag).round() * mag;
             // Plain digits where they stay short, 1e6 and 1e-5 beyond.
             if (1e-4..1e6).contains(&value) {
-                format!("{value}")
-            } else {
                 format_number(value)
+            } else {
+                format!("{value:e}")
             }
         }
         Scale::Linear => {
@@ -610,18 +610,9 @@ pub fn draw_panel<DB: DrawingBackend>(
                 .draw_series(pts.into_iter().map(|p| Circle::new(p, 7, c.filled())))
                 .map(|_| ()),
             SeriesStyle::VLine => chart
-                .draw_series(
-                    pts.into_iter()
-                        .map(|p| {
-                            DashedLineSeries::new(
-                                vec![(p.0, yl), (p.0, yh)],
-                                8,
-                                5,
-                                c.stroke_width(2),
-                            )
-                        })
-                        .flatten(),
-                )
+                .draw_series(pts.into_iter().flat_map(|p| {
+                    DashedLineSeries::new(vec![(p.0, yl), (p.0, yh)], 8, 5, c.stroke_width(2))
+                }))
                 .map(|_| ()),
         }
         .map_err(|e| err(&e))?;

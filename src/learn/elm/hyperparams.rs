@@ -213,7 +213,7 @@ mod tests {
     /// setters' and the getters'.
     #[test]
     fn the_serialized_form_is_the_setters_names_and_old_files_still_load() {
-        let old = r#"{"n_hidden":12,"activation":"Rbf","ridge":0.25,"seed":7,"block_rows":300}"#;
+        let old = r#"{"n_hidden":12,"activation":"rbf","ridge":0.25,"seed":7,"block_rows":300}"#;
         let p = ElmParams::new(12)
             .activation(Activation::Rbf)
             .ridge(0.25)
@@ -224,6 +224,9 @@ mod tests {
         assert_eq!(serde_json::to_string(&checked).unwrap(), old);
         let back: ElmParams = serde_json::from_str(old).unwrap();
         assert_eq!(back, p);
+        // The capitalised spelling of files written before still loads.
+        let capitalised: ElmParams = serde_json::from_str(&old.replace("rbf", "Rbf")).unwrap();
+        assert_eq!(capitalised, p);
         let v = back.check_ref().unwrap();
         assert_eq!(
             (

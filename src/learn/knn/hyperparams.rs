@@ -139,8 +139,11 @@ mod tests {
     fn the_file_form_keeps_the_setters_names_and_is_checked_on_use() {
         let p = KnnParams::new(3).weights(Weights::Uniform);
         let v = serde_json::to_value(p).unwrap();
-        assert_eq!(v, json!({"k": 3, "weights": "Uniform"}));
+        assert_eq!(v, json!({"k": 3, "weights": "uniform"}));
         assert_eq!(serde_json::from_value::<KnnParams>(v.clone()).unwrap(), p);
+        // Files written before the values were lowercase still load.
+        let old = json!({"k": 3, "weights": "Uniform"});
+        assert_eq!(serde_json::from_value::<KnnParams>(old).unwrap(), p);
         assert_eq!(serde_json::to_value(p.check().unwrap()).unwrap(), v);
         let bad: KnnParams =
             serde_json::from_value(json!({"k": 0, "weights": "Distance"})).unwrap();
