@@ -18,15 +18,19 @@ pub const MAX_ENSEMBLE: usize = 100;
 /// The hidden neurons' activation `g`; `w_i` and `b_i` are the random input
 /// weights and bias of neuron `i`, `x` the input row.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
 pub enum Activation {
     /// `1 / (1 + exp(-(w_i . x + b_i)))`, the paper's equation 14.
     #[default]
+    #[serde(alias = "Sigmoid")]
     Sigmoid,
     /// `tanh(w_i . x + b_i)`.
+    #[serde(alias = "Tanh")]
     Tanh,
     /// Gaussian `exp(-gamma_i |x - w_i|^2)`: `w_i` is the centre and
     /// `gamma_i = 1 / (2 sigma_i^2)` with width `sigma_i = 2^{b_i}`, so widths
     /// span 0.5 to 2, the scale of inputs normalised to [-1, 1].
+    #[serde(alias = "Rbf")]
     Rbf,
 }
 
@@ -246,7 +250,7 @@ mod tests {
     /// setters' and the getters'.
     #[test]
     fn the_serialized_form_is_the_setters_names_and_old_files_still_load() {
-        let old = r#"{"n_hidden":12,"activation":"Rbf","ridge":0.25,"seed":7,"block_rows":300}"#;
+        let old = r#"{"n_hidden":12,"activation":"rbf","ridge":0.25,"seed":7,"block_rows":300}"#;
         let p = ElmParams::new(12)
             .activation(Activation::Rbf)
             .ridge(0.25)
@@ -257,6 +261,9 @@ mod tests {
         assert_eq!(serde_json::to_string(&checked).unwrap(), old);
         let back: ElmParams = serde_json::from_str(old).unwrap();
         assert_eq!(back, p);
+        // The capitalised spelling of files written before still loads.
+        let capitalised: ElmParams = serde_json::from_str(&old.replace("rbf", "Rbf")).unwrap();
+        assert_eq!(capitalised, p);
         let v = back.check_ref().unwrap();
         assert_eq!(
             (

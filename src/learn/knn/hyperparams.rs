@@ -12,13 +12,16 @@ pub const MAX_K: usize = 64;
 
 /// How the k neighbours' outputs are averaged.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
 pub enum Weights {
     /// Weight each neighbour by the inverse of its Euclidean distance (the
     /// paper's equation 13, scikit-learn's `weights="distance"`). Neighbours at
     /// distance zero take all the weight, shared equally.
     #[default]
+    #[serde(alias = "Distance")]
     Distance,
     /// The plain mean of the k outputs (scikit-learn's `weights="uniform"`).
+    #[serde(alias = "Uniform")]
     Uniform,
 }
 
@@ -136,8 +139,11 @@ mod tests {
     fn the_file_form_keeps_the_setters_names_and_is_checked_on_use() {
         let p = KnnParams::new(3).weights(Weights::Uniform);
         let v = serde_json::to_value(p).unwrap();
-        assert_eq!(v, json!({"k": 3, "weights": "Uniform"}));
+        assert_eq!(v, json!({"k": 3, "weights": "uniform"}));
         assert_eq!(serde_json::from_value::<KnnParams>(v.clone()).unwrap(), p);
+        // Files written before the values were lowercase still load.
+        let old = json!({"k": 3, "weights": "Uniform"});
+        assert_eq!(serde_json::from_value::<KnnParams>(old).unwrap(), p);
         assert_eq!(serde_json::to_value(p.check().unwrap()).unwrap(), v);
         let bad: KnnParams =
             serde_json::from_value(json!({"k": 0, "weights": "Distance"})).unwrap();
