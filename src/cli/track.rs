@@ -3,8 +3,8 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use tendon_ik::control::{
-    ColumnMap, FeedbackConfig, Mapped, PiFeedback, Reference, ShapeParams, TRAJECTORY_NAMES,
-    TrackingConfig, Trajectory, track, track_with,
+    ColumnMap, FeedbackConfig, Mapped, OpenLoop, PiFeedback, Reference, ShapeParams,
+    TRAJECTORY_NAMES, TrackingConfig, Trajectory, track_with_history,
 };
 use tendon_ik::dataset::io::write_csv;
 use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input};
@@ -13,7 +13,7 @@ use super::common::summary;
 use tendon_ik::dataset::collect::{SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS};
 use tendon_ik::kinematics::cc::CcIk;
 use tendon_ik::learn::Regressor;
-use tendon_ik::learn::model::IkModel;
+use tendon_ik::learn::model::{History, IkModel};
 use tendon_ik::robot::{EFFECT_NAMES, Effects, RobotModel, RobotParams};
 
 const TRAJECTORY_HELP: &str = "\
@@ -163,9 +163,18 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     let cc;
     let learned;
     let mapped;
+    // A model with history is fed the previous applied command and measured tip.
+    let mut history = History::none();
     let (ik, ik_name): (&dyn Regressor, String) = match &args.model {
         Some(path) if args.tip_columns.is_some() || args.command_columns.is_some() => {
             learned = IkModel::load(path)?;
+            if !learned.history().is_none() {
+                anyhow::bail!(
+                    "{}: a model with history inputs ({}) is tracked with collect's column names; --tip-columns and --command-columns map static models only",
+                    path.display(),
+                    learned.history()
+                );
+            }
             let (inputs, outputs) = (learned.input_columns(), learned.output_columns());
             // The side not given keeps `collect`'s names (either tip).
             let tip: Vec<String> = match &args.tip_columns {
@@ -208,6 +217,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
                     outputs.join(",")
                 );
             }
+            history = learned.history();
             (&learned, learned.kind().to_string())
         }
         None => {
@@ -226,16 +236,25 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     let res = match feedback {
         Some(fb) => {
             fb.check().map_err(anyhow::Error::msg)?;
-            track_with(
+            track_with_history(
                 &model,
                 ik,
+                history,
                 &reference,
                 &cfg,
                 args.seed,
                 &mut PiFeedback::new(fb, cfg.dt_s),
             )
         }
-        None => track(&model, ik, &reference, &cfg, args.seed),
+        None => track_with_history(
+            &model,
+            ik,
+            history,
+            &reference,
+            &cfg,
+            args.seed,
+            &mut OpenLoop,
+        ),
     }
     .context("tracking run failed")?;
     let max_error_mm = res.max_error_mm();

@@ -23,6 +23,12 @@ pub struct TrainArgs {
     /// Fraction of rows held out for the reported test scores (0 keeps all rows for training).
     #[arg(long, default_value_t = 0.1)]
     test_fraction: f64,
+    /// History inputs besides the tip, derived from row order within each
+    /// segment of a time-ordered CSV (needs `t_s`; the first row of a segment
+    /// is dropped): none, prev-command (the previous applied commands), and
+    /// prev-tip (the previous measured tip), comma-separated (docs/HYSTERESIS.md).
+    #[arg(long, value_name = "SPEC", default_value = "none", value_parser = parse_history)]
+    history: tendon_ik::learn::model::History,
     /// Where to write the model file (JSON).
     #[arg(long)]
     out: PathBuf,
@@ -46,7 +52,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         );
     }
     tendon_ik::fsutil::refuse_output_naming_input(&a.out, &[&a.data.data])?;
-    let config = TrainConfig::new(a.data.config()?, model, &a.out)
+    let config = TrainConfig::new(a.data.config()?.history(a.history), model, &a.out)
         .value(given)
         .test_fraction(a.test_fraction)?
         .seed(a.data.seed);
@@ -99,4 +105,8 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         }
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn parse_history(s: &str) -> Result<tendon_ik::learn::model::History, String> {
+    tendon_ik::learn::model::History::parse(s).map_err(|e| e.to_string())
 }

@@ -2,6 +2,7 @@
 
 use crate::kinematics::cc;
 use crate::learn::Regressor;
+use crate::learn::model::{History, MAX_IO};
 use crate::robot::{RobotModel, RobotState, ServoCommand, SimError, step};
 
 use super::trajectory::Reference;
@@ -168,6 +169,25 @@ pub fn track_with(
     seed: u64,
     controller: &mut dyn Controller,
 ) -> Result<TrackingResult, SimError> {
+    track_with_history(model, ik, History::none(), reference, cfg, seed, controller)
+}
+
+/// Tracking with an IK that takes `history` inputs after its target
+/// ([`History::fill_query`]): each control step it is fed the command the
+/// robot applied at the step before (right, left, after clamping) and the tip
+/// the tracker measured then. The robot starts at rest, so the first step's
+/// previous command is the rest command (0, 0) and its previous tip the
+/// first target. `ik` takes `3 + history.width(3, 2)` inputs.
+pub fn track_with_history(
+    model: &RobotModel,
+    ik: &dyn Regressor,
+    history: History,
+    reference: &dyn Reference,
+    cfg: &TrackingConfig,
+    seed: u64,
+    controller: &mut dyn Controller,
+) -> Result<TrackingResult, SimError> {
+    debug_assert_eq!(ik.n_inputs(), 3 + history.width(3, 2));
     if !(cfg.dt_s.is_finite() && cfg.dt_s > 0.0) {
         return Err(SimError::BadTimeStep {
             step: 0,
@@ -208,11 +228,19 @@ pub fn track_with(
     };
     let mut last_measured = None;
     let mut out_cmd = [0.0; 2];
+    let mut last_applied = [0.0; 2];
+    let mut query = [0.0; MAX_IO];
     for k in 0..total {
         let t = k as f64 * cfg.dt_s;
         let r = reference.target(t);
         let goal = controller.ik_target(t, r, last_measured);
-        ik.predict_into(&goal, &mut out_cmd);
+        let width = history.fill_query(
+            &goal,
+            &last_applied,
+            &last_measured.unwrap_or(goal),
+            &mut query,
+        );
+        ik.predict_into(&query[..width], &mut out_cmd);
         let cmd = ServoCommand {
             right_deg: out_cmd[0],
             left_deg: out_cmd[1],
@@ -223,6 +251,7 @@ pub fn track_with(
         insertion =
             (insertion + cfg.insertion_gain_per_s * (r[0] - m[0]) * cfg.dt_s).clamp(ins_lo, ins_hi);
         last_measured = Some(m);
+        last_applied = [out.applied.right_deg, out.applied.left_deg];
         if k >= warm {
             res.t_s.push(t);
             res.reference_mm.push(r);

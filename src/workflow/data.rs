@@ -9,6 +9,7 @@ use crate::dataset::filter::{self, SavitzkyGolay};
 use crate::dataset::io::read_csv_columns;
 use crate::dataset::scaling::MAX_SCALABLE;
 use crate::dataset::{DatasetError, find_duplicate_rows, unique_row_indices};
+use crate::learn::model::{History, HistoryError};
 use crate::matrix::RowMatrix;
 
 /// Default input columns: the measured tip written by `collect`.
@@ -29,6 +30,7 @@ pub struct DataConfig {
     outputs: Vec<String>,
     dedup: bool,
     denoise: bool,
+    history: History,
 }
 
 /// Inputs and outputs read from a CSV by column name.
@@ -36,8 +38,11 @@ pub struct DataConfig {
 pub struct LoadedData {
     pub inputs: RowMatrix,
     pub outputs: RowMatrix,
+    /// The input columns, then the history inputs' (`prev_right`, ...).
     pub input_columns: Vec<String>,
     pub output_columns: Vec<String>,
+    /// The history inputs at the end of `inputs` (none: only the named inputs).
+    pub history: History,
     /// Exact duplicate rows dropped by `dedup` (0 without it).
     pub dropped_duplicates: usize,
     /// Rows whose inputs repeat an earlier row's exactly with other outputs:
@@ -63,6 +68,29 @@ fn count_conflicts(x: &RowMatrix, y: &RowMatrix) -> usize {
     n
 }
 
+/// The column whose order history inputs are derived from.
+pub const TIME_COLUMN: &str = "t_s";
+
+/// A history error on the rows of `path`, a row out of order told as the
+/// spreadsheet counts it (the header is row 1); a CSV holds no non-finite
+/// time, which reading refuses.
+pub(super) fn history_error(path: &std::path::Path, e: HistoryError) -> WorkflowError {
+    let file = path.display().to_string();
+    match e {
+        HistoryError::OutOfOrder {
+            row,
+            t_s,
+            previous_t_s,
+        } => WorkflowError::HistoryOrder {
+            file,
+            row: row + 1,
+            t_s,
+            previous_t_s,
+        },
+        source => WorkflowError::History { file, source },
+    }
+}
+
 fn check_names(names: &[String], what: &'static str) -> Result<(), WorkflowError> {
     if names.is_empty() || names.iter().any(|c| c.trim().is_empty()) {
         return Err(WorkflowError::EmptyColumnName { what });
@@ -84,12 +112,13 @@ fn check_scalable(
     m: &RowMatrix,
     columns: &[String],
     path: &std::path::Path,
+    file_row: &dyn Fn(usize) -> usize,
 ) -> Result<(), WorkflowError> {
     for (i, r) in m.rows().enumerate() {
         if let Some(j) = r.iter().position(|v| v.abs() > MAX_SCALABLE) {
             return Err(WorkflowError::BeyondScaling {
                 file: path.display().to_string(),
-                row: i + 2,
+                row: file_row(i),
                 column: columns[j].clone(),
                 value: r[j],
             });
@@ -117,6 +146,7 @@ impl DataConfig {
             outputs,
             dedup: false,
             denoise: false,
+            history: History::none(),
         })
     }
 
@@ -131,6 +161,14 @@ impl DataConfig {
     /// written by `collect`.
     pub fn denoise(mut self, denoise: bool) -> Self {
         self.denoise = denoise;
+        self
+    }
+
+    /// Append history inputs to the input columns, derived from row order
+    /// ([`History::derive`]): the file needs a `t_s` column in time order,
+    /// and the first row of each segment is dropped.
+    pub fn history(mut self, history: History) -> Self {
+        self.history = history;
         self
     }
 
@@ -156,6 +194,10 @@ impl DataConfig {
         let mut all = self.inputs.clone();
         all.extend(self.outputs.iter().cloned());
         let mut wanted = all.clone();
+        let with_history = !self.history.is_none();
+        if with_history && !wanted.iter().any(|c| c == TIME_COLUMN) {
+            wanted.push(TIME_COLUMN.to_string());
+        }
         if self.denoise {
             wanted.extend(
                 DENOISE_COLUMNS
@@ -170,6 +212,14 @@ impl DataConfig {
         };
         let mut table = read_csv_columns(path, &wanted).map_err(|e| match e {
             // A column only the filter needs is missing: say why it is needed.
+            DatasetError::MissingColumn { ref column, .. }
+                if with_history && column == TIME_COLUMN && !all.contains(column) =>
+            {
+                WorkflowError::HistoryNeedsTime {
+                    file: path.display().to_string(),
+                    source: e,
+                }
+            }
             DatasetError::MissingColumn { ref column, .. } if !all.contains(column) => {
                 denoise_err(e.into())
             }
@@ -180,8 +230,31 @@ impl DataConfig {
         }
         let mut x = table.select(&self.inputs)?;
         let mut y = table.select(&self.outputs)?;
-        let joint = table.select(&all)?;
-        check_scalable(&joint, &all, path)?;
+        let mut all = all;
+        // `kept[i]`: the file's data row (0-based) of matrix row i.
+        let mut kept: Option<Vec<usize>> = None;
+        let joint = if with_history {
+            let t = table.column(TIME_COLUMN)?;
+            let d = self
+                .history
+                .derive(&t, &x, &y)
+                .map_err(|e| history_error(path, e))?;
+            x = d.widen(&x);
+            y = y.select_rows(&d.rows);
+            let hist = self.history.columns(&self.inputs, &self.outputs);
+            all = [&self.inputs[..], &hist, &self.outputs].concat();
+            kept = Some(d.rows);
+            let mut v = Vec::with_capacity(x.n_rows() * all.len());
+            for (a, b) in x.rows().zip(y.rows()) {
+                v.extend_from_slice(a);
+                v.extend_from_slice(b);
+            }
+            RowMatrix::from_vec(x.n_rows(), all.len(), v).expect("rows built to width")
+        } else {
+            table.select(&all)?
+        };
+        let file_row = |i: usize| kept.as_ref().map_or(i, |k| k[i]) + 2;
+        check_scalable(&joint, &all, path, &file_row)?;
         let mut dropped_duplicates = 0;
         if self.dedup {
             let keep = unique_row_indices(&joint);
@@ -194,8 +267,8 @@ impl DataConfig {
             return Err(WorkflowError::DuplicateRow {
                 file: path.display().to_string(),
                 // Spreadsheet rows: the header is row 1.
-                row: b + 2,
-                first: a + 2,
+                row: file_row(b),
+                first: file_row(a),
                 columns: all.join(","),
             });
         }
@@ -203,8 +276,9 @@ impl DataConfig {
             conflicting_duplicates: count_conflicts(&x, &y),
             inputs: x,
             outputs: y,
-            input_columns: self.inputs.clone(),
+            input_columns: all[..all.len() - self.outputs.len()].to_vec(),
             output_columns: self.outputs.clone(),
+            history: self.history,
             dropped_duplicates,
         })
     }

@@ -89,6 +89,30 @@ pub enum WorkflowError {
         #[source]
         source: ModelError,
     },
+    /// `row` is the spreadsheet row (the header is row 1).
+    #[error(
+        "{file}: row {row}, column 't_s' is {t_s}, not after the previous row's {previous_t_s}: history inputs need the rows in time order"
+    )]
+    HistoryOrder {
+        file: String,
+        row: usize,
+        t_s: f64,
+        previous_t_s: f64,
+    },
+    #[error("{file}: cannot derive the history inputs")]
+    History {
+        file: String,
+        #[source]
+        source: crate::learn::model::HistoryError,
+    },
+    #[error(
+        "{file}: history inputs are derived from row order in time, which needs a 't_s' column"
+    )]
+    HistoryNeedsTime {
+        file: String,
+        #[source]
+        source: DatasetError,
+    },
     #[error(transparent)]
     Dataset(#[from] DatasetError),
     #[error(transparent)]

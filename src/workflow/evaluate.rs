@@ -6,6 +6,8 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::WorkflowError;
+use super::data::{TIME_COLUMN, history_error};
+use crate::dataset::DatasetError;
 use crate::dataset::io::read_csv_columns;
 use crate::learn::metrics::{OutputMetrics, first_non_finite, score};
 use crate::learn::model::{FAR_LIMIT, Hyperparameters, IkModel};
@@ -31,10 +33,13 @@ pub struct EvaluateReport {
 /// Predicts every row of `x` (read from `file`); a failure names the CSV
 /// row. The batch runs in parallel; only after a failure are the rows
 /// walked in order to find the first failing one.
-pub(super) fn predict_rows(
+/// `file_row(i)` is the spreadsheet row of row `i` (`i + 2` when the rows
+/// are the file's in order).
+fn predict_rows(
     model: &IkModel,
     x: &RowMatrix,
     file: &Path,
+    file_row: &dyn Fn(usize) -> usize,
 ) -> Result<(RowMatrix, usize), WorkflowError> {
     match model.predict_batch(x) {
         Ok(r) => Ok(r),
@@ -44,7 +49,7 @@ pub(super) fn predict_rows(
                 if let Err(source) = model.predict_clamped(row, &mut out) {
                     return Err(WorkflowError::Predict {
                         file: file.display().to_string(),
-                        row: i + 2,
+                        row: file_row(i),
                         source,
                     });
                 }
@@ -56,11 +61,13 @@ pub(super) fn predict_rows(
 
 /// Scores `pred` against `truth` (the CSV rows of `file`), refusing truth
 /// values whose errors would overflow and any figure that is not finite.
-pub(super) fn checked_score(
+/// `file_row(i)` is the spreadsheet row of row `i`.
+fn checked_score(
     model: &IkModel,
     truth: &RowMatrix,
     pred: &RowMatrix,
     file: &Path,
+    file_row: &dyn Fn(usize) -> usize,
 ) -> Result<Vec<OutputMetrics>, WorkflowError> {
     let scaler = model.output_scaler();
     let mut z = vec![0.0; truth.n_cols()];
@@ -69,7 +76,7 @@ pub(super) fn checked_score(
         if let Some(j) = z.iter().position(|v| v.is_nan() || v.abs() > FAR_LIMIT) {
             return Err(WorkflowError::FarTruth {
                 file: file.display().to_string(),
-                row: i + 2,
+                row: file_row(i),
                 column: model.output_columns()[j].clone(),
                 value: r[j],
                 scaled: z[j],
@@ -89,14 +96,42 @@ pub(super) fn checked_score(
 
 /// Loads the model file `model`, predicts every row of the CSV `data` and
 /// scores the predictions against its output columns.
+///
+/// A model with history is fed the data's own previous rows
+/// ([`History::derive`](crate::learn::model::History::derive)): the file
+/// needs `t_s` in time order, and the first row of each segment, which has
+/// no previous row, is not scored.
 pub fn evaluate(model: &Path, data: &Path) -> Result<EvaluateReport, WorkflowError> {
     let model = IkModel::load(model)?;
-    let wanted = [model.input_columns(), model.output_columns()].concat();
-    let table = read_csv_columns(data, &wanted)?;
-    let x = table.select(model.input_columns())?;
-    let y = table.select(model.output_columns())?;
-    let (pred, clamped_rows) = predict_rows(&model, &x, data)?;
-    let metrics = checked_score(&model, &y, &pred, data)?;
+    let history = model.history();
+    let mut wanted = [model.input_columns(), model.output_columns()].concat();
+    if !history.is_none() && !wanted.iter().any(|c| c == TIME_COLUMN) {
+        wanted.push(TIME_COLUMN.to_string());
+    }
+    let table = read_csv_columns(data, &wanted).map_err(|e| match e {
+        DatasetError::MissingColumn { ref column, .. } if column == TIME_COLUMN => {
+            WorkflowError::HistoryNeedsTime {
+                file: data.display().to_string(),
+                source: e,
+            }
+        }
+        e => e.into(),
+    })?;
+    let mut x = table.select(model.input_columns())?;
+    let mut y = table.select(model.output_columns())?;
+    let mut kept: Option<Vec<usize>> = None;
+    if !history.is_none() {
+        let t = table.column(TIME_COLUMN)?;
+        let d = history
+            .derive(&t, &x, &y)
+            .map_err(|e| history_error(data, e))?;
+        x = d.widen(&x);
+        y = y.select_rows(&d.rows);
+        kept = Some(d.rows);
+    }
+    let file_row = |i: usize| kept.as_ref().map_or(i, |k| k[i]) + 2;
+    let (pred, clamped_rows) = predict_rows(&model, &x, data, &file_row)?;
+    let metrics = checked_score(&model, &y, &pred, data, &file_row)?;
     Ok(EvaluateReport {
         clamped_rows,
         hyperparameters: model.hyperparameters().clone(),

@@ -20,7 +20,7 @@ mod train;
 pub use data::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, LoadedData};
 pub use errors::WorkflowError;
 pub use evaluate::{EvaluateReport, evaluate};
-pub use predict::{PredictReport, predict};
+pub use predict::{PredictReport, initial_command, predict};
 pub use select::{SelectConfig, SelectReport, select, sweep_rows};
 pub use train::{Selected, TestScores, TrainConfig, TrainReport, train};
 

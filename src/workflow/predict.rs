@@ -28,19 +28,31 @@ pub struct PredictReport {
 /// the output columns, `<name>_std` where the model has a spread, `clamped`
 /// and the novelty. `out` is written whole or not at all, and refused before
 /// anything is read if it names `model` or `input`.
+///
+/// A model with history runs free over the rows in file order: each row's
+/// previous command is the prediction for the row before, its previous tip
+/// the row before's tip; the first row takes [`initial_command`] and its
+/// own tip.
 pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, WorkflowError> {
     refuse_output_naming_input(out, &[input, model])?;
     let model = IkModel::load(model)?;
     let x = read_csv_columns(input, model.input_columns())?.data;
+    // Reading refuses a file without data rows, so row 0 exists.
+    let history = model.history();
+    let (d_in, width) = (x.n_cols(), model.query_width());
+    let mut query = vec![0.0; width];
+    let mut prev_command = initial_command(&model);
+    let mut prev_tip = x.row(0).to_vec();
+    history.fill_query(x.row(0), &prev_command, &prev_tip, &mut query);
     let d_out = model.output_columns().len();
     let mut columns: Vec<String> = model.output_columns().to_vec();
     let mut std = vec![0.0; d_out];
-    let has_std = model.predict_std(x.row(0), &mut std)?;
+    let has_std = model.predict_std(&query, &mut std)?;
     if has_std {
         columns.extend(model.output_columns().iter().map(|c| format!("{c}_std")));
     }
     columns.push("clamped".into());
-    let novelty_column = match model.predict(x.row(0), &mut vec![0.0; d_out])?.novelty {
+    let novelty_column = match model.predict(&query, &mut vec![0.0; d_out])?.novelty {
         Novelty::InputLogDensity(_) => Some("novelty_log_density"),
         Novelty::NearestInputDistance(_) => Some("novelty_distance"),
         Novelty::NotApplicable => None,
@@ -50,18 +62,20 @@ pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, 
     let mut clamped_rows = 0;
     let file = || input.display().to_string();
     for i in 0..x.n_rows() {
+        history.fill_query(x.row(i), &prev_command, &prev_tip, &mut query);
         let row = values.row_mut(i);
-        let info = model
-            .predict(x.row(i), &mut row[..d_out])
-            .map_err(|source| WorkflowError::Predict {
-                file: file(),
-                row: i + 2,
-                source,
-            })?;
+        let info =
+            model
+                .predict(&query, &mut row[..d_out])
+                .map_err(|source| WorkflowError::Predict {
+                    file: file(),
+                    row: i + 2,
+                    source,
+                })?;
         let mut k = d_out;
         if has_std {
             model
-                .predict_std(x.row(i), &mut row[k..k + d_out])
+                .predict_std(&query, &mut row[k..k + d_out])
                 .map_err(|source| WorkflowError::Predict {
                     file: file(),
                     row: i + 2,
@@ -75,6 +89,8 @@ pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, 
             Novelty::InputLogDensity(v) | Novelty::NearestInputDistance(v) => row[k + 1] = v,
             Novelty::NotApplicable => {}
         }
+        prev_command.copy_from_slice(&row[..d_out]);
+        prev_tip.copy_from_slice(&query[..d_in]);
     }
     write_atomic_with(out, |w| write_csv_to(w, &columns, &values))?;
     Ok(PredictReport {
@@ -82,4 +98,16 @@ pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, 
         clamped_rows,
         columns,
     })
+}
+
+/// The previous command a free run of a model with history starts from: the
+/// centre of the training range of each output (the robot's rest command
+/// when the training data swept it symmetrically).
+pub fn initial_command(model: &IkModel) -> Vec<f64> {
+    let s = model.output_scaler();
+    s.min
+        .iter()
+        .zip(&s.max)
+        .map(|(lo, hi)| 0.5 * (lo + hi))
+        .collect()
 }

@@ -11,7 +11,7 @@ use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::dataset::split::train_test_split;
 use crate::fsutil::ensure_writable_dir;
 use crate::learn::metrics::{OutputMetrics, first_non_finite, score};
-use crate::learn::model::{Hyperparameters, IkModel};
+use crate::learn::model::{History, Hyperparameters, IkModel};
 use crate::learn::select::ModelKind;
 
 /// Seeds per hidden size when `train` sweeps the ELM itself.
@@ -101,6 +101,9 @@ pub struct TrainReport {
     pub training_data_sha256: String,
     /// Rows whose inputs repeat an earlier row's with other outputs.
     pub conflicting_duplicates: usize,
+    /// The history inputs after the tip (absent: none).
+    #[serde(skip_serializing_if = "History::is_none")]
+    pub history: History,
     /// The name of the learner's hyperparameter and its value.
     #[serde(skip)]
     pub parameter: &'static str,
@@ -132,6 +135,7 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
         outputs: xy.outputs.select_rows(&split.train),
         input_columns: xy.input_columns.clone(),
         output_columns: xy.output_columns.clone(),
+        history: xy.history,
         dropped_duplicates: xy.dropped_duplicates,
         conflicting_duplicates: xy.conflicting_duplicates,
     };
@@ -159,11 +163,14 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
         }
     };
     let hyper = kind.hyperparameters(value, config.seed);
-    let model = IkModel::fit(
+    // The history columns follow the named inputs; the model names them itself.
+    let n_tip = config.data.inputs().len();
+    let model = IkModel::fit_with_history(
         &hyper,
+        xy.history,
         &train_rows.inputs,
         &train_rows.outputs,
-        &xy.input_columns,
+        &xy.input_columns[..n_tip],
         &xy.output_columns,
     )
     .map_err(|source| WorkflowError::Fit {
@@ -206,6 +213,7 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
         train_time_s: model.train_time_s(),
         training_data_sha256: model.training_data_sha256().to_string(),
         conflicting_duplicates: xy.conflicting_duplicates,
+        history: model.history(),
         parameter: kind.parameter(),
         value,
         output_columns: xy.output_columns,

@@ -171,12 +171,13 @@ impl IkModel {
         check_scaler("input_scaler", &self.input_scaler)?;
         check_scaler("output_scaler", &self.output_scaler)?;
         let reg = self.fitted.regressor();
-        if reg.n_inputs() != self.input_columns.len() || self.input_scaler.dim() != reg.n_inputs() {
+        if reg.n_inputs() != self.query_width() || self.input_scaler.dim() != reg.n_inputs() {
             return Err((
                 "input_columns",
                 format!(
-                    "inconsistent input width: {} columns, scaler {}, learner {}",
-                    self.input_columns.len(),
+                    "inconsistent input width: {} columns (history: {}), scaler {}, learner {}",
+                    self.query_width(),
+                    self.history,
                     self.input_scaler.dim(),
                     reg.n_inputs()
                 ),
@@ -199,6 +200,16 @@ impl IkModel {
             return Err(("fitted", format!("more than {MAX_IO} inputs or outputs")));
         }
         check_names("input_columns", &self.input_columns)?;
+        if let Some(c) = self
+            .history_columns()
+            .iter()
+            .find(|c| self.input_columns.contains(c) || self.output_columns.contains(c))
+        {
+            return Err((
+                "history",
+                format!("history column '{c}' is also a column of the model"),
+            ));
+        }
         check_names("output_columns", &self.output_columns)?;
         if let Some(c) = self
             .input_columns

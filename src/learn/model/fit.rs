@@ -2,7 +2,9 @@
 
 use sha2::{Digest, Sha256};
 
-use super::{FORMAT, FORMAT_VERSION, Fitted, Hyperparameters, IkModel, MAX_IO, ModelError};
+use super::{
+    FORMAT, FORMAT_VERSION, Fitted, History, Hyperparameters, IkModel, MAX_IO, ModelError,
+};
 use crate::dataset::scaling::{MinMaxScaler, ScalingError};
 use crate::learn::data::{DataError, check_paired};
 use crate::learn::{Learner, ParamGuard};
@@ -92,6 +94,32 @@ impl IkModel {
         input_columns: &[String],
         output_columns: &[String],
     ) -> Result<Self, ModelError> {
+        Self::fit_with_history(
+            hyper,
+            History::none(),
+            inputs,
+            outputs,
+            input_columns,
+            output_columns,
+        )
+    }
+
+    /// Like [`fit`](Self::fit) for a model with `history` inputs: `inputs`
+    /// holds the `input_columns` (the tip) followed by the history columns
+    /// ([`History::columns`], `prev_<name>`; see [`History::derive`]), and
+    /// the learner conditions on all of them.
+    pub fn fit_with_history(
+        hyper: &Hyperparameters,
+        history: History,
+        inputs: &RowMatrix,
+        outputs: &RowMatrix,
+        input_columns: &[String],
+        output_columns: &[String],
+    ) -> Result<Self, ModelError> {
+        let base_columns = input_columns;
+        let mut query_columns = input_columns.to_vec();
+        query_columns.extend(history.columns(input_columns, output_columns));
+        let input_columns = &query_columns[..];
         hyper.check()?;
         check_training(inputs, outputs, input_columns, output_columns)?;
         super::budget::check_fit(hyper, inputs.n_rows(), inputs.n_cols(), outputs.n_cols())?;
@@ -150,7 +178,7 @@ impl IkModel {
             format_version: FORMAT_VERSION,
             crate_version: env!("CARGO_PKG_VERSION").into(),
             hyperparameters: hyper.clone(),
-            input_columns: input_columns.to_vec(),
+            input_columns: base_columns.to_vec(),
             output_columns: output_columns.to_vec(),
             input_scaler,
             output_scaler,
@@ -158,6 +186,7 @@ impl IkModel {
             training_rows: inputs.n_rows(),
             train_time_s,
             fitted,
+            history,
         })
     }
 }

@@ -16,6 +16,7 @@ pub mod budget;
 mod errors;
 mod file;
 mod fit;
+mod history;
 mod hyperparameters;
 mod predict;
 
@@ -23,6 +24,7 @@ use serde::{Deserialize, Serialize};
 
 pub use errors::{LearnerError, ModelError};
 pub use fit::data_hash;
+pub use history::{Derived, HISTORY_TERMS, History, HistoryError, PREV_PREFIX, SEGMENT_GAP_FACTOR};
 pub use hyperparameters::{Fitted, Hyperparameters};
 pub use predict::PredictionInfo;
 
@@ -69,6 +71,10 @@ pub struct IkModel {
     training_rows: usize,
     train_time_s: f64,
     fitted: Fitted,
+    /// The history inputs after the tip columns; none in a file written
+    /// before history existed, which loads as the static model it is.
+    #[serde(default, skip_serializing_if = "History::is_none")]
+    history: History,
 }
 
 impl IkModel {
@@ -136,5 +142,37 @@ impl IkModel {
     /// The fitted learner, working in the scaled units.
     pub fn fitted(&self) -> &Fitted {
         &self.fitted
+    }
+
+    /// The history inputs a query gives after the tip columns.
+    pub fn history(&self) -> History {
+        self.history
+    }
+
+    /// The names of the history inputs (`prev_right`, ...), in query order.
+    pub fn history_columns(&self) -> Vec<String> {
+        self.history
+            .columns(&self.input_columns, &self.output_columns)
+    }
+
+    /// Values in one query: the input columns, then the history inputs.
+    pub fn query_width(&self) -> usize {
+        self.input_columns.len()
+            + self
+                .history
+                .width(self.input_columns.len(), self.output_columns.len())
+    }
+
+    /// The name of query value `i`, a history input's (`prev_right`) past the
+    /// input columns. Allocates only for a history input.
+    pub(crate) fn query_column(&self, i: usize) -> String {
+        match self.input_columns.get(i) {
+            Some(c) => c.clone(),
+            None => self
+                .history_columns()
+                .get(i - self.input_columns.len())
+                .cloned()
+                .unwrap_or_else(|| format!("value {i}")),
+        }
     }
 }

@@ -18,11 +18,13 @@ pub struct PredictionInfo {
 
 impl IkModel {
     fn check_query(&self, input: &[f64], output_len: usize) -> Result<(), ModelError> {
-        if input.len() != self.input_columns.len() {
+        if input.len() != self.query_width() {
+            let mut columns = self.input_columns.clone();
+            columns.extend(self.history_columns());
             return Err(ModelError::WidthMismatch {
-                expected: self.input_columns.len(),
+                expected: self.query_width(),
                 got: input.len(),
-                columns: self.input_columns.join(", "),
+                columns: columns.join(", "),
             });
         }
         if output_len != self.output_columns.len() {
@@ -35,7 +37,7 @@ impl IkModel {
         if let Some(i) = input.iter().position(|v| !v.is_finite()) {
             return Err(ModelError::NonFiniteQuery {
                 index: i,
-                column: self.input_columns[i].clone(),
+                column: self.query_column(i),
                 value: input[i],
             });
         }
@@ -57,7 +59,7 @@ impl IkModel {
         match x.iter().position(|v| v.is_nan() || v.abs() > FAR_LIMIT) {
             Some(i) => Err(ModelError::FarQuery {
                 index: i,
-                column: self.input_columns[i].clone(),
+                column: self.query_column(i),
                 value: input[i],
                 scaled: x[i],
             }),
@@ -186,8 +188,9 @@ impl IkModel {
 /// The control loop checks widths once up front; a query that fails the checks
 /// (a non-finite target) yields NaN commands, which the robot refuses loudly.
 impl Regressor for IkModel {
+    /// The query's width: the input columns, then the history inputs.
     fn n_inputs(&self) -> usize {
-        self.input_columns.len()
+        self.query_width()
     }
 
     fn n_outputs(&self) -> usize {

@@ -1,0 +1,365 @@
+//! History inputs: what a model takes besides its target, from the step before.
+//!
+//! A static model maps the tip alone to the commands, so it can learn only one
+//! branch of each hysteresis loop (issue 18). A model with history also takes
+//! the command applied at the previous step (`prev-command`) and optionally the
+//! tip measured at the previous step (`prev-tip`): the same tip reached while
+//! pulling and while releasing a tendon then has different inputs. The
+//! learners stay the same algorithms on the wider input.
+//!
+//! The query of a model with history is its tip columns, then the previous
+//! command (one value per output column, in the model's output order), then the
+//! previous tip (one per input column): [`History::columns`] names them
+//! `prev_<column>`.
+//!
+//! At training the history comes from row order ([`History::derive`]): the
+//! rows must be in time order (`t_s` strictly increasing), and a row's history
+//! is the row before it within its segment. A new segment starts at the first
+//! row and after a gap in `t_s` longer than [`SEGMENT_GAP_FACTOR`] times the
+//! median time step (two recordings in one file, a pause); the first row of a
+//! segment has no history and is dropped.
+
+use serde::{Deserialize, Serialize};
+
+use crate::matrix::RowMatrix;
+
+/// A gap in `t_s` longer than this many median time steps starts a new
+/// segment: the previous row is then not the step before.
+pub const SEGMENT_GAP_FACTOR: f64 = 3.0;
+
+/// The prefix of a history column's name: `prev_right` is the previous `right`.
+pub const PREV_PREFIX: &str = "prev_";
+
+/// The names `train --history` accepts, in the order the columns come.
+pub const HISTORY_TERMS: [&str; 2] = ["prev-command", "prev-tip"];
+
+/// Which history inputs a model takes; the default is none (a static model,
+/// and every model file written before history existed).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct History {
+    /// The command applied at the previous step, one input per output column.
+    #[serde(default)]
+    pub prev_command: bool,
+    /// The tip measured at the previous step, one input per input column.
+    #[serde(default)]
+    pub prev_tip: bool,
+}
+
+/// Why a history specification or the rows it is derived from were refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum HistoryError {
+    #[error("history term '{term}' is unknown: expected none or a comma-separated list of {}", HISTORY_TERMS.join(", "))]
+    UnknownTerm { term: String },
+    #[error("history term '{term}' is given twice")]
+    RepeatedTerm { term: String },
+    /// `row` is the 1-based row of the matrix (the CSV row minus one).
+    #[error(
+        "row {row}: t_s = {t_s} is not after the previous row's {previous_t_s}: history inputs need rows in time order"
+    )]
+    OutOfOrder {
+        row: usize,
+        t_s: f64,
+        previous_t_s: f64,
+    },
+    /// `row` is the 1-based row of the matrix.
+    #[error("row {row}: t_s = {t_s} is not a finite number")]
+    NonFiniteTime { row: usize, t_s: f64 },
+    #[error(
+        "{rows} rows leave no row with a previous row in its segment: history needs at least two rows in time order"
+    )]
+    NoHistoryRows { rows: usize },
+}
+
+/// The rows kept by [`History::derive`] and their history inputs.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Derived {
+    /// Indices (0-based) of the rows that have a previous row in their segment.
+    pub rows: Vec<usize>,
+    /// One row per kept row: the previous command, then the previous tip.
+    pub values: RowMatrix,
+    /// How many segments the rows fell into.
+    pub segments: usize,
+}
+
+impl Derived {
+    /// `[tip | history]` for the kept rows: `tip` has one row per row given to
+    /// [`History::derive`], the result one per kept row.
+    pub fn widen(&self, tip: &RowMatrix) -> RowMatrix {
+        let (a, b) = (tip.n_cols(), self.values.n_cols());
+        let mut v = Vec::with_capacity(self.rows.len() * (a + b));
+        for (k, &i) in self.rows.iter().enumerate() {
+            v.extend_from_slice(tip.row(i));
+            v.extend_from_slice(self.values.row(k));
+        }
+        RowMatrix::from_vec(self.rows.len(), a + b, v).expect("rows built to width")
+    }
+}
+
+impl History {
+    /// No history: a static model.
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// Parses `none` or a comma-separated list of [`HISTORY_TERMS`]
+    /// (`prev-command`, `prev-command,prev-tip`).
+    ///
+    /// ```
+    /// use tendon_ik::learn::model::History;
+    /// let h = History::parse("prev-command").unwrap();
+    /// assert!(h.prev_command && !h.prev_tip);
+    /// assert_eq!(History::parse("none").unwrap(), History::none());
+    /// assert!(History::parse("prev-speed").is_err());
+    /// ```
+    pub fn parse(spec: &str) -> Result<Self, HistoryError> {
+        let mut h = Self::none();
+        if spec.trim() == "none" {
+            return Ok(h);
+        }
+        for term in spec.split(',').map(str::trim) {
+            let slot = match term {
+                "prev-command" => &mut h.prev_command,
+                "prev-tip" => &mut h.prev_tip,
+                _ => {
+                    return Err(HistoryError::UnknownTerm {
+                        term: term.to_string(),
+                    });
+                }
+            };
+            if *slot {
+                return Err(HistoryError::RepeatedTerm {
+                    term: term.to_string(),
+                });
+            }
+            *slot = true;
+        }
+        Ok(h)
+    }
+
+    /// True for a static model.
+    pub fn is_none(&self) -> bool {
+        !(self.prev_command || self.prev_tip)
+    }
+
+    /// How many inputs the history adds to `n_tip` tip inputs and `n_command` outputs.
+    pub fn width(&self, n_tip: usize, n_command: usize) -> usize {
+        usize::from(self.prev_command) * n_command + usize::from(self.prev_tip) * n_tip
+    }
+
+    /// The names of the history inputs, in query order.
+    pub fn columns(&self, tip_columns: &[String], command_columns: &[String]) -> Vec<String> {
+        let mut v = Vec::with_capacity(self.width(tip_columns.len(), command_columns.len()));
+        if self.prev_command {
+            v.extend(command_columns.iter().map(|c| format!("{PREV_PREFIX}{c}")));
+        }
+        if self.prev_tip {
+            v.extend(tip_columns.iter().map(|c| format!("{PREV_PREFIX}{c}")));
+        }
+        v
+    }
+
+    /// Writes the whole query for one step into `query[..n_tip + width]`:
+    /// the target tip, then the history. Allocation-free; returns the width.
+    pub fn fill_query(
+        &self,
+        tip: &[f64],
+        prev_command: &[f64],
+        prev_tip: &[f64],
+        query: &mut [f64],
+    ) -> usize {
+        let mut k = tip.len();
+        query[..k].copy_from_slice(tip);
+        if self.prev_command {
+            query[k..k + prev_command.len()].copy_from_slice(prev_command);
+            k += prev_command.len();
+        }
+        if self.prev_tip {
+            query[k..k + prev_tip.len()].copy_from_slice(prev_tip);
+            k += prev_tip.len();
+        }
+        k
+    }
+
+    /// The history inputs of every row that has a previous row in its
+    /// segment (see the module's documentation): `t_s` gives the time of each
+    /// row, `tip` and `command` the rows' tip and applied command.
+    pub fn derive(
+        &self,
+        t_s: &[f64],
+        tip: &RowMatrix,
+        command: &RowMatrix,
+    ) -> Result<Derived, HistoryError> {
+        let n = t_s.len();
+        assert_eq!(tip.n_rows(), n, "one time per row");
+        assert_eq!(command.n_rows(), n, "one time per row");
+        for (i, &t) in t_s.iter().enumerate() {
+            if !t.is_finite() {
+                return Err(HistoryError::NonFiniteTime { row: i + 1, t_s: t });
+            }
+            if i > 0 && t <= t_s[i - 1] {
+                return Err(HistoryError::OutOfOrder {
+                    row: i + 1,
+                    t_s: t,
+                    previous_t_s: t_s[i - 1],
+                });
+            }
+        }
+        let mut steps: Vec<f64> = t_s.windows(2).map(|w| w[1] - w[0]).collect();
+        let median = if steps.is_empty() {
+            0.0
+        } else {
+            let mid = steps.len() / 2;
+            *steps.select_nth_unstable_by(mid, |a, b| a.total_cmp(b)).1
+        };
+        let width = self.width(tip.n_cols(), command.n_cols());
+        let mut rows = Vec::with_capacity(n.saturating_sub(1));
+        let mut values = Vec::with_capacity(n.saturating_sub(1) * width);
+        let mut segments = usize::from(n > 0);
+        for i in 1..n {
+            if t_s[i] - t_s[i - 1] > SEGMENT_GAP_FACTOR * median {
+                segments += 1;
+                continue;
+            }
+            rows.push(i);
+            if self.prev_command {
+                values.extend_from_slice(command.row(i - 1));
+            }
+            if self.prev_tip {
+                values.extend_from_slice(tip.row(i - 1));
+            }
+        }
+        if rows.is_empty() {
+            return Err(HistoryError::NoHistoryRows { rows: n });
+        }
+        let values = RowMatrix::from_vec(rows.len(), width, values).expect("rows built to width");
+        Ok(Derived {
+            rows,
+            values,
+            segments,
+        })
+    }
+}
+
+impl std::fmt::Display for History {
+    /// The `train --history` spelling: `none`, `prev-command`, `prev-command,prev-tip`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let terms: Vec<&str> = [self.prev_command, self.prev_tip]
+            .iter()
+            .zip(HISTORY_TERMS)
+            .filter(|(on, _)| **on)
+            .map(|(_, t)| t)
+            .collect();
+        if terms.is_empty() {
+            f.write_str("none")
+        } else {
+            f.write_str(&terms.join(","))
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn m(rows: usize, cols: usize, f: impl Fn(usize, usize) -> f64) -> RowMatrix {
+        let v = (0..rows * cols).map(|k| f(k / cols, k % cols)).collect();
+        RowMatrix::from_vec(rows, cols, v).unwrap()
+    }
+
+    #[test]
+    fn parse_and_display_round_trip() {
+        for spec in ["none", "prev-command", "prev-tip", "prev-command,prev-tip"] {
+            assert_eq!(History::parse(spec).unwrap().to_string(), spec);
+        }
+        // The order given does not matter; the query order is fixed.
+        assert_eq!(
+            History::parse("prev-tip, prev-command")
+                .unwrap()
+                .to_string(),
+            "prev-command,prev-tip"
+        );
+        assert!(matches!(
+            History::parse("prev-command,prev-command"),
+            Err(HistoryError::RepeatedTerm { .. })
+        ));
+        let e = History::parse("direction").unwrap_err().to_string();
+        assert!(
+            e.contains("'direction'") && e.contains("prev-command"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_previous_row_feeds_each_row_and_gaps_start_segments() {
+        // Rows at t = 0, 1, 2, then a pause, then 10, 11.
+        let t = [0.0, 1.0, 2.0, 10.0, 11.0];
+        let tip = m(5, 3, |i, j| (10 * i + j) as f64);
+        let cmd = m(5, 2, |i, j| -((10 * i + j) as f64));
+        let h = History::parse("prev-command,prev-tip").unwrap();
+        let d = h.derive(&t, &tip, &cmd).unwrap();
+        // Row 0 and row 3 start segments and have no previous row.
+        assert_eq!(d.rows, vec![1, 2, 4]);
+        assert_eq!(d.segments, 2);
+        assert_eq!(d.values.n_cols(), 5);
+        // Row 4's history is row 3: command (-30, -31), tip (30, 31, 32).
+        assert_eq!(d.values.row(2), &[-30.0, -31.0, 30.0, 31.0, 32.0]);
+        assert_eq!(d.values.row(0), &[0.0, -1.0, 0.0, 1.0, 2.0]);
+        let w = d.widen(&tip);
+        assert_eq!(w.n_cols(), 8);
+        assert_eq!(
+            w.row(2),
+            &[40.0, 41.0, 42.0, -30.0, -31.0, 30.0, 31.0, 32.0]
+        );
+    }
+
+    #[test]
+    fn rows_out_of_time_order_are_refused_by_row() {
+        let tip = m(4, 3, |i, _| i as f64);
+        let cmd = m(4, 2, |i, _| i as f64);
+        let h = History::parse("prev-command").unwrap();
+        let e = h.derive(&[0.0, 1.0, 1.0, 2.0], &tip, &cmd).unwrap_err();
+        assert_eq!(
+            e,
+            HistoryError::OutOfOrder {
+                row: 3,
+                t_s: 1.0,
+                previous_t_s: 1.0
+            }
+        );
+        let e = h
+            .derive(&[0.0, f64::NAN, 1.0, 2.0], &tip, &cmd)
+            .unwrap_err();
+        assert!(
+            matches!(e, HistoryError::NonFiniteTime { row: 2, .. }),
+            "{e}"
+        );
+        let one = m(1, 3, |_, _| 0.0);
+        let e = h.derive(&[0.0], &one, &m(1, 2, |_, _| 0.0)).unwrap_err();
+        assert!(matches!(e, HistoryError::NoHistoryRows { rows: 1 }), "{e}");
+    }
+
+    #[test]
+    fn the_query_is_tip_then_command_then_tip() {
+        let h = History::parse("prev-command,prev-tip").unwrap();
+        let mut q = [0.0; 8];
+        let w = h.fill_query(&[1.0, 2.0, 3.0], &[4.0, 5.0], &[6.0, 7.0, 8.0], &mut q);
+        assert_eq!(w, 8);
+        assert_eq!(q, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0]);
+        let h = History::parse("prev-tip").unwrap();
+        let w = h.fill_query(&[1.0, 2.0, 3.0], &[4.0, 5.0], &[6.0, 7.0, 8.0], &mut q);
+        assert_eq!(&q[..w], &[1.0, 2.0, 3.0, 6.0, 7.0, 8.0]);
+        let s = |v: &[&str]| v.iter().map(|c| c.to_string()).collect::<Vec<_>>();
+        assert_eq!(
+            History::parse("prev-command,prev-tip")
+                .unwrap()
+                .columns(&s(&["x_mm", "y_mm", "z_mm"]), &s(&["right", "left"])),
+            s(&[
+                "prev_right",
+                "prev_left",
+                "prev_x_mm",
+                "prev_y_mm",
+                "prev_z_mm"
+            ])
+        );
+    }
+}
