@@ -4,6 +4,7 @@ use std::time::Instant;
 
 use tendon_ik::dataset::collect::{CollectParams, collect};
 use tendon_ik::dataset::io::write_csv;
+use tendon_ik::dataset::protocol::Protocol;
 use tendon_ik::fsutil::refuse_output_naming_input;
 use tendon_ik::robot::{RobotModel, RobotParams};
 
@@ -17,9 +18,19 @@ pub struct CollectArgs {
     /// Seeds the tracker session.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Number of samples over the protocol (paper: 20,000).
-    #[arg(long, default_value_t = 20_000)]
-    samples: usize,
+    /// Number of samples over the protocol [default: the paper's 20,000; another
+    /// protocol as many as keep the paper's 32.5 ms sample period].
+    #[arg(long)]
+    samples: Option<usize>,
+    /// Which commands to send: paper (the paper's one-way sweep), bidirectional
+    /// (each sweep forward and back, at each --speeds), babble (a seeded smooth
+    /// random excitation with reversals, its time split over --speeds).
+    #[arg(long, default_value = "paper", value_parser = ["paper", "bidirectional", "babble"])]
+    protocol: String,
+    /// Speeds of the bidirectional and babble protocols, multiples of the paper's
+    /// 0.628 rad/s (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    speeds: Vec<f64>,
     /// Robot description (TOML); the paper's robot when absent.
     #[arg(long)]
     robot: Option<PathBuf>,
@@ -31,11 +42,20 @@ pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
         Some(p) => RobotModel::from_toml_file(p)?,
         None => RobotModel::new(RobotParams::default())?,
     };
-    let params = CollectParams {
-        samples: args.samples,
+    let protocol = Protocol::named(&args.protocol, args.speeds.clone())
+        .expect("clap accepts only protocol names");
+    if protocol == Protocol::Paper && args.speeds != [1.0, 2.0] {
+        anyhow::bail!("--speeds shapes the bidirectional and babble protocols, not the paper's");
+    }
+    let mut params = CollectParams {
         seed: args.seed,
+        protocol,
         ..CollectParams::default()
     };
+    params.protocol.check()?;
+    params.samples = args
+        .samples
+        .unwrap_or_else(|| params.protocol.default_samples(&params));
     params.check()?;
     let start = Instant::now();
     let out = collect(&model, &params)?;

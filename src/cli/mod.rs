@@ -14,6 +14,7 @@ macro_rules! outln {
 mod collect;
 mod common;
 mod evaluate;
+mod hysteresis;
 mod numbers;
 mod plot_dataset;
 mod predict;
@@ -52,6 +53,8 @@ enum Command {
     Select(select::SelectArgs),
     /// Reproduce the paper end to end: Table 1, the figures and the tracking experiments.
     Reproduce(reproduce::ReproduceArgs),
+    /// Hysteresis study: every learner static and with history, tracked on circles both ways, a figure eight and lines.
+    HysteresisStudy(hysteresis::HysteresisArgs),
 }
 
 /// Parses the command line and runs the subcommand.
@@ -66,5 +69,6 @@ pub fn run() -> anyhow::Result<ExitCode> {
         Command::Evaluate(a) => evaluate::run(a),
         Command::Select(a) => select::run(a),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::HysteresisStudy(a) => hysteresis::run(a),
     }
 }

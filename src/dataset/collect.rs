@@ -62,6 +62,8 @@ pub struct CollectParams {
     pub insertions: usize,
     /// Speed of the direction sweep (paper: 0.628 rad/s).
     pub phi_rate_rad_per_s: f64,
+    /// Which commands are sent (paper: its one-way sweep); see [`super::protocol`].
+    pub protocol: super::protocol::Protocol,
 }
 
 impl Default for CollectParams {
@@ -73,6 +75,7 @@ impl Default for CollectParams {
             max_bend_rad: std::f64::consts::FRAC_PI_2,
             insertions: 5,
             phi_rate_rad_per_s: 0.628,
+            protocol: super::protocol::Protocol::Paper,
         }
     }
 }
@@ -175,7 +178,8 @@ pub struct CollectOutput {
 /// Runs the protocol. The same model and params give the same table, bit for bit.
 pub fn collect(model: &RobotModel, params: &CollectParams) -> Result<CollectOutput, CollectError> {
     params.check()?;
-    let dt = params.sample_period_s();
+    let plan = super::protocol::Plan::new(params)?;
+    let dt = plan.sample_period_s(params);
     let sweep = params.sweep_period_s();
     let (ins_lo, ins_hi) = model.insertion_range_mm();
     let mut state = RobotState::new(model, params.seed);
@@ -194,7 +198,9 @@ pub fn collect(model: &RobotModel, params: &CollectParams) -> Result<CollectOutp
             ins_lo + (ins_hi - ins_lo) * ins_i as f64 / (params.insertions - 1) as f64
         };
         let phi = params.phi_rate_rad_per_s * (t - seg as f64 * sweep);
-        let cmd = cc::command_for(model, theta, phi, insertion);
+        let cmd = plan
+            .command(model, params, t)
+            .unwrap_or_else(|| cc::command_for(model, theta, phi, insertion));
         let out = step(model, &mut state, cmd, dt)?;
         clamped += usize::from(out.clamped);
         let [xm, ym, zm] = out.tip_measured_mm;

@@ -1,6 +1,7 @@
 //! The paper's experiments end to end (section 4): collect, preprocess, split,
 //! select, train, score, track open and closed loop, and Table 1.
 
+pub mod hysteresis;
 pub mod reproduce;
 
 use serde::{Deserialize, Serialize};

@@ -1,0 +1,54 @@
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use tendon_ik::experiment::hysteresis::{StudyConfig, hysteresis_study};
+use tendon_ik::report::hysteresis::{study_markdown, write_study};
+use tendon_ik::robot::{RobotModel, RobotParams};
+
+#[derive(Debug, clap::Args)]
+pub struct HysteresisArgs {
+    /// Folder for hysteresis.md, hysteresis.json and the SVG figures (created if missing).
+    #[arg(long, default_value = "results/hysteresis")]
+    out: PathBuf,
+    /// Seed of the collections, the fits and the tracker sessions.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// A reduced run (less data, smaller models, one scored lap) for smoke tests.
+    #[arg(long)]
+    quick: bool,
+    /// Robot description (TOML); the paper's robot when absent.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// Print the study as one JSON object instead of its Markdown table.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: HysteresisArgs) -> anyhow::Result<ExitCode> {
+    if let Some(robot) = &a.robot {
+        tendon_ik::fsutil::refuse_output_naming_input(&a.out, &[robot.as_path()])?;
+    }
+    let robot = match &a.robot {
+        Some(p) => RobotModel::from_toml_file(p)?,
+        None => RobotModel::new(RobotParams::default())?,
+    };
+    let config = if a.quick {
+        StudyConfig::quick(a.seed)
+    } else {
+        StudyConfig::full(a.seed)
+    };
+    let study = hysteresis_study(&robot, &config)?;
+    let written = write_study(&a.out, &study)?;
+    if a.json {
+        outln!("{}", serde_json::to_string(&study)?)?;
+    } else {
+        outln!("{}", study_markdown(&study))?;
+        outln!(
+            "wrote {} files to {} in {:.1} s",
+            written.len(),
+            a.out.display(),
+            study.wall_time_s
+        )?;
+    }
+    Ok(ExitCode::SUCCESS)
+}

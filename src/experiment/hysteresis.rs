@@ -1,0 +1,647 @@
+//! The hysteresis study (issue 18): every learner static and with history
+//! inputs, tracked open and closed loop on trajectories that turn both ways
+//! and reverse, with the issue's targets checked against the measurements.
+//!
+//! Models, all on `x_mm, y_mm, z_mm -> right, left`, de-noised as the paper
+//! preprocesses, with fixed hyperparameters ([`StudyConfig::learners`]):
+//!
+//! - **static, paper data**: the paper's protocol (one way, one speed), the
+//!   models of Table 1;
+//! - **static, both-ways data**: the bidirectional protocol
+//!   ([`Protocol::Bidirectional`]), so the static model sees both branches
+//!   and can only average them;
+//! - **history, both-ways data**: the same rows with the previous applied
+//!   command as inputs ([`History`]).
+//!
+//! Scored: the true-tip RMSE of [`track_with_history`] on each of
+//! [`StudyConfig::trajectories`], open loop and with the PI correction.
+//! Besides, the robot's own hysteresis loop over a reversal, per effect.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::control::{
+    FeedbackConfig, OpenLoop, PiFeedback, ShapeParams, TrackingConfig, Trajectory, TrajectoryError,
+    paper_period_s, track_with_history,
+};
+use crate::dataset::collect::{
+    CollectError, CollectParams, SERVO_COLUMNS, TIP_MEASURED_COLUMNS, collect,
+};
+use crate::dataset::filter::{FilterError, SavitzkyGolay, denoise};
+use crate::dataset::protocol::Protocol;
+use crate::dataset::{DatasetError, Table};
+use crate::kinematics::cc;
+use crate::learn::model::{History, HistoryError, IkModel, ModelError};
+use crate::learn::select::ModelKind;
+use crate::robot::{Effects, RobotError, RobotModel, RobotState, ServoCommand, SimError, step};
+
+/// One trajectory of the study: a named shape at a lap time.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudyTrajectory {
+    /// How the table names it (`circle-fast`, ...).
+    pub label: String,
+    /// The shape's name for `track --trajectory`.
+    pub shape: String,
+    pub period_s: f64,
+    /// Whether the targets count it as a reversal trajectory.
+    pub reversal: bool,
+}
+
+/// What the study runs.
+#[derive(Debug, Clone)]
+pub struct StudyConfig {
+    pub seed: u64,
+    /// A reduced run for tests: fewer samples and laps.
+    pub quick: bool,
+    /// Samples of the paper's protocol (the bidirectional one takes as many
+    /// more as keep the same sample period).
+    pub paper_samples: usize,
+    /// Speeds of the bidirectional protocol (x 0.628 rad/s).
+    pub speeds: Vec<f64>,
+    /// Each learner with its fixed hyperparameter ([`ModelKind::parameter`]).
+    pub learners: Vec<(ModelKind, usize)>,
+    /// The history inputs of the history-aware models.
+    pub history: History,
+    pub trajectories: Vec<StudyTrajectory>,
+    pub tracking: TrackingConfig,
+    pub feedback: FeedbackConfig,
+}
+
+fn trajectory(label: &str, shape: &str, speed: f64, reversal: bool) -> StudyTrajectory {
+    StudyTrajectory {
+        label: label.into(),
+        shape: shape.into(),
+        period_s: paper_period_s() / speed,
+        reversal,
+    }
+}
+
+impl StudyConfig {
+    /// The study as docs/HYSTERESIS.md reports it: 20,000 paper samples, the
+    /// bidirectional protocol at speeds 1 and 2, GMR K = 12, KNN k = 4, ELM
+    /// H = 100, the circle both ways at the paper's speed and twice it, the
+    /// figure eight and the lines, three scored laps.
+    pub fn full(seed: u64) -> Self {
+        Self {
+            seed,
+            quick: false,
+            paper_samples: 20_000,
+            speeds: vec![1.0, 2.0],
+            learners: vec![
+                (ModelKind::Gmr, 12),
+                (ModelKind::Knn, 4),
+                (ModelKind::Elm, 100),
+            ],
+            history: History {
+                prev_command: true,
+                prev_tip: false,
+            },
+            trajectories: vec![
+                trajectory("circle", "circle", 1.0, false),
+                trajectory("circle-cw", "circle-cw", 1.0, false),
+                trajectory("circle-fast", "circle", 2.0, false),
+                trajectory("circle-cw-fast", "circle-cw", 2.0, false),
+                trajectory("figure-eight", "figure-eight", 1.0, true),
+                trajectory("lines", "lines", 1.0, true),
+            ],
+            tracking: TrackingConfig::default(),
+            feedback: FeedbackConfig::default(),
+        }
+    }
+
+    /// The same pipeline on less data and one scored lap.
+    pub fn quick(seed: u64) -> Self {
+        Self {
+            quick: true,
+            paper_samples: 4_000,
+            learners: vec![
+                (ModelKind::Gmr, 4),
+                (ModelKind::Knn, 4),
+                (ModelKind::Elm, 40),
+            ],
+            tracking: TrackingConfig {
+                laps: 1,
+                ..TrackingConfig::default()
+            },
+            ..Self::full(seed)
+        }
+    }
+}
+
+/// Why the study stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    #[error("collecting the {protocol} data failed")]
+    Collect {
+        protocol: &'static str,
+        #[source]
+        source: CollectError,
+    },
+    #[error("de-noising the {protocol} data failed")]
+    Denoise {
+        protocol: &'static str,
+        #[source]
+        source: FilterError,
+    },
+    #[error(transparent)]
+    Dataset(#[from] DatasetError),
+    #[error("deriving the history inputs failed")]
+    History(#[from] HistoryError),
+    #[error("fitting {model} failed")]
+    Fit {
+        model: String,
+        #[source]
+        source: ModelError,
+    },
+    #[error("trajectory {label}")]
+    Trajectory {
+        label: String,
+        #[source]
+        source: TrajectoryError,
+    },
+    #[error("tracking {label} with {model} failed")]
+    Track {
+        label: String,
+        model: String,
+        #[source]
+        source: SimError,
+    },
+    #[error("setting up the robot with one effect")]
+    Robot(#[from] RobotError),
+    #[error("the robot's hysteresis loop ({effect})")]
+    Loop {
+        effect: String,
+        #[source]
+        source: SimError,
+    },
+}
+
+/// One row of the study's table: one model, one loop, every trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StudyRow {
+    /// `"GMR"`, `"KNNR"` or `"ELM"`.
+    pub learner: &'static str,
+    pub hyperparameters: String,
+    /// `"paper"` or `"bidirectional"`.
+    pub data: &'static str,
+    /// `none` or the history spelling (`prev-command`).
+    pub history: String,
+    pub closed_loop: bool,
+    /// True-tip RMSE per trajectory, in the order of the report's `trajectories`, mm.
+    pub rmse_true_mm: Vec<f64>,
+    /// Measured-tip RMSE per trajectory, mm.
+    pub rmse_mm: Vec<f64>,
+}
+
+impl StudyRow {
+    fn static_paper(&self) -> bool {
+        self.data == "paper"
+    }
+    fn with_history(&self) -> bool {
+        self.history != "none"
+    }
+}
+
+/// One of the issue's targets, measured.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TargetCheck {
+    /// What is compared, e.g. `KNNR: worse / better circle direction, paper speed`.
+    pub what: String,
+    pub ratio: f64,
+    /// The target: `ratio <= limit`.
+    pub limit: f64,
+    pub met: bool,
+}
+
+/// The robot's tip against one servo's command over a reversal.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HysteresisLoop {
+    /// `all` or the one effect switched on.
+    pub effect: String,
+    pub command_deg: Vec<f64>,
+    pub tip_y_mm: Vec<f64>,
+    /// Largest gap in y between the two branches at the same command, mm.
+    pub width_mm: f64,
+}
+
+/// Everything the study measured; serialised, `hysteresis-study --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct HysteresisStudy {
+    pub seed: u64,
+    pub quick: bool,
+    pub paper_rows: usize,
+    pub bidirectional_rows: usize,
+    pub trajectories: Vec<StudyTrajectory>,
+    pub rows: Vec<StudyRow>,
+    pub targets: Vec<TargetCheck>,
+    pub loops: Vec<HysteresisLoop>,
+    /// Runs of [`HysteresisStudy::reversal_runs`]: (trajectory label, model
+    /// label, reference and true tip in y-z) for the figures.
+    #[serde(skip)]
+    pub reversal_runs: Vec<ReversalRun>,
+    pub wall_time_s: f64,
+}
+
+/// One open-loop tracking run kept for the figures.
+#[derive(Debug, Clone)]
+pub struct ReversalRun {
+    pub trajectory: String,
+    pub model: String,
+    pub reference_yz_mm: Vec<(f64, f64)>,
+    pub true_yz_mm: Vec<(f64, f64)>,
+}
+
+fn learner_name(kind: ModelKind) -> &'static str {
+    match kind {
+        ModelKind::Gmr => "GMR",
+        ModelKind::Knn => "KNNR",
+        ModelKind::Elm => "ELM",
+    }
+}
+
+fn names(v: &[&str]) -> Vec<String> {
+    v.iter().map(|s| s.to_string()).collect()
+}
+
+/// Collects with `protocol` and de-noises as the paper does.
+fn dataset(robot: &RobotModel, cfg: &StudyConfig, protocol: Protocol) -> Result<Table, StudyError> {
+    let name = protocol.name();
+    let mut p = CollectParams {
+        samples: cfg.paper_samples,
+        seed: cfg.seed,
+        protocol,
+        ..CollectParams::default()
+    };
+    // The same sample period as the paper's protocol, so one row is one
+    // control step of the tracking.
+    let per_paper = p.protocol.duration_s(&p) / Protocol::Paper.duration_s(&p);
+    p.samples = (cfg.paper_samples as f64 * per_paper).round() as usize;
+    let raw = collect(robot, &p)
+        .map_err(|source| StudyError::Collect {
+            protocol: name,
+            source,
+        })?
+        .table;
+    denoise(&raw, &SavitzkyGolay::default()).map_err(|source| StudyError::Denoise {
+        protocol: name,
+        source,
+    })
+}
+
+struct Fitted {
+    learner: &'static str,
+    data: &'static str,
+    model: IkModel,
+}
+
+impl Fitted {
+    fn label(&self) -> String {
+        format!(
+            "{} {}, {} data",
+            self.learner,
+            if self.model.history().is_none() {
+                "static".to_string()
+            } else {
+                format!("history {}", self.model.history())
+            },
+            self.data
+        )
+    }
+}
+
+fn fit(
+    table: &Table,
+    data: &'static str,
+    kind: ModelKind,
+    value: usize,
+    history: History,
+    seed: u64,
+) -> Result<Fitted, StudyError> {
+    let (tip_cols, cmd_cols) = (names(&TIP_MEASURED_COLUMNS), names(&SERVO_COLUMNS));
+    let mut x = table.select(&tip_cols)?;
+    let mut y = table.select(&cmd_cols)?;
+    if !history.is_none() {
+        let d = history.derive(&table.column("t_s")?, &x, &y)?;
+        x = d.widen(&x);
+        y = y.select_rows(&d.rows);
+    }
+    let hyper = kind.hyperparameters(value, seed);
+    let model = IkModel::fit_with_history(&hyper, history, &x, &y, &tip_cols, &cmd_cols).map_err(
+        |source| StudyError::Fit {
+            model: format!("{} on the {data} data", learner_name(kind)),
+            source,
+        },
+    )?;
+    Ok(Fitted {
+        learner: learner_name(kind),
+        data,
+        model,
+    })
+}
+
+/// The robot's tip y against the right servo's command over a slow triangle
+/// (out to a bend of 1 rad and back, twice; the second cycle kept), with
+/// every effect and with each hysteresis-making effect alone.
+pub fn hysteresis_loops(robot: &RobotModel) -> Result<Vec<HysteresisLoop>, StudyError> {
+    let (lo, hi) = robot.insertion_range_mm();
+    let insertion_mm = 0.5 * (lo + hi);
+    let amp_deg = cc::command_for(robot, 1.0, 0.0, insertion_mm).right_deg;
+    let dt_s = TrackingConfig::default().dt_s;
+    let period_s = 2.0 * paper_period_s();
+    let per_cycle = (period_s / dt_s).round() as usize;
+    let mut out = Vec::new();
+    for effect in ["all", "friction", "backlash", "lag", "tendon_elasticity"] {
+        let fx = if effect == "all" {
+            robot.effects()
+        } else {
+            let mut fx = Effects::none();
+            fx.set(effect, true)?;
+            fx
+        };
+        let model = robot.with_effects(fx)?;
+        let mut state = RobotState::new(&model, 0);
+        let (mut command_deg, mut tip_y_mm) = (Vec::new(), Vec::new());
+        for k in 0..2 * per_cycle {
+            // Triangle: 0 -> +A -> -A -> 0 over one cycle.
+            let u = (k % per_cycle) as f64 / per_cycle as f64;
+            let c = amp_deg
+                * if u < 0.25 {
+                    4.0 * u
+                } else if u < 0.75 {
+                    2.0 - 4.0 * u
+                } else {
+                    4.0 * u - 4.0
+                };
+            let cmd = ServoCommand {
+                right_deg: c,
+                left_deg: 0.0,
+                insertion_mm,
+            };
+            let o = step(&model, &mut state, cmd, dt_s).map_err(|source| StudyError::Loop {
+                effect: effect.into(),
+                source,
+            })?;
+            if k >= per_cycle {
+                command_deg.push(o.applied.right_deg);
+                tip_y_mm.push(o.tip_true_mm[1]);
+            }
+        }
+        // Branches: rising (first and last quarter) against falling (middle half).
+        let n = command_deg.len();
+        let falling: Vec<usize> = (n / 4..3 * n / 4).collect();
+        let mut width_mm: f64 = 0.0;
+        for i in (0..n / 4).chain(3 * n / 4..n) {
+            if let Some(&j) = falling.iter().min_by(|&&a, &&b| {
+                (command_deg[a] - command_deg[i])
+                    .abs()
+                    .total_cmp(&(command_deg[b] - command_deg[i]).abs())
+            }) {
+                width_mm = width_mm.max((tip_y_mm[i] - tip_y_mm[j]).abs());
+            }
+        }
+        out.push(HysteresisLoop {
+            effect: effect.into(),
+            command_deg,
+            tip_y_mm,
+            width_mm,
+        });
+    }
+    Ok(out)
+}
+
+fn min(v: impl Iterator<Item = f64>) -> f64 {
+    v.fold(f64::INFINITY, f64::min)
+}
+
+/// The issue's targets on the open-loop rows.
+fn targets(
+    rows: &[StudyRow],
+    trajectories: &[StudyTrajectory],
+    learners: &[&'static str],
+) -> Vec<TargetCheck> {
+    let at = |label: &str| trajectories.iter().position(|t| t.label == label);
+    let open: Vec<&StudyRow> = rows.iter().filter(|r| !r.closed_loop).collect();
+    let mut out = Vec::new();
+    for &l in learners {
+        let Some(h) = open.iter().find(|r| r.learner == l && r.with_history()) else {
+            continue;
+        };
+        for (ccw, cw, speed) in [
+            ("circle", "circle-cw", "paper speed"),
+            ("circle-fast", "circle-cw-fast", "twice the speed"),
+        ] {
+            if let (Some(a), Some(b)) = (at(ccw), at(cw)) {
+                let (x, y) = (h.rmse_true_mm[a], h.rmse_true_mm[b]);
+                let ratio = x.max(y) / x.min(y);
+                out.push(TargetCheck {
+                    what: format!("{l} with history: worse / better circle direction, {speed}"),
+                    ratio,
+                    limit: 1.3,
+                    met: ratio <= 1.3,
+                });
+            }
+        }
+        if let (Some(c), Some(s)) = (
+            at("circle"),
+            open.iter().find(|r| r.learner == l && r.static_paper()),
+        ) {
+            let ratio = h.rmse_true_mm[c] / s.rmse_true_mm[c];
+            out.push(TargetCheck {
+                what: format!("{l}: with history / static (paper data), paper's circle"),
+                ratio,
+                limit: 1.1,
+                met: ratio <= 1.1,
+            });
+        }
+    }
+    for (j, t) in trajectories.iter().enumerate().filter(|(_, t)| t.reversal) {
+        let best_h = min(open
+            .iter()
+            .filter(|r| r.with_history())
+            .map(|r| r.rmse_true_mm[j]));
+        let best_s = min(open
+            .iter()
+            .filter(|r| !r.with_history())
+            .map(|r| r.rmse_true_mm[j]));
+        let ratio = best_h / best_s;
+        out.push(TargetCheck {
+            what: format!("{}: best with history / best static, open loop", t.label),
+            ratio,
+            limit: 0.6,
+            met: ratio <= 0.6,
+        });
+    }
+    out
+}
+
+/// Runs the study on `robot`.
+pub fn hysteresis_study(
+    robot: &RobotModel,
+    cfg: &StudyConfig,
+) -> Result<HysteresisStudy, StudyError> {
+    let start = Instant::now();
+    let paper = dataset(robot, cfg, Protocol::Paper)?;
+    let both = dataset(
+        robot,
+        cfg,
+        Protocol::Bidirectional {
+            speeds: cfg.speeds.clone(),
+        },
+    )?;
+    let mut jobs = Vec::new();
+    for &(kind, value) in &cfg.learners {
+        jobs.push((&paper, "paper", kind, value, History::none()));
+        jobs.push((&both, "bidirectional", kind, value, History::none()));
+        jobs.push((&both, "bidirectional", kind, value, cfg.history));
+    }
+    let models: Vec<Fitted> = jobs
+        .into_par_iter()
+        .map(|(t, d, k, v, h)| fit(t, d, k, v, h, cfg.seed))
+        .collect::<Result<_, _>>()?;
+    let references: Vec<Trajectory> = cfg
+        .trajectories
+        .iter()
+        .map(|t| {
+            Trajectory::named(
+                &t.shape,
+                &ShapeParams {
+                    period_s: Some(t.period_s),
+                    radius_mm: 30.0,
+                    turns: 2.0,
+                },
+            )
+            .expect("the study names only known shapes")
+            .map_err(|source| StudyError::Trajectory {
+                label: t.label.clone(),
+                source,
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let nt = references.len();
+    let runs: Vec<(usize, bool, usize)> = (0..models.len())
+        .flat_map(|m| {
+            [false, true]
+                .into_iter()
+                .flat_map(move |closed| (0..nt).map(move |j| (m, closed, j)))
+        })
+        .collect();
+    let results: Vec<crate::control::TrackingResult> = runs
+        .par_iter()
+        .map(|&(m, closed, j)| {
+            let model = &models[m].model;
+            let mut pi = PiFeedback::new(cfg.feedback, cfg.tracking.dt_s);
+            let controller: &mut dyn crate::control::Controller =
+                if closed { &mut pi } else { &mut OpenLoop };
+            track_with_history(
+                robot,
+                model,
+                model.history(),
+                &references[j],
+                &cfg.tracking,
+                cfg.seed,
+                controller,
+            )
+            .map_err(|source| StudyError::Track {
+                label: cfg.trajectories[j].label.clone(),
+                model: models[m].label(),
+                source,
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    let mut rows = Vec::new();
+    let mut reversal_runs = Vec::new();
+    for (m, f) in models.iter().enumerate() {
+        for (c, closed) in [false, true].into_iter().enumerate() {
+            let base = (2 * m + c) * nt;
+            let res = &results[base..base + nt];
+            rows.push(StudyRow {
+                learner: f.learner,
+                hyperparameters: f.model.hyperparameters().summary(),
+                data: f.data,
+                history: f.model.history().to_string(),
+                closed_loop: closed,
+                rmse_true_mm: res.iter().map(|r| r.rmse_true_mm).collect(),
+                rmse_mm: res.iter().map(|r| r.rmse_mm).collect(),
+            });
+            if !closed {
+                for (t, r) in cfg.trajectories.iter().zip(res).filter(|(t, _)| t.reversal) {
+                    let yz = |v: &[[f64; 3]]| v.iter().map(|p| (p[1], p[2])).collect();
+                    reversal_runs.push(ReversalRun {
+                        trajectory: t.label.clone(),
+                        model: f.label(),
+                        reference_yz_mm: yz(&r.reference_mm),
+                        true_yz_mm: yz(&r.true_mm),
+                    });
+                }
+            }
+        }
+    }
+    let learners: Vec<&'static str> = cfg.learners.iter().map(|(k, _)| learner_name(*k)).collect();
+    Ok(HysteresisStudy {
+        seed: cfg.seed,
+        quick: cfg.quick,
+        paper_rows: paper.n_rows(),
+        bidirectional_rows: both.n_rows(),
+        targets: targets(&rows, &cfg.trajectories, &learners),
+        trajectories: cfg.trajectories.clone(),
+        rows,
+        loops: hysteresis_loops(robot)?,
+        reversal_runs,
+        wall_time_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(learner: &'static str, data: &'static str, history: &str, v: [f64; 4]) -> StudyRow {
+        StudyRow {
+            learner,
+            hyperparameters: String::new(),
+            data,
+            history: history.into(),
+            closed_loop: false,
+            rmse_true_mm: v.to_vec(),
+            rmse_mm: v.to_vec(),
+        }
+    }
+
+    #[test]
+    fn targets_compare_the_right_rows() {
+        let t = vec![
+            trajectory("circle", "circle", 1.0, false),
+            trajectory("circle-cw", "circle-cw", 1.0, false),
+            trajectory("lines", "lines", 1.0, true),
+            trajectory("figure-eight", "figure-eight", 1.0, true),
+        ];
+        let rows = vec![
+            row("KNNR", "paper", "none", [1.6, 6.7, 5.0, 4.0]),
+            row("KNNR", "bidirectional", "none", [3.0, 3.2, 4.0, 6.0]),
+            row(
+                "KNNR",
+                "bidirectional",
+                "prev-command",
+                [1.7, 2.0, 2.0, 2.6],
+            ),
+        ];
+        let c = targets(&rows, &t, &["KNNR"]);
+        assert_eq!(c.len(), 4, "{c:?}");
+        assert!((c[0].ratio - 2.0 / 1.7).abs() < 1e-12 && c[0].met);
+        assert!((c[1].ratio - 1.7 / 1.6).abs() < 1e-12 && c[1].met);
+        // Lines: best static is 4.0 (both-ways data), not 5.0.
+        assert!((c[2].ratio - 0.5).abs() < 1e-12 && c[2].met);
+        assert!((c[3].ratio - 0.65).abs() < 1e-12 && !c[3].met);
+    }
+
+    #[test]
+    fn friction_alone_opens_a_loop() {
+        let robot = RobotModel::new(crate::robot::RobotParams::default()).unwrap();
+        let loops = hysteresis_loops(&robot).unwrap();
+        let w = |e: &str| loops.iter().find(|l| l.effect == e).unwrap().width_mm;
+        assert!(w("all") > 1.0, "{}", w("all"));
+        assert!(w("friction") > 0.1, "{}", w("friction"));
+    }
+}

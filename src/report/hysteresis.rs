@@ -1,0 +1,196 @@
+//! The hysteresis study's outputs: its table and targets in Markdown, the
+//! robot's hysteresis loop per effect, and tracking on the reversal
+//! trajectories, static against history-aware (SVG).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use super::svg::{PlotError, Series, SeriesStyle, plot_xy};
+use crate::experiment::hysteresis::{HysteresisStudy, StudyRow};
+use crate::fsutil::{WriteError, write_atomic};
+
+/// Why the study's files could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum StudyWriteError {
+    #[error("cannot create the folder {dir}")]
+    Dir {
+        dir: String,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    #[error(transparent)]
+    Write(#[from] WriteError),
+    #[error("cannot serialise the study")]
+    Json(#[from] serde_json::Error),
+}
+
+fn model_label(r: &StudyRow) -> String {
+    format!(
+        "{} {}, {} data",
+        r.learner,
+        if r.history == "none" {
+            "static".to_string()
+        } else {
+            format!("history {}", r.history)
+        },
+        r.data
+    )
+}
+
+/// The study's table (true-tip RMSE, mm, per trajectory) and the targets,
+/// each met or not with the measured ratio.
+pub fn study_markdown(s: &HysteresisStudy) -> String {
+    let mut m = String::new();
+    let _ = writeln!(
+        m,
+        "True-tip tracking RMSE, mm (seed {}{}; {} paper rows, {} bidirectional rows).\n",
+        s.seed,
+        if s.quick { ", quick run" } else { "" },
+        s.paper_rows,
+        s.bidirectional_rows
+    );
+    let _ = write!(m, "| learner | hyperparameters | data | history | loop |");
+    for t in &s.trajectories {
+        let _ = write!(m, " {} |", t.label);
+    }
+    let _ = write!(m, "\n|---|---|---|---|---|");
+    for _ in &s.trajectories {
+        let _ = write!(m, "---|");
+    }
+    m.push('\n');
+    for closed in [false, true] {
+        for r in s.rows.iter().filter(|r| r.closed_loop == closed) {
+            let _ = write!(
+                m,
+                "| {} | {} | {} | {} | {} |",
+                r.learner,
+                r.hyperparameters,
+                r.data,
+                r.history,
+                if closed { "closed" } else { "open" }
+            );
+            for v in &r.rmse_true_mm {
+                let _ = write!(m, " {v:.2} |");
+            }
+            m.push('\n');
+        }
+    }
+    let _ = writeln!(m, "\nTargets (issue 18), open loop:\n");
+    let _ = writeln!(
+        m,
+        "| target | measured ratio | limit | |\n|---|---|---|---|"
+    );
+    for t in &s.targets {
+        let _ = writeln!(
+            m,
+            "| {} | {:.3} | {} | {} |",
+            t.what,
+            t.ratio,
+            t.limit,
+            if t.met { "met" } else { "not met" }
+        );
+    }
+    let _ = writeln!(
+        m,
+        "\nThe robot's hysteresis loop (tip y against the right servo over a reversal), widest gap between the branches, mm:\n"
+    );
+    let _ = writeln!(m, "| effect | loop width, mm |\n|---|---|");
+    for l in &s.loops {
+        let _ = writeln!(m, "| {} | {:.2} |", l.effect, l.width_mm);
+    }
+    m
+}
+
+/// Tip y against the right servo's command over a reversal, one series per effect.
+pub fn loops_svg(s: &HysteresisStudy) -> Result<String, PlotError> {
+    let series: Vec<Series> = s
+        .loops
+        .iter()
+        .map(|l| Series {
+            name: l.effect.clone(),
+            points: l
+                .command_deg
+                .iter()
+                .copied()
+                .zip(l.tip_y_mm.iter().copied())
+                .collect(),
+            style: SeriesStyle::Line,
+        })
+        .collect();
+    plot_xy(
+        "The robot's hysteresis loop over a reversal, per effect",
+        "right servo command, deg",
+        "true tip y, mm",
+        &series,
+        (800, 600),
+    )
+}
+
+/// The reference of trajectory `label` and the true tip of the best static
+/// and the best history-aware model on it, open loop (y-z plane).
+pub fn reversal_svg(s: &HysteresisStudy, label: &str) -> Result<String, PlotError> {
+    let j = s.trajectories.iter().position(|t| t.label == label);
+    let best = |history: bool| -> Option<String> {
+        let j = j?;
+        s.rows
+            .iter()
+            .filter(|r| !r.closed_loop && (r.history != "none") == history)
+            .min_by(|a, b| a.rmse_true_mm[j].total_cmp(&b.rmse_true_mm[j]))
+            .map(model_label)
+    };
+    let mut series = Vec::new();
+    for (i, want) in [best(false), best(true)].into_iter().flatten().enumerate() {
+        if let Some(run) = s
+            .reversal_runs
+            .iter()
+            .find(|r| r.trajectory == label && r.model == want)
+        {
+            if i == 0 {
+                series.push(Series {
+                    name: "reference".into(),
+                    points: run.reference_yz_mm.clone(),
+                    style: SeriesStyle::Line,
+                });
+            }
+            series.push(Series {
+                name: want.clone(),
+                points: run.true_yz_mm.clone(),
+                style: SeriesStyle::Line,
+            });
+        }
+    }
+    plot_xy(
+        &format!("{label}: the best static and the best history-aware model, open loop"),
+        "y, mm",
+        "z, mm",
+        &series,
+        (800, 600),
+    )
+}
+
+/// Writes `hysteresis.md`, `hysteresis.json`, `hysteresis_loops.svg` and
+/// `reversal_<trajectory>.svg` into `dir` (created if missing), each whole
+/// or not at all; returns the files written.
+pub fn write_study(dir: &Path, s: &HysteresisStudy) -> Result<Vec<PathBuf>, StudyWriteError> {
+    std::fs::create_dir_all(dir).map_err(|source| StudyWriteError::Dir {
+        dir: dir.display().to_string(),
+        source,
+    })?;
+    let mut files = vec![
+        (dir.join("hysteresis.md"), study_markdown(s).into_bytes()),
+        (dir.join("hysteresis.json"), serde_json::to_vec_pretty(s)?),
+        (dir.join("hysteresis_loops.svg"), loops_svg(s)?.into_bytes()),
+    ];
+    for t in s.trajectories.iter().filter(|t| t.reversal) {
+        files.push((
+            dir.join(format!("reversal_{}.svg", t.label)),
+            reversal_svg(s, &t.label)?.into_bytes(),
+        ));
+    }
+    for (p, bytes) in &files {
+        write_atomic(p, bytes)?;
+    }
+    Ok(files.into_iter().map(|(p, _)| p).collect())
+}
