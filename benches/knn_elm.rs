@@ -167,3 +167,89 @@ mod scaling {
         });
     }
 }
+
+/// Single queries of models with history inputs (the tip and the previous
+/// applied command, issue 18) through `IkModel`, the control loop's path:
+/// fitted on the virtual robot's bidirectional collection, de-noised, with
+/// the hyperparameters of the hysteresis study. GMR is here too, so the three
+/// compare on the same rows.
+mod history {
+    use super::*;
+    use std::sync::OnceLock;
+    use tendon_ik::dataset::collect::{CollectParams, collect};
+    use tendon_ik::dataset::filter::{SavitzkyGolay, denoise};
+    use tendon_ik::dataset::protocol::Protocol;
+    use tendon_ik::learn::gmr::GmrParams;
+    use tendon_ik::learn::model::{History, Hyperparameters, IkModel};
+    use tendon_ik::robot::{RobotModel, RobotParams};
+
+    /// `[tip | previous command]` rows and the commands.
+    fn rows() -> &'static (RowMatrix, RowMatrix) {
+        static ROWS: OnceLock<(RowMatrix, RowMatrix)> = OnceLock::new();
+        ROWS.get_or_init(|| {
+            let robot = RobotModel::new(RobotParams::default()).unwrap();
+            let mut p = CollectParams {
+                protocol: Protocol::Bidirectional {
+                    speeds: vec![1.0, 2.0],
+                },
+                ..CollectParams::default()
+            };
+            p.samples = p.protocol.default_samples(&p);
+            let t = denoise(
+                &collect(&robot, &p).unwrap().table,
+                &SavitzkyGolay::default(),
+            )
+            .unwrap();
+            let x = t.select(&["x_mm", "y_mm", "z_mm"]).unwrap();
+            let y = t.select(&["right", "left"]).unwrap();
+            let d = History::parse("prev-command")
+                .unwrap()
+                .derive(&t.column("t_s").unwrap(), &x, &y)
+                .unwrap();
+            (d.widen(&x), y.select_rows(&d.rows))
+        })
+    }
+
+    fn model(hyper: Hyperparameters) -> IkModel {
+        let (x, y) = rows();
+        let s = |v: &[&str]| v.iter().map(|c| c.to_string()).collect::<Vec<_>>();
+        IkModel::fit_with_history(
+            &hyper,
+            History::parse("prev-command").unwrap(),
+            x,
+            y,
+            &s(&["x_mm", "y_mm", "z_mm"]),
+            &s(&["right", "left"]),
+        )
+        .unwrap()
+    }
+
+    fn queries(bencher: Bencher, m: &IkModel) {
+        let (x, _) = rows();
+        let mut out = [0.0; 2];
+        let mut i = 0;
+        bencher.bench_local(|| {
+            i = (i + 7919) % x.n_rows();
+            black_box(m.predict_clamped(black_box(x.row(i)), &mut out)).ok();
+            black_box(out);
+        });
+    }
+
+    #[divan::bench(sample_count = 200)]
+    fn knn_k4_query_one(bencher: Bencher) {
+        let m = model(Hyperparameters::Knn(KnnParams::new(4)));
+        queries(bencher, &m);
+    }
+
+    #[divan::bench(sample_count = 200)]
+    fn elm_100_query_one(bencher: Bencher) {
+        let m = model(Hyperparameters::Elm(ElmParams::new(100).seed(1)));
+        queries(bencher, &m);
+    }
+
+    #[divan::bench(sample_count = 200)]
+    fn gmr_12_query_one(bencher: Bencher) {
+        let m = model(Hyperparameters::Gmr(GmrParams::new(12).seed(1)));
+        queries(bencher, &m);
+    }
+}

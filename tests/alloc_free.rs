@@ -10,7 +10,7 @@ use std::cell::Cell;
 use tendon_ik::learn::elm::{Activation, ElmParams};
 use tendon_ik::learn::gmr::GmrParams;
 use tendon_ik::learn::knn::{KnnParams, Weights};
-use tendon_ik::learn::model::{Hyperparameters, IkModel};
+use tendon_ik::learn::model::{History, Hyperparameters, IkModel};
 use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 use tendon_ik::robot::{RobotModel, RobotParams, RobotState, ServoCommand, step};
@@ -150,6 +150,55 @@ fn predict_into_and_novelty_allocate_nothing_after_warm_up() {
             after - before,
             queries.len()
         );
+    }
+}
+
+/// Models with history inputs (the tip, then the previous command, then the
+/// previous tip): GMR conditions on 5 and on 8 inputs (a joint of 7, one of
+/// the compiled dimensions, and of 10, the run-time one), through the
+/// tracking loop's query building and the model's scaling and clamping.
+#[test]
+fn single_queries_with_history_allocate_nothing() {
+    let (x, y, queries) = data();
+    let cols = |p: &str, n: usize| (0..n).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
+    for spec in ["prev-command", "prev-command,prev-tip"] {
+        let history = History::parse(spec).unwrap();
+        let n = x.n_rows();
+        let t: Vec<f64> = (0..n).map(|i| i as f64).collect();
+        let d = history.derive(&t, &x, &y).unwrap();
+        let (xh, yh) = (d.widen(&x), y.select_rows(&d.rows));
+        for hyper in [
+            Hyperparameters::Knn(KnnParams::new(4)),
+            Hyperparameters::Elm(ElmParams::new(45)),
+            Hyperparameters::Gmr(GmrParams::new(6).seed(1)),
+        ] {
+            let m =
+                IkModel::fit_with_history(&hyper, history, &xh, &yh, &cols("x", 3), &cols("y", 2))
+                    .unwrap();
+            let name = format!("{} {spec}", hyper.kind());
+            let mut query = [0.0; 16];
+            let (mut out, mut std) = ([0.0; 2], [0.0; 2]);
+            let (mut prev_cmd, mut prev_tip) = ([0.0; 2], [0.0; 3]);
+            let w = history.fill_query(&queries[0], &prev_cmd, &prev_tip, &mut query);
+            assert_eq!(w, m.query_width(), "{name}");
+            m.predict(&query[..w], &mut out).unwrap();
+            let _ = m.predict_std(&query[..w], &mut std);
+            let before = allocations();
+            let mut checksum = 0.0;
+            for q in &queries[..200] {
+                let w = history.fill_query(q, &prev_cmd, &prev_tip, &mut query);
+                let info = m.predict(&query[..w], &mut out).unwrap();
+                let _ = std::hint::black_box(m.predict_std(&query[..w], &mut std));
+                std::hint::black_box(info);
+                m.predict_into(&query[..w], &mut out);
+                checksum += out[0] + out[1];
+                prev_cmd = out;
+                prev_tip = *q;
+            }
+            let after = allocations();
+            assert!(checksum.is_finite(), "{name}: non-finite prediction");
+            assert_eq!(after - before, 0, "{name}: {} allocations", after - before);
+        }
     }
 }
 

@@ -24,9 +24,10 @@ pub struct TrainArgs {
     #[arg(long, default_value_t = 0.1)]
     test_fraction: f64,
     /// History inputs besides the tip, derived from row order within each
-    /// segment of a time-ordered CSV (needs `t_s`; the first row of a segment
-    /// is dropped): none, prev-command (the previous applied commands), and
-    /// prev-tip (the previous measured tip), comma-separated (docs/HYSTERESIS.md).
+    /// segment of a time-ordered CSV (needs `t_s`; the first lag rows of a
+    /// segment are dropped): none, or comma-separated prev-command (the
+    /// applied commands lag rows before), prev-tip (the tip then), direction
+    /// (the tip's motion since) and lag=N (default 1) (docs/HYSTERESIS.md).
     #[arg(long, value_name = "SPEC", default_value = "none", value_parser = parse_history)]
     history: tendon_ik::learn::model::History,
     /// Where to write the model file (JSON).
@@ -87,6 +88,13 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         r.train_time_s,
         r.out
     )?;
+    if !r.history.is_none() {
+        writeln!(
+            out,
+            "  history inputs: {} (the first row of each segment has none and is left out)",
+            r.history
+        )?;
+    }
     if r.conflicting_duplicates > 0 {
         writeln!(
             out,

@@ -2,7 +2,7 @@
 
 use crate::kinematics::cc;
 use crate::learn::Regressor;
-use crate::learn::model::{History, MAX_IO};
+use crate::learn::model::{History, MAX_IO, MAX_LAG};
 use crate::robot::{RobotModel, RobotState, ServoCommand, SimError, step};
 
 use super::trajectory::Reference;
@@ -174,10 +174,12 @@ pub fn track_with(
 
 /// Tracking with an IK that takes `history` inputs after its target
 /// ([`History::fill_query`]): each control step it is fed the command the
-/// robot applied at the step before (right, left, after clamping) and the tip
-/// the tracker measured then. The robot starts at rest, so the first step's
-/// previous command is the rest command (0, 0) and its previous tip the
-/// first target. `ik` takes `3 + history.width(3, 2)` inputs.
+/// robot applied `history.lag` steps before (right, left, after clamping)
+/// and, as the previous tip, the target it was asked for then (its own
+/// input history: the direction is the motion of its targets). Before `lag`
+/// steps have passed, the previous command is the rest command (0, 0) the
+/// robot starts from and the previous tip the first target. `ik` takes
+/// `3 + history.width(3, 2)` inputs.
 pub fn track_with_history(
     model: &RobotModel,
     ik: &dyn Regressor,
@@ -228,18 +230,20 @@ pub fn track_with_history(
     };
     let mut last_measured = None;
     let mut out_cmd = [0.0; 2];
-    let mut last_applied = [0.0; 2];
+    // The last `lag` steps' targets and applied commands, slot `k % lag`.
+    let lag = history.lag.clamp(1, MAX_LAG);
+    let mut past_goal = [[0.0; 3]; MAX_LAG];
+    let mut past_command = [[0.0; 2]; MAX_LAG];
     let mut query = [0.0; MAX_IO];
     for k in 0..total {
         let t = k as f64 * cfg.dt_s;
         let r = reference.target(t);
         let goal = controller.ik_target(t, r, last_measured);
-        let width = history.fill_query(
-            &goal,
-            &last_applied,
-            &last_measured.unwrap_or(goal),
-            &mut query,
-        );
+        if k == 0 {
+            past_goal[..lag].fill(goal);
+        }
+        let slot = k % lag;
+        let width = history.fill_query(&goal, &past_command[slot], &past_goal[slot], &mut query);
         ik.predict_into(&query[..width], &mut out_cmd);
         let cmd = ServoCommand {
             right_deg: out_cmd[0],
@@ -251,7 +255,8 @@ pub fn track_with_history(
         insertion =
             (insertion + cfg.insertion_gain_per_s * (r[0] - m[0]) * cfg.dt_s).clamp(ins_lo, ins_hi);
         last_measured = Some(m);
-        last_applied = [out.applied.right_deg, out.applied.left_deg];
+        past_goal[slot] = goal;
+        past_command[slot] = [out.applied.right_deg, out.applied.left_deg];
         if k >= warm {
             res.t_s.push(t);
             res.reference_mm.push(r);

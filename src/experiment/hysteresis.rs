@@ -8,8 +8,9 @@
 //! - **static, paper data**: the paper's protocol (one way, one speed), the
 //!   models of Table 1;
 //! - **static, both-ways data**: the bidirectional protocol
-//!   ([`Protocol::Bidirectional`]), so the static model sees both branches
-//!   and can only average them;
+//!   ([`Protocol::Bidirectional`]) and the babble ([`Protocol::Babble`]) at
+//!   the same speeds, one after the other, so the static model sees both
+//!   branches (and motion in every direction) and can only average them;
 //! - **history, both-ways data**: the same rows with the previous applied
 //!   command as inputs ([`History`]).
 //!
@@ -37,6 +38,11 @@ use crate::learn::model::{History, HistoryError, IkModel, ModelError};
 use crate::learn::select::ModelKind;
 use crate::robot::{Effects, RobotError, RobotModel, RobotState, ServoCommand, SimError, step};
 
+/// The study's direction history: the tip's motion over ten control steps
+/// (a third of a second), long enough that the motion stands out of the
+/// tracker's jitter left after de-noising.
+pub const STUDY_DIRECTION: &str = "direction,lag=10";
+
 /// One trajectory of the study: a named shape at a lap time.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StudyTrajectory {
@@ -62,8 +68,8 @@ pub struct StudyConfig {
     pub speeds: Vec<f64>,
     /// Each learner with its fixed hyperparameter ([`ModelKind::parameter`]).
     pub learners: Vec<(ModelKind, usize)>,
-    /// The history inputs of the history-aware models.
-    pub history: History,
+    /// The history inputs of the history-aware models, one model each.
+    pub histories: Vec<History>,
     pub trajectories: Vec<StudyTrajectory>,
     pub tracking: TrackingConfig,
     pub feedback: FeedbackConfig,
@@ -94,10 +100,10 @@ impl StudyConfig {
                 (ModelKind::Knn, 4),
                 (ModelKind::Elm, 100),
             ],
-            history: History {
-                prev_command: true,
-                prev_tip: false,
-            },
+            histories: vec![
+                History::parse("prev-command").expect("a valid spec"),
+                History::parse(STUDY_DIRECTION).expect("a valid spec"),
+            ],
             trajectories: vec![
                 trajectory("circle", "circle", 1.0, false),
                 trajectory("circle-cw", "circle-cw", 1.0, false),
@@ -184,7 +190,7 @@ pub struct StudyRow {
     /// `"GMR"`, `"KNNR"` or `"ELM"`.
     pub learner: &'static str,
     pub hyperparameters: String,
-    /// `"paper"` or `"bidirectional"`.
+    /// `"paper"` or `"both-ways"` (the bidirectional and babble protocols).
     pub data: &'static str,
     /// `none` or the history spelling (`prev-command`).
     pub history: String,
@@ -232,7 +238,8 @@ pub struct HysteresisStudy {
     pub seed: u64,
     pub quick: bool,
     pub paper_rows: usize,
-    pub bidirectional_rows: usize,
+    /// Rows of the bidirectional and babble collections together.
+    pub both_ways_rows: usize,
     pub trajectories: Vec<StudyTrajectory>,
     pub rows: Vec<StudyRow>,
     pub targets: Vec<TargetCheck>,
@@ -284,10 +291,50 @@ fn dataset(robot: &RobotModel, cfg: &StudyConfig, protocol: Protocol) -> Result<
             source,
         })?
         .table;
-    denoise(&raw, &SavitzkyGolay::default()).map_err(|source| StudyError::Denoise {
+    let denoise_err = |source| StudyError::Denoise {
         protocol: name,
         source,
-    })
+    };
+    if name != "babble" {
+        return denoise(&raw, &SavitzkyGolay::default()).map_err(denoise_err);
+    }
+    // The filter splits a file into the paper's sweeps by their constant
+    // bend; the babble's bend never is, yet the whole run is one smooth
+    // sweep: filter a copy with the command columns held constant, and keep
+    // its tip.
+    let mut one_sweep = raw.clone();
+    for c in ["right", "left", "insertion_mm"] {
+        let j = one_sweep.column_index(c)?;
+        for i in 0..one_sweep.n_rows() {
+            one_sweep.data.set(i, j, 0.0);
+        }
+    }
+    let smooth = denoise(&one_sweep, &SavitzkyGolay::default()).map_err(denoise_err)?;
+    let mut out = raw;
+    for c in TIP_MEASURED_COLUMNS {
+        let j = out.column_index(c)?;
+        for i in 0..out.n_rows() {
+            out.data.set(i, j, smooth.data.get(i, j));
+        }
+    }
+    Ok(out)
+}
+
+/// `a`'s rows, then `b`'s with their times moved past `a`'s last and a gap,
+/// so history never reaches from one recording into the other.
+fn concatenate(a: &Table, b: &Table) -> Result<Table, StudyError> {
+    let (ta, tb) = (a.column_index("t_s")?, b.column_index("t_s")?);
+    let last = a.data.get(a.n_rows() - 1, ta);
+    let offset = last + 100.0 * TrackingConfig::default().dt_s - b.data.get(0, tb);
+    let mut v = a.data.as_slice().to_vec();
+    for r in b.data.rows() {
+        let start = v.len();
+        v.extend_from_slice(r);
+        v[start + tb] += offset;
+    }
+    let data = crate::matrix::RowMatrix::from_vec(a.n_rows() + b.n_rows(), a.columns.len(), v)
+        .expect("tables of one layout");
+    Ok(Table::new(a.columns.clone(), data, "study"))
 }
 
 struct Fitted {
@@ -415,7 +462,9 @@ fn min(v: impl Iterator<Item = f64>) -> f64 {
     v.fold(f64::INFINITY, f64::min)
 }
 
-/// The targets on the open-loop rows.
+/// The targets on the open-loop rows: per history-aware model, its
+/// circle directions and the paper's circle against the static model; per
+/// reversal trajectory, the best history-aware model against the best static.
 fn targets(
     rows: &[StudyRow],
     trajectories: &[StudyTrajectory],
@@ -423,37 +472,44 @@ fn targets(
 ) -> Vec<TargetCheck> {
     let at = |label: &str| trajectories.iter().position(|t| t.label == label);
     let open: Vec<&StudyRow> = rows.iter().filter(|r| !r.closed_loop).collect();
+    let check = |what: String, ratio: f64, limit: f64| TargetCheck {
+        what,
+        ratio,
+        limit,
+        met: ratio <= limit,
+    };
     let mut out = Vec::new();
     for &l in learners {
-        let Some(h) = open.iter().find(|r| r.learner == l && r.with_history()) else {
-            continue;
-        };
-        for (ccw, cw, speed) in [
-            ("circle", "circle-cw", "paper speed"),
-            ("circle-fast", "circle-cw-fast", "twice the speed"),
-        ] {
-            if let (Some(a), Some(b)) = (at(ccw), at(cw)) {
-                let (x, y) = (h.rmse_true_mm[a], h.rmse_true_mm[b]);
-                let ratio = x.max(y) / x.min(y);
-                out.push(TargetCheck {
-                    what: format!("{l} with history: worse / better circle direction, {speed}"),
-                    ratio,
-                    limit: 1.3,
-                    met: ratio <= 1.3,
-                });
+        for h in open.iter().filter(|r| r.learner == l && r.with_history()) {
+            for (ccw, cw, speed) in [
+                ("circle", "circle-cw", "paper speed"),
+                ("circle-fast", "circle-cw-fast", "twice the speed"),
+            ] {
+                if let (Some(a), Some(b)) = (at(ccw), at(cw)) {
+                    let (x, y) = (h.rmse_true_mm[a], h.rmse_true_mm[b]);
+                    out.push(check(
+                        format!(
+                            "{l} history {}: worse / better circle direction, {speed}",
+                            h.history
+                        ),
+                        x.max(y) / x.min(y),
+                        1.3,
+                    ));
+                }
             }
-        }
-        if let (Some(c), Some(s)) = (
-            at("circle"),
-            open.iter().find(|r| r.learner == l && r.static_paper()),
-        ) {
-            let ratio = h.rmse_true_mm[c] / s.rmse_true_mm[c];
-            out.push(TargetCheck {
-                what: format!("{l}: with history / static (paper data), paper's circle"),
-                ratio,
-                limit: 1.1,
-                met: ratio <= 1.1,
-            });
+            if let (Some(c), Some(s)) = (
+                at("circle"),
+                open.iter().find(|r| r.learner == l && r.static_paper()),
+            ) {
+                out.push(check(
+                    format!(
+                        "{l} history {} / static (paper data), paper's circle",
+                        h.history
+                    ),
+                    h.rmse_true_mm[c] / s.rmse_true_mm[c],
+                    1.1,
+                ));
+            }
         }
     }
     for (j, t) in trajectories.iter().enumerate().filter(|(_, t)| t.reversal) {
@@ -465,13 +521,11 @@ fn targets(
             .iter()
             .filter(|r| !r.with_history())
             .map(|r| r.rmse_true_mm[j]));
-        let ratio = best_h / best_s;
-        out.push(TargetCheck {
-            what: format!("{}: best with history / best static, open loop", t.label),
-            ratio,
-            limit: 0.6,
-            met: ratio <= 0.6,
-        });
+        out.push(check(
+            format!("{}: best with history / best static, open loop", t.label),
+            best_h / best_s,
+            0.6,
+        ));
     }
     out
 }
@@ -483,18 +537,29 @@ pub fn hysteresis_study(
 ) -> Result<HysteresisStudy, StudyError> {
     let start = Instant::now();
     let paper = dataset(robot, cfg, Protocol::Paper)?;
-    let both = dataset(
-        robot,
-        cfg,
-        Protocol::Bidirectional {
-            speeds: cfg.speeds.clone(),
-        },
+    let both = concatenate(
+        &dataset(
+            robot,
+            cfg,
+            Protocol::Bidirectional {
+                speeds: cfg.speeds.clone(),
+            },
+        )?,
+        &dataset(
+            robot,
+            cfg,
+            Protocol::Babble {
+                speeds: cfg.speeds.clone(),
+            },
+        )?,
     )?;
     let mut jobs = Vec::new();
     for &(kind, value) in &cfg.learners {
         jobs.push((&paper, "paper", kind, value, History::none()));
-        jobs.push((&both, "bidirectional", kind, value, History::none()));
-        jobs.push((&both, "bidirectional", kind, value, cfg.history));
+        jobs.push((&both, "both-ways", kind, value, History::none()));
+        for &h in &cfg.histories {
+            jobs.push((&both, "both-ways", kind, value, h));
+        }
     }
     let models: Vec<Fitted> = jobs
         .into_par_iter()
@@ -583,7 +648,7 @@ pub fn hysteresis_study(
         seed: cfg.seed,
         quick: cfg.quick,
         paper_rows: paper.n_rows(),
-        bidirectional_rows: both.n_rows(),
+        both_ways_rows: both.n_rows(),
         targets: targets(&rows, &cfg.trajectories, &learners),
         trajectories: cfg.trajectories.clone(),
         rows,

@@ -45,11 +45,11 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
     let mut m = String::new();
     let _ = writeln!(
         m,
-        "True-tip tracking RMSE, mm (seed {}{}; {} paper rows, {} bidirectional rows).\n",
+        "True-tip tracking RMSE, mm (seed {}{}; {} paper rows, {} both-ways rows: bidirectional and babble).\n",
         s.seed,
         if s.quick { ", quick run" } else { "" },
         s.paper_rows,
-        s.bidirectional_rows
+        s.both_ways_rows
     );
     let _ = write!(m, "| learner | hyperparameters | data | history | loop |");
     for t in &s.trajectories {

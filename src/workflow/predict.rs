@@ -30,20 +30,19 @@ pub struct PredictReport {
 /// anything is read if it names `model` or `input`.
 ///
 /// A model with history runs free over the rows in file order: each row's
-/// previous command is the prediction for the row before, its previous tip
-/// the row before's tip; the first row takes [`initial_command`] and its
-/// own tip.
+/// previous command is the prediction for the row `lag` rows before, its
+/// previous tip that row's tip; the first `lag` rows take [`initial_command`]
+/// and the first row's tip.
 pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, WorkflowError> {
     refuse_output_naming_input(out, &[input, model])?;
     let model = IkModel::load(model)?;
     let x = read_csv_columns(input, model.input_columns())?.data;
     // Reading refuses a file without data rows, so row 0 exists.
     let history = model.history();
-    let (d_in, width) = (x.n_cols(), model.query_width());
+    let width = model.query_width();
     let mut query = vec![0.0; width];
-    let mut prev_command = initial_command(&model);
-    let mut prev_tip = x.row(0).to_vec();
-    history.fill_query(x.row(0), &prev_command, &prev_tip, &mut query);
+    let initial = initial_command(&model);
+    history.fill_query(x.row(0), &initial, x.row(0), &mut query);
     let d_out = model.output_columns().len();
     let mut columns: Vec<String> = model.output_columns().to_vec();
     let mut std = vec![0.0; d_out];
@@ -61,8 +60,16 @@ pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, 
     let mut values = RowMatrix::zeros(x.n_rows(), columns.len());
     let mut clamped_rows = 0;
     let file = || input.display().to_string();
+    let mut prev_command = initial.clone();
     for i in 0..x.n_rows() {
-        history.fill_query(x.row(i), &prev_command, &prev_tip, &mut query);
+        let (prev_tip, earlier) = match i.checked_sub(history.lag) {
+            Some(j) => (x.row(j), Some(j)),
+            None => (x.row(0), None),
+        };
+        if let Some(j) = earlier {
+            prev_command.copy_from_slice(&values.row(j)[..d_out]);
+        }
+        history.fill_query(x.row(i), &prev_command, prev_tip, &mut query);
         let row = values.row_mut(i);
         let info =
             model
@@ -89,8 +96,6 @@ pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, 
             Novelty::InputLogDensity(v) | Novelty::NearestInputDistance(v) => row[k + 1] = v,
             Novelty::NotApplicable => {}
         }
-        prev_command.copy_from_slice(&row[..d_out]);
-        prev_tip.copy_from_slice(&query[..d_in]);
     }
     write_atomic_with(out, |w| write_csv_to(w, &columns, &values))?;
     Ok(PredictReport {

@@ -200,6 +200,16 @@ impl IkModel {
             return Err(("fitted", format!("more than {MAX_IO} inputs or outputs")));
         }
         check_names("input_columns", &self.input_columns)?;
+        if !(1..=super::MAX_LAG).contains(&self.history.lag) {
+            return Err((
+                "history.lag",
+                format!(
+                    "history.lag is {}: expected 1 to {} steps",
+                    self.history.lag,
+                    super::MAX_LAG
+                ),
+            ));
+        }
         if let Some(c) = self
             .history_columns()
             .iter()

@@ -2,22 +2,23 @@
 //!
 //! A static model maps the tip alone to the commands, so it can learn only one
 //! branch of each hysteresis loop (issue 18). A model with history also takes
-//! the command applied at the previous step (`prev-command`) and optionally the
-//! tip measured at the previous step (`prev-tip`): the same tip reached while
-//! pulling and while releasing a tendon then has different inputs. The
-//! learners stay the same algorithms on the wider input.
+//! what happened `lag` steps before (default 1): the command applied then
+//! (`prev-command`), the tip then (`prev-tip`), or the tip's motion since
+//! (`direction`, the tip minus the tip `lag` steps before): the same tip
+//! reached while pulling and while releasing a tendon then has different
+//! inputs. The learners stay the same algorithms on the wider input.
 //!
 //! The query of a model with history is its tip columns, then the previous
 //! command (one value per output column, in the model's output order), then the
-//! previous tip (one per input column): [`History::columns`] names them
-//! `prev_<column>`.
+//! previous tip, then the direction (one value per input column each):
+//! [`History::columns`] names them `prev_<column>` and `dir_<column>`.
 //!
 //! At training the history comes from row order ([`History::derive`]): the
 //! rows must be in time order (`t_s` strictly increasing), and a row's history
-//! is the row before it within its segment. A new segment starts at the first
-//! row and after a gap in `t_s` longer than [`SEGMENT_GAP_FACTOR`] times the
-//! median time step (two recordings in one file, a pause); the first row of a
-//! segment has no history and is dropped.
+//! is the row `lag` rows before it within its segment. A new segment starts at
+//! the first row and after a gap in `t_s` longer than [`SEGMENT_GAP_FACTOR`]
+//! times the median time step (two recordings in one file, a pause); the first
+//! `lag` rows of a segment have no history and are dropped.
 
 use serde::{Deserialize, Serialize};
 
@@ -30,19 +31,52 @@ pub const SEGMENT_GAP_FACTOR: f64 = 3.0;
 /// The prefix of a history column's name: `prev_right` is the previous `right`.
 pub const PREV_PREFIX: &str = "prev_";
 
-/// The names `train --history` accepts, in the order the columns come.
-pub const HISTORY_TERMS: [&str; 2] = ["prev-command", "prev-tip"];
+/// The prefix of a direction column's name: `dir_x_mm` is `x_mm`'s motion.
+pub const DIR_PREFIX: &str = "dir_";
+
+/// The names `train --history` accepts, in the order the columns come;
+/// `lag=N` sets how many steps back the history looks.
+pub const HISTORY_TERMS: [&str; 3] = ["prev-command", "prev-tip", "direction"];
+
+/// The longest lag, in steps: the tracking loop keeps this many past steps
+/// in a fixed buffer.
+pub const MAX_LAG: usize = 64;
+
+fn one() -> usize {
+    1
+}
+
+fn is_one(v: &usize) -> bool {
+    *v == 1
+}
 
 /// Which history inputs a model takes; the default is none (a static model,
 /// and every model file written before history existed).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct History {
     /// The command applied at the previous step, one input per output column.
     #[serde(default)]
     pub prev_command: bool,
-    /// The tip measured at the previous step, one input per input column.
+    /// The tip at the previous step, one input per input column.
     #[serde(default)]
     pub prev_tip: bool,
+    /// The tip's motion since the previous step, one input per input column.
+    #[serde(default)]
+    pub direction: bool,
+    /// How many steps back "previous" is (1: the row before).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub lag: usize,
+}
+
+impl Default for History {
+    fn default() -> Self {
+        Self {
+            prev_command: false,
+            prev_tip: false,
+            direction: false,
+            lag: 1,
+        }
+    }
 }
 
 /// Why a history specification or the rows it is derived from were refused.
@@ -50,6 +84,8 @@ pub struct History {
 pub enum HistoryError {
     #[error("history term '{term}' is unknown: expected none or a comma-separated list of {}", HISTORY_TERMS.join(", "))]
     UnknownTerm { term: String },
+    #[error("history lag '{value}': expected a whole number of steps from 1 to {MAX_LAG}")]
+    BadLag { value: String },
     #[error("history term '{term}' is given twice")]
     RepeatedTerm { term: String },
     /// `row` is the 1-based row of the matrix (the CSV row minus one).
@@ -73,9 +109,10 @@ pub enum HistoryError {
 /// The rows kept by [`History::derive`] and their history inputs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Derived {
-    /// Indices (0-based) of the rows that have a previous row in their segment.
+    /// Indices (0-based) of the rows that have a row `lag` rows before in
+    /// their segment.
     pub rows: Vec<usize>,
-    /// One row per kept row: the previous command, then the previous tip.
+    /// One row per kept row: the previous command, the previous tip, the direction.
     pub values: RowMatrix,
     /// How many segments the rows fell into.
     pub segments: usize,
@@ -116,10 +153,23 @@ impl History {
         if spec.trim() == "none" {
             return Ok(h);
         }
+        let mut lag_given = false;
         for term in spec.split(',').map(str::trim) {
+            if let Some(v) = term.strip_prefix("lag=") {
+                h.lag = v
+                    .parse()
+                    .ok()
+                    .filter(|l| (1..=MAX_LAG).contains(l))
+                    .ok_or_else(|| HistoryError::BadLag { value: v.into() })?;
+                if std::mem::replace(&mut lag_given, true) {
+                    return Err(HistoryError::RepeatedTerm { term: "lag".into() });
+                }
+                continue;
+            }
             let slot = match term {
                 "prev-command" => &mut h.prev_command,
                 "prev-tip" => &mut h.prev_tip,
+                "direction" => &mut h.direction,
                 _ => {
                     return Err(HistoryError::UnknownTerm {
                         term: term.to_string(),
@@ -138,12 +188,13 @@ impl History {
 
     /// True for a static model.
     pub fn is_none(&self) -> bool {
-        !(self.prev_command || self.prev_tip)
+        !(self.prev_command || self.prev_tip || self.direction)
     }
 
     /// How many inputs the history adds to `n_tip` tip inputs and `n_command` outputs.
     pub fn width(&self, n_tip: usize, n_command: usize) -> usize {
-        usize::from(self.prev_command) * n_command + usize::from(self.prev_tip) * n_tip
+        usize::from(self.prev_command) * n_command
+            + (usize::from(self.prev_tip) + usize::from(self.direction)) * n_tip
     }
 
     /// The names of the history inputs, in query order.
@@ -155,11 +206,16 @@ impl History {
         if self.prev_tip {
             v.extend(tip_columns.iter().map(|c| format!("{PREV_PREFIX}{c}")));
         }
+        if self.direction {
+            v.extend(tip_columns.iter().map(|c| format!("{DIR_PREFIX}{c}")));
+        }
         v
     }
 
     /// Writes the whole query for one step into `query[..n_tip + width]`:
-    /// the target tip, then the history. Allocation-free; returns the width.
+    /// the target tip, then the history; `prev_command` and `prev_tip` are
+    /// those of `lag` steps before (the direction is `tip - prev_tip`).
+    /// Allocation-free; returns the width.
     pub fn fill_query(
         &self,
         tip: &[f64],
@@ -176,6 +232,15 @@ impl History {
         if self.prev_tip {
             query[k..k + prev_tip.len()].copy_from_slice(prev_tip);
             k += prev_tip.len();
+        }
+        if self.direction {
+            for (q, (a, b)) in query[k..k + tip.len()]
+                .iter_mut()
+                .zip(tip.iter().zip(prev_tip))
+            {
+                *q = a - b;
+            }
+            k += tip.len();
         }
         k
     }
@@ -215,17 +280,25 @@ impl History {
         let mut rows = Vec::with_capacity(n.saturating_sub(1));
         let mut values = Vec::with_capacity(n.saturating_sub(1) * width);
         let mut segments = usize::from(n > 0);
+        let mut start = 0;
         for i in 1..n {
             if t_s[i] - t_s[i - 1] > SEGMENT_GAP_FACTOR * median {
                 segments += 1;
+                start = i;
+            }
+            if i - start < self.lag {
                 continue;
             }
+            let j = i - self.lag;
             rows.push(i);
             if self.prev_command {
-                values.extend_from_slice(command.row(i - 1));
+                values.extend_from_slice(command.row(j));
             }
             if self.prev_tip {
-                values.extend_from_slice(tip.row(i - 1));
+                values.extend_from_slice(tip.row(j));
+            }
+            if self.direction {
+                values.extend(tip.row(i).iter().zip(tip.row(j)).map(|(a, b)| a - b));
             }
         }
         if rows.is_empty() {
@@ -243,17 +316,19 @@ impl History {
 impl std::fmt::Display for History {
     /// The `train --history` spelling: `none`, `prev-command`, `prev-command,prev-tip`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let terms: Vec<&str> = [self.prev_command, self.prev_tip]
+        let mut terms: Vec<String> = [self.prev_command, self.prev_tip, self.direction]
             .iter()
             .zip(HISTORY_TERMS)
             .filter(|(on, _)| **on)
-            .map(|(_, t)| t)
+            .map(|(_, t)| t.to_string())
             .collect();
         if terms.is_empty() {
-            f.write_str("none")
-        } else {
-            f.write_str(&terms.join(","))
+            return f.write_str("none");
         }
+        if self.lag != 1 {
+            terms.push(format!("lag={}", self.lag));
+        }
+        f.write_str(&terms.join(","))
     }
 }
 
@@ -268,7 +343,13 @@ mod tests {
 
     #[test]
     fn parse_and_display_round_trip() {
-        for spec in ["none", "prev-command", "prev-tip", "prev-command,prev-tip"] {
+        for spec in [
+            "none",
+            "prev-command",
+            "prev-tip",
+            "prev-command,prev-tip",
+            "direction,lag=10",
+        ] {
             assert_eq!(History::parse(spec).unwrap().to_string(), spec);
         }
         // The order given does not matter; the query order is fixed.
@@ -310,6 +391,22 @@ mod tests {
             w.row(2),
             &[40.0, 41.0, 42.0, -30.0, -31.0, 30.0, 31.0, 32.0]
         );
+    }
+
+    #[test]
+    fn a_lag_looks_further_back_and_direction_is_the_motion_since() {
+        let t = [0.0, 1.0, 2.0, 3.0, 10.0, 11.0, 12.0];
+        let tip = m(7, 3, |i, j| (10 * i + j) as f64);
+        let cmd = m(7, 2, |i, _| i as f64);
+        let h = History::parse("prev-command,direction,lag=2").unwrap();
+        let d = h.derive(&t, &tip, &cmd).unwrap();
+        // Two rows after each segment's start: rows 2, 3 and 6.
+        assert_eq!(d.rows, vec![2, 3, 6]);
+        // Row 6: the command of row 4, the tip's motion from row 4 (20 mm a coordinate).
+        assert_eq!(d.values.row(2), &[4.0, 4.0, 20.0, 20.0, 20.0]);
+        let mut q = [0.0; 8];
+        let w = h.fill_query(&[5.0, 5.0, 5.0], &[1.0, 2.0], &[4.0, 6.0, 5.0], &mut q);
+        assert_eq!(&q[..w], &[5.0, 5.0, 5.0, 1.0, 2.0, 1.0, -1.0, 0.0]);
     }
 
     #[test]

@@ -24,7 +24,10 @@ use serde::{Deserialize, Serialize};
 
 pub use errors::{LearnerError, ModelError};
 pub use fit::data_hash;
-pub use history::{Derived, HISTORY_TERMS, History, HistoryError, PREV_PREFIX, SEGMENT_GAP_FACTOR};
+pub use history::{
+    DIR_PREFIX, Derived, HISTORY_TERMS, History, HistoryError, MAX_LAG, PREV_PREFIX,
+    SEGMENT_GAP_FACTOR,
+};
 pub use hyperparameters::{Fitted, Hyperparameters};
 pub use predict::PredictionInfo;
 

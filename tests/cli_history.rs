@@ -1,0 +1,303 @@
+//! History inputs end to end (issue 18): `collect --protocol`, `train
+//! --history`, a model file that records it, `evaluate` on the data's own
+//! previous rows, `predict` running free, `track` feeding the applied command,
+//! and the `hysteresis-study` command.
+
+use std::path::{Path, PathBuf};
+
+use predicates::prelude::*;
+
+mod common;
+use common::{bin, success_json};
+
+use tendon_ik::dataset::io::read_csv;
+use tendon_ik::learn::model::IkModel;
+
+fn collect(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
+    let out = dir.join(name);
+    bin()
+        .arg("collect")
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    out
+}
+
+fn train(data: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
+    success_json(
+        bin()
+            .args(["train", "--json", "--model", "knn", "--k", "4", "--data"])
+            .arg(data)
+            .arg("--out")
+            .arg(out)
+            .args(extra),
+    )
+}
+
+#[test]
+fn protocols_are_seeded_and_the_paper_one_is_unchanged() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let read = |p: &Path| std::fs::read(p).unwrap();
+    // The paper's protocol named or not: the same bytes.
+    let a = collect(d, "a.csv", &["--samples", "650"]);
+    let b = collect(d, "b.csv", &["--samples", "650", "--protocol", "paper"]);
+    assert_eq!(read(&a), read(&b));
+    for p in ["bidirectional", "babble"] {
+        let args = ["--samples", "1300", "--seed", "2", "--protocol", p];
+        let x = collect(d, &format!("{p}1.csv"), &args);
+        let y = collect(d, &format!("{p}2.csv"), &args);
+        assert_eq!(read(&x), read(&y), "{p}: same seed, same bytes");
+        let z = collect(
+            d,
+            &format!("{p}3.csv"),
+            &["--samples", "1300", "--seed", "3", "--protocol", p],
+        );
+        assert_ne!(read(&x), read(&z), "{p}: another seed");
+        let t = read_csv(&x).unwrap();
+        assert_eq!(t.n_rows(), 1300);
+    }
+    // The bidirectional protocol turns back: the left servo (sin phi) both
+    // rises and falls at the first bend while the right one (cos phi) repeats.
+    let t = read_csv(&d.join("bidirectional1.csv")).unwrap();
+    let left = t.column("left").unwrap();
+    let ups = left.windows(2).filter(|w| w[1] > w[0]).count();
+    let downs = left.windows(2).filter(|w| w[1] < w[0]).count();
+    assert!(ups > 100 && downs > 100, "{ups} {downs}");
+    // Without --samples another protocol keeps the paper's sample period.
+    bin()
+        .args([
+            "collect",
+            "--protocol",
+            "bidirectional",
+            "--speeds",
+            "4",
+            "--out",
+        ])
+        .arg(d.join("fast.csv"))
+        .assert()
+        .success()
+        .stderr(predicate::str::contains("sample period 0.0325 s"));
+    bin()
+        .args(["collect", "--protocol", "babble", "--speeds", "0", "--out"])
+        .arg(d.join("bad.csv"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("speeds"));
+    bin()
+        .args(["collect", "--speeds", "3", "--out"])
+        .arg(d.join("bad.csv"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("--speeds"));
+    assert!(!d.join("bad.csv").exists());
+}
+
+#[test]
+fn a_history_model_records_it_and_is_fed_in_evaluate_predict_and_track() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let data = collect(
+        d,
+        "d.csv",
+        &["--samples", "1300", "--protocol", "bidirectional"],
+    );
+    let (hist, stat) = (d.join("h.json"), d.join("s.json"));
+    let r = train(
+        &data,
+        &hist,
+        &["--history", "prev-command", "--test-fraction", "0"],
+    );
+    // The first row has no previous row.
+    assert_eq!(r["train_rows"], 1299);
+    assert_eq!(r["history"]["prev_command"], true);
+    let r = train(&data, &stat, &["--test-fraction", "0"]);
+    assert_eq!(r["train_rows"], 1300);
+    assert!(r.get("history").is_none(), "static reports keep their keys");
+    // The static file has no history field, as files written before it.
+    let text = std::fs::read_to_string(&stat).unwrap();
+    assert!(!text.contains("\"history\""));
+    let model = IkModel::load(&hist).unwrap();
+    assert_eq!(model.query_width(), 5);
+    assert_eq!(model.history_columns(), ["prev_right", "prev_left"]);
+    assert_eq!(model.input_columns(), ["x_mm", "y_mm", "z_mm"]);
+
+    // A file whose history is taken out no longer matches its learner.
+    let text = std::fs::read_to_string(&hist).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut stripped = v.clone();
+    stripped.as_object_mut().unwrap().remove("history");
+    let e = IkModel::from_json_bytes(stripped.to_string().as_bytes(), "h.json").unwrap_err();
+    assert!(e.to_string().contains("inconsistent input width"), "{e}");
+
+    // evaluate: the data's own previous rows, the first row not scored.
+    let v = success_json(
+        bin()
+            .args(["evaluate", "--json", "--model"])
+            .arg(&hist)
+            .arg("--data")
+            .arg(&data),
+    );
+    assert_eq!(v["rows"], 1299);
+    assert!(v["metrics"]["right"]["rmse"].as_f64().unwrap().is_finite());
+
+    // predict runs free: each row's previous command is the prediction
+    // before it, the first row's the centre of the training range.
+    let targets = d.join("targets.csv");
+    let t = read_csv(&data).unwrap();
+    let tips = t.select(&["x_mm", "y_mm", "z_mm"]).unwrap();
+    let mut csv = String::from("x_mm,y_mm,z_mm\n");
+    for r in tips.rows().take(40) {
+        csv += &format!("{},{},{}\n", r[0], r[1], r[2]);
+    }
+    std::fs::write(&targets, csv).unwrap();
+    let out = d.join("pred.csv");
+    bin()
+        .args(["predict", "--model"])
+        .arg(&hist)
+        .arg("--input")
+        .arg(&targets)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    let pred = read_csv(&out).unwrap();
+    assert_eq!(pred.n_rows(), 40);
+    let s = model.output_scaler();
+    let mut prev = [0.5 * (s.min[0] + s.max[0]), 0.5 * (s.min[1] + s.max[1])];
+    for i in 0..40 {
+        let r = tips.row(i);
+        let mut o = [0.0; 2];
+        model
+            .predict(&[r[0], r[1], r[2], prev[0], prev[1]], &mut o)
+            .unwrap();
+        assert_eq!(o[0], pred.data.get(i, 0), "row {}", i + 2);
+        assert_eq!(o[1], pred.data.get(i, 1), "row {}", i + 2);
+        prev = o;
+    }
+
+    // track feeds the applied command: finite, and unlike the static model.
+    let run = |m: &Path| {
+        success_json(
+            bin()
+                .args(["track", "--json", "--laps", "1", "--model"])
+                .arg(m),
+        )
+    };
+    let (h, s) = (run(&hist), run(&stat));
+    let (h, s) = (
+        h["tracking_rmse_true_mm"].as_f64().unwrap(),
+        s["tracking_rmse_true_mm"].as_f64().unwrap(),
+    );
+    assert!(h.is_finite() && h < 20.0 && h != s, "{h} {s}");
+    bin()
+        .args(["track", "--tip-columns", "x_mm,y_mm,z_mm", "--model"])
+        .arg(&hist)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("history"));
+}
+
+#[test]
+fn rows_out_of_time_order_and_a_missing_time_are_refused_by_row_and_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let data = collect(d, "d.csv", &["--samples", "650"]);
+    let text = std::fs::read_to_string(&data).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    // Data rows 10 and 11 (spreadsheet rows 11 and 12) swapped.
+    lines.swap(10, 11);
+    let swapped = d.join("swapped.csv");
+    std::fs::write(&swapped, lines.join("\n") + "\n").unwrap();
+    let out = d.join("m.json");
+    bin()
+        .args([
+            "train",
+            "--model",
+            "knn",
+            "--k",
+            "2",
+            "--history",
+            "prev-command",
+            "--data",
+        ])
+        .arg(&swapped)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains(
+            "swapped.csv: row 12, column 't_s'",
+        ));
+    assert!(!out.exists());
+    // The same file trains a static model: order matters only to history.
+    train(&swapped, &out, &[]);
+    // No t_s column at all.
+    let no_time: String = text
+        .lines()
+        .map(|l| l.split_once(',').unwrap().1.to_string() + "\n")
+        .collect();
+    let nt = d.join("no_time.csv");
+    std::fs::write(&nt, no_time).unwrap();
+    bin()
+        .args([
+            "train",
+            "--model",
+            "knn",
+            "--history",
+            "prev-command",
+            "--data",
+        ])
+        .arg(&nt)
+        .arg("--out")
+        .arg(d.join("n.json"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("'t_s' column"));
+    bin()
+        .args(["train", "--model", "knn", "--history", "speed", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(d.join("n.json"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("'speed'"));
+}
+
+#[test]
+fn the_study_writes_its_table_targets_and_figures() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let v = success_json(
+        bin()
+            .args(["hysteresis-study", "--quick", "--json", "--out"])
+            .arg(&out),
+    );
+    // 3 learners x (static paper, static both-ways, two histories) x (open, closed).
+    assert_eq!(v["rows"].as_array().unwrap().len(), 24);
+    let n_traj = v["trajectories"].as_array().unwrap().len();
+    for r in v["rows"].as_array().unwrap() {
+        let e = r["rmse_true_mm"].as_array().unwrap();
+        assert_eq!(e.len(), n_traj);
+        assert!(e.iter().all(|x| x.as_f64().unwrap().is_finite()));
+    }
+    for t in v["targets"].as_array().unwrap() {
+        let (ratio, limit) = (t["ratio"].as_f64().unwrap(), t["limit"].as_f64().unwrap());
+        assert_eq!(t["met"].as_bool().unwrap(), ratio <= limit, "{t}");
+    }
+    let md = std::fs::read_to_string(out.join("hysteresis.md")).unwrap();
+    assert!(
+        md.contains("| target |") && md.contains("figure-eight"),
+        "{md}"
+    );
+    for f in [
+        "hysteresis_loops.svg",
+        "reversal_figure-eight.svg",
+        "reversal_lines.svg",
+        "hysteresis.json",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+}
