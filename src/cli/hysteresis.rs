@@ -2,6 +2,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use tendon_ik::experiment::hysteresis::{StudyConfig, hysteresis_study};
+use tendon_ik::learn::model::History;
 use tendon_ik::report::hysteresis::{study_markdown, write_study};
 use tendon_ik::robot::{RobotModel, RobotParams};
 
@@ -19,6 +20,11 @@ pub struct HysteresisArgs {
     /// Robot description (TOML); the paper's robot when absent.
     #[arg(long)]
     robot: Option<PathBuf>,
+    /// History inputs of the history-aware models, one model per flag
+    /// (as `train --history` spells them) [default: prev-command and
+    /// direction,lag=10].
+    #[arg(long, value_name = "SPEC", value_parser = parse_history)]
+    history: Vec<History>,
     /// Print the study as one JSON object instead of its Markdown table.
     #[arg(long)]
     json: bool,
@@ -37,6 +43,14 @@ pub fn run(a: HysteresisArgs) -> anyhow::Result<ExitCode> {
     } else {
         StudyConfig::full(a.seed)
     };
+    let config = if a.history.is_empty() {
+        config
+    } else {
+        StudyConfig {
+            histories: a.history,
+            ..config
+        }
+    };
     let study = hysteresis_study(&robot, &config)?;
     let written = write_study(&a.out, &study)?;
     if a.json {
@@ -51,4 +65,12 @@ pub fn run(a: HysteresisArgs) -> anyhow::Result<ExitCode> {
         )?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn parse_history(s: &str) -> Result<History, String> {
+    match History::parse(s) {
+        Ok(h) if h.is_none() => Err("a history-aware model needs a history: not none".into()),
+        Ok(h) => Ok(h),
+        Err(e) => Err(e.to_string()),
+    }
 }
