@@ -79,7 +79,10 @@ fn protocols_are_seeded_and_the_paper_one_is_unchanged() {
         .arg(d.join("fast.csv"))
         .assert()
         .success()
-        .stderr(predicate::str::contains("sample period 0.0325 s"));
+        .stdout(
+            predicate::str::contains("10000 rows")
+                .and(predicate::str::contains("sample period 0.0325 s")),
+        );
     bin()
         .args(["collect", "--protocol", "babble", "--speeds", "0", "--out"])
         .arg(d.join("bad.csv"))

@@ -143,44 +143,44 @@ pub enum StudyError {
     Collect {
         protocol: &'static str,
         #[source]
-        source: CollectError,
+        source: Box<CollectError>,
     },
     #[error("de-noising the {protocol} data failed")]
     Denoise {
         protocol: &'static str,
         #[source]
-        source: FilterError,
+        source: Box<FilterError>,
     },
     #[error(transparent)]
-    Dataset(#[from] DatasetError),
+    Dataset(#[from] Box<DatasetError>),
     #[error("deriving the history inputs failed")]
-    History(#[from] HistoryError),
+    History(#[from] Box<HistoryError>),
     #[error("fitting {model} failed")]
     Fit {
         model: String,
         #[source]
-        source: ModelError,
+        source: Box<ModelError>,
     },
     #[error("trajectory {label}")]
     Trajectory {
         label: String,
         #[source]
-        source: TrajectoryError,
+        source: Box<TrajectoryError>,
     },
     #[error("tracking {label} with {model} failed")]
     Track {
         label: String,
         model: String,
         #[source]
-        source: SimError,
+        source: Box<SimError>,
     },
     #[error("setting up the robot with one effect")]
-    Robot(#[from] RobotError),
+    Robot(#[from] Box<RobotError>),
     #[error("the robot's hysteresis loop ({effect})")]
     Loop {
         effect: String,
         #[source]
-        source: SimError,
+        source: Box<SimError>,
     },
 }
 
@@ -199,6 +199,24 @@ pub struct StudyRow {
     pub rmse_true_mm: Vec<f64>,
     /// Measured-tip RMSE per trajectory, mm.
     pub rmse_mm: Vec<f64>,
+}
+
+impl From<DatasetError> for StudyError {
+    fn from(e: DatasetError) -> Self {
+        Self::Dataset(Box::new(e))
+    }
+}
+
+impl From<HistoryError> for StudyError {
+    fn from(e: HistoryError) -> Self {
+        Self::History(Box::new(e))
+    }
+}
+
+impl From<RobotError> for StudyError {
+    fn from(e: RobotError) -> Self {
+        Self::Robot(Box::new(e))
+    }
 }
 
 impl StudyRow {
@@ -288,12 +306,12 @@ fn dataset(robot: &RobotModel, cfg: &StudyConfig, protocol: Protocol) -> Result<
     let raw = collect(robot, &p)
         .map_err(|source| StudyError::Collect {
             protocol: name,
-            source,
+            source: Box::new(source),
         })?
         .table;
     let denoise_err = |source| StudyError::Denoise {
         protocol: name,
-        source,
+        source: Box::new(source),
     };
     if name != "babble" {
         return denoise(&raw, &SavitzkyGolay::default()).map_err(denoise_err);
@@ -378,7 +396,7 @@ fn fit(
     let model = IkModel::fit_with_history(&hyper, history, &x, &y, &tip_cols, &cmd_cols).map_err(
         |source| StudyError::Fit {
             model: format!("{} on the {data} data", learner_name(kind)),
-            source,
+            source: Box::new(source),
         },
     )?;
     Ok(Fitted {
@@ -428,7 +446,7 @@ pub fn hysteresis_loops(robot: &RobotModel) -> Result<Vec<HysteresisLoop>, Study
             };
             let o = step(&model, &mut state, cmd, dt_s).map_err(|source| StudyError::Loop {
                 effect: effect.into(),
-                source,
+                source: Box::new(source),
             })?;
             if k >= per_cycle {
                 command_deg.push(o.applied.right_deg);
@@ -580,7 +598,7 @@ pub fn hysteresis_study(
             .expect("the study names only known shapes")
             .map_err(|source| StudyError::Trajectory {
                 label: t.label.clone(),
-                source,
+                source: Box::new(source),
             })
         })
         .collect::<Result<_, _>>()?;
@@ -611,7 +629,7 @@ pub fn hysteresis_study(
             .map_err(|source| StudyError::Track {
                 label: cfg.trajectories[j].label.clone(),
                 model: models[m].label(),
-                source,
+                source: Box::new(source),
             })
         })
         .collect::<Result<_, _>>()?;

@@ -230,7 +230,6 @@ impl DataConfig {
         }
         let mut x = table.select(&self.inputs)?;
         let mut y = table.select(&self.outputs)?;
-        let mut all = all;
         // `kept[i]`: the file's data row (0-based) of matrix row i.
         let mut kept: Option<Vec<usize>> = None;
         let joint = if with_history {

@@ -363,11 +363,18 @@ mod tests {
             History::parse("prev-command,prev-command"),
             Err(HistoryError::RepeatedTerm { .. })
         ));
-        let e = History::parse("direction").unwrap_err().to_string();
-        assert!(
-            e.contains("'direction'") && e.contains("prev-command"),
-            "{e}"
-        );
+        let e = History::parse("speed").unwrap_err().to_string();
+        assert!(e.contains("'speed'") && e.contains("prev-command"), "{e}");
+        for bad in ["direction,lag=0", "direction,lag=65", "direction,lag=x"] {
+            assert!(
+                matches!(History::parse(bad), Err(HistoryError::BadLag { .. })),
+                "{bad}"
+            );
+        }
+        assert!(matches!(
+            History::parse("direction,lag=2,lag=3"),
+            Err(HistoryError::RepeatedTerm { .. })
+        ));
     }
 
     #[test]
