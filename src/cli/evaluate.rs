@@ -2,8 +2,8 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use tendon_ik::learn::uncertainty::{GAUSSIAN_WITHIN_1_STD, GAUSSIAN_WITHIN_2_STD};
 use tendon_ik::fsutil::{refuse_output_naming_input, write_atomic};
+use tendon_ik::learn::uncertainty::{GAUSSIAN_WITHIN_1_STD, GAUSSIAN_WITHIN_2_STD};
 use tendon_ik::report::figures::predicted_vs_measured_svg;
 use tendon_ik::workflow::evaluate;
 

@@ -28,6 +28,13 @@ pub struct TrainArgs {
     /// Fraction of rows held out for the reported test scores (0 keeps all rows for training).
     #[arg(long, default_value_t = 0.1)]
     test_fraction: f64,
+    /// History inputs besides the tip, derived from row order within each
+    /// segment of a time-ordered CSV (needs `t_s`; the first lag rows of a
+    /// segment are dropped): none, or comma-separated prev-command (the
+    /// applied commands lag rows before), prev-tip (the tip then), direction
+    /// (the tip's motion since) and lag=N (default 1) (docs/HYSTERESIS.md).
+    #[arg(long, value_name = "SPEC", default_value = "none", value_parser = parse_history)]
+    history: tendon_ik::learn::model::History,
     /// Where to write the model file (JSON).
     #[arg(long)]
     out: PathBuf,
@@ -57,7 +64,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         );
     }
     tendon_ik::fsutil::refuse_output_naming_input(&a.out, &[&a.data.data])?;
-    let config = TrainConfig::new(a.data.config()?, model, &a.out)
+    let config = TrainConfig::new(a.data.config()?.history(a.history), model, &a.out)
         .value(given)
         .test_fraction(a.test_fraction)?
         .seed(a.data.seed)
@@ -96,6 +103,13 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
     writeln!(out, "  hyperparameters: {}", r.hyperparameters.summary())?;
     if let Some(sel) = &r.selected {
         writeln!(out, "  {}", choice_line(sel))?;
+    }
+    if !r.history.is_none() {
+        writeln!(
+            out,
+            "  history inputs: {} (the first row of each segment has none and is left out)",
+            r.history
+        )?;
     }
     if r.conflicting_duplicates > 0 {
         writeln!(
@@ -140,4 +154,8 @@ fn choice_line(sel: &tendon_ik::workflow::Selected) -> String {
         "{p} = {} chosen by {} among {n} values of {p} from {first} to {last} (value {pos} of {n}){edge}",
         sel.value, sel.criterion
     )
+}
+
+fn parse_history(s: &str) -> Result<tendon_ik::learn::model::History, String> {
+    tendon_ik::learn::model::History::parse(s).map_err(|e| e.to_string())
 }

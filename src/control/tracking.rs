@@ -2,6 +2,7 @@
 
 use crate::kinematics::cc;
 use crate::learn::Regressor;
+use crate::learn::model::{History, MAX_IO, MAX_LAG};
 use crate::robot::{RobotModel, RobotState, ServoCommand, SimError, step};
 
 use super::trajectory::Reference;
@@ -186,6 +187,27 @@ pub fn track_with(
     seed: u64,
     controller: &mut dyn Controller,
 ) -> Result<TrackingResult, SimError> {
+    track_with_history(model, ik, History::none(), reference, cfg, seed, controller)
+}
+
+/// Tracking with an IK that takes `history` inputs after its target
+/// ([`History::fill_query`]): each control step it is fed the command the
+/// robot applied `history.lag` steps before (right, left, after clamping)
+/// and, as the previous tip, the target it was asked for then (its own
+/// input history: the direction is the motion of its targets). Before `lag`
+/// steps have passed, the previous command is the rest command (0, 0) the
+/// robot starts from and the previous tip the first target. `ik` takes
+/// `3 + history.width(3, 2)` inputs.
+pub fn track_with_history(
+    model: &RobotModel,
+    ik: &dyn Regressor,
+    history: History,
+    reference: &dyn Reference,
+    cfg: &TrackingConfig,
+    seed: u64,
+    controller: &mut dyn Controller,
+) -> Result<TrackingResult, SimError> {
+    debug_assert_eq!(ik.n_inputs(), 3 + history.width(3, 2));
     if !(cfg.dt_s.is_finite() && cfg.dt_s > 0.0) {
         return Err(SimError::BadTimeStep {
             step: 0,
@@ -226,11 +248,21 @@ pub fn track_with(
     };
     let mut last_measured = None;
     let mut out_cmd = [0.0; 2];
+    // The last `lag` steps' targets and applied commands, slot `k % lag`.
+    let lag = history.lag.clamp(1, MAX_LAG);
+    let mut past_goal = [[0.0; 3]; MAX_LAG];
+    let mut past_command = [[0.0; 2]; MAX_LAG];
+    let mut query = [0.0; MAX_IO];
     for k in 0..total {
         let t = step_time_s(k, cfg.dt_s);
         let r = reference.target(t);
         let goal = controller.ik_target(t, r, last_measured);
-        ik.predict_into(&goal, &mut out_cmd);
+        if k == 0 {
+            past_goal[..lag].fill(goal);
+        }
+        let slot = k % lag;
+        let width = history.fill_query(&goal, &past_command[slot], &past_goal[slot], &mut query);
+        ik.predict_into(&query[..width], &mut out_cmd);
         let cmd = ServoCommand {
             right_deg: out_cmd[0],
             left_deg: out_cmd[1],
@@ -241,6 +273,8 @@ pub fn track_with(
         insertion =
             (insertion + cfg.insertion_gain_per_s * (r[0] - m[0]) * cfg.dt_s).clamp(ins_lo, ins_hi);
         last_measured = Some(m);
+        past_goal[slot] = goal;
+        past_command[slot] = [out.applied.right_deg, out.applied.left_deg];
         if k >= warm {
             res.t_s.push(t);
             res.reference_mm.push(r);

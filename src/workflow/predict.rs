@@ -74,6 +74,11 @@ pub fn predict(model: &Path, input: &Path, out: &Path) -> Result<PredictReport, 
 /// (1 beyond the threshold) with [`PredictOptions::novelty_threshold`].
 /// `out` is written whole or not at all, and refused before anything is
 /// read if it names `model` or `input`.
+///
+/// A model with history runs free over the rows in file order: each row's
+/// previous command is the prediction for the row `lag` rows before, its
+/// previous tip that row's tip; the first `lag` rows take [`initial_command`]
+/// and the first row's tip.
 pub fn predict_with(
     model: &Path,
     input: &Path,
@@ -89,9 +94,15 @@ pub fn predict_with(
     if options.novelty_threshold.is_some() && !calibrated {
         return Err(ModelError::NotCalibrated { kind }.into());
     }
+    let history = model.history();
+    let mut query = vec![0.0; model.query_width()];
+    let initial = initial_command(&model);
+    if x.n_rows() > 0 {
+        history.fill_query(x.row(0), &initial, x.row(0), &mut query);
+    }
     let mut columns: Vec<String> = model.output_columns().to_vec();
     if options.std {
-        if x.n_rows() > 0 && !model.predict_std(x.row(0), &mut vec![0.0; d_out])? {
+        if x.n_rows() > 0 && !model.predict_std(&query, &mut vec![0.0; d_out])? {
             return Err(ModelError::NoSpread {
                 kind,
                 hint: "a single ELM has none; fit an ensemble (train --ensemble 5)",
@@ -103,7 +114,7 @@ pub fn predict_with(
     columns.push("clamped".into());
     let raw_novelty = match x.n_rows() {
         0 => None,
-        _ => match model.predict(x.row(0), &mut vec![0.0; d_out])?.novelty {
+        _ => match model.predict(&query, &mut vec![0.0; d_out])?.novelty {
             Novelty::InputLogDensity(_) => Some("novelty_log_density"),
             Novelty::NearestInputDistance(_) => Some("novelty_distance"),
             Novelty::NotApplicable => None,
@@ -120,18 +131,27 @@ pub fn predict_with(
     let (mut clamped_rows, mut novel_rows) = (0, 0);
     let mut max_novelty: Option<f64> = None;
     let file = || input.display().to_string();
+    let mut prev_command = initial.clone();
     for i in 0..x.n_rows() {
+        let (prev_tip, earlier) = match i.checked_sub(history.lag) {
+            Some(j) => (x.row(j), Some(j)),
+            None => (x.row(0), None),
+        };
+        if let Some(j) = earlier {
+            prev_command.copy_from_slice(&values.row(j)[..d_out]);
+        }
+        history.fill_query(x.row(i), &prev_command, prev_tip, &mut query);
         let at_row = |source| WorkflowError::Predict {
             file: file(),
             row: i + 2,
             source,
         };
         let row = values.row_mut(i);
-        let info = model.predict(x.row(i), &mut row[..d_out]).map_err(at_row)?;
+        let info = model.predict(&query, &mut row[..d_out]).map_err(at_row)?;
         let mut k = d_out;
         if options.std {
             model
-                .predict_std(x.row(i), &mut row[k..k + d_out])
+                .predict_std(&query, &mut row[k..k + d_out])
                 .map_err(at_row)?;
             k += d_out;
         }
@@ -166,4 +186,16 @@ pub fn predict_with(
         novelty_threshold: options.novelty_threshold,
         novel_rows: options.novelty_threshold.map(|_| novel_rows),
     })
+}
+
+/// The previous command a free run of a model with history starts from: the
+/// centre of the training range of each output (the robot's rest command
+/// when the training data swept it symmetrically).
+pub fn initial_command(model: &IkModel) -> Vec<f64> {
+    let s = model.output_scaler();
+    s.min
+        .iter()
+        .zip(&s.max)
+        .map(|(lo, hi)| 0.5 * (lo + hi))
+        .collect()
 }
