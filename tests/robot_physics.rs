@@ -54,9 +54,11 @@ fn all_effects_off_equals_closed_form_cc_across_the_workspace() {
 
 #[test]
 fn straight_at_zero_command() {
-    for fx in [Effects::none(), Effects::all()] {
+    // Every effect but gravity (which sags the tip) keeps the robot straight.
+    for fx in [Effects::none(), Effects::legacy(), Effects::all()] {
         let m = model(Effects {
             tracker_noise: false,
+            gravity: false,
             ..fx
         });
         let mut s = RobotState::new(&m, 3);
@@ -74,8 +76,12 @@ fn straight_at_zero_command() {
 
 #[test]
 fn right_command_mirrors_y_and_left_mirrors_z() {
+    // The friction wander is drawn per tendon and breaks every symmetry; the
+    // default gravity (-z) breaks the z mirror only: that is the next test.
     let m = model(Effects {
         tracker_noise: false,
+        friction_variation: false,
+        gravity: false,
         ..Effects::all()
     });
     for (r, l) in [(40.0, 15.0), (-25.0, 60.0)] {
@@ -89,6 +95,30 @@ fn right_command_mirrors_y_and_left_mirrors_z() {
         let mut c = RobotState::new(&m, 0);
         let oc = settle(&m, &mut c, cmd(r, -l, 12.0));
         assert!((oa.tip_true_mm[2] + oc.tip_true_mm[2]).abs() < 1e-8);
+    }
+}
+
+#[test]
+fn gravity_along_z_breaks_the_z_mirror_only() {
+    let m = model(Effects {
+        tracker_noise: false,
+        friction_variation: false,
+        ..Effects::all()
+    });
+    for (r, l) in [(40.0, 15.0), (-25.0, 60.0)] {
+        let oa = settle(&m, &mut RobotState::new(&m, 0), cmd(r, l, 12.0));
+        let ob = settle(&m, &mut RobotState::new(&m, 0), cmd(-r, l, 12.0));
+        for a in [0, 2] {
+            assert!((oa.tip_true_mm[a] - ob.tip_true_mm[a]).abs() < 1e-8);
+        }
+        assert!((oa.tip_true_mm[1] + ob.tip_true_mm[1]).abs() < 1e-8);
+        let oc = settle(&m, &mut RobotState::new(&m, 0), cmd(r, -l, 12.0));
+        let broken = (oa.tip_true_mm[2] + oc.tip_true_mm[2]).abs();
+        // Both bends sag toward -z: the z mirror is off by about twice the sag.
+        assert!(
+            broken > 0.5 && oa.tip_true_mm[2] + oc.tip_true_mm[2] < 0.0,
+            "z mirror broken by {broken} mm"
+        );
     }
 }
 
@@ -143,11 +173,16 @@ fn reversal_shows_hysteresis_with_friction_and_none_without() {
     let without = loop_area(Effects {
         backlash: false,
         friction: false,
+        joint_friction: false,
+        // Creep lengthens the tendons between the up and the down sweep.
+        tendon_creep: false,
         ..Effects::all()
     });
     assert!(with > 1.0, "loop area with friction {with} deg rad");
+    // Gravity's fixed point stops within GRAVITY_BEND_TOLERANCE_RAD per joint:
+    // what is left of a loop without friction is that, far below the loop with.
     assert!(
-        without < 1e-9,
+        without < 1e-4,
         "loop area without friction {without} deg rad"
     );
 }

@@ -24,14 +24,22 @@
 //! # let _ = Effects::none();
 //! ```
 
+mod creep;
+mod distortion;
 mod dual;
 mod errors;
+mod gravity;
+mod guide_friction;
+mod joints;
 mod model;
 mod params;
 mod physics;
+mod servo;
 mod solver;
 mod state;
+mod state_file;
 mod tracker;
+mod tube;
 
 pub use errors::{RobotError, SimError, StateSnapshot};
 pub use model::RobotModel;
@@ -39,3 +47,12 @@ pub use params::{EFFECT_NAMES, Effects, MAX_FRICTION_GAIN, MAX_LENGTH_MM, RobotP
 pub use physics::{ServoCommand, StepOutput, step};
 pub use state::RobotState;
 pub use tracker::Tracker;
+
+pub use creep::TendonCreepParams;
+pub use distortion::TrackerDistortionParams;
+pub use gravity::{GravityParams, STANDARD_GRAVITY_N_PER_G};
+pub use guide_friction::{FrictionVariationParams, StickSlipParams};
+pub use joints::JointParams;
+pub use servo::ServoParams;
+pub use state_file::{SavedState, StateFileError};
+pub use tube::ConstraintTubeParams;

@@ -2,6 +2,7 @@
 
 use std::path::Path;
 
+use super::distortion::DistortionField;
 use super::errors::RobotError;
 use super::params::{Effects, RobotParams};
 
@@ -18,13 +19,16 @@ pub(crate) const TENDON_DIR: [[f64; 2]; 4] = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotModel {
     params: RobotParams,
+    /// Drawn once from `tracker_distortion.field_seed`: a property of the setup.
+    field: DistortionField,
 }
 
 impl RobotModel {
     /// Validates `params` (see [`RobotParams::check`]).
     pub fn new(params: RobotParams) -> Result<Self, RobotError> {
         params.check()?;
-        Ok(Self { params })
+        let field = DistortionField::new(&params.tracker_distortion);
+        Ok(Self { params, field })
     }
 
     /// Reads and validates a TOML robot description; every physical field is required.
@@ -126,17 +130,36 @@ impl RobotModel {
         }
     }
 
-    /// The equilibrium of the straight robot with no pull and no friction
-    /// direction: every tendon at `e0 / C_0` (no less than zero with slack on).
-    pub(crate) fn straight_tension_n(&self) -> [f64; 4] {
+    /// The equilibrium of the straight robot with no pull, no friction
+    /// direction and no weight: every tendon at `e0_i / C_0` (no less than
+    /// zero with slack on), `e0_i` its pre-stretch less its creep.
+    pub(crate) fn straight_tension_n(&self, creep_mm: &[f64; 4]) -> [f64; 4] {
         let c0 = self.free_compliance_mm_per_n()
             + self.n_joints() as f64 * self.segment_compliance_mm_per_n();
-        let t = self.rest_stretch_mm() / c0;
-        [if self.params.effects.slack {
-            t.max(0.0)
+        let e0 = self.rest_stretch_per_tendon_mm(creep_mm);
+        e0.map(|e| {
+            let t = e / c0;
+            if self.params.effects.slack {
+                t.max(0.0)
+            } else {
+                t
+            }
+        })
+    }
+
+    /// `e0` of each tendon less the length it has gained by creep and wear.
+    pub(crate) fn rest_stretch_per_tendon_mm(&self, creep_mm: &[f64; 4]) -> [f64; 4] {
+        let e0 = self.rest_stretch_mm();
+        std::array::from_fn(|i| e0 - creep_mm[i])
+    }
+
+    /// The tracker's distortion at `pos_mm` (zero with the effect off).
+    pub(crate) fn distortion_mm(&self, pos_mm: [f64; 3]) -> [f64; 3] {
+        if self.params.effects.tracker_distortion {
+            self.field.error_mm(pos_mm)
         } else {
-            t
-        }; 4]
+            [0.0; 3]
+        }
     }
 
     /// Stretch of a straight, frictionless tendon at assembly pretension minus its

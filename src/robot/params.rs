@@ -5,7 +5,14 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::creep::TendonCreepParams;
+use super::distortion::TrackerDistortionParams;
 use super::errors::RobotError;
+use super::gravity::GravityParams;
+use super::guide_friction::{FrictionVariationParams, StickSlipParams};
+use super::joints::JointParams;
+use super::servo::ServoParams;
+use super::tube::ConstraintTubeParams;
 
 /// The physical effects of the simulator, each switchable (docs/ROBOT.md, "Effects").
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -27,10 +34,47 @@ pub struct Effects {
     pub lag: bool,
     /// EM tracker bias and jitter on the measured tip.
     pub tracker_noise: bool,
+    // The effects below came later (issue 17); a file written before them
+    // leaves them out and gets the default robot's (on).
+    /// Weight of the joints and the tip sensor in the joint equilibrium (`[gravity]`).
+    #[serde(default = "on")]
+    pub gravity: bool,
+    /// The rigid constraint tube locks the joints it covers (`[constraint_tube]`).
+    #[serde(default = "on")]
+    pub constraint_tube: bool,
+    /// Tendons lengthen with use (creep and wear), so the slack grows (`[tendon_creep]`).
+    #[serde(default = "on")]
+    pub tendon_creep: bool,
+    /// Static friction above kinetic at the guides, rebuilt while a tendon dwells (`[stick_slip]`).
+    #[serde(default = "on")]
+    pub stick_slip: bool,
+    /// The guide friction coefficient wanders along the run (`[friction_variation]`).
+    #[serde(default = "on")]
+    pub friction_variation: bool,
+    /// Servos reach only positions on their resolution grid (`[servo]`).
+    #[serde(default = "on")]
+    pub servo_quantisation: bool,
+    /// The servo encoders read their shaft with noise (`[servo]`).
+    #[serde(default = "on")]
+    pub encoder_noise: bool,
+    /// Coulomb friction at the spherical joint surfaces, proportional to the
+    /// tendons' compression of the column (`[joints]`).
+    #[serde(default = "on")]
+    pub joint_friction: bool,
+    /// The silicone tube carries part of each joint's bend into the next (`[joints]`).
+    #[serde(default = "on")]
+    pub joint_coupling: bool,
+    /// Smooth position-dependent field distortion of the EM tracker (`[tracker_distortion]`).
+    #[serde(default = "on")]
+    pub tracker_distortion: bool,
+}
+
+fn on() -> bool {
+    true
 }
 
 /// Effect names as the CLI and TOML spell them, in field order.
-pub const EFFECT_NAMES: [&str; 7] = [
+pub const EFFECT_NAMES: [&str; 17] = [
     "exact_tendon_path",
     "friction",
     "tendon_elasticity",
@@ -38,6 +82,16 @@ pub const EFFECT_NAMES: [&str; 7] = [
     "backlash",
     "lag",
     "tracker_noise",
+    "gravity",
+    "constraint_tube",
+    "tendon_creep",
+    "stick_slip",
+    "friction_variation",
+    "servo_quantisation",
+    "encoder_noise",
+    "joint_friction",
+    "joint_coupling",
+    "tracker_distortion",
 ];
 
 impl Effects {
@@ -51,6 +105,31 @@ impl Effects {
             backlash: false,
             lag: false,
             tracker_noise: false,
+            gravity: false,
+            constraint_tube: false,
+            tendon_creep: false,
+            stick_slip: false,
+            friction_variation: false,
+            servo_quantisation: false,
+            encoder_noise: false,
+            joint_friction: false,
+            joint_coupling: false,
+            tracker_distortion: false,
+        }
+    }
+
+    /// The seven effects of the simulator before issue 17 (the robot whose
+    /// error budget docs/ROBOT.md gave first): every later effect off.
+    pub fn legacy() -> Self {
+        Self {
+            exact_tendon_path: true,
+            friction: true,
+            tendon_elasticity: true,
+            slack: true,
+            backlash: true,
+            lag: true,
+            tracker_noise: true,
+            ..Self::none()
         }
     }
 
@@ -64,6 +143,16 @@ impl Effects {
             backlash: true,
             lag: true,
             tracker_noise: true,
+            gravity: true,
+            constraint_tube: true,
+            tendon_creep: true,
+            stick_slip: true,
+            friction_variation: true,
+            servo_quantisation: true,
+            encoder_noise: true,
+            joint_friction: true,
+            joint_coupling: true,
+            tracker_distortion: true,
         }
     }
 
@@ -76,6 +165,16 @@ impl Effects {
             "backlash" => &mut self.backlash,
             "lag" => &mut self.lag,
             "tracker_noise" => &mut self.tracker_noise,
+            "gravity" => &mut self.gravity,
+            "constraint_tube" => &mut self.constraint_tube,
+            "tendon_creep" => &mut self.tendon_creep,
+            "stick_slip" => &mut self.stick_slip,
+            "friction_variation" => &mut self.friction_variation,
+            "servo_quantisation" => &mut self.servo_quantisation,
+            "encoder_noise" => &mut self.encoder_noise,
+            "joint_friction" => &mut self.joint_friction,
+            "joint_coupling" => &mut self.joint_coupling,
+            "tracker_distortion" => &mut self.tracker_distortion,
             _ => {
                 return Err(RobotError::UnknownEffect {
                     name: name.to_string(),
@@ -152,6 +251,25 @@ pub struct RobotParams {
     pub solver_max_iterations: usize,
     #[serde(default)]
     pub effects: Effects,
+    // The sections below came with issue 17; a file without one gets the
+    // default robot's values (docs/ROBOT.md gives their sources). Within a
+    // section every field is required.
+    #[serde(default)]
+    pub gravity: GravityParams,
+    #[serde(default)]
+    pub constraint_tube: ConstraintTubeParams,
+    #[serde(default)]
+    pub tendon_creep: TendonCreepParams,
+    #[serde(default)]
+    pub stick_slip: StickSlipParams,
+    #[serde(default)]
+    pub friction_variation: FrictionVariationParams,
+    #[serde(default)]
+    pub servo: ServoParams,
+    #[serde(default)]
+    pub joints: JointParams,
+    #[serde(default)]
+    pub tracker_distortion: TrackerDistortionParams,
 }
 
 impl Default for RobotParams {
@@ -182,6 +300,14 @@ impl Default for RobotParams {
             solver_tolerance_mm: 1e-10,
             solver_max_iterations: 60,
             effects: Effects::all(),
+            gravity: GravityParams::default(),
+            constraint_tube: ConstraintTubeParams::default(),
+            tendon_creep: TendonCreepParams::default(),
+            stick_slip: StickSlipParams::default(),
+            friction_variation: FrictionVariationParams::default(),
+            servo: ServoParams::default(),
+            joints: JointParams::default(),
+            tracker_distortion: TrackerDistortionParams::default(),
         }
     }
 }
@@ -227,8 +353,29 @@ fn non_negative(field: &'static str, v: f64, unit: &str) -> Result<(), RobotErro
 }
 
 impl RobotParams {
+    /// How far above `friction_coefficient` the guide friction can rise
+    /// with the effects switched on (static friction, the wander).
+    pub fn peak_friction_factor(&self) -> f64 {
+        let mut f = 1.0;
+        if self.effects.stick_slip {
+            f *= self.stick_slip.static_ratio.max(1.0);
+        }
+        if self.effects.friction_variation {
+            f *= self.friction_variation.max_factor();
+        }
+        if f.is_finite() { f } else { 1.0 }
+    }
+
     /// Checks every field; the error names the first bad field and its allowed range.
     pub fn check(&self) -> Result<(), RobotError> {
+        // The sections first: the friction limit below reads two of them.
+        self.gravity.check()?;
+        self.tendon_creep.check()?;
+        self.stick_slip.check()?;
+        self.friction_variation.check()?;
+        self.servo.check()?;
+        self.joints.check()?;
+        self.tracker_distortion.check()?;
         if !(1..=200).contains(&self.n_joints) {
             return Err(field_err("n_joints", self.n_joints, "1 ..= 200 joints"));
         }
@@ -304,16 +451,20 @@ impl RobotParams {
             // at 1 or more a bend feeds itself and the quasi-static chain has no
             // equilibrium near the commanded pose (it would snap through to
             // joint bends far past any spherical joint's range).
-            let gain = mu * r * self.n_joints as f64 * self.tendon_pretension_n
+            // The largest coefficient the guides can reach counts: static
+            // friction and the wander along the run raise it.
+            let peak = self.peak_friction_factor();
+            let gain = peak * mu * r * self.n_joints as f64 * self.tendon_pretension_n
                 / self.joint_stiffness_nmm_per_rad;
             if gain.is_nan() || gain >= MAX_FRICTION_GAIN {
                 let limit = MAX_FRICTION_GAIN * self.joint_stiffness_nmm_per_rad
-                    / (r * self.n_joints as f64 * self.tendon_pretension_n);
+                    / (peak * r * self.n_joints as f64 * self.tendon_pretension_n);
                 return Err(field_err(
                     "friction_coefficient",
                     mu,
                     &format!(
                         "below {limit:.4} for this robot: the friction feedback gain \
+                         peak factor {peak:.3} (stick_slip, friction_variation) * \
                          friction_coefficient * tendon_guide_radius_mm * n_joints * \
                          tendon_pretension_n / joint_stiffness_nmm_per_rad is {gain:.4} and must \
                          be below {MAX_FRICTION_GAIN} (beyond it a released tendon's capstan \
@@ -380,6 +531,8 @@ impl RobotParams {
                 "1 ..= 1000",
             ));
         }
+        self.constraint_tube
+            .check(self.n_joints as f64 * self.joint_pitch_mm)?;
         let fx = self.effects;
         if fx.exact_tendon_path && !fx.tendon_elasticity && !fx.slack {
             // Rigid tendons that can also push cannot follow the exact chord

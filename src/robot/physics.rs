@@ -12,7 +12,9 @@ use std::ops::Sub;
 
 use super::dual::D;
 use super::errors::{SimError, StateSnapshot};
+use super::gravity::{self, GRAVITY_BEND_TOLERANCE_RAD, MAX_GRAVITY_PASSES};
 use super::model::{RobotModel, TENDON_DIR};
+use super::servo;
 use super::solver::{Failure, Loading, Settings, solve};
 use super::state::RobotState;
 
@@ -42,8 +44,25 @@ pub struct StepOutput {
     pub tip_tension_n: [f64; 4],
     /// Sum of the joint bends `[toward +y, toward +z]`, rad.
     pub total_bend_rad: [f64; 2],
-    /// Newton iterations this step needed.
+    /// Newton iterations this step needed (over every gravity pass).
     pub iterations: usize,
+    /// The servo encoders' readings `[right, left]`, deg (the command after
+    /// quantisation and the gear play, with the encoder's noise and resolution).
+    pub encoder_deg: [f64; 2],
+    /// Where the constraint tube's end is, mm into the section.
+    pub tube_mm: f64,
+    /// Length each tendon has gained by creep and wear so far, mm.
+    pub creep_mm: [f64; 4],
+}
+
+/// What the residual needs besides the loading: per-tendon friction and
+/// pre-stretch, and per joint the tube, gravity and the last shape.
+struct Ctx<'a> {
+    mu: [f64; 4],
+    e0_mm: [f64; 4],
+    free: &'a [f64],
+    gravity_nmm: &'a [[f64; 2]],
+    prev_bend: &'a [[f64; 2]],
 }
 
 /// Wrap angles below this are smoothed (`sqrt(q + eps^2) - eps`) so the
@@ -83,6 +102,7 @@ fn sinc_half(q: f64) -> (f64, f64) {
 /// bends into `bend` and the tip-joint tensions into `tip_t`.
 fn residual(
     model: &RobotModel,
+    ctx: &Ctx,
     load: &Loading,
     t: &[f64; 4],
     bend: &mut [[f64; 2]],
@@ -93,20 +113,28 @@ fn residual(
     let fx = p.effects;
     let r = p.tendon_guide_radius_mm;
     let h = p.joint_pitch_mm / 2.0;
-    let arm = r / p.joint_stiffness_nmm_per_rad;
-    let mu = p.friction_coefficient;
+    let kj = p.joint_stiffness_nmm_per_rad;
+    let arm = r / kj;
+    let mu = &ctx.mu;
     let c_seg = model.segment_compliance_mm_per_n();
+    let coupling = if fx.joint_coupling {
+        p.joints.coupling
+    } else {
+        0.0
+    };
+    let band_per_n = p.joints.surface_friction_coefficient * p.joints.contact_radius_mm / kj;
     let tt: [D; 4] = std::array::from_fn(|i| D::var(t[i], i));
     let mut ratio: [D; 4] = std::array::from_fn(|i| {
         if fx.friction {
-            D::c((-mu * dir[i] * p.entry_wrap_rad).exp())
+            D::c((-mu[i] * dir[i] * p.entry_wrap_rad).exp())
         } else {
             D::c(1.0)
         }
     });
     let mut comp = [D::c(model.free_compliance_mm_per_n()); 4];
     let mut dl = [D::c(0.0); 4];
-    for bk in bend.iter_mut() {
+    let mut baseward = [D::c(0.0); 2];
+    for (k, bk) in bend.iter_mut().enumerate() {
         let tk: [D; 4] = std::array::from_fn(|i| tt[i] * ratio[i]);
         let mut by = D::c(0.0);
         let mut bz = D::c(0.0);
@@ -114,6 +142,23 @@ fn residual(
             by = by + tk[i].scale(arm * TENDON_DIR[i][0]);
             bz = bz + tk[i].scale(arm * TENDON_DIR[i][1]);
         }
+        if fx.gravity {
+            by = by + D::c(ctx.gravity_nmm[k][0] / kj);
+            bz = bz + D::c(ctx.gravity_nmm[k][1] / kj);
+        }
+        let free = ctx.free[k];
+        // Elastic equilibrium bend, with the baseward joint's drag (coupling)
+        // and the tube holding the covered part of the joint straight.
+        by = (by.scale(1.0 - coupling) + baseward[0].scale(coupling)).scale(free);
+        bz = (bz.scale(1.0 - coupling) + baseward[1].scale(coupling)).scale(free);
+        if fx.joint_friction && free > 0.0 && band_per_n > 0.0 {
+            [by, bz] = joint_play(
+                [by, bz],
+                ctx.prev_bend[k],
+                (tk[0] + tk[1] + tk[2] + tk[3]).scale(band_per_n * free),
+            );
+        }
+        baseward = [by, bz];
         *bk = [by.v, bz.v];
         let q = by * by + bz * bz;
         let (chm1, sh) = if fx.exact_tendon_path {
@@ -138,18 +183,17 @@ fn residual(
                 )
                 .sub(D::c(WRAP_SMOOTHING_RAD));
             for i in 0..4 {
-                ratio[i] = ratio[i] * w.scale(-mu * dir[i]).exp();
+                ratio[i] = ratio[i] * w.scale(-mu[i] * dir[i]).exp();
             }
         }
         for i in 0..4 {
             tip_t[i] = tk[i].v;
         }
     }
-    let e0 = model.rest_stretch_mm();
     let mut f = [0.0; 4];
     let mut jac = [[0.0; 4]; 4];
     for i in 0..4 {
-        let g = dl[i] + D::c(pull_mm[i] + e0);
+        let g = dl[i] + D::c(pull_mm[i] + ctx.e0_mm[i]);
         let stretch_gap = comp[i] * tt[i] - g;
         let fi = if fx.slack {
             // Slack is the complementarity T >= 0, C T - g >= 0, T (C T - g) = 0
@@ -164,6 +208,23 @@ fn residual(
         jac[i] = fi.d;
     }
     (f, jac)
+}
+
+/// The joint-surface friction's play: a joint stays at its previous bend
+/// `prev` while the elastic bend `el` lies within `band` (rad) of it, else it
+/// is dragged to the edge of the disc of radius `band` around `el`.
+fn joint_play(el: [D; 2], prev: [f64; 2], band: D) -> [D; 2] {
+    let dy = D::c(prev[0]) - el[0];
+    let dz = D::c(prev[1]) - el[1];
+    let n2 = dy * dy + dz * dz;
+    if n2.v.sqrt() <= band.v {
+        return [D::c(prev[0]), D::c(prev[1])];
+    }
+    let n = n2.v.sqrt();
+    // band / |d| as a dual: d(1/n) = -dn / n^2, dn = d(n2) / (2 n).
+    let inv_n = n2.chain(1.0 / n, -0.5 / (n * n * n));
+    let s = band * inv_n;
+    [el[0] + dy * s, el[1] + dz * s]
 }
 
 /// Tension scale of the slack complementarity, mm/N.
@@ -192,10 +253,19 @@ fn fischer_burmeister(a: D, b: D) -> D {
 
 /// Tip position from the joint bends: `tip = base + sum_k R_1..R_k (pitch, 0, 0)`,
 /// each `R_k` the rotation by `|b_k|` bending the axis toward `b_k`.
-fn tip_from_bends(bend: &[[f64; 2]], pitch_mm: f64, base_x_mm: f64) -> [f64; 3] {
+/// Writes each joint's origin and frame (before it bends) into `origin`, `frame`.
+fn tip_from_bends(
+    bend: &[[f64; 2]],
+    pitch_mm: f64,
+    base_x_mm: f64,
+    origin: &mut [[f64; 3]],
+    frame: &mut [[[f64; 3]; 3]],
+) -> [f64; 3] {
     let mut r = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     let mut pos = [base_x_mm, 0.0, 0.0];
-    for &[by, bz] in bend {
+    for ((&[by, bz], o), f) in bend.iter().zip(origin.iter_mut()).zip(frame.iter_mut()) {
+        *o = pos;
+        *f = r;
         let q = by * by + bz * bz;
         // sin(b)/b and (1 - cos b)/b^2, by series near the straight pose.
         let (s1, s2) = if q < 1e-8 {
@@ -278,6 +348,10 @@ pub fn step(
     let clamped = applied != cmd;
 
     let mut servo_out = [applied.right_deg, applied.left_deg];
+    if fx.servo_quantisation {
+        let q = p.servo.resolution_deg;
+        servo_out = servo_out.map(|a| servo::quantise(a, q).clamp(-travel, travel));
+    }
     if fx.backlash {
         let half = p.backlash_deg / 2.0;
         for (out, prev) in servo_out.iter_mut().zip(state.servo_out_deg) {
@@ -295,10 +369,26 @@ pub fn step(
             *u = old + a * (tgt - old);
         }
     }
+    let slide: [f64; 4] = std::array::from_fn(|i| pull[i] - state.pull_mm[i]);
     let mut dir = state.friction_dir;
     for i in 0..4 {
-        dir[i] =
-            (dir[i] + (pull[i] - state.pull_mm[i]) / p.friction_presliding_mm).clamp(-1.0, 1.0);
+        dir[i] = (dir[i] + slide[i] / p.friction_presliding_mm).clamp(-1.0, 1.0);
+    }
+    // The robot's own noise is drawn from a copy so that a failed step
+    // leaves the state as it was.
+    let mut rng = state.rng.clone();
+    let mut stick = state.stick;
+    let mut fvar = state.friction_var;
+    let mut mu = [p.friction_coefficient; 4];
+    for i in 0..4 {
+        if fx.stick_slip {
+            stick[i] = p.stick_slip.advance(stick[i], slide[i], dt_s);
+            mu[i] *= p.stick_slip.factor(stick[i]);
+        }
+        if fx.friction_variation {
+            fvar[i] = p.friction_variation.advance(fvar[i], dt_s, &mut rng);
+            mu[i] *= 1.0 + fvar[i];
+        }
     }
 
     let target = Loading { pull_mm: pull, dir };
@@ -311,23 +401,56 @@ pub fn step(
         max_iterations: p.solver_max_iterations,
         non_negative: fx.slack,
     };
-    let mut tip_t = [0.0; 4];
-    let bend = &mut state.bend_rad;
-    let mut res = |load: &Loading, t: &[f64; 4]| residual(model, load, t, bend, &mut tip_t);
-    let solved = solve(
-        &mut res,
-        &target,
-        (&previous, state.tension_n),
-        model.straight_tension_n(),
-        &settings,
-    );
-    let (t, iterations) = match solved {
-        Ok(ok) => ok,
-        Err(fail) => return Err(non_convergence(model, state, step_no, cmd, fail, pull)),
-    };
-
+    let straight = model.straight_tension_n(&state.creep_mm);
+    let e0_mm = model.rest_stretch_per_tendon_mm(&state.creep_mm);
     let base_x = p.base_x_at_zero_insertion_mm + applied.insertion_mm;
-    let tip_true_mm = tip_from_bends(&state.bend_rad, p.joint_pitch_mm, base_x);
+    let mut tip_t = [0.0; 4];
+    let mut warm = (previous, state.tension_n);
+    let mut iterations = 0;
+    let mut t;
+    let mut tip_true_mm;
+    let passes = if fx.gravity { MAX_GRAVITY_PASSES } else { 1 };
+    let mut pass = 0;
+    loop {
+        let ctx = Ctx {
+            mu,
+            e0_mm,
+            free: &state.free,
+            gravity_nmm: &state.gravity_nmm,
+            prev_bend: &state.bend_prev,
+        };
+        let bend = &mut state.bend_rad;
+        let mut res =
+            |load: &Loading, tn: &[f64; 4]| residual(model, &ctx, load, tn, bend, &mut tip_t);
+        let solved = solve(&mut res, &target, (&warm.0, warm.1), straight, &settings);
+        (t, iterations) = match solved {
+            Ok((tn, it)) => (tn, iterations + it),
+            Err(fail) => return Err(non_convergence(model, state, step_no, cmd, fail, pull)),
+        };
+        tip_true_mm = tip_from_bends(
+            &state.bend_rad,
+            p.joint_pitch_mm,
+            base_x,
+            &mut state.origin_mm,
+            &mut state.frame,
+        );
+        pass += 1;
+        if !fx.gravity {
+            break;
+        }
+        let change = gravity::torques(
+            &p.gravity,
+            &state.origin_mm,
+            &state.frame,
+            tip_true_mm,
+            &mut state.gravity_nmm,
+        );
+        if change / p.joint_stiffness_nmm_per_rad < GRAVITY_BEND_TOLERANCE_RAD || pass >= passes {
+            break;
+        }
+        warm = (target, t);
+    }
+
     if !(tip_true_mm.iter().all(|v| v.is_finite()) && t.iter().all(|v| v.is_finite())) {
         let fail = Failure {
             iterations,
@@ -336,16 +459,38 @@ pub fn step(
         };
         return Err(non_convergence(model, state, step_no, cmd, fail, pull));
     }
-    let tip_measured_mm = state.tracker.measure(tip_true_mm);
+    let distortion = model.distortion_mm(tip_true_mm);
+    let seen: [f64; 3] = std::array::from_fn(|a| tip_true_mm[a] + distortion[a]);
+    let tip_measured_mm = state.tracker.measure(seen);
+    let encoder_deg = servo_out.map(|a| {
+        servo::read(
+            a,
+            &p.servo,
+            fx.servo_quantisation,
+            fx.encoder_noise,
+            &mut rng,
+        )
+    });
     let mut total = [0.0; 2];
     for b in &state.bend_rad {
         total[0] += b[0];
         total[1] += b[1];
     }
+    if fx.tendon_creep {
+        for i in 0..4 {
+            state.creep_mm[i] += p.tendon_creep.growth_mm(t[i], dt_s, slide[i]);
+        }
+    }
+    state.bend_prev.copy_from_slice(&state.bend_rad);
     state.servo_out_deg = servo_out;
     state.pull_mm = pull;
     state.friction_dir = dir;
+    state.stick = stick;
+    state.friction_var = fvar;
+    state.rng = rng;
     state.tension_n = t;
+    state.encoder_deg = encoder_deg;
+    state.elapsed_s += dt_s;
     state.step += 1;
     Ok(StepOutput {
         tip_true_mm,
@@ -356,6 +501,9 @@ pub fn step(
         tip_tension_n: tip_t,
         total_bend_rad: total,
         iterations,
+        encoder_deg,
+        tube_mm: state.tube_mm,
+        creep_mm: state.creep_mm,
     })
 }
 

@@ -1,0 +1,222 @@
+//! A robot's state saved between runs (`collect --state FILE`, `track --state
+//! FILE`): what a long use leaves behind (the tendons' creep, the clock of
+//! use) and the actuator and friction history, so a resumed run continues
+//! the same robot. The tracker session is new on every run (its bias is per
+//! session), drawn from the run's seed.
+//!
+//! JSON, or TOML when the file name ends in `.toml`.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::model::RobotModel;
+use super::state::RobotState;
+use crate::fsutil::{WriteError, write_atomic};
+
+/// Format version of [`SavedState`].
+pub const STATE_FORMAT: u32 = 1;
+
+/// The persistent part of a [`RobotState`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SavedState {
+    pub format: u32,
+    pub steps: u64,
+    pub elapsed_s: f64,
+    pub creep_mm: [f64; 4],
+    pub servo_out_deg: [f64; 2],
+    pub pull_mm: [f64; 4],
+    pub friction_dir: [f64; 4],
+    pub stick: [f64; 4],
+    pub friction_var: [f64; 4],
+    pub tension_n: [f64; 4],
+    pub tube_mm: f64,
+    /// Per joint `[toward +y, toward +z]`, rad.
+    pub bend_rad: Vec<[f64; 2]>,
+}
+
+/// A state file that cannot be read, written or used with this robot.
+#[derive(Debug, thiserror::Error)]
+pub enum StateFileError {
+    #[error("cannot read robot state file {}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("robot state file {}: {message}", path.display())]
+    Parse { path: PathBuf, message: String },
+    #[error("robot state file {}: field `{field}` is {value}: expected {expected}", path.display())]
+    Invalid {
+        path: PathBuf,
+        field: &'static str,
+        value: String,
+        expected: String,
+    },
+    #[error("cannot write robot state file {}", path.display())]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: WriteError,
+    },
+}
+
+fn is_toml(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
+}
+
+impl SavedState {
+    /// Reads a state file (JSON, or TOML by its `.toml` name).
+    pub fn load(path: &Path) -> Result<Self, StateFileError> {
+        let text = std::fs::read_to_string(path).map_err(|source| StateFileError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let parse = |message: String| StateFileError::Parse {
+            path: path.to_path_buf(),
+            message,
+        };
+        if is_toml(path) {
+            toml::from_str(&text).map_err(|e| parse(e.to_string()))
+        } else {
+            serde_json::from_str(&text).map_err(|e| parse(e.to_string()))
+        }
+    }
+
+    /// Writes the state whole or not at all.
+    pub fn save(&self, path: &Path) -> Result<(), StateFileError> {
+        let text = if is_toml(path) {
+            toml::to_string(self).map_err(|e| StateFileError::Parse {
+                path: path.to_path_buf(),
+                message: e.to_string(),
+            })?
+        } else {
+            let mut t = serde_json::to_string_pretty(self).expect("plain numbers serialise");
+            t.push('\n');
+            t
+        };
+        write_atomic(path, text.as_bytes()).map_err(|source| StateFileError::Write {
+            path: path.to_path_buf(),
+            source,
+        })
+    }
+
+    /// Checks the state against `model`; `path` names the file in the error.
+    fn check(&self, model: &RobotModel, path: &Path) -> Result<(), StateFileError> {
+        let bad = |field: &'static str, value: String, expected: String| StateFileError::Invalid {
+            path: path.to_path_buf(),
+            field,
+            value,
+            expected,
+        };
+        if self.format != STATE_FORMAT {
+            return Err(bad(
+                "format",
+                self.format.to_string(),
+                format!("{STATE_FORMAT}"),
+            ));
+        }
+        if self.bend_rad.len() != model.n_joints() {
+            return Err(bad(
+                "bend_rad",
+                format!("{} joints", self.bend_rad.len()),
+                format!("{} joints (the robot's n_joints)", model.n_joints()),
+            ));
+        }
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        for (field, ok) in [
+            (
+                "elapsed_s",
+                self.elapsed_s.is_finite() && self.elapsed_s >= 0.0,
+            ),
+            (
+                "creep_mm",
+                finite(&self.creep_mm) && self.creep_mm.iter().all(|c| *c >= 0.0),
+            ),
+            ("servo_out_deg", finite(&self.servo_out_deg)),
+            ("pull_mm", finite(&self.pull_mm)),
+            (
+                "friction_dir",
+                finite(&self.friction_dir) && self.friction_dir.iter().all(|d| d.abs() <= 1.0),
+            ),
+            (
+                "stick",
+                finite(&self.stick) && self.stick.iter().all(|s| (0.0..=1.0).contains(s)),
+            ),
+            ("friction_var", finite(&self.friction_var)),
+            ("tension_n", finite(&self.tension_n)),
+            (
+                "bend_rad",
+                self.bend_rad
+                    .iter()
+                    .all(|b| finite(b) && b[0].hypot(b[1]) < 3.2),
+            ),
+        ] {
+            if !ok {
+                return Err(bad(
+                    field,
+                    "out of range".into(),
+                    "finite values (creep >= 0 mm, friction_dir in [-1, 1], stick in [0, 1], \
+                     elapsed_s >= 0, joint bends below pi)"
+                        .into(),
+                ));
+            }
+        }
+        if self.tube_mm.is_nan() || !(0.0..model.bending_length_mm()).contains(&self.tube_mm) {
+            return Err(bad(
+                "tube_mm",
+                self.tube_mm.to_string(),
+                format!("0 ..< {} mm", model.bending_length_mm()),
+            ));
+        }
+        Ok(())
+    }
+}
+
+impl RobotState {
+    /// The persistent part of this state, to save.
+    pub fn saved(&self) -> SavedState {
+        SavedState {
+            format: STATE_FORMAT,
+            steps: self.step,
+            elapsed_s: self.elapsed_s,
+            creep_mm: self.creep_mm,
+            servo_out_deg: self.servo_out_deg,
+            pull_mm: self.pull_mm,
+            friction_dir: self.friction_dir,
+            stick: self.stick,
+            friction_var: self.friction_var,
+            tension_n: self.tension_n,
+            tube_mm: self.tube_mm,
+            bend_rad: self.bend_rad.clone(),
+        }
+    }
+
+    /// The robot of `saved` in a new tracker session drawn from `seed`;
+    /// `path` names the file in errors.
+    pub fn resume(
+        model: &RobotModel,
+        seed: u64,
+        saved: &SavedState,
+        path: &Path,
+    ) -> Result<Self, StateFileError> {
+        saved.check(model, path)?;
+        let mut s = RobotState::new(model, seed ^ saved.steps.rotate_left(17));
+        s.step = saved.steps;
+        s.elapsed_s = saved.elapsed_s;
+        s.creep_mm = saved.creep_mm;
+        s.servo_out_deg = saved.servo_out_deg;
+        s.pull_mm = saved.pull_mm;
+        s.friction_dir = saved.friction_dir;
+        s.stick = saved.stick;
+        s.friction_var = saved.friction_var;
+        s.tension_n = saved.tension_n;
+        s.tube_mm = saved.tube_mm;
+        s.bend_rad.copy_from_slice(&saved.bend_rad);
+        s.bend_prev.copy_from_slice(&saved.bend_rad);
+        s.update_free(model);
+        Ok(s)
+    }
+}
