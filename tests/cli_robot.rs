@@ -72,10 +72,10 @@ fn track_prints_json_with_the_rmse_fields() {
     let v = success_json(bin().args(["track", "--json", "--laps", "1", "--only", "lag"]));
     assert!(v["tracking_rmse_true_mm"].as_f64().unwrap() < rmse_true);
     bin()
-        .args(["track", "--disable", "gravity"])
+        .args(["track", "--disable", "magnetism"])
         .assert()
         .failure()
-        .stderr(predicate::str::contains("unknown effect 'gravity'"));
+        .stderr(predicate::str::contains("unknown effect 'magnetism'"));
 }
 
 /// A learned model drives the tracking when its columns are the tip and the
@@ -292,5 +292,62 @@ fn collect_with_a_soft_long_robot_writes_finite_columns_or_nothing() {
     assert_eq!(
         collected, 2,
         "the robots inside the friction limit are collected"
+    );
+}
+
+/// `--state FILE`: a run resumes the robot a previous run left (its creep and
+/// clock of use), in JSON or TOML, and a bad state file is refused naming it
+/// and is not overwritten.
+#[test]
+fn collect_and_track_resume_and_save_the_robot_state() {
+    let dir = tempfile::tempdir().unwrap();
+    for name in ["robot.json", "robot.toml"] {
+        let state = dir.path().join(name);
+        let out = dir.path().join("c.csv");
+        for _ in 0..2 {
+            bin()
+                .args(["collect", "--samples", "1300", "--out"])
+                .arg(&out)
+                .arg("--state")
+                .arg(&state)
+                .assert()
+                .success();
+        }
+        let header = std::fs::read_to_string(&out).unwrap();
+        assert!(
+            header
+                .lines()
+                .next()
+                .unwrap()
+                .ends_with("z_true_mm,right_enc,left_enc,tube_mm"),
+            "{header:.200}"
+        );
+        let saved = tendon_ik::robot::SavedState::load(&state).unwrap();
+        // Two protocols of 650 s each, plus the waits for settling.
+        assert!(
+            saved.elapsed_s > 1300.0 && saved.elapsed_s < 1400.0,
+            "{saved:?}"
+        );
+        let creep_after_collect = saved.creep_mm;
+        let v = success_json(
+            bin()
+                .args(["track", "--json", "--laps", "1", "--state"])
+                .arg(&state),
+        );
+        assert!(v["tracking_rmse_mm"].as_f64().unwrap() > 1.0);
+        let saved = tendon_ik::robot::SavedState::load(&state).unwrap();
+        assert!(saved.creep_mm[0] > creep_after_collect[0], "{saved:?}");
+    }
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, "{\"format\": 1, \"steps\": \"many\"}").unwrap();
+    bin()
+        .args(["track", "--laps", "1", "--state"])
+        .arg(&bad)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("bad.json"));
+    assert_eq!(
+        std::fs::read_to_string(&bad).unwrap(),
+        "{\"format\": 1, \"steps\": \"many\"}"
     );
 }

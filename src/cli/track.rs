@@ -3,8 +3,8 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use tendon_ik::control::{
-    ColumnMap, FeedbackConfig, Mapped, PiFeedback, Reference, ShapeParams, TRAJECTORY_NAMES,
-    TrackingConfig, Trajectory, track, track_with,
+    ColumnMap, FeedbackConfig, Mapped, OpenLoop, PiFeedback, Reference, ShapeParams,
+    TRAJECTORY_NAMES, TrackingConfig, Trajectory, track_on,
 };
 use tendon_ik::dataset::io::write_csv;
 use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input};
@@ -89,12 +89,16 @@ pub struct TrackArgs {
     /// Laps scored after the warm-up lap.
     #[arg(long, default_value_t = 3)]
     laps: usize,
-    /// Switch an effect off (repeatable): exact_tendon_path, friction, tendon_elasticity, slack, backlash, lag, tracker_noise.
+    /// Switch an effect off (repeatable): exact_tendon_path, friction, tendon_elasticity, slack, backlash, lag, tracker_noise, gravity, constraint_tube, tendon_creep, stick_slip, friction_variation, servo_quantisation, encoder_noise, joint_friction, joint_coupling, tracker_distortion.
     #[arg(long, value_name = "EFFECT")]
     disable: Vec<String>,
     /// Switch every effect off except these (repeatable).
     #[arg(long, value_name = "EFFECT", conflicts_with = "disable")]
     only: Vec<String>,
+    /// The robot's state over runs (as `collect --state`): resumed from FILE
+    /// when it exists, replaced by the state the run leaves.
+    #[arg(long, value_name = "FILE")]
+    state: Option<PathBuf>,
 }
 
 pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
@@ -124,6 +128,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         }
         inputs.extend(args.model.as_deref());
         inputs.extend(args.robot.as_deref());
+        inputs.extend(args.state.as_deref());
         refuse_output_naming_input(out, &inputs)?;
     }
     let cfg = TrackingConfig {
@@ -223,19 +228,14 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             ..d
         }
     });
+    let mut state = super::collect::initial_state(&model, args.seed, args.state.as_deref())?;
     let res = match feedback {
         Some(fb) => {
             fb.check().map_err(anyhow::Error::msg)?;
-            track_with(
-                &model,
-                ik,
-                &reference,
-                &cfg,
-                args.seed,
-                &mut PiFeedback::new(fb, cfg.dt_s),
-            )
+            let mut pi = PiFeedback::new(fb, cfg.dt_s);
+            track_on(&model, ik, &reference, &cfg, &mut state, &mut pi)
         }
-        None => track(&model, ik, &reference, &cfg, args.seed),
+        None => track_on(&model, ik, &reference, &cfg, &mut state, &mut OpenLoop),
     }
     .context("tracking run failed")?;
     let max_error_mm = res.max_error_mm();
@@ -246,6 +246,9 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     if let Some(out) = &args.out {
         write_csv(out, &res.to_table("track"))
             .with_context(|| format!("writing the tracking run to {}", out.display()))?;
+    }
+    if let Some(path) = &args.state {
+        state.saved().save(path)?;
     }
     let effects_on: Vec<&str> = EFFECT_NAMES
         .iter()

@@ -168,6 +168,20 @@ pub fn track_with(
     seed: u64,
     controller: &mut dyn Controller,
 ) -> Result<TrackingResult, SimError> {
+    let mut state = RobotState::new(model, seed);
+    track_on(model, ik, reference, cfg, &mut state, controller)
+}
+
+/// Tracking on the robot as `state` has it (a used robot resumed from a
+/// saved state); `state` is left as the run leaves the robot.
+pub fn track_on(
+    model: &RobotModel,
+    ik: &dyn Regressor,
+    reference: &dyn Reference,
+    cfg: &TrackingConfig,
+    state: &mut RobotState,
+    controller: &mut dyn Controller,
+) -> Result<TrackingResult, SimError> {
     if !(cfg.dt_s.is_finite() && cfg.dt_s > 0.0) {
         return Err(SimError::BadTimeStep {
             step: 0,
@@ -189,7 +203,6 @@ pub fn track_with(
         .and_then(|n| n.checked_add(warm))
         .filter(|&n| n <= MAX_TRACKED_STEPS)
         .ok_or_else(too_long)?;
-    let mut state = RobotState::new(model, seed);
     // The stage starts where the CC model puts the first target; the P loop corrects it.
     let mut insertion = cc::inverse_projected(model, reference.target(0.0))
         .map(|s| s.command.insertion_mm)
@@ -218,7 +231,7 @@ pub fn track_with(
             left_deg: out_cmd[1],
             insertion_mm: insertion,
         };
-        let out = step(model, &mut state, cmd, cfg.dt_s)?;
+        let out = step(model, state, cmd, cfg.dt_s)?;
         let m = out.tip_measured_mm;
         insertion =
             (insertion + cfg.insertion_gain_per_s * (r[0] - m[0]) * cfg.dt_s).clamp(ins_lo, ins_hi);

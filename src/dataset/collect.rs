@@ -8,6 +8,14 @@
 //! evenly over the protocol's duration (`65 * 2 pi / 0.628 = 650.3 s`), so the
 //! default 20,000 samples are 32.5 ms apart; the physics steps once per sample.
 //!
+//! Where a sweep starts the command jumps (a new bend, and at a stage move
+//! from `+max_bend` to `-max_bend`); the protocol then holds the first command
+//! of the sweep until the tip has settled ([`settle`]) and records nothing
+//! meanwhile, so no sample is taken mid-jump. The time column counts the
+//! waiting. Each row also holds the servos' encoder readings and the
+//! constraint tube's position; `tube_positions_mm` repeats the protocol at
+//! several tube positions.
+//!
 //! ```
 //! use tendon_ik::dataset::collect::{collect, CollectParams, COLUMNS, SERVO_COLUMNS};
 //! use tendon_ik::robot::{RobotModel, RobotParams};
@@ -21,10 +29,12 @@
 use crate::dataset::Table;
 use crate::kinematics::cc;
 use crate::matrix::RowMatrix;
-use crate::robot::{RobotModel, RobotState, SimError, step};
+use crate::robot::{RobotError, RobotModel, RobotState, ServoCommand, SimError, StepOutput, step};
 
-/// The collected table's columns, in order.
-pub const COLUMNS: [&str; 10] = [
+/// The collected table's columns, in order: the measured tip, the commands
+/// as applied, the stage, the true tip, then the encoders' readings of the
+/// servos and the constraint tube's position.
+pub const COLUMNS: [&str; 13] = [
     "t_s",
     "x_mm",
     "y_mm",
@@ -35,6 +45,9 @@ pub const COLUMNS: [&str; 10] = [
     "x_true_mm",
     "y_true_mm",
     "z_true_mm",
+    "right_enc",
+    "left_enc",
+    "tube_mm",
 ];
 
 /// The measured tip's columns in [`COLUMNS`]: the learners' default inputs.
@@ -43,8 +56,15 @@ pub const TIP_MEASURED_COLUMNS: [&str; 3] = ["x_mm", "y_mm", "z_mm"];
 pub const TIP_TRUE_COLUMNS: [&str; 3] = ["x_true_mm", "y_true_mm", "z_true_mm"];
 /// The servo commands' columns in [`COLUMNS`], in [`crate::robot::ServoCommand`]'s order.
 pub const SERVO_COLUMNS: [&str; 2] = ["right", "left"];
+/// The servo encoders' readings in [`COLUMNS`] (the paper's motor readings).
+pub const ENCODER_COLUMNS: [&str; 2] = ["right_enc", "left_enc"];
 
-/// The most samples one collection holds in memory (10 columns of f64 each).
+/// After a jump the tip counts as settled once a step moves it less than this.
+pub const SETTLED_MM: f64 = 0.01;
+/// The longest the protocol waits for the tip to settle, s.
+pub const MAX_SETTLE_S: f64 = 5.0;
+
+/// The most samples one collection holds in memory (13 columns of f64 each).
 pub const MAX_SAMPLES: usize = 10_000_000;
 
 /// The protocol's knobs; the defaults are the paper's.
@@ -62,6 +82,11 @@ pub struct CollectParams {
     pub insertions: usize,
     /// Speed of the direction sweep (paper: 0.628 rad/s).
     pub phi_rate_rad_per_s: f64,
+    /// Constraint tube positions (mm into the section) to repeat the whole
+    /// protocol at; empty: the robot's own position throughout.
+    pub tube_positions_mm: Vec<f64>,
+    /// Wait for the tip to settle after each jump of the command (see the module doc).
+    pub settle: bool,
 }
 
 impl Default for CollectParams {
@@ -73,6 +98,8 @@ impl Default for CollectParams {
             max_bend_rad: std::f64::consts::FRAC_PI_2,
             insertions: 5,
             phi_rate_rad_per_s: 0.628,
+            tube_positions_mm: Vec::new(),
+            settle: true,
         }
     }
 }
@@ -88,6 +115,8 @@ pub enum CollectError {
     },
     #[error(transparent)]
     Sim(#[from] SimError),
+    #[error(transparent)]
+    Robot(#[from] RobotError),
 }
 
 impl CollectParams {
@@ -123,7 +152,8 @@ impl CollectParams {
         }
         let per_sweep = 2usize
             .saturating_mul(self.bend_steps)
-            .saturating_mul(self.insertions);
+            .saturating_mul(self.insertions)
+            .saturating_mul(self.tubes());
         if self.samples < per_sweep {
             return bad(
                 "samples",
@@ -158,34 +188,65 @@ impl CollectParams {
 
     /// Time between samples: the protocol's duration over the number of samples.
     pub fn sample_period_s(&self) -> f64 {
-        (self.bend_steps * self.insertions) as f64 * self.sweep_period_s() / self.samples as f64
+        self.sweeps() as f64 * self.sweep_period_s() / self.samples as f64
+    }
+
+    /// Repetitions of the protocol at different tube positions (at least 1).
+    fn tubes(&self) -> usize {
+        self.tube_positions_mm.len().max(1)
+    }
+
+    /// Direction sweeps in the whole protocol.
+    fn sweeps(&self) -> usize {
+        self.bend_steps * self.insertions * self.tubes()
     }
 }
 
 /// The collected data and what happened on the way.
 #[derive(Debug, Clone)]
 pub struct CollectOutput {
-    /// `samples x 10`, columns [`COLUMNS`].
+    /// `samples x 13`, columns [`COLUMNS`].
     pub table: Table,
     /// Samples whose command exceeded the servo or stage travel and was clamped.
     pub clamped: usize,
     pub sample_period_s: f64,
+    /// Steps spent waiting for the tip to settle (not recorded).
+    pub settle_steps: usize,
 }
 
-/// Runs the protocol. The same model and params give the same table, bit for bit.
+/// Runs the protocol on a new robot. The same model and params give the same table, bit for bit.
 pub fn collect(model: &RobotModel, params: &CollectParams) -> Result<CollectOutput, CollectError> {
+    let mut state = RobotState::new(model, params.seed);
+    collect_with(model, params, &mut state)
+}
+
+/// Runs the protocol on the robot as `state` has it (a used robot, resumed
+/// from a saved state); `state` is left as the protocol leaves the robot.
+pub fn collect_with(
+    model: &RobotModel,
+    params: &CollectParams,
+    state: &mut RobotState,
+) -> Result<CollectOutput, CollectError> {
     params.check()?;
+    for &tube in &params.tube_positions_mm {
+        // Checked before the first step: a bad position must not cost a run.
+        state.clone().set_constraint_tube_mm(model, tube)?;
+    }
     let dt = params.sample_period_s();
     let sweep = params.sweep_period_s();
     let (ins_lo, ins_hi) = model.insertion_range_mm();
-    let mut state = RobotState::new(model, params.seed);
     let mut data = Vec::with_capacity(params.samples * COLUMNS.len());
     let mut clamped = 0;
-    let last_segment = params.bend_steps * params.insertions - 1;
+    let mut settle_steps = 0;
+    let mut waited_s = 0.0;
+    let last_segment = params.sweeps() - 1;
+    let per_tube = params.bend_steps * params.insertions;
+    let mut previous_segment = None;
     for k in 0..params.samples {
         let t = k as f64 * dt;
         let seg = ((t / sweep) as usize).min(last_segment);
-        let (ins_i, bend_i) = (seg / params.bend_steps, seg % params.bend_steps);
+        let (tube_i, in_tube) = (seg / per_tube, seg % per_tube);
+        let (ins_i, bend_i) = (in_tube / params.bend_steps, in_tube % params.bend_steps);
         let theta = -params.max_bend_rad
             + 2.0 * params.max_bend_rad * bend_i as f64 / (params.bend_steps - 1) as f64;
         let insertion = if params.insertions == 1 {
@@ -195,22 +256,20 @@ pub fn collect(model: &RobotModel, params: &CollectParams) -> Result<CollectOutp
         };
         let phi = params.phi_rate_rad_per_s * (t - seg as f64 * sweep);
         let cmd = cc::command_for(model, theta, phi, insertion);
-        let out = step(model, &mut state, cmd, dt)?;
+        if previous_segment != Some(seg) {
+            if let Some(&tube) = params.tube_positions_mm.get(tube_i) {
+                state.set_constraint_tube_mm(model, tube)?;
+            }
+            if params.settle {
+                let n = settle(model, state, cmd, dt)?;
+                settle_steps += n;
+                waited_s += n as f64 * dt;
+            }
+            previous_segment = Some(seg);
+        }
+        let out = step(model, state, cmd, dt)?;
         clamped += usize::from(out.clamped);
-        let [xm, ym, zm] = out.tip_measured_mm;
-        let [xt, yt, zt] = out.tip_true_mm;
-        data.extend_from_slice(&[
-            t,
-            xm,
-            ym,
-            zm,
-            out.applied.right_deg,
-            out.applied.left_deg,
-            out.applied.insertion_mm,
-            xt,
-            yt,
-            zt,
-        ]);
+        push_row(&mut data, t + waited_s, &out);
     }
     let data =
         RowMatrix::from_vec(params.samples, COLUMNS.len(), data).expect("rows built to width");
@@ -222,5 +281,52 @@ pub fn collect(model: &RobotModel, params: &CollectParams) -> Result<CollectOutp
         ),
         clamped,
         sample_period_s: dt,
+        settle_steps,
     })
+}
+
+/// Holds `cmd` until a step moves the true tip less than [`SETTLED_MM`] (at
+/// most [`MAX_SETTLE_S`]); returns the steps taken. A real protocol would wait
+/// a fixed time; the simulator knows when the tip has stopped.
+pub fn settle(
+    model: &RobotModel,
+    state: &mut RobotState,
+    cmd: ServoCommand,
+    dt_s: f64,
+) -> Result<usize, SimError> {
+    let max_steps = ((MAX_SETTLE_S / dt_s).ceil() as usize).max(1);
+    let mut last = step(model, state, cmd, dt_s)?.tip_true_mm;
+    for n in 1..max_steps {
+        let tip = step(model, state, cmd, dt_s)?.tip_true_mm;
+        let moved = (0..3)
+            .map(|a| (tip[a] - last[a]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        if moved < SETTLED_MM {
+            return Ok(n + 1);
+        }
+        last = tip;
+    }
+    Ok(max_steps)
+}
+
+/// One row of [`COLUMNS`] at time `t_s`.
+fn push_row(data: &mut Vec<f64>, t_s: f64, out: &StepOutput) {
+    let [xm, ym, zm] = out.tip_measured_mm;
+    let [xt, yt, zt] = out.tip_true_mm;
+    data.extend_from_slice(&[
+        t_s,
+        xm,
+        ym,
+        zm,
+        out.applied.right_deg,
+        out.applied.left_deg,
+        out.applied.insertion_mm,
+        xt,
+        yt,
+        zt,
+        out.encoder_deg[0],
+        out.encoder_deg[1],
+        out.tube_mm,
+    ]);
 }

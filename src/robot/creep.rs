@@ -25,8 +25,8 @@ pub struct TendonCreepParams {
 impl Default for TendonCreepParams {
     fn default() -> Self {
         Self {
-            creep_mm_per_n_h: 0.15,
-            wear_mm_per_m: 0.02,
+            creep_mm_per_n_h: 0.8,
+            wear_mm_per_m: 0.1,
         }
     }
 }

@@ -35,9 +35,9 @@ pub struct JointParams {
 impl Default for JointParams {
     fn default() -> Self {
         Self {
-            surface_friction_coefficient: 0.02,
+            surface_friction_coefficient: 0.01,
             contact_radius_mm: 3.75,
-            coupling: 0.3,
+            coupling: 0.2,
         }
     }
 }

@@ -543,6 +543,24 @@ impl RobotParams {
                 "false unless tendon_elasticity or slack is on (rigid bilateral tendons over-constrain the exact path)",
             ));
         }
+        if fx.tendon_creep && !fx.tendon_elasticity && !fx.slack {
+            // Creep differs from tendon to tendon; rigid tendons that can also
+            // push cannot take up a length difference within a pair.
+            return Err(field_err(
+                "effects.tendon_creep",
+                true,
+                "false unless tendon_elasticity or slack is on (rigid bilateral tendons cannot take up creep)",
+            ));
+        }
+        if fx.joint_friction && !fx.tendon_elasticity {
+            // A sticking joint does not move with the tensions; rigid tendons
+            // then fix the path length alone and the tensions are undetermined.
+            return Err(field_err(
+                "effects.joint_friction",
+                true,
+                "false unless tendon_elasticity is on (with rigid tendons a sticking joint leaves the tensions undetermined)",
+            ));
+        }
         Ok(())
     }
 }
