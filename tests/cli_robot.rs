@@ -29,7 +29,7 @@ fn collect_is_deterministic_and_plots() {
         .to_string();
     assert_eq!(
         header,
-        "t_s,x_mm,y_mm,z_mm,right,left,insertion_mm,x_true_mm,y_true_mm,z_true_mm"
+        "t_s,x_mm,y_mm,z_mm,right,left,insertion_mm,x_true_mm,y_true_mm,z_true_mm,right_enc,left_enc,tube_mm"
     );
     let c = dir.path().join("c.csv");
     bin()
@@ -183,7 +183,12 @@ fn bad_robot_files_are_refused_naming_the_field() {
             "",
             "tendon_free_length_mm",
         ),
-        ("lag = true", "lag = true\ngravity = true", "gravity"),
+        ("lag = true", "lag = true\nmagnetism = true", "magnetism"),
+        (
+            "\n[effects]",
+            "\n[gravity]\ndirection = [0.0, 0.0, 0.0]\njoint_mass_g = 0.1\ntip_mass_g = 0.5\n[effects]",
+            "gravity.direction",
+        ),
         // Issue 16: these gave RMSE inf with exit 0.
         (
             "tracker_jitter_rms_mm = 1.072",
@@ -240,8 +245,10 @@ fn collect_with_a_soft_long_robot_writes_finite_columns_or_nothing() {
     let cases = [
         ("2.0", "100", "20.0", "1.0"),
         ("10.0", "60", "50.0", "1.0"),
-        ("2.0", "100", "20.0", "0.0003"),
-        ("10.0", "60", "50.0", "0.001"),
+        // Just inside the limit with the peak friction (static 1.3 times
+        // kinetic, the wander up to 1.3 times): 0.95 / 1.69 of the kinetic limit.
+        ("2.0", "100", "20.0", "0.00018"),
+        ("10.0", "60", "50.0", "0.0006"),
     ];
     let mut collected = 0;
     for (stiffness, joints, pretension, friction) in cases {
@@ -258,7 +265,9 @@ fn collect_with_a_soft_long_robot_writes_finite_columns_or_nothing() {
             .replace(
                 "tendon_pretension_n = 1.0",
                 &format!("tendon_pretension_n = {pretension}"),
-            );
+            )
+            // No chain this soft carries its own weight (robot_convergence).
+            .replace("gravity = true", "gravity = false");
         let p = dir.path().join("soft.toml");
         std::fs::write(&p, robot).unwrap();
         let out = dir
@@ -323,9 +332,9 @@ fn collect_and_track_resume_and_save_the_robot_state() {
             "{header:.200}"
         );
         let saved = tendon_ik::robot::SavedState::load(&state).unwrap();
-        // Two protocols of 650 s each, plus the waits for settling.
+        // Two protocols of 650 s each, plus the waits for settling (at 0.5 s a step).
         assert!(
-            saved.elapsed_s > 1300.0 && saved.elapsed_s < 1400.0,
+            saved.elapsed_s > 1300.0 && saved.elapsed_s < 1500.0,
             "{saved:?}"
         );
         let creep_after_collect = saved.creep_mm;

@@ -12,7 +12,8 @@ fn jumps(settle: bool) -> (f64, f64) {
     let t = collect(
         &model,
         &CollectParams {
-            samples: 2600,
+            // 0.1 s a sample: a few lag time constants per jump.
+            samples: 6500,
             settle,
             ..CollectParams::default()
         },
@@ -74,7 +75,10 @@ fn the_table_holds_encoders_and_tube_and_the_protocol_can_move_the_tube() {
     assert_eq!(tube[0], 0.0);
     assert_eq!(tube[tube.len() - 1], 21.0);
     let moved = tube.iter().filter(|v| **v == 21.0).count();
-    assert!((1290..=1310).contains(&moved), "{moved} rows with the tube moved");
+    assert!(
+        (1290..=1310).contains(&moved),
+        "{moved} rows with the tube moved"
+    );
     // The encoders read near the commands, not exactly.
     let (r, e) = (t.column("right").unwrap(), t.column("right_enc").unwrap());
     let rms = (r.iter().zip(&e).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / r.len() as f64).sqrt();

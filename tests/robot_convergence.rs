@@ -7,7 +7,7 @@
 use proptest::prelude::*;
 use tendon_ik::dataset::collect::{CollectError, CollectParams, collect};
 use tendon_ik::robot::{
-    MAX_FRICTION_GAIN, RobotModel, RobotParams, RobotState, ServoCommand, SimError, step,
+    Effects, MAX_FRICTION_GAIN, RobotModel, RobotParams, RobotState, ServoCommand, SimError, step,
 };
 
 fn params(stiffness: f64, joints: usize, friction: f64, pretension: f64) -> RobotParams {
@@ -16,6 +16,14 @@ fn params(stiffness: f64, joints: usize, friction: f64, pretension: f64) -> Robo
         n_joints: joints,
         friction_coefficient: friction,
         tendon_pretension_n: pretension,
+        // The audited robots are soft and long (down to 2 N mm/rad over 100
+        // joints): no such chain carries its own weight near a commanded
+        // pose. These tests are about the tendon solve; gravity's is checked
+        // on the paper's robot (robot_effects, robot_physics).
+        effects: Effects {
+            gravity: false,
+            ..Effects::all()
+        },
         ..RobotParams::default()
     }
 }
@@ -97,7 +105,10 @@ fn the_audited_robots_are_refused_naming_the_friction_gain() {
 fn robots_just_inside_the_friction_limit_converge_through_the_whole_collection() {
     for mut p in audited_robots() {
         p.friction_coefficient = 0.95 * MAX_FRICTION_GAIN * p.joint_stiffness_nmm_per_rad
-            / (p.tendon_guide_radius_mm * p.n_joints as f64 * p.tendon_pretension_n);
+            / (p.peak_friction_factor()
+                * p.tendon_guide_radius_mm
+                * p.n_joints as f64
+                * p.tendon_pretension_n);
         let model = RobotModel::new(p.clone()).unwrap();
         // 1,300 samples: ten times the default's command change per step, and
         // a run short enough for the debug suite.
@@ -127,7 +138,7 @@ fn a_step_that_cannot_converge_names_step_command_and_robot() {
     let p = RobotParams {
         solver_max_iterations: 1,
         solver_tolerance_mm: 1e-300,
-        ..params(10.0, 60, 0.002, 20.0)
+        ..params(10.0, 60, 0.001, 20.0)
     };
     let model = RobotModel::new(p).unwrap();
     let mut state = RobotState::new(&model, 0);
