@@ -1,5 +1,6 @@
 //! The paper's 20,000-sample collection on the default robot (issue 2: under 2 s
-//! in release on one core), and one simulator step.
+//! in release; issue 17: still under 2 s on 2 cores with every effect, the
+//! settling waits and the gravity fixed point), and one simulator step.
 
 use tendon_ik::dataset::collect::{CollectParams, collect};
 use tendon_ik::robot::{RobotModel, RobotParams, RobotState, ServoCommand, step};
@@ -8,6 +9,7 @@ fn main() {
     divan::main();
 }
 
+/// Every effect on (the default robot), settling after each jump.
 #[divan::bench(sample_count = 5)]
 fn collect_20000_samples() -> usize {
     let model = RobotModel::new(RobotParams::default()).unwrap();
