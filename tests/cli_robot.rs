@@ -185,8 +185,8 @@ fn bad_robot_files_are_refused_naming_the_field() {
         ),
         ("lag = true", "lag = true\nmagnetism = true", "magnetism"),
         (
-            "\n[effects]",
-            "\n[gravity]\ndirection = [0.0, 0.0, 0.0]\njoint_mass_g = 0.1\ntip_mass_g = 0.5\n[effects]",
+            "direction = [0.0, 0.0, -1.0]",
+            "direction = [0.0, 0.0, 0.0]",
             "gravity.direction",
         ),
         // Issue 16: these gave RMSE inf with exit 0.

@@ -9,14 +9,14 @@ mod common;
 use common::{bin, success_json};
 
 /// Today's `track --json` (CC-IK, default robot, seed 0, 3 laps), as the
-/// binary before `--trajectory` printed it.
+/// binary before `--trajectory` printed it (numbers of the robot of issue 17).
 #[test]
 fn default_json_keeps_todays_numbers_and_keys() {
     let v = success_json(bin().args(["track", "--json"]));
-    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 8.037910347841251);
+    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 9.37912773394777);
     assert_eq!(
         v["tracking_rmse_true_mm"].as_f64().unwrap(),
-        7.95924304741132
+        9.593369181506189
     );
     assert_eq!(v["samples"], 924);
     assert_eq!(v["clamped_steps"], 0);
@@ -29,7 +29,7 @@ fn default_json_keeps_todays_numbers_and_keys() {
     assert_eq!(v["trajectory"], "circle");
     assert_eq!(v["clamped_commands"], 0);
     let max = v["max_error_mm"].as_f64().unwrap();
-    assert!(max >= 8.037910347841251 && max.is_finite(), "{v}");
+    assert!(max >= 9.37912773394777 && max.is_finite(), "{v}");
     // Naming the default changes nothing.
     let named = success_json(bin().args(["track", "--json", "--trajectory", "circle"]));
     assert_eq!(named, v);
@@ -43,10 +43,10 @@ fn default_json_keeps_todays_numbers_and_keys() {
         "--laps",
         "2",
     ]));
-    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 1.4193118904342317);
+    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 1.4644277846160874);
     assert_eq!(
         v["tracking_rmse_true_mm"].as_f64().unwrap(),
-        1.191575879535787
+        1.3674379491767314
     );
 }
 

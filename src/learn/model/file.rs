@@ -75,8 +75,13 @@ impl IkModel {
                 bytes: bytes.len() as u64,
             });
         }
+        // A file cut inside a number ends in `1.` or `-`: the parser calls
+        // that an invalid number, at the very end of the input.
+        let end_line = bytes.iter().filter(|&&b| b == b'\n').count() + 1;
+        let end_column = bytes.iter().rev().take_while(|&&b| b != b'\n').count();
         let syntax = |source: serde_json::Error| {
-            if source.is_eof() {
+            let at_end = source.line() == end_line && source.column() >= end_column;
+            if source.is_eof() || (source.is_syntax() && at_end) {
                 ModelError::Truncated {
                     file: file(),
                     source,
