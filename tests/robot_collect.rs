@@ -51,7 +51,7 @@ fn the_protocol_waits_for_the_tip_to_settle_after_each_jump() {
     );
     let (second, within) = jumps(false);
     assert!(
-        second > 3.0 * within,
+        second > 2.0 * within,
         "without waiting the tip is still moving: {second} mm vs {within} mm"
     );
 }

@@ -167,7 +167,7 @@ fn a_step_that_cannot_converge_names_step_command_and_robot() {
         "insertion_mm 12.5",
         "joint_stiffness_nmm_per_rad 10",
         "n_joints 60",
-        "friction_coefficient 0.002",
+        "friction_coefficient 0.001",
         "tendon_pretension_n 20",
     ] {
         assert!(msg.contains(needle), "`{needle}` missing from: {msg}");

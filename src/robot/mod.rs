@@ -3,7 +3,10 @@
 //! [`RobotModel`] is the immutable, validated robot ([`RobotParams`], TOML);
 //! [`RobotState`] carries the history; [`step`] advances one quasi-static step
 //! with friction, tendon elasticity and slack, backlash, lag and tracker noise,
-//! each switchable in [`Effects`]. docs/ROBOT.md derives every equation.
+//! gravity, the constraint tube, creep, stick-slip, friction variation, servo
+//! quantisation and encoders, joint friction and coupling and the tracker's
+//! distortion field, each switchable in [`Effects`]. docs/ROBOT.md derives
+//! every equation.
 //!
 //! ```
 //! use tendon_ik::robot::{step, Effects, RobotModel, RobotParams, RobotState, ServoCommand};
@@ -14,8 +17,9 @@
 //! for _ in 0..100 {
 //!     out = step(&model, &mut state, cmd, 0.03).unwrap();
 //! }
-//! // A positive right command bends the tip toward +y.
-//! assert!(out.tip_true_mm[1] > 5.0 && out.tip_true_mm[2].abs() < 1e-9);
+//! // A positive right command bends the tip toward +y; the default robot is
+//! // horizontal with gravity along -z, so the tip also sags toward -z.
+//! assert!(out.tip_true_mm[1] > 5.0 && out.tip_true_mm[2] < -0.5);
 //! assert!(out.tension_n.iter().all(|&t| t >= 0.0));
 //!
 //! // A zero-length field is refused, naming the field.
