@@ -4,7 +4,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use tendon_ik::control::{
     ColumnMap, FeedbackConfig, Mapped, OpenLoop, PiFeedback, Reference, ShapeParams,
-    TRAJECTORY_NAMES, TrackingConfig, Trajectory, track_with_history,
+    TRAJECTORY_NAMES, TrackingConfig, Trajectory, track_on_with_history,
 };
 use tendon_ik::dataset::io::{tidy_json, write_csv};
 use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input, write_atomic};
@@ -94,12 +94,16 @@ pub struct TrackArgs {
     /// Laps scored after the warm-up lap.
     #[arg(long, default_value_t = 3)]
     laps: usize,
-    /// Switch an effect off (repeatable): exact_tendon_path, friction, tendon_elasticity, slack, backlash, lag, tracker_noise.
+    /// Switch an effect off (repeatable): exact_tendon_path, friction, tendon_elasticity, slack, backlash, lag, tracker_noise, gravity, constraint_tube, tendon_creep, stick_slip, friction_variation, servo_quantisation, encoder_noise, joint_friction, joint_coupling, tracker_distortion.
     #[arg(long, value_name = "EFFECT")]
     disable: Vec<String>,
     /// Switch every effect off except these (repeatable).
     #[arg(long, value_name = "EFFECT", conflicts_with = "disable")]
     only: Vec<String>,
+    /// The robot's state over runs (as `collect --state`): resumed from FILE
+    /// when it exists, replaced by the state the run leaves.
+    #[arg(long, value_name = "FILE")]
+    state: Option<PathBuf>,
 }
 
 pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
@@ -129,6 +133,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         }
         inputs.extend(args.model.as_deref());
         inputs.extend(args.robot.as_deref());
+        inputs.extend(args.state.as_deref());
         refuse_output_naming_input(out, &inputs)?;
     }
     if let (Some(out), Some(plot)) = (&args.out, &args.plot) {
@@ -241,26 +246,20 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             ..d
         }
     });
+    let mut state = super::collect::initial_state(&model, args.seed, args.state.as_deref())?;
     let res = match feedback {
         Some(fb) => {
             fb.check().map_err(anyhow::Error::msg)?;
-            track_with_history(
-                &model,
-                ik,
-                history,
-                &reference,
-                &cfg,
-                args.seed,
-                &mut PiFeedback::new(fb, cfg.dt_s),
-            )
+            let mut pi = PiFeedback::new(fb, cfg.dt_s);
+            track_on_with_history(&model, ik, history, &reference, &cfg, &mut state, &mut pi)
         }
-        None => track_with_history(
+        None => track_on_with_history(
             &model,
             ik,
             history,
             &reference,
             &cfg,
-            args.seed,
+            &mut state,
             &mut OpenLoop,
         ),
     }
@@ -273,6 +272,9 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     if let Some(out) = &args.out {
         write_csv(out, &res.to_table("track"))
             .with_context(|| format!("writing the tracking run to {}", out.display()))?;
+    }
+    if let Some(path) = &args.state {
+        state.saved().save(path)?;
     }
     if let Some(plot) = &args.plot {
         let name = match &args.model {

@@ -3,7 +3,10 @@
 //! [`RobotModel`] is the immutable, validated robot ([`RobotParams`], TOML);
 //! [`RobotState`] carries the history; [`step`] advances one quasi-static step
 //! with friction, tendon elasticity and slack, backlash, lag and tracker noise,
-//! each switchable in [`Effects`]. docs/ROBOT.md derives every equation.
+//! gravity, the constraint tube, creep, stick-slip, friction variation, servo
+//! quantisation and encoders, joint friction and coupling and the tracker's
+//! distortion field, each switchable in [`Effects`]. docs/ROBOT.md derives
+//! every equation.
 //!
 //! ```
 //! use tendon_ik::robot::{step, Effects, RobotModel, RobotParams, RobotState, ServoCommand};
@@ -14,8 +17,9 @@
 //! for _ in 0..100 {
 //!     out = step(&model, &mut state, cmd, 0.03).unwrap();
 //! }
-//! // A positive right command bends the tip toward +y.
-//! assert!(out.tip_true_mm[1] > 5.0 && out.tip_true_mm[2].abs() < 1e-9);
+//! // A positive right command bends the tip toward +y; the default robot is
+//! // horizontal with gravity along -z, so the tip also sags toward -z.
+//! assert!(out.tip_true_mm[1] > 5.0 && out.tip_true_mm[2] < -0.5);
 //! assert!(out.tension_n.iter().all(|&t| t >= 0.0));
 //!
 //! // A zero-length field is refused, naming the field.
@@ -24,14 +28,22 @@
 //! # let _ = Effects::none();
 //! ```
 
+mod creep;
+mod distortion;
 mod dual;
 mod errors;
+mod gravity;
+mod guide_friction;
+mod joints;
 mod model;
 mod params;
 mod physics;
+mod servo;
 mod solver;
 mod state;
+mod state_file;
 mod tracker;
+mod tube;
 
 pub use errors::{RobotError, SimError, StateSnapshot};
 pub use model::RobotModel;
@@ -39,3 +51,12 @@ pub use params::{EFFECT_NAMES, Effects, MAX_FRICTION_GAIN, MAX_LENGTH_MM, RobotP
 pub use physics::{ServoCommand, StepOutput, step};
 pub use state::RobotState;
 pub use tracker::Tracker;
+
+pub use creep::TendonCreepParams;
+pub use distortion::TrackerDistortionParams;
+pub use gravity::{GravityParams, STANDARD_GRAVITY_N_PER_G};
+pub use guide_friction::{FrictionVariationParams, StickSlipParams};
+pub use joints::JointParams;
+pub use servo::ServoParams;
+pub use state_file::{SavedState, StateFileError};
+pub use tube::ConstraintTubeParams;
