@@ -47,6 +47,11 @@ pub enum Activation {
 ///   n x 0.1 for sigmoids) changes nothing: use 0 for plain least squares.
 /// - `seed`: the input weights and biases are drawn uniformly from [-1, 1] by
 ///   a ChaCha8 generator seeded with it (as in Huang's ELM reference code).
+/// - `linear`: also pass the inputs through as `d_in` linear columns of H
+///   beside the neurons (hpelm's `lin` neurons), default false: the output
+///   is then `H beta + x beta_lin`, and exactly linear data is fitted
+///   exactly whatever the hidden layer. Files written before the field
+///   existed read as false, and a false value is not written.
 /// - `block_rows`: at most this many rows of H are computed at a time
 ///   (default 1024; the rows are split into equal blocks); memory is
 ///   O(block_rows x n_hidden) whatever the number of training rows.
@@ -73,6 +78,8 @@ pub struct ElmValidParams {
     ridge: f64,
     seed: u64,
     block_rows: usize,
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    linear: bool,
 }
 
 /// The serialized fields of [`ElmParams`], read unchecked (the check comes
@@ -85,6 +92,8 @@ struct ElmFields {
     ridge: f64,
     seed: u64,
     block_rows: usize,
+    #[serde(default)]
+    linear: bool,
 }
 
 impl From<ElmFields> for ElmParams {
@@ -95,6 +104,7 @@ impl From<ElmFields> for ElmParams {
             ridge: f.ridge,
             seed: f.seed,
             block_rows: f.block_rows,
+            linear: f.linear,
         })
     }
 }
@@ -107,6 +117,7 @@ impl Default for ElmParams {
             ridge: 0.0,
             seed: 0,
             block_rows: 1024,
+            linear: false,
         })
     }
 }
@@ -139,6 +150,11 @@ impl ElmParams {
 
     pub fn block_rows(mut self, block_rows: usize) -> Self {
         self.0.block_rows = block_rows;
+        self
+    }
+
+    pub fn linear(mut self, linear: bool) -> Self {
+        self.0.linear = linear;
         self
     }
 }
@@ -191,6 +207,10 @@ impl ElmValidParams {
     pub fn block_rows(&self) -> usize {
         self.block_rows
     }
+
+    pub fn linear(&self) -> bool {
+        self.linear
+    }
 }
 
 impl From<ElmValidParams> for ElmParams {
@@ -231,6 +251,11 @@ mod tests {
             ),
             (12, Activation::Rbf, 0.25, 7, 300)
         );
+        assert!(!v.linear(), "a file without the field has no linear part");
+        let lin = p.linear(true);
+        let text = serde_json::to_string(&lin).unwrap();
+        assert_eq!(text, old.replace("}", r#","linear":true}"#));
+        assert_eq!(serde_json::from_str::<ElmParams>(&text).unwrap(), lin);
         // Read unchecked, refused by the check with the field's own error.
         let zero: ElmParams = serde_json::from_str(&old.replace(":12,", ":0,")).unwrap();
         assert_eq!(zero.check_ref().unwrap_err(), ElmError::ZeroHidden);

@@ -17,12 +17,15 @@ use crate::simd::dispatch;
 /// prediction needs. Shapes: `input_weights` is `L x d_in`, `biases` has `L`
 /// entries, `output_weights` is `L x d_out`. `packed` is derived from them
 /// (see [`Packed`]); build through [`Layers::new`] so it is never stale.
+/// `linear_weights` (`d_in x d_out`), when present, weigh the inputs
+/// themselves, passed through beside the neurons.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Layers {
     pub(super) activation: Activation,
     pub(super) input_weights: RowMatrix,
     pub(super) biases: Vec<f64>,
     pub(super) output_weights: RowMatrix,
+    pub(super) linear_weights: Option<RowMatrix>,
     pub(super) packed: Packed,
 }
 
@@ -39,7 +42,27 @@ impl Layers {
             input_weights,
             biases,
             output_weights,
+            linear_weights: None,
             packed,
+        }
+    }
+
+    /// The same layers with the inputs' own weights (`d_in x d_out`).
+    pub(super) fn with_linear(mut self, linear_weights: Option<RowMatrix>) -> Layers {
+        self.linear_weights = linear_weights;
+        self
+    }
+
+    /// `out += x W_lin`, in input order: the one place the linear part is
+    /// added, so a single query and a batch get the same bits.
+    #[inline]
+    fn add_linear(&self, x: &[f64], out: &mut [f64]) {
+        if let Some(w) = &self.linear_weights {
+            for (xk, wk) in x.iter().zip(w.rows()) {
+                for (o, w) in out.iter_mut().zip(wk) {
+                    *o += xk * w;
+                }
+            }
         }
     }
 
@@ -79,6 +102,7 @@ impl Layers {
     pub(super) fn predict_into(&self, x: &[f64], out: &mut [f64]) {
         let (p, a) = (&self.packed, self.activation);
         dispatch!(lanes predict_kernel, p: &Packed, a: Activation, x: &[f64], out: &mut [f64]);
+        self.add_linear(x, out);
     }
 
     /// Row by row as [`Layers::predict_into`] (the same bits: rows are
@@ -97,6 +121,7 @@ impl Layers {
 
     fn predict_block(&self, inputs: &[f64], out: &mut [f64]) {
         let (p, a) = (&self.packed, self.activation);
+        let (d, m) = (p.n_inputs, p.n_outputs);
         dispatch!(
             lanes predict_rows_kernel,
             p: &Packed,
@@ -104,6 +129,11 @@ impl Layers {
             inputs: &[f64],
             out: &mut [f64],
         );
+        if self.linear_weights.is_some() {
+            for (x, o) in inputs.chunks_exact(d).zip(out.chunks_exact_mut(m)) {
+                self.add_linear(x, o);
+            }
+        }
     }
 }
 

@@ -40,7 +40,8 @@
 //! kernels), `layers` (the drawn hidden layer and the solved output layer,
 //! and predictions through them), `stream` (blocks of `[H | Y]` and the Gram
 //! and residual passes over them), `solve` (refined normal equations, the QR
-//! fallback, ridge), `model` (the fitted [`Elm`], its file form and the
+//! fallback, ridge), `ridge` (the penalty chosen by GCV or PRESS from
+//! one eigendecomposition of the normal equations), `model` (the fitted [`Elm`], its file form and the
 //! learner traits) and `sweep` ([`sweep_hidden`]).
 
 mod errors;
@@ -48,6 +49,7 @@ mod hyperparams;
 mod layers;
 mod model;
 mod packed;
+mod ridge;
 mod solve;
 mod stream;
 mod sweep;
@@ -57,4 +59,5 @@ mod testing;
 pub use errors::ElmError;
 pub use hyperparams::{Activation, ElmParams, ElmValidParams, MAX_HIDDEN};
 pub use model::Elm;
+pub use ridge::{RIDGE_DECADES, RidgeCriterion, RidgePath, RidgeScore};
 pub use sweep::{HiddenScore, Spread, sweep_hidden};

@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use super::errors::ElmError;
 use super::hyperparams::{ElmParams, ElmValidParams};
 use super::layers::{Layers, draw_hidden};
-use super::solve::{solve_least_squares, solve_ridge};
+use super::solve::{solve_least_squares, solve_ridge, solve_with_linear};
 use crate::learn::data::{check_matrix, check_paired, check_width};
 use crate::learn::index::NeighbourIndex;
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
@@ -39,17 +39,21 @@ impl ElmValidParams {
             biases,
             RowMatrix::zeros(l, 0),
         );
-        let beta = if self.ridge() == 0.0 {
-            solve_least_squares(&hidden, inputs, outputs, self.block_rows())?
+        let (beta, linear) = if self.linear() {
+            let (beta, lin) =
+                solve_with_linear(&hidden, inputs, outputs, self.block_rows(), self.ridge())?;
+            (beta, Some(lin))
+        } else if self.ridge() == 0.0 {
+            let beta = solve_least_squares(&hidden, inputs, outputs, self.block_rows())?;
+            (beta, None)
         } else {
-            solve_ridge(&hidden, inputs, outputs, self.block_rows(), self.ridge())?
+            let beta = solve_ridge(&hidden, inputs, outputs, self.block_rows(), self.ridge())?;
+            (beta, None)
         };
-        Ok(Layers::new(
-            hidden.activation,
-            hidden.input_weights,
-            hidden.biases,
-            beta,
-        ))
+        Ok(
+            Layers::new(hidden.activation, hidden.input_weights, hidden.biases, beta)
+                .with_linear(linear),
+        )
     }
 }
 
@@ -98,6 +102,9 @@ struct ElmData {
     input_weights: RowMatrix,
     biases: Vec<f64>,
     output_weights: RowMatrix,
+    /// The inputs' own weights, `d_in x d_out`: only with `linear`.
+    #[serde(default)]
+    linear_weights: Option<RowMatrix>,
     train_inputs: RowMatrix,
 }
 
@@ -107,6 +114,8 @@ struct ElmDataRef<'a> {
     input_weights: &'a RowMatrix,
     biases: &'a [f64],
     output_weights: &'a RowMatrix,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    linear_weights: Option<&'a RowMatrix>,
     train_inputs: &'a RowMatrix,
 }
 
@@ -117,6 +126,7 @@ impl Serialize for Elm {
             input_weights: &self.layers.input_weights,
             biases: &self.layers.biases,
             output_weights: &self.layers.output_weights,
+            linear_weights: self.layers.linear_weights.as_ref(),
             train_inputs: &self.train_inputs,
         }
         .serialize(s)
@@ -153,6 +163,30 @@ impl TryFrom<ElmData> for Elm {
                 found: d.biases.len().to_string(),
             });
         }
+        match (&d.linear_weights, params.linear()) {
+            (Some(w), true) => {
+                shape("linear_weights", (d_in, d.output_weights.n_cols()), w)?;
+                check_matrix("linear_weights", w)?;
+            }
+            (None, false) => {}
+            (found, _) => {
+                return Err(ElmError::Shape {
+                    what: "linear_weights",
+                    expected: if params.linear() {
+                        format!(
+                            "{d_in} x {} (params.linear is true)",
+                            d.output_weights.n_cols()
+                        )
+                    } else {
+                        "none (params.linear is false)".into()
+                    },
+                    found: match found {
+                        Some(w) => format!("{} x {}", w.n_rows(), w.n_cols()),
+                        None => "none".into(),
+                    },
+                });
+            }
+        }
         check_matrix("input_weights", &d.input_weights)?;
         check_matrix("output_weights", &d.output_weights)?;
         let biases = RowMatrix::from_vec(1, l, d.biases).expect("l values");
@@ -165,7 +199,8 @@ impl TryFrom<ElmData> for Elm {
                 d.input_weights,
                 biases.into_vec(),
                 d.output_weights,
-            ),
+            )
+            .with_linear(d.linear_weights),
             index: OnceLock::from(Some(Box::new(NeighbourIndex::new(d.train_inputs.clone())?))),
             train_inputs: d.train_inputs,
         })
@@ -196,6 +231,12 @@ impl Elm {
     /// The solved output weights beta, `L x d_out`.
     pub fn output_weights(&self) -> &RowMatrix {
         &self.layers.output_weights
+    }
+
+    /// The inputs' own weights, `d_in x d_out`, when the model has a linear
+    /// part (`linear`).
+    pub fn linear_weights(&self) -> Option<&RowMatrix> {
+        self.layers.linear_weights.as_ref()
     }
 
     /// The training inputs the novelty is measured against, `n x d_in`.

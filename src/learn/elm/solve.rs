@@ -22,15 +22,41 @@ use crate::simd::clear_upper_vector_state;
 /// The normal equations' pieces: `G = H'H` (`L x L`) and `C = H'Y`
 /// (`L x m`), from the upper triangle of `[H | Y]'[H | Y]`.
 pub(super) fn normal_equations(aug: &Augmented) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (g, c, _) = design_normal_equations(aug, aug.hidden.n_hidden());
+    (g, c)
+}
+
+/// The normal equations of a design of the first `k` columns of `[H | T]`
+/// (`T` = the augmented outputs: Y, or `[X | Y]` with a linear part, when
+/// `k` is `L + d_in`): `A'A` (`k x k`), `A'Y` (`k x m`) and the diagonal of
+/// `Y'Y` (`m`), where Y is the last `m = L + cols(T) - k` columns.
+pub(super) fn design_normal_equations(
+    aug: &Augmented,
+    k: usize,
+) -> (DMatrix<f64>, DMatrix<f64>, Vec<f64>) {
     let w = aug.width;
-    let (l, m) = (aug.hidden.n_hidden(), aug.outputs.n_cols());
+    let p = aug.hidden.n_hidden() + aug.outputs.n_cols();
+    let m = p - k;
     let g = aug.sum_blocks(BLOCK * w * w, gram_block);
     let cols = w * BLOCK;
     let upper = |i: usize, j: usize| g[i.min(j) * cols + i.max(j)];
     (
-        DMatrix::from_fn(l, l, upper),
-        DMatrix::from_fn(l, m, |i, j| upper(i, l + j)),
+        DMatrix::from_fn(k, k, upper),
+        DMatrix::from_fn(k, m, |i, j| upper(i, k + j)),
+        (0..m).map(|j| upper(k + j, k + j)).collect(),
     )
+}
+
+/// `[X | Y]`: the outputs a fit with a linear part streams beside H, so
+/// every pass sees the inputs as `d_in` more columns of the design.
+pub(super) fn inputs_beside_outputs(inputs: &RowMatrix, outputs: &RowMatrix) -> RowMatrix {
+    let (d, m) = (inputs.n_cols(), outputs.n_cols());
+    let mut xy = RowMatrix::zeros(inputs.n_rows(), d + m);
+    for ((r, x), y) in xy.rows_mut().zip(inputs.rows()).zip(outputs.rows()) {
+        r[..d].copy_from_slice(x);
+        r[d..].copy_from_slice(y);
+    }
+    xy
 }
 
 /// Refinement steps the least-squares solve takes at most.
@@ -150,12 +176,18 @@ fn r_factor(rows: usize, p: usize, value: impl Fn(usize, usize) -> f64) -> DMatr
 /// when H is rank-deficient. The block layout and the reduction order depend
 /// only on `n` and `block_rows`, so the result is the same on any thread count.
 pub(super) fn solve_qr(aug: &Augmented) -> Result<DMatrix<f64>, ElmError> {
-    let (n, l, m) = (
-        aug.inputs.n_rows(),
-        aug.hidden.n_hidden(),
-        aug.outputs.n_cols(),
+    solve_qr_design(aug, aug.hidden.n_hidden())
+}
+
+/// [`solve_qr`] for the design of the first `k` columns of `[H | T]` (see
+/// [`design_normal_equations`]): `k x m` weights for the last `m` columns.
+pub(super) fn solve_qr_design(aug: &Augmented, k: usize) -> Result<DMatrix<f64>, ElmError> {
+    let n = aug.inputs.n_rows();
+    let (p, w) = (
+        aug.hidden.n_hidden() + aug.outputs.n_cols(),
+        aug.width * BLOCK,
     );
-    let (p, w) = (l + m, aug.width * BLOCK);
+    let (l, m) = (k, p - k);
     let parts: Vec<DMatrix<f64>> = aug.map_blocks(|job| {
         let rows = job.inputs.len() / aug.inputs.n_cols();
         let mut a = vec![[0.0; BLOCK]; rows * aug.width];
@@ -212,14 +244,50 @@ pub(super) fn solve_ridge(
     ridge: f64,
 ) -> Result<RowMatrix, ElmError> {
     let aug = Augmented::new(hidden, inputs, outputs, block_rows);
-    let (mut g, c) = normal_equations(&aug);
+    Ok(to_row_matrix(&ridge_design(
+        &aug,
+        hidden.n_hidden(),
+        ridge,
+    )?))
+}
+
+/// `(A'A + lambda I) beta = A'Y` by Cholesky for the design of the first
+/// `k` columns of `[H | T]` (see [`design_normal_equations`]).
+fn ridge_design(aug: &Augmented, k: usize, ridge: f64) -> Result<DMatrix<f64>, ElmError> {
+    let (mut g, c, _) = design_normal_equations(aug, k);
     for i in 0..g.nrows() {
         g[(i, i)] += ridge;
     }
     let chol = g
         .cholesky()
         .ok_or(ElmError::NotPositiveDefinite { ridge })?;
-    Ok(to_row_matrix(&chol.solve(&c)))
+    Ok(chol.solve(&c))
+}
+
+/// The output weights of an ELM with a linear part: the design is
+/// `[H | X]`, solved by the streamed QR (`ridge` 0: the refinement's
+/// residual pass knows only H) or by Cholesky with the ridge on every
+/// column. Returns the neurons' weights (`L x m`) and the inputs' (`d_in x m`).
+pub(super) fn solve_with_linear(
+    hidden: &Layers,
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    block_rows: usize,
+    ridge: f64,
+) -> Result<(RowMatrix, RowMatrix), ElmError> {
+    let xy = inputs_beside_outputs(inputs, outputs);
+    let aug = Augmented::new(hidden, inputs, &xy, block_rows);
+    let (l, d) = (hidden.n_hidden(), inputs.n_cols());
+    let beta = if ridge == 0.0 {
+        solve_qr_design(&aug, l + d)?
+    } else {
+        ridge_design(&aug, l + d, ridge)?
+    };
+    let m = beta.ncols();
+    Ok((
+        to_row_matrix(&beta.view((0, 0), (l, m)).into_owned()),
+        to_row_matrix(&beta.view((l, 0), (d, m)).into_owned()),
+    ))
 }
 
 #[cfg(test)]
