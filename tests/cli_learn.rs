@@ -38,7 +38,10 @@ fn train_predict_evaluate_round_trip_for_every_learner() {
         );
         assert!(j["train_time_s"].as_f64().unwrap() > 0.0);
         assert_eq!(j["model"], model);
-        assert_eq!(j["train_rows"], 1350);
+        // Scored on the 150 held-out rows, then refitted on all 1500.
+        assert_eq!(j["train_rows"], 1500);
+        assert_eq!(j["refit"], true);
+        assert_eq!(j["test_rows"], 150);
         let acc = j["test"]["metrics"]["right"]["accuracy_pct"]
             .as_f64()
             .unwrap();
@@ -750,4 +753,51 @@ fn predict_refuses_a_model_whose_output_scaler_overflows() {
         .code(2)
         .stderr(predicate::str::contains("invalid `output_scaler`"));
     assert!(!out.exists(), "nothing written");
+}
+
+/// `select` reports what `train` would choose: the same rows (the test rows
+/// held out), the same validation split, the same seeds (issue 19: select
+/// said k = 9 where train picked 10).
+#[test]
+fn train_and_select_choose_the_same_value() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    for (model, range) in [("knn", "1-12"), ("gmr", "2-6")] {
+        let t = success_json(
+            bin()
+                .args(["train", "--model", model, "--seed", "4", "--json", "--data"])
+                .arg(&data)
+                .args(["--range", range, "--out"])
+                .arg(dir.path().join("m.json")),
+        );
+        let s = success_json(
+            bin()
+                .args([
+                    "select", "--model", model, "--seed", "4", "--json", "--data",
+                ])
+                .arg(&data)
+                .args(["--range", range, "--out"])
+                .arg(dir.path().join("s.svg")),
+        );
+        assert_eq!(
+            t["selected"]["value"], s["sweep"]["best"],
+            "{model}: train chose {}, select {}",
+            t["selected"]["value"], s["sweep"]["best"]
+        );
+        // The same curve, point for point.
+        assert_eq!(
+            t["selected"]["sweep"]["points"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p["validation_accuracy_pct"].clone())
+                .collect::<Vec<_>>(),
+            s["sweep"]["points"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p["validation_accuracy_pct"].clone())
+                .collect::<Vec<_>>()
+        );
+    }
 }

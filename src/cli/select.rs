@@ -2,20 +2,61 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use tendon_ik::workflow::{SelectConfig, select};
+use tendon_ik::learn::select::{DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, ModelKind};
+use tendon_ik::workflow::{SearchOptions, SelectConfig, select};
 
 use super::common::{Bars, DataArgs, parse_range, print_json};
+
+/// How `train` and `select` search; the same flags give both the same choice.
+#[derive(Debug, clap::Args)]
+pub struct SearchArgs {
+    /// Values to try, exactly: 1-15, 5:100:5 or 1,2,3 (default: a grid grown
+    /// until the choice is inside it: gmr 1-15, knn 1 to 32, elm 25 to 1600
+    /// doubling; see docs/SELECTION.md).
+    #[arg(long)]
+    range: Option<String>,
+    /// ELM: seeds per hidden size, for the mean and spread of the accuracy.
+    #[arg(long, default_value_t = DEFAULT_REPEATS, allow_negative_numbers = true, value_parser = super::numbers::repeats)]
+    repeats: usize,
+    /// k-fold cross-validation with this many folds (1: one 10 % validation split).
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = super::numbers::positive)]
+    folds: usize,
+    /// Stop growing the searched range after this many seconds.
+    #[arg(long, default_value_t = DEFAULT_TIME_BUDGET_S)]
+    time_budget_s: f64,
+    /// ELM: pass the inputs through as linear columns beside the hidden neurons.
+    #[arg(long)]
+    linear: bool,
+}
+
+impl SearchArgs {
+    /// The library's search options for these flags and `model`.
+    pub fn options(&self, model: ModelKind) -> anyhow::Result<SearchOptions> {
+        if self.linear && model != ModelKind::Elm {
+            anyhow::bail!("--linear is for --model elm only");
+        }
+        let mut o = SearchOptions::default()
+            .repeats(self.repeats)?
+            .folds(self.folds)?
+            .time_budget_s(self.time_budget_s)?
+            .linear(self.linear);
+        if let Some(r) = &self.range {
+            o = o.range(parse_range(r)?)?;
+        }
+        Ok(o)
+    }
+}
 
 #[derive(Debug, clap::Args)]
 pub struct SelectArgs {
     #[command(flatten)]
     data: DataArgs,
-    /// Values to try: 1-15, 5:100:5 or 1,2,3 (default: gmr 1-15, knn 1-10, elm 5:100:5).
-    #[arg(long)]
-    range: Option<String>,
-    /// ELM: seeds per hidden size, for the mean and spread of the accuracy.
-    #[arg(long, default_value_t = 10, allow_negative_numbers = true, value_parser = super::numbers::repeats)]
-    repeats: usize,
+    #[command(flatten)]
+    search: SearchArgs,
+    /// Fraction of rows held out as train's test rows, never searched on
+    /// (give train's --test-fraction to see its choice).
+    #[arg(long, default_value_t = 0.1)]
+    test_fraction: f64,
     /// Where to draw the selection curve (default: select_components.svg,
     /// select_k.svg or select_hidden.svg, after the swept parameter).
     #[arg(long)]
@@ -27,11 +68,9 @@ pub struct SelectArgs {
 
 pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
     let mut config = SelectConfig::new(a.data.config()?, a.data.model)
-        .repeats(a.repeats)?
+        .options(a.search.options(a.data.model)?)
+        .test_fraction(a.test_fraction)?
         .seed(a.data.seed);
-    if let Some(r) = &a.range {
-        config = config.values(parse_range(r)?)?;
-    }
     if let Some(out) = &a.out {
         tendon_ik::fsutil::refuse_output_naming_input(out, &[&a.data.data])?;
         config = config.out(out);
@@ -47,9 +86,11 @@ pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
     let mut out = std::io::stdout().lock();
     writeln!(
         out,
-        "{} sweep over {} ({}):",
+        "{} sweep over {} values on {} rows ({} test rows held out; {}):",
         s.parameter,
         s.points.len(),
+        r.search_rows,
+        r.test_rows,
         s.criterion
     )?;
     for p in &s.points {
@@ -59,17 +100,24 @@ pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
             .map(|v| format!("{v:.2}"))
             .collect();
         let bic = p.bic.map(|b| format!("  BIC {b:.1}")).unwrap_or_default();
+        let ridge = match p.ridge {
+            Some(r) if r > 0.0 => format!("  ridge {r:.1e}"),
+            _ => String::new(),
+        };
         writeln!(
             out,
-            "  {:>4}: validation accuracy % [{}]{bic}",
+            "  {:>4}: validation accuracy % [{}]{bic}{ridge}",
             p.value,
             acc.join(", ")
         )?;
     }
     writeln!(
         out,
-        "chose {} = {}; curve -> {}",
-        s.parameter, s.best, r.figure
+        "chose {} = {} in {:.2} s; curve -> {}",
+        s.parameter, s.best, s.selection_time_s, r.figure
     )?;
+    if let Some(w) = &s.warning {
+        writeln!(out, "warning: {w}")?;
+    }
     Ok(ExitCode::SUCCESS)
 }

@@ -6,6 +6,7 @@ use tendon_ik::learn::select::ModelKind;
 use tendon_ik::workflow::{TrainConfig, train};
 
 use super::common::{Bars, DataArgs, report_stream, write_json};
+use super::select::SearchArgs;
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
@@ -20,9 +21,15 @@ pub struct TrainArgs {
     /// ELM: number of hidden neurons (chosen by a sweep when absent).
     #[arg(long, conflicts_with_all = ["components", "k"], allow_negative_numbers = true, value_parser = super::numbers::hidden)]
     hidden: Option<usize>,
+    #[command(flatten)]
+    search: SearchArgs,
     /// Fraction of rows held out for the reported test scores (0 keeps all rows for training).
     #[arg(long, default_value_t = 0.1)]
     test_fraction: f64,
+    /// Save the model fitted without the held-out test rows instead of
+    /// refitting it on every row after scoring.
+    #[arg(long)]
+    no_refit: bool,
     /// Where to write the model file (JSON).
     #[arg(long)]
     out: PathBuf,
@@ -48,7 +55,9 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
     tendon_ik::fsutil::refuse_output_naming_input(&a.out, &[&a.data.data])?;
     let config = TrainConfig::new(a.data.config()?, model, &a.out)
         .value(given)
+        .options(a.search.options(model)?)
         .test_fraction(a.test_fraction)?
+        .refit(!a.no_refit)
         .seed(a.data.seed);
     let bars = Bars::new(a.json);
     let r = train(&config, &bars)?;
@@ -68,19 +77,32 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
     }
     writeln!(
         out,
-        "trained {} ({} = {}{}) on {} rows in {:.4} s -> {}",
+        "trained {} ({}{}) on {} rows{} -> {}",
         r.model,
-        r.parameter,
-        r.value,
+        r.hyperparameters.summary(),
         if r.selected.is_some() {
             ", selected"
         } else {
             ""
         },
         r.train_rows,
-        r.train_time_s,
+        if r.refit {
+            ", refitted on every row after the test scores"
+        } else {
+            ""
+        },
         r.out
     )?;
+    writeln!(
+        out,
+        "  time: selection {:.2} s, fit {:.4} s, total {:.2} s",
+        r.selection_time_s, r.fit_time_s, r.total_time_s
+    )?;
+    if let Some(s) = &r.selected {
+        if let Some(w) = &s.sweep.warning {
+            writeln!(out, "  warning: {w}")?;
+        }
+    }
     if r.conflicting_duplicates > 0 {
         writeln!(
             out,
@@ -93,7 +115,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
             let m = &test.metrics[c];
             writeln!(
                 out,
-                "  {c:>10}: accuracy {:.2} %  RMSE {:.4}  MAE {:.4}  R2 {:.4}  ({} test rows)",
+                "  {c:>10}: accuracy {:.2} %  RMSE {:.4}  MAE {:.4}  R2 {:.4}  ({} held-out test rows)",
                 m.accuracy_pct, m.rmse, m.mae, m.r2, r.test_rows
             )?;
         }

@@ -33,9 +33,61 @@ pub fn train_test_split(n_rows: usize, test_fraction: f64, seed: u64) -> Split {
     Split { train: idx, test }
 }
 
+/// `folds` splits of `0..n_rows` for k-fold cross-validation: the rows are
+/// shuffled from `seed` and dealt into `folds` parts of nearly equal size
+/// (the first `n_rows % folds` one row larger); split `f` tests on part `f`
+/// and trains on the others, each in increasing row order. Every row is
+/// tested exactly once. `folds` must be in `2..=n_rows`.
+///
+/// ```
+/// use tendon_ik::dataset::split::k_fold;
+/// let f = k_fold(10, 3, 7);
+/// assert_eq!(f.iter().map(|s| s.test.len()).collect::<Vec<_>>(), [4, 3, 3]);
+/// assert_eq!(f, k_fold(10, 3, 7));
+/// ```
+pub fn k_fold(n_rows: usize, folds: usize, seed: u64) -> Vec<Split> {
+    assert!(
+        folds >= 2 && folds <= n_rows,
+        "k_fold needs 2 <= folds <= n_rows"
+    );
+    let mut idx: Vec<usize> = (0..n_rows).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    idx.shuffle(&mut rng);
+    let (base, extra) = (n_rows / folds, n_rows % folds);
+    let mut part = vec![0; n_rows];
+    let mut at = 0;
+    for f in 0..folds {
+        let len = base + usize::from(f < extra);
+        for &i in &idx[at..at + len] {
+            part[i] = f;
+        }
+        at += len;
+    }
+    (0..folds)
+        .map(|f| {
+            let (test, train) = (0..n_rows).partition(|&i| part[i] == f);
+            Split { train, test }
+        })
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn k_fold_tests_every_row_once_and_depends_on_the_seed() {
+        let f = k_fold(103, 5, 1);
+        let mut tested: Vec<usize> = f.iter().flat_map(|s| s.test.clone()).collect();
+        tested.sort_unstable();
+        assert_eq!(tested, (0..103).collect::<Vec<_>>());
+        for s in &f {
+            assert_eq!(s.train.len() + s.test.len(), 103);
+            assert!(s.train.iter().all(|i| !s.test.contains(i)));
+        }
+        assert_eq!(f, k_fold(103, 5, 1));
+        assert_ne!(f, k_fold(103, 5, 2));
+    }
 
     #[test]
     fn split_is_a_partition_and_depends_on_seed() {

@@ -1,29 +1,60 @@
-//! Model selection as the paper does it: the GMM component count by BIC
-//! (Figure 7), k of KNN regression on a validation split (Figure 11), and the ELM
-//! hidden size by a sweep of training and validation accuracy (Figure 12).
+//! Model selection: the GMM component count by BIC (the paper's Figure 7),
+//! k of KNN regression (Figure 11) and the ELM hidden size (Figure 12) by
+//! validation accuracy, on one validation split or k folds.
+//!
+//! [`sweep`] is the paper's protocol: a fixed list of values, least-squares
+//! ELM. [`search`] is what `train` and `select` use: it starts from a grid
+//! and, while the choice is among the last [`EDGE_WINDOW`] values, grows the
+//! grid until the optimum is inside it, the data cannot support larger
+//! values, or the time budget is spent; the ELM's ridge is chosen per
+//! candidate by GCV. A choice left at the edge of what was searched is
+//! reported (`at_edge`, `warning`), never silent.
 //!
 //! Every candidate is fitted through [`IkModel::fit`], so selection sees exactly
 //! the normalisation and clamping that training will use.
 
+mod candidate;
+mod folds;
+
+use std::time::Instant;
+
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::elm::ElmParams;
+pub use candidate::joint_normalized;
+pub use folds::{MAX_FOLDS, ValidationSplit};
+
+use super::elm::{ElmParams, MAX_HIDDEN, RidgeCriterion};
 use super::gmr::GmrParams;
-use super::knn::KnnParams;
-use super::metrics::score;
-use super::model::{Fitted, Hyperparameters, IkModel, ModelError};
+use super::knn::{KnnParams, MAX_K};
+use super::model::{Hyperparameters, IkModel, ModelError};
 use crate::matrix::RowMatrix;
+use candidate::{Candidate, ElmChoice, evaluate_candidate};
 
 /// The most seeds per ELM hidden size: the spread of the mean accuracy
 /// shrinks as one over the square root of the repeats, so a hundred already
 /// pins it to a tenth of one run's spread, and each repeat is a full fit.
 pub const MAX_REPEATS: usize = 100;
 
-/// The most fits one sweep runs (values times repeats): every fit is a whole
-/// training, so a sweep past this runs for hours; the paper's sweeps need a
-/// few hundred.
+/// Seeds per ELM hidden size when none are given, for `train` and `select`
+/// alike, so the two choose the same value.
+pub const DEFAULT_REPEATS: usize = 5;
+
+/// The most fits one sweep runs (values times repeats times folds): every
+/// fit is a whole training, so a sweep past this runs for hours; the paper's
+/// sweeps need a few hundred.
 pub const MAX_SWEEP_FITS: usize = 10_000;
+
+/// A search grows while its choice is among this many largest values
+/// searched: the optimum is only known to be inside the range once a few
+/// values past it were worse.
+pub const EDGE_WINDOW: usize = 3;
+
+/// Values a growing search adds per round (one per core of a small machine).
+const GROW_BATCH: usize = 2;
+
+/// Wall time after which a search stops growing, unless told otherwise.
+pub const DEFAULT_TIME_BUDGET_S: f64 = 120.0;
 
 /// Which learner a sweep is for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -53,13 +84,57 @@ impl ModelKind {
         }
     }
 
-    /// The sweep range used when none is given: wide enough to hold the paper's
-    /// choice (9, 2, 45) well inside it.
-    pub fn default_range(self) -> Vec<usize> {
+    /// The paper's sweep ranges, which `reproduce` keeps: wide enough to hold
+    /// the paper's choice (9, 2, 45) well inside them.
+    pub fn paper_range(self) -> Vec<usize> {
         match self {
             Self::Gmr => (1..=15).collect(),
             Self::Knn => (1..=10).collect(),
             Self::Elm => (5..=100).step_by(5).collect(),
+        }
+    }
+
+    /// The grid `train` and `select` start from when no range is given
+    /// ([`search`] grows it past its end while the choice is near it):
+    /// every component count to 15; k on a grid of about 1.25x steps; the
+    /// hidden size doubling from 25 to 1600.
+    pub fn default_range(self) -> Vec<usize> {
+        match self {
+            Self::Gmr => (1..=15).collect(),
+            Self::Knn => vec![1, 2, 3, 4, 5, 6, 8, 10, 13, 16, 20, 25, 32],
+            Self::Elm => vec![25, 50, 100, 200, 400, 800, 1600],
+        }
+    }
+
+    /// The value a growing search tries after `last`: GMR in steps of about
+    /// an eighth, KNN a quarter, the ELM doubling.
+    pub fn next_value(self, last: usize) -> usize {
+        let step = match self {
+            Self::Gmr => last / 8,
+            Self::Knn => last / 4,
+            Self::Elm => last,
+        };
+        last + step.max(1)
+    }
+
+    /// The largest value `n_rows` fitting rows of `d_joint` columns (inputs
+    /// and outputs) support, and why: a GMM keeps two rows per free
+    /// parameter of each component (mean, full covariance, weight); KNN
+    /// cannot use more neighbours than rows nor more than [`MAX_K`]; an ELM
+    /// with more neurons than rows only interpolates, and [`MAX_HIDDEN`].
+    pub fn cap(self, n_rows: usize, d_joint: usize) -> (usize, &'static str) {
+        match self {
+            Self::Gmr => {
+                let per_component = d_joint + d_joint * (d_joint + 1) / 2 + 1;
+                (
+                    (n_rows / (2 * per_component)).max(1),
+                    "two fitting rows per free parameter of the mixture",
+                )
+            }
+            Self::Knn if n_rows < MAX_K => (n_rows.max(1), "the number of fitting rows"),
+            Self::Knn => (MAX_K, "the most neighbours a query may use"),
+            Self::Elm if n_rows < MAX_HIDDEN => (n_rows.max(1), "the number of fitting rows"),
+            Self::Elm => (MAX_HIDDEN, "the most hidden neurons"),
         }
     }
 
@@ -91,15 +166,34 @@ pub struct SweepPoint {
     pub value: usize,
     /// Prediction accuracy (percent) per output on the training rows.
     pub train_accuracy_pct: Vec<f64>,
-    /// Prediction accuracy (percent) per output on the validation rows.
+    /// Prediction accuracy (percent) per output on the validation rows
+    /// (mean over the folds and seeds).
     pub validation_accuracy_pct: Vec<f64>,
-    /// Spread (standard deviation) of the validation accuracy over repeated seeds;
-    /// zero for a deterministic learner or a single repeat.
+    /// Spread (standard deviation) of the validation accuracy over repeated
+    /// seeds and folds; zero for one deterministic run.
     pub validation_accuracy_std_pct: Vec<f64>,
     /// GMM only: BIC and AIC of the joint model on the training rows.
     pub bic: Option<f64>,
     pub aic: Option<f64>,
+    /// ELM only: the ridge penalty of the first seed's fit on the first fold.
+    pub ridge: Option<f64>,
     pub fit_time_s: f64,
+}
+
+/// Why a search stopped adding values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stop {
+    /// The values were given and not grown.
+    FixedRange,
+    /// The choice is followed by at least [`EDGE_WINDOW`] values: the curve has turned.
+    Turned,
+    /// The next value is past what the data supports ([`ModelKind::cap`]).
+    Cap,
+    /// The time budget was spent.
+    TimeBudget,
+    /// The sweep would pass [`MAX_SWEEP_FITS`].
+    FitLimit,
 }
 
 /// A finished sweep and its choice.
@@ -108,8 +202,21 @@ pub struct Sweep {
     pub kind: ModelKind,
     pub parameter: &'static str,
     pub criterion: &'static str,
+    /// Every value searched, in increasing order: the whole curve.
     pub points: Vec<SweepPoint>,
     pub best: usize,
+    /// The chosen model's hyperparameters in full (the ELM's ridge and linear part).
+    pub hyperparameters: Hyperparameters,
+    /// The choice is at the edge of the values searched (the largest, or the
+    /// smallest above 1): the optimum may lie outside them.
+    pub at_edge: bool,
+    /// What to do about an edge choice, for a person; `None` inside the range.
+    pub warning: Option<String>,
+    pub stop: Stop,
+    /// Folds of cross-validation; 1 for a single validation split.
+    pub folds: usize,
+    /// Wall time of the whole sweep.
+    pub selection_time_s: f64,
 }
 
 /// The data of a sweep: training and validation rows in raw units.
@@ -122,81 +229,72 @@ pub struct SweepData<'a> {
     pub output_columns: &'a [String],
 }
 
+/// What to search and how.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Search {
+    /// The values to start from (at least one; sorted and deduplicated).
+    pub values: Vec<usize>,
+    /// Grow past the largest value while the choice is near it.
+    pub grow: bool,
+    /// ELM: seeds per hidden size.
+    pub repeats: usize,
+    pub seed: u64,
+    /// Stop growing after this much wall time (seconds).
+    pub time_budget_s: f64,
+    /// ELM: pass the inputs through as linear columns of H.
+    pub linear: bool,
+    /// ELM: choose the ridge per candidate by this criterion; `None` fits
+    /// plain least squares, as the paper.
+    pub ridge: Option<RidgeCriterion>,
+}
+
+impl Search {
+    /// `train`'s and `select`'s search: the default grid, grown, ridge by GCV.
+    pub fn wide(kind: ModelKind, seed: u64) -> Self {
+        Self {
+            values: kind.default_range(),
+            grow: true,
+            repeats: DEFAULT_REPEATS,
+            seed,
+            time_budget_s: DEFAULT_TIME_BUDGET_S,
+            linear: false,
+            ridge: Some(RidgeCriterion::Gcv),
+        }
+    }
+
+    /// The paper's protocol: exactly `values`, least-squares ELM.
+    pub fn fixed(values: &[usize], repeats: usize, seed: u64) -> Self {
+        Self {
+            values: values.to_vec(),
+            grow: false,
+            repeats,
+            seed,
+            time_budget_s: f64::INFINITY,
+            linear: false,
+            ridge: None,
+        }
+    }
+}
+
+/// Receives a search's progress: a round of `fits` fits starts, one fit ends.
+pub trait SearchProgress: Sync {
+    fn round(&self, fits: u64);
+    fn fit(&self);
+}
+
+impl<F: Fn() + Sync> SearchProgress for F {
+    fn round(&self, _fits: u64) {}
+    fn fit(&self) {
+        self()
+    }
+}
+
 fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len() as f64
 }
 
-/// One fitted candidate: accuracies per output, (BIC, AIC) for the GMM, fit time.
-struct Candidate {
-    train_acc: Vec<f64>,
-    val_acc: Vec<f64>,
-    criteria: Option<(f64, f64)>,
-    fit_time_s: f64,
-}
-
-fn evaluate_candidate(
-    kind: ModelKind,
-    value: usize,
-    seed: u64,
-    data: &SweepData<'_>,
-) -> Result<Candidate, ModelError> {
-    let hyper = kind.hyperparameters(value, seed);
-    let model = IkModel::fit(
-        &hyper,
-        data.train_inputs,
-        data.train_outputs,
-        data.input_columns,
-        data.output_columns,
-    )?;
-    let acc = |x: &RowMatrix, y: &RowMatrix| -> Result<Vec<f64>, ModelError> {
-        let (pred, _) = model.predict_batch(x)?;
-        Ok(score(y, &pred, model.output_scaler())
-            .into_iter()
-            .map(|m| m.accuracy_pct)
-            .collect())
-    };
-    let train_acc = acc(data.train_inputs, data.train_outputs)?;
-    let val_acc = acc(data.val_inputs, data.val_outputs)?;
-    let criteria = match model.fitted() {
-        Fitted::Gmr(g) => {
-            let joint = joint_normalized(&model, data.train_inputs, data.train_outputs);
-            let fit_err = |e: super::gmr::GmrError| ModelError::Fit {
-                kind: "gmr",
-                source: e.into(),
-            };
-            Some((
-                g.gmm().bic(&joint).map_err(fit_err)?,
-                g.gmm().aic(&joint).map_err(fit_err)?,
-            ))
-        }
-        _ => None,
-    };
-    Ok(Candidate {
-        train_acc,
-        val_acc,
-        criteria,
-        fit_time_s: model.train_time_s(),
-    })
-}
-
-/// The training rows as the GMM saw them: `[inputs, outputs]` normalised.
-pub fn joint_normalized(model: &IkModel, inputs: &RowMatrix, outputs: &RowMatrix) -> RowMatrix {
-    let x = model.input_scaler().transform(inputs);
-    let y = model.output_scaler().transform(outputs);
-    let d = x.n_cols() + y.n_cols();
-    let mut joint = RowMatrix::zeros(x.n_rows(), d);
-    for ((r, x), y) in joint.rows_mut().zip(x.rows()).zip(y.rows()) {
-        r[..x.len()].copy_from_slice(x);
-        r[x.len()..].copy_from_slice(y);
-    }
-    joint
-}
-
-/// Fits every value of `values` (ELM: `repeats` seeds each) in parallel and picks
-/// the best: lowest BIC for GMR, highest mean validation accuracy for KNN, and
-/// for the ELM the smallest hidden layer within 0.1 points of the best mean
-/// validation accuracy (the paper's ELM overfits when the layer is too large).
-/// `progress` is called once per finished fit.
+/// The paper's sweep: fits every value of `values` (ELM: `repeats` seeds
+/// each) on `data` and picks the best (see [`search`]), without growing.
 pub fn sweep(
     kind: ModelKind,
     values: &[usize],
@@ -205,41 +303,214 @@ pub fn sweep(
     data: &SweepData<'_>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Sweep, ModelError> {
-    if values.is_empty() {
+    search(
+        kind,
+        &Search::fixed(values, repeats, seed),
+        std::slice::from_ref(data),
+        &progress,
+    )
+}
+
+/// Fits every value (ELM: `repeats` seeds each) on every fold in parallel,
+/// growing the values as [`Search`] says, and picks the best: lowest BIC
+/// for GMR, highest mean validation accuracy for KNN, and for the ELM the
+/// smallest hidden layer within 0.1 points of the best mean validation
+/// accuracy (the paper's ELM overfits when the layer is too large).
+/// Deterministic for a given search, whatever the thread count (the time
+/// budget aside, which can only end the growth earlier).
+pub fn search(
+    kind: ModelKind,
+    plan: &Search,
+    folds: &[SweepData<'_>],
+    progress: &dyn SearchProgress,
+) -> Result<Sweep, ModelError> {
+    let start = Instant::now();
+    let mut values = plan.values.clone();
+    if plan.grow {
+        values.sort_unstable();
+        values.dedup();
+    }
+    if values.is_empty() || folds.is_empty() {
         return Err(ModelError::EmptySweep);
     }
     let repeats = if kind == ModelKind::Elm {
-        repeats.max(1)
+        plan.repeats.max(1)
     } else {
         1
     };
     if repeats > MAX_REPEATS {
         return Err(ModelError::TooManyRepeats(repeats));
     }
-    if values.len().saturating_mul(repeats) > MAX_SWEEP_FITS {
+    let per_value = repeats * folds.len();
+    if values.len().saturating_mul(per_value) > MAX_SWEEP_FITS {
         return Err(ModelError::TooManyFits {
             values: values.len(),
-            repeats,
+            repeats: per_value,
         });
     }
-    let jobs: Vec<(usize, u64)> = values
+    let elm = ElmChoice {
+        linear: plan.linear,
+        ridge: plan.ridge,
+    };
+    let d_joint = folds[0].input_columns.len() + folds[0].output_columns.len();
+    let n_fit = folds
         .iter()
-        .flat_map(|&v| (0..repeats as u64).map(move |r| (v, seed.wrapping_add(r))))
+        .map(|f| f.train_inputs.n_rows())
+        .min()
+        .unwrap_or(0);
+    let cap = kind.cap(n_fit, d_joint);
+    if plan.grow {
+        // The default grid may start past what small data supports.
+        let within: Vec<usize> = values.iter().copied().filter(|&v| v <= cap.0).collect();
+        values = if within.is_empty() {
+            vec![cap.0]
+        } else {
+            within
+        };
+    }
+    let mut points = evaluate(kind, &values, repeats, plan.seed, elm, folds, progress)?;
+    let mut stop = Stop::FixedRange;
+    if plan.grow {
+        loop {
+            let chosen = choose(kind, &points).1;
+            let at = points.iter().position(|p| p.value == chosen).unwrap_or(0);
+            if at + EDGE_WINDOW < points.len() {
+                stop = Stop::Turned;
+                break;
+            }
+            let mut next = Vec::new();
+            let mut last = points[points.len() - 1].value;
+            while next.len() < GROW_BATCH && kind.next_value(last) <= cap.0 {
+                last = kind.next_value(last);
+                next.push(last);
+            }
+            if next.is_empty() {
+                stop = Stop::Cap;
+                break;
+            }
+            if start.elapsed().as_secs_f64() > plan.time_budget_s {
+                stop = Stop::TimeBudget;
+                break;
+            }
+            if (points.len() + next.len()).saturating_mul(per_value) > MAX_SWEEP_FITS {
+                stop = Stop::FitLimit;
+                break;
+            }
+            points.extend(evaluate(
+                kind, &next, repeats, plan.seed, elm, folds, progress,
+            )?);
+        }
+    }
+    let (criterion, best) = choose(kind, &points);
+    let at = points.iter().position(|p| p.value == best).unwrap_or(0);
+    let (at_edge, warning) = edge(kind, &points, at, stop, cap);
+    let hyperparameters = match kind.hyperparameters(best, plan.seed) {
+        // The penalty the sweep measured at this size, not a new choice.
+        Hyperparameters::Elm(p) => {
+            Hyperparameters::Elm(p.linear(elm.linear).ridge(points[at].ridge.unwrap_or(0.0)))
+        }
+        other => other,
+    };
+    Ok(Sweep {
+        kind,
+        parameter: kind.parameter(),
+        criterion,
+        points,
+        best,
+        hyperparameters,
+        at_edge,
+        warning,
+        stop,
+        folds: folds.len(),
+        selection_time_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Whether the choice at `at` is at the edge of what was searched, and the
+/// warning a person reads: at the top when the values were fixed and it is
+/// the largest, or when growth stopped (cap, time, fit limit) before the
+/// curve turned; at the bottom when it is the smallest value and above 1.
+/// A single value is no range and has no edge.
+fn edge(
+    kind: ModelKind,
+    points: &[SweepPoint],
+    at: usize,
+    stop: Stop,
+    (cap, cap_reason): (usize, &'static str),
+) -> (bool, Option<String>) {
+    let (p, v, last) = (kind.parameter(), points[at].value, points.len() - 1);
+    // A given range keeps its order (and any repeats): compare values.
+    let (lowest, highest) = points.iter().fold((usize::MAX, 0), |(l, h), q| {
+        (l.min(q.value), h.max(q.value))
+    });
+    let near_top = match stop {
+        Stop::FixedRange => v == highest && lowest < highest,
+        Stop::Turned => false,
+        Stop::Cap | Stop::TimeBudget | Stop::FitLimit => at + EDGE_WINDOW > last,
+    };
+    if near_top {
+        let why = match stop {
+            Stop::Cap => format!(
+                "the search ended at {p} = {}, the next value being past {cap} ({cap_reason})",
+                points[last].value
+            ),
+            Stop::TimeBudget => "the time budget ran out before the curve turned".into(),
+            Stop::FitLimit => format!("the search reached {MAX_SWEEP_FITS} fits"),
+            Stop::FixedRange | Stop::Turned => {
+                "it is the largest value searched; widen --range".into()
+            }
+        };
+        return (
+            true,
+            Some(format!(
+                "{p} = {v} is at the top of the searched range: {why}; the optimum may lie above it"
+            )),
+        );
+    }
+    if v == lowest && v > 1 && lowest < highest {
+        return (
+            true,
+            Some(format!(
+                "{p} = {v} is the smallest value searched: the optimum may lie below it; widen --range"
+            )),
+        );
+    }
+    (false, None)
+}
+
+/// Fits every value of `values` on every fold (ELM: `repeats` seeds each) in
+/// parallel and summarises each value.
+fn evaluate(
+    kind: ModelKind,
+    values: &[usize],
+    repeats: usize,
+    seed: u64,
+    elm: ElmChoice,
+    folds: &[SweepData<'_>],
+    progress: &dyn SearchProgress,
+) -> Result<Vec<SweepPoint>, ModelError> {
+    let per_value = repeats * folds.len();
+    progress.round((values.len() * per_value) as u64);
+    let jobs: Vec<(usize, u64, usize)> = values
+        .iter()
+        .flat_map(|&v| {
+            (0..repeats as u64)
+                .flat_map(move |r| (0..folds.len()).map(move |f| (v, seed.wrapping_add(r), f)))
+        })
         .collect();
-    let results = jobs
+    let results: Vec<Candidate> = jobs
         .par_iter()
-        .map(|&(v, s)| {
-            let r = evaluate_candidate(kind, v, s, data);
-            progress();
+        .map(|&(v, s, f)| {
+            let r = evaluate_candidate(kind, v, s, elm, &folds[f]);
+            progress.fit();
             r
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    let d_out = data.output_columns.len();
-    let points: Vec<SweepPoint> = values
+        .collect::<Result<_, _>>()?;
+    let d_out = folds[0].output_columns.len();
+    Ok(values
         .iter()
-        .enumerate()
-        .map(|(i, &value)| {
-            let runs = &results[i * repeats..(i + 1) * repeats];
+        .zip(results.chunks(per_value))
+        .map(|(&value, runs)| {
             let per_output = |f: &dyn Fn(usize, usize) -> f64| -> (Vec<f64>, Vec<f64>) {
                 (0..d_out)
                     .map(|j| {
@@ -254,63 +525,23 @@ pub fn sweep(
             let (train_accuracy_pct, _) = per_output(&|r, j| runs[r].train_acc[j]);
             let (validation_accuracy_pct, validation_accuracy_std_pct) =
                 per_output(&|r, j| runs[r].val_acc[j]);
+            let criteria: Option<Vec<(f64, f64)>> = runs.iter().map(|r| r.criteria).collect();
+            let criteria = criteria.map(|c| {
+                let (b, a): (Vec<f64>, Vec<f64>) = c.into_iter().unzip();
+                (mean(&b), mean(&a))
+            });
             SweepPoint {
                 value,
                 train_accuracy_pct,
                 validation_accuracy_pct,
                 validation_accuracy_std_pct,
-                bic: runs[0].criteria.map(|c| c.0),
-                aic: runs[0].criteria.map(|c| c.1),
+                bic: criteria.map(|c| c.0),
+                aic: criteria.map(|c| c.1),
+                ridge: runs[0].ridge,
                 fit_time_s: mean(&runs.iter().map(|r| r.fit_time_s).collect::<Vec<_>>()),
             }
         })
-        .collect();
-    let (criterion, best) = choose(kind, &points);
-    Ok(Sweep {
-        kind,
-        parameter: kind.parameter(),
-        criterion,
-        points,
-        best,
-    })
-}
-
-/// A validation split (10 %, shuffled from a seed) carved out of the rows a
-/// sweep may see, raw units. The caller keeps its own test rows out of them.
-pub struct ValidationSplit {
-    pub fit_inputs: RowMatrix,
-    pub fit_outputs: RowMatrix,
-    pub val_inputs: RowMatrix,
-    pub val_outputs: RowMatrix,
-}
-
-impl ValidationSplit {
-    /// Splits `inputs` (`n x d_in`) and `outputs` (`n x d_out`) from `split_seed`.
-    pub fn new(inputs: &RowMatrix, outputs: &RowMatrix, split_seed: u64) -> Self {
-        let split = crate::dataset::split::train_test_split(inputs.n_rows(), 0.1, split_seed);
-        Self {
-            fit_inputs: inputs.select_rows(&split.train),
-            fit_outputs: outputs.select_rows(&split.train),
-            val_inputs: inputs.select_rows(&split.test),
-            val_outputs: outputs.select_rows(&split.test),
-        }
-    }
-
-    /// The split as a sweep sees it.
-    pub fn data<'a>(
-        &'a self,
-        input_columns: &'a [String],
-        output_columns: &'a [String],
-    ) -> SweepData<'a> {
-        SweepData {
-            train_inputs: &self.fit_inputs,
-            train_outputs: &self.fit_outputs,
-            val_inputs: &self.val_inputs,
-            val_outputs: &self.val_outputs,
-            input_columns,
-            output_columns,
-        }
-    }
+        .collect())
 }
 
 fn choose(kind: ModelKind, points: &[SweepPoint]) -> (&'static str, usize) {
@@ -347,4 +578,21 @@ fn choose(kind: ModelKind, points: &[SweepPoint]) -> (&'static str, usize) {
             )
         }
     }
+}
+
+/// Fits the model a finished sweep chose on `inputs` and `outputs`.
+pub fn fit_choice(
+    sweep: &Sweep,
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    input_columns: &[String],
+    output_columns: &[String],
+) -> Result<IkModel, ModelError> {
+    IkModel::fit(
+        &sweep.hyperparameters,
+        inputs,
+        outputs,
+        input_columns,
+        output_columns,
+    )
 }

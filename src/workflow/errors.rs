@@ -24,6 +24,15 @@ pub enum WorkflowError {
     #[error("--repeats must be at least 1")]
     NoRepeats,
     #[error(
+        "--folds {0}: give 2 to {max} folds for k-fold cross-validation, or 1 for one 10 % validation split",
+        max = crate::learn::select::MAX_FOLDS
+    )]
+    Folds(usize),
+    #[error("--folds {folds} is more than the {rows} rows searched on: each fold needs a row")]
+    FoldsPastRows { folds: usize, rows: usize },
+    #[error("--time-budget-s {0}: give a finite number of seconds above 0")]
+    TimeBudget(f64),
+    #[error(
         "--denoise needs the columns `collect` writes (x_mm, y_mm, z_mm, right, left, insertion_mm) in {file}"
     )]
     Denoise {

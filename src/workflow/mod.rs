@@ -21,7 +21,7 @@ pub use data::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, LoadedData};
 pub use errors::WorkflowError;
 pub use evaluate::{EvaluateReport, evaluate};
 pub use predict::{PredictReport, predict};
-pub use select::{SelectConfig, SelectReport, select, sweep_rows};
+pub use select::{SearchOptions, SelectConfig, SelectReport, held_out_split, select, sweep_rows};
 pub use train::{Selected, TestScores, TrainConfig, TrainReport, train};
 
 /// Receives progress of the long stages (the CLI draws bars).

@@ -1,64 +1,156 @@
-//! `select`: sweep a learner's hyperparameter on a validation split and draw
-//! the selection curve.
+//! `select`: search a learner's hyperparameter exactly as `train` does
+//! (the same held-out test rows, validation split or folds, and seeds) and
+//! draw the selection curve.
 
 use std::path::PathBuf;
 
 use serde::Serialize;
 
 use super::{DataConfig, LoadedData, Progress, WorkflowError};
+use crate::dataset::split::{Split, train_test_split};
 use crate::fsutil::write_atomic;
-use crate::learn::select::{ModelKind, Sweep, ValidationSplit, sweep};
+use crate::learn::model::ModelError;
+use crate::learn::select::{
+    DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, MAX_FOLDS, MAX_REPEATS, ModelKind, Search,
+    SearchProgress, Sweep, ValidationSplit, search,
+};
 use crate::report::selection::selection_svg;
+
+/// How `train` and `select` search, shared so that both choose alike.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SearchOptions {
+    range: Option<Vec<usize>>,
+    repeats: usize,
+    folds: usize,
+    time_budget_s: f64,
+    linear: bool,
+}
+
+impl Default for SearchOptions {
+    /// The default grid, grown while the choice is near its top
+    /// ([`ModelKind::default_range`]), [`DEFAULT_REPEATS`] seeds per ELM
+    /// size, one 10 % validation split, [`DEFAULT_TIME_BUDGET_S`].
+    fn default() -> Self {
+        Self {
+            range: None,
+            repeats: DEFAULT_REPEATS,
+            folds: 1,
+            time_budget_s: DEFAULT_TIME_BUDGET_S,
+            linear: false,
+        }
+    }
+}
+
+impl SearchOptions {
+    /// Exactly these values (at least one), not grown.
+    pub fn range(mut self, values: Vec<usize>) -> Result<Self, WorkflowError> {
+        if values.is_empty() {
+            return Err(ModelError::EmptySweep.into());
+        }
+        self.range = Some(values);
+        Ok(self)
+    }
+
+    /// ELM: seeds per hidden size, for the mean and spread of the accuracy
+    /// (1 to [`MAX_REPEATS`]).
+    pub fn repeats(mut self, repeats: usize) -> Result<Self, WorkflowError> {
+        if repeats == 0 {
+            return Err(WorkflowError::NoRepeats);
+        }
+        if repeats > MAX_REPEATS {
+            return Err(ModelError::TooManyRepeats(repeats).into());
+        }
+        self.repeats = repeats;
+        Ok(self)
+    }
+
+    /// k-fold cross-validation with `folds` folds (2 to [`MAX_FOLDS`]); 1
+    /// validates on one 10 % split.
+    pub fn folds(mut self, folds: usize) -> Result<Self, WorkflowError> {
+        if folds == 0 || folds > MAX_FOLDS {
+            return Err(WorkflowError::Folds(folds));
+        }
+        self.folds = folds;
+        Ok(self)
+    }
+
+    /// Stop growing the range after this many seconds (finite, > 0).
+    pub fn time_budget_s(mut self, seconds: f64) -> Result<Self, WorkflowError> {
+        if !(seconds.is_finite() && seconds > 0.0) {
+            return Err(WorkflowError::TimeBudget(seconds));
+        }
+        self.time_budget_s = seconds;
+        Ok(self)
+    }
+
+    /// ELM: give every candidate a linear part (the inputs as columns of H).
+    pub fn linear(mut self, linear: bool) -> Self {
+        self.linear = linear;
+        self
+    }
+
+    /// Whether the ELM gets a linear part.
+    pub fn linear_part(&self) -> bool {
+        self.linear
+    }
+
+    /// The learner-level search for `kind` from `seed`.
+    pub fn search(&self, kind: ModelKind, seed: u64) -> Search {
+        let mut s = Search::wide(kind, seed);
+        if let Some(values) = &self.range {
+            s.values = values.clone();
+            s.grow = false;
+        }
+        s.repeats = self.repeats;
+        s.time_budget_s = self.time_budget_s;
+        s.linear = self.linear;
+        s
+    }
+}
 
 /// What to sweep; built by [`SelectConfig::new`].
 #[derive(Debug, Clone)]
 pub struct SelectConfig {
     data: DataConfig,
     model: ModelKind,
-    values: Vec<usize>,
-    repeats: usize,
+    options: SearchOptions,
+    test_fraction: f64,
     seed: u64,
     out: PathBuf,
 }
 
 impl SelectConfig {
-    /// Sweeps `model`'s default range ([`ModelKind::default_range`]) with 10
-    /// seeds per ELM hidden size and seed 1, drawing the curve to
+    /// Searches `model` as `train` does by default ([`SearchOptions::default`],
+    /// 10 % of the rows held out as test rows, seed 1), drawing the curve to
     /// `select_<parameter>.svg`.
     pub fn new(data: DataConfig, model: ModelKind) -> Self {
         Self {
             data,
             model,
-            values: model.default_range(),
-            repeats: 10,
+            options: SearchOptions::default(),
+            test_fraction: 0.1,
             seed: 1,
             out: PathBuf::from(format!("select_{}.svg", model.parameter())),
         }
     }
 
-    /// The values of the hyperparameter to try (at least one).
-    pub fn values(mut self, values: Vec<usize>) -> Result<Self, WorkflowError> {
-        if values.is_empty() {
-            return Err(crate::learn::model::ModelError::EmptySweep.into());
+    /// How to search.
+    pub fn options(mut self, options: SearchOptions) -> Self {
+        self.options = options;
+        self
+    }
+
+    /// Fraction of rows held out as `train`'s test rows and never searched
+    /// on, in [0, 0.9): give `train`'s value to see its choice.
+    pub fn test_fraction(mut self, test_fraction: f64) -> Result<Self, WorkflowError> {
+        if !(0.0..0.9).contains(&test_fraction) {
+            return Err(WorkflowError::TestFraction(test_fraction));
         }
-        self.values = values;
+        self.test_fraction = test_fraction;
         Ok(self)
     }
 
-    /// ELM: seeds per hidden size, for the mean and spread of the accuracy
-    /// (at least 1).
-    pub fn repeats(mut self, repeats: usize) -> Result<Self, WorkflowError> {
-        if repeats == 0 {
-            return Err(WorkflowError::NoRepeats);
-        }
-        if repeats > crate::learn::select::MAX_REPEATS {
-            return Err(crate::learn::model::ModelError::TooManyRepeats(repeats).into());
-        }
-        self.repeats = repeats;
-        Ok(self)
-    }
-
-    /// Seed of the validation split, the initialisation and the ELM weights.
+    /// Seed of the splits, the initialisation and the ELM weights.
     pub fn seed(mut self, seed: u64) -> Self {
         self.seed = seed;
         self
@@ -77,53 +169,99 @@ impl SelectConfig {
 pub struct SelectReport {
     /// The selection curve written.
     pub figure: String,
+    /// Rows searched on (the test rows held out).
+    pub search_rows: usize,
+    pub test_rows: usize,
     pub sweep: Sweep,
 }
 
-/// Sweeps `values` of `kind`'s hyperparameter on a validation split (seeded
-/// by `split_seed`) of the rows of `xy`, fitting with `seed` (ELM: `repeats`
-/// seeds from it); `progress` sees one stage of one unit per fit.
+/// The rows `train` fits on and the rows it holds out for its test scores:
+/// a seeded split, the training rows in the file's order, so ties between
+/// equal inputs (KNN's nearest neighbours) go to the lowest row whatever
+/// the seed.
+pub fn held_out_split(xy: &LoadedData, test_fraction: f64, seed: u64) -> (LoadedData, Split) {
+    let mut split = train_test_split(xy.inputs.n_rows(), test_fraction, seed);
+    split.train.sort_unstable();
+    let rows = LoadedData {
+        inputs: xy.inputs.select_rows(&split.train),
+        outputs: xy.outputs.select_rows(&split.train),
+        input_columns: xy.input_columns.clone(),
+        output_columns: xy.output_columns.clone(),
+        dropped_duplicates: xy.dropped_duplicates,
+        conflicting_duplicates: xy.conflicting_duplicates,
+    };
+    (rows, split)
+}
+
+/// The workflow's [`Progress`] seen by the search: each round of fits a stage.
+struct Rounds<'a> {
+    progress: &'a dyn Progress,
+    first: std::sync::atomic::AtomicBool,
+}
+
+impl SearchProgress for Rounds<'_> {
+    fn round(&self, fits: u64) {
+        let first = self.first.swap(false, std::sync::atomic::Ordering::Relaxed);
+        let stage = if first { "sweeping" } else { "growing" };
+        self.progress.begin(stage, fits);
+    }
+    fn fit(&self) {
+        self.progress.advance();
+    }
+}
+
+/// Searches `kind`'s hyperparameter on the rows of `xy` with `options`,
+/// validating on a split (or folds) seeded by `split_seed` and fitting with
+/// `seed`; `progress` sees a stage per round of fits and a unit per fit.
+/// `train` and `select` both search through here.
 pub fn sweep_rows(
     kind: ModelKind,
-    values: &[usize],
-    repeats: usize,
+    options: &SearchOptions,
     seed: u64,
     xy: &LoadedData,
     split_seed: u64,
     progress: &dyn Progress,
 ) -> Result<Sweep, WorkflowError> {
-    let validation = ValidationSplit::new(&xy.inputs, &xy.outputs, split_seed);
-    let repeats = if kind == ModelKind::Elm { repeats } else { 1 };
-    progress.begin("sweeping", (values.len() * repeats) as u64);
-    Ok(sweep(
-        kind,
-        values,
-        repeats,
-        seed,
-        &validation.data(&xy.input_columns, &xy.output_columns),
-        &|| progress.advance(),
-    )?)
+    if options.folds > xy.inputs.n_rows() {
+        return Err(WorkflowError::FoldsPastRows {
+            folds: options.folds,
+            rows: xy.inputs.n_rows(),
+        });
+    }
+    let splits = ValidationSplit::folds(&xy.inputs, &xy.outputs, options.folds, split_seed);
+    let data: Vec<_> = splits
+        .iter()
+        .map(|s| s.data(&xy.input_columns, &xy.output_columns))
+        .collect();
+    let rounds = Rounds {
+        progress,
+        first: true.into(),
+    };
+    Ok(search(kind, &options.search(kind, seed), &data, &rounds)?)
 }
 
-/// Runs `select`: reads the data, sweeps, draws the curve.
+/// Runs `select`: reads the data, holds out `train`'s test rows, searches on
+/// the rest exactly as `train` would, draws the curve.
 pub fn select(
     config: &SelectConfig,
     progress: &dyn Progress,
 ) -> Result<SelectReport, WorkflowError> {
     let xy = config.data.load()?;
+    let (rows, split) = held_out_split(&xy, config.test_fraction, config.seed);
     let s = sweep_rows(
         config.model,
-        &config.values,
-        config.repeats,
+        &config.options,
         config.seed,
-        &xy,
-        config.seed,
+        &rows,
+        config.seed.wrapping_add(1),
         progress,
     )?;
     let svg = selection_svg(&s, &xy.output_columns)?;
     write_atomic(&config.out, svg.as_bytes())?;
     Ok(SelectReport {
         figure: config.out.display().to_string(),
+        search_rows: split.train.len(),
+        test_rows: split.test.len(),
         sweep: s,
     })
 }

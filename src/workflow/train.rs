@@ -1,21 +1,19 @@
 //! `train`: split off test rows, select the hyperparameter on the training rows
-//! when none is given, fit, score on the test rows, save the model file.
+//! when none is given, fit, score on the test rows, refit on every row (unless
+//! told not to), save the model file.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
+use std::time::Instant;
 
 use serde::Serialize;
 
-use super::select::sweep_rows;
-use super::{DataConfig, LoadedData, Progress, WorkflowError};
-use crate::dataset::split::train_test_split;
+use super::select::{SearchOptions, held_out_split, sweep_rows};
+use super::{DataConfig, Progress, WorkflowError};
 use crate::fsutil::ensure_writable_dir;
 use crate::learn::metrics::{OutputMetrics, first_non_finite, score};
 use crate::learn::model::{Hyperparameters, IkModel};
-use crate::learn::select::ModelKind;
-
-/// Seeds per hidden size when `train` sweeps the ELM itself.
-const TRAIN_SWEEP_REPEATS: usize = 5;
+use crate::learn::select::{ModelKind, Sweep};
 
 /// What to train; built by [`TrainConfig::new`], which checks it.
 #[derive(Debug, Clone)]
@@ -23,20 +21,25 @@ pub struct TrainConfig {
     data: DataConfig,
     model: ModelKind,
     value: Option<usize>,
+    options: SearchOptions,
     test_fraction: f64,
+    refit: bool,
     seed: u64,
     out: PathBuf,
 }
 
 impl TrainConfig {
     /// Trains `model` on `data` into the model file `out`, holding out 10 % of
-    /// the rows for the test scores, with seed 1, selecting the hyperparameter.
+    /// the rows for the test scores, with seed 1, selecting the hyperparameter
+    /// ([`SearchOptions::default`]) and refitting on every row.
     pub fn new(data: DataConfig, model: ModelKind, out: impl Into<PathBuf>) -> Self {
         Self {
             data,
             model,
             value: None,
+            options: SearchOptions::default(),
             test_fraction: 0.1,
+            refit: true,
             seed: 1,
             out: out.into(),
         }
@@ -49,6 +52,13 @@ impl TrainConfig {
         self
     }
 
+    /// How the hyperparameter is searched when no value is given; the
+    /// ELM's linear part applies to a given value too.
+    pub fn options(mut self, options: SearchOptions) -> Self {
+        self.options = options;
+        self
+    }
+
     /// Fraction of rows held out for the test scores, in [0, 0.9); 0 keeps all
     /// rows for training.
     pub fn test_fraction(mut self, test_fraction: f64) -> Result<Self, WorkflowError> {
@@ -57,6 +67,14 @@ impl TrainConfig {
         }
         self.test_fraction = test_fraction;
         Ok(self)
+    }
+
+    /// After scoring on the held-out rows, fit the saved model on every row
+    /// (default true, as scikit-learn's `GridSearchCV(refit=True)`); false
+    /// saves the model the test scores came from.
+    pub fn refit(mut self, refit: bool) -> Self {
+        self.refit = refit;
+        self
     }
 
     /// Seed of the splits, the initialisation and the random ELM weights.
@@ -72,6 +90,10 @@ pub struct Selected {
     pub criterion: &'static str,
     pub parameter: &'static str,
     pub value: usize,
+    /// The choice is at the edge of the searched range (see `sweep.warning`).
+    pub at_edge: bool,
+    /// The whole search: every value tried, its scores, why it stopped.
+    pub sweep: Sweep,
 }
 
 /// Scores on the held-out test rows.
@@ -93,11 +115,22 @@ pub struct TrainReport {
     pub out: String,
     /// The sweep's choice, when no value was given.
     pub selected: Option<Selected>,
-    /// `None` when `test_fraction` is 0.
+    /// Scores of the model fitted without the test rows; `None` when
+    /// `test_fraction` is 0.
     pub test: Option<TestScores>,
     pub test_rows: usize,
+    /// Rows the saved model was fitted on: every row after a refit.
     pub train_rows: usize,
+    /// The saved model was refitted on every row after scoring.
+    pub refit: bool,
+    /// The learner's fit of the saved model (as the paper times it).
     pub train_time_s: f64,
+    /// The same as `train_time_s`, under the name the summary gives it.
+    pub fit_time_s: f64,
+    /// Wall time of the hyperparameter search; 0 when a value was given.
+    pub selection_time_s: f64,
+    /// Wall time of the whole command: reading, search, fits, scores, saving.
+    pub total_time_s: f64,
     pub training_data_sha256: String,
     /// Rows whose inputs repeat an earlier row's with other outputs.
     pub conflicting_duplicates: usize,
@@ -117,34 +150,31 @@ pub struct TrainReport {
 /// Runs `train`: the output folder is checked first, so a missing or
 /// read-only folder fails before seconds of fitting, not after.
 pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainReport, WorkflowError> {
+    let started = Instant::now();
     let dir = match config.out.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     };
     ensure_writable_dir(&dir)?;
     let xy = config.data.load()?;
-    let mut split = train_test_split(xy.inputs.n_rows(), config.test_fraction, config.seed);
-    // The training rows keep the file's order, so ties between equal inputs
-    // (KNN's nearest neighbours) go to the lowest row whatever the seed.
-    split.train.sort_unstable();
-    let train_rows = LoadedData {
-        inputs: xy.inputs.select_rows(&split.train),
-        outputs: xy.outputs.select_rows(&split.train),
-        input_columns: xy.input_columns.clone(),
-        output_columns: xy.output_columns.clone(),
-        dropped_duplicates: xy.dropped_duplicates,
-        conflicting_duplicates: xy.conflicting_duplicates,
-    };
+    let (train_rows, split) = held_out_split(&xy, config.test_fraction, config.seed);
     let kind = config.model;
-    let (value, selected) = match config.value {
-        Some(v) => (v, None),
+    let (hyper, selected) = match config.value {
+        Some(v) => {
+            let hyper = match kind.hyperparameters(v, config.seed) {
+                Hyperparameters::Elm(p) => {
+                    Hyperparameters::Elm(p.linear(config.options.linear_part()))
+                }
+                other => other,
+            };
+            (hyper, None)
+        }
         None => {
             // Select on a validation split carved from the training rows only, so
             // the held-out test rows stay unseen.
             let s = sweep_rows(
                 kind,
-                &kind.default_range(),
-                TRAIN_SWEEP_REPEATS,
+                &config.options,
                 config.seed,
                 &train_rows,
                 config.seed.wrapping_add(1),
@@ -154,23 +184,32 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
                 criterion: s.criterion,
                 parameter: s.parameter,
                 value: s.best,
+                at_edge: s.at_edge,
+                sweep: s,
             };
-            (s.best, Some(selected))
+            (selected.sweep.hyperparameters.clone(), Some(selected))
         }
     };
-    let hyper = kind.hyperparameters(value, config.seed);
-    let model = IkModel::fit(
-        &hyper,
-        &train_rows.inputs,
-        &train_rows.outputs,
-        &xy.input_columns,
-        &xy.output_columns,
-    )
-    .map_err(|source| WorkflowError::Fit {
-        kind: kind.name(),
-        file: config.data.data().display().to_string(),
-        source,
-    })?;
+    let value = selected
+        .as_ref()
+        .map_or(config.value.unwrap_or(0), |s| s.value);
+    let fit = |inputs, outputs| {
+        IkModel::fit(
+            &hyper,
+            inputs,
+            outputs,
+            &xy.input_columns,
+            &xy.output_columns,
+        )
+        .map_err(|source| WorkflowError::Fit {
+            kind: kind.name(),
+            file: config.data.data().display().to_string(),
+            source,
+        })
+    };
+    progress.begin("fitting", 1);
+    let model = fit(&train_rows.inputs, &train_rows.outputs)?;
+    progress.advance();
     let test = if split.test.is_empty() {
         None
     } else {
@@ -194,7 +233,17 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
             metrics: xy.output_columns.iter().cloned().zip(metrics).collect(),
         })
     };
+    let refit = config.refit && !split.test.is_empty();
+    let model = if refit {
+        progress.begin("refitting on every row", 1);
+        let all = fit(&xy.inputs, &xy.outputs)?;
+        progress.advance();
+        all
+    } else {
+        model
+    };
     model.save(&config.out)?;
+    let selection_time_s = selected.as_ref().map_or(0.0, |s| s.sweep.selection_time_s);
     Ok(TrainReport {
         hyperparameters: model.hyperparameters().clone(),
         model: model.kind(),
@@ -203,7 +252,11 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
         test,
         test_rows: split.test.len(),
         train_rows: model.training_rows(),
+        refit,
         train_time_s: model.train_time_s(),
+        fit_time_s: model.train_time_s(),
+        selection_time_s,
+        total_time_s: started.elapsed().as_secs_f64(),
         training_data_sha256: model.training_data_sha256().to_string(),
         conflicting_duplicates: xy.conflicting_duplicates,
         parameter: kind.parameter(),

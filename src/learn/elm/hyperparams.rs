@@ -48,9 +48,9 @@ pub enum Activation {
 /// - `seed`: the input weights and biases are drawn uniformly from [-1, 1] by
 ///   a ChaCha8 generator seeded with it (as in Huang's ELM reference code).
 /// - `linear`: also pass the inputs through as `d_in` linear columns of H
-///   beside the neurons (hpelm's `lin` neurons), default false: the output
-///   is then `H beta + x beta_lin`, and exactly linear data is fitted
-///   exactly whatever the hidden layer. Files written before the field
+///   beside the neurons (hpelm's `lin` neurons) and a constant column,
+///   default false: the output is then `H beta + [x, 1] beta_lin`, and
+///   exactly affine data is fitted exactly whatever the hidden layer. Files written before the field
 ///   existed read as false, and a false value is not written.
 /// - `block_rows`: at most this many rows of H are computed at a time
 ///   (default 1024; the rows are split into equal blocks); memory is

@@ -17,8 +17,8 @@ use crate::simd::dispatch;
 /// prediction needs. Shapes: `input_weights` is `L x d_in`, `biases` has `L`
 /// entries, `output_weights` is `L x d_out`. `packed` is derived from them
 /// (see [`Packed`]); build through [`Layers::new`] so it is never stale.
-/// `linear_weights` (`d_in x d_out`), when present, weigh the inputs
-/// themselves, passed through beside the neurons.
+/// `linear_weights` (`d_in + 1 x d_out`), when present, weigh the inputs
+/// themselves, passed through beside the neurons, and a constant (the last row).
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Layers {
     pub(super) activation: Activation,
@@ -47,18 +47,18 @@ impl Layers {
         }
     }
 
-    /// The same layers with the inputs' own weights (`d_in x d_out`).
+    /// The same layers with the linear part's weights (`d_in + 1 x d_out`).
     pub(super) fn with_linear(mut self, linear_weights: Option<RowMatrix>) -> Layers {
         self.linear_weights = linear_weights;
         self
     }
 
-    /// `out += x W_lin`, in input order: the one place the linear part is
-    /// added, so a single query and a batch get the same bits.
+    /// `out += [x, 1] W_lin`, in input order: the one place the linear
+    /// part is added, so a single query and a batch get the same bits.
     #[inline]
     fn add_linear(&self, x: &[f64], out: &mut [f64]) {
         if let Some(w) = &self.linear_weights {
-            for (xk, wk) in x.iter().zip(w.rows()) {
+            for (xk, wk) in x.iter().chain(&[1.0]).zip(w.rows()) {
                 for (o, w) in out.iter_mut().zip(wk) {
                     *o += xk * w;
                 }

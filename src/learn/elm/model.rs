@@ -102,7 +102,8 @@ struct ElmData {
     input_weights: RowMatrix,
     biases: Vec<f64>,
     output_weights: RowMatrix,
-    /// The inputs' own weights, `d_in x d_out`: only with `linear`.
+    /// The linear part's weights, `d_in + 1 x d_out` (the inputs', then the
+    /// constant's): only with `linear`.
     #[serde(default)]
     linear_weights: Option<RowMatrix>,
     train_inputs: RowMatrix,
@@ -165,7 +166,7 @@ impl TryFrom<ElmData> for Elm {
         }
         match (&d.linear_weights, params.linear()) {
             (Some(w), true) => {
-                shape("linear_weights", (d_in, d.output_weights.n_cols()), w)?;
+                shape("linear_weights", (d_in + 1, d.output_weights.n_cols()), w)?;
                 check_matrix("linear_weights", w)?;
             }
             (None, false) => {}
@@ -233,8 +234,8 @@ impl Elm {
         &self.layers.output_weights
     }
 
-    /// The inputs' own weights, `d_in x d_out`, when the model has a linear
-    /// part (`linear`).
+    /// The linear part's weights, `d_in + 1 x d_out` (the inputs', then the
+    /// constant's), when the model has one (`linear`).
     pub fn linear_weights(&self) -> Option<&RowMatrix> {
         self.layers.linear_weights.as_ref()
     }

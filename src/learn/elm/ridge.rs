@@ -1,6 +1,6 @@
 //! Choosing the ridge penalty from the fit's own normal equations: one
 //! eigendecomposition `A'A = V diag(s) V'` of the design (`A = H`, or
-//! `[H | X]` with a linear part) gives every penalty's solution
+//! `[H | X | 1]` with a linear part) gives every penalty's solution
 //! `beta = V diag(1 / (s + lambda)) V'A'Y`, so generalised cross-validation
 //! (GCV) costs O(k m) per penalty, and, with the rows rotated into the
 //! eigenbasis once, the exact leave-one-out error (PRESS) O(n k m).
@@ -145,7 +145,10 @@ impl ElmValidParams {
             RowMatrix::zeros(l, 0),
         );
         let (targets, k) = if self.linear() {
-            (inputs_beside_outputs(inputs, outputs), l + inputs.n_cols())
+            (
+                inputs_beside_outputs(inputs, outputs),
+                l + inputs.n_cols() + 1,
+            )
         } else {
             (outputs.clone(), l)
         };
@@ -259,7 +262,7 @@ mod tests {
     use crate::learn::elm::hyperparams::ElmParams;
     use crate::learn::elm::testing::*;
 
-    /// The design `A` as plain rows: H, then X with a linear part.
+    /// The design `A` as plain rows: H, then X and 1 with a linear part.
     fn design(params: &ElmValidParams, x: &RowMatrix) -> DMatrix<f64> {
         let (w, b) = draw_hidden(params, x.n_cols());
         let h = Layers::new(
@@ -269,14 +272,30 @@ mod tests {
             RowMatrix::zeros(params.n_hidden(), 0),
         )
         .hidden_matrix(x);
-        let extra = if params.linear() { x.n_cols() } else { 0 };
-        DMatrix::from_fn(x.n_rows(), h.n_cols() + extra, |i, j| {
-            if j < h.n_cols() {
-                h.get(i, j)
-            } else {
-                x.get(i, j - h.n_cols())
-            }
+        let (l, d) = (h.n_cols(), x.n_cols());
+        let extra = if params.linear() { d + 1 } else { 0 };
+        DMatrix::from_fn(x.n_rows(), l + extra, |i, j| match j {
+            j if j < l => h.get(i, j),
+            j if j < l + d => x.get(i, j - l),
+            _ => 1.0,
         })
+    }
+
+    /// `cond(A'A + lambda I) <= 1e6`: where any two solves, ours or the
+    /// brute force, agree to 1e-9 (sigmoids of small inputs are nearly
+    /// affine, so with a linear part A'A itself is nearly singular and the
+    /// smallest penalties measure the rounding of the brute force).
+    fn well_conditioned(a: &DMatrix<f64>, ridge: f64) -> bool {
+        let s = (a.transpose() * a).symmetric_eigenvalues();
+        (s.max() + ridge) / (s.min().max(0.0) + ridge) <= 1e6
+    }
+
+    /// Queries in [-1, 1], as `IkModel` scales them: far larger inputs
+    /// saturate the sigmoids into near-constant columns, and the smallest
+    /// penalties would test the conditioning of the brute force instead.
+    fn scaled_queries(n: usize) -> RowMatrix {
+        let q = queries(n);
+        RowMatrix::from_vec(n, 3, q.as_slice().iter().map(|v| v / 7.2).collect()).unwrap()
     }
 
     /// Brute force: for each row, the ridge solution of the other rows,
@@ -301,7 +320,7 @@ mod tests {
 
     #[test]
     fn press_equals_brute_force_leave_one_out() {
-        let x = queries(60);
+        let x = scaled_queries(60);
         let y = targets(&x);
         for linear in [false, true] {
             // Blocks of 25 rows: the per-block sums are added in order.
@@ -313,7 +332,12 @@ mod tests {
                 .unwrap();
             let path = p.ridge_path(&x, &y, RidgeCriterion::Press).unwrap();
             let a = design(&p, &x);
-            for s in path.scores.iter().step_by(4) {
+            let tested = path.scores.iter().filter(|s| well_conditioned(&a, s.ridge));
+            assert!(
+                tested.count() >= 10,
+                "linear {linear}: too few penalties tested"
+            );
+            for s in path.scores.iter().filter(|s| well_conditioned(&a, s.ridge)) {
                 let brute = leave_one_out(&a, &y, s.ridge);
                 assert!(
                     (s.score - brute).abs() <= 1e-9 * brute,
@@ -327,14 +351,14 @@ mod tests {
 
     #[test]
     fn gcv_equals_its_formula_on_the_explicit_hat_matrix() {
-        let x = queries(50);
+        let x = scaled_queries(50);
         let y = targets(&x);
         let p = ElmParams::new(9).seed(5).linear(true).check().unwrap();
         let path = p.ridge_path(&x, &y, RidgeCriterion::Gcv).unwrap();
         let a = design(&p, &x);
         let (n, k) = a.shape();
         let yy = DMatrix::from_fn(n, 2, |i, j| y.get(i, j));
-        for s in path.scores.iter().step_by(5) {
+        for s in path.scores.iter().filter(|s| well_conditioned(&a, s.ridge)) {
             let hat = &a
                 * (a.transpose() * &a + DMatrix::identity(k, k) * s.ridge)
                     .lu()
@@ -345,7 +369,7 @@ mod tests {
             let dof = n as f64 - hat.trace();
             let direct = n as f64 * rss / (dof * dof);
             assert!(
-                (s.score - direct).abs() <= 1e-7 * direct,
+                (s.score - direct).abs() <= 1e-9 * direct,
                 "ridge {:e}: {} vs {direct}",
                 s.ridge,
                 s.score

@@ -47,14 +47,16 @@ pub(super) fn design_normal_equations(
     )
 }
 
-/// `[X | Y]`: the outputs a fit with a linear part streams beside H, so
-/// every pass sees the inputs as `d_in` more columns of the design.
+/// `[X | 1 | Y]`: the outputs a fit with a linear part streams beside H, so
+/// every pass sees the inputs and a constant as `d_in + 1` more columns of
+/// the design (the constant makes an affine map exact: no neuron is).
 pub(super) fn inputs_beside_outputs(inputs: &RowMatrix, outputs: &RowMatrix) -> RowMatrix {
     let (d, m) = (inputs.n_cols(), outputs.n_cols());
-    let mut xy = RowMatrix::zeros(inputs.n_rows(), d + m);
+    let mut xy = RowMatrix::zeros(inputs.n_rows(), d + 1 + m);
     for ((r, x), y) in xy.rows_mut().zip(inputs.rows()).zip(outputs.rows()) {
         r[..d].copy_from_slice(x);
-        r[d..].copy_from_slice(y);
+        r[d] = 1.0;
+        r[d + 1..].copy_from_slice(y);
     }
     xy
 }
@@ -265,9 +267,10 @@ fn ridge_design(aug: &Augmented, k: usize, ridge: f64) -> Result<DMatrix<f64>, E
 }
 
 /// The output weights of an ELM with a linear part: the design is
-/// `[H | X]`, solved by the streamed QR (`ridge` 0: the refinement's
+/// `[H | X | 1]`, solved by the streamed QR (`ridge` 0: the refinement's
 /// residual pass knows only H) or by Cholesky with the ridge on every
-/// column. Returns the neurons' weights (`L x m`) and the inputs' (`d_in x m`).
+/// column. Returns the neurons' weights (`L x m`) and the linear part's
+/// (`d_in + 1 x m`: the inputs', then the constant's).
 pub(super) fn solve_with_linear(
     hidden: &Layers,
     inputs: &RowMatrix,
@@ -277,7 +280,7 @@ pub(super) fn solve_with_linear(
 ) -> Result<(RowMatrix, RowMatrix), ElmError> {
     let xy = inputs_beside_outputs(inputs, outputs);
     let aug = Augmented::new(hidden, inputs, &xy, block_rows);
-    let (l, d) = (hidden.n_hidden(), inputs.n_cols());
+    let (l, d) = (hidden.n_hidden(), inputs.n_cols() + 1);
     let beta = if ridge == 0.0 {
         solve_qr_design(&aug, l + d)?
     } else {

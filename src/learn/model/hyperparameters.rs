@@ -51,14 +51,15 @@ impl Hyperparameters {
                 Ok(p) => {
                     let ridge = p.ridge();
                     format!(
-                        "H = {}, {:?}{}",
+                        "H = {}, {:?}{}{}",
                         p.n_hidden(),
                         p.activation(),
                         if ridge > 0.0 {
-                            format!(", ridge {ridge:e}")
+                            format!(", ridge {ridge:.3e}")
                         } else {
                             String::new()
-                        }
+                        },
+                        if p.linear() { ", linear" } else { "" }
                     )
                 }
                 Err(e) => format!("invalid: {e}"),

@@ -1,0 +1,132 @@
+//! One candidate of a sweep: fitted through [`IkModel::fit`] on one fold's
+//! fitting rows and scored on them and on its validation rows.
+
+use super::{ModelKind, SweepData};
+use crate::dataset::scaling::MinMaxScaler;
+use crate::learn::ParamGuard;
+use crate::learn::elm::{ElmParams, RidgeCriterion};
+use crate::learn::metrics::score;
+use crate::learn::model::{Fitted, Hyperparameters, IkModel, ModelError};
+use crate::matrix::RowMatrix;
+
+/// How the ELM's candidates are built beside their hidden size.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct ElmChoice {
+    pub(super) linear: bool,
+    /// `None`: plain least squares (the paper's); else the penalty is chosen
+    /// per candidate by this criterion on the candidate's fitting rows.
+    pub(super) ridge: Option<RidgeCriterion>,
+}
+
+/// A fitted candidate: accuracies per output, (BIC, AIC) for the GMM, the
+/// ELM's ridge, fit time.
+pub(super) struct Candidate {
+    pub(super) train_acc: Vec<f64>,
+    pub(super) val_acc: Vec<f64>,
+    pub(super) criteria: Option<(f64, f64)>,
+    pub(super) ridge: Option<f64>,
+    pub(super) fit_time_s: f64,
+}
+
+fn elm_fit_error(e: crate::learn::elm::ElmError) -> ModelError {
+    ModelError::Fit {
+        kind: "elm",
+        source: e.into(),
+    }
+}
+
+/// The hyperparameters of value `value`: for the ELM with its linear part
+/// and, when a criterion is given, the penalty it picks on the fitting rows
+/// in the scaled units `IkModel::fit` will use.
+fn candidate_hyperparameters(
+    kind: ModelKind,
+    value: usize,
+    seed: u64,
+    elm: ElmChoice,
+    data: &SweepData<'_>,
+) -> Result<Hyperparameters, ModelError> {
+    let hyper = kind.hyperparameters(value, seed);
+    let Hyperparameters::Elm(p) = hyper else {
+        return Ok(hyper);
+    };
+    let p = p.linear(elm.linear);
+    let Some(criterion) = elm.ridge else {
+        return Ok(Hyperparameters::Elm(p));
+    };
+    let scaled = |m: &RowMatrix| MinMaxScaler::fit(m).map(|s| s.transform(m));
+    let (Ok(x), Ok(y)) = (scaled(data.train_inputs), scaled(data.train_outputs)) else {
+        // A constant column: IkModel::fit names it.
+        return Ok(Hyperparameters::Elm(p));
+    };
+    let checked = p.check_ref().map_err(elm_fit_error)?;
+    let path = checked
+        .ridge_path(&x, &y, criterion)
+        .map_err(elm_fit_error)?;
+    Ok(Hyperparameters::Elm(
+        ElmParams::from(*checked).ridge(path.best),
+    ))
+}
+
+pub(super) fn evaluate_candidate(
+    kind: ModelKind,
+    value: usize,
+    seed: u64,
+    elm: ElmChoice,
+    data: &SweepData<'_>,
+) -> Result<Candidate, ModelError> {
+    let hyper = candidate_hyperparameters(kind, value, seed, elm, data)?;
+    let model = IkModel::fit(
+        &hyper,
+        data.train_inputs,
+        data.train_outputs,
+        data.input_columns,
+        data.output_columns,
+    )?;
+    let acc = |x: &RowMatrix, y: &RowMatrix| -> Result<Vec<f64>, ModelError> {
+        let (pred, _) = model.predict_batch(x)?;
+        Ok(score(y, &pred, model.output_scaler())
+            .into_iter()
+            .map(|m| m.accuracy_pct)
+            .collect())
+    };
+    let train_acc = acc(data.train_inputs, data.train_outputs)?;
+    let val_acc = acc(data.val_inputs, data.val_outputs)?;
+    let criteria = match model.fitted() {
+        Fitted::Gmr(g) => {
+            let joint = joint_normalized(&model, data.train_inputs, data.train_outputs);
+            let fit_err = |e: crate::learn::gmr::GmrError| ModelError::Fit {
+                kind: "gmr",
+                source: e.into(),
+            };
+            Some((
+                g.gmm().bic(&joint).map_err(fit_err)?,
+                g.gmm().aic(&joint).map_err(fit_err)?,
+            ))
+        }
+        _ => None,
+    };
+    let ridge = match &hyper {
+        Hyperparameters::Elm(p) => p.check_ref().ok().map(|p| p.ridge()),
+        _ => None,
+    };
+    Ok(Candidate {
+        train_acc,
+        val_acc,
+        criteria,
+        ridge,
+        fit_time_s: model.train_time_s(),
+    })
+}
+
+/// The training rows as the GMM saw them: `[inputs, outputs]` normalised.
+pub fn joint_normalized(model: &IkModel, inputs: &RowMatrix, outputs: &RowMatrix) -> RowMatrix {
+    let x = model.input_scaler().transform(inputs);
+    let y = model.output_scaler().transform(outputs);
+    let d = x.n_cols() + y.n_cols();
+    let mut joint = RowMatrix::zeros(x.n_rows(), d);
+    for ((r, x), y) in joint.rows_mut().zip(x.rows()).zip(y.rows()) {
+        r[..x.len()].copy_from_slice(x);
+        r[x.len()..].copy_from_slice(y);
+    }
+    joint
+}
