@@ -801,3 +801,92 @@ fn train_and_select_choose_the_same_value() {
         );
     }
 }
+
+/// `train` scores on its held-out rows, then saves a model refitted on every
+/// row (`training_rows` in the file is n); `--no-refit` saves the scored
+/// model, fitted without them. The test scores are the same either way.
+#[test]
+fn train_refits_on_every_row_unless_told_not_to() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    for (model, flag, value) in [("knn", "--k", "3"), ("elm", "--hidden", "20")] {
+        let run = |name: &str, extra: &[&str]| {
+            let out = dir.path().join(name);
+            let j = success_json(
+                bin()
+                    .args(["train", "--model", model, flag, value, "--json", "--data"])
+                    .arg(&data)
+                    .args(extra)
+                    .arg("--out")
+                    .arg(&out),
+            );
+            let file: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+            (j, file)
+        };
+        let extra: &[&str] = if model == "elm" { &["--linear"] } else { &[] };
+        let (refit, refit_file) = run("refit.json", extra);
+        let (kept, kept_file) = run("kept.json", &[extra, &["--no-refit"]].concat());
+        assert_eq!(
+            (refit["refit"].clone(), kept["refit"].clone()),
+            (true.into(), false.into())
+        );
+        assert_eq!(refit_file["training_rows"], 1500, "{model}");
+        assert_eq!(kept_file["training_rows"], 1350, "{model}");
+        assert_eq!(refit["train_rows"], 1500);
+        assert_ne!(
+            refit_file["training_data_sha256"], kept_file["training_data_sha256"],
+            "{model}"
+        );
+        assert_ne!(refit_file["fitted"], kept_file["fitted"], "{model}");
+        assert_eq!(
+            refit["test"], kept["test"],
+            "{model}: the scores are the held-out model's"
+        );
+        if model == "elm" {
+            assert_eq!(refit_file["hyperparameters"]["linear"], true);
+            // The refitted linear model loads and predicts.
+            bin()
+                .args(["evaluate", "--model"])
+                .arg(dir.path().join("refit.json"))
+                .arg("--data")
+                .arg(&data)
+                .assert()
+                .success();
+        }
+    }
+}
+
+/// A choice at the top of a given range is a warning in the summary and in
+/// the JSON; the summary gives the selection and fit times apart.
+#[test]
+fn an_edge_choice_is_a_warning_in_the_summary_and_the_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset(dir.path());
+    let args = |json: bool| {
+        let mut c = bin();
+        c.args(["train", "--model", "gmr", "--range", "1-3", "--data"])
+            .arg(&data)
+            .arg("--out")
+            .arg(dir.path().join("g.json"));
+        if json {
+            c.arg("--json");
+        }
+        c
+    };
+    let j = success_json(&mut args(true));
+    assert_eq!(j["selected"]["value"], 3);
+    assert_eq!(j["selected"]["at_edge"], true);
+    assert!(
+        j["selected"]["sweep"]["warning"]
+            .as_str()
+            .unwrap()
+            .contains("components = 3 is at the top")
+    );
+    assert!(j["selection_time_s"].as_f64().unwrap() > 0.0);
+    assert!(j["total_time_s"].as_f64().unwrap() >= j["selection_time_s"].as_f64().unwrap());
+    args(false).assert().success().stdout(
+        predicate::str::contains("warning: components = 3 is at the top")
+            .and(predicate::str::contains("time: selection")),
+    );
+}

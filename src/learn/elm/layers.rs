@@ -100,9 +100,15 @@ impl Layers {
     }
 
     pub(super) fn predict_into(&self, x: &[f64], out: &mut [f64]) {
+        self.neurons_into(x, out);
+        self.add_linear(x, out);
+    }
+
+    /// `out = H(x) beta`; apart from [`Layers::predict_into`] because the
+    /// dispatch returns from the function it is in.
+    fn neurons_into(&self, x: &[f64], out: &mut [f64]) {
         let (p, a) = (&self.packed, self.activation);
         dispatch!(lanes predict_kernel, p: &Packed, a: Activation, x: &[f64], out: &mut [f64]);
-        self.add_linear(x, out);
     }
 
     /// Row by row as [`Layers::predict_into`] (the same bits: rows are
@@ -120,8 +126,18 @@ impl Layers {
     }
 
     fn predict_block(&self, inputs: &[f64], out: &mut [f64]) {
+        self.neurons_block(inputs, out);
+        if self.linear_weights.is_some() {
+            let (d, m) = (self.packed.n_inputs, self.packed.n_outputs);
+            for (x, o) in inputs.chunks_exact(d).zip(out.chunks_exact_mut(m)) {
+                self.add_linear(x, o);
+            }
+        }
+    }
+
+    /// The neurons' part of [`Layers::predict_block`] (the dispatch returns).
+    fn neurons_block(&self, inputs: &[f64], out: &mut [f64]) {
         let (p, a) = (&self.packed, self.activation);
-        let (d, m) = (p.n_inputs, p.n_outputs);
         dispatch!(
             lanes predict_rows_kernel,
             p: &Packed,
@@ -129,11 +145,6 @@ impl Layers {
             inputs: &[f64],
             out: &mut [f64],
         );
-        if self.linear_weights.is_some() {
-            for (x, o) in inputs.chunks_exact(d).zip(out.chunks_exact_mut(m)) {
-                self.add_linear(x, o);
-            }
-        }
     }
 }
 

@@ -1,0 +1,179 @@
+//! The search `train` and `select` share: it grows past its starting grid
+//! until the choice is inside, says when a choice is at the edge, and is
+//! deterministic with folds; the ELM's linear part.
+
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use tendon_ik::learn::elm::ElmParams;
+use tendon_ik::learn::model::Hyperparameters;
+use tendon_ik::learn::select::{ModelKind, Search, Stop, ValidationSplit, search};
+use tendon_ik::learn::{Learner, ParamGuard, Regressor};
+use tendon_ik::matrix::RowMatrix;
+
+fn columns(names: &[&str]) -> Vec<String> {
+    names.iter().map(|s| s.to_string()).collect()
+}
+
+/// `n` rows of a 2-D mixture of 20 well separated round components (a 5 x 4
+/// grid of centres), split into one input and one output column.
+fn mixture_of_20(n: usize, seed: u64) -> (RowMatrix, RowMatrix) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut x = RowMatrix::zeros(n, 1);
+    let mut y = RowMatrix::zeros(n, 1);
+    for i in 0..n {
+        let c = i % 20;
+        let (cx, cy) = ((c % 5) as f64 * 10.0, (c / 5) as f64 * 10.0);
+        // A sum of uniforms: round, light-tailed, sd about 0.6.
+        let g = |rng: &mut ChaCha8Rng| (0..4).map(|_| rng.random_range(-0.5..0.5)).sum::<f64>();
+        x.set(i, 0, cx + 1.2 * g(&mut rng));
+        y.set(i, 0, cy + 1.2 * g(&mut rng));
+    }
+    (x, y)
+}
+
+fn gmr_search(values: Vec<usize>, grow: bool) -> tendon_ik::learn::select::Sweep {
+    let (x, y) = mixture_of_20(2000, 5);
+    let split = ValidationSplit::new(&x, &y, 1);
+    let (ic, oc) = (columns(&["a"]), columns(&["b"]));
+    let mut plan = Search::wide(ModelKind::Gmr, 3);
+    plan.values = values;
+    plan.grow = grow;
+    search(ModelKind::Gmr, &plan, &[split.data(&ic, &oc)], &|| {}).unwrap()
+}
+
+#[test]
+fn the_gmr_search_grows_past_15_until_bic_turns_on_a_20_component_mixture() {
+    let s = gmr_search(ModelKind::Gmr.default_range(), true);
+    let values: Vec<usize> = s.points.iter().map(|p| p.value).collect();
+    assert!(s.best > 15, "chose {} over {values:?}", s.best);
+    assert_eq!(s.stop, Stop::Turned, "{values:?}");
+    assert!(!s.at_edge && s.warning.is_none(), "{:?}", s.warning);
+    // The whole curve: the starting grid and the values grown past it,
+    // at least EDGE_WINDOW of them after the choice.
+    assert_eq!(&values[..15], &(1..=15).collect::<Vec<_>>()[..]);
+    let at = values.iter().position(|&v| v == s.best).unwrap();
+    assert!(values.len() - at > 3, "{values:?}");
+    assert!(s.points.iter().all(|p| p.bic.is_some()));
+}
+
+#[test]
+fn a_range_too_small_gives_an_edge_warning() {
+    let s = gmr_search((1..=6).collect(), false);
+    assert_eq!((s.best, s.stop), (6, Stop::FixedRange));
+    assert!(s.at_edge);
+    let w = s.warning.expect("a warning");
+    assert!(w.contains("components = 6") && w.contains("--range"), "{w}");
+    // The same range from below: k = 25..30 on this mixture is past the optimum.
+    let low = gmr_search((25..=28).collect(), false);
+    assert_eq!(low.best, 25);
+    assert!(low.at_edge && low.warning.unwrap().contains("smallest"));
+}
+
+/// A smooth 3 -> 2 map with a little noise, for KNN and the ELM.
+fn smooth(n: usize, seed: u64) -> (RowMatrix, RowMatrix) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut x = RowMatrix::zeros(n, 3);
+    let mut y = RowMatrix::zeros(n, 2);
+    for i in 0..n {
+        let v: [f64; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+        x.row_mut(i).copy_from_slice(&v);
+        let e: f64 = rng.random_range(-0.02..0.02);
+        y.row_mut(i)
+            .copy_from_slice(&[(2.0 * v[0]).sin() + v[1] * v[2] + e, v[0] * v[1] - e]);
+    }
+    (x, y)
+}
+
+#[test]
+fn k_fold_search_is_deterministic_per_seed() {
+    let (x, y) = smooth(400, 2);
+    let (ic, oc) = (columns(&["a", "b", "c"]), columns(&["u", "v"]));
+    let run = |split_seed: u64| {
+        let folds = ValidationSplit::folds(&x, &y, 4, split_seed);
+        let data: Vec<_> = folds.iter().map(|f| f.data(&ic, &oc)).collect();
+        let plan = Search::fixed(&[1, 3, 6, 12], 1, 7);
+        let s = search(ModelKind::Knn, &plan, &data, &|| {}).unwrap();
+        assert_eq!(s.folds, 4);
+        s.points
+            .iter()
+            .map(|p| (p.value, p.validation_accuracy_pct.clone()))
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(11), run(11));
+    assert_ne!(run(11), run(12), "the folds do not depend on the seed");
+}
+
+#[test]
+fn the_elm_search_chooses_a_ridge_per_size_and_carries_it_into_the_choice() {
+    let (x, y) = smooth(600, 4);
+    let (ic, oc) = (columns(&["a", "b", "c"]), columns(&["u", "v"]));
+    let split = ValidationSplit::new(&x, &y, 1);
+    let mut plan = Search::wide(ModelKind::Elm, 1);
+    plan.values = vec![10, 40, 160];
+    plan.grow = false;
+    plan.repeats = 2;
+    plan.linear = true;
+    let s = search(ModelKind::Elm, &plan, &[split.data(&ic, &oc)], &|| {}).unwrap();
+    assert!(s.points.iter().all(|p| p.ridge.is_some_and(|r| r > 0.0)));
+    let Hyperparameters::Elm(p) = &s.hyperparameters else {
+        panic!("{:?}", s.hyperparameters)
+    };
+    let p = p.check_ref().unwrap();
+    let point = s.points.iter().find(|q| q.value == s.best).unwrap();
+    assert_eq!((p.n_hidden(), Some(p.ridge())), (s.best, point.ridge));
+    assert!(p.linear());
+}
+
+/// Exactly affine data: the linear part fits it exactly, with any hidden
+/// layer and with the least-squares or a (negligible) ridge solve; without
+/// the linear part the sigmoids only approximate it.
+#[test]
+fn an_elm_with_a_linear_part_is_exact_on_affine_data() {
+    let (x, _) = smooth(300, 9);
+    let y = RowMatrix::from_vec(
+        300,
+        2,
+        x.rows()
+            .flat_map(|r| [0.5 + 2.0 * r[0] - r[1] + 0.25 * r[2], -1.0 + 3.0 * r[2]])
+            .collect(),
+    )
+    .unwrap();
+    let (q, _) = smooth(50, 10);
+    let truth = |r: &[f64]| [0.5 + 2.0 * r[0] - r[1] + 0.25 * r[2], -1.0 + 3.0 * r[2]];
+    let worst = |elm: &tendon_ik::learn::elm::Elm| {
+        q.rows()
+            .map(|r| {
+                let mut out = [0.0; 2];
+                elm.predict_into(r, &mut out);
+                let t = truth(r);
+                (out[0] - t[0]).abs().max((out[1] - t[1]).abs())
+            })
+            .fold(0.0, f64::max)
+    };
+    for ridge in [1e-12, 0.0] {
+        let elm = ElmParams::new(8)
+            .linear(true)
+            .ridge(ridge)
+            .seed(2)
+            .check()
+            .unwrap()
+            .fit(&x, &y)
+            .unwrap();
+        assert!(worst(&elm) < 1e-9, "ridge {ridge}: {}", worst(&elm));
+        assert_eq!(elm.linear_weights().unwrap().n_rows(), 4);
+        // A batch gives the bits of single queries.
+        let batch = elm.predict_batch(&q);
+        for (i, r) in q.rows().enumerate() {
+            let mut out = [0.0; 2];
+            elm.predict_into(r, &mut out);
+            assert_eq!(batch.row(i), &out);
+        }
+    }
+    let plain = ElmParams::new(8)
+        .seed(2)
+        .check()
+        .unwrap()
+        .fit(&x, &y)
+        .unwrap();
+    assert!(worst(&plain) > 1e-6, "{}", worst(&plain));
+}
