@@ -98,10 +98,8 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         "  time: selection {:.2} s, fit {:.4} s, total {:.2} s",
         r.selection_time_s, r.fit_time_s, r.total_time_s
     )?;
-    if let Some(s) = &r.selected {
-        if let Some(w) = &s.sweep.warning {
-            writeln!(out, "  warning: {w}")?;
-        }
+    if let Some(w) = r.selected.as_ref().and_then(|s| s.sweep.warning.as_ref()) {
+        writeln!(out, "  warning: {w}")?;
     }
     if r.conflicting_duplicates > 0 {
         writeln!(
