@@ -112,6 +112,15 @@ mod elm {
         bencher.bench(|| params.fit(black_box(&x), black_box(&y)).unwrap());
     }
 
+    /// Issue 19's target: 1600 hidden on 27,000 rows, the top of the
+    /// default search, with the ridge the search gives it and without.
+    #[divan::bench(args = [0.0, 1e-6], sample_count = 3, sample_size = 1)]
+    fn fit_27k_1600_hidden(bencher: Bencher, ridge: f64) {
+        let (x, y) = data(27_000, 1);
+        let params = ElmParams::new(1600).ridge(ridge).check().unwrap();
+        bencher.bench(|| params.fit(black_box(&x), black_box(&y)).unwrap());
+    }
+
     #[divan::bench]
     fn query_one(bencher: Bencher) {
         let (x, y) = data(N_TRAIN, 1);
