@@ -36,6 +36,17 @@ fn train(data: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
     )
 }
 
+/// Segments of a collected file as history derivation counts them: a step
+/// in `t_s` longer than three median steps starts a new one.
+fn segments_in(data: &Path) -> usize {
+    let t = read_csv(data).unwrap().column("t_s").unwrap();
+    let steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let mut sorted = steps.clone();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    1 + steps.iter().filter(|d| **d > 3.0 * median).count()
+}
+
 #[test]
 fn protocols_are_seeded_and_the_paper_one_is_unchanged() {
     let dir = tempfile::tempdir().unwrap();
@@ -113,8 +124,16 @@ fn a_history_model_records_it_and_is_fed_in_evaluate_predict_and_track() {
         &hist,
         &["--history", "prev-command", "--test-fraction", "0"],
     );
-    // The first row has no previous row.
-    assert_eq!(r["train_rows"], 1299);
+    // The first row of each segment has no previous row; `collect` waits for
+    // the tip to settle after each jump of the command, and the wait is a gap
+    // in t_s that starts a new segment.
+    let segments = segments_in(&data);
+    assert!(
+        segments >= 2,
+        "the bidirectional protocol jumps: {segments}"
+    );
+    let history_rows = 1300 - segments;
+    assert_eq!(r["train_rows"], history_rows);
     assert_eq!(r["history"]["prev_command"], true);
     let r = train(&data, &stat, &["--test-fraction", "0"]);
     assert_eq!(r["train_rows"], 1300);
@@ -143,7 +162,7 @@ fn a_history_model_records_it_and_is_fed_in_evaluate_predict_and_track() {
             .arg("--data")
             .arg(&data),
     );
-    assert_eq!(v["rows"], 1299);
+    assert_eq!(v["rows"], history_rows);
     assert!(v["metrics"]["right"]["rmse"].as_f64().unwrap().is_finite());
 
     // predict runs free: each row's previous command is the prediction

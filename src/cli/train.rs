@@ -6,6 +6,7 @@ use tendon_ik::learn::select::ModelKind;
 use tendon_ik::workflow::{TrainConfig, train};
 
 use super::common::{Bars, DataArgs, report_stream, write_json};
+use super::select::SearchArgs;
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
@@ -35,6 +36,12 @@ pub struct TrainArgs {
     /// (the tip's motion since) and lag=N (default 1) (docs/HYSTERESIS.md).
     #[arg(long, value_name = "SPEC", default_value = "none", value_parser = parse_history)]
     history: tendon_ik::learn::model::History,
+    #[command(flatten)]
+    search: SearchArgs,
+    /// Save the model fitted without the held-out test rows instead of
+    /// refitting it on every row after scoring.
+    #[arg(long)]
+    no_refit: bool,
     /// Where to write the model file (JSON).
     #[arg(long)]
     out: PathBuf,
@@ -66,8 +73,10 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
     tendon_ik::fsutil::refuse_output_naming_input(&a.out, &[&a.data.data])?;
     let config = TrainConfig::new(a.data.config()?.history(a.history), model, &a.out)
         .value(given)
+        .options(a.search.options(model)?)
         .test_fraction(a.test_fraction)?
         .seed(a.data.seed)
+        .refit(!a.no_refit)
         .ensemble(a.ensemble);
     let bars = Bars::new(a.json);
     let r = train(&config, &bars)?;
@@ -87,19 +96,30 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
     }
     writeln!(
         out,
-        "trained {} ({} = {}{}) on {} rows in {:.4} s -> {}",
+        "trained {} ({}{}) on {} rows{} -> {}",
         r.model,
-        r.parameter,
-        r.value,
+        r.hyperparameters.summary(),
         if r.selected.is_some() {
             ", selected"
         } else {
             ""
         },
         r.train_rows,
-        r.train_time_s,
+        if r.refit {
+            ", refitted on every row after the test scores"
+        } else {
+            ""
+        },
         r.out
     )?;
+    writeln!(
+        out,
+        "  time: selection {:.2} s, fit {:.4} s, total {:.2} s",
+        r.selection_time_s, r.fit_time_s, r.total_time_s
+    )?;
+    if let Some(w) = r.selected.as_ref().and_then(|s| s.sweep.warning.as_ref()) {
+        writeln!(out, "  warning: {w}")?;
+    }
     writeln!(out, "  hyperparameters: {}", r.hyperparameters.summary())?;
     if let Some(sel) = &r.selected {
         writeln!(out, "  {}", choice_line(sel))?;
@@ -123,7 +143,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
             let m = &test.metrics[c];
             writeln!(
                 out,
-                "  {c:>10}: accuracy {:.2} %  RMSE {:.4}  MAE {:.4}  R2 {:.4}  ({} test rows)",
+                "  {c:>10}: accuracy {:.2} %  RMSE {:.4}  MAE {:.4}  R2 {:.4}  ({} held-out test rows)",
                 m.accuracy_pct, m.rmse, m.mae, m.r2, r.test_rows
             )?;
         }

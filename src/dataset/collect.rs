@@ -31,12 +31,6 @@ use crate::kinematics::cc;
 use crate::matrix::RowMatrix;
 use crate::robot::{RobotError, RobotModel, RobotState, ServoCommand, SimError, StepOutput, step};
 
-/// A change of a servo command between two samples past which a planned
-/// protocol waits for the tip to settle (a smooth excitation stays far below).
-const JUMP_DEG: f64 = 30.0;
-/// A stage move between two samples past which a planned protocol settles.
-const JUMP_MM: f64 = 1.0;
-
 /// The collected table's columns, in order: the measured tip, the commands
 /// as applied, the stage, the true tip, then the encoders' readings of the
 /// servos and the constraint tube's position.
@@ -252,7 +246,6 @@ pub fn collect_with(
     let last_segment = params.sweeps() - 1;
     let per_tube = params.bend_steps * params.insertions;
     let mut previous_segment = None;
-    let mut previous_cmd = None;
     for k in 0..params.samples {
         let t = k as f64 * dt;
         let seg = ((t / sweep) as usize).min(last_segment);
@@ -268,24 +261,15 @@ pub fn collect_with(
         let phi = params.phi_rate_rad_per_s * (t - seg as f64 * sweep);
         let planned = plan.command(model, params, t);
         let cmd = planned.unwrap_or_else(|| cc::command_for(model, theta, phi, insertion));
-        // The paper's protocol jumps where a sweep starts; the other
-        // protocols jump where their grid steps (bidirectional) and where
-        // the tube moves between their equal shares of the run.
+        // The paper's protocol jumps where a sweep starts; the others where
+        // their own parts start and where the tube moves between their equal
+        // shares of the run.
         let segment = match planned {
-            None => seg,
-            Some(_) => k * params.tubes() / params.samples,
+            None => (seg, 0),
+            Some(_) => (k * params.tubes() / params.samples, plan.block(params, t)),
         };
-        let jumped = planned.is_some()
-            && previous_cmd.is_some_and(|p: ServoCommand| {
-                (cmd.right_deg - p.right_deg)
-                    .abs()
-                    .max((cmd.left_deg - p.left_deg).abs())
-                    > JUMP_DEG
-                    || (cmd.insertion_mm - p.insertion_mm).abs() > JUMP_MM
-            });
-        previous_cmd = Some(cmd);
-        if previous_segment != Some(segment) || jumped {
-            let tube_i = if planned.is_none() { tube_i } else { segment };
+        if previous_segment != Some(segment) {
+            let tube_i = if planned.is_none() { tube_i } else { segment.0 };
             if let Some(&tube) = params.tube_positions_mm.get(tube_i) {
                 state.set_constraint_tube_mm(model, tube)?;
             }

@@ -175,6 +175,21 @@ impl Plan {
         }
     }
 
+    /// The part of a planned protocol that time `t_s` falls in: the
+    /// commands jump only where it changes (the bidirectional protocol's grid
+    /// steps); the babble is one smooth part.
+    pub(crate) fn block(&self, params: &CollectParams, t_s: f64) -> usize {
+        match &self.protocol {
+            Protocol::Paper | Protocol::Babble { .. } => 0,
+            Protocol::Bidirectional { speeds } => {
+                let sweep = params.sweep_period_s();
+                let block_s: f64 = speeds.iter().map(|s| 2.0 * sweep / s).sum();
+                let last = params.bend_steps * params.insertions - 1;
+                ((t_s / block_s) as usize).min(last)
+            }
+        }
+    }
+
     /// The command at time `t_s`; `None` for the paper's protocol, whose
     /// commands `collect` computes itself.
     pub(crate) fn command(

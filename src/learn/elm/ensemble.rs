@@ -141,6 +141,9 @@ pub(super) struct MemberData {
     input_weights: RowMatrix,
     biases: Vec<f64>,
     output_weights: RowMatrix,
+    /// The member's linear part, with `linear` (absent otherwise).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    linear_weights: Option<RowMatrix>,
 }
 
 impl MemberData {
@@ -150,6 +153,7 @@ impl MemberData {
             input_weights: m.input_weights.clone(),
             biases: m.biases.clone(),
             output_weights: m.output_weights.clone(),
+            linear_weights: m.linear_weights.clone(),
         }
     }
 }
@@ -209,12 +213,30 @@ pub(super) fn members_from_file(
             let l = m.biases.len();
             let biases = RowMatrix::from_vec(1, l, m.biases).expect("l values");
             check_matrix("members.biases", &biases)?;
+            if let Some(w) = &m.linear_weights {
+                check_matrix("members.linear_weights", w)?;
+            }
+            let shape = |w: &Option<RowMatrix>| w.as_ref().map(|w| (w.n_rows(), w.n_cols()));
+            if shape(&m.linear_weights) != shape(&first.linear_weights) {
+                return Err(ElmError::Shape {
+                    what: "members.linear_weights",
+                    expected: match shape(&first.linear_weights) {
+                        Some((r, c)) => format!("{r} x {c}, as member 0's"),
+                        None => "none, as member 0 has none".into(),
+                    },
+                    found: match shape(&m.linear_weights) {
+                        Some((r, c)) => format!("{r} x {c}"),
+                        None => "none".into(),
+                    },
+                });
+            }
             let layers = Layers::new(
                 first.activation,
                 m.input_weights,
                 biases.into_vec(),
                 m.output_weights,
-            );
+            )
+            .with_linear(m.linear_weights);
             same_shape(first, &layers)?;
             Ok(layers)
         })

@@ -57,6 +57,11 @@ pub enum Activation {
 /// - `ensemble`: how many ELMs to fit, member `i` with seed `seed + i` (the
 ///   seeds of the sweep's repeats), predicting their mean; their spread is
 ///   the predictive standard deviation. Default 1, a single ELM, bit for bit.
+/// - `linear`: also pass the inputs through as `d_in` linear columns of H
+///   beside the neurons (hpelm's `lin` neurons) and a constant column,
+///   default false: the output is then `H beta + [x, 1] beta_lin`, and
+///   exactly affine data is fitted exactly whatever the hidden layer. Files written before the field
+///   existed read as false, and a false value is not written.
 /// - `block_rows`: at most this many rows of H are computed at a time
 ///   (default 1024; the rows are split into equal blocks); memory is
 ///   O(block_rows x n_hidden) whatever the number of training rows.
@@ -83,6 +88,8 @@ pub struct ElmValidParams {
     ridge: f64,
     seed: u64,
     block_rows: usize,
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    linear: bool,
     /// Omitted when 1, so a single ELM's file is what it always was.
     #[serde(skip_serializing_if = "is_one")]
     ensemble: usize,
@@ -109,6 +116,8 @@ struct ElmFields {
     /// Absent in files written before ensembles: one ELM.
     #[serde(default = "one")]
     ensemble: usize,
+    #[serde(default)]
+    linear: bool,
 }
 
 impl From<ElmFields> for ElmParams {
@@ -120,6 +129,7 @@ impl From<ElmFields> for ElmParams {
             seed: f.seed,
             block_rows: f.block_rows,
             ensemble: f.ensemble,
+            linear: f.linear,
         })
     }
 }
@@ -133,6 +143,7 @@ impl Default for ElmParams {
             seed: 0,
             block_rows: 1024,
             ensemble: 1,
+            linear: false,
         })
     }
 }
@@ -170,6 +181,12 @@ impl ElmParams {
 
     pub fn ensemble(mut self, ensemble: usize) -> Self {
         self.0.ensemble = ensemble;
+        self
+    }
+
+    /// Pass the inputs through beside the neurons (see the type's doc).
+    pub fn linear(mut self, linear: bool) -> Self {
+        self.0.linear = linear;
         self
     }
 }
@@ -232,6 +249,11 @@ impl ElmValidParams {
     pub fn ensemble(&self) -> usize {
         self.ensemble
     }
+
+    /// Whether the inputs pass through beside the neurons.
+    pub fn linear(&self) -> bool {
+        self.linear
+    }
 }
 
 impl From<ElmValidParams> for ElmParams {
@@ -275,6 +297,11 @@ mod tests {
             ),
             (12, Activation::Rbf, 0.25, 7, 300)
         );
+        assert!(!v.linear(), "a file without the field has no linear part");
+        let lin = p.linear(true);
+        let text = serde_json::to_string(&lin).unwrap();
+        assert_eq!(text, old.replace("}", r#","linear":true}"#));
+        assert_eq!(serde_json::from_str::<ElmParams>(&text).unwrap(), lin);
         // Read unchecked, refused by the check with the field's own error.
         let zero: ElmParams = serde_json::from_str(&old.replace(":12,", ":0,")).unwrap();
         assert_eq!(zero.check_ref().unwrap_err(), ElmError::ZeroHidden);

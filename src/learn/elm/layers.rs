@@ -17,12 +17,15 @@ use crate::simd::dispatch;
 /// prediction needs. Shapes: `input_weights` is `L x d_in`, `biases` has `L`
 /// entries, `output_weights` is `L x d_out`. `packed` is derived from them
 /// (see [`Packed`]); build through [`Layers::new`] so it is never stale.
+/// `linear_weights` (`d_in + 1 x d_out`), when present, weigh the inputs
+/// themselves, passed through beside the neurons, and a constant (the last row).
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Layers {
     pub(super) activation: Activation,
     pub(super) input_weights: RowMatrix,
     pub(super) biases: Vec<f64>,
     pub(super) output_weights: RowMatrix,
+    pub(super) linear_weights: Option<RowMatrix>,
     pub(super) packed: Packed,
 }
 
@@ -39,7 +42,27 @@ impl Layers {
             input_weights,
             biases,
             output_weights,
+            linear_weights: None,
             packed,
+        }
+    }
+
+    /// The same layers with the linear part's weights (`d_in + 1 x d_out`).
+    pub(super) fn with_linear(mut self, linear_weights: Option<RowMatrix>) -> Layers {
+        self.linear_weights = linear_weights;
+        self
+    }
+
+    /// `out += [x, 1] W_lin`, in input order: the one place the linear
+    /// part is added, so a single query and a batch get the same bits.
+    #[inline]
+    fn add_linear(&self, x: &[f64], out: &mut [f64]) {
+        if let Some(w) = &self.linear_weights {
+            for (xk, wk) in x.iter().chain(&[1.0]).zip(w.rows()) {
+                for (o, w) in out.iter_mut().zip(wk) {
+                    *o += xk * w;
+                }
+            }
         }
     }
 
@@ -77,6 +100,13 @@ impl Layers {
     }
 
     pub(super) fn predict_into(&self, x: &[f64], out: &mut [f64]) {
+        self.neurons_into(x, out);
+        self.add_linear(x, out);
+    }
+
+    /// `out = H(x) beta`; apart from [`Layers::predict_into`] because the
+    /// dispatch returns from the function it is in.
+    fn neurons_into(&self, x: &[f64], out: &mut [f64]) {
         let (p, a) = (&self.packed, self.activation);
         dispatch!(lanes predict_kernel, p: &Packed, a: Activation, x: &[f64], out: &mut [f64]);
     }
@@ -96,6 +126,17 @@ impl Layers {
     }
 
     fn predict_block(&self, inputs: &[f64], out: &mut [f64]) {
+        self.neurons_block(inputs, out);
+        if self.linear_weights.is_some() {
+            let (d, m) = (self.packed.n_inputs, self.packed.n_outputs);
+            for (x, o) in inputs.chunks_exact(d).zip(out.chunks_exact_mut(m)) {
+                self.add_linear(x, o);
+            }
+        }
+    }
+
+    /// The neurons' part of [`Layers::predict_block`] (the dispatch returns).
+    fn neurons_block(&self, inputs: &[f64], out: &mut [f64]) {
         let (p, a) = (&self.packed, self.activation);
         dispatch!(
             lanes predict_rows_kernel,
