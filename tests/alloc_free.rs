@@ -1,7 +1,7 @@
 //! Nothing in a 1 kHz control loop touches the heap: a counting global
 //! allocator, in this test binary only, shows zero allocations per robot
 //! `step`, and per `predict_into`, `predict_variance_into` and `novelty` after
-//! warm-up for KNN, ELM and GMR, both bare and wrapped in an [`IkModel`]
+//! warm-up for KNN, ELM, GMR and LWR (and LWR's `jacobian_into`), both bare and wrapped in an [`IkModel`]
 //! (scaling to [-1, 1] and clamping), which is the path a control loop calls.
 
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -10,6 +10,7 @@ use std::cell::Cell;
 use tendon_ik::learn::elm::{Activation, ElmParams};
 use tendon_ik::learn::gmr::GmrParams;
 use tendon_ik::learn::knn::{KnnParams, Weights};
+use tendon_ik::learn::lwr::{Kernel, LwrParams, MAX_K as MAX_LWR_K};
 use tendon_ik::learn::model::{Hyperparameters, IkModel};
 use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
@@ -85,6 +86,25 @@ fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<(String, Box<dyn Regressor>)> {
             ));
         }
     }
+    for (k, kernel, degree) in [
+        (1, Kernel::Tricube, 1),
+        (24, Kernel::Tricube, 1),
+        (24, Kernel::Gaussian, 0),
+        (MAX_LWR_K, Kernel::Gaussian, 1),
+    ] {
+        v.push((
+            format!("lwr k={k} {kernel:?} degree {degree}"),
+            Box::new(
+                LwrParams::new(k)
+                    .kernel(kernel)
+                    .degree(degree)
+                    .check()
+                    .unwrap()
+                    .fit(x, y)
+                    .unwrap(),
+            ),
+        ));
+    }
     for act in [Activation::Sigmoid, Activation::Tanh, Activation::Rbf] {
         v.push((
             format!("elm {act:?}"),
@@ -114,6 +134,7 @@ fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<(String, Box<dyn Regressor>)> {
         Hyperparameters::Knn(KnnParams::new(2)),
         Hyperparameters::Elm(ElmParams::new(45)),
         Hyperparameters::Gmr(GmrParams::new(9).seed(1)),
+        Hyperparameters::Lwr(LwrParams::new(24)),
     ] {
         let m = IkModel::fit(&hyper, x, y, &cols("x", 3), &cols("y", 2)).unwrap();
         v.push((format!("IkModel {}", hyper.kind()), Box::new(m)));
@@ -151,6 +172,22 @@ fn predict_into_and_novelty_allocate_nothing_after_warm_up() {
             queries.len()
         );
     }
+}
+
+#[test]
+fn the_lwr_jacobian_allocates_nothing() {
+    let (x, y, queries) = data();
+    let lwr = LwrParams::new(24).check().unwrap().fit(&x, &y).unwrap();
+    let mut jac = [0.0; 6];
+    lwr.jacobian_into(&queries[0], &mut jac).unwrap();
+    let before = allocations();
+    let mut checksum = 0.0;
+    for q in &queries {
+        lwr.jacobian_into(q, &mut jac).unwrap();
+        checksum += jac.iter().sum::<f64>();
+    }
+    assert_eq!(allocations() - before, 0);
+    assert!(checksum.is_finite() && checksum != 0.0, "{checksum}");
 }
 
 #[test]

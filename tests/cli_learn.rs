@@ -625,9 +625,9 @@ fn negative_numbers_for_sizes_and_seeds_state_the_accepted_range() {
     let dir = tempfile::tempdir().unwrap();
     let data = write(dir.path(), "d.csv", &synthetic(100));
     for (flag, value, needle) in [
-        ("--k", "-1", "from 1 to 64"),
+        ("--k", "-1", "from 1 to 256"),
         ("--seed", "-1", "from 0 to 18446744073709551615"),
-        ("--k", "0", "from 1 to 64"),
+        ("--k", "0", "from 1 to 256"),
     ] {
         bin()
             .args(["train", "--model", "knn", flag, value, "--data"])

@@ -50,7 +50,8 @@ pub struct DataArgs {
     /// by column name, other columns are ignored.
     #[arg(long)]
     pub data: PathBuf,
-    /// Learner: gmr (components, by BIC), knn (k) or elm (hidden size).
+    /// Learner: gmr (components, by BIC), knn (k), elm (hidden size) or lwr
+    /// (k; locally weighted linear regression).
     #[arg(long)]
     pub model: ModelKind,
     /// Input columns, comma-separated.
@@ -81,6 +82,51 @@ impl DataArgs {
         )?
         .dedup(self.dedup)
         .denoise(self.denoise))
+    }
+}
+
+/// The options of `--model lwr` beside k, shared by `train` and `select`.
+#[derive(Debug, clap::Args)]
+pub struct LwrArgs {
+    /// LWR: the neighbours' weight by distance, tricube or gaussian (default tricube).
+    #[arg(long, value_parser = ["tricube", "gaussian"])]
+    pub kernel: Option<String>,
+    /// LWR: penalty on the local slopes, relative to the neighbours' spread (default 1e-3).
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::ridge)]
+    pub ridge: Option<f64>,
+    /// LWR: 1 fits a local line, 0 the kernel-weighted mean (default 1).
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::degree)]
+    pub degree: Option<usize>,
+}
+
+impl LwrArgs {
+    /// The LWR parameters these flags set (k left at its default); refused
+    /// when a flag is given for another model.
+    pub fn params(&self, model: ModelKind) -> anyhow::Result<tendon_ik::learn::lwr::LwrParams> {
+        let given = [
+            ("kernel", self.kernel.is_some()),
+            ("ridge", self.ridge.is_some()),
+            ("degree", self.degree.is_some()),
+        ];
+        if model != ModelKind::Lwr
+            && let Some((flag, _)) = given.iter().find(|(_, g)| *g)
+        {
+            bail!(
+                "--{flag} belongs to --model lwr, not --model {}",
+                model.name()
+            );
+        }
+        let mut p = tendon_ik::learn::lwr::LwrParams::default();
+        if let Some(k) = &self.kernel {
+            p = p.kernel(k.parse()?);
+        }
+        if let Some(r) = self.ridge {
+            p = p.ridge(r);
+        }
+        if let Some(d) = self.degree {
+            p = p.degree(d);
+        }
+        Ok(p)
     }
 }
 

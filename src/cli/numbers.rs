@@ -17,9 +17,29 @@ pub fn seed(s: &str) -> Result<u64, String> {
     whole(s, 0, u64::MAX)
 }
 
-/// KNN's k: 1 to [`MAX_K`](tendon_ik::learn::knn::MAX_K).
+/// KNN's and LWR's k: 1 to the larger of their maxima
+/// ([`knn::MAX_K`](tendon_ik::learn::knn::MAX_K),
+/// [`lwr::MAX_K`](tendon_ik::learn::lwr::MAX_K)); each learner's check
+/// refuses a k beyond its own.
 pub fn k(s: &str) -> Result<usize, String> {
-    whole(s, 1, tendon_ik::learn::knn::MAX_K as u64).map(|v| v as usize)
+    let max = tendon_ik::learn::knn::MAX_K.max(tendon_ik::learn::lwr::MAX_K);
+    whole(s, 1, max as u64).map(|v| v as usize)
+}
+
+/// LWR's local polynomial degree: 0 to
+/// [`MAX_DEGREE`](tendon_ik::learn::lwr::MAX_DEGREE).
+pub fn degree(s: &str) -> Result<usize, String> {
+    whole(s, 0, tendon_ik::learn::lwr::MAX_DEGREE as u64).map(|v| v as usize)
+}
+
+/// A penalty: a finite number >= 0.
+pub fn ridge(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "'{s}' is not a penalty: expected a finite number >= 0"
+        )),
+    }
 }
 
 /// ELM's hidden size: 1 to [`MAX_HIDDEN`](tendon_ik::learn::elm::MAX_HIDDEN).

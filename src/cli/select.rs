@@ -4,13 +4,16 @@ use std::process::ExitCode;
 
 use tendon_ik::workflow::{SelectConfig, select};
 
-use super::common::{Bars, DataArgs, parse_range, print_json};
+use super::common::{Bars, DataArgs, LwrArgs, parse_range, print_json};
 
 #[derive(Debug, clap::Args)]
 pub struct SelectArgs {
     #[command(flatten)]
     data: DataArgs,
-    /// Values to try: 1-15, 5:100:5 or 1,2,3 (default: gmr 1-15, knn 1-10, elm 5:100:5).
+    #[command(flatten)]
+    lwr: LwrArgs,
+    /// Values to try: 1-15, 5:100:5 or 1,2,3 (default: gmr 1-15, knn 1-10, elm 5:100:5,
+    /// lwr 4,6,8,12,...,192).
     #[arg(long)]
     range: Option<String>,
     /// ELM: seeds per hidden size, for the mean and spread of the accuracy.
@@ -28,7 +31,8 @@ pub struct SelectArgs {
 pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
     let mut config = SelectConfig::new(a.data.config()?, a.data.model)
         .repeats(a.repeats)?
-        .seed(a.data.seed);
+        .seed(a.data.seed)
+        .lwr(a.lwr.params(a.data.model)?);
     if let Some(r) = &a.range {
         config = config.values(parse_range(r)?)?;
     }

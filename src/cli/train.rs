@@ -5,16 +5,18 @@ use std::process::ExitCode;
 use tendon_ik::learn::select::ModelKind;
 use tendon_ik::workflow::{TrainConfig, train};
 
-use super::common::{Bars, DataArgs, report_stream, write_json};
+use super::common::{Bars, DataArgs, LwrArgs, report_stream, write_json};
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
     #[command(flatten)]
     data: DataArgs,
+    #[command(flatten)]
+    lwr: LwrArgs,
     /// GMR: number of Gaussian components (chosen by BIC when absent).
     #[arg(long, conflicts_with_all = ["k", "hidden"], allow_negative_numbers = true, value_parser = super::numbers::positive)]
     components: Option<usize>,
-    /// KNN: number of neighbours (chosen on a validation split when absent).
+    /// KNN and LWR: number of neighbours (chosen on a validation split when absent).
     #[arg(long, conflicts_with_all = ["components", "hidden"], allow_negative_numbers = true, value_parser = super::numbers::k)]
     k: Option<usize>,
     /// ELM: number of hidden neurons (chosen by a sweep when absent).
@@ -35,7 +37,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
     let model = a.data.model;
     let given = match model {
         ModelKind::Gmr => a.components,
-        ModelKind::Knn => a.k,
+        ModelKind::Knn | ModelKind::Lwr => a.k,
         ModelKind::Elm => a.hidden,
     };
     if given.is_none() && a.components.or(a.k).or(a.hidden).is_some() {
@@ -45,11 +47,13 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
             model.parameter()
         );
     }
+    let lwr = a.lwr.params(model)?;
     tendon_ik::fsutil::refuse_output_naming_input(&a.out, &[&a.data.data])?;
     let config = TrainConfig::new(a.data.config()?, model, &a.out)
         .value(given)
         .test_fraction(a.test_fraction)?
-        .seed(a.data.seed);
+        .seed(a.data.seed)
+        .lwr(lwr);
     let bars = Bars::new(a.json);
     let r = train(&config, &bars)?;
     bars.finish();

@@ -132,6 +132,7 @@ impl LearnedMethod {
             crate::learn::model::Fitted::Gmr(_) => ModelKind::Gmr,
             crate::learn::model::Fitted::Knn(_) => ModelKind::Knn,
             crate::learn::model::Fitted::Elm(_) => ModelKind::Elm,
+            crate::learn::model::Fitted::Lwr(_) => ModelKind::Lwr,
         }
     }
 }

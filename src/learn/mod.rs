@@ -17,6 +17,7 @@ pub mod elm;
 pub mod gmr;
 pub mod index;
 pub mod knn;
+pub mod lwr;
 pub mod metrics;
 pub mod model;
 pub mod select;

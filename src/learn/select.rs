@@ -32,6 +32,7 @@ pub enum ModelKind {
     Gmr,
     Knn,
     Elm,
+    Lwr,
 }
 
 impl ModelKind {
@@ -41,6 +42,7 @@ impl ModelKind {
             Self::Gmr => "gmr",
             Self::Knn => "knn",
             Self::Elm => "elm",
+            Self::Lwr => "lwr",
         }
     }
 
@@ -50,6 +52,7 @@ impl ModelKind {
             Self::Gmr => "components",
             Self::Knn => "k",
             Self::Elm => "hidden",
+            Self::Lwr => "k",
         }
     }
 
@@ -60,6 +63,7 @@ impl ModelKind {
             Self::Gmr => (1..=15).collect(),
             Self::Knn => (1..=10).collect(),
             Self::Elm => (5..=100).step_by(5).collect(),
+            Self::Lwr => super::lwr::K_GRID.to_vec(),
         }
     }
 
@@ -69,6 +73,7 @@ impl ModelKind {
             Self::Gmr => Hyperparameters::Gmr(GmrParams::new(v).seed(seed)),
             Self::Knn => Hyperparameters::Knn(KnnParams::new(v)),
             Self::Elm => Hyperparameters::Elm(ElmParams::new(v).seed(seed)),
+            Self::Lwr => Hyperparameters::Lwr(super::lwr::LwrParams::new(v)),
         }
     }
 }
@@ -80,7 +85,10 @@ impl std::str::FromStr for ModelKind {
             "gmr" => Ok(Self::Gmr),
             "knn" => Ok(Self::Knn),
             "elm" => Ok(Self::Elm),
-            _ => Err(format!("unknown model '{s}': expected gmr, knn or elm")),
+            "lwr" => Ok(Self::Lwr),
+            _ => Err(format!(
+                "unknown model '{s}': expected gmr, knn, elm or lwr"
+            )),
         }
     }
 }
@@ -208,6 +216,9 @@ pub fn sweep(
     if values.is_empty() {
         return Err(ModelError::EmptySweep);
     }
+    if kind == ModelKind::Lwr {
+        return super::lwr::sweep_lwr(super::lwr::LwrParams::default(), values, data, progress);
+    }
     let repeats = if kind == ModelKind::Elm {
         repeats.max(1)
     } else {
@@ -327,7 +338,7 @@ fn choose(kind: ModelKind, points: &[SweepPoint]) -> (&'static str, usize) {
                 .expect("non-empty sweep");
             ("lowest BIC on the training rows", p.value)
         }
-        ModelKind::Knn => {
+        ModelKind::Knn | ModelKind::Lwr => {
             let p = points
                 .iter()
                 .max_by(|a, b| val(a).total_cmp(&val(b)).then(b.value.cmp(&a.value)))

@@ -7,6 +7,7 @@ use serde::Serialize;
 
 use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::fsutil::write_atomic;
+use crate::learn::lwr::{LwrParams, sweep_lwr};
 use crate::learn::select::{ModelKind, Sweep, ValidationSplit, sweep};
 use crate::report::selection::selection_svg;
 
@@ -19,6 +20,7 @@ pub struct SelectConfig {
     repeats: usize,
     seed: u64,
     out: PathBuf,
+    lwr: LwrParams,
 }
 
 impl SelectConfig {
@@ -33,7 +35,14 @@ impl SelectConfig {
             repeats: 10,
             seed: 1,
             out: PathBuf::from(format!("select_{}.svg", model.parameter())),
+            lwr: LwrParams::default(),
         }
+    }
+
+    /// LWR: the kernel, ridge and degree to sweep k with.
+    pub fn lwr(mut self, lwr: LwrParams) -> Self {
+        self.lwr = lwr;
+        self
     }
 
     /// The values of the hyperparameter to try (at least one).
@@ -105,21 +114,43 @@ pub fn sweep_rows(
     )?)
 }
 
+/// [`sweep_rows`] for LWR with the kernel, ridge and degree of `template`.
+pub fn sweep_rows_lwr(
+    template: LwrParams,
+    values: &[usize],
+    xy: &LoadedData,
+    split_seed: u64,
+    progress: &dyn Progress,
+) -> Result<Sweep, WorkflowError> {
+    let validation = ValidationSplit::new(&xy.inputs, &xy.outputs, split_seed);
+    progress.begin("sweeping", values.len() as u64);
+    Ok(sweep_lwr(
+        template,
+        values,
+        &validation.data(&xy.input_columns, &xy.output_columns),
+        &|| progress.advance(),
+    )?)
+}
+
 /// Runs `select`: reads the data, sweeps, draws the curve.
 pub fn select(
     config: &SelectConfig,
     progress: &dyn Progress,
 ) -> Result<SelectReport, WorkflowError> {
     let xy = config.data.load()?;
-    let s = sweep_rows(
-        config.model,
-        &config.values,
-        config.repeats,
-        config.seed,
-        &xy,
-        config.seed,
-        progress,
-    )?;
+    let s = if config.model == ModelKind::Lwr {
+        sweep_rows_lwr(config.lwr, &config.values, &xy, config.seed, progress)?
+    } else {
+        sweep_rows(
+            config.model,
+            &config.values,
+            config.repeats,
+            config.seed,
+            &xy,
+            config.seed,
+            progress,
+        )?
+    };
     let svg = selection_svg(&s, &xy.output_columns)?;
     write_atomic(&config.out, svg.as_bytes())?;
     Ok(SelectReport {

@@ -10,6 +10,7 @@ use super::select::sweep_rows;
 use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::dataset::split::train_test_split;
 use crate::fsutil::ensure_writable_dir;
+use crate::learn::lwr::LwrParams;
 use crate::learn::metrics::{OutputMetrics, first_non_finite, score};
 use crate::learn::model::{Hyperparameters, IkModel};
 use crate::learn::select::ModelKind;
@@ -26,6 +27,7 @@ pub struct TrainConfig {
     test_fraction: f64,
     seed: u64,
     out: PathBuf,
+    lwr: LwrParams,
 }
 
 impl TrainConfig {
@@ -39,7 +41,15 @@ impl TrainConfig {
             test_fraction: 0.1,
             seed: 1,
             out: out.into(),
+            lwr: LwrParams::default(),
         }
+    }
+
+    /// LWR: the kernel, ridge and degree to fit (and to sweep k with); its
+    /// k is replaced by [`value`](Self::value) or the sweep's choice.
+    pub fn lwr(mut self, lwr: LwrParams) -> Self {
+        self.lwr = lwr;
+        self
     }
 
     /// The learner's hyperparameter ([`ModelKind::parameter`]); `None` selects
@@ -138,6 +148,22 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
     let kind = config.model;
     let (value, selected) = match config.value {
         Some(v) => (v, None),
+        None if kind == ModelKind::Lwr => {
+            let s = super::select::sweep_rows_lwr(
+                config.lwr,
+                // The sweep fits on nine tenths of the training rows.
+                &crate::learn::lwr::k_grid(train_rows.inputs.n_rows() * 9 / 10),
+                &train_rows,
+                config.seed.wrapping_add(1),
+                progress,
+            )?;
+            let selected = Selected {
+                criterion: s.criterion,
+                parameter: s.parameter,
+                value: s.best,
+            };
+            (s.best, Some(selected))
+        }
         None => {
             // Select on a validation split carved from the training rows only, so
             // the held-out test rows stay unseen.
@@ -158,7 +184,10 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
             (s.best, Some(selected))
         }
     };
-    let hyper = kind.hyperparameters(value, config.seed);
+    let hyper = match kind {
+        ModelKind::Lwr => Hyperparameters::Lwr(config.lwr.k(value)),
+        _ => kind.hyperparameters(value, config.seed),
+    };
     let model = IkModel::fit(
         &hyper,
         &train_rows.inputs,

@@ -30,7 +30,7 @@ pub fn memory_budget_bytes() -> u64 {
 ///   plus one block of H (`block_rows x L`) per thread and the weights.
 /// - GMR: per restart running at once, the responsibilities (`n x K`) and
 ///   the means and covariances (`K x d^2`), `d = d_in + d_out`.
-/// - KNN: the k-d tree's copy of the inputs and the outputs.
+/// - KNN and LWR: the k-d tree's copy of the inputs and the outputs.
 pub fn fit_bytes(hyper: &Hyperparameters, n_rows: usize, d_in: usize, d_out: usize) -> u128 {
     let (n, di, dout) = (n_rows as u128, d_in as u128, d_out as u128);
     let threads = rayon::current_num_threads().max(1) as u128;
@@ -52,7 +52,7 @@ pub fn fit_bytes(hyper: &Hyperparameters, n_rows: usize, d_in: usize, d_out: usi
             }
             Err(_) => 0,
         },
-        Hyperparameters::Knn(_) => 2 * n * (di + dout),
+        Hyperparameters::Knn(_) | Hyperparameters::Lwr(_) => 2 * n * (di + dout),
     };
     values * 8
 }

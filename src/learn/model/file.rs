@@ -157,6 +157,7 @@ impl IkModel {
         let stored = match &self.fitted {
             super::Fitted::Knn(m) => Some(m.train_inputs().n_rows()),
             super::Fitted::Elm(m) => Some(m.train_inputs().n_rows()),
+            super::Fitted::Lwr(m) => Some(m.train_inputs().n_rows()),
             super::Fitted::Gmr(_) => None,
         };
         if let Some(n) = stored.filter(|&n| n != self.training_rows) {

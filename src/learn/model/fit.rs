@@ -134,6 +134,11 @@ impl IkModel {
                     .and_then(|p| p.fit(&x, &y))
                     .map_err(|e| fit_err(e.into()))?,
             ),
+            Hyperparameters::Lwr(p) => Fitted::Lwr(
+                p.check_ref()
+                    .and_then(|p| p.fit(&x, &y))
+                    .map_err(|e| fit_err(e.into()))?,
+            ),
         };
         // The training time is the learner's fit, as the paper times it: the
         // ELM's novelty tree below is not part of learning the map.

@@ -6,6 +6,7 @@ use super::ModelError;
 use crate::learn::elm::{Elm, ElmParams};
 use crate::learn::gmr::{Gmr, GmrParams};
 use crate::learn::knn::{Knn, KnnParams};
+use crate::learn::lwr::{Lwr, LwrParams};
 use crate::learn::{ParamGuard, Regressor};
 
 /// Which learner, with its hyperparameters.
@@ -15,6 +16,7 @@ pub enum Hyperparameters {
     Gmr(GmrParams),
     Knn(KnnParams),
     Elm(ElmParams),
+    Lwr(LwrParams),
 }
 
 impl Hyperparameters {
@@ -63,6 +65,16 @@ impl Hyperparameters {
                 }
                 Err(e) => format!("invalid: {e}"),
             },
+            Self::Lwr(p) => match p.check_ref() {
+                Ok(p) => format!(
+                    "k = {}, {}, ridge {:e}, degree {}",
+                    p.k(),
+                    p.kernel().name(),
+                    p.ridge(),
+                    p.degree()
+                ),
+                Err(e) => format!("invalid: {e}"),
+            },
         }
     }
 
@@ -77,15 +89,17 @@ impl Hyperparameters {
             Self::Gmr(p) => p.check_ref().map(|_| ()).map_err(|e| params(e.into())),
             Self::Knn(p) => p.check_ref().map(|_| ()).map_err(|e| params(e.into())),
             Self::Elm(p) => p.check_ref().map(|_| ()).map_err(|e| params(e.into())),
+            Self::Lwr(p) => p.check_ref().map(|_| ()).map_err(|e| params(e.into())),
         }
     }
 
-    /// `"gmr"`, `"knn"` or `"elm"`.
+    /// `"gmr"`, `"knn"`, `"elm"` or `"lwr"`.
     pub fn kind(&self) -> &'static str {
         match self {
             Self::Gmr(_) => "gmr",
             Self::Knn(_) => "knn",
             Self::Elm(_) => "elm",
+            Self::Lwr(_) => "lwr",
         }
     }
 }
@@ -97,15 +111,17 @@ pub enum Fitted {
     Gmr(Gmr),
     Knn(Knn),
     Elm(Elm),
+    Lwr(Lwr),
 }
 
 impl Fitted {
-    /// `"gmr"`, `"knn"` or `"elm"`, as [`Hyperparameters::kind`].
+    /// `"gmr"`, `"knn"`, `"elm"` or `"lwr"`, as [`Hyperparameters::kind`].
     pub fn kind(&self) -> &'static str {
         match self {
             Self::Gmr(_) => "gmr",
             Self::Knn(_) => "knn",
             Self::Elm(_) => "elm",
+            Self::Lwr(_) => "lwr",
         }
     }
 
@@ -114,6 +130,7 @@ impl Fitted {
             Self::Gmr(m) => m,
             Self::Knn(m) => m,
             Self::Elm(m) => m,
+            Self::Lwr(m) => m,
         }
     }
 }

@@ -1,0 +1,212 @@
+//! The fitted locally weighted regressor: its file form, `Learner` and
+//! `Regressor`, and the local Jacobian.
+
+use serde::{Deserialize, Serialize};
+
+use super::errors::LwrError;
+use super::hyperparams::{LwrParams, LwrValidParams, MAX_K};
+use super::local_fit::{LocalFit, MAX_WIDTH};
+use crate::learn::data::{check_matrix, check_paired, check_row, check_width};
+use crate::learn::index::{Neighbour, NeighbourIndex};
+use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
+use crate::matrix::RowMatrix;
+
+/// A fitted locally weighted regressor: the training rows (`n x d_in`
+/// inputs, `n x d_out` outputs) and a k-d tree over the inputs; every query
+/// fits its own weighted line through its k nearest rows.
+///
+/// Serialises as its parameters and training rows; the tree is rebuilt on
+/// load, after the rows are validated again.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(try_from = "LwrData")]
+pub struct Lwr {
+    params: LwrValidParams,
+    index: NeighbourIndex,
+    outputs: RowMatrix,
+}
+
+#[derive(Deserialize)]
+struct LwrData {
+    params: LwrParams,
+    inputs: RowMatrix,
+    outputs: RowMatrix,
+}
+
+#[derive(Serialize)]
+struct LwrDataRef<'a> {
+    params: &'a LwrValidParams,
+    inputs: &'a RowMatrix,
+    outputs: &'a RowMatrix,
+}
+
+impl Serialize for Lwr {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        LwrDataRef {
+            params: &self.params,
+            inputs: self.index.points(),
+            outputs: &self.outputs,
+        }
+        .serialize(s)
+    }
+}
+
+impl TryFrom<LwrData> for Lwr {
+    type Error = LwrError;
+    fn try_from(d: LwrData) -> Result<Self, LwrError> {
+        d.params.check()?.fit(&d.inputs, &d.outputs)
+    }
+}
+
+impl Learner for LwrValidParams {
+    type Model = Lwr;
+    type Error = LwrError;
+
+    /// Stores the rows and builds the tree. `inputs` is `n x d_in`, `outputs`
+    /// is `n x d_out`, both at most [`MAX_WIDTH`] wide; needs `n >= k` and
+    /// finite values.
+    fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Lwr, LwrError> {
+        check_paired(inputs, outputs)?;
+        for (what, m) in [("inputs", inputs), ("outputs", outputs)] {
+            if m.n_cols() > MAX_WIDTH {
+                return Err(LwrError::TooWide {
+                    what,
+                    found: m.n_cols(),
+                    max: MAX_WIDTH,
+                });
+            }
+        }
+        if inputs.n_rows() < self.k() {
+            return Err(LwrError::TooFewRows {
+                k: self.k(),
+                n_rows: inputs.n_rows(),
+            });
+        }
+        Ok(Lwr {
+            params: *self,
+            index: NeighbourIndex::new(inputs.clone())?,
+            outputs: outputs.clone(),
+        })
+    }
+}
+
+impl Lwr {
+    pub fn params(&self) -> &LwrValidParams {
+        &self.params
+    }
+
+    /// The training inputs, `n x d_in`.
+    pub fn train_inputs(&self) -> &RowMatrix {
+        self.index.points()
+    }
+
+    /// The training outputs, `n x d_out`.
+    pub fn train_outputs(&self) -> &RowMatrix {
+        &self.outputs
+    }
+
+    /// The same prediction as [`Regressor::predict_into`] with the neighbours
+    /// found by scanning every training row instead of the tree: the oracle.
+    pub fn predict_brute_into(&self, input: &[f64], output: &mut [f64]) {
+        self.predict_with(self.params.k(), input, output, true);
+    }
+
+    /// Checked batch prediction: `inputs` is `n x d_in`, the result `n x d_out`.
+    /// Refuses a wrong width or a non-finite value, naming its row and column.
+    pub fn try_predict_batch(&self, inputs: &RowMatrix) -> Result<RowMatrix, LwrError> {
+        check_width("queries", inputs, self.n_inputs())?;
+        check_matrix("queries", inputs)?;
+        Ok(self.predict_batch(inputs))
+    }
+
+    /// The local Jacobian at `input`: `jac` (`d_out x d_in`, row-major) holds
+    /// d(output j)/d(input i) of the weighted line fitted through the query's
+    /// neighbours, what a controller linearises about. With degree 0 the
+    /// same line is fitted for it, so the Jacobian exists for every model;
+    /// it is the local model's slope, not the derivative of the prediction
+    /// as the neighbours' weights move with the query. Zero where the
+    /// neighbours span too few directions for a slope (and no ridge).
+    /// Allocates nothing.
+    pub fn jacobian_into(&self, input: &[f64], jac: &mut [f64]) -> Result<(), LwrError> {
+        check_row("query", input, self.n_inputs())?;
+        if jac.len() != self.n_inputs() * self.n_outputs() {
+            return Err(crate::learn::data::DataError::WidthMismatch {
+                what: "Jacobian buffer (d_out x d_in values)",
+                expected: self.n_inputs() * self.n_outputs(),
+                found: jac.len(),
+            }
+            .into());
+        }
+        let mut buf = [Neighbour::EMPTY; MAX_K];
+        let nb = &mut buf[..self.params.k()];
+        self.index.k_nearest_into(input, nb);
+        LocalFit::new(&self.params, self.index.points(), &self.outputs, nb, true)
+            .jacobian_into(jac);
+        Ok(())
+    }
+
+    /// The local fit of `input` on its `k` nearest rows (`k <= params.k()`).
+    pub(super) fn local_fit(&self, k: usize, input: &[f64], brute: bool) -> LocalFit {
+        let mut buf = [Neighbour::EMPTY; MAX_K];
+        let nb = &mut buf[..k];
+        if brute {
+            self.index.k_nearest_linear_into(input, nb);
+        } else {
+            self.index.k_nearest_into(input, nb);
+        }
+        self.fit_on(nb)
+    }
+
+    /// The local fit on the given neighbours (sorted nearest first).
+    pub(super) fn fit_on(&self, nb: &[Neighbour]) -> LocalFit {
+        LocalFit::new(
+            &self.params,
+            self.index.points(),
+            &self.outputs,
+            nb,
+            self.params.degree() >= 1,
+        )
+    }
+
+    pub(super) fn index(&self) -> &NeighbourIndex {
+        &self.index
+    }
+
+    fn predict_with(&self, k: usize, input: &[f64], output: &mut [f64], brute: bool) {
+        if input.iter().any(|v| !v.is_finite()) {
+            output.fill(f64::NAN);
+            return;
+        }
+        self.local_fit(k, input, brute).predict_into(input, output);
+    }
+}
+
+impl Regressor for Lwr {
+    fn n_inputs(&self) -> usize {
+        self.index.dim()
+    }
+
+    fn n_outputs(&self) -> usize {
+        self.outputs.n_cols()
+    }
+
+    /// The local fit's value at the query. Allocates nothing. A non-finite
+    /// query writes NaN (use [`Lwr::try_predict_batch`] to have it refused).
+    fn predict_into(&self, input: &[f64], output: &mut [f64]) {
+        self.predict_with(self.params.k(), input, output, false);
+    }
+
+    /// The local fit's predictive variance (see [`Lwr::variance_into`]).
+    fn predict_variance_into(&self, input: &[f64], variance: &mut [f64]) -> bool {
+        if input.iter().any(|v| !v.is_finite()) {
+            return false;
+        }
+        self.variance_into(input, variance);
+        true
+    }
+
+    /// [`Novelty::NearestInputDistance`]: the Euclidean distance to the nearest
+    /// training input.
+    fn novelty(&self, input: &[f64]) -> Novelty {
+        Novelty::NearestInputDistance(self.index.nearest(input).dist_sq.sqrt())
+    }
+}
