@@ -70,6 +70,14 @@ pub struct DataArgs {
     /// filter (window 11, quadratic) within each sweep of a file written by `collect`.
     #[arg(long)]
     pub denoise: bool,
+    /// With --denoise, any time-ordered CSV: the columns to smooth, comma-separated
+    /// (default x_mm,y_mm,z_mm); the whole file is one run unless --segment-column splits it.
+    #[arg(long, requires = "denoise")]
+    pub denoise_columns: Option<String>,
+    /// With --denoise: the column (a sweep number, a pattern label: any text) whose
+    /// runs of equal values are smoothed apart, instead of the sweeps of `collect`.
+    #[arg(long, requires = "denoise")]
+    pub segment_column: Option<String>,
 }
 
 impl DataArgs {
@@ -81,7 +89,9 @@ impl DataArgs {
             split_columns(&self.outputs),
         )?
         .dedup(self.dedup)
-        .denoise(self.denoise))
+        .denoise(self.denoise)
+        .denoise_columns(self.denoise_columns.as_deref().map(split_columns))
+        .segment_column(self.segment_column.clone()))
     }
 }
 
@@ -91,7 +101,7 @@ pub struct LwrArgs {
     /// LWR: the neighbours' weight by distance, tricube or gaussian (default tricube).
     #[arg(long, value_parser = ["tricube", "gaussian"])]
     pub kernel: Option<String>,
-    /// LWR: penalty on the local slopes, relative to the neighbours' spread (default 1e-3).
+    /// LWR: penalty on the local slopes, relative to the neighbours' spread (default 1e-2).
     #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::ridge)]
     pub ridge: Option<f64>,
     /// LWR: 1 fits a local line, 0 the kernel-weighted mean (default 1).

@@ -13,6 +13,12 @@
 //! the window is left as it is. The per-session tracker bias is not noise a
 //! filter can see and stays in the data.
 //!
+//! Any time-ordered CSV can be smoothed the same way ([`denoise_with`]): the
+//! columns are named ([`DenoiseSpec::columns`]), and the runs smoothed apart
+//! are `collect`'s sweeps, the runs of equal values of a named segment
+//! column (a sweep number, a pattern label, read as text by [`read_labels`]),
+//! or the whole file.
+//!
 //! ```
 //! use tendon_ik::dataset::collect::{collect, CollectParams};
 //! use tendon_ik::dataset::filter::{denoise, SavitzkyGolay};
@@ -61,6 +67,8 @@ pub enum FilterError {
     BadWindow { window: usize, order: usize },
     #[error(transparent)]
     Dataset(#[from] DatasetError),
+    #[error("{labels} segment labels for {rows} rows: give one label per row")]
+    LabelCount { labels: usize, rows: usize },
 }
 
 /// Coefficients that evaluate the window's least-squares polynomial at each
@@ -102,20 +110,97 @@ pub fn protocol_segments(table: &Table) -> Result<Vec<Range<usize>>, DatasetErro
     Ok(out)
 }
 
+/// The runs of rows that share a label, in order: a new run starts at
+/// every row whose label differs from the row before (a label that comes
+/// back later starts a new run, as the samples between broke it).
+pub fn label_segments<S: AsRef<str>>(labels: &[S]) -> Vec<Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = 0;
+    for i in 1..labels.len() {
+        if labels[i].as_ref() != labels[i - 1].as_ref() {
+            out.push(start..i);
+            start = i;
+        }
+    }
+    if !labels.is_empty() {
+        out.push(start..labels.len());
+    }
+    out
+}
+
+/// Which rows of a time-ordered table are smoothed together.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Segments {
+    /// `collect`'s sweeps ([`protocol_segments`]), from its `right`, `left`
+    /// and `insertion_mm` columns.
+    Protocol,
+    /// A run per stretch of equal labels ([`label_segments`]), one label per
+    /// row: a segment column read by [`read_labels`].
+    Labels(Vec<String>),
+    /// The whole table is one run.
+    Whole,
+}
+
+/// What [`denoise_with`] smooths, and where the runs split.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DenoiseSpec {
+    /// The measured columns to smooth, by name; the rest are copied.
+    pub columns: Vec<String>,
+    pub segments: Segments,
+    pub filter: SavitzkyGolay,
+}
+
+impl Default for DenoiseSpec {
+    /// `collect`'s measured tip within its sweeps, as [`denoise`].
+    fn default() -> Self {
+        Self {
+            columns: MEASURED_COLUMNS.iter().map(|c| c.to_string()).collect(),
+            segments: Segments::Protocol,
+            filter: SavitzkyGolay::default(),
+        }
+    }
+}
+
 /// Smooths `x_mm, y_mm, z_mm` of a collected table within each protocol sweep;
 /// every other column is copied unchanged.
 pub fn denoise(table: &Table, sg: &SavitzkyGolay) -> Result<Table, FilterError> {
+    denoise_with(
+        table,
+        &DenoiseSpec {
+            filter: *sg,
+            ..DenoiseSpec::default()
+        },
+    )
+}
+
+/// Smooths the columns `spec` names within each of its runs; every other
+/// column is copied unchanged. A run shorter than the window is left as it is.
+pub fn denoise_with(table: &Table, spec: &DenoiseSpec) -> Result<Table, FilterError> {
+    let sg = &spec.filter;
     if sg.window.is_multiple_of(2) || sg.window <= sg.order {
         return Err(FilterError::BadWindow {
             window: sg.window,
             order: sg.order,
         });
     }
-    let cols = MEASURED_COLUMNS
+    let cols = spec
+        .columns
         .iter()
         .map(|c| table.column_index(c))
         .collect::<Result<Vec<_>, _>>()?;
-    let segments = protocol_segments(table)?;
+    let segments = match &spec.segments {
+        Segments::Protocol => protocol_segments(table)?,
+        Segments::Labels(labels) => {
+            if labels.len() != table.n_rows() {
+                return Err(FilterError::LabelCount {
+                    labels: labels.len(),
+                    rows: table.n_rows(),
+                });
+            }
+            label_segments(labels)
+        }
+        Segments::Whole => vec![0..table.n_rows()],
+    };
     let coeffs = coefficients(sg);
     let half = sg.window / 2;
     let mut out = table.clone();
@@ -139,6 +224,91 @@ pub fn denoise(table: &Table, sg: &SavitzkyGolay) -> Result<Table, FilterError> 
         }
     }
     Ok(out)
+}
+
+/// The text of the column `column` of a headed CSV, one label per data row,
+/// in order; `file` names the source in messages. The rows are the ones a
+/// numeric reader of the same bytes sees, so the labels pair with them.
+pub fn read_labels(
+    reader: impl std::io::Read,
+    file: &str,
+    column: &str,
+) -> Result<Vec<String>, DatasetError> {
+    let csv_err = |source: csv::Error| DatasetError::Csv {
+        file: file.to_string(),
+        source,
+    };
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(true)
+        .trim(csv::Trim::All)
+        .from_reader(reader);
+    let header = rdr.headers().map_err(csv_err)?.clone();
+    let positions: Vec<usize> = header
+        .iter()
+        .enumerate()
+        .filter(|(_, h)| *h == column)
+        .map(|(j, _)| j)
+        .collect();
+    let j = match positions.as_slice() {
+        [j] => *j,
+        [] => {
+            return Err(DatasetError::MissingColumn {
+                file: file.to_string(),
+                column: column.to_string(),
+                available: header.iter().collect::<Vec<_>>().join(", "),
+            });
+        }
+        _ => {
+            return Err(DatasetError::DuplicateColumn {
+                file: file.to_string(),
+                column: column.to_string(),
+            });
+        }
+    };
+    let mut labels = Vec::new();
+    for (i, rec) in rdr.records().enumerate() {
+        let rec = rec.map_err(csv_err)?;
+        let label = rec.get(j).ok_or(DatasetError::RaggedRow {
+            file: file.to_string(),
+            // Spreadsheet rows: the header is row 1.
+            row: i + 2,
+            expected: header.len(),
+            found: rec.len(),
+        })?;
+        labels.push(label.to_string());
+    }
+    Ok(labels)
+}
+
+/// Reads the numeric columns `names` of the CSV at `path` (`-`: standard
+/// input) and the text of its `segment_column`, from one read of the input,
+/// so a pipe works too.
+pub fn read_with_labels<S: AsRef<str>>(
+    path: &std::path::Path,
+    names: &[S],
+    segment_column: &str,
+) -> Result<(Table, Vec<String>), DatasetError> {
+    let mut bytes = Vec::new();
+    let file = if crate::fsutil::is_stdio(path) {
+        std::io::Read::read_to_end(&mut std::io::stdin().lock(), &mut bytes).map_err(|source| {
+            DatasetError::Io {
+                file: super::io::STDIN_NAME.to_string(),
+                source,
+            }
+        })?;
+        super::io::STDIN_NAME.to_string()
+    } else {
+        let file = path.display().to_string();
+        bytes = std::fs::read(path).map_err(|source| DatasetError::Io {
+            file: file.clone(),
+            source,
+        })?;
+        file
+    };
+    let table = super::io::read_csv_columns_from(&bytes[..], &file, names)?;
+    let labels = read_labels(&bytes[..], &file, segment_column)?;
+    Ok((table, labels))
 }
 
 #[cfg(test)]
@@ -179,6 +349,92 @@ mod tests {
             assert_eq!(out.data.get(i, 3), t.data.get(i, 3));
         }
         assert_eq!(protocol_segments(&t).unwrap(), vec![0..20, 20..40]);
+    }
+
+    #[test]
+    fn any_named_columns_are_smoothed_within_their_labelled_runs() {
+        // Two labelled runs of alternating noise on `tip_x`, a third run too
+        // short for the window, and a column left alone.
+        let n = 60;
+        let rows: Vec<[f64; 2]> = (0..n)
+            .map(|i| [if i % 2 == 0 { 1.0 } else { -1.0 }, i as f64])
+            .collect();
+        let t = Table::new(
+            vec!["tip_x".into(), "other".into()],
+            RowMatrix::from_rows(2, &rows).unwrap(),
+            "t",
+        );
+        let labels: Vec<String> = (0..n)
+            .map(|i| match i {
+                0..25 => "a",
+                25..55 => "b",
+                _ => "c",
+            })
+            .map(String::from)
+            .collect();
+        assert_eq!(label_segments(&labels), vec![0..25, 25..55, 55..60]);
+        let spec = DenoiseSpec {
+            columns: vec!["tip_x".into()],
+            segments: Segments::Labels(labels),
+            filter: SavitzkyGolay::default(),
+        };
+        let out = denoise_with(&t, &spec).unwrap();
+        for i in 5..50 {
+            assert!(
+                out.data.get(i, 0).abs() < 0.5,
+                "row {i}: {}",
+                out.data.get(i, 0)
+            );
+        }
+        for i in 55..60 {
+            assert_eq!(out.data.get(i, 0), t.data.get(i, 0), "short run, row {i}");
+        }
+        assert_eq!(out.data.column(1), t.data.column(1));
+        // A missing column is named; a wrong label count is refused.
+        let e = denoise_with(
+            &t,
+            &DenoiseSpec {
+                columns: vec!["tip_y".into()],
+                ..spec.clone()
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("tip_y"), "{e}");
+        let e = denoise_with(
+            &t,
+            &DenoiseSpec {
+                segments: Segments::Labels(vec!["a".into()]),
+                ..spec
+            },
+        )
+        .unwrap_err();
+        assert!(matches!(
+            e,
+            FilterError::LabelCount {
+                labels: 1,
+                rows: 60
+            }
+        ));
+    }
+
+    #[test]
+    fn labels_are_read_by_name_as_text() {
+        let csv = "t,label,v\n1,rep1_pull,0.5\n2,rep1_pull,0.7\n3,rep1_hold,0.7\n";
+        let labels = read_labels(csv.as_bytes(), "f.csv", "label").unwrap();
+        assert_eq!(labels, vec!["rep1_pull", "rep1_pull", "rep1_hold"]);
+        let e = read_labels(csv.as_bytes(), "f.csv", "phase")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("f.csv") && e.contains("'phase'") && e.contains("t, label, v"),
+            "{e}"
+        );
+        let ragged = "a,b\n1,x\n2\n";
+        let e = read_labels(ragged.as_bytes(), "g.csv", "b")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("g.csv: row 3"), "{e}");
     }
 
     #[test]

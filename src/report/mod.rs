@@ -11,6 +11,7 @@
 //! assert!(svg.starts_with("<svg") && svg.contains("demo"));
 //! ```
 
+pub mod dataset;
 pub mod figure3;
 pub mod figures;
 pub mod html;

@@ -29,6 +29,8 @@ pub struct DataConfig {
     outputs: Vec<String>,
     dedup: bool,
     denoise: bool,
+    denoise_columns: Option<Vec<String>>,
+    segment_column: Option<String>,
 }
 
 /// Inputs and outputs read from a CSV by column name.
@@ -117,6 +119,8 @@ impl DataConfig {
             outputs,
             dedup: false,
             denoise: false,
+            denoise_columns: None,
+            segment_column: None,
         })
     }
 
@@ -131,6 +135,22 @@ impl DataConfig {
     /// written by `collect`.
     pub fn denoise(mut self, denoise: bool) -> Self {
         self.denoise = denoise;
+        self
+    }
+
+    /// With [`denoise`](Self::denoise): smooth these columns of any
+    /// time-ordered CSV instead of `collect`'s measured tip; without a
+    /// [`segment_column`](Self::segment_column) the whole file is one run.
+    pub fn denoise_columns(mut self, columns: Option<Vec<String>>) -> Self {
+        self.denoise_columns = columns;
+        self
+    }
+
+    /// With [`denoise`](Self::denoise): the column (any text, e.g. a sweep
+    /// number or a pattern label) whose runs of equal values are smoothed
+    /// apart, instead of `collect`'s sweeps.
+    pub fn segment_column(mut self, column: Option<String>) -> Self {
+        self.segment_column = column;
         self
     }
 
@@ -155,29 +175,12 @@ impl DataConfig {
         let path = &self.data;
         let mut all = self.inputs.clone();
         all.extend(self.outputs.iter().cloned());
-        let mut wanted = all.clone();
-        if self.denoise {
-            wanted.extend(
-                DENOISE_COLUMNS
-                    .iter()
-                    .filter(|c| !all.iter().any(|a| a == *c))
-                    .map(|c| c.to_string()),
-            );
-        }
-        let denoise_err = |source| WorkflowError::Denoise {
-            file: path.display().to_string(),
-            source,
-        };
-        let mut table = read_csv_columns(path, &wanted).map_err(|e| match e {
-            // A column only the filter needs is missing: say why it is needed.
-            DatasetError::MissingColumn { ref column, .. } if !all.contains(column) => {
-                denoise_err(e.into())
-            }
-            e => e.into(),
-        })?;
-        if self.denoise {
-            table = filter::denoise(&table, &SavitzkyGolay::default()).map_err(denoise_err)?;
-        }
+        let table =
+            if self.denoise && (self.denoise_columns.is_some() || self.segment_column.is_some()) {
+                self.read_denoised(&all)?
+            } else {
+                self.read_collected(&all)?
+            };
         let mut x = table.select(&self.inputs)?;
         let mut y = table.select(&self.outputs)?;
         let joint = table.select(&all)?;
@@ -206,6 +209,68 @@ impl DataConfig {
             input_columns: self.inputs.clone(),
             output_columns: self.outputs.clone(),
             dropped_duplicates,
+        })
+    }
+}
+
+impl DataConfig {
+    /// The columns `all`, de-noised as `collect`'s files are when asked.
+    fn read_collected(&self, all: &[String]) -> Result<crate::dataset::Table, WorkflowError> {
+        let path = &self.data;
+        let mut wanted = all.to_vec();
+        if self.denoise {
+            wanted.extend(
+                DENOISE_COLUMNS
+                    .iter()
+                    .filter(|c| !all.iter().any(|a| a == *c))
+                    .map(|c| c.to_string()),
+            );
+        }
+        let denoise_err = |source| WorkflowError::Denoise {
+            file: path.display().to_string(),
+            source,
+        };
+        let mut table = read_csv_columns(path, &wanted).map_err(|e| match e {
+            // A column only the filter needs is missing: say why it is needed.
+            DatasetError::MissingColumn { ref column, .. } if !all.contains(column) => {
+                denoise_err(e.into())
+            }
+            e => e.into(),
+        })?;
+        if self.denoise {
+            table = filter::denoise(&table, &SavitzkyGolay::default()).map_err(denoise_err)?;
+        }
+        Ok(table)
+    }
+
+    /// The columns `all` of any time-ordered CSV, with the named
+    /// `denoise_columns` (default `collect`'s tip) smoothed within the runs
+    /// of `segment_column` (default: the whole file).
+    fn read_denoised(&self, all: &[String]) -> Result<crate::dataset::Table, WorkflowError> {
+        let path = &self.data;
+        let columns = self.denoise_columns.clone().unwrap_or_else(|| {
+            filter::MEASURED_COLUMNS
+                .iter()
+                .map(|c| c.to_string())
+                .collect()
+        });
+        let mut wanted = all.to_vec();
+        wanted.extend(columns.iter().filter(|c| !all.contains(c)).cloned());
+        let (table, segments) = match &self.segment_column {
+            Some(c) => {
+                let (t, labels) = filter::read_with_labels(path, &wanted, c)?;
+                (t, filter::Segments::Labels(labels))
+            }
+            None => (read_csv_columns(path, &wanted)?, filter::Segments::Whole),
+        };
+        let spec = filter::DenoiseSpec {
+            columns,
+            segments,
+            filter: SavitzkyGolay::default(),
+        };
+        filter::denoise_with(&table, &spec).map_err(|source| WorkflowError::DenoiseColumns {
+            file: path.display().to_string(),
+            source,
         })
     }
 }

@@ -31,6 +31,12 @@ pub enum WorkflowError {
         #[source]
         source: FilterError,
     },
+    #[error("cannot de-noise {file}")]
+    DenoiseColumns {
+        file: String,
+        #[source]
+        source: FilterError,
+    },
     /// `row` and `first` are spreadsheet rows (the header is row 1).
     #[error(
         "{file}: row {row} repeats row {first} exactly in columns {columns}: a sample logged twice biases the fit; remove it or pass --dedup"

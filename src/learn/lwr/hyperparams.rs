@@ -115,7 +115,7 @@ impl LwrValidParams {
 ///   variance per input (the trace of their covariance over `d`), so that
 ///   the same value means the same at every sampling density, input scale
 ///   and distance of the query: it bounds the condition number of the local
-///   normal equations by about `d / lambda` (default 1e-3). The intercept
+///   normal equations by about `d / lambda` (default 1e-2). The intercept
 ///   `b0`, the prediction, is not penalised.
 /// - `degree`: 1 (default) fits the local linear model; 0 returns the
 ///   kernel-weighted mean of the k outputs, a KNN with kernel weights.
@@ -137,14 +137,14 @@ impl Default for LwrParams {
         Self(LwrValidParams {
             k: 24,
             kernel: Kernel::Tricube,
-            ridge: 1e-3,
+            ridge: 1e-2,
             degree: 1,
         })
     }
 }
 
 impl LwrParams {
-    /// `k` neighbours, tricube weights, ridge 1e-3, local linear.
+    /// `k` neighbours, tricube weights, ridge 1e-2, local linear.
     pub fn new(k: usize) -> Self {
         Self::default().k(k)
     }

@@ -1,0 +1,349 @@
+//! Every learner on two measured robots: the opencr-ftdcr recordings in
+//! tests/fixtures/opencr/ (MIT, see its LICENSE and README.md), nine tendons
+//! and the tip by motion capture, read by column name through the library's
+//! CSV reader, fitted on each robot's train file and judged on its val file.
+//!
+//! Forward (tendons -> tip): every learner must beat the mean predictor,
+//! and LWR must beat KNN by the margin issue 19 asks (0.7 times its error). Inverse (tip -> tendons): nine tendons for
+//! three coordinates, so the tendons themselves are not the figure (many
+//! settings reach one tip); the predicted tendons are pushed through a
+//! forward model fitted on the train file, and the tip they reach must be
+//! closer to the target than the one the mean tendons reach. The hyperparameters are
+//! fixed (the CLI test below runs the selection), so the file runs in seconds.
+
+use std::path::{Path, PathBuf};
+
+use tendon_ik::dataset::io::read_csv_columns;
+use tendon_ik::learn::elm::ElmParams;
+use tendon_ik::learn::gmr::GmrParams;
+use tendon_ik::learn::knn::KnnParams;
+use tendon_ik::learn::lwr::LwrParams;
+use tendon_ik::learn::model::{Hyperparameters, IkModel};
+use tendon_ik::matrix::RowMatrix;
+
+mod common;
+
+const TIP: [&str; 3] = ["tip_x", "tip_y", "tip_z"];
+
+struct Robot {
+    name: &'static str,
+    stem: &'static str,
+    /// The tendon columns in the order the file's header gives them.
+    servos: [&'static str; 9],
+}
+
+const ROBOTS: [Robot; 2] = [
+    Robot {
+        name: "v4",
+        stem: "ftdcr_v4_20260511-183002",
+        servos: [
+            "servo_4_mm",
+            "servo_3_mm",
+            "servo_9_mm",
+            "servo_5_mm",
+            "servo_2_mm",
+            "servo_8_mm",
+            "servo_6_mm",
+            "servo_1_mm",
+            "servo_7_mm",
+        ],
+    },
+    Robot {
+        name: "v6",
+        stem: "ftdcr_v6_20260406-181730",
+        servos: [
+            "servo_1_mm",
+            "servo_20_mm",
+            "servo_23_mm",
+            "servo_9_mm",
+            "servo_6_mm",
+            "servo_11_mm",
+            "servo_24_mm",
+            "servo_2_mm",
+            "servo_3_mm",
+        ],
+    },
+];
+
+fn path(stem: &str, part: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fixtures/opencr")
+        .join(format!("{stem}_{part}.csv"))
+}
+
+fn names(v: &[&str]) -> Vec<String> {
+    v.iter().map(|s| s.to_string()).collect()
+}
+
+/// The servo and tip columns of one file, by name.
+fn read(robot: &Robot, part: &str) -> (RowMatrix, RowMatrix) {
+    let servos = names(&robot.servos);
+    let tip = names(&TIP);
+    let mut all = servos.clone();
+    all.extend(tip.iter().cloned());
+    let table = read_csv_columns(&path(robot.stem, part), &all).unwrap();
+    (table.select(&servos).unwrap(), table.select(&tip).unwrap())
+}
+
+/// Root-mean-square Euclidean distance between matching rows, as the peers
+/// figure it.
+fn rmse(a: &RowMatrix, b: &RowMatrix) -> f64 {
+    let sum: f64 = a
+        .rows()
+        .zip(b.rows())
+        .map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>())
+        .sum();
+    (sum / a.n_rows() as f64).sqrt()
+}
+
+/// `rows` copies of the column means of `m`.
+fn mean_rows(m: &RowMatrix, rows: usize) -> RowMatrix {
+    let n = m.n_rows() as f64;
+    let mean: Vec<f64> = (0..m.n_cols())
+        .map(|j| m.column(j).iter().sum::<f64>() / n)
+        .collect();
+    RowMatrix::from_rows(m.n_cols(), &vec![mean; rows]).unwrap()
+}
+
+/// One of each learner; `lwr_k` neighbours for LWR (the nine-input forward
+/// map wants several per input, the three-input inverse fewer).
+fn learners(lwr_k: usize) -> Vec<Hyperparameters> {
+    vec![
+        Hyperparameters::Knn(KnnParams::new(4)),
+        Hyperparameters::Gmr(GmrParams::new(8).seed(1)),
+        Hyperparameters::Elm(ElmParams::new(200).ridge(1e-3).seed(1)),
+        Hyperparameters::Lwr(LwrParams::new(lwr_k)),
+    ]
+}
+
+fn fit(h: &Hyperparameters, x: &RowMatrix, y: &RowMatrix, xn: &[&str], yn: &[&str]) -> IkModel {
+    IkModel::fit(h, x, y, &names(xn), &names(yn)).unwrap()
+}
+
+#[test]
+fn every_learner_learns_the_forward_map_and_lwr_beats_knn() {
+    for robot in &ROBOTS {
+        let (xt, yt) = read(robot, "train");
+        let (xv, yv) = read(robot, "val");
+        assert!(xt.n_rows() > 900 && xv.n_rows() > 250, "{}", robot.name);
+        let mean = rmse(&mean_rows(&yt, yv.n_rows()), &yv);
+        let mut by_kind = std::collections::BTreeMap::new();
+        for h in learners(96) {
+            let model = fit(&h, &xt, &yt, &robot.servos, &TIP);
+            let (pred, _) = model.predict_batch(&xv).unwrap();
+            let e = rmse(&pred, &yv);
+            eprintln!(
+                "{} forward {}: {e:.2} mm (mean predictor {mean:.2})",
+                robot.name,
+                h.summary()
+            );
+            assert!(
+                e < mean,
+                "{} {}: {e} against the mean's {mean}",
+                robot.name,
+                h.kind()
+            );
+            by_kind.insert(h.kind(), e);
+        }
+        // Issue 19's target, at most 0.7 times KNN's error (this KNN is
+        // within a few percent of scikit-learn's best k on these files).
+        assert!(
+            by_kind["lwr"] < 0.7 * by_kind["knn"],
+            "{}: LWR {} against KNN {}",
+            robot.name,
+            by_kind["lwr"],
+            by_kind["knn"]
+        );
+    }
+}
+
+#[test]
+fn every_learner_inverse_reaches_the_tip_better_than_the_mean_tendons() {
+    for robot in &ROBOTS {
+        let (xt, yt) = read(robot, "train");
+        let (_, yv) = read(robot, "val");
+        // The judge: a forward model of the robot from the train file.
+        let judge = fit(
+            &Hyperparameters::Lwr(LwrParams::new(96)),
+            &xt,
+            &yt,
+            &robot.servos,
+            &TIP,
+        );
+        let reach = |tendons: &RowMatrix| rmse(&judge.predict_batch(tendons).unwrap().0, &yv);
+        let mean = reach(&mean_rows(&xt, yv.n_rows()));
+        for h in learners(24) {
+            let inverse = fit(&h, &yt, &xt, &TIP, &robot.servos);
+            let (tendons, _) = inverse.predict_batch(&yv).unwrap();
+            let e = reach(&tendons);
+            eprintln!(
+                "{} inverse {}: tip {e:.2} mm (mean tendons {mean:.2})",
+                robot.name,
+                h.summary()
+            );
+            assert!(
+                e < mean,
+                "{} {}: {e} against the mean tendons' {mean}",
+                robot.name,
+                h.kind()
+            );
+        }
+    }
+}
+
+/// `train --model lwr` with the kernel and ridge given by flag, scored by
+/// `evaluate` on the val file: with k fixed it beats KNN's own selection;
+/// with k selected (on a random tenth of the train rows) it picks a k of the
+/// log grid and still beats the mean predictor. The per-axis RMSE `evaluate`
+/// reports, pooled over the three axes, is the figure the library tests use.
+#[test]
+fn the_cli_trains_and_scores_lwr_on_a_measured_robot() {
+    let robot = &ROBOTS[1];
+    let dir = tempfile::tempdir().unwrap();
+    let pooled = |model: &str, extra: &[&str]| -> (f64, serde_json::Value) {
+        let out = dir.path().join(format!("{model}.json"));
+        let trained = common::success_json(
+            common::bin()
+                .args(["train", "--model", model, "--test-fraction", "0", "--json"])
+                .args([
+                    "--inputs",
+                    &robot.servos.join(","),
+                    "--outputs",
+                    &TIP.join(","),
+                ])
+                .args(extra)
+                .arg("--data")
+                .arg(path(robot.stem, "train"))
+                .arg("--out")
+                .arg(&out),
+        );
+        let scored = common::success_json(
+            common::bin()
+                .args(["evaluate", "--json", "--model"])
+                .arg(&out)
+                .arg("--data")
+                .arg(path(robot.stem, "val")),
+        );
+        let sum: f64 = TIP
+            .iter()
+            .map(|c| scored["metrics"][c]["rmse"].as_f64().unwrap().powi(2))
+            .sum();
+        (sum.sqrt(), trained)
+    };
+    let (knn, _) = pooled("knn", &[]);
+    let (lwr, trained) = pooled(
+        "lwr",
+        &["--k", "96", "--kernel", "gaussian", "--ridge", "0.05"],
+    );
+    let h = &trained["hyperparameters"];
+    assert_eq!(
+        (h["kind"].as_str(), h["kernel"].as_str(), h["k"].as_u64()),
+        (Some("lwr"), Some("gaussian"), Some(96))
+    );
+    assert_eq!(h["ridge"].as_f64(), Some(0.05));
+    eprintln!("v6 forward by the CLI: LWR k = 96 {lwr:.2} mm, KNN selected {knn:.2} mm");
+    assert!(lwr < knn, "LWR {lwr} against KNN {knn}");
+    let (selected, trained) = pooled("lwr", &["--degree", "1"]);
+    let k = trained["selected"]["value"].as_u64().unwrap() as usize;
+    assert_eq!(trained["selected"]["parameter"], "k");
+    assert!(tendon_ik::learn::lwr::K_GRID.contains(&k), "{k}");
+    let (_, yt) = read(robot, "train");
+    let (_, yv) = read(robot, "val");
+    let mean = rmse(&mean_rows(&yt, yv.n_rows()), &yv);
+    eprintln!("v6 forward by the CLI: LWR selected k = {k} {selected:.2} mm, mean {mean:.2} mm");
+    assert!(selected < mean, "{selected} against the mean's {mean}");
+}
+
+/// `--denoise` on a robot's own CSV: the tip columns named, smoothed within
+/// the runs of its `pattern_label` text column (or the whole file); the
+/// fitted data changes, the same flags give the same bytes, and a missing
+/// column is named.
+#[test]
+fn denoise_works_on_any_named_columns_and_segments() {
+    let robot = &ROBOTS[1];
+    let dir = tempfile::tempdir().unwrap();
+    let run = |extra: &[&str]| {
+        let out = dir.path().join("m.json");
+        common::bin()
+            .args(["train", "--model", "knn", "--k", "3", "--json"])
+            .args([
+                "--inputs",
+                &TIP.join(","),
+                "--outputs",
+                &robot.servos.join(","),
+            ])
+            .args(extra)
+            .arg("--data")
+            .arg(path(robot.stem, "train"))
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let hash = |extra: &[&str]| {
+        let out = run(extra);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["training_data_sha256"].as_str().unwrap().to_string()
+    };
+    let tip = ["--denoise", "--denoise-columns", "tip_x,tip_y,tip_z"];
+    let by_label = [&tip[..], &["--segment-column", "pattern_label"]].concat();
+    let plain = hash(&[]);
+    let whole = hash(&tip);
+    let labelled = hash(&by_label);
+    assert!(plain != whole && whole != labelled && plain != labelled);
+    assert_eq!(labelled, hash(&by_label));
+    let out = run(&[&tip[..], &["--segment-column", "phase"]].concat());
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no column named 'phase'") && err.contains("pattern_label"),
+        "{err}"
+    );
+    // Without --denoise the options are refused rather than ignored.
+    let out = run(&["--segment-column", "pattern_label"]);
+    assert!(!out.status.success());
+}
+
+/// `plot-dataset` draws a nine-tendon robot's file from its column names.
+#[test]
+fn plot_dataset_draws_any_robots_named_columns() {
+    let robot = &ROBOTS[0];
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("v4.svg");
+    let out = common::bin()
+        .args(["plot-dataset", "--tip", "tip_x,tip_y,tip_z", "--commands"])
+        .arg(robot.servos.join(","))
+        .arg("--data")
+        .arg(path(robot.stem, "train"))
+        .arg("--out")
+        .arg(&svg)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for label in [
+        "tip_z against tip_y",
+        "servo_7_mm",
+        "Commands over the samples",
+    ] {
+        assert!(text.contains(label), "{label}");
+    }
+    let out = common::bin()
+        .args(["plot-dataset", "--tip", "tip_x,tip_y", "--data"])
+        .arg(path(robot.stem, "train"))
+        .arg("--out")
+        .arg(dir.path().join("bad.svg"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("three columns"));
+}
