@@ -1,4 +1,4 @@
-//! KNN and ELM speed on paper-sized data (18,000 training rows, 3 -> 2, inputs
+//! KNN, LWR and ELM speed on paper-sized data (18,000 training rows, 3 -> 2, inputs
 //! and outputs in [-1, 1]) and ELM/KNN scaling up to 1,000,000 rows.
 //!
 //! `cargo bench --bench knn_elm` (add `-- scaling` for the 1k..1M rows part).
@@ -92,6 +92,32 @@ mod knn {
         let (q, _) = data(N_BATCH, 2);
         let model = KnnParams::new(2).check().unwrap().fit(&x, &y).unwrap();
         bencher.bench(|| model.predict_batch(black_box(&q)));
+    }
+}
+
+/// Locally weighted regression, single queries at the sizes of issue 19:
+/// k = 24 neighbours, 3 inputs to 3 outputs (the two commands and their sum
+/// as a third), tricube weights, local linear.
+mod lwr {
+    use super::*;
+    use tendon_ik::learn::lwr::LwrParams;
+
+    #[divan::bench]
+    fn query_one_k24_3to3(bencher: Bencher) {
+        let (x, y2) = data(N_TRAIN, 1);
+        let mut y = RowMatrix::zeros(N_TRAIN, 3);
+        for (r, s) in y.rows_mut().zip(y2.rows()) {
+            r.copy_from_slice(&[s[0], s[1], s[0] + s[1]]);
+        }
+        let model = LwrParams::new(24).check().unwrap().fit(&x, &y).unwrap();
+        let (q, _) = data(N_BATCH, 2);
+        let mut out = [0.0; 3];
+        let mut i = 0;
+        bencher.bench_local(|| {
+            i = (i + 1) % q.n_rows();
+            model.predict_into(black_box(q.row(i)), &mut out);
+            black_box(out);
+        });
     }
 }
 

@@ -17,7 +17,8 @@ reported, chosen on val, so it is an upper bound of what KNN reaches);
 ExtraTreesRegressor with 300 trees (seed 0); hpelm with 100 to 1600 sigmoid
 neurons plus a linear part (seed 0, best on val, likewise). tendon-ik: each
 learner through `tendon-ik train` with its own selection on the train file
-(no val rows seen), then `tendon-ik evaluate` on the val file.
+(no val rows seen), then `tendon-ik predict` on the val file; LWR also with
+k fixed at 24 and 96 (its defaults otherwise: tricube, ridge 1e-2, linear).
 """
 
 import argparse
@@ -140,6 +141,12 @@ def main():
             for model in ["knn", "gmr", "elm", "lwr"]:
                 pred, chosen = ours(train, val, inp, outp, model, [])
                 row[f"tendon-ik {model} (own selection)"] = (rmse(pred, yv), describe(chosen))
+            # The selection's split is a random tenth of the train rows, whose
+            # neighbours in time stay in the fit: it rewards small k, while the
+            # val file asks for extrapolation. A fixed k shows what LWR does.
+            for k in [24, 96]:
+                pred, _ = ours(train, val, inp, outp, "lwr", ["--k", str(k)])
+                row[f"tendon-ik lwr, k = {k}"] = (rmse(pred, yv), "")
             results[(robot, direction)] = row
             print(f"{robot} {direction} done", file=sys.stderr)
     keys = list(next(iter(results.values())).keys())

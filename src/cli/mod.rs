@@ -42,7 +42,7 @@ enum Command {
     PlotDataset(plot_dataset::PlotDatasetArgs),
     /// Track the paper's circle or another trajectory on the virtual robot with a learned model or CC-IK.
     Track(track::TrackArgs),
-    /// Fit GMR, KNN regression or an ELM and save the model file.
+    /// Fit GMR, KNN regression, an ELM or locally weighted regression and save the model file.
     Train(train::TrainArgs),
     /// Predict outputs for every row of a CSV with a saved model.
     Predict(predict::PredictArgs),
