@@ -9,7 +9,8 @@ after `cargo build --release`:
 Forward is the nine tendon displacements -> the tip (x, y, z); inverse is the
 tip -> the nine tendons. The figure is the root-mean-square Euclidean error
 over the val rows, in mm (forward: of the tip; inverse: of the nine tendons
-as one vector). Every peer sees the inputs min-max scaled to [-1, 1] on the
+as one vector, and of the tip those tendons reach by a forward ExtraTrees
+judge fitted on the train file). Every peer sees the inputs min-max scaled to [-1, 1] on the
 train file, as tendon-ik scales them. Prints one Markdown table.
 
 Peers: KNeighborsRegressor with distance weights for k = 1..8 (the best k is
@@ -65,17 +66,20 @@ def rmse(pred, truth):
 
 
 def peers(xt, yt, xv, yv):
+    """Each peer's val RMSE, and its val predictions (for the reach)."""
     s = scaler(xt)
     xt, xv = s(xt), s(xv)
     out = {}
     knn = {}
     for k in range(1, 9):
         m = KNeighborsRegressor(n_neighbors=k, weights="distance").fit(xt, yt)
-        knn[k] = rmse(m.predict(xv), yv)
-    best_k = min(knn, key=knn.get)
-    out["sklearn KNN (best k of 1-8)"] = (knn[best_k], f"k = {best_k}")
+        p = m.predict(xv)
+        knn[k] = (rmse(p, yv), p)
+    best_k = min(knn, key=lambda k: knn[k][0])
+    out["sklearn KNN (best k of 1-8)"] = (knn[best_k][0], f"k = {best_k}", knn[best_k][1])
     et = ExtraTreesRegressor(n_estimators=300, random_state=0, n_jobs=1).fit(xt, yt)
-    out["sklearn ExtraTrees (300)"] = (rmse(et.predict(xv), yv), "")
+    p = et.predict(xv)
+    out["sklearn ExtraTrees (300)"] = (rmse(p, yv), "", p)
     try:
         import hpelm
 
@@ -86,9 +90,10 @@ def peers(xt, yt, xv, yv):
             m.add_neurons(xt.shape[1], "lin")
             m.add_neurons(h, "sigm")
             m.train(xt, yt)
-            e = rmse(m.predict(xv), yv)
+            p = m.predict(xv)
+            e = rmse(p, yv)
             if best is None or e < best[0]:
-                best = (e, f"{h} sigm + lin")
+                best = (e, f"{h} sigm + lin", p)
         out["hpelm (best of 100-1600 + lin)"] = best
     except ImportError:
         pass
@@ -114,7 +119,8 @@ def ours(train, val, inputs, outputs, model, extra):
 def describe(h):
     kind = h.get("kind")
     if kind == "gmr":
-        return f"K = {h.get('n_components')}"
+        k = h.get("n_components", (h.get("gmm") or {}).get("n_components"))
+        return f"K = {k}"
     if kind in ("knn", "lwr"):
         return f"k = {h.get('k')}"
     if kind == "elm":
@@ -136,18 +142,31 @@ def main():
         for direction, (inp, outp) in {"forward": (servos, TIP), "inverse": (TIP, servos)}.items():
             xt, yt = columns(header, tbody, inp), columns(header, tbody, outp)
             xv, yv = columns(header, vbody, inp), columns(header, vbody, outp)
-            row = {"mean predictor": (rmse(np.tile(yt.mean(axis=0), (len(yv), 1)), yv), "")}
+            mean = np.tile(yt.mean(axis=0), (len(yv), 1))
+            row = {"mean predictor": (rmse(mean, yv), "", mean)}
             row.update(peers(xt, yt, xv, yv))
             for model in ["knn", "gmr", "elm", "lwr"]:
                 pred, chosen = ours(train, val, inp, outp, model, [])
-                row[f"tendon-ik {model} (own selection)"] = (rmse(pred, yv), describe(chosen))
+                row[f"tendon-ik {model} (own selection)"] = (rmse(pred, yv), describe(chosen), pred)
             # The selection's split is a random tenth of the train rows, whose
             # neighbours in time stay in the fit: it rewards small k, while the
             # val file asks for extrapolation. A fixed k shows what LWR does.
             for k in [24, 96]:
                 pred, _ = ours(train, val, inp, outp, "lwr", ["--k", str(k)])
-                row[f"tendon-ik lwr, k = {k}"] = (rmse(pred, yv), "")
+                row[f"tendon-ik lwr, k = {k}"] = (rmse(pred, yv), "", pred)
             results[(robot, direction)] = row
+            if direction == "inverse":
+                # Nine tendons for three coordinates: many settings reach one
+                # tip, so the tendons' RMSE is a poor figure. The tip that the
+                # predicted tendons reach, by a forward judge fitted on the
+                # train file (ExtraTrees, 300 trees, scaled inputs), is the
+                # figure that matters.
+                s = scaler(yt)
+                judge = ExtraTreesRegressor(n_estimators=300, random_state=0, n_jobs=1)
+                judge.fit(s(yt), xt)
+                results[(robot, "inverse, tip reached")] = {
+                    k: (rmse(judge.predict(s(v[2])), xv), v[1], None) for k, v in row.items()
+                }
             print(f"{robot} {direction} done", file=sys.stderr)
     keys = list(next(iter(results.values())).keys())
     cols = list(results.keys())

@@ -199,7 +199,7 @@ pub fn denoise_with(table: &Table, spec: &DenoiseSpec) -> Result<Table, FilterEr
             }
             label_segments(labels)
         }
-        Segments::Whole => vec![0..table.n_rows()],
+        Segments::Whole => std::iter::once(0..table.n_rows()).collect(),
     };
     let coeffs = coefficients(sg);
     let half = sg.window / 2;

@@ -186,8 +186,8 @@ impl LocalFit {
         let (d, m) = (self.d, self.m);
         out.copy_from_slice(&self.ybar[..m]);
         if self.linear {
-            for i in 0..d {
-                let dq = query[i] - self.xbar[i];
+            for (i, (q, x)) in query[..d].iter().zip(&self.xbar[..d]).enumerate() {
+                let dq = q - x;
                 for (o, b) in out.iter_mut().zip(&self.coef[i * m..(i + 1) * m]) {
                     *o += b * dq;
                 }
@@ -229,7 +229,8 @@ fn cholesky_in_place(a: &mut [f64], d: usize, tol: f64) -> bool {
         for p in 0..j {
             pivot -= a[j * d + p] * a[j * d + p];
         }
-        if !(pivot > tol) {
+        // Written so that a NaN pivot fails too.
+        if pivot.is_nan() || pivot <= tol {
             return false;
         }
         let l = pivot.sqrt();
