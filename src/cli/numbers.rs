@@ -67,7 +67,7 @@ mod tests {
         assert_eq!(k("3"), Ok(3));
         let e = k("-1").unwrap_err();
         assert!(
-            e.contains("-1 is out of range") && e.contains("from 1 to 64"),
+            e.contains("-1 is out of range") && e.contains("from 1 to 256"),
             "{e}"
         );
         let e = seed("-1").unwrap_err();
@@ -75,5 +75,11 @@ mod tests {
         assert_eq!(seed("18446744073709551615"), Ok(u64::MAX));
         assert!(hidden("100000").unwrap_err().contains("from 1 to 10000"));
         assert!(positive("two").unwrap_err().contains("not a whole number"));
+        assert_eq!(degree("0"), Ok(0));
+        assert!(degree("2").unwrap_err().contains("from 0 to 1"));
+        assert_eq!(ridge("1e-2"), Ok(0.01));
+        for bad in ["-0.1", "nan", "inf", "x"] {
+            assert!(ridge(bad).unwrap_err().contains(">= 0"), "{bad}");
+        }
     }
 }
