@@ -50,7 +50,7 @@ pub enum Novelty {
     /// GMR: the log density of the query under the mixture's input marginal
     /// (higher is more familiar).
     InputLogDensity(f64),
-    /// KNN and ELM: Euclidean distance to the nearest training input, in the
+    /// KNN, LWR and ELM: Euclidean distance to the nearest training input, in the
     /// units the model was fitted in.
     NearestInputDistance(f64),
     /// The model has no notion of its training data (the constant-curvature baseline).
@@ -67,7 +67,7 @@ pub trait Regressor: Send + Sync {
     fn predict_into(&self, input: &[f64], output: &mut [f64]);
 
     /// Writes the per-output predictive variance and returns true, where the
-    /// model has one (GMR); returns false and leaves `variance` alone otherwise.
+    /// model has one (GMR, LWR); returns false and leaves `variance` alone otherwise.
     fn predict_variance_into(&self, _input: &[f64], _variance: &mut [f64]) -> bool {
         false
     }

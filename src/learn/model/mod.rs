@@ -72,7 +72,7 @@ pub struct IkModel {
 }
 
 impl IkModel {
-    /// `"gmr"`, `"knn"` or `"elm"`.
+    /// `"gmr"`, `"knn"`, `"elm"` or `"lwr"`.
     pub fn kind(&self) -> &'static str {
         self.hyperparameters.kind()
     }

@@ -122,7 +122,7 @@ impl IkModel {
     }
 
     /// Per-output predictive standard deviation in raw units, where the learner has
-    /// one (GMR); `Ok(false)` otherwise.
+    /// one (GMR, LWR); `Ok(false)` otherwise.
     pub fn predict_std(&self, input: &[f64], std: &mut [f64]) -> Result<bool, ModelError> {
         let mut x = [0.0; MAX_IO];
         let d_in = input.len();
