@@ -17,9 +17,29 @@ pub fn seed(s: &str) -> Result<u64, String> {
     whole(s, 0, u64::MAX)
 }
 
-/// KNN's k: 1 to [`MAX_K`](tendon_ik::learn::knn::MAX_K).
+/// KNN's and LWR's k: 1 to the larger of their maxima
+/// ([`knn::MAX_K`](tendon_ik::learn::knn::MAX_K),
+/// [`lwr::MAX_K`](tendon_ik::learn::lwr::MAX_K)); each learner's check
+/// refuses a k beyond its own.
 pub fn k(s: &str) -> Result<usize, String> {
-    whole(s, 1, tendon_ik::learn::knn::MAX_K as u64).map(|v| v as usize)
+    let max = tendon_ik::learn::knn::MAX_K.max(tendon_ik::learn::lwr::MAX_K);
+    whole(s, 1, max as u64).map(|v| v as usize)
+}
+
+/// LWR's local polynomial degree: 0 to
+/// [`MAX_DEGREE`](tendon_ik::learn::lwr::MAX_DEGREE).
+pub fn degree(s: &str) -> Result<usize, String> {
+    whole(s, 0, tendon_ik::learn::lwr::MAX_DEGREE as u64).map(|v| v as usize)
+}
+
+/// A penalty: a finite number >= 0.
+pub fn ridge(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v),
+        _ => Err(format!(
+            "'{s}' is not a penalty: expected a finite number >= 0"
+        )),
+    }
 }
 
 /// ELM's hidden size: 1 to [`MAX_HIDDEN`](tendon_ik::learn::elm::MAX_HIDDEN).
@@ -52,7 +72,7 @@ mod tests {
         assert_eq!(k("3"), Ok(3));
         let e = k("-1").unwrap_err();
         assert!(
-            e.contains("-1 is out of range") && e.contains("from 1 to 64"),
+            e.contains("-1 is out of range") && e.contains("from 1 to 256"),
             "{e}"
         );
         let e = seed("-1").unwrap_err();
@@ -60,5 +80,11 @@ mod tests {
         assert_eq!(seed("18446744073709551615"), Ok(u64::MAX));
         assert!(hidden("100000").unwrap_err().contains("from 1 to 10000"));
         assert!(positive("two").unwrap_err().contains("not a whole number"));
+        assert_eq!(degree("0"), Ok(0));
+        assert!(degree("2").unwrap_err().contains("from 0 to 1"));
+        assert_eq!(ridge("1e-2"), Ok(0.01));
+        for bad in ["-0.1", "nan", "inf", "x"] {
+            assert!(ridge(bad).unwrap_err().contains(">= 0"), "{bad}");
+        }
     }
 }

@@ -5,7 +5,7 @@ use std::process::ExitCode;
 use tendon_ik::learn::select::{DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, ModelKind};
 use tendon_ik::workflow::{SearchOptions, SelectConfig, select};
 
-use super::common::{Bars, DataArgs, parse_range, print_json};
+use super::common::{Bars, DataArgs, LwrArgs, parse_range, print_json};
 
 /// How `train` and `select` search; the same flags give both the same choice.
 #[derive(Debug, clap::Args)]
@@ -53,6 +53,8 @@ pub struct SelectArgs {
     data: DataArgs,
     #[command(flatten)]
     search: SearchArgs,
+    #[command(flatten)]
+    lwr: LwrArgs,
     /// Fraction of rows held out as train's test rows, never searched on
     /// (give train's --test-fraction to see its choice).
     #[arg(long, default_value_t = 0.1)]
@@ -70,7 +72,8 @@ pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
     let mut config = SelectConfig::new(a.data.config()?, a.data.model)
         .options(a.search.options(a.data.model)?)
         .test_fraction(a.test_fraction)?
-        .seed(a.data.seed);
+        .seed(a.data.seed)
+        .lwr(a.lwr.params(a.data.model)?);
     if let Some(out) = &a.out {
         tendon_ik::fsutil::refuse_output_naming_input(out, &[&a.data.data])?;
         config = config.out(out);

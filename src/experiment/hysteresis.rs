@@ -283,6 +283,7 @@ fn learner_name(kind: ModelKind) -> &'static str {
         ModelKind::Gmr => "GMR",
         ModelKind::Knn => "KNNR",
         ModelKind::Elm => "ELM",
+        ModelKind::Lwr => "LWR",
     }
 }
 

@@ -17,6 +17,7 @@ pub mod elm;
 pub mod gmr;
 pub mod index;
 pub mod knn;
+pub mod lwr;
 pub mod metrics;
 pub mod model;
 pub mod novelty;
@@ -51,7 +52,7 @@ pub enum Novelty {
     /// GMR: the log density of the query under the mixture's input marginal
     /// (higher is more familiar).
     InputLogDensity(f64),
-    /// KNN and ELM: Euclidean distance to the nearest training input, in the
+    /// KNN, LWR and ELM: Euclidean distance to the nearest training input, in the
     /// units the model was fitted in.
     NearestInputDistance(f64),
     /// The model has no notion of its training data (the constant-curvature baseline).
@@ -69,8 +70,8 @@ pub trait Regressor: Send + Sync {
 
     /// Writes the per-output predictive variance, in the squared units of the
     /// outputs, and returns true, where the model has one (GMR's conditional
-    /// variance, KNN's weighted spread of the neighbours, the spread of an ELM
-    /// ensemble); returns false and leaves `variance` alone otherwise.
+    /// variance, KNN's weighted spread of the neighbours, LWR's residual
+    /// variance and leverage, the spread of an ELM ensemble); returns false and leaves `variance` alone otherwise.
     /// Allocates nothing, as [`predict_into`](Self::predict_into).
     fn predict_variance_into(&self, _input: &[f64], _variance: &mut [f64]) -> bool {
         false

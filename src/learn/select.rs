@@ -63,6 +63,7 @@ pub enum ModelKind {
     Gmr,
     Knn,
     Elm,
+    Lwr,
 }
 
 impl ModelKind {
@@ -72,6 +73,7 @@ impl ModelKind {
             Self::Gmr => "gmr",
             Self::Knn => "knn",
             Self::Elm => "elm",
+            Self::Lwr => "lwr",
         }
     }
 
@@ -81,6 +83,7 @@ impl ModelKind {
             Self::Gmr => "components",
             Self::Knn => "k",
             Self::Elm => "hidden",
+            Self::Lwr => "k",
         }
     }
 
@@ -91,6 +94,7 @@ impl ModelKind {
             Self::Gmr => (1..=15).collect(),
             Self::Knn => (1..=10).collect(),
             Self::Elm => (5..=100).step_by(5).collect(),
+            Self::Lwr => super::lwr::K_GRID.to_vec(),
         }
     }
 
@@ -103,6 +107,7 @@ impl ModelKind {
             Self::Gmr => (1..=15).collect(),
             Self::Knn => vec![1, 2, 3, 4, 5, 6, 8, 10, 13, 16, 20, 25, 32],
             Self::Elm => vec![25, 50, 100, 200, 400, 800, 1600],
+            Self::Lwr => super::lwr::K_GRID.to_vec(),
         }
     }
 
@@ -113,6 +118,7 @@ impl ModelKind {
             Self::Gmr => last / 8,
             Self::Knn => last / 4,
             Self::Elm => last,
+            Self::Lwr => last / 2,
         };
         last + step.max(1)
     }
@@ -135,6 +141,10 @@ impl ModelKind {
             Self::Knn => (MAX_K, "the most neighbours a query may use"),
             Self::Elm if n_rows < MAX_HIDDEN => (n_rows.max(1), "the number of fitting rows"),
             Self::Elm => (MAX_HIDDEN, "the most hidden neurons"),
+            Self::Lwr if n_rows < super::lwr::MAX_K => {
+                (n_rows.max(1), "the number of fitting rows")
+            }
+            Self::Lwr => (super::lwr::MAX_K, "the most neighbours a local fit may use"),
         }
     }
 
@@ -144,6 +154,7 @@ impl ModelKind {
             Self::Gmr => Hyperparameters::Gmr(GmrParams::new(v).seed(seed)),
             Self::Knn => Hyperparameters::Knn(KnnParams::new(v)),
             Self::Elm => Hyperparameters::Elm(ElmParams::new(v).seed(seed)),
+            Self::Lwr => Hyperparameters::Lwr(super::lwr::LwrParams::new(v)),
         }
     }
 }
@@ -155,7 +166,10 @@ impl std::str::FromStr for ModelKind {
             "gmr" => Ok(Self::Gmr),
             "knn" => Ok(Self::Knn),
             "elm" => Ok(Self::Elm),
-            _ => Err(format!("unknown model '{s}': expected gmr, knn or elm")),
+            "lwr" => Ok(Self::Lwr),
+            _ => Err(format!(
+                "unknown model '{s}': expected gmr, knn, elm or lwr"
+            )),
         }
     }
 }
@@ -431,7 +445,7 @@ pub fn search(
 /// the largest, or when growth stopped (cap, time, fit limit) before the
 /// curve turned; at the bottom when it is the smallest value and above 1.
 /// A single value is no range and has no edge.
-fn edge(
+pub(crate) fn edge(
     kind: ModelKind,
     points: &[SweepPoint],
     at: usize,
@@ -558,7 +572,7 @@ fn choose(kind: ModelKind, points: &[SweepPoint]) -> (&'static str, usize) {
                 .expect("non-empty sweep");
             ("lowest BIC on the training rows", p.value)
         }
-        ModelKind::Knn => {
+        ModelKind::Knn | ModelKind::Lwr => {
             let p = points
                 .iter()
                 .max_by(|a, b| val(a).total_cmp(&val(b)).then(b.value.cmp(&a.value)))

@@ -9,6 +9,7 @@ use serde::Serialize;
 use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::dataset::split::{Split, train_test_split};
 use crate::fsutil::write_atomic;
+use crate::learn::lwr::{LwrParams, sweep_lwr};
 use crate::learn::model::ModelError;
 use crate::learn::select::{
     DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, MAX_FOLDS, MAX_REPEATS, ModelKind, Search,
@@ -94,6 +95,11 @@ impl SearchOptions {
         self.linear
     }
 
+    /// The values given to search, if any (else the learner's default grid).
+    pub fn range_values(&self) -> Option<&[usize]> {
+        self.range.as_deref()
+    }
+
     /// The learner-level search for `kind` from `seed`.
     pub fn search(&self, kind: ModelKind, seed: u64) -> Search {
         let mut s = Search::wide(kind, seed);
@@ -117,6 +123,7 @@ pub struct SelectConfig {
     test_fraction: f64,
     seed: u64,
     out: PathBuf,
+    lwr: LwrParams,
 }
 
 impl SelectConfig {
@@ -131,7 +138,14 @@ impl SelectConfig {
             test_fraction: 0.1,
             seed: 1,
             out: PathBuf::from(format!("select_{}.svg", model.parameter())),
+            lwr: LwrParams::default(),
         }
+    }
+
+    /// LWR: the kernel, ridge and degree to sweep k with.
+    pub fn lwr(mut self, lwr: LwrParams) -> Self {
+        self.lwr = lwr;
+        self
     }
 
     /// How to search.
@@ -241,6 +255,24 @@ pub fn sweep_rows(
     Ok(search(kind, &options.search(kind, seed), &data, &rounds)?)
 }
 
+/// [`sweep_rows`] for LWR with the kernel, ridge and degree of `template`.
+pub fn sweep_rows_lwr(
+    template: LwrParams,
+    values: &[usize],
+    xy: &LoadedData,
+    split_seed: u64,
+    progress: &dyn Progress,
+) -> Result<Sweep, WorkflowError> {
+    let validation = ValidationSplit::new(&xy.inputs, &xy.outputs, split_seed);
+    progress.begin("sweeping", values.len() as u64);
+    Ok(sweep_lwr(
+        template,
+        values,
+        &validation.data(&xy.input_columns, &xy.output_columns),
+        &|| progress.advance(),
+    )?)
+}
+
 /// Runs `select`: reads the data, holds out `train`'s test rows, searches on
 /// the rest exactly as `train` would, draws the curve.
 pub fn select(
@@ -249,14 +281,28 @@ pub fn select(
 ) -> Result<SelectReport, WorkflowError> {
     let xy = config.data.load()?;
     let (rows, split) = held_out_split(&xy, config.test_fraction, config.seed);
-    let s = sweep_rows(
-        config.model,
-        &config.options,
-        config.seed,
-        &rows,
-        config.seed.wrapping_add(1),
-        progress,
-    )?;
+    let s = if config.model == ModelKind::Lwr {
+        let values = config.options.range_values().map_or_else(
+            || crate::learn::lwr::k_grid(rows.inputs.n_rows() * 9 / 10),
+            <[usize]>::to_vec,
+        );
+        sweep_rows_lwr(
+            config.lwr,
+            &values,
+            &rows,
+            config.seed.wrapping_add(1),
+            progress,
+        )?
+    } else {
+        sweep_rows(
+            config.model,
+            &config.options,
+            config.seed,
+            &rows,
+            config.seed.wrapping_add(1),
+            progress,
+        )?
+    };
     let svg = selection_svg(&s, &xy.output_columns)?;
     write_atomic(&config.out, svg.as_bytes())?;
     Ok(SelectReport {

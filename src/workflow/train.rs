@@ -11,6 +11,7 @@ use serde::Serialize;
 use super::select::{SearchOptions, held_out_split, sweep_rows};
 use super::{DataConfig, Progress, WorkflowError};
 use crate::fsutil::ensure_writable_dir;
+use crate::learn::lwr::LwrParams;
 use crate::learn::metrics::{OutputMetrics, first_non_finite, score};
 use crate::learn::model::{History, Hyperparameters, IkModel};
 use crate::learn::select::{ModelKind, Sweep};
@@ -27,6 +28,7 @@ pub struct TrainConfig {
     seed: u64,
     out: PathBuf,
     ensemble: usize,
+    lwr: LwrParams,
 }
 
 impl TrainConfig {
@@ -44,7 +46,15 @@ impl TrainConfig {
             seed: 1,
             out: out.into(),
             ensemble: 1,
+            lwr: LwrParams::default(),
         }
+    }
+
+    /// LWR: the kernel, ridge and degree to fit (and to sweep k with); its
+    /// k is replaced by [`value`](Self::value) or the sweep's choice.
+    pub fn lwr(mut self, lwr: LwrParams) -> Self {
+        self.lwr = lwr;
+        self
     }
 
     /// The learner's hyperparameter ([`ModelKind::parameter`]); `None` selects
@@ -180,9 +190,38 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
                 Hyperparameters::Elm(p) => {
                     Hyperparameters::Elm(p.linear(config.options.linear_part()))
                 }
+                Hyperparameters::Lwr(_) => Hyperparameters::Lwr(config.lwr.k(v)),
                 other => other,
             };
             (hyper, None)
+        }
+        None if kind == ModelKind::Lwr => {
+            // LWR sweeps k with the kernel, ridge and degree it was given,
+            // on the searched range or its log grid (the sweep fits on nine
+            // tenths of the training rows).
+            let values = config.options.range_values().map_or_else(
+                || crate::learn::lwr::k_grid(train_rows.inputs.n_rows() * 9 / 10),
+                <[usize]>::to_vec,
+            );
+            let s = super::select::sweep_rows_lwr(
+                config.lwr,
+                &values,
+                &train_rows,
+                config.seed.wrapping_add(1),
+                progress,
+            )?;
+            let selected = Selected {
+                criterion: s.criterion,
+                parameter: s.parameter,
+                value: s.best,
+                searched: s.points.iter().map(|p| p.value).collect(),
+                at_edge: s.at_edge,
+                sweep: s,
+            };
+            (
+                Hyperparameters::Lwr(config.lwr.k(selected.value)),
+                Some(selected),
+            )
         }
         None => {
             // Select on a validation split carved from the training rows only, so

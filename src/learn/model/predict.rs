@@ -129,7 +129,7 @@ impl IkModel {
 
     /// Per-output predictive standard deviation in raw units (the output's
     /// own unit), where the learner has one ([`Regressor::predict_variance_into`]:
-    /// GMR, KNN, an ELM ensemble); `Ok(false)` otherwise. Allocation-free.
+    /// GMR, KNN, LWR, an ELM ensemble); `Ok(false)` otherwise. Allocation-free.
     pub fn predict_std(&self, input: &[f64], std: &mut [f64]) -> Result<bool, ModelError> {
         let mut x = [0.0; MAX_IO];
         let d_in = input.len();
