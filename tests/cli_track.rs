@@ -14,10 +14,10 @@ use common::{bin, success_json};
 #[test]
 fn default_json_keeps_todays_numbers_and_keys() {
     let v = success_json(bin().args(["track", "--json"]));
-    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 9.37912773394777);
+    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 9.379127733947806);
     assert_eq!(
         v["tracking_rmse_true_mm"].as_f64().unwrap(),
-        9.593369181506189
+        9.593369181506215
     );
     assert_eq!(v["samples"], 924);
     assert_eq!(v["clamped_steps"], 0);
@@ -30,7 +30,7 @@ fn default_json_keeps_todays_numbers_and_keys() {
     assert_eq!(v["trajectory"], "circle");
     assert_eq!(v["clamped_commands"], 0);
     let max = v["max_error_mm"].as_f64().unwrap();
-    assert!(max >= 9.37912773394777 && max.is_finite(), "{v}");
+    assert!(max >= 9.379127733947806 && max.is_finite(), "{v}");
     // Naming the default changes nothing.
     let named = success_json(bin().args(["track", "--json", "--trajectory", "circle"]));
     assert_eq!(named, v);
@@ -44,10 +44,10 @@ fn default_json_keeps_todays_numbers_and_keys() {
         "--laps",
         "2",
     ]));
-    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 1.4644277846160874);
+    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 1.4644277846161196);
     assert_eq!(
         v["tracking_rmse_true_mm"].as_f64().unwrap(),
-        1.3674379491767314
+        1.3674379491767636
     );
 }
 

@@ -54,7 +54,7 @@ fn train_select_predict_and_evaluate_lwr() {
     std::fs::write(&queries, "x_mm,y_mm,z_mm\n0,0,60\n5,-3,58\n").unwrap();
     let out = dir.path().join("p.csv");
     bin()
-        .args(["predict", "--model"])
+        .args(["predict", "--std", "--model"])
         .arg(&model)
         .arg("--input")
         .arg(&queries)
@@ -66,7 +66,7 @@ fn train_select_predict_and_evaluate_lwr() {
     let header = text.lines().next().unwrap();
     assert_eq!(
         header,
-        "right,left,right_std,left_std,clamped,novelty_distance"
+        "right,left,right_std,left_std,clamped,novelty_distance,novelty"
     );
     for line in text.lines().skip(1) {
         let v: Vec<f64> = line.split(',').map(|c| c.parse().unwrap()).collect();

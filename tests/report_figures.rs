@@ -377,7 +377,11 @@ fn train_prints_the_choice_and_where_it_fell() {
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("hyperparameters: k = "), "{text}");
-    assert!(text.contains("among 10 values of k from 1 to 10"), "{text}");
+    // The default grid grows while the choice is near its top.
+    assert!(
+        text.contains(" values of k from 1 to ") && text.contains("chosen by"),
+        "{text}"
+    );
     // A given value: no range.
     let out = bin()
         .args(["train", "--model", "knn", "--k", "3", "--data"])

@@ -247,8 +247,19 @@ fn model_files_written_before_still_load_and_predict_the_same() {
             assert_eq!(m.novelty_calibration().unwrap().loo_distances().len(), 180);
             assert!(m.novelty_score(x.row(0)).unwrap().is_some());
         }
-        let before: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(&file).unwrap()).unwrap();
+        // Enum values are written as the CLI spells them since these files
+        // were made; the old spelling loads, and only it changes.
+        let mut text = String::from_utf8(std::fs::read(&file).unwrap()).unwrap();
+        for (old, new) in [
+            ("\"Distance\"", "\"distance\""),
+            ("\"Uniform\"", "\"uniform\""),
+            ("\"Sigmoid\"", "\"sigmoid\""),
+            ("\"Tanh\"", "\"tanh\""),
+            ("\"Rbf\"", "\"rbf\""),
+        ] {
+            text = text.replace(old, new);
+        }
+        let before: serde_json::Value = serde_json::from_str(&text).unwrap();
         let after = serde_json::to_value(&m).unwrap();
         for field in ["hyperparameters", "fitted", "input_scaler", "output_scaler"] {
             assert_eq!(before[field], after[field], "{kind}: {field}");

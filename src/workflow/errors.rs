@@ -37,7 +37,7 @@ pub enum WorkflowError {
     #[error("--time-budget-s {0}: give a finite number of seconds above 0")]
     TimeBudget(f64),
     #[error(
-        "--denoise needs the columns `collect` writes (x_mm, y_mm, z_mm, right, left, insertion_mm) in {file}"
+        "--denoise needs the columns `collect` writes (x_mm, y_mm, z_mm, right, left, insertion_mm)"
     )]
     /// `file` is named by the source, which says what is missing in it.
     Denoise {

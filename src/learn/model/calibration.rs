@@ -69,7 +69,7 @@ impl IkModel {
             source,
         };
         let learner_inputs = self.fitted.regressor().training_inputs().cloned();
-        let n_inputs = self.input_columns.len();
+        let n_inputs = self.query_width();
         self.calibration = match (self.calibration.stored.take(), learner_inputs) {
             (Some(s), learner) => {
                 let inputs = match (s.inputs.clone(), learner) {
