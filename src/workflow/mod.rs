@@ -14,6 +14,7 @@ mod data;
 mod errors;
 mod evaluate;
 mod predict;
+mod rows;
 mod select;
 mod train;
 
@@ -21,6 +22,7 @@ pub use data::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, LoadedData};
 pub use errors::WorkflowError;
 pub use evaluate::{EvaluateReport, evaluate};
 pub use predict::{PredictReport, predict};
+pub use rows::{RowsConfig, RowsError, RowsFit, RowsReport, train_rows};
 pub use select::{SelectConfig, SelectReport, select, sweep_rows};
 pub use train::{Selected, TestScores, TrainConfig, TrainReport, train};
 

@@ -1,0 +1,304 @@
+//! `train` on rows already in memory: what a binding (Python, C) calls where
+//! the CLI reads a CSV. The same steps as [`train`](super::train) after its
+//! file is read: the checks `DataConfig::load` makes (names, scalable values,
+//! exact duplicates refused or dropped), the seeded test split, the sweep when
+//! no hyperparameter is given, the fit and the test scores. The model is
+//! returned rather than saved.
+//!
+//! Rows are counted from 1 (`inputs row 1` is the first row): there is no file
+//! and so no header row.
+
+use serde::Serialize;
+
+use super::train::{Selected, TestScores};
+use super::{DataConfig, LoadedData, Progress, WorkflowError, sweep_rows};
+use crate::dataset::scaling::MAX_SCALABLE;
+use crate::dataset::split::train_test_split;
+use crate::dataset::{find_duplicate_rows, unique_row_indices};
+use crate::learn::metrics::{first_non_finite, score};
+use crate::learn::model::{IkModel, ModelError};
+use crate::learn::select::ModelKind;
+use crate::matrix::RowMatrix;
+
+/// Seeds per hidden size when the ELM's size is swept, as `train` sweeps it.
+const SWEEP_REPEATS: usize = 5;
+
+/// What to fit on in-memory rows; the fields are `train`'s flags.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RowsConfig {
+    /// The learner.
+    pub model: ModelKind,
+    /// Its hyperparameter ([`ModelKind::parameter`]); `None` selects it on a
+    /// validation split of the training rows.
+    pub value: Option<usize>,
+    /// Fraction of rows held out for the test scores, in [0, 0.9).
+    pub test_fraction: f64,
+    /// Seed of the splits, the initialisation and the random ELM weights.
+    pub seed: u64,
+    /// Drop exact duplicate rows instead of refusing them.
+    pub dedup: bool,
+}
+
+impl RowsConfig {
+    /// `train`'s defaults: 10 % test rows, seed 1, the hyperparameter selected,
+    /// duplicates refused.
+    pub fn new(model: ModelKind) -> Self {
+        Self {
+            model,
+            value: None,
+            test_fraction: 0.1,
+            seed: 1,
+            dedup: false,
+        }
+    }
+}
+
+/// The fitted model and what `train` reports beside it.
+#[derive(Debug, Clone)]
+pub struct RowsFit {
+    pub model: IkModel,
+    pub report: RowsReport,
+}
+
+/// `train`'s report for in-memory rows.
+#[derive(Debug, Clone, Serialize)]
+pub struct RowsReport {
+    /// The sweep's choice, when no value was given.
+    pub selected: Option<Selected>,
+    /// `None` when `test_fraction` is 0.
+    pub test: Option<TestScores>,
+    pub test_rows: usize,
+    pub train_rows: usize,
+    /// Exact duplicate rows dropped by `dedup`.
+    pub dropped_duplicates: usize,
+    /// Rows whose inputs repeat an earlier row's with other outputs.
+    pub conflicting_duplicates: usize,
+}
+
+/// Why in-memory rows could not be fitted.
+#[derive(Debug, thiserror::Error)]
+pub enum RowsError {
+    #[error("{what} has {got} columns but {names} column names were given")]
+    Names {
+        what: &'static str,
+        got: usize,
+        names: usize,
+    },
+    #[error(
+        "inputs have {inputs} rows but outputs have {outputs}: every row of one pairs with a row of the other"
+    )]
+    Unpaired { inputs: usize, outputs: usize },
+    /// Every column of a single row is constant, so no scaler can be fitted.
+    #[error(
+        "got {rows} sample(s): fitting needs at least 2 rows, whose range each column's [-1, 1] scaler spans"
+    )]
+    TooFewRows { rows: usize },
+    /// `row` is 1-based.
+    #[error("{what} row {row}, column '{column}' is {value}: expected a finite number")]
+    NonFinite {
+        what: &'static str,
+        row: usize,
+        column: String,
+        value: f64,
+    },
+    /// `row` is 1-based.
+    #[error(
+        "{what} row {row}, column '{column}' is {value:e}: beyond +-{MAX_SCALABLE:e}, where scaling to [-1, 1] overflows"
+    )]
+    BeyondScaling {
+        what: &'static str,
+        row: usize,
+        column: String,
+        value: f64,
+    },
+    /// `row` and `first` are 1-based.
+    #[error(
+        "row {row} repeats row {first} exactly in every input and output: a sample logged twice biases the fit; remove it or set dedup"
+    )]
+    DuplicateRow { row: usize, first: usize },
+    #[error(transparent)]
+    Workflow(#[from] WorkflowError),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+fn check_values(m: &RowMatrix, what: &'static str, columns: &[String]) -> Result<(), RowsError> {
+    for (i, r) in m.rows().enumerate() {
+        if let Some(j) = r.iter().position(|v| !v.is_finite()) {
+            return Err(RowsError::NonFinite {
+                what,
+                row: i + 1,
+                column: columns[j].clone(),
+                value: r[j],
+            });
+        }
+        if let Some(j) = r.iter().position(|v| v.abs() > MAX_SCALABLE) {
+            return Err(RowsError::BeyondScaling {
+                what,
+                row: i + 1,
+                column: columns[j].clone(),
+                value: r[j],
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Rows of `x` equal to an earlier row whose row of `y` differs.
+fn count_conflicts(x: &RowMatrix, y: &RowMatrix) -> usize {
+    let bits = |r: &[f64]| r.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+    let mut first = std::collections::HashMap::with_capacity(x.n_rows());
+    let mut n = 0;
+    for (a, b) in x.rows().zip(y.rows()) {
+        let out = bits(b);
+        match first.entry(bits(a)) {
+            std::collections::hash_map::Entry::Occupied(e) => n += usize::from(*e.get() != out),
+            std::collections::hash_map::Entry::Vacant(e) => {
+                e.insert(out);
+            }
+        }
+    }
+    n
+}
+
+/// The inputs and outputs side by side, one row per sample.
+fn joint(x: &RowMatrix, y: &RowMatrix) -> RowMatrix {
+    let mut data = Vec::with_capacity(x.n_rows() * (x.n_cols() + y.n_cols()));
+    for (a, b) in x.rows().zip(y.rows()) {
+        data.extend_from_slice(a);
+        data.extend_from_slice(b);
+    }
+    RowMatrix::from_vec(x.n_rows(), x.n_cols() + y.n_cols(), data)
+        .expect("the joint width times the rows is the data's length")
+}
+
+/// Checks the rows as `train` checks a file's, then splits, selects, fits and
+/// scores as `train` does.
+pub fn train_rows(
+    inputs: &RowMatrix,
+    outputs: &RowMatrix,
+    input_columns: &[String],
+    output_columns: &[String],
+    config: &RowsConfig,
+    progress: &dyn Progress,
+) -> Result<RowsFit, RowsError> {
+    // The column lists are checked as `--inputs` and `--outputs` are.
+    DataConfig::new("", input_columns.to_vec(), output_columns.to_vec())?;
+    for (what, m, names) in [
+        ("inputs", inputs, input_columns),
+        ("outputs", outputs, output_columns),
+    ] {
+        if m.n_cols() != names.len() {
+            return Err(RowsError::Names {
+                what,
+                got: m.n_cols(),
+                names: names.len(),
+            });
+        }
+    }
+    if inputs.n_rows() != outputs.n_rows() {
+        return Err(RowsError::Unpaired {
+            inputs: inputs.n_rows(),
+            outputs: outputs.n_rows(),
+        });
+    }
+    if inputs.n_rows() == 0 {
+        return Err(ModelError::NoRows.into());
+    }
+    if inputs.n_rows() == 1 {
+        return Err(RowsError::TooFewRows { rows: 1 });
+    }
+    if !(0.0..0.9).contains(&config.test_fraction) {
+        return Err(WorkflowError::TestFraction(config.test_fraction).into());
+    }
+    check_values(inputs, "inputs", input_columns)?;
+    check_values(outputs, "outputs", output_columns)?;
+    let both = joint(inputs, outputs);
+    let (mut x, mut y) = (inputs.clone(), outputs.clone());
+    let mut dropped_duplicates = 0;
+    if config.dedup {
+        let keep = unique_row_indices(&both);
+        if keep.len() < both.n_rows() {
+            dropped_duplicates = both.n_rows() - keep.len();
+            x = x.select_rows(&keep);
+            y = y.select_rows(&keep);
+        }
+    } else if let Some((a, b)) = find_duplicate_rows(&both) {
+        return Err(RowsError::DuplicateRow {
+            row: b + 1,
+            first: a + 1,
+        });
+    }
+    let conflicting_duplicates = count_conflicts(&x, &y);
+    let mut split = train_test_split(x.n_rows(), config.test_fraction, config.seed);
+    // As `train`: the training rows keep their order, so ties between equal
+    // inputs go to the lowest row whatever the seed.
+    split.train.sort_unstable();
+    let training = LoadedData {
+        inputs: x.select_rows(&split.train),
+        outputs: y.select_rows(&split.train),
+        input_columns: input_columns.to_vec(),
+        output_columns: output_columns.to_vec(),
+        dropped_duplicates,
+        conflicting_duplicates,
+    };
+    let kind = config.model;
+    let (value, selected) = match config.value {
+        Some(v) => (v, None),
+        None => {
+            let s = sweep_rows(
+                kind,
+                &kind.default_range(),
+                SWEEP_REPEATS,
+                config.seed,
+                &training,
+                config.seed.wrapping_add(1),
+                progress,
+            )?;
+            let selected = Selected {
+                criterion: s.criterion,
+                parameter: s.parameter,
+                value: s.best,
+            };
+            (s.best, Some(selected))
+        }
+    };
+    let hyper = kind.hyperparameters(value, config.seed);
+    let model = IkModel::fit(
+        &hyper,
+        &training.inputs,
+        &training.outputs,
+        input_columns,
+        output_columns,
+    )?;
+    let test = if split.test.is_empty() {
+        None
+    } else {
+        let (tx, ty) = (x.select_rows(&split.test), y.select_rows(&split.test));
+        let (pred, clamped_rows) = model.predict_batch(&tx)?;
+        let metrics = score(&ty, &pred, model.output_scaler());
+        if let Some((j, metric, value)) = first_non_finite(&metrics) {
+            return Err(WorkflowError::NonFiniteMetric {
+                column: output_columns[j].clone(),
+                metric,
+                value,
+            }
+            .into());
+        }
+        Some(TestScores {
+            clamped_rows,
+            metrics: output_columns.iter().cloned().zip(metrics).collect(),
+        })
+    };
+    Ok(RowsFit {
+        report: RowsReport {
+            selected,
+            test,
+            test_rows: split.test.len(),
+            train_rows: model.training_rows(),
+            dropped_duplicates,
+            conflicting_duplicates,
+        },
+        model,
+    })
+}

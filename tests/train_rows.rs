@@ -1,0 +1,114 @@
+//! `workflow::train_rows` (the bindings' fit) gives the model `train` gives
+//! from the same rows in a CSV, and refuses bad rows naming them from 1.
+
+use tendon_ik::dataset::collect::{CollectParams, collect};
+use tendon_ik::dataset::io::write_csv;
+use tendon_ik::learn::model::IkModel;
+use tendon_ik::learn::select::ModelKind;
+use tendon_ik::matrix::RowMatrix;
+use tendon_ik::robot::{RobotModel, RobotParams};
+use tendon_ik::workflow::{DataConfig, RowsConfig, Silent, TrainConfig, train, train_rows};
+
+fn names(v: &[&str]) -> Vec<String> {
+    v.iter().map(|s| s.to_string()).collect()
+}
+
+/// The model file's fields but the wall time of the fit.
+fn without_time(m: &IkModel) -> serde_json::Value {
+    let mut v = serde_json::to_value(m).unwrap();
+    v.as_object_mut().unwrap().remove("train_time_s");
+    v
+}
+
+#[test]
+fn rows_fit_the_model_train_fits_from_the_file() {
+    let robot = RobotModel::new(RobotParams::default()).unwrap();
+    let table = collect(
+        &robot,
+        &CollectParams {
+            samples: 400,
+            seed: 3,
+            ..CollectParams::default()
+        },
+    )
+    .unwrap()
+    .table;
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("d.csv");
+    write_csv(&csv, &table).unwrap();
+    let (inputs, outputs) = (names(&["x_mm", "y_mm", "z_mm"]), names(&["right", "left"]));
+    let x = table.select(&inputs).unwrap();
+    let y = table.select(&outputs).unwrap();
+    for (kind, value, seed) in [
+        (ModelKind::Knn, Some(2), 1),
+        (ModelKind::Knn, None, 4),
+        (ModelKind::Gmr, Some(3), 2),
+        (ModelKind::Elm, Some(20), 5),
+    ] {
+        let out = dir.path().join("m.json");
+        let data = DataConfig::new(&csv, inputs.clone(), outputs.clone()).unwrap();
+        let config = TrainConfig::new(data, kind, &out).value(value).seed(seed);
+        let report = train(&config, &Silent).unwrap();
+        let from_file = IkModel::load(&out).unwrap();
+        let rows = RowsConfig {
+            value,
+            seed,
+            ..RowsConfig::new(kind)
+        };
+        let fit = train_rows(&x, &y, &inputs, &outputs, &rows, &Silent).unwrap();
+        assert_eq!(
+            without_time(&fit.model),
+            without_time(&from_file),
+            "{kind:?} {value:?}"
+        );
+        assert_eq!(fit.report.test_rows, report.test_rows);
+        assert_eq!(
+            fit.report.selected.map(|s| s.value),
+            report.selected.map(|s| s.value)
+        );
+        assert_eq!(
+            serde_json::to_value(&fit.report.test).unwrap(),
+            serde_json::to_value(&report.test).unwrap()
+        );
+    }
+}
+
+#[test]
+fn bad_rows_are_named_from_one() {
+    let cols = (names(&["a", "b"]), names(&["c"]));
+    let fit = |x: Vec<f64>, y: Vec<f64>, dedup: bool| {
+        let n = y.len();
+        let x = RowMatrix::from_vec(n, 2, x).unwrap();
+        let y = RowMatrix::from_vec(n, 1, y).unwrap();
+        let config = RowsConfig {
+            value: Some(1),
+            dedup,
+            ..RowsConfig::new(ModelKind::Knn)
+        };
+        train_rows(&x, &y, &cols.0, &cols.1, &config, &Silent).map(|f| f.report)
+    };
+    let e = fit(vec![0., 1., 2., f64::NAN, 4., 5.], vec![1., 2., 3.], false).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "inputs row 2, column 'b' is NaN: expected a finite number"
+    );
+    let e = fit(vec![0., 1., 2., 3., 0., 1.], vec![1., 2., 1.], false).unwrap_err();
+    assert!(
+        e.to_string().starts_with("row 3 repeats row 1 exactly"),
+        "{e}"
+    );
+    let r = fit(
+        vec![0., 1., 2., 3., 0., 1., 5., 6.],
+        vec![1., 2., 1., 4.],
+        true,
+    )
+    .unwrap();
+    assert_eq!(r.dropped_duplicates, 1);
+    let e = fit(vec![0., 1.], vec![1.], false).unwrap_err();
+    assert!(e.to_string().contains("1 sample"), "{e}");
+    let e = fit(vec![0., 1., 2., 3.], vec![1., f64::INFINITY], false).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "outputs row 2, column 'c' is inf: expected a finite number"
+    );
+}
