@@ -1,0 +1,304 @@
+//! `Model`: one fitted `IkModel`, as the CLI saves and loads it.
+
+use std::path::PathBuf;
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use tendon_ik::learn::Novelty;
+use tendon_ik::learn::model::{IkModel, MAX_IO};
+use tendon_ik::learn::select::ModelKind;
+use tendon_ik::matrix::RowMatrix;
+use tendon_ik::workflow::{RowsConfig, Silent, train_rows};
+
+use crate::errors::py_err;
+
+/// A fitted model: the learner, its column names and scalers, as in the
+/// model file `tendon-ik train` writes.
+#[pyclass(frozen, name = "Model", module = "tendon_ik._native")]
+pub struct Model {
+    pub(crate) inner: IkModel,
+    /// `train`'s report (JSON), for a model fitted here.
+    report: Option<String>,
+}
+
+/// The rows of a 2-D float64 array as a `RowMatrix` (a copy: the fit keeps
+/// its rows, and the batch prediction takes a `RowMatrix`).
+fn matrix(a: &PyReadonlyArray2<'_, f64>) -> RowMatrix {
+    let v = a.as_array();
+    let (n, d) = v.dim();
+    let data = match v.as_slice() {
+        Some(s) => s.to_vec(),
+        None => v.iter().copied().collect(),
+    };
+    RowMatrix::from_vec(n, d, data).expect("an array's rows times columns is its length")
+}
+
+/// A row-major `n x m` result as a numpy array, without a copy.
+fn array2(py: Python<'_>, n: usize, m: usize, data: Vec<f64>) -> Bound<'_, PyArray2<f64>> {
+    Array2::from_shape_vec((n, m), data)
+        .expect("n x m values")
+        .into_pyarray(py)
+}
+
+fn check_width(model: &IkModel, d: usize) -> PyResult<()> {
+    let want = model.input_columns().len();
+    if d != want {
+        return Err(PyValueError::new_err(format!(
+            "query has {d} values, the model expects {want} ({})",
+            model.input_columns().join(", ")
+        )));
+    }
+    Ok(())
+}
+
+#[pymethods]
+impl Model {
+    /// Fits as `tendon-ik train` does on these rows: the seeded test split,
+    /// the sweep when `value` is None, the fit, the test scores.
+    #[staticmethod]
+    #[pyo3(signature = (kind, value, x, y, input_columns, output_columns, seed=1, test_fraction=0.1, dedup=false))]
+    #[allow(clippy::too_many_arguments)]
+    fn fit(
+        py: Python<'_>,
+        kind: &str,
+        value: Option<usize>,
+        x: PyReadonlyArray2<'_, f64>,
+        y: PyReadonlyArray2<'_, f64>,
+        input_columns: Vec<String>,
+        output_columns: Vec<String>,
+        seed: u64,
+        test_fraction: f64,
+        dedup: bool,
+    ) -> PyResult<Self> {
+        let model: ModelKind = kind.parse().map_err(PyValueError::new_err)?;
+        let config = RowsConfig {
+            value,
+            test_fraction,
+            seed,
+            dedup,
+            ..RowsConfig::new(model)
+        };
+        let (x, y) = (matrix(&x), matrix(&y));
+        let fit = py
+            .detach(|| train_rows(&x, &y, &input_columns, &output_columns, &config, &Silent))
+            .map_err(py_err)?;
+        let report = serde_json::to_string(&fit.report).map_err(py_err)?;
+        Ok(Self {
+            inner: fit.model,
+            report: Some(report),
+        })
+    }
+
+    /// Reads a model file (as `tendon-ik predict --model` does).
+    #[staticmethod]
+    fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let inner = py.detach(|| IkModel::load(&path)).map_err(py_err)?;
+        Ok(Self {
+            inner,
+            report: None,
+        })
+    }
+
+    /// Parses the bytes of a model file; `name` names them in errors.
+    #[staticmethod]
+    #[pyo3(signature = (data, name="<bytes>"))]
+    fn from_json(py: Python<'_>, data: &[u8], name: &str) -> PyResult<Self> {
+        let inner = py
+            .detach(|| IkModel::from_json_bytes(data, name))
+            .map_err(py_err)?;
+        Ok(Self {
+            inner,
+            report: None,
+        })
+    }
+
+    /// Writes the model file, atomically, in the CLI's format.
+    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        py.detach(|| self.inner.save(&path)).map_err(py_err)
+    }
+
+    /// The bytes `save` writes.
+    fn to_json<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+        let bytes = serde_json::to_vec_pretty(&self.inner).map_err(py_err)?;
+        Ok(PyBytes::new(py, &bytes))
+    }
+
+    /// Predicts every row of `x` (`n x n_inputs`), raw units, clamped to the
+    /// training range: the library's batch prediction, without the GIL.
+    fn predict<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (n, d) = x.as_array().dim();
+        check_width(&self.inner, d)?;
+        let m = self.inner.output_columns().len();
+        if n == 1 {
+            // One row: the control-loop path on the caller's memory, no copy.
+            let view = x.as_array();
+            let mut q = [0.0; MAX_IO];
+            for (a, b) in q.iter_mut().zip(view.iter()) {
+                *a = *b;
+            }
+            let mut out = vec![0.0; m];
+            self.inner
+                .predict_clamped(&q[..d], &mut out)
+                .map_err(py_err)?;
+            return Ok(array2(py, 1, m, out));
+        }
+        let xm = matrix(&x);
+        let (out, _) = py
+            .detach(|| self.inner.predict_batch(&xm))
+            .map_err(py_err)?;
+        Ok(array2(py, n, m, out.into_vec()))
+    }
+
+    /// One query (a 1-D array of `n_inputs`), the control-loop path.
+    fn predict_row<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray1<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let q = x.as_slice().map_err(py_err)?;
+        let mut out = vec![0.0; self.inner.output_columns().len()];
+        self.inner.predict_clamped(q, &mut out).map_err(py_err)?;
+        Ok(PyArray1::from_vec(py, out))
+    }
+
+    /// The per-output predictive standard deviation of every row, raw units,
+    /// or None when the model has none.
+    fn predict_std<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Option<Bound<'py, PyArray2<f64>>>> {
+        let (n, d) = x.as_array().dim();
+        check_width(&self.inner, d)?;
+        let m = self.inner.output_columns().len();
+        let xm = matrix(&x);
+        let model = &self.inner;
+        let std = py
+            .detach(|| {
+                let mut out = vec![0.0; n * m];
+                for (i, (q, s)) in xm.rows().zip(out.chunks_exact_mut(m)).enumerate() {
+                    if !model.predict_std(q, s).map_err(|e| (i, e))? {
+                        return Ok(None);
+                    }
+                }
+                Ok(Some(out))
+            })
+            .map_err(|(i, e)| {
+                PyValueError::new_err(format!(
+                    "row {}: {}",
+                    i + 1,
+                    crate::errors::chain(&e)
+                ))
+            })?;
+        Ok(std.map(|s| array2(py, n, m, s)))
+    }
+
+    /// The novelty of every row: `(kind, values)`, kind `"log_density"`
+    /// (GMR), `"distance"` (KNN, ELM) or `None`.
+    fn novelty<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<(Option<&'static str>, Bound<'py, PyArray1<f64>>)> {
+        let (n, d) = x.as_array().dim();
+        check_width(&self.inner, d)?;
+        let xm = matrix(&x);
+        let model = &self.inner;
+        let m = model.output_columns().len();
+        let (kind, values) = py
+            .detach(|| {
+                let mut kind = None;
+                let mut values = Vec::with_capacity(n);
+                let mut out = [0.0; MAX_IO];
+                for (i, q) in xm.rows().enumerate() {
+                    let info = model.predict(q, &mut out[..m]).map_err(|e| (i, e))?;
+                    let (k, v) = match info.novelty {
+                        Novelty::InputLogDensity(v) => (Some("log_density"), v),
+                        Novelty::NearestInputDistance(v) => (Some("distance"), v),
+                        Novelty::NotApplicable => (None, f64::NAN),
+                    };
+                    kind = k;
+                    values.push(v);
+                }
+                Ok((kind, values))
+            })
+            .map_err(|(i, e)| {
+                PyValueError::new_err(format!(
+                    "row {}: {}",
+                    i + 1,
+                    crate::errors::chain(&e)
+                ))
+            })?;
+        Ok((kind, PyArray1::from_vec(py, values)))
+    }
+
+    /// `"gmr"`, `"knn"` or `"elm"`.
+    #[getter]
+    fn kind(&self) -> &'static str {
+        self.inner.kind()
+    }
+
+    #[getter]
+    fn input_columns(&self) -> Vec<String> {
+        self.inner.input_columns().to_vec()
+    }
+
+    #[getter]
+    fn output_columns(&self) -> Vec<String> {
+        self.inner.output_columns().to_vec()
+    }
+
+    /// The file's `hyperparameters` object, as JSON.
+    #[getter]
+    fn hyperparameters_json(&self) -> PyResult<String> {
+        serde_json::to_string(self.inner.hyperparameters()).map_err(py_err)
+    }
+
+    #[getter]
+    fn training_rows(&self) -> usize {
+        self.inner.training_rows()
+    }
+
+    #[getter]
+    fn training_data_sha256(&self) -> &str {
+        self.inner.training_data_sha256()
+    }
+
+    #[getter]
+    fn train_time_s(&self) -> f64 {
+        self.inner.train_time_s()
+    }
+
+    #[getter]
+    fn crate_version(&self) -> &str {
+        self.inner.crate_version()
+    }
+
+    #[getter]
+    fn format_version(&self) -> u32 {
+        self.inner.format_version()
+    }
+
+    /// `train`'s report for a model fitted here (JSON); None for one loaded.
+    #[getter]
+    fn report_json(&self) -> Option<&str> {
+        self.report.as_deref()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Model(kind='{}', {}, {} -> {})",
+            self.inner.kind(),
+            self.inner.hyperparameters().summary(),
+            self.inner.input_columns().join(","),
+            self.inner.output_columns().join(",")
+        )
+    }
+}

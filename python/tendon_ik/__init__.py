@@ -1,0 +1,167 @@
+"""tendon-ik from Python: learn the inverse kinematics of tendon-driven
+surgical manipulators (Xu, Chen, Lau and Ren, 2016).
+
+- :class:`GMR`, :class:`KNN`, :class:`ELM`: scikit-learn estimators whose
+  ``fit`` is ``tendon-ik train`` on in-memory rows and whose ``save`` writes
+  the CLI's model file; :func:`load` reads one.
+- :class:`VirtualRobot`: the virtual manipulator, stepped command by command.
+- :func:`collect`, :func:`track`, :func:`reproduce`: the CLI's ``collect``,
+  ``track`` and ``reproduce``.
+
+Everything runs in the Rust library; this package converts arrays and
+errors (``ValueError`` with the CLI's messages, ``OSError`` for files).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any, Dict, Optional, Union
+
+import numpy as np
+
+from . import _native
+from ._estimators import DEFAULT_INPUTS, DEFAULT_OUTPUTS, ELM, ESTIMATORS, GMR, KNN, NotFittedError, from_model, load
+
+__version__ = _native.__version__
+#: The model file's layout version this build reads and writes.
+FORMAT_VERSION = _native.FORMAT_VERSION
+
+__all__ = [
+    "GMR",
+    "KNN",
+    "ELM",
+    "ESTIMATORS",
+    "NotFittedError",
+    "VirtualRobot",
+    "collect",
+    "from_model",
+    "load",
+    "reproduce",
+    "track",
+    "DEFAULT_INPUTS",
+    "DEFAULT_OUTPUTS",
+    "FORMAT_VERSION",
+]
+
+
+class VirtualRobot:
+    """The virtual tendon-driven serpentine manipulator and its state.
+
+    ``VirtualRobot()`` is the paper's robot; ``VirtualRobot({"joint_pitch_mm": 4.0})``
+    changes some of its parameters (``effects`` may be given in part, e.g.
+    ``{"effects": {"tracker_noise": False}}``); ``VirtualRobot(toml_text)`` or
+    ``VirtualRobot("robot.toml")`` reads a full description as ``--robot`` does.
+    ``seed`` seeds the EM tracker's session.
+    """
+
+    def __init__(self, params: Union[None, Dict[str, Any], str, os.PathLike] = None, *, seed: int = 0):
+        if params is None:
+            self._robot = _native.VirtualRobot(seed=seed)
+        elif isinstance(params, dict):
+            self._robot = _native.VirtualRobot(params_json=json.dumps(params), seed=seed)
+        elif isinstance(params, os.PathLike) or (isinstance(params, str) and "\n" not in params and params.endswith(".toml")):
+            self._robot = _native.VirtualRobot(toml_path=os.fspath(params), seed=seed)
+        elif isinstance(params, str):
+            self._robot = _native.VirtualRobot(toml=params, seed=seed)
+        else:
+            raise TypeError(f"VirtualRobot: expected None, a dict of parameters, TOML text or a .toml path, got {type(params).__name__}")
+
+    def step(self, right_deg: float, left_deg: float, insertion_mm: float, dt_s: float):
+        """Advances ``dt_s`` seconds under the servo and stage command; returns
+        ``(measured_tip_mm, true_tip_mm)``, each an ``(x, y, z)`` tuple."""
+        return self._robot.step(float(right_deg), float(left_deg), float(insertion_mm), float(dt_s))
+
+    def reset(self, seed: int = 0) -> None:
+        """Back to rest, with a new tracker session."""
+        self._robot.reset(seed)
+
+    @property
+    def step_index(self) -> int:
+        """Steps since the start or the last reset."""
+        return self._robot.step_index
+
+    @property
+    def params(self) -> Dict[str, Any]:
+        """The robot's parameters (the fields of a robot TOML file)."""
+        return json.loads(self._robot.params_json)
+
+    def __repr__(self) -> str:
+        return f"VirtualRobot(step_index={self.step_index})"
+
+
+def _native_robot(robot: Optional[VirtualRobot]):
+    if robot is None:
+        return None
+    if not isinstance(robot, VirtualRobot):
+        raise TypeError(f"robot: expected a VirtualRobot, got {type(robot).__name__}")
+    return robot._robot
+
+
+def collect(samples: int = 20_000, seed: int = 0, robot: Optional[VirtualRobot] = None) -> Dict[str, np.ndarray]:
+    """The paper's data-collection protocol (``tendon-ik collect``) on ``robot``
+    (the paper's when None): a dict of numpy arrays, one per column
+    (t_s, x_mm, y_mm, z_mm, right, left, insertion_mm, x_true_mm, y_true_mm,
+    z_true_mm). ``robot`` supplies the parameters; its state is not used."""
+    return _native.collect(int(samples), int(seed), _native_robot(robot))
+
+
+def track(
+    model: Any = None,
+    trajectory: Any = "circle",
+    *,
+    period_s: Optional[float] = None,
+    radius_mm: float = 30.0,
+    turns: float = 2.0,
+    laps: int = 3,
+    warmup_laps: int = 1,
+    seed: int = 0,
+    robot: Optional[VirtualRobot] = None,
+    closed_loop: bool = False,
+    kp: Optional[float] = None,
+    ki: Optional[float] = None,
+) -> Dict[str, Any]:
+    """Tracks a trajectory on the robot (``tendon-ik track``) with ``model`` (a
+    fitted estimator, or None for the constant-curvature IK) as feedforward.
+
+    ``trajectory`` is a name (circle, circle-cw, figure-eight, lines, spiral),
+    a CSV path, or an ``n x 4`` array of ``t_s, x_mm, y_mm, z_mm`` rows.
+    Returns the tracking RMSE and maxima (mm) and ``steps``, a dict of numpy
+    arrays per scored control step (the columns of ``track --out``).
+    """
+    native_model = None
+    if model is not None:
+        native_model = model._fitted() if hasattr(model, "_fitted") else model
+    rows = None
+    name = None
+    if isinstance(trajectory, (str, os.PathLike)):
+        name = os.fspath(trajectory)
+    else:
+        rows = np.ascontiguousarray(trajectory, dtype=np.float64)
+        if rows.ndim != 2:
+            raise ValueError(f"trajectory: expected an n x 4 array of t_s, x_mm, y_mm, z_mm rows, got {rows.ndim}-D")
+    return _native.track(
+        native_model,
+        name,
+        rows,
+        period_s,
+        float(radius_mm),
+        float(turns),
+        int(laps),
+        int(warmup_laps),
+        int(seed),
+        _native_robot(robot),
+        bool(closed_loop),
+        kp,
+        ki,
+    )
+
+
+def reproduce(out_dir: Union[str, os.PathLike], *, quick: bool = False, seed: int = 1, robot: Optional[VirtualRobot] = None) -> Dict[str, Any]:
+    """The paper's whole pipeline (``tendon-ik reproduce``): writes
+    ``out_dir`` (table1.md, table1.json, report.html, figures/) and returns
+    Table 1 as a dict, with its Markdown under ``"markdown"``."""
+    table_json, markdown = _native.reproduce(os.fspath(out_dir), bool(quick), int(seed), _native_robot(robot))
+    table = json.loads(table_json)
+    table["markdown"] = markdown
+    return table

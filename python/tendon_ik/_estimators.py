@@ -1,0 +1,338 @@
+"""scikit-learn estimators over the library's IkModel.
+
+One generic base, :class:`_IkEstimator`, holds everything: a learner is a
+subclass naming its kind, its hyperparameter (the CLI's flag) and a
+docstring. ``fit`` calls the library's ``train_rows`` (what ``tendon-ik
+train`` runs after reading its CSV), ``predict`` the model's batch
+prediction, ``predict(X, return_std=True)`` asks the model for its standard
+deviation, and pickling goes through the model file's bytes.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+from typing import Any, Dict, List, Optional, Sequence, Union
+
+import numpy as np
+
+from . import _native
+
+try:  # scikit-learn is optional: with it the estimators are its own kind.
+    from sklearn.base import BaseEstimator as _SkBase
+    from sklearn.base import RegressorMixin as _SkRegressor
+    from sklearn.exceptions import NotFittedError
+
+    _BASES: tuple = (_SkRegressor, _SkBase)
+except ImportError:  # pragma: no cover - exercised without scikit-learn only
+    _BASES = (object,)
+
+    class NotFittedError(ValueError, AttributeError):
+        """Raised when a method needs a fitted estimator."""
+
+
+#: Column names used when a width matches ``collect``'s and none are given,
+#: so a model fitted on its tip and servos drives ``track`` and the CLI.
+DEFAULT_INPUTS = ("x_mm", "y_mm", "z_mm")
+DEFAULT_OUTPUTS = ("right", "left")
+
+
+def _names(given: Union[None, str, Sequence[str]], width: int, default: Sequence[str], prefix: str, what: str) -> List[str]:
+    if given is None:
+        if width == len(default):
+            return list(default)
+        return [f"{prefix}{j}" for j in range(width)]
+    names = [c.strip() for c in given.split(",")] if isinstance(given, str) else [str(c) for c in given]
+    if len(names) != width:
+        raise ValueError(f"{what} names {len(names)} columns but the data has {width}")
+    return names
+
+
+def _matrix(X: Any, what: str) -> np.ndarray:
+    """A C-contiguous float64 2-D array, without a copy where X is one."""
+    if hasattr(X, "toarray") or type(X).__module__.startswith("scipy.sparse"):
+        raise TypeError(f"{what}: sparse input is not supported; pass a dense array (X.toarray())")
+    if X is None:
+        raise ValueError(f"{what} is None: expected an array of numbers")
+    a = np.asarray(X)
+    if np.iscomplexobj(a):
+        raise ValueError(f"{what}: complex data is not supported")
+    if a.dtype == object:
+        try:
+            a = a.astype(np.float64)
+        except (TypeError, ValueError) as e:
+            raise ValueError(f"{what}: expected numbers ({e})") from None
+    a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.ndim != 2:
+        raise ValueError(
+            f"{what}: expected a 2-D array (rows are samples), got {a.ndim}-D; "
+            "reshape your data with X.reshape(-1, 1) for one feature or X.reshape(1, -1) for one sample"
+        )
+    return a
+
+
+class _IkEstimator(*_BASES):
+    """Shared by every learner; a subclass sets ``_kind`` and ``_param``."""
+
+    _kind: str = ""
+    _param: str = ""
+
+    def __init__(self, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None):
+        self.seed = seed
+        self.test_fraction = test_fraction
+        self.dedup = dedup
+        self.inputs = inputs
+        self.outputs = outputs
+
+    # -- scikit-learn's parameter protocol, also without scikit-learn ------
+    if _BASES == (object,):  # pragma: no cover - without scikit-learn only
+
+        @classmethod
+        def _get_param_names(cls) -> List[str]:
+            sig = inspect.signature(cls.__init__)
+            return sorted(p.name for p in sig.parameters.values() if p.name != "self" and p.kind != p.VAR_KEYWORD)
+
+        def get_params(self, deep: bool = True) -> Dict[str, Any]:
+            return {k: getattr(self, k) for k in self._get_param_names()}
+
+        def set_params(self, **params: Any) -> "_IkEstimator":
+            valid = self._get_param_names()
+            for k, v in params.items():
+                if k not in valid:
+                    raise ValueError(f"invalid parameter {k!r} for {type(self).__name__}: expected one of {valid}")
+                setattr(self, k, v)
+            return self
+
+        def score(self, X: Any, y: Any) -> float:
+            """R^2 of the predictions, averaged over the outputs (scikit-learn's ``score``)."""
+            y = np.asarray(y, dtype=np.float64)
+            p = self.predict(X)
+            y2, p2 = y.reshape(len(y), -1), p.reshape(len(p), -1)
+            ss_res = ((y2 - p2) ** 2).sum(axis=0)
+            ss_tot = ((y2 - y2.mean(axis=0)) ** 2).sum(axis=0)
+            return float(np.mean(1.0 - ss_res / ss_tot))
+
+    def __sklearn_tags__(self):  # only called by scikit-learn
+        tags = super().__sklearn_tags__()
+        tags.target_tags.multi_output = True
+        tags.target_tags.single_output = True
+        tags.input_tags.sparse = False
+        tags.non_deterministic = False
+        return tags
+
+    # -- fitting ------------------------------------------------------------
+    def fit(self, X: Any, y: Any) -> "_IkEstimator":
+        """Fits as ``tendon-ik train`` does: holds out ``test_fraction`` of the
+        rows for the test scores (``test_scores_``), selects the
+        hyperparameter on a validation split when it is None, fits the model
+        on [-1, 1]-scaled rows. The GIL is released during the fit."""
+        if y is None:
+            raise ValueError(f"{type(self).__name__} requires y to be passed, but the target y is None")
+        Xa = _matrix(X, "X")
+        ya = np.asarray(y) if not hasattr(y, "toarray") else y
+        y1d = getattr(ya, "ndim", 2) == 1
+        Ya = _matrix(np.asarray(ya).reshape(-1, 1) if y1d else ya, "y")
+        if Xa.shape[0] != Ya.shape[0]:
+            raise ValueError(f"X has {Xa.shape[0]} rows but y has {Ya.shape[0]}: every row of X pairs with one of y")
+        if Xa.shape[1] == 0:
+            raise ValueError(f"X has 0 features (shape {Xa.shape}): at least one is required")
+        if Xa.shape[0] == 0:
+            raise ValueError(f"X has 0 samples (shape {Xa.shape}): at least 2 are required")
+        inputs = _names(self.inputs, Xa.shape[1], DEFAULT_INPUTS, "x", "inputs")
+        outputs = _names(self.outputs, Ya.shape[1], DEFAULT_OUTPUTS, "y", "outputs")
+        value = getattr(self, self._param)
+        model = _native.Model.fit(
+            self._kind,
+            None if value is None else int(value),
+            Xa,
+            Ya,
+            inputs,
+            outputs,
+            seed=int(self.seed),
+            test_fraction=float(self.test_fraction),
+            dedup=bool(self.dedup),
+        )
+        self._set_model(model, y1d)
+        return self
+
+    def _set_model(self, model: "_native.Model", y1d: bool) -> None:
+        self.model_ = model
+        self.n_features_in_ = len(model.input_columns)
+        self.n_outputs_ = len(model.output_columns)
+        self._y1d = y1d
+        report = json.loads(model.report_json) if model.report_json else {}
+        self.selected_ = report.get("selected")
+        self.test_scores_ = report.get("test")
+        self.hyperparameters_ = json.loads(model.hyperparameters_json)
+
+    # -- predicting -----------------------------------------------------------
+    def _fitted(self) -> "_native.Model":
+        model = getattr(self, "model_", None)
+        if model is None:
+            raise NotFittedError(
+                f"This {type(self).__name__} instance is not fitted yet. Call 'fit' with appropriate arguments before using this estimator."
+            )
+        return model
+
+    def _query(self, X: Any, model: "_native.Model") -> np.ndarray:
+        Xa = _matrix(X, "X")
+        n = len(model.input_columns)
+        if Xa.shape[1] != n:
+            raise ValueError(
+                f"X has {Xa.shape[1]} features, but {type(self).__name__} is expecting {n} features as input "
+                f"({', '.join(model.input_columns)})"
+            )
+        return Xa
+
+    def _shape(self, Y: np.ndarray) -> np.ndarray:
+        return Y[:, 0] if getattr(self, "_y1d", False) else Y
+
+    def predict(self, X: Any, return_std: bool = False):
+        """The outputs of every row of X, in raw units, clamped to the range
+        seen in training; with ``return_std=True`` also their predictive
+        standard deviation (a ``ValueError`` for a model without one). The
+        GIL is released during a batch."""
+        model = self._fitted()
+        Xa = self._query(X, model)
+        Y = self._shape(model.predict(Xa))
+        if not return_std:
+            return Y
+        std = model.predict_std(Xa)
+        if std is None:
+            raise ValueError(f"{type(self).__name__} ({model.kind}) has no predictive standard deviation")
+        return Y, self._shape(std)
+
+    def predict_one(self, x: Any) -> np.ndarray:
+        """One query (a 1-D array of ``n_features_in_`` numbers): the control-loop path."""
+        return self._fitted().predict_row(np.ascontiguousarray(x, dtype=np.float64))
+
+    def novelty(self, X: Any) -> np.ndarray:
+        """How far each row lies from the training inputs: the log density
+        under the input marginal for GMR (higher is more familiar), the
+        distance to the nearest training input in the model's scaled units
+        for KNN and ELM (``novelty_kind_`` says which)."""
+        model = self._fitted()
+        kind, values = model.novelty(self._query(X, model))
+        self.novelty_kind_ = kind
+        return values
+
+    # -- files and pickling -----------------------------------------------
+    def save(self, path: Any) -> None:
+        """Writes the model file, in the CLI's format (``tendon-ik predict --model`` reads it)."""
+        self._fitted().save(str(path))
+
+    def __getstate__(self) -> Dict[str, Any]:
+        state = self.__dict__.copy()
+        model = state.pop("model_", None)
+        if model is not None:
+            state["_model_json"] = bytes(model.to_json())
+        return state
+
+    def __setstate__(self, state: Dict[str, Any]) -> None:
+        data = state.pop("_model_json", None)
+        self.__dict__.update(state)
+        if data is not None:
+            self.model_ = _native.Model.from_json(data, "<pickle>")
+
+
+_COMMON_DOC = """
+    seed : int, default 1
+        Seed of the splits, the initialisation and the random weights (``--seed``).
+    test_fraction : float, default 0.1
+        Rows held out for ``test_scores_`` (``--test-fraction``), as the CLI
+        holds them out; 0 fits on every row.
+    dedup : bool, default False
+        Drop exact duplicate rows instead of refusing them (``--dedup``).
+    inputs, outputs : str or list of str, optional
+        Column names stored in the model file (``--inputs``, ``--outputs``):
+        by default ``collect``'s names where the width is 3 (x_mm,y_mm,z_mm)
+        and 2 (right,left), else x0, x1, ... and y0, y1, ...
+
+    Attributes
+    ----------
+    model_ : tendon_ik._native.Model
+        The fitted model (the CLI's model file).
+    n_features_in_, n_outputs_ : int
+    selected_ : dict or None
+        The sweep's choice when the hyperparameter was None.
+    test_scores_ : dict or None
+        Scores on the held-out rows, per output column.
+"""
+
+
+class GMR(_IkEstimator):
+    __doc__ = (
+        "Gaussian mixture regression (the CLI's ``--model gmr``); ``predict(X, return_std=True)``\n"
+        "    gives the conditional standard deviation.\n\n    Parameters\n    ----------\n"
+        "    components : int, optional\n        Gaussian components (``--components``); None selects them by BIC.\n"
+        + _COMMON_DOC
+    )
+    _kind, _param = "gmr", "components"
+
+    def __init__(self, components=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None):
+        self.components = components
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs)
+
+
+class KNN(_IkEstimator):
+    __doc__ = (
+        "k-nearest-neighbours regression, distance-weighted (the CLI's ``--model knn``).\n\n"
+        "    Parameters\n    ----------\n"
+        "    k : int, optional\n        Neighbours (``--k``); None selects k on a validation split.\n" + _COMMON_DOC
+    )
+    _kind, _param = "knn", "k"
+
+    def __init__(self, k=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None):
+        self.k = k
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs)
+
+
+class ELM(_IkEstimator):
+    __doc__ = (
+        "Extreme learning machine (the CLI's ``--model elm``).\n\n    Parameters\n    ----------\n"
+        "    hidden : int, optional\n        Hidden neurons (``--hidden``); None selects the size by a sweep.\n"
+        + _COMMON_DOC
+    )
+    _kind, _param = "elm", "hidden"
+
+    def __init__(self, hidden=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None):
+        self.hidden = hidden
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs)
+
+
+ESTIMATORS = {"gmr": GMR, "knn": KNN, "elm": ELM}
+
+
+def load(path: Any):
+    """Reads a model file written by ``tendon-ik train`` (or ``save``) into the
+    estimator of its kind, fitted."""
+    model = _native.Model.load(str(path))
+    return from_model(model)
+
+
+def _find(tree: Any, key: str) -> Any:
+    """The first value under `key` anywhere in a JSON tree."""
+    if isinstance(tree, dict):
+        if key in tree:
+            return tree[key]
+        for v in tree.values():
+            found = _find(v, key)
+            if found is not None:
+                return found
+    return None
+
+
+def from_model(model: "_native.Model"):
+    """The estimator of the model's kind around an already fitted model, its
+    parameters read from the model's hyperparameters."""
+    cls = ESTIMATORS[model.kind]
+    hyper = json.loads(model.hyperparameters_json)
+    est = cls(inputs=list(model.input_columns), outputs=list(model.output_columns), test_fraction=0.0)
+    value = _find(hyper, {"gmr": "n_components", "knn": "k", "elm": "n_hidden"}[model.kind])
+    if value is not None:
+        setattr(est, cls._param, value)
+    seed = _find(hyper, "seed")
+    if seed is not None:
+        est.seed = seed
+    est._set_model(model, False)
+    return est

@@ -1,0 +1,73 @@
+"""Pickling through the model file, and bad input as Python exceptions with
+the library's messages."""
+
+import pickle
+
+import numpy as np
+import pytest
+
+import tendon_ik
+
+
+@pytest.mark.parametrize("cls,value", [(tendon_ik.KNN, 2), (tendon_ik.GMR, 3), (tendon_ik.ELM, 30)])
+def test_pickle_round_trip_predicts_the_same_bits(xy, cls, value):
+    X, Y = xy
+    est = cls(value).fit(X, Y)
+    back = pickle.loads(pickle.dumps(est))
+    assert back.get_params() == est.get_params()
+    assert back.model_.to_json() == est.model_.to_json()
+    np.testing.assert_array_equal(back.predict(X[:50]), est.predict(X[:50]))
+    assert back.test_scores_ == est.test_scores_
+
+
+def test_unfitted_pickles_and_refuses_to_predict(xy):
+    est = pickle.loads(pickle.dumps(tendon_ik.KNN(3)))
+    assert est.k == 3
+    with pytest.raises(tendon_ik.NotFittedError, match="not fitted yet"):
+        est.predict(xy[0])
+
+
+def test_bad_training_rows_name_the_row_and_column(xy):
+    X, Y = xy[0].copy(), xy[1]
+    X[4, 1] = np.nan
+    with pytest.raises(ValueError, match=r"^inputs row 5, column 'y_mm' is NaN: expected a finite number$"):
+        tendon_ik.KNN(2).fit(X, Y)
+    with pytest.raises(ValueError, match="X has 3 rows but y has"):
+        tendon_ik.KNN(2).fit(X[:3], Y)
+    with pytest.raises(ValueError, match="test-fraction 0.95 is outside"):
+        tendon_ik.KNN(2, test_fraction=0.95).fit(xy[0], Y)
+    with pytest.raises(ValueError, match=r"^row 2 repeats row 1 exactly"):
+        tendon_ik.KNN(2).fit(np.vstack([xy[0][:1], xy[0][:3]]), np.vstack([Y[:1], Y[:3]]))
+    with pytest.raises(ValueError, match="cannot fit knn|k"):
+        tendon_ik.KNN(0).fit(xy[0], Y)
+
+
+def test_bad_queries_are_refused(xy):
+    est = tendon_ik.KNN(2).fit(*xy)
+    with pytest.raises(ValueError, match=r"X has 2 features, but KNN is expecting 3 features as input \(x_mm, y_mm, z_mm\)"):
+        est.predict(xy[0][:, :2])
+    q = xy[0][:3].copy()
+    q[2, 0] = np.inf
+    with pytest.raises(ValueError, match=r"query value 0 \('x_mm'\) is inf: expected a finite number"):
+        est.predict(q)
+    with pytest.raises(ValueError, match="has no predictive standard deviation"):
+        est.predict(xy[0][:3], return_std=True)
+
+
+def test_model_files_errors(tmp_path):
+    with pytest.raises(OSError, match="missing.json"):
+        tendon_ik.load(tmp_path / "missing.json")
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"format": "tendon-ik-model", "format_version": 99}')
+    with pytest.raises(ValueError, match="bad.json"):
+        tendon_ik.load(bad)
+
+
+def test_robot_errors():
+    with pytest.raises(ValueError, match="joint_pitch_mm"):
+        tendon_ik.VirtualRobot({"joint_pitch_mm": 0.0})
+    with pytest.raises(ValueError, match="no_such_field"):
+        tendon_ik.VirtualRobot({"no_such_field": 1.0})
+    r = tendon_ik.VirtualRobot()
+    with pytest.raises(ValueError, match="right_deg"):
+        r.step(float("nan"), 0.0, 20.0, 0.03)

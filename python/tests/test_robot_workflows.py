@@ -1,0 +1,78 @@
+"""The robot, collect, track and reproduce give the CLI's numbers."""
+
+import json
+
+import numpy as np
+import pytest
+
+import tendon_ik
+from conftest import read_csv
+
+
+def test_collect_is_the_clis_table(data):
+    got = tendon_ik.collect(samples=1500, seed=3)
+    assert list(got) == list(data)
+    for c in data:
+        np.testing.assert_array_equal(got[c], data[c], err_msg=c)
+
+
+def test_robot_steps_replay_collect_bit_for_bit(data):
+    """Stepping the robot with collect's applied commands at its sample period
+    gives collect's measured and true tip: the same `step`, driven from Python."""
+    robot = tendon_ik.VirtualRobot(seed=3)
+    dt = data["t_s"][1] - data["t_s"][0]
+    for i in range(300):
+        measured, true = robot.step(data["right"][i], data["left"][i], data["insertion_mm"][i], dt)
+        assert measured == (data["x_mm"][i], data["y_mm"][i], data["z_mm"][i]), i
+        assert true == (data["x_true_mm"][i], data["y_true_mm"][i], data["z_true_mm"][i]), i
+    assert robot.step_index == 300
+
+
+def test_robot_params_and_toml():
+    paper = tendon_ik.VirtualRobot()
+    quiet = tendon_ik.VirtualRobot({"effects": {"tracker_noise": False}})
+    assert quiet.params["effects"]["tracker_noise"] is False
+    assert quiet.params["effects"]["friction"] == paper.params["effects"]["friction"]
+    m, t = quiet.step(30.0, 0.0, 20.0, 0.03)
+    assert m == t  # without the tracker's noise the measurement is the tip
+    # A positive right command bends toward +y (the library's doc example).
+    for _ in range(100):
+        _, t = paper.step(30.0, 0.0, 20.0, 0.03)
+    assert t[1] > 5.0 and abs(t[2]) < 1e-9
+
+
+def test_track_is_the_clis_run(cli, data_csv, tmp_path):
+    model = tmp_path / "knn.json"
+    cli("train", "--data", data_csv, "--model", "knn", "--k", 2, "--out", model)
+    for args, py in [
+        ((), dict()),
+        (("--model", model), dict(model=tendon_ik.load(model))),
+        (("--model", model, "--trajectory", "figure-eight", "--closed-loop"), dict(model=tendon_ik.load(model), trajectory="figure-eight", closed_loop=True)),
+    ]:
+        want = json.loads(cli("track", "--laps", 1, "--json", *args).stdout)
+        got = tendon_ik.track(laps=1, **py)
+        assert got["tracking_rmse_mm"] == want["tracking_rmse_mm"]
+        assert got["tracking_rmse_true_mm"] == want["tracking_rmse_true_mm"]
+        assert got["max_error_mm"] == want["max_error_mm"]
+        assert got["clamped_steps"] == want["clamped_steps"]
+        assert len(got["steps"]["t_s"]) == want["samples"]
+
+
+def test_track_an_array_trajectory_and_refuse_a_mirrored_model(xy):
+    t = np.linspace(0.0, 10.0, 50)
+    rows = np.column_stack([t, np.full_like(t, 45.0), 10 * np.sin(t), 10 * np.cos(t)])
+    r = tendon_ik.track(None, rows, laps=1)
+    assert np.isfinite(r["tracking_rmse_mm"]) and r["ik"] == "cc"
+    mirrored = tendon_ik.KNN(2, outputs="left,right").fit(*xy)
+    with pytest.raises(ValueError, match="tracking needs a model from the tip"):
+        tendon_ik.track(mirrored)
+
+
+def test_reproduce_quick_writes_the_clis_table(cli, tmp_path):
+    table = tendon_ik.reproduce(tmp_path / "py", quick=True, seed=2)
+    cli("reproduce", "--quick", "--seed", 2, "--quiet", "--out", tmp_path / "cli")
+    want = json.loads((tmp_path / "cli" / "table1.json").read_text())
+    got_file = json.loads((tmp_path / "py" / "table1.json").read_text())
+    assert got_file == want
+    assert (tmp_path / "py" / "report.html").exists()
+    assert "markdown" in table
