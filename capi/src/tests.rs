@@ -17,7 +17,9 @@ fn names(v: &[&str]) -> Vec<String> {
 /// A KNN model from three inputs to two outputs, saved to a file.
 fn saved_model(dir: &Path) -> (IkModel, CString) {
     let n = 60;
-    let x: Vec<f64> = (0..n * 3).map(|i| ((i * 7919) % 101) as f64 / 10.0).collect();
+    let x: Vec<f64> = (0..n * 3)
+        .map(|i| ((i * 7919) % 101) as f64 / 10.0)
+        .collect();
     let y: Vec<f64> = (0..n)
         .flat_map(|i| [x[3 * i] + x[3 * i + 1], x[3 * i + 2] * 2.0])
         .collect();
@@ -37,7 +39,10 @@ fn saved_model(dir: &Path) -> (IkModel, CString) {
 fn load(path: &CString) -> *mut TikModel {
     let mut m = null_mut();
     let mut err = null_mut();
-    assert_eq!(unsafe { tik_model_load(path.as_ptr(), &mut m, &mut err) }, TikStatus::Ok);
+    assert_eq!(
+        unsafe { tik_model_load(path.as_ptr(), &mut m, &mut err) },
+        TikStatus::Ok
+    );
     assert!(err.is_null() && !m.is_null());
     m
 }
@@ -53,15 +58,27 @@ fn predictions_are_the_librarys_bits() {
         let mut want = [0.0; 2];
         model.predict_clamped(&q, &mut want).unwrap();
         let mut got = [0.0; 2];
-        assert_eq!(unsafe { tik_model_predict(m, q.as_ptr(), 3, got.as_mut_ptr(), 2) }, TikStatus::Ok);
+        assert_eq!(
+            unsafe { tik_model_predict(m, q.as_ptr(), 3, got.as_mut_ptr(), 2) },
+            TikStatus::Ok
+        );
         assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits));
         let (mut nov, mut kind) = (0.0, TikNoveltyKind::None);
-        assert_eq!(unsafe { tik_model_novelty(m, q.as_ptr(), 3, &mut nov, &mut kind) }, TikStatus::Ok);
+        assert_eq!(
+            unsafe { tik_model_novelty(m, q.as_ptr(), 3, &mut nov, &mut kind) },
+            TikStatus::Ok
+        );
         assert_eq!(kind, TikNoveltyKind::NearestInputDistance);
-        assert_eq!(Novelty::NearestInputDistance(nov), model.predict(&q, &mut want).unwrap().novelty);
+        assert_eq!(
+            Novelty::NearestInputDistance(nov),
+            model.predict(&q, &mut want).unwrap().novelty
+        );
         // KNN has no variance: said, and the buffer is not left looking valid.
         let mut var = [0.0; 2];
-        assert_eq!(unsafe { tik_model_variance(m, q.as_ptr(), 3, var.as_mut_ptr(), 2) }, TikStatus::NoVariance);
+        assert_eq!(
+            unsafe { tik_model_variance(m, q.as_ptr(), 3, var.as_mut_ptr(), 2) },
+            TikStatus::NoVariance
+        );
         assert!(var.iter().all(|v| v.is_nan()));
     }
     unsafe { tik_model_free(m) };
@@ -81,7 +98,9 @@ fn concurrent_readers_get_the_same_bits() {
                     let mut want = [0.0; 2];
                     model.predict_clamped(&q, &mut want).unwrap();
                     let mut got = [0.0; 2];
-                    let s = unsafe { tik_model_predict(m as *const TikModel, q.as_ptr(), 3, got.as_mut_ptr(), 2) };
+                    let s = unsafe {
+                        tik_model_predict(m as *const TikModel, q.as_ptr(), 3, got.as_mut_ptr(), 2)
+                    };
                     assert_eq!(s, TikStatus::Ok);
                     assert_eq!(got.map(f64::to_bits), want.map(f64::to_bits));
                 }
@@ -102,28 +121,64 @@ fn null_pointers_and_wrong_sizes_are_errors() {
     let q = [1.0, 2.0, 3.0];
     let mut out = [0.0; 2];
     unsafe {
-        assert_eq!(tik_model_predict(null(), q.as_ptr(), 3, out.as_mut_ptr(), 2), TikStatus::NullPointer);
-        assert_eq!(tik_model_predict(m, null(), 3, out.as_mut_ptr(), 2), TikStatus::NullPointer);
-        assert_eq!(tik_model_predict(m, q.as_ptr(), 3, null_mut(), 2), TikStatus::NullPointer);
-        assert_eq!(tik_model_predict(m, q.as_ptr(), 2, out.as_mut_ptr(), 2), TikStatus::Size);
+        assert_eq!(
+            tik_model_predict(null(), q.as_ptr(), 3, out.as_mut_ptr(), 2),
+            TikStatus::NullPointer
+        );
+        assert_eq!(
+            tik_model_predict(m, null(), 3, out.as_mut_ptr(), 2),
+            TikStatus::NullPointer
+        );
+        assert_eq!(
+            tik_model_predict(m, q.as_ptr(), 3, null_mut(), 2),
+            TikStatus::NullPointer
+        );
+        assert_eq!(
+            tik_model_predict(m, q.as_ptr(), 2, out.as_mut_ptr(), 2),
+            TikStatus::Size
+        );
         assert!(out.iter().all(|v| v.is_nan()), "{out:?}");
         out = [0.0; 2];
-        assert_eq!(tik_model_predict(m, q.as_ptr(), 3, out.as_mut_ptr(), 1), TikStatus::Size);
-        assert!(out[0].is_nan() && out[1] == 0.0, "only the n_out given are written");
+        assert_eq!(
+            tik_model_predict(m, q.as_ptr(), 3, out.as_mut_ptr(), 1),
+            TikStatus::Size
+        );
+        assert!(
+            out[0].is_nan() && out[1] == 0.0,
+            "only the n_out given are written"
+        );
         let nan = [1.0, f64::NAN, 3.0];
-        assert_eq!(tik_model_predict(m, nan.as_ptr(), 3, out.as_mut_ptr(), 2), TikStatus::BadInput);
+        assert_eq!(
+            tik_model_predict(m, nan.as_ptr(), 3, out.as_mut_ptr(), 2),
+            TikStatus::BadInput
+        );
         assert!(out.iter().all(|v| v.is_nan()));
         let mut nov = 0.0;
-        assert_eq!(tik_model_novelty(m, nan.as_ptr(), 3, &mut nov, null_mut()), TikStatus::BadInput);
-        assert_eq!(tik_model_novelty(m, q.as_ptr(), 4, &mut nov, null_mut()), TikStatus::Size);
-        assert_eq!(tik_model_novelty(m, q.as_ptr(), 3, null_mut(), null_mut()), TikStatus::NullPointer);
+        assert_eq!(
+            tik_model_novelty(m, nan.as_ptr(), 3, &mut nov, null_mut()),
+            TikStatus::BadInput
+        );
+        assert_eq!(
+            tik_model_novelty(m, q.as_ptr(), 4, &mut nov, null_mut()),
+            TikStatus::Size
+        );
+        assert_eq!(
+            tik_model_novelty(m, q.as_ptr(), 3, null_mut(), null_mut()),
+            TikStatus::NullPointer
+        );
         assert_eq!(tik_model_n_inputs(null()), 0);
         assert!(tik_error_message(null()).is_null());
         tik_model_free(null_mut());
         tik_error_free(null_mut());
-        assert_eq!(tik_model_load(path.as_ptr(), null_mut(), null_mut()), TikStatus::NullPointer);
+        assert_eq!(
+            tik_model_load(path.as_ptr(), null_mut(), null_mut()),
+            TikStatus::NullPointer
+        );
         let mut h = null_mut();
-        assert_eq!(tik_model_load(null(), &mut h, null_mut()), TikStatus::NullPointer);
+        assert_eq!(
+            tik_model_load(null(), &mut h, null_mut()),
+            TikStatus::NullPointer
+        );
         assert!(h.is_null());
         tik_model_free(m);
     }
@@ -141,11 +196,20 @@ fn a_bad_file_is_refused_with_the_librarys_message() {
         let c = CString::new(path.to_str().unwrap()).unwrap();
         let mut m = null_mut();
         let mut err = null_mut();
-        assert_eq!(unsafe { tik_model_load(c.as_ptr(), &mut m, &mut err) }, TikStatus::Load);
+        assert_eq!(
+            unsafe { tik_model_load(c.as_ptr(), &mut m, &mut err) },
+            TikStatus::Load
+        );
         assert!(m.is_null() && !err.is_null());
-        let msg = unsafe { CStr::from_ptr(tik_error_message(err)) }.to_str().unwrap().to_string();
+        let msg = unsafe { CStr::from_ptr(tik_error_message(err)) }
+            .to_str()
+            .unwrap()
+            .to_string();
         let lib = IkModel::load(&path).unwrap_err();
-        assert!(msg.contains(want) && msg.starts_with(&lib.to_string()), "{msg}");
+        assert!(
+            msg.contains(want) && msg.starts_with(&lib.to_string()),
+            "{msg}"
+        );
         unsafe { tik_error_free(err) };
     }
 }

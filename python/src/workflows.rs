@@ -7,8 +7,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tendon_ik::control::{
-    FeedbackConfig, PiFeedback, Reference, Sampled, ShapeParams, TrackingConfig, Trajectory, track as run_track,
-    track_with,
+    FeedbackConfig, PiFeedback, Reference, Sampled, ShapeParams, TrackingConfig, Trajectory,
+    track as run_track, track_with,
 };
 use tendon_ik::dataset::Table;
 use tendon_ik::dataset::collect::{
@@ -51,9 +51,7 @@ pub fn collect<'py>(
         ..CollectParams::default()
     };
     params.check().map_err(py_err)?;
-    let out = py
-        .detach(|| run_collect(&model, &params))
-        .map_err(py_err)?;
+    let out = py.detach(|| run_collect(&model, &params)).map_err(py_err)?;
     columns(py, &out.table)
 }
 
@@ -91,7 +89,11 @@ pub fn track<'py>(
                     v.ncols()
                 )));
             }
-            let rows: Vec<[f64; 4]> = v.rows().into_iter().map(|r| [r[0], r[1], r[2], r[3]]).collect();
+            let rows: Vec<[f64; 4]> = v
+                .rows()
+                .into_iter()
+                .map(|r| [r[0], r[1], r[2], r[3]])
+                .collect();
             Trajectory::File(Sampled::from_rows("trajectory".into(), &rows).map_err(py_err)?)
         }
         (name, None) => {
@@ -147,22 +149,21 @@ pub fn track<'py>(
             ..d
         }
     });
-    let res = py
-        .detach(|| match feedback {
-            Some(fb) => {
-                fb.check().map_err(|e| PyValueError::new_err(e))?;
-                track_with(
-                    &robot,
-                    ik,
-                    &reference,
-                    &cfg,
-                    seed,
-                    &mut PiFeedback::new(fb, cfg.dt_s),
-                )
-                .map_err(py_err)
-            }
-            None => run_track(&robot, ik, &reference, &cfg, seed).map_err(py_err),
-        })?;
+    let res = py.detach(|| match feedback {
+        Some(fb) => {
+            fb.check().map_err(|e| PyValueError::new_err(e))?;
+            track_with(
+                &robot,
+                ik,
+                &reference,
+                &cfg,
+                seed,
+                &mut PiFeedback::new(fb, cfg.dt_s),
+            )
+            .map_err(py_err)
+        }
+        None => run_track(&robot, ik, &reference, &cfg, seed).map_err(py_err),
+    })?;
     if !(res.rmse_mm.is_finite() && res.max_error_mm().is_finite()) {
         return Err(PyValueError::new_err(
             "tracking gave a non-finite tip error: the model's commands are not finite",

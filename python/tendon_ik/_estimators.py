@@ -56,12 +56,8 @@ def _matrix(X: Any, what: str) -> np.ndarray:
         raise ValueError(f"{what} is None: expected an array of numbers")
     a = np.asarray(X)
     if np.iscomplexobj(a):
-        raise ValueError(f"{what}: complex data is not supported")
-    if a.dtype == object:
-        try:
-            a = a.astype(np.float64)
-        except (TypeError, ValueError) as e:
-            raise ValueError(f"{what}: expected numbers ({e})") from None
+        raise ValueError(f"{what}: Complex data not supported")
+    # Anything else that is not a number fails in numpy's own conversion.
     a = np.ascontiguousarray(a, dtype=np.float64)
     if a.ndim != 2:
         raise ValueError(
@@ -135,7 +131,7 @@ class _IkEstimator(*_BASES):
         if Xa.shape[0] != Ya.shape[0]:
             raise ValueError(f"X has {Xa.shape[0]} rows but y has {Ya.shape[0]}: every row of X pairs with one of y")
         if Xa.shape[1] == 0:
-            raise ValueError(f"X has 0 features (shape {Xa.shape}): at least one is required")
+            raise ValueError(f"X has 0 feature(s) (shape={Xa.shape}) while a minimum of 1 is required.")
         if Xa.shape[0] == 0:
             raise ValueError(f"X has 0 samples (shape {Xa.shape}): at least 2 are required")
         inputs = _names(self.inputs, Xa.shape[1], DEFAULT_INPUTS, "x", "inputs")
