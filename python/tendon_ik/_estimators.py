@@ -62,7 +62,7 @@ def _matrix(X: Any, what: str) -> np.ndarray:
     if a.ndim != 2:
         raise ValueError(
             f"{what}: expected a 2-D array (rows are samples), got {a.ndim}-D; "
-            "reshape your data with X.reshape(-1, 1) for one feature or X.reshape(1, -1) for one sample"
+            "Reshape your data with X.reshape(-1, 1) for one feature or X.reshape(1, -1) for one sample"
         )
     return a
 

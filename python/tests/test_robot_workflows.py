@@ -68,11 +68,21 @@ def test_track_an_array_trajectory_and_refuse_a_mirrored_model(xy):
         tendon_ik.track(mirrored)
 
 
+def without_times(tree):
+    """The table without wall times, the one thing two runs differ in."""
+    if isinstance(tree, dict):
+        return {k: without_times(v) for k, v in tree.items() if not k.endswith("time_s")}
+    if isinstance(tree, list):
+        return [without_times(v) for v in tree]
+    return tree
+
+
 def test_reproduce_quick_writes_the_clis_table(cli, tmp_path):
     table = tendon_ik.reproduce(tmp_path / "py", quick=True, seed=2)
     cli("reproduce", "--quick", "--seed", 2, "--quiet", "--out", tmp_path / "cli")
     want = json.loads((tmp_path / "cli" / "table1.json").read_text())
     got_file = json.loads((tmp_path / "py" / "table1.json").read_text())
-    assert got_file == want
+    assert without_times(got_file) == without_times(want)
+    assert without_times(got_file)["methods"], "a table with methods"
     assert (tmp_path / "py" / "report.html").exists()
     assert "markdown" in table

@@ -7,11 +7,7 @@ sweep k up to 10 or 15 components. `dedup=True` (the CLI's `--dedup`) because
 some checks fit on small integer-valued random data with repeated rows, which
 the CLI, and so the estimators by default, refuse.
 
-Checks expected to fail, each for a documented design choice (EXPECTED_FAILED):
-- check_supervised_y_no_nan: it matches scikit-learn's own wording ("Input y
-  contains NaN."); the estimators raise ValueError with the library's message,
-  which names the row and column ("outputs row 1, column 'y0' is NaN: expected
-  a finite number"), as the CLI does.
+Checks expected to fail: none.
 `check_dataframe_column_names_consistency` needs pandas, which the test
 environment does not install; it skips itself.
 """
@@ -21,11 +17,7 @@ from sklearn.utils.estimator_checks import parametrize_with_checks
 from tendon_ik import ELM, GMR, KNN
 
 ESTIMATORS = [KNN(k=2, dedup=True), GMR(components=2, dedup=True), ELM(hidden=20, dedup=True)]
-_Y_NAN = (
-    "the library's message names the row and column of the non-finite target "
-    "instead of scikit-learn's wording"
-)
-EXPECTED_FAILED = {name: {"check_supervised_y_no_nan": _Y_NAN} for name in ("KNN", "GMR", "ELM")}
+EXPECTED_FAILED: dict = {}
 
 
 @parametrize_with_checks(ESTIMATORS, expected_failed_checks=lambda est: EXPECTED_FAILED.get(type(est).__name__, {}))
