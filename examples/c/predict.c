@@ -3,7 +3,8 @@
  *   predict MODEL.json TARGETS.csv EXPECTED.csv [ITERATIONS]
  *
  * Loads a model file written by `tendon-ik train`, reads the query rows of
- * TARGETS.csv (its first n_inputs columns, after a header line) and the
+ * TARGETS.csv (its first n_inputs columns, after a header line: the
+ * model's inputs in order, e.g. `cut -d, -f2-4` of a file from `collect`) and the
  * CLI's predictions for them from EXPECTED.csv (`tendon-ik predict --out`:
  * its first n_outputs columns), then runs ITERATIONS control ticks of 1 ms
  * (default 500): each tick predicts the next row, checks it against the CLI's

@@ -151,7 +151,7 @@ pub fn track<'py>(
     });
     let res = py.detach(|| match feedback {
         Some(fb) => {
-            fb.check().map_err(|e| PyValueError::new_err(e))?;
+            fb.check().map_err(PyValueError::new_err)?;
             track_with(
                 &robot,
                 ik,

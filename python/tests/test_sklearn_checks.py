@@ -8,8 +8,8 @@ some checks fit on small integer-valued random data with repeated rows, which
 the CLI, and so the estimators by default, refuse.
 
 Checks expected to fail: none.
-`check_dataframe_column_names_consistency` needs pandas, which the test
-environment does not install; it skips itself.
+Skipped by scikit-learn itself (6): the pandas checks (pandas is not installed
+in the test environment) and the array-API checks (SCIPY_ARRAY_API unset).
 """
 
 from sklearn.utils.estimator_checks import parametrize_with_checks
