@@ -116,10 +116,23 @@ pub enum RowsError {
         "row {row} repeats row {first} exactly in every input and output: a sample logged twice biases the fit; remove it or set dedup"
     )]
     DuplicateRow { row: usize, first: usize },
+    /// Boxed: a workflow error is large, and this one is returned on every path.
     #[error(transparent)]
-    Workflow(#[from] WorkflowError),
+    Workflow(Box<WorkflowError>),
     #[error(transparent)]
-    Model(#[from] ModelError),
+    Model(Box<ModelError>),
+}
+
+impl From<WorkflowError> for RowsError {
+    fn from(e: WorkflowError) -> Self {
+        Self::Workflow(Box::new(e))
+    }
+}
+
+impl From<ModelError> for RowsError {
+    fn from(e: ModelError) -> Self {
+        Self::Model(Box::new(e))
+    }
 }
 
 fn check_values(m: &RowMatrix, what: &'static str, columns: &[String]) -> Result<(), RowsError> {
