@@ -9,7 +9,7 @@ use std::time::Instant;
 use serde::Serialize;
 
 use super::select::{SearchOptions, held_out_split, sweep_rows};
-use super::{DataConfig, Progress, WorkflowError};
+use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::fsutil::ensure_writable_dir;
 use crate::learn::lwr::LwrParams;
 use crate::learn::metrics::{OutputMetrics, first_non_finite, score};
@@ -182,6 +182,65 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
     };
     ensure_writable_dir(&dir)?;
     let xy = config.data.load()?;
+    let n_tip = config.data.inputs().len();
+    let source = config.data.data().display().to_string();
+    let Core {
+        model,
+        selected,
+        test,
+        test_rows,
+        refit,
+        value,
+    } = fit_as_train(config, &xy, n_tip, &source, progress)?;
+    let kind = config.model;
+    model.save(&config.out)?;
+    let selection_time_s = selected.as_ref().map_or(0.0, |s| s.sweep.selection_time_s);
+    Ok(TrainReport {
+        hyperparameters: model.hyperparameters().clone(),
+        model: model.kind(),
+        out: config.out.display().to_string(),
+        selected,
+        test,
+        test_rows,
+        train_rows: model.training_rows(),
+        refit,
+        train_time_s: model.train_time_s(),
+        fit_time_s: model.train_time_s(),
+        selection_time_s,
+        total_time_s: started.elapsed().as_secs_f64(),
+        training_data_sha256: model.training_data_sha256().to_string(),
+        conflicting_duplicates: xy.conflicting_duplicates,
+        history: model.history(),
+        parameter: kind.parameter(),
+        value,
+        output_columns: xy.output_columns,
+        dropped_duplicates: xy.dropped_duplicates,
+    })
+}
+
+/// What [`fit_as_train`] fitted and measured.
+pub(crate) struct Core {
+    pub model: IkModel,
+    pub selected: Option<Selected>,
+    pub test: Option<TestScores>,
+    pub test_rows: usize,
+    pub refit: bool,
+    pub value: usize,
+}
+
+/// `train`'s steps on rows already read and checked: hold out the test
+/// rows, select on the rest when no value is given, fit, score, refit on
+/// every row. `xy`'s first `n_tip` input columns are the named inputs, the
+/// rest its history columns; `source_name` names the rows in a fit error. The
+/// bindings call this with rows held in memory, so they fit exactly as the
+/// CLI does.
+pub(crate) fn fit_as_train(
+    config: &TrainConfig,
+    xy: &LoadedData,
+    n_tip: usize,
+    source_name: &str,
+    progress: &dyn Progress,
+) -> Result<Core, WorkflowError> {
     let (train_rows, split) = held_out_split(&xy, config.test_fraction, config.seed);
     let kind = config.model;
     let (hyper, selected) = match config.value {
@@ -253,7 +312,6 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
         .as_ref()
         .map_or(config.value.unwrap_or(0), |s| s.value);
     // The history columns follow the named inputs; the model names them itself.
-    let n_tip = config.data.inputs().len();
     let fit = |inputs, outputs| {
         IkModel::fit_with_history(
             &hyper,
@@ -265,7 +323,7 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
         )
         .map_err(|source| WorkflowError::Fit {
             kind: kind.name(),
-            file: config.data.data().display().to_string(),
+            file: source_name.to_string(),
             source,
         })
     };
@@ -304,27 +362,12 @@ pub fn train(config: &TrainConfig, progress: &dyn Progress) -> Result<TrainRepor
     } else {
         model
     };
-    model.save(&config.out)?;
-    let selection_time_s = selected.as_ref().map_or(0.0, |s| s.sweep.selection_time_s);
-    Ok(TrainReport {
-        hyperparameters: model.hyperparameters().clone(),
-        model: model.kind(),
-        out: config.out.display().to_string(),
+    Ok(Core {
+        model,
         selected,
         test,
         test_rows: split.test.len(),
-        train_rows: model.training_rows(),
         refit,
-        train_time_s: model.train_time_s(),
-        fit_time_s: model.train_time_s(),
-        selection_time_s,
-        total_time_s: started.elapsed().as_secs_f64(),
-        training_data_sha256: model.training_data_sha256().to_string(),
-        conflicting_duplicates: xy.conflicting_duplicates,
-        history: model.history(),
-        parameter: kind.parameter(),
         value,
-        output_columns: xy.output_columns,
-        dropped_duplicates: xy.dropped_duplicates,
     })
 }
