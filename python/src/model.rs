@@ -231,7 +231,7 @@ impl Model {
         Ok((kind, PyArray1::from_vec(py, values)))
     }
 
-    /// `"gmr"`, `"knn"` or `"elm"`.
+    /// `"gmr"`, `"knn"`, `"elm"` or `"lwr"`.
     #[getter]
     fn kind(&self) -> &'static str {
         self.inner.kind()

@@ -37,17 +37,19 @@ fn columns<'py>(py: Python<'py>, table: &Table) -> PyResult<Bound<'py, PyDict>> 
 /// The paper's data-collection protocol on the robot (the paper's when
 /// None): a dict of numpy arrays, one per column `collect` writes.
 #[pyfunction]
-#[pyo3(signature = (samples=20_000, seed=0, robot=None))]
+#[pyo3(signature = (samples=20_000, seed=0, robot=None, settle=true))]
 pub fn collect<'py>(
     py: Python<'py>,
     samples: usize,
     seed: u64,
     robot: Option<PyRef<'py, VirtualRobot>>,
+    settle: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let model = robot_or_paper(robot.as_deref())?;
     let params = CollectParams {
         samples,
         seed,
+        settle,
         ..CollectParams::default()
     };
     params.check().map_err(py_err)?;

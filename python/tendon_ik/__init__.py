@@ -21,7 +21,7 @@ from typing import Any, Dict, Optional, Union
 import numpy as np
 
 from . import _native
-from ._estimators import DEFAULT_INPUTS, DEFAULT_OUTPUTS, ELM, ESTIMATORS, GMR, KNN, NotFittedError, from_model, load
+from ._estimators import DEFAULT_INPUTS, DEFAULT_OUTPUTS, ELM, ESTIMATORS, GMR, KNN, LWR, NotFittedError, from_model, load
 
 __version__ = _native.__version__
 #: The model file's layout version this build reads and writes.
@@ -30,6 +30,7 @@ FORMAT_VERSION = _native.FORMAT_VERSION
 __all__ = [
     "GMR",
     "KNN",
+    "LWR",
     "ELM",
     "ESTIMATORS",
     "NotFittedError",
@@ -98,12 +99,15 @@ def _native_robot(robot: Optional[VirtualRobot]):
     return robot._robot
 
 
-def collect(samples: int = 20_000, seed: int = 0, robot: Optional[VirtualRobot] = None) -> Dict[str, np.ndarray]:
+def collect(samples: int = 20_000, seed: int = 0, robot: Optional[VirtualRobot] = None, settle: bool = True) -> Dict[str, np.ndarray]:
     """The paper's data-collection protocol (``tendon-ik collect``) on ``robot``
     (the paper's when None): a dict of numpy arrays, one per column
     (t_s, x_mm, y_mm, z_mm, right, left, insertion_mm, x_true_mm, y_true_mm,
-    z_true_mm). ``robot`` supplies the parameters; its state is not used."""
-    return _native.collect(int(samples), int(seed), _native_robot(robot))
+    z_true_mm, right_enc, left_enc, tube_mm). ``robot`` supplies the
+    parameters; its state is not used. ``settle`` waits for the tip to stop
+    after each jump of the command, as ``collect`` does; the waits are not
+    rows."""
+    return _native.collect(int(samples), int(seed), _native_robot(robot), bool(settle))
 
 
 def track(

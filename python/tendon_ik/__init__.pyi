@@ -56,6 +56,10 @@ class ELM(_IkEstimator):
     hidden: Optional[int]
     def __init__(self, hidden: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None) -> None: ...
 
+class LWR(_IkEstimator):
+    k: Optional[int]
+    def __init__(self, k: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None) -> None: ...
+
 ESTIMATORS: Dict[str, type]
 
 def load(path: Union[str, os.PathLike]) -> _IkEstimator: ...
@@ -70,7 +74,7 @@ class VirtualRobot:
     @property
     def params(self) -> Dict[str, Any]: ...
 
-def collect(samples: int = 20000, seed: int = 0, robot: Optional[VirtualRobot] = None) -> Dict[str, np.ndarray]: ...
+def collect(samples: int = 20000, seed: int = 0, robot: Optional[VirtualRobot] = None, settle: bool = True) -> Dict[str, np.ndarray]: ...
 def track(
     model: Optional[_IkEstimator] = None,
     trajectory: Union[str, os.PathLike, ArrayLike] = "circle",

@@ -296,7 +296,21 @@ class ELM(_IkEstimator):
         super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs)
 
 
-ESTIMATORS = {"gmr": GMR, "knn": KNN, "elm": ELM}
+class LWR(_IkEstimator):
+    __doc__ = (
+        "Locally weighted linear regression on the k nearest neighbours, tricube "
+        "weights (the CLI's ``--model lwr``).\n\n"
+        "    Parameters\n    ----------\n"
+        "    k : int, optional\n        Neighbours (``--k``); None selects k on a validation split.\n" + _COMMON_DOC
+    )
+    _kind, _param = "lwr", "k"
+
+    def __init__(self, k=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None):
+        self.k = k
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs)
+
+
+ESTIMATORS = {"gmr": GMR, "knn": KNN, "elm": ELM, "lwr": LWR}
 
 
 def load(path: Any):
@@ -324,7 +338,7 @@ def from_model(model: "_native.Model"):
     cls = ESTIMATORS[model.kind]
     hyper = json.loads(model.hyperparameters_json)
     est = cls(inputs=list(model.input_columns), outputs=list(model.output_columns), test_fraction=0.0)
-    value = _find(hyper, {"gmr": "n_components", "knn": "k", "elm": "n_hidden"}[model.kind])
+    value = _find(hyper, {"gmr": "n_components", "knn": "k", "elm": "n_hidden", "lwr": "k"}[model.kind])
     if value is not None:
         setattr(est, cls._param, value)
     seed = _find(hyper, "seed")

@@ -50,8 +50,11 @@ def test_bad_queries_are_refused(xy):
     q[2, 0] = np.inf
     with pytest.raises(ValueError, match=r"query value 0 \('x_mm'\) is inf: expected a finite number"):
         est.predict(q)
+    # KNN has a spread (its neighbours'); a single ELM has none.
+    assert est.predict(xy[0][:3], return_std=True)[1].shape == (3, 2)
+    elm = tendon_ik.ELM(25).fit(*xy)
     with pytest.raises(ValueError, match="has no predictive standard deviation"):
-        est.predict(xy[0][:3], return_std=True)
+        elm.predict(xy[0][:3], return_std=True)
 
 
 def test_model_files_errors(tmp_path):

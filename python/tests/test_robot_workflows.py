@@ -16,9 +16,11 @@ def test_collect_is_the_clis_table(data):
         np.testing.assert_array_equal(got[c], data[c], err_msg=c)
 
 
-def test_robot_steps_replay_collect_bit_for_bit(data):
+def test_robot_steps_replay_collect_bit_for_bit():
     """Stepping the robot with collect's applied commands at its sample period
-    gives collect's measured and true tip: the same `step`, driven from Python."""
+    gives collect's measured and true tip: the same `step`, driven from Python.
+    Without the settling waits, whose steps are not rows of the table."""
+    data = tendon_ik.collect(samples=1500, seed=3, settle=False)
     robot = tendon_ik.VirtualRobot(seed=3)
     dt = data["t_s"][1] - data["t_s"][0]
     for i in range(300):
@@ -30,15 +32,16 @@ def test_robot_steps_replay_collect_bit_for_bit(data):
 
 def test_robot_params_and_toml():
     paper = tendon_ik.VirtualRobot()
-    quiet = tendon_ik.VirtualRobot({"effects": {"tracker_noise": False}})
+    quiet = tendon_ik.VirtualRobot({"effects": {"tracker_noise": False, "tracker_distortion": False}})
     assert quiet.params["effects"]["tracker_noise"] is False
     assert quiet.params["effects"]["friction"] == paper.params["effects"]["friction"]
     m, t = quiet.step(30.0, 0.0, 20.0, 0.03)
-    assert m == t  # without the tracker's noise the measurement is the tip
+    assert m == t  # without the tracker's noise and distortion the measurement is the tip
     # A positive right command bends toward +y (the library's doc example).
     for _ in range(100):
         _, t = paper.step(30.0, 0.0, 20.0, 0.03)
-    assert t[1] > 5.0 and abs(t[2]) < 1e-9
+    # Gravity along -z (the robot horizontal) sags the tip below the bending plane.
+    assert t[1] > 5.0 and t[2] < 0.0
 
 
 def test_track_is_the_clis_run(cli, data_csv, tmp_path):

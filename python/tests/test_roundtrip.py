@@ -28,7 +28,7 @@ def without_time(path):
     return m
 
 
-CASES = [("knn", "--k", 2, tendon_ik.KNN), ("gmr", "--components", 3, tendon_ik.GMR), ("elm", "--hidden", 25, tendon_ik.ELM)]
+CASES = [("knn", "--k", 2, tendon_ik.KNN), ("gmr", "--components", 3, tendon_ik.GMR), ("elm", "--hidden", 25, tendon_ik.ELM), ("lwr", "--k", 24, tendon_ik.LWR)]
 
 
 @pytest.mark.parametrize("kind,flag,value,cls", CASES)
@@ -36,7 +36,8 @@ def test_a_cli_model_predicts_the_same_bits_in_python(cli, data_csv, xy, tmp_pat
     model = tmp_path / "m.json"
     cli("train", "--data", data_csv, "--model", kind, flag, value, "--seed", 4, "--out", model)
     X = xy[0][::7] + 0.25  # off the training rows
-    cli("predict", "--model", model, "--input", targets_csv(tmp_path, X), "--out", tmp_path / "p.csv")
+    std_flag = [] if kind == "elm" else ["--std"]  # a single ELM has no spread
+    cli("predict", *std_flag, "--model", model, "--input", targets_csv(tmp_path, X), "--out", tmp_path / "p.csv")
     want = read_csv(tmp_path / "p.csv")
     est = tendon_ik.load(model)
     assert isinstance(est, cls) and getattr(est, cls._param) == value
@@ -66,10 +67,19 @@ def test_a_python_model_is_the_cli_model_and_predicts_the_same_bits(cli, data_cs
     assert r["test"] == est.test_scores_
 
 
+def without_times(tree):
+    """A report without its wall times (`*_time_s`), which differ run to run."""
+    if isinstance(tree, dict):
+        return {k: without_times(v) for k, v in tree.items() if not k.endswith("_time_s")}
+    if isinstance(tree, list):
+        return [without_times(v) for v in tree]
+    return tree
+
+
 def test_selection_matches_the_cli(cli, data_csv, xy, tmp_path):
     est = tendon_ik.KNN(seed=2).fit(*xy)
     r = json.loads(cli("train", "--data", data_csv, "--model", "knn", "--seed", 2, "--out", tmp_path / "k.json", "--json").stdout)
-    assert est.selected_ == r["selected"]
+    assert without_times(est.selected_) == without_times(r["selected"])
     assert est.hyperparameters_ == r["hyperparameters"]
 
 

@@ -14,9 +14,9 @@ in the test environment) and the array-API checks (SCIPY_ARRAY_API unset).
 
 from sklearn.utils.estimator_checks import parametrize_with_checks
 
-from tendon_ik import ELM, GMR, KNN
+from tendon_ik import ELM, GMR, KNN, LWR
 
-ESTIMATORS = [KNN(k=2, dedup=True), GMR(components=2, dedup=True), ELM(hidden=20, dedup=True)]
+ESTIMATORS = [KNN(k=2, dedup=True), GMR(components=2, dedup=True), ELM(hidden=20, dedup=True), LWR(k=4, dedup=True)]
 EXPECTED_FAILED: dict = {}
 
 
