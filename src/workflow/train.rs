@@ -241,7 +241,7 @@ pub(crate) fn fit_as_train(
     source_name: &str,
     progress: &dyn Progress,
 ) -> Result<Core, WorkflowError> {
-    let (train_rows, split) = held_out_split(&xy, config.test_fraction, config.seed);
+    let (train_rows, split) = held_out_split(xy, config.test_fraction, config.seed);
     let kind = config.model;
     let (hyper, selected) = match config.value {
         Some(v) => {
