@@ -37,8 +37,11 @@ fn rows_fit_the_model_train_fits_from_the_file() {
     let csv = dir.path().join("d.csv");
     write_csv(&csv, &table).unwrap();
     let (inputs, outputs) = (names(&["x_mm", "y_mm", "z_mm"]), names(&["right", "left"]));
-    let x = table.select(&inputs).unwrap();
-    let y = table.select(&outputs).unwrap();
+    // The rows as the file holds them: the CSV writes -0 as 0, which the
+    // training data's hash tells apart.
+    let written = tendon_ik::dataset::io::read_csv(&csv).unwrap();
+    let x = written.select(&inputs).unwrap();
+    let y = written.select(&outputs).unwrap();
     for (kind, value, seed) in [
         (ModelKind::Knn, Some(2), 1),
         (ModelKind::Knn, None, 4),
