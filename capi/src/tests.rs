@@ -4,6 +4,7 @@
 use std::ffi::CString;
 use std::ptr::{null, null_mut};
 
+use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::knn::KnnParams;
 use tendon_ik::learn::model::{Hyperparameters, IkModel};
 use tendon_ik::matrix::RowMatrix;
@@ -16,6 +17,11 @@ fn names(v: &[&str]) -> Vec<String> {
 
 /// A KNN model from three inputs to two outputs, saved to a file.
 fn saved_model(dir: &Path) -> (IkModel, CString) {
+    saved_model_of(dir, Hyperparameters::Knn(KnnParams::new(2)))
+}
+
+/// A model of `hyper` from three inputs to two outputs, saved to a file.
+fn saved_model_of(dir: &Path, hyper: Hyperparameters) -> (IkModel, CString) {
     let n = 60;
     let x: Vec<f64> = (0..n * 3)
         .map(|i| ((i * 7919) % 101) as f64 / 10.0)
@@ -24,14 +30,14 @@ fn saved_model(dir: &Path) -> (IkModel, CString) {
         .flat_map(|i| [x[3 * i] + x[3 * i + 1], x[3 * i + 2] * 2.0])
         .collect();
     let model = IkModel::fit(
-        &Hyperparameters::Knn(KnnParams::new(2)),
+        &hyper,
         &RowMatrix::from_vec(n, 3, x).unwrap(),
         &RowMatrix::from_vec(n, 2, y).unwrap(),
         &names(&["x_mm", "y_mm", "z_mm"]),
         &names(&["right", "left"]),
     )
     .unwrap();
-    let path = dir.join("knn.json");
+    let path = dir.join(format!("{}.json", model.kind()));
     model.save(&path).unwrap();
     (model, CString::new(path.to_str().unwrap()).unwrap())
 }
@@ -73,14 +79,31 @@ fn predictions_are_the_librarys_bits() {
             Novelty::NearestInputDistance(nov),
             model.predict(&q, &mut want).unwrap().novelty
         );
-        // KNN has no variance: said, and the buffer is not left looking valid.
+        // KNN's variance is the square of the library's standard deviation.
         let mut var = [0.0; 2];
         assert_eq!(
             unsafe { tik_model_variance(m, q.as_ptr(), 3, var.as_mut_ptr(), 2) },
-            TikStatus::NoVariance
+            TikStatus::Ok
         );
-        assert!(var.iter().all(|v| v.is_nan()));
+        let mut std = [0.0; 2];
+        assert!(model.predict_std(&q, &mut std).unwrap());
+        assert_eq!(var.map(f64::to_bits), std.map(|s| (s * s).to_bits()));
     }
+    unsafe { tik_model_free(m) };
+}
+
+#[test]
+fn a_model_without_a_spread_says_so_and_leaves_nan() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, path) = saved_model_of(dir.path(), Hyperparameters::Elm(ElmParams::new(10)));
+    let m = load(&path);
+    let q = [1.0, 2.0, 3.0];
+    let mut var = [0.0; 2];
+    assert_eq!(
+        unsafe { tik_model_variance(m, q.as_ptr(), 3, var.as_mut_ptr(), 2) },
+        TikStatus::NoVariance
+    );
+    assert!(var.iter().all(|v| v.is_nan()));
     unsafe { tik_model_free(m) };
 }
 
