@@ -139,9 +139,43 @@ pub fn unique_row_indices(m: &RowMatrix) -> Vec<usize> {
         .collect()
 }
 
+/// Rows of `x` that repeat an earlier row of `x` exactly while their row of
+/// `y` differs from that earlier row's: where the inputs-to-outputs map is
+/// not a function. Bit-exact, as [`find_duplicate_rows`] is.
+pub fn count_conflicting_rows(x: &RowMatrix, y: &RowMatrix) -> usize {
+    use std::collections::hash_map::Entry;
+    let bits = |r: &[f64]| r.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+    let mut first = std::collections::HashMap::with_capacity(x.n_rows());
+    let mut n = 0;
+    for (a, b) in x.rows().zip(y.rows()) {
+        let out = bits(b);
+        match first.entry(bits(a)) {
+            Entry::Occupied(e) => n += usize::from(*e.get() != out),
+            Entry::Vacant(e) => {
+                e.insert(out);
+            }
+        }
+    }
+    n
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn conflicts_are_repeats_of_the_first_inputs_with_other_outputs() {
+        // Rows 0, 2, 3 and 4 share inputs; row 2 repeats row 0's outputs, rows
+        // 3 and 4 do not (4 equals 3 but not the first, 0). Row 1 is alone.
+        let x = RowMatrix::from_vec(5, 2, vec![1., 2., 3., 4., 1., 2., 1., 2., 1., 2.]).unwrap();
+        let y = RowMatrix::from_vec(5, 1, vec![7., 8., 7., 9., 9.]).unwrap();
+        assert_eq!(count_conflicting_rows(&x, &y), 2);
+        // -0.0 and 0.0 differ bit for bit, as duplicates are found.
+        let z = RowMatrix::from_vec(2, 1, vec![0.0, 0.0]).unwrap();
+        let w = RowMatrix::from_vec(2, 1, vec![0.0, -0.0]).unwrap();
+        assert_eq!(count_conflicting_rows(&z, &w), 1);
+        assert_eq!(count_conflicting_rows(&w, &z), 0);
+    }
 
     #[test]
     fn duplicates_are_found_and_dropped() {

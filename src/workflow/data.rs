@@ -8,7 +8,9 @@ use super::WorkflowError;
 use crate::dataset::filter::{self, SavitzkyGolay};
 use crate::dataset::io::read_csv_columns;
 use crate::dataset::scaling::MAX_SCALABLE;
-use crate::dataset::{DatasetError, find_duplicate_rows, unique_row_indices};
+use crate::dataset::{
+    DatasetError, count_conflicting_rows, find_duplicate_rows, unique_row_indices,
+};
 use crate::learn::model::{History, HistoryError};
 use crate::matrix::RowMatrix;
 
@@ -53,21 +55,54 @@ pub struct LoadedData {
     pub conflicting_duplicates: usize,
 }
 
-/// Rows of `x` equal to an earlier row whose row of `y` differs.
-fn count_conflicts(x: &RowMatrix, y: &RowMatrix) -> usize {
-    let bits = |r: &[f64]| r.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
-    let mut first = std::collections::HashMap::with_capacity(x.n_rows());
-    let mut n = 0;
+/// The inputs and outputs side by side, one row per sample: the rows whose
+/// exact repeats `dedup` drops or refuses.
+pub(super) fn side_by_side(x: &RowMatrix, y: &RowMatrix) -> RowMatrix {
+    let mut data = Vec::with_capacity(x.n_rows() * (x.n_cols() + y.n_cols()));
     for (a, b) in x.rows().zip(y.rows()) {
-        let out = bits(b);
-        match first.entry(bits(a)) {
-            std::collections::hash_map::Entry::Occupied(e) => n += usize::from(*e.get() != out),
-            std::collections::hash_map::Entry::Vacant(e) => {
-                e.insert(out);
-            }
-        }
+        data.extend_from_slice(a);
+        data.extend_from_slice(b);
     }
-    n
+    RowMatrix::from_vec(x.n_rows(), x.n_cols() + y.n_cols(), data)
+        .expect("the joint width times the rows is the data's length")
+}
+
+/// Paired rows once exact duplicates are settled.
+pub(super) struct Settled {
+    pub inputs: RowMatrix,
+    pub outputs: RowMatrix,
+    pub dropped_duplicates: usize,
+    pub conflicting_duplicates: usize,
+}
+
+/// `x` and `y` with the later exact repeats of a row of `joint` (their rows
+/// side by side) dropped when `dedup` is set, and the conflicting duplicates
+/// that remain counted. Without `dedup`, the first repeat is refused as its
+/// `(earlier, later)` 0-based rows, which each caller names in its own terms
+/// (a file's spreadsheet rows, or 1-based matrix rows).
+pub(super) fn settle_duplicates(
+    joint: &RowMatrix,
+    mut x: RowMatrix,
+    mut y: RowMatrix,
+    dedup: bool,
+) -> Result<Settled, (usize, usize)> {
+    let mut dropped_duplicates = 0;
+    if dedup {
+        let keep = unique_row_indices(joint);
+        if keep.len() < joint.n_rows() {
+            dropped_duplicates = joint.n_rows() - keep.len();
+            x = x.select_rows(&keep);
+            y = y.select_rows(&keep);
+        }
+    } else if let Some(pair) = find_duplicate_rows(joint) {
+        return Err(pair);
+    }
+    Ok(Settled {
+        conflicting_duplicates: count_conflicting_rows(&x, &y),
+        inputs: x,
+        outputs: y,
+        dropped_duplicates,
+    })
 }
 
 /// The column whose order history inputs are derived from.
@@ -252,42 +287,29 @@ impl DataConfig {
             let hist = self.history.columns(&self.inputs, &self.outputs);
             all = [&self.inputs[..], &hist, &self.outputs].concat();
             kept = Some(d.rows);
-            let mut v = Vec::with_capacity(x.n_rows() * all.len());
-            for (a, b) in x.rows().zip(y.rows()) {
-                v.extend_from_slice(a);
-                v.extend_from_slice(b);
-            }
-            RowMatrix::from_vec(x.n_rows(), all.len(), v).expect("rows built to width")
+            side_by_side(&x, &y)
         } else {
             table.select(&all)?
         };
         let file_row = |i: usize| kept.as_ref().map_or(i, |k| k[i]) + 2;
         check_scalable(&joint, &all, path, &file_row)?;
-        let mut dropped_duplicates = 0;
-        if self.dedup {
-            let keep = unique_row_indices(&joint);
-            if keep.len() < joint.n_rows() {
-                dropped_duplicates = joint.n_rows() - keep.len();
-                x = x.select_rows(&keep);
-                y = y.select_rows(&keep);
-            }
-        } else if let Some((a, b)) = find_duplicate_rows(&joint) {
-            return Err(WorkflowError::DuplicateRow {
+        let settled = settle_duplicates(&joint, x, y, self.dedup).map_err(|(a, b)| {
+            WorkflowError::DuplicateRow {
                 file: path.display().to_string(),
                 // Spreadsheet rows: the header is row 1.
                 row: file_row(b),
                 first: file_row(a),
                 columns: all.join(","),
-            });
-        }
+            }
+        })?;
         Ok(LoadedData {
-            conflicting_duplicates: count_conflicts(&x, &y),
-            inputs: x,
-            outputs: y,
+            inputs: settled.inputs,
+            outputs: settled.outputs,
             input_columns: all[..all.len() - self.outputs.len()].to_vec(),
             output_columns: self.outputs.clone(),
             history: self.history,
-            dropped_duplicates,
+            dropped_duplicates: settled.dropped_duplicates,
+            conflicting_duplicates: settled.conflicting_duplicates,
         })
     }
 }

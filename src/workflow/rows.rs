@@ -12,9 +12,9 @@
 use serde::Serialize;
 
 use super::train::{Selected, TestScores, TrainConfig, fit_as_train};
+use super::data::{settle_duplicates, side_by_side};
 use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::dataset::scaling::MAX_SCALABLE;
-use crate::dataset::{find_duplicate_rows, unique_row_indices};
 use crate::learn::model::{History, IkModel, ModelError};
 use crate::learn::select::ModelKind;
 use crate::matrix::RowMatrix;
@@ -153,34 +153,6 @@ fn check_values(m: &RowMatrix, what: &'static str, columns: &[String]) -> Result
     Ok(())
 }
 
-/// Rows of `x` equal to an earlier row whose row of `y` differs.
-fn count_conflicts(x: &RowMatrix, y: &RowMatrix) -> usize {
-    let bits = |r: &[f64]| r.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
-    let mut first = std::collections::HashMap::with_capacity(x.n_rows());
-    let mut n = 0;
-    for (a, b) in x.rows().zip(y.rows()) {
-        let out = bits(b);
-        match first.entry(bits(a)) {
-            std::collections::hash_map::Entry::Occupied(e) => n += usize::from(*e.get() != out),
-            std::collections::hash_map::Entry::Vacant(e) => {
-                e.insert(out);
-            }
-        }
-    }
-    n
-}
-
-/// The inputs and outputs side by side, one row per sample.
-fn joint(x: &RowMatrix, y: &RowMatrix) -> RowMatrix {
-    let mut data = Vec::with_capacity(x.n_rows() * (x.n_cols() + y.n_cols()));
-    for (a, b) in x.rows().zip(y.rows()) {
-        data.extend_from_slice(a);
-        data.extend_from_slice(b);
-    }
-    RowMatrix::from_vec(x.n_rows(), x.n_cols() + y.n_cols(), data)
-        .expect("the joint width times the rows is the data's length")
-}
-
 /// Checks the rows as `train` checks a file's, then splits, selects, fits and
 /// scores as `train` does.
 pub fn train_rows(
@@ -222,31 +194,20 @@ pub fn train_rows(
     }
     check_values(inputs, "inputs", input_columns)?;
     check_values(outputs, "outputs", output_columns)?;
-    let both = joint(inputs, outputs);
-    let (mut x, mut y) = (inputs.clone(), outputs.clone());
-    let mut dropped_duplicates = 0;
-    if config.dedup {
-        let keep = unique_row_indices(&both);
-        if keep.len() < both.n_rows() {
-            dropped_duplicates = both.n_rows() - keep.len();
-            x = x.select_rows(&keep);
-            y = y.select_rows(&keep);
-        }
-    } else if let Some((a, b)) = find_duplicate_rows(&both) {
-        return Err(RowsError::DuplicateRow {
+    let both = side_by_side(inputs, outputs);
+    let settled = settle_duplicates(&both, inputs.clone(), outputs.clone(), config.dedup)
+        .map_err(|(a, b)| RowsError::DuplicateRow {
             row: b + 1,
             first: a + 1,
-        });
-    }
-    let conflicting_duplicates = count_conflicts(&x, &y);
+        })?;
     let xy = LoadedData {
-        inputs: x,
-        outputs: y,
+        inputs: settled.inputs,
+        outputs: settled.outputs,
         input_columns: input_columns.to_vec(),
         output_columns: output_columns.to_vec(),
         history: History::none(),
-        dropped_duplicates,
-        conflicting_duplicates,
+        dropped_duplicates: settled.dropped_duplicates,
+        conflicting_duplicates: settled.conflicting_duplicates,
     };
     let data = DataConfig::new("", input_columns.to_vec(), output_columns.to_vec())?;
     let train = TrainConfig::new(data, config.model, "")
@@ -261,8 +222,8 @@ pub fn train_rows(
             test: core.test,
             test_rows: core.test_rows,
             train_rows: model.training_rows(),
-            dropped_duplicates,
-            conflicting_duplicates,
+            dropped_duplicates: xy.dropped_duplicates,
+            conflicting_duplicates: xy.conflicting_duplicates,
         },
         model,
     })
