@@ -3,37 +3,22 @@
 //! previous rows, `predict` running free, `track` feeding the applied command,
 //! and the `hysteresis-study` command.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use predicates::prelude::*;
 
 mod common;
-use common::{bin, success_json};
+use common::{bin, collect, evaluate_cmd, predict_cmd, success_json, train_cmd};
 
 use tendon_ik::dataset::io::read_csv;
 use tendon_ik::learn::model::IkModel;
 
-fn collect(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
-    let out = dir.join(name);
-    bin()
-        .arg("collect")
-        .args(args)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
-    out
-}
-
 fn train(data: &Path, out: &Path, extra: &[&str]) -> serde_json::Value {
-    success_json(
-        bin()
-            .args(["train", "--json", "--model", "knn", "--k", "4", "--data"])
-            .arg(data)
-            .arg("--out")
-            .arg(out)
-            .args(extra),
-    )
+    success_json(&mut train_cmd(
+        data,
+        out,
+        &[&["--json", "--model", "knn", "--k", "4"], extra].concat(),
+    ))
 }
 
 /// Segments of a collected file as history derivation counts them: a step
@@ -155,13 +140,7 @@ fn a_history_model_records_it_and_is_fed_in_evaluate_predict_and_track() {
     assert!(e.to_string().contains("inconsistent input width"), "{e}");
 
     // evaluate: the data's own previous rows, the first row not scored.
-    let v = success_json(
-        bin()
-            .args(["evaluate", "--json", "--model"])
-            .arg(&hist)
-            .arg("--data")
-            .arg(&data),
-    );
+    let v = success_json(&mut evaluate_cmd(&hist, &data, &["--json"]));
     assert_eq!(v["rows"], history_rows);
     assert!(v["metrics"]["right"]["rmse"].as_f64().unwrap().is_finite());
 
@@ -176,15 +155,7 @@ fn a_history_model_records_it_and_is_fed_in_evaluate_predict_and_track() {
     }
     std::fs::write(&targets, csv).unwrap();
     let out = d.join("pred.csv");
-    bin()
-        .args(["predict", "--model"])
-        .arg(&hist)
-        .arg("--input")
-        .arg(&targets)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
+    predict_cmd(&hist, &targets, &out, &[]).assert().success();
     let pred = read_csv(&out).unwrap();
     assert_eq!(pred.n_rows(), 40);
     let s = model.output_scaler();
@@ -234,21 +205,12 @@ fn rows_out_of_time_order_and_a_missing_time_are_refused_by_row_and_column() {
     let swapped = d.join("swapped.csv");
     std::fs::write(&swapped, lines.join("\n") + "\n").unwrap();
     let out = d.join("m.json");
-    bin()
-        .args([
-            "train",
-            "--model",
-            "knn",
-            "--k",
-            "2",
-            "--history",
-            "prev-command",
-            "--data",
-        ])
-        .arg(&swapped)
-        .arg("--out")
-        .arg(&out)
-        .assert()
+    train_cmd(
+        &swapped,
+        &out,
+        &["--model", "knn", "--k", "2", "--history", "prev-command"],
+    )
+    .assert()
         .failure()
         .stderr(predicate::str::contains(
             "swapped.csv: row 12, column 't_s'",
@@ -263,27 +225,20 @@ fn rows_out_of_time_order_and_a_missing_time_are_refused_by_row_and_column() {
         .collect();
     let nt = d.join("no_time.csv");
     std::fs::write(&nt, no_time).unwrap();
-    bin()
-        .args([
-            "train",
-            "--model",
-            "knn",
-            "--history",
-            "prev-command",
-            "--data",
-        ])
-        .arg(&nt)
-        .arg("--out")
-        .arg(d.join("n.json"))
-        .assert()
+    train_cmd(
+        &nt,
+        &d.join("n.json"),
+        &["--model", "knn", "--history", "prev-command"],
+    )
+    .assert()
         .failure()
         .stderr(predicate::str::contains("'t_s' column"));
-    bin()
-        .args(["train", "--model", "knn", "--history", "speed", "--data"])
-        .arg(&data)
-        .arg("--out")
-        .arg(d.join("n.json"))
-        .assert()
+    train_cmd(
+        &data,
+        &d.join("n.json"),
+        &["--model", "knn", "--history", "speed"],
+    )
+    .assert()
         .failure()
         .stderr(predicate::str::contains("'speed'"));
 }

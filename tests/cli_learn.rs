@@ -1,21 +1,13 @@
 //! train, predict, evaluate and select end to end, and how they refuse bad input.
 
 use predicates::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 mod common;
-use common::{bin, success_json};
-
-/// A small dataset from the virtual robot, shared by the tests of this file.
-fn dataset(dir: &Path) -> PathBuf {
-    let p = dir.join("data.csv");
-    bin()
-        .args(["collect", "--samples", "1500", "--seed", "3", "--out"])
-        .arg(&p)
-        .assert()
-        .success();
-    p
-}
+use common::{
+    bin, dataset, evaluate_cmd, predict_cmd, read_numbers, select_cmd, success_json, train_cmd,
+    write,
+};
 
 #[test]
 fn train_predict_evaluate_round_trip_for_every_learner() {
@@ -27,15 +19,11 @@ fn train_predict_evaluate_round_trip_for_every_learner() {
         ("elm", "--hidden", "30"),
     ] {
         let model_file = dir.path().join(format!("{model}.json"));
-        let j = success_json(
-            bin()
-                .args([
-                    "train", "--model", model, flag, value, "--seed", "2", "--json", "--data",
-                ])
-                .arg(&data)
-                .arg("--out")
-                .arg(&model_file),
-        );
+        let j = success_json(&mut train_cmd(
+            &data,
+            &model_file,
+            &["--model", model, flag, value, "--seed", "2", "--json"],
+        ));
         assert!(j["train_time_s"].as_f64().unwrap() > 0.0);
         assert_eq!(j["model"], model);
         // Scored on the 150 held-out rows, then refitted on all 1500.
@@ -48,13 +36,7 @@ fn train_predict_evaluate_round_trip_for_every_learner() {
         assert!(acc > 80.0, "{model}: test accuracy {acc}");
 
         let pred = dir.path().join(format!("{model}_pred.csv"));
-        bin()
-            .args(["predict", "--model"])
-            .arg(&model_file)
-            .arg("--input")
-            .arg(&data)
-            .arg("--out")
-            .arg(&pred)
+        predict_cmd(&model_file, &data, &pred, &[])
             .assert()
             .success();
         let text = std::fs::read_to_string(&pred).unwrap();
@@ -68,13 +50,7 @@ fn train_predict_evaluate_round_trip_for_every_learner() {
         );
         assert_eq!(text.lines().count(), 1501);
 
-        let e = success_json(
-            bin()
-                .args(["evaluate", "--json", "--model"])
-                .arg(&model_file)
-                .arg("--data")
-                .arg(&data),
-        );
+        let e = success_json(&mut evaluate_cmd(&model_file, &data, &["--json"]));
         assert_eq!(e["rows"], 1500);
         assert!(e["metrics"]["left"]["r2"].as_f64().unwrap() > 0.9);
     }
@@ -84,13 +60,11 @@ fn train_predict_evaluate_round_trip_for_every_learner() {
 fn train_without_a_hyperparameter_selects_one() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
-    let j = success_json(
-        bin()
-            .args(["train", "--model", "knn", "--json", "--data"])
-            .arg(&data)
-            .arg("--out")
-            .arg(dir.path().join("m.json")),
-    );
+    let j = success_json(&mut train_cmd(
+        &data,
+        &dir.path().join("m.json"),
+        &["--model", "knn", "--json"],
+    ));
     assert_eq!(j["selected"]["parameter"], "k");
     let k = j["selected"]["value"].as_u64().unwrap();
     assert!((1..=10).contains(&k));
@@ -102,15 +76,11 @@ fn select_draws_the_curve_and_reports_the_choice() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
     let svg = dir.path().join("sel.svg");
-    let j = success_json(
-        bin()
-            .args([
-                "select", "--model", "gmr", "--range", "1-4", "--json", "--data",
-            ])
-            .arg(&data)
-            .arg("--out")
-            .arg(&svg),
-    );
+    let j = success_json(&mut select_cmd(
+        &data,
+        &svg,
+        &["--model", "gmr", "--range", "1-4", "--json"],
+    ));
     let points = j["sweep"]["points"].as_array().unwrap();
     assert_eq!(points.len(), 4);
     let best = j["sweep"]["best"].as_u64().unwrap();
@@ -127,12 +97,6 @@ fn select_draws_the_curve_and_reports_the_choice() {
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
 }
 
-fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p
-}
-
 /// `train --model knn` (k = 2 unless `extra` sets `--k`) on `data` fails
 /// with `needle` in its message and writes no model file.
 fn train_fails(data: &Path, extra: &[&str], needle: &str) {
@@ -142,14 +106,7 @@ fn train_fails(data: &Path, extra: &[&str], needle: &str) {
     } else {
         &["--k", "2"]
     };
-    bin()
-        .args(["train", "--model", "knn"])
-        .args(k)
-        .arg("--data")
-        .arg(data)
-        .arg("--out")
-        .arg(&out_model)
-        .args(extra)
+    train_cmd(data, &out_model, &[&["--model", "knn"], k, extra].concat())
         .assert()
         .failure()
         .stderr(predicate::str::contains(needle));
@@ -239,12 +196,12 @@ fn dedup_drops_repeated_rows_instead() {
         "dup.csv",
         &format!("x_mm,y_mm,z_mm,right,left\n{rows}0,0,1,0,0\n"),
     );
-    bin()
-        .args(["train", "--model", "knn", "--k", "2", "--dedup", "--data"])
-        .arg(&dup)
-        .arg("--out")
-        .arg(dir.path().join("m.json"))
-        .assert()
+    train_cmd(
+        &dup,
+        &dir.path().join("m.json"),
+        &["--model", "knn", "--k", "2", "--dedup"],
+    )
+    .assert()
         .success()
         .stderr(predicate::str::contains("dropped 1 exact duplicate"));
 }
@@ -254,20 +211,12 @@ fn broken_model_files_and_queries_are_refused() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
     let model = dir.path().join("m.json");
-    bin()
-        .args(["train", "--model", "knn", "--k", "2", "--data"])
-        .arg(&data)
-        .arg("--out")
-        .arg(&model)
+    train_cmd(&data, &model, &["--model", "knn", "--k", "2"])
         .assert()
         .success();
     let text = std::fs::read_to_string(&model).unwrap();
     let eval = |m: &Path, needle: &str| {
-        bin()
-            .args(["evaluate", "--model"])
-            .arg(m)
-            .arg("--data")
-            .arg(&data)
+        evaluate_cmd(m, &data, &[])
             .assert()
             .failure()
             .stderr(predicate::str::contains(needle));
@@ -302,13 +251,7 @@ fn broken_model_files_and_queries_are_refused() {
     );
     // A query file without the model's input columns.
     let q = write(dir.path(), "q.csv", "x_mm,y_mm\n1,2\n");
-    bin()
-        .args(["predict", "--model"])
-        .arg(&model)
-        .arg("--input")
-        .arg(&q)
-        .arg("--out")
-        .arg(dir.path().join("p.csv"))
+    predict_cmd(&model, &q, &dir.path().join("p.csv"), &[])
         .assert()
         .failure()
         .stderr(predicate::str::contains("no column named 'z_mm'"));
@@ -320,14 +263,11 @@ fn denoise_filters_the_measured_tip_before_fitting() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
     let hash = |extra: &[&str]| {
-        success_json(
-            bin()
-                .args(["train", "--model", "knn", "--k", "2", "--json", "--data"])
-                .arg(&data)
-                .arg("--out")
-                .arg(dir.path().join("m.json"))
-                .args(extra),
-        )["training_data_sha256"]
+        success_json(&mut train_cmd(
+            &data,
+            &dir.path().join("m.json"),
+            &[&["--model", "knn", "--k", "2", "--json"], extra].concat(),
+        ))["training_data_sha256"]
             .as_str()
             .unwrap()
             .to_string()
@@ -411,14 +351,13 @@ fn a_reader_that_stops_early_ends_the_command_with_success() {
         "{stderr}"
     );
     // The same run read to the end is that long: the test exercises the pipe.
-    let full = bin()
-        .args(["select", "--model", "knn", "--json", "--range", &range])
-        .arg("--data")
-        .arg(&data)
-        .arg("--out")
-        .arg(dir.path().join("s.svg"))
-        .output()
-        .unwrap();
+    let full = select_cmd(
+        &data,
+        &dir.path().join("s.svg"),
+        &["--model", "knn", "--json", "--range", &range],
+    )
+    .output()
+    .unwrap();
     assert!(full.stdout.len() > 256 * 1024, "{}", full.stdout.len());
 }
 
@@ -434,22 +373,13 @@ fn train_refuses_an_unwritable_output_folder_before_fitting() {
         "few.csv",
         "x_mm,y_mm,z_mm,right,left\n1,2,3,4,5\n2,3,4,5,6\n",
     );
-    let out = bin()
-        .args([
-            "train",
-            "--model",
-            "knn",
-            "--k",
-            "5",
-            "--test-fraction",
-            "0",
-        ])
-        .arg("--data")
-        .arg(&few)
-        .arg("--out")
-        .arg(blocker.join("sub").join("m.json"))
-        .output()
-        .unwrap();
+    let out = train_cmd(
+        &few,
+        &blocker.join("sub").join("m.json"),
+        &["--model", "knn", "--k", "5", "--test-fraction", "0"],
+    )
+    .output()
+    .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -470,11 +400,7 @@ fn train_refuses_an_unwritable_output_folder_before_fitting() {
         "ok.csv",
         &format!("x_mm,y_mm,z_mm,right,left\n{data_rows}"),
     );
-    bin()
-        .args(["train", "--model", "knn", "--k", "2", "--data"])
-        .arg(&ok)
-        .arg("--out")
-        .arg(&fresh)
+    train_cmd(&ok, &fresh, &["--model", "knn", "--k", "2"])
         .assert()
         .success();
     assert!(fresh.exists());
@@ -528,25 +454,14 @@ fn evaluate_never_prints_a_non_finite_metric_with_success() {
     let text = synthetic(200);
     let data = write(dir.path(), "d.csv", &text);
     let model = dir.path().join("m.json");
-    bin()
-        .args(["train", "--model", "knn", "--k", "2", "--data"])
-        .arg(&data)
-        .arg("--out")
-        .arg(&model)
+    train_cmd(&data, &model, &["--model", "knn", "--k", "2"])
         .assert()
         .success();
     for (value, row) in [("1.797e308", 30), ("1e154", 31), ("-3e160", 7)] {
         let bad = write(dir.path(), "e.csv", &set_cell(&text, row, 3, value));
         for json in [false, true] {
-            let mut cmd = bin();
-            cmd.args(["evaluate", "--model"])
-                .arg(&model)
-                .arg("--data")
-                .arg(&bad);
-            if json {
-                cmd.arg("--json");
-            }
-            let out = cmd.output().unwrap();
+            let json: &[&str] = if json { &["--json"] } else { &[] };
+            let out = evaluate_cmd(&model, &bad, json).output().unwrap();
             let (stdout, stderr) = (
                 String::from_utf8_lossy(&out.stdout),
                 String::from_utf8_lossy(&out.stderr),
@@ -575,48 +490,32 @@ fn sizes_that_cannot_fit_are_refused_before_allocating() {
         ("100000", "from 1 to 10000"),
         ("18446744073709551615", "from 1 to 10000"),
     ] {
-        bin()
-            .args(["train", "--model", "elm", "--hidden", hidden, "--data"])
-            .arg(&data)
-            .arg("--out")
-            .arg(dir.path().join("m.json"))
-            .assert()
+        train_cmd(
+            &data,
+            &dir.path().join("m.json"),
+            &["--model", "elm", "--hidden", hidden],
+        )
+        .assert()
             .failure()
             .code(2)
             .stderr(predicate::str::contains(needle));
     }
-    bin()
-        .args([
-            "select",
-            "--model",
-            "elm",
-            "--repeats",
-            "1000000000",
-            "--data",
-        ])
-        .arg(&data)
-        .arg("--out")
-        .arg(dir.path().join("s.svg"))
-        .timeout(std::time::Duration::from_secs(20))
+    select_cmd(
+        &data,
+        &dir.path().join("s.svg"),
+        &["--model", "elm", "--repeats", "1000000000"],
+    )
+    .timeout(std::time::Duration::from_secs(20))
         .assert()
         .failure()
         .code(2)
         .stderr(predicate::str::contains("from 1 to 100"));
-    bin()
-        .args([
-            "select",
-            "--model",
-            "elm",
-            "--repeats",
-            "100",
-            "--range",
-            "1-1000",
-            "--data",
-        ])
-        .arg(&data)
-        .arg("--out")
-        .arg(dir.path().join("s.svg"))
-        .timeout(std::time::Duration::from_secs(20))
+    select_cmd(
+        &data,
+        &dir.path().join("s.svg"),
+        &["--model", "elm", "--repeats", "100", "--range", "1-1000"],
+    )
+    .timeout(std::time::Duration::from_secs(20))
         .assert()
         .failure()
         .stderr(predicate::str::contains("more than 10000 fits"));
@@ -633,12 +532,12 @@ fn negative_numbers_for_sizes_and_seeds_state_the_accepted_range() {
         ("--seed", "-1", "from 0 to 18446744073709551615"),
         ("--k", "0", "from 1 to 256"),
     ] {
-        bin()
-            .args(["train", "--model", "knn", flag, value, "--data"])
-            .arg(&data)
-            .arg("--out")
-            .arg(dir.path().join("m.json"))
-            .assert()
+        train_cmd(
+            &data,
+            &dir.path().join("m.json"),
+            &["--model", "knn", flag, value],
+        )
+        .assert()
             .failure()
             .stderr(predicate::str::contains(needle))
             .stderr(predicate::str::contains("unexpected argument").not());
@@ -670,55 +569,37 @@ fn conflicting_duplicates_are_counted_and_k1_picks_the_lowest_row() {
     );
     for seed in ["1", "2", "3", "4", "5", "6"] {
         let model = dir.path().join(format!("m{seed}.json"));
-        let j = success_json(
-            bin()
-                .args([
-                    "train",
-                    "--model",
-                    "knn",
-                    "--k",
-                    "1",
-                    "--test-fraction",
-                    "0",
-                ])
-                .args(["--seed", seed, "--json", "--data"])
-                .arg(&data)
-                .arg("--out")
-                .arg(&model),
-        );
+        let j = success_json(&mut train_cmd(
+            &data,
+            &model,
+            &[
+                "--model",
+                "knn",
+                "--k",
+                "1",
+                "--test-fraction",
+                "0",
+                "--seed",
+                seed,
+                "--json",
+            ],
+        ));
         assert_eq!(j["conflicting_duplicates"], 1, "{j}");
         let out = dir.path().join("p.csv");
-        bin()
-            .args(["predict", "--model"])
-            .arg(&model)
-            .arg("--input")
-            .arg(&query)
-            .arg("--out")
-            .arg(&out)
-            .assert()
-            .success();
-        let p = std::fs::read_to_string(&out).unwrap();
-        let right: f64 = p
-            .lines()
-            .nth(1)
-            .unwrap()
-            .split(',')
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap();
+        predict_cmd(&model, &query, &out, &[]).assert().success();
+        let right = read_numbers(&out).1[0][0];
         let expected: f64 = first[3].parse().unwrap();
         assert!(
             (right - expected).abs() < 1e-9,
             "seed {seed}: {right} vs {expected}"
         );
     }
-    bin()
-        .args(["train", "--model", "knn", "--k", "1", "--data"])
-        .arg(&data)
-        .arg("--out")
-        .arg(dir.path().join("m.json"))
-        .assert()
+    train_cmd(
+        &data,
+        &dir.path().join("m.json"),
+        &["--model", "knn", "--k", "1"],
+    )
+    .assert()
         .success()
         .stdout(predicate::str::contains("1 conflicting duplicate"));
 }
@@ -730,11 +611,7 @@ fn predict_refuses_a_model_whose_output_scaler_overflows() {
     let dir = tempfile::tempdir().unwrap();
     let data = write(dir.path(), "d.csv", &synthetic(100));
     let model = dir.path().join("m.json");
-    bin()
-        .args(["train", "--model", "knn", "--k", "2", "--data"])
-        .arg(&data)
-        .arg("--out")
-        .arg(&model)
+    train_cmd(&data, &model, &["--model", "knn", "--k", "2"])
         .assert()
         .success();
     let mut json: serde_json::Value =
@@ -743,13 +620,7 @@ fn predict_refuses_a_model_whose_output_scaler_overflows() {
     json["output_scaler"]["max"][0] = serde_json::json!(1e308);
     let bad = write(dir.path(), "bad.json", &json.to_string());
     let out = dir.path().join("p.csv");
-    bin()
-        .args(["predict", "--model"])
-        .arg(&bad)
-        .arg("--input")
-        .arg(&data)
-        .arg("--out")
-        .arg(&out)
+    predict_cmd(&bad, &data, &out, &[])
         .assert()
         .code(2)
         .stderr(predicate::str::contains("invalid `output_scaler`"));
@@ -764,22 +635,9 @@ fn train_and_select_choose_the_same_value() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
     for (model, range) in [("knn", "1-12"), ("gmr", "2-6")] {
-        let t = success_json(
-            bin()
-                .args(["train", "--model", model, "--seed", "4", "--json", "--data"])
-                .arg(&data)
-                .args(["--range", range, "--out"])
-                .arg(dir.path().join("m.json")),
-        );
-        let s = success_json(
-            bin()
-                .args([
-                    "select", "--model", model, "--seed", "4", "--json", "--data",
-                ])
-                .arg(&data)
-                .args(["--range", range, "--out"])
-                .arg(dir.path().join("s.svg")),
-        );
+        let args = ["--model", model, "--seed", "4", "--json", "--range", range];
+        let t = success_json(&mut train_cmd(&data, &dir.path().join("m.json"), &args));
+        let s = success_json(&mut select_cmd(&data, &dir.path().join("s.svg"), &args));
         assert_eq!(
             t["selected"]["value"], s["sweep"]["best"],
             "{model}: train chose {}, select {}",
@@ -813,14 +671,11 @@ fn train_refits_on_every_row_unless_told_not_to() {
     for (model, flag, value) in [("knn", "--k", "3"), ("elm", "--hidden", "20")] {
         let run = |name: &str, extra: &[&str]| {
             let out = dir.path().join(name);
-            let j = success_json(
-                bin()
-                    .args(["train", "--model", model, flag, value, "--json", "--data"])
-                    .arg(&data)
-                    .args(extra)
-                    .arg("--out")
-                    .arg(&out),
-            );
+            let j = success_json(&mut train_cmd(
+                &data,
+                &out,
+                &[&["--model", model, flag, value, "--json"], extra].concat(),
+            ));
             let file: serde_json::Value =
                 serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
             (j, file)
@@ -847,11 +702,7 @@ fn train_refits_on_every_row_unless_told_not_to() {
         if model == "elm" {
             assert_eq!(refit_file["hyperparameters"]["linear"], true);
             // The refitted linear model loads and predicts.
-            bin()
-                .args(["evaluate", "--model"])
-                .arg(dir.path().join("refit.json"))
-                .arg("--data")
-                .arg(&data)
+            evaluate_cmd(&dir.path().join("refit.json"), &data, &[])
                 .assert()
                 .success();
         }
@@ -865,15 +716,12 @@ fn an_edge_choice_is_a_warning_in_the_summary_and_the_json() {
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
     let args = |json: bool| {
-        let mut c = bin();
-        c.args(["train", "--model", "gmr", "--range", "1-3", "--data"])
-            .arg(&data)
-            .arg("--out")
-            .arg(dir.path().join("g.json"));
-        if json {
-            c.arg("--json");
-        }
-        c
+        let json: &[&str] = if json { &["--json"] } else { &[] };
+        train_cmd(
+            &data,
+            &dir.path().join("g.json"),
+            &[&["--model", "gmr", "--range", "1-3"], json].concat(),
+        )
     };
     let j = success_json(&mut args(true));
     assert_eq!(j["selected"]["value"], 3);

@@ -3,7 +3,7 @@
 use predicates::prelude::*;
 
 mod common;
-use common::{bin, success_json};
+use common::{bin, collect, read_numbers, success_json, train_cmd};
 
 const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/robot.toml");
 
@@ -84,22 +84,16 @@ fn track_prints_json_with_the_rmse_fields() {
 #[test]
 fn track_with_a_learned_model_checks_its_columns() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data.csv");
-    bin()
-        .args(["collect", "--seed", "2", "--out"])
-        .arg(&data)
-        .assert()
-        .success();
+    let data = collect(dir.path(), "data.csv", &["--seed", "2"]);
     let train = |name: &str, outputs: &str| {
         let model = dir.path().join(name);
-        bin()
-            .args(["train", "--model", "knn", "--k", "2", "--outputs", outputs])
-            .arg("--data")
-            .arg(&data)
-            .arg("--out")
-            .arg(&model)
-            .assert()
-            .success();
+        train_cmd(
+            &data,
+            &model,
+            &["--model", "knn", "--k", "2", "--outputs", outputs],
+        )
+        .assert()
+        .success();
         model
     };
     let rmse = |args: &[&std::ffi::OsStr]| {
@@ -282,13 +276,8 @@ fn collect_with_a_soft_long_robot_writes_finite_columns_or_nothing() {
             .unwrap();
         if run.status.success() {
             collected += 1;
-            let csv = std::fs::read_to_string(&out).unwrap();
-            for (i, line) in csv.lines().enumerate().skip(1) {
-                for cell in line.split(',') {
-                    let v: f64 = cell.parse().unwrap();
-                    assert!(v.is_finite(), "row {} of {}: {line}", i + 1, out.display());
-                }
-            }
+            // Every value a finite number, as read_numbers checks.
+            read_numbers(&out);
         } else {
             let err = String::from_utf8_lossy(&run.stderr);
             assert!(

@@ -6,7 +6,7 @@ use std::path::Path;
 use predicates::prelude::*;
 
 mod common;
-use common::{bin, success_json};
+use common::{bin, collect, read_numbers, success_json, train_cmd};
 
 /// Today's `track --json` (CC-IK, default robot, seed 0, 3 laps), as the
 /// binary before `--trajectory` printed it, on the robot of issue 17 and the
@@ -51,25 +51,6 @@ fn default_json_keeps_todays_numbers_and_keys() {
     );
 }
 
-/// `--out`'s rows: (header, rows of numbers), each checked finite.
-fn read_out(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(p).unwrap();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| {
-            l.split(',')
-                .map(|f| {
-                    let v: f64 = f.parse().unwrap();
-                    assert!(v.is_finite(), "{l}");
-                    v
-                })
-                .collect()
-        })
-        .collect();
-    (header, rows)
-}
-
 #[test]
 fn named_trajectories_follow_their_shapes_in_out() {
     let dir = tempfile::tempdir().unwrap();
@@ -91,7 +72,7 @@ fn named_trajectories_follow_their_shapes_in_out() {
                 ])
                 .arg(&out),
         );
-        let (header, rows) = read_out(&out);
+        let (header, rows) = read_numbers(&out);
         assert_eq!(header[..4], ["t_s", "x_ref_mm", "y_ref_mm", "z_ref_mm"]);
         assert_eq!(header.len(), 13);
         assert_eq!(rows.len() as u64, v["samples"].as_u64().unwrap(), "{name}");
@@ -196,7 +177,7 @@ fn a_good_file_tracks_one_row_per_step_and_is_never_overwritten() {
             .arg(&out),
     );
     assert_eq!(v["period_s"].as_f64().unwrap(), 8.0);
-    let (header, rows) = read_out(&out);
+    let (header, rows) = read_numbers(&out);
     let steps = (8.0f64 / 0.032515).round() as usize;
     assert_eq!(rows.len(), 2 * steps);
     assert_eq!(rows.len() as u64, v["samples"].as_u64().unwrap());
@@ -250,12 +231,7 @@ fn a_good_file_tracks_one_row_per_step_and_is_never_overwritten() {
 #[test]
 fn renamed_model_tracks_the_same_with_a_mapping_and_is_refused_without() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("d.csv");
-    bin()
-        .args(["collect", "--samples", "1300", "--seed", "4", "--out"])
-        .arg(&data)
-        .assert()
-        .success();
+    let data = collect(dir.path(), "d.csv", &["--samples", "1300", "--seed", "4"]);
     let text = std::fs::read_to_string(&data).unwrap();
     let (header, body) = text.split_once('\n').unwrap();
     let renamed_header = header
@@ -267,17 +243,14 @@ fn renamed_model_tracks_the_same_with_a_mapping_and_is_refused_without() {
     let renamed = dir.path().join("r.csv");
     std::fs::write(&renamed, format!("{renamed_header}\n{body}")).unwrap();
     let (orig, other) = (dir.path().join("o.json"), dir.path().join("r.json"));
-    bin()
-        .args(["train", "--model", "knn", "--k", "4", "--data"])
-        .arg(&data)
-        .arg("--out")
-        .arg(&orig)
+    train_cmd(&data, &orig, &["--model", "knn", "--k", "4"])
         .assert()
         .success();
     // The renamed model's columns in another order too.
-    bin()
-        .args([
-            "train",
+    train_cmd(
+        &renamed,
+        &other,
+        &[
             "--model",
             "knn",
             "--k",
@@ -286,13 +259,10 @@ fn renamed_model_tracks_the_same_with_a_mapping_and_is_refused_without() {
             "px,py,pz",
             "--outputs",
             "servo_b,servo_a",
-            "--data",
-        ])
-        .arg(&renamed)
-        .arg("--out")
-        .arg(&other)
-        .assert()
-        .success();
+        ],
+    )
+    .assert()
+    .success();
     let run = |model: &Path, extra: &[&str]| {
         success_json(
             bin()

@@ -6,33 +6,28 @@ use std::path::{Path, PathBuf};
 use predicates::prelude::*;
 
 mod common;
-use common::{bin, success_json};
+use common::{
+    collect, evaluate_cmd, predict_cmd, read_numbers, success_json, train_cmd, write,
+};
 
 fn dataset(dir: &Path) -> PathBuf {
     collected(dir, "data.csv", "3")
 }
 
 fn collected(dir: &Path, name: &str, seed: &str) -> PathBuf {
-    let p = dir.join(name);
-    bin()
-        .args(["collect", "--samples", "600", "--seed", seed, "--out"])
-        .arg(&p)
-        .assert()
-        .success();
-    p
+    collect(dir, name, &["--samples", "600", "--seed", seed])
 }
 
 fn train(dir: &Path, data: &Path, name: &str, args: &[&str]) -> PathBuf {
     let out = dir.join(format!("{name}.json"));
-    bin()
-        // Every row a training row: those rows are then at novelty 0.
-        .args(["train", "--seed", "2", "--test-fraction", "0", "--data"])
-        .arg(data)
-        .args(args)
-        .arg("--out")
-        .arg(&out)
-        .assert()
-        .success();
+    // Every row a training row: those rows are then at novelty 0.
+    train_cmd(
+        data,
+        &out,
+        &[&["--seed", "2", "--test-fraction", "0"], args].concat(),
+    )
+    .assert()
+    .success();
     out
 }
 
@@ -52,19 +47,7 @@ fn queries(dir: &Path, data: &Path) -> PathBuf {
         out.push_str(far);
         out.push('\n');
     }
-    let p = dir.join("queries.csv");
-    std::fs::write(&p, out).unwrap();
-    p
-}
-
-fn table(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
-    let text = std::fs::read_to_string(p).unwrap();
-    let mut lines = text.lines();
-    let header = lines.next().unwrap().split(',').map(String::from).collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
-        .collect();
-    (header, rows)
+    write(dir, "queries.csv", &out)
 }
 
 #[test]
@@ -82,23 +65,13 @@ fn predict_writes_std_columns_novelty_and_threshold_marks_for_every_learner() {
     ] {
         let model = train(dir.path(), &data, name, args);
         let out = dir.path().join(format!("{name}_pred.csv"));
-        let j = success_json(
-            bin()
-                .args([
-                    "predict",
-                    "--std",
-                    "--novelty-threshold",
-                    "0.99",
-                    "--json",
-                    "--model",
-                ])
-                .arg(&model)
-                .arg("--input")
-                .arg(&q)
-                .arg("--out")
-                .arg(&out),
-        );
-        let (header, rows) = table(&out);
+        let j = success_json(&mut predict_cmd(
+            &model,
+            &q,
+            &out,
+            &["--std", "--novelty-threshold", "0.99", "--json"],
+        ));
+        let (header, rows) = read_numbers(&out);
         let at = |c: &str| {
             header
                 .iter()
@@ -131,30 +104,18 @@ fn predict_writes_std_columns_novelty_and_threshold_marks_for_every_learner() {
         assert_eq!(j["rows"], 103);
 
         // Without the flags: no std and no marks, the novelty still there.
-        bin()
-            .args(["predict", "--model"])
-            .arg(&model)
-            .arg("--input")
-            .arg(&q)
-            .arg("--out")
-            .arg(&out)
+        predict_cmd(&model, &q, &out, &[])
             .assert()
             .success()
             .stderr(predicate::str::contains("beyond novelty").not());
-        let (header, _) = table(&out);
+        let (header, _) = read_numbers(&out);
         assert!(
             !header.iter().any(|h| h.ends_with("_std") || h == "novel"),
             "{header:?}"
         );
         assert!(header.iter().any(|h| h == "novelty"), "{header:?}");
         // The summary counts what the threshold marks.
-        bin()
-            .args(["predict", "--novelty-threshold", "0.5", "--model"])
-            .arg(&model)
-            .arg("--input")
-            .arg(&q)
-            .arg("--out")
-            .arg(&out)
+        predict_cmd(&model, &q, &out, &["--novelty-threshold", "0.5"])
             .assert()
             .success()
             .stderr(predicate::str::contains("of 103 rows beyond novelty 0.5"));
@@ -172,18 +133,7 @@ fn a_single_elm_refuses_std_and_bad_thresholds_are_refused() {
         &["--model", "elm", "--hidden", "20"],
     );
     let out = dir.path().join("pred.csv");
-    let run = |extra: &[&str]| {
-        bin()
-            .arg("predict")
-            .args(extra)
-            .arg("--model")
-            .arg(&model)
-            .arg("--input")
-            .arg(&data)
-            .arg("--out")
-            .arg(&out)
-            .assert()
-    };
+    let run = |extra: &[&str]| predict_cmd(&model, &data, &out, extra).assert();
     run(&["--std"])
         .failure()
         .stderr(predicate::str::contains("no predictive standard deviation"))
@@ -194,40 +144,22 @@ fn a_single_elm_refuses_std_and_bad_thresholds_are_refused() {
             .stderr(predicate::str::contains("--novelty-threshold"));
     }
     assert!(!out.exists(), "a refused run wrote its output");
-    bin()
-        .args([
-            "train",
-            "--model",
-            "knn",
-            "--k",
-            "3",
-            "--ensemble",
-            "3",
-            "--data",
-        ])
-        .arg(&data)
-        .arg("--out")
-        .arg(dir.path().join("k.json"))
-        .assert()
+    train_cmd(
+        &data,
+        &dir.path().join("k.json"),
+        &["--model", "knn", "--k", "3", "--ensemble", "3"],
+    )
+    .assert()
         .failure()
         .stderr(predicate::str::contains(
             "--ensemble belongs to --model elm",
         ));
-    bin()
-        .args([
-            "train",
-            "--model",
-            "elm",
-            "--hidden",
-            "5",
-            "--ensemble",
-            "101",
-            "--data",
-        ])
-        .arg(&data)
-        .arg("--out")
-        .arg(dir.path().join("e.json"))
-        .assert()
+    train_cmd(
+        &data,
+        &dir.path().join("e.json"),
+        &["--model", "elm", "--hidden", "5", "--ensemble", "101"],
+    )
+    .assert()
         .failure()
         .stderr(predicate::str::contains("from 1 to 100"));
 }
@@ -237,33 +169,23 @@ fn an_old_gmr_file_has_no_calibration_and_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/models");
     let out = dir.path().join("pred.csv");
-    bin()
-        .args(["predict", "--novelty-threshold", "0.9", "--model"])
-        .arg(fixtures.join("gmr_v1.json"))
-        .arg("--input")
-        .arg(fixtures.join("queries.csv"))
-        .arg("--out")
-        .arg(&out)
-        .assert()
+    let queries = fixtures.join("queries.csv");
+    predict_cmd(
+        &fixtures.join("gmr_v1.json"),
+        &queries,
+        &out,
+        &["--novelty-threshold", "0.9"],
+    )
+    .assert()
         .failure()
         .stderr(predicate::str::contains("no novelty calibration"));
     // An old KNN file is calibrated on load.
-    let j = success_json(
-        bin()
-            .args([
-                "predict",
-                "--std",
-                "--novelty-threshold",
-                "0.9",
-                "--json",
-                "--model",
-            ])
-            .arg(fixtures.join("knn_v1.json"))
-            .arg("--input")
-            .arg(fixtures.join("queries.csv"))
-            .arg("--out")
-            .arg(&out),
-    );
+    let j = success_json(&mut predict_cmd(
+        &fixtures.join("knn_v1.json"),
+        &queries,
+        &out,
+        &["--std", "--novelty-threshold", "0.9", "--json"],
+    ));
     assert!(j["novel_rows"].as_u64().is_some(), "{j}");
 }
 
@@ -284,13 +206,7 @@ fn evaluate_reports_how_many_errors_fall_within_one_and_two_std() {
         ("elm", &["--model", "elm", "--hidden", "30"][..], false),
     ] {
         let model = train(dir.path(), &data, name, args);
-        let j = success_json(
-            bin()
-                .args(["evaluate", "--json", "--model"])
-                .arg(&model)
-                .arg("--data")
-                .arg(&other),
-        );
+        let j = success_json(&mut evaluate_cmd(&model, &other, &["--json"]));
         let cov = &j["std_coverage"];
         assert_eq!(!cov.is_null(), has, "{name}: {cov}");
         if has {
@@ -305,11 +221,7 @@ fn evaluate_reports_how_many_errors_fall_within_one_and_two_std() {
                 assert!(cov[c]["mean_std"].as_f64().unwrap() > 0.0);
             }
         }
-        bin()
-            .args(["evaluate", "--model"])
-            .arg(&model)
-            .arg("--data")
-            .arg(&other)
+        evaluate_cmd(&model, &other, &[])
             .assert()
             .success()
             .stdout(predicate::str::contains("within 1 %").count(usize::from(has)));

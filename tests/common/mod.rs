@@ -1,4 +1,5 @@
-//! What the CLI tests share: the binary, a run whose stdout is JSON, the
+//! What the CLI tests share: the binary and its commands on files, a run
+//! whose stdout is JSON, a collected dataset, a CSV written or read back, the
 //! files a run left, and a signal sent to a running command.
 // Each test binary uses a part of this module.
 #![allow(dead_code)]
@@ -10,6 +11,100 @@ use assert_cmd::Command;
 
 pub fn bin() -> Command {
     Command::cargo_bin("tendon-ik").unwrap()
+}
+
+/// `train` with `args` on `data`, writing the model to `out`; the caller
+/// runs it and asserts.
+pub fn train_cmd(data: &Path, out: &Path, args: &[&str]) -> Command {
+    on_data("train", data, out, args)
+}
+
+/// `select` with `args` on `data`, drawing the curve to `out`.
+pub fn select_cmd(data: &Path, out: &Path, args: &[&str]) -> Command {
+    on_data("select", data, out, args)
+}
+
+fn on_data(command: &str, data: &Path, out: &Path, args: &[&str]) -> Command {
+    let mut c = bin();
+    c.arg(command)
+        .args(args)
+        .arg("--data")
+        .arg(data)
+        .arg("--out")
+        .arg(out);
+    c
+}
+
+/// The virtual robot's rows the learning tests share: `collect --samples
+/// 1500 --seed 3` into `dir/data.csv`.
+pub fn dataset(dir: &Path) -> PathBuf {
+    collect(dir, "data.csv", &["--samples", "1500", "--seed", "3"])
+}
+
+/// `predict` with `args`, of `model` on the queries in `input`, writing `out`.
+pub fn predict_cmd(model: &Path, input: &Path, out: &Path, args: &[&str]) -> Command {
+    let mut c = bin();
+    c.arg("predict")
+        .args(args)
+        .arg("--model")
+        .arg(model)
+        .arg("--input")
+        .arg(input)
+        .arg("--out")
+        .arg(out);
+    c
+}
+
+/// `evaluate` with `args`, of `model` on `data`.
+pub fn evaluate_cmd(model: &Path, data: &Path, args: &[&str]) -> Command {
+    let mut c = bin();
+    c.arg("evaluate")
+        .args(args)
+        .arg("--model")
+        .arg(model)
+        .arg("--data")
+        .arg(data);
+    c
+}
+
+/// Runs `collect` with `args` into `dir/name`, which must succeed; the file.
+pub fn collect(dir: &Path, name: &str, args: &[&str]) -> PathBuf {
+    let out = dir.join(name);
+    bin()
+        .arg("collect")
+        .args(args)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .success();
+    out
+}
+
+/// Writes `text` to `dir/name`; the file.
+pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// A CSV of numbers the binary wrote: its header and its rows, every value
+/// checked finite (a non-finite value written with success is a bug).
+pub fn read_numbers(p: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
+    let text = std::fs::read_to_string(p).unwrap();
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(String::from).collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|f| {
+                    let v: f64 = f.parse().unwrap_or_else(|e| panic!("{f:?} in {l}: {e}"));
+                    assert!(v.is_finite(), "{l}");
+                    v
+                })
+                .collect()
+        })
+        .collect();
+    (header, rows)
 }
 
 /// Runs `cmd`, which must succeed (its stderr is shown if it does not), and
