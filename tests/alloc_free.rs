@@ -14,6 +14,9 @@ use tendon_ik::learn::lwr::{Kernel, LwrParams, MAX_K as MAX_LWR_K};
 use tendon_ik::learn::model::{History, Hyperparameters, IkModel};
 use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
+
+mod common;
+use common::golden_scatter;
 use tendon_ik::robot::{RobotModel, RobotParams, RobotState, ServoCommand, step};
 
 struct Counting;
@@ -48,16 +51,7 @@ fn allocations() -> u64 {
 /// 3 -> 2 training data on a jittered grid, and queries around and beyond it.
 fn data() -> (RowMatrix, RowMatrix, Vec<[f64; 3]>) {
     let n = 2000;
-    let x: Vec<f64> = (0..3 * n)
-        .map(|i| (i as f64 * 0.618_033_988_7).fract() * 2.0 - 1.0)
-        .collect();
-    let x = RowMatrix::from_vec(n, 3, x).unwrap();
-    let y = RowMatrix::from_vec(
-        n,
-        2,
-        x.as_slice()[..2 * n].iter().map(|v| v.sin()).collect(),
-    )
-    .unwrap();
+    let (x, y) = golden_scatter(n);
     let mut queries: Vec<[f64; 3]> = (0..200)
         .map(|i| {
             let t = i as f64 * 0.1;

@@ -211,10 +211,10 @@ fn rows_out_of_time_order_and_a_missing_time_are_refused_by_row_and_column() {
         &["--model", "knn", "--k", "2", "--history", "prev-command"],
     )
     .assert()
-        .failure()
-        .stderr(predicate::str::contains(
-            "swapped.csv: row 12, column 't_s'",
-        ));
+    .failure()
+    .stderr(predicate::str::contains(
+        "swapped.csv: row 12, column 't_s'",
+    ));
     assert!(!out.exists());
     // The same file trains a static model: order matters only to history.
     train(&swapped, &out, &[]);
@@ -231,16 +231,16 @@ fn rows_out_of_time_order_and_a_missing_time_are_refused_by_row_and_column() {
         &["--model", "knn", "--history", "prev-command"],
     )
     .assert()
-        .failure()
-        .stderr(predicate::str::contains("'t_s' column"));
+    .failure()
+    .stderr(predicate::str::contains("'t_s' column"));
     train_cmd(
         &data,
         &d.join("n.json"),
         &["--model", "knn", "--history", "speed"],
     )
     .assert()
-        .failure()
-        .stderr(predicate::str::contains("'speed'"));
+    .failure()
+    .stderr(predicate::str::contains("'speed'"));
 }
 
 #[test]

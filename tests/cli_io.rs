@@ -12,12 +12,12 @@ use tendon_ik::dataset::collect::COLUMNS;
 use tendon_ik::dataset::io::read_csv_from;
 
 mod common;
-use common::{files_with_bytes, names_in, send_signal};
+use common::{KNN1_ALL_ROWS, files_with_bytes, names_in, predict_std, send_signal, std_bin};
 
 const EXAMPLE_ROBOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/robot.toml");
 
 fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_tendon-ik"))
+    std_bin()
 }
 
 /// Runs `cmd` with `stdin` fed in; returns (success, stdout, stderr).
@@ -97,15 +97,7 @@ fn terminated_mid_run(cmd: &mut Command) -> std::process::ExitStatus {
 /// `--data` and `--out`.
 fn train_knn1() -> Command {
     let mut c = bin();
-    c.args([
-        "train",
-        "--model",
-        "knn",
-        "--k",
-        "1",
-        "--test-fraction",
-        "0",
-    ]);
+    c.arg("train").args(KNN1_ALL_ROWS);
     c
 }
 
@@ -132,15 +124,7 @@ fn data_and_model(dir: &Path, rows: usize) -> (PathBuf, PathBuf) {
 }
 
 fn predict_cmd(model: &Path, input: &Path, out: &Path) -> Command {
-    let mut c = bin();
-    c.arg("predict")
-        .arg("--model")
-        .arg(model)
-        .arg("--input")
-        .arg(input)
-        .arg("--out")
-        .arg(out);
-    c
+    predict_std(model, input, out, &[])
 }
 
 #[test]

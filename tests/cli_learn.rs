@@ -5,8 +5,8 @@ use std::path::Path;
 
 mod common;
 use common::{
-    bin, dataset, evaluate_cmd, predict_cmd, read_numbers, select_cmd, success_json, train_cmd,
-    write,
+    KNN1_ALL_ROWS, bin, dataset, evaluate_cmd, predict_cmd, read_numbers, select_cmd, std_bin,
+    success_json, train_cmd, write,
 };
 
 #[test]
@@ -202,8 +202,8 @@ fn dedup_drops_repeated_rows_instead() {
         &["--model", "knn", "--k", "2", "--dedup"],
     )
     .assert()
-        .success()
-        .stderr(predicate::str::contains("dropped 1 exact duplicate"));
+    .success()
+    .stderr(predicate::str::contains("dropped 1 exact duplicate"));
 }
 
 #[test]
@@ -291,7 +291,7 @@ fn a_closed_stdout_ends_the_command_quietly() {
     // `tendon-ik ... | head` closes the pipe early: the tool must not panic.
     let dir = tempfile::tempdir().unwrap();
     let data = dataset(dir.path());
-    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("tendon-ik"))
+    let mut child = std_bin()
         .args(["train", "--model", "knn", "--k", "2", "--json", "--data"])
         .arg(&data)
         .arg("--out")
@@ -328,7 +328,7 @@ fn a_reader_that_stops_early_ends_the_command_with_success() {
     // 1000 sweep points of KNN on 54 rows: quick to fit, several hundred
     // kilobytes of JSON.
     let range = vec!["1,2,3,4"; 250].join(",");
-    let mut child = std::process::Command::new(assert_cmd::cargo::cargo_bin("tendon-ik"))
+    let mut child = std_bin()
         .args(["select", "--model", "knn", "--json", "--range", &range])
         .arg("--data")
         .arg(&data)
@@ -496,9 +496,9 @@ fn sizes_that_cannot_fit_are_refused_before_allocating() {
             &["--model", "elm", "--hidden", hidden],
         )
         .assert()
-            .failure()
-            .code(2)
-            .stderr(predicate::str::contains(needle));
+        .failure()
+        .code(2)
+        .stderr(predicate::str::contains(needle));
     }
     select_cmd(
         &data,
@@ -506,19 +506,19 @@ fn sizes_that_cannot_fit_are_refused_before_allocating() {
         &["--model", "elm", "--repeats", "1000000000"],
     )
     .timeout(std::time::Duration::from_secs(20))
-        .assert()
-        .failure()
-        .code(2)
-        .stderr(predicate::str::contains("from 1 to 100"));
+    .assert()
+    .failure()
+    .code(2)
+    .stderr(predicate::str::contains("from 1 to 100"));
     select_cmd(
         &data,
         &dir.path().join("s.svg"),
         &["--model", "elm", "--repeats", "100", "--range", "1-1000"],
     )
     .timeout(std::time::Duration::from_secs(20))
-        .assert()
-        .failure()
-        .stderr(predicate::str::contains("more than 10000 fits"));
+    .assert()
+    .failure()
+    .stderr(predicate::str::contains("more than 10000 fits"));
     assert!(!dir.path().join("m.json").exists() && !dir.path().join("s.svg").exists());
 }
 
@@ -538,9 +538,9 @@ fn negative_numbers_for_sizes_and_seeds_state_the_accepted_range() {
             &["--model", "knn", flag, value],
         )
         .assert()
-            .failure()
-            .stderr(predicate::str::contains(needle))
-            .stderr(predicate::str::contains("unexpected argument").not());
+        .failure()
+        .stderr(predicate::str::contains(needle))
+        .stderr(predicate::str::contains("unexpected argument").not());
     }
 }
 
@@ -572,17 +572,7 @@ fn conflicting_duplicates_are_counted_and_k1_picks_the_lowest_row() {
         let j = success_json(&mut train_cmd(
             &data,
             &model,
-            &[
-                "--model",
-                "knn",
-                "--k",
-                "1",
-                "--test-fraction",
-                "0",
-                "--seed",
-                seed,
-                "--json",
-            ],
+            &[&KNN1_ALL_ROWS[..], &["--seed", seed, "--json"]].concat(),
         ));
         assert_eq!(j["conflicting_duplicates"], 1, "{j}");
         let out = dir.path().join("p.csv");
@@ -600,8 +590,8 @@ fn conflicting_duplicates_are_counted_and_k1_picks_the_lowest_row() {
         &["--model", "knn", "--k", "1"],
     )
     .assert()
-        .success()
-        .stdout(predicate::str::contains("1 conflicting duplicate"));
+    .success()
+    .stdout(predicate::str::contains("1 conflicting duplicate"));
 }
 
 /// An output scaler of +-1e308 passed the finite check and `predict` wrote

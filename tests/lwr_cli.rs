@@ -91,10 +91,7 @@ fn lwr_flags_are_refused_for_other_models_and_out_of_range() {
         "--degree belongs to --model lwr",
     );
     fails(&["--model", "lwr", "--kernel", "box"], "tricube");
-    fails(
-        &["--model", "lwr", "--ridge", "-1"],
-        "finite number >= 0",
-    );
+    fails(&["--model", "lwr", "--ridge", "-1"], "finite number >= 0");
     fails(&["--model", "lwr", "--degree", "2"], "from 0 to 1");
     fails(&["--model", "lwr", "--k", "257"], "from 1 to 256");
     // k above KNN's own maximum is KNN's to refuse, by its own limit.

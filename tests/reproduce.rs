@@ -1,12 +1,10 @@
 //! `tendon-ik reproduce --quick`: every promised file, the table's schema, and
 //! the properties the paper's story rests on.
 
-use assert_cmd::Command;
 use predicates::prelude::*;
 
-fn bin() -> Command {
-    Command::cargo_bin("tendon-ik").unwrap()
-}
+mod common;
+use common::bin;
 
 #[test]
 fn quick_reproduction_writes_table_figures_and_report() {

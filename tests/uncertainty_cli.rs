@@ -6,9 +6,7 @@ use std::path::{Path, PathBuf};
 use predicates::prelude::*;
 
 mod common;
-use common::{
-    collect, evaluate_cmd, predict_cmd, read_numbers, success_json, train_cmd, write,
-};
+use common::{collect, evaluate_cmd, predict_cmd, read_numbers, success_json, train_cmd, write};
 
 fn dataset(dir: &Path) -> PathBuf {
     collected(dir, "data.csv", "3")
@@ -150,18 +148,18 @@ fn a_single_elm_refuses_std_and_bad_thresholds_are_refused() {
         &["--model", "knn", "--k", "3", "--ensemble", "3"],
     )
     .assert()
-        .failure()
-        .stderr(predicate::str::contains(
-            "--ensemble belongs to --model elm",
-        ));
+    .failure()
+    .stderr(predicate::str::contains(
+        "--ensemble belongs to --model elm",
+    ));
     train_cmd(
         &data,
         &dir.path().join("e.json"),
         &["--model", "elm", "--hidden", "5", "--ensemble", "101"],
     )
     .assert()
-        .failure()
-        .stderr(predicate::str::contains("from 1 to 100"));
+    .failure()
+    .stderr(predicate::str::contains("from 1 to 100"));
 }
 
 #[test]
@@ -177,8 +175,8 @@ fn an_old_gmr_file_has_no_calibration_and_says_so() {
         &["--novelty-threshold", "0.9"],
     )
     .assert()
-        .failure()
-        .stderr(predicate::str::contains("no novelty calibration"));
+    .failure()
+    .stderr(predicate::str::contains("no novelty calibration"));
     // An old KNN file is calibrated on load.
     let j = success_json(&mut predict_cmd(
         &fixtures.join("knn_v1.json"),

@@ -9,6 +9,9 @@ use tendon_ik::learn::model::{Hyperparameters, IkModel, ModelError};
 use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
+mod common;
+use common::golden_scatter;
+
 /// Inputs 0, 1, 2, 4 on a line; two outputs per row.
 fn line_data() -> (RowMatrix, RowMatrix) {
     let x = RowMatrix::from_vec(4, 1, vec![0.0, 1.0, 2.0, 4.0]).unwrap();
@@ -49,16 +52,7 @@ fn knn_std_is_the_weighted_spread_of_the_neighbours_by_hand() {
 #[test]
 fn knn_std_through_the_tree_equals_the_brute_force_scan() {
     let n = 500;
-    let x: Vec<f64> = (0..3 * n)
-        .map(|i| (i as f64 * 0.618_033_988_7).fract() * 2.0 - 1.0)
-        .collect();
-    let x = RowMatrix::from_vec(n, 3, x).unwrap();
-    let y = RowMatrix::from_vec(
-        n,
-        2,
-        x.as_slice()[..2 * n].iter().map(|v| v.sin()).collect(),
-    )
-    .unwrap();
+    let (x, y) = golden_scatter(n);
     for k in [1, 4, 17] {
         let m = KnnParams::new(k).check().unwrap().fit(&x, &y).unwrap();
         for i in 0..50 {

@@ -11,8 +11,8 @@
 
 use serde::Serialize;
 
-use super::train::{Selected, TestScores, TrainConfig, fit_as_train};
 use super::data::{settle_duplicates, side_by_side};
+use super::train::{Selected, TestScores, TrainConfig, fit_as_train};
 use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::dataset::scaling::MAX_SCALABLE;
 use crate::learn::model::{History, IkModel, ModelError};
@@ -195,11 +195,12 @@ pub fn train_rows(
     check_values(inputs, "inputs", input_columns)?;
     check_values(outputs, "outputs", output_columns)?;
     let both = side_by_side(inputs, outputs);
-    let settled = settle_duplicates(&both, inputs.clone(), outputs.clone(), config.dedup)
-        .map_err(|(a, b)| RowsError::DuplicateRow {
+    let settled = settle_duplicates(&both, inputs.clone(), outputs.clone(), config.dedup).map_err(
+        |(a, b)| RowsError::DuplicateRow {
             row: b + 1,
             first: a + 1,
-        })?;
+        },
+    )?;
     let xy = LoadedData {
         inputs: settled.inputs,
         outputs: settled.outputs,

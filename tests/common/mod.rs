@@ -8,10 +8,21 @@ use std::path::{Path, PathBuf};
 use std::process::Child;
 
 use assert_cmd::Command;
+use tendon_ik::matrix::RowMatrix;
 
 pub fn bin() -> Command {
-    Command::cargo_bin("tendon-ik").unwrap()
+    Command::from_std(std_bin())
 }
+
+/// The binary as a plain `std::process::Command`, for a test that feeds or
+/// reads its pipes itself.
+pub fn std_bin() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_tendon-ik"))
+}
+
+/// `train`'s flags for a KNN with k = 1 fitted on every row (no test
+/// split): at a training input it answers that row's outputs.
+pub const KNN1_ALL_ROWS: [&str; 6] = ["--model", "knn", "--k", "1", "--test-fraction", "0"];
 
 /// `train` with `args` on `data`, writing the model to `out`; the caller
 /// runs it and asserts.
@@ -43,7 +54,12 @@ pub fn dataset(dir: &Path) -> PathBuf {
 
 /// `predict` with `args`, of `model` on the queries in `input`, writing `out`.
 pub fn predict_cmd(model: &Path, input: &Path, out: &Path, args: &[&str]) -> Command {
-    let mut c = bin();
+    Command::from_std(predict_std(model, input, out, args))
+}
+
+/// [`predict_cmd`] as a plain `std::process::Command`.
+pub fn predict_std(model: &Path, input: &Path, out: &Path, args: &[&str]) -> std::process::Command {
+    let mut c = std_bin();
     c.arg("predict")
         .args(args)
         .arg("--model")
@@ -163,4 +179,21 @@ pub fn send_signal(child: &Child, signal: &str) {
         .status()
         .unwrap();
     assert!(st.success(), "kill -{signal} failed");
+}
+
+/// `n` inputs spread over [-1, 1]^3 by steps of the golden ratio's
+/// fraction, and two outputs: the sines of the first `2 n` input values.
+/// A smooth 3 -> 2 map without ties, for the learners' own tests.
+pub fn golden_scatter(n: usize) -> (RowMatrix, RowMatrix) {
+    let x: Vec<f64> = (0..3 * n)
+        .map(|i| (i as f64 * 0.618_033_988_7).fract() * 2.0 - 1.0)
+        .collect();
+    let x = RowMatrix::from_vec(n, 3, x).unwrap();
+    let y = RowMatrix::from_vec(
+        n,
+        2,
+        x.as_slice()[..2 * n].iter().map(|v| v.sin()).collect(),
+    )
+    .unwrap();
+    (x, y)
 }
