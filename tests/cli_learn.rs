@@ -12,7 +12,7 @@ use common::{
 #[test]
 fn train_predict_evaluate_round_trip_for_every_learner() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     for (model, flag, value) in [
         ("gmr", "--components", "4"),
         ("knn", "--k", "2"),
@@ -59,7 +59,7 @@ fn train_predict_evaluate_round_trip_for_every_learner() {
 #[test]
 fn train_without_a_hyperparameter_selects_one() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     let j = success_json(&mut train_cmd(
         &data,
         &dir.path().join("m.json"),
@@ -74,7 +74,7 @@ fn train_without_a_hyperparameter_selects_one() {
 #[test]
 fn select_draws_the_curve_and_reports_the_choice() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     let svg = dir.path().join("sel.svg");
     let j = success_json(&mut select_cmd(
         &data,
@@ -209,7 +209,7 @@ fn dedup_drops_repeated_rows_instead() {
 #[test]
 fn broken_model_files_and_queries_are_refused() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     let model = dir.path().join("m.json");
     train_cmd(&data, &model, &["--model", "knn", "--k", "2"])
         .assert()
@@ -261,7 +261,7 @@ fn broken_model_files_and_queries_are_refused() {
 #[test]
 fn denoise_filters_the_measured_tip_before_fitting() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     let hash = |extra: &[&str]| {
         success_json(&mut train_cmd(
             &data,
@@ -290,7 +290,7 @@ fn denoise_filters_the_measured_tip_before_fitting() {
 fn a_closed_stdout_ends_the_command_quietly() {
     // `tendon-ik ... | head` closes the pipe early: the tool must not panic.
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     let mut child = std_bin()
         .args(["train", "--model", "knn", "--k", "2", "--json", "--data"])
         .arg(&data)
@@ -623,7 +623,7 @@ fn predict_refuses_a_model_whose_output_scaler_overflows() {
 #[test]
 fn train_and_select_choose_the_same_value() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     for (model, range) in [("knn", "1-12"), ("gmr", "2-6")] {
         let args = ["--model", model, "--seed", "4", "--json", "--range", range];
         let t = success_json(&mut train_cmd(&data, &dir.path().join("m.json"), &args));
@@ -657,7 +657,7 @@ fn train_and_select_choose_the_same_value() {
 #[test]
 fn train_refits_on_every_row_unless_told_not_to() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     for (model, flag, value) in [("knn", "--k", "3"), ("elm", "--hidden", "20")] {
         let run = |name: &str, extra: &[&str]| {
             let out = dir.path().join(name);
@@ -704,7 +704,7 @@ fn train_refits_on_every_row_unless_told_not_to() {
 #[test]
 fn an_edge_choice_is_a_warning_in_the_summary_and_the_json() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     let args = |json: bool| {
         let json: &[&str] = if json { &["--json"] } else { &[] };
         train_cmd(

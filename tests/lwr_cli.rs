@@ -10,7 +10,7 @@ use common::{
 #[test]
 fn train_select_predict_and_evaluate_lwr() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     let model = dir.path().join("lwr.json");
     let j = success_json(&mut train_cmd(
         &data,
@@ -72,7 +72,7 @@ fn train_select_predict_and_evaluate_lwr() {
 #[test]
 fn lwr_flags_are_refused_for_other_models_and_out_of_range() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dataset(dir.path());
+    let data = dataset();
     let fails = |args: &[&str], needle: &str| {
         let out = train_cmd(&data, &dir.path().join("m.json"), args)
             .output()

@@ -46,10 +46,23 @@ fn on_data(command: &str, data: &Path, out: &Path, args: &[&str]) -> Command {
     c
 }
 
-/// The virtual robot's rows the learning tests share: `collect --samples
-/// 1500 --seed 3` into `dir/data.csv`.
-pub fn dataset(dir: &Path) -> PathBuf {
-    collect(dir, "data.csv", &["--samples", "1500", "--seed", "3"])
+/// The virtual robot's rows the learning tests share, `collect --samples
+/// 1500 --seed 3`: collected once per test binary run (seeded, so every test
+/// reads the bytes it would have collected itself) rather than once per
+/// test, and only read. It lives under the target's scratch folder, named
+/// after the test binary, and is written whole before it is named.
+pub fn dataset() -> PathBuf {
+    static DATA: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DATA.get_or_init(|| {
+        let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(env!("CARGO_CRATE_NAME"));
+        std::fs::create_dir_all(&dir).unwrap();
+        let part = format!("data.csv.part-{}", std::process::id());
+        let staged = collect(&dir, &part, &["--samples", "1500", "--seed", "3"]);
+        let data = dir.join("data.csv");
+        std::fs::rename(&staged, &data).unwrap();
+        data
+    })
+    .clone()
 }
 
 /// `predict` with `args`, of `model` on the queries in `input`, writing `out`.
