@@ -10,14 +10,16 @@ use common::{bin, success_json};
 
 /// Today's `track --json` (CC-IK, default robot, seed 0, 3 laps), as the
 /// binary before `--trajectory` printed it, on the robot of issue 17 and the
-/// control period as the decimal 0.032515 s.
+/// control period as the decimal 0.032515 s. (Session 12's gravity
+/// predictor moved the last digits: the fixed point ends within its
+/// tolerance of where it ended before, 3e-6 mm of RMSE here.)
 #[test]
 fn default_json_keeps_todays_numbers_and_keys() {
     let v = success_json(bin().args(["track", "--json"]));
-    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 9.379127733947806);
+    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 9.379124303788313);
     assert_eq!(
         v["tracking_rmse_true_mm"].as_f64().unwrap(),
-        9.593369181506215
+        9.593365727525995
     );
     assert_eq!(v["samples"], 924);
     assert_eq!(v["clamped_steps"], 0);
@@ -30,7 +32,7 @@ fn default_json_keeps_todays_numbers_and_keys() {
     assert_eq!(v["trajectory"], "circle");
     assert_eq!(v["clamped_commands"], 0);
     let max = v["max_error_mm"].as_f64().unwrap();
-    assert!(max >= 9.379127733947806 && max.is_finite(), "{v}");
+    assert!(max >= 9.379124303788313 && max.is_finite(), "{v}");
     // Naming the default changes nothing.
     let named = success_json(bin().args(["track", "--json", "--trajectory", "circle"]));
     assert_eq!(named, v);
@@ -44,10 +46,10 @@ fn default_json_keeps_todays_numbers_and_keys() {
         "--laps",
         "2",
     ]));
-    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 1.4644277846161196);
+    assert_eq!(v["tracking_rmse_mm"].as_f64().unwrap(), 1.4644364763565392);
     assert_eq!(
         v["tracking_rmse_true_mm"].as_f64().unwrap(),
-        1.3674379491767636
+        1.3678963312594477
     );
 }
 

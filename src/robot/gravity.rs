@@ -7,7 +7,10 @@
 //! gravity torques held fixed, recomputes them on the new shape and solves
 //! again until the joint bends they cause change by less than
 //! [`GRAVITY_BEND_TOLERANCE_RAD`] (a contraction: the torques change with the
-//! shape far less than the joints' stiffness resists).
+//! shape far less than the joints' stiffness resists). A step's first pass
+//! starts from the torques extrapolated from the last two steps
+//! ([`extrapolate`]), which are closer to the new fixed point than the last
+//! step's alone while the commands move smoothly.
 
 use serde::{Deserialize, Serialize};
 
@@ -144,4 +147,54 @@ pub(crate) fn torques(
         out[k] = new;
     }
     change
+}
+
+/// Moves `current` (the last step's converged torques) to the linear
+/// extrapolation `2 current - previous` and keeps the old `current` in
+/// `previous`, for the next step's first gravity pass.
+pub(crate) fn extrapolate(current: &mut [[f64; 2]], previous: &mut [[f64; 2]]) {
+    for (c, p) in current.iter_mut().zip(previous.iter_mut()) {
+        let last = *c;
+        *c = [2.0 * last[0] - p[0], 2.0 * last[1] - p[1]];
+        *p = last;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::robot::{RobotModel, RobotParams, RobotState, ServoCommand, step};
+
+    /// The extrapolated first guess only starts the fixed point: along a
+    /// circle of commands, a robot whose every step starts from the last
+    /// step's torques alone (no extrapolation) ends each step on the same
+    /// shape, to the fixed point's tolerance.
+    #[test]
+    fn the_extrapolated_start_ends_on_the_same_fixed_point() {
+        let model = RobotModel::new(RobotParams::default()).unwrap();
+        let mut extrapolated = RobotState::new(&model, 3);
+        let mut plain = RobotState::new(&model, 3);
+        let mut worst_mm: f64 = 0.0;
+        let mut sag_mm: f64 = 0.0;
+        for k in 0..400 {
+            let phi = f64::from(k) * 0.02;
+            let cmd = ServoCommand {
+                right_deg: 40.0 * phi.cos(),
+                left_deg: 40.0 * phi.sin(),
+                insertion_mm: 20.0,
+            };
+            // `2 g - g = g`: the plain robot's extrapolation is the identity.
+            plain.gravity_prev_nmm.copy_from_slice(&plain.gravity_nmm);
+            let a = step(&model, &mut extrapolated, cmd, 0.0325).unwrap();
+            let b = step(&model, &mut plain, cmd, 0.0325).unwrap();
+            let d = (0..3)
+                .map(|i| (a.tip_true_mm[i] - b.tip_true_mm[i]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            worst_mm = worst_mm.max(d);
+            sag_mm = sag_mm.max(a.tip_true_mm[2].abs());
+        }
+        assert!(worst_mm < 1e-4, "tips differ by {worst_mm} mm");
+        // Gravity acted (the comparison is not between two straight robots).
+        assert!(sag_mm > 1.0, "{sag_mm}");
+    }
 }

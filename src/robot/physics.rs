@@ -69,32 +69,28 @@ struct Ctx<'a> {
 /// Jacobian exists at the straight pose.
 const WRAP_SMOOTHING_RAD: f64 = 1e-3;
 
-/// `cos(b/2) - 1` as a function of `q = b^2`, with its derivative in `q`.
-fn cos_half_m1(q: f64) -> (f64, f64) {
+/// `cos(b/2) - 1` and `sin(b/2) / b` as functions of `q = b^2`, each with
+/// its derivative in `q`: `((cos_half_m1, d/dq), (sinc_half, d/dq))`. One
+/// `sin_cos(b/4)` gives both (`sin(b/2) = 2 s c`, `cos(b/2) - 1 = -2 s^2`).
+fn half_angle_terms(q: f64) -> ((f64, f64), (f64, f64)) {
     if q < 1e-4 {
         (
-            -q / 8.0 + q * q / 384.0 - q * q * q / 46080.0,
-            -1.0 / 8.0 + q / 192.0 - q * q / 15360.0,
+            (
+                -q / 8.0 + q * q / 384.0 - q * q * q / 46080.0,
+                -1.0 / 8.0 + q / 192.0 - q * q / 15360.0,
+            ),
+            (
+                0.5 - q / 48.0 + q * q / 3840.0 - q * q * q / 645120.0,
+                -1.0 / 48.0 + q / 1920.0 - q * q / 215040.0,
+            ),
         )
     } else {
         let b = q.sqrt();
-        let s = (b / 4.0).sin();
-        (-2.0 * s * s, -(b / 2.0).sin() / (4.0 * b))
-    }
-}
-
-/// `sin(b/2) / b` as a function of `q = b^2`, with its derivative in `q`.
-fn sinc_half(q: f64) -> (f64, f64) {
-    if q < 1e-4 {
-        (
-            0.5 - q / 48.0 + q * q / 3840.0 - q * q * q / 645120.0,
-            -1.0 / 48.0 + q / 1920.0 - q * q / 215040.0,
-        )
-    } else {
-        let b = q.sqrt();
-        let (s, c) = (b / 2.0).sin_cos();
+        let (s4, c4) = (b / 4.0).sin_cos();
+        let s = 2.0 * s4 * c4;
+        let c = 1.0 - 2.0 * s4 * s4;
         let dg_db = c / (2.0 * b) - s / (b * b);
-        (s / b, dg_db / (2.0 * b))
+        ((c - 1.0, -s / (4.0 * b)), (s / b, dg_db / (2.0 * b)))
     }
 }
 
@@ -162,8 +158,7 @@ fn residual(
         *bk = [by.v, bz.v];
         let q = by * by + bz * bz;
         let (chm1, sh) = if fx.exact_tendon_path {
-            let (a, da) = cos_half_m1(q.v);
-            let (b, db) = sinc_half(q.v);
+            let ((a, da), (b, db)) = half_angle_terms(q.v);
             (q.chain(a, da), q.chain(b, db))
         } else {
             (D::c(0.0), D::c(0.5))
@@ -410,6 +405,13 @@ pub fn step(
     let mut t;
     let mut tip_true_mm;
     let passes = if fx.gravity { MAX_GRAVITY_PASSES } else { 1 };
+    if fx.gravity {
+        // The torques move smoothly with the commands: extrapolating the last
+        // two steps' starts the fixed point closer than the last step's
+        // torques alone, and saves tendon solves (the end point is the same
+        // fixed point, to its tolerance).
+        gravity::extrapolate(&mut state.gravity_nmm, &mut state.gravity_prev_nmm);
+    }
     let mut pass = 0;
     loop {
         let ctx = Ctx {

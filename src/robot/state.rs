@@ -43,6 +43,9 @@ pub struct RobotState {
     pub(crate) bend_prev: Vec<[f64; 2]>,
     /// Generalised gravity torque per joint, N mm.
     pub(crate) gravity_nmm: Vec<[f64; 2]>,
+    /// The gravity torques the step before last converged to, N mm: with
+    /// `gravity_nmm` they extrapolate the next step's first guess.
+    pub(crate) gravity_prev_nmm: Vec<[f64; 2]>,
     /// Free fraction of each joint outside the constraint tube.
     pub(crate) free: Vec<f64>,
     /// Joint origins and frames of the last shape (gravity's scratch).
@@ -82,6 +85,7 @@ impl RobotState {
             bend_rad: vec![[0.0; 2]; n],
             bend_prev: vec![[0.0; 2]; n],
             gravity_nmm: vec![[0.0; 2]; n],
+            gravity_prev_nmm: vec![[0.0; 2]; n],
             free: vec![1.0; n],
             origin_mm: vec![[0.0; 3]; n],
             frame: vec![[[0.0; 3]; 3]; n],
