@@ -122,7 +122,7 @@ impl Model {
 
     /// The bytes `save` writes.
     fn to_json<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
-        let bytes = serde_json::to_vec_pretty(&self.inner).map_err(py_err)?;
+        let bytes = tendon_ik::dataset::json::to_vec_pretty(&self.inner).map_err(py_err)?;
         Ok(PyBytes::new(py, &bytes))
     }
 

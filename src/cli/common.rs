@@ -198,9 +198,8 @@ pub fn print_json(value: &impl serde::Serialize) -> anyhow::Result<()> {
 
 /// [`print_json`] to any stream.
 pub fn write_json(w: &mut dyn Write, value: &impl serde::Serialize) -> anyhow::Result<()> {
-    let mut value = serde_json::to_value(value)?;
-    tendon_ik::dataset::io::tidy_json(&mut value);
-    let text = serde_json::to_string_pretty(&value)?;
+    let value = serde_json::to_value(value)?;
+    let text = tendon_ik::dataset::json::to_string_pretty(&value)?;
     writeln!(w, "{text}")?;
     Ok(())
 }

@@ -54,7 +54,7 @@ pub fn run(a: HysteresisArgs) -> anyhow::Result<ExitCode> {
     let study = hysteresis_study(&robot, &config)?;
     let written = write_study(&a.out, &study)?;
     if a.json {
-        outln!("{}", serde_json::to_string(&study)?)?;
+        outln!("{}", tendon_ik::dataset::json::to_string(&study)?)?;
     } else {
         outln!("{}", study_markdown(&study))?;
         outln!(

@@ -6,7 +6,7 @@ use tendon_ik::control::{
     ColumnMap, FeedbackConfig, Mapped, OpenLoop, PiFeedback, Reference, ShapeParams,
     TRAJECTORY_NAMES, TrackingConfig, Trajectory, track_on_with_history,
 };
-use tendon_ik::dataset::io::{tidy_json, write_csv};
+use tendon_ik::dataset::io::write_csv;
 use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input, write_atomic};
 use tendon_ik::report::figures::tracking_svg;
 
@@ -294,7 +294,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         })
         .collect();
     if args.json {
-        let mut obj = serde_json::json!({
+        let obj = serde_json::json!({
             "ik": ik_name,
             "closed_loop": feedback,
             "seed": args.seed,
@@ -314,8 +314,8 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             "out": args.out.as_ref().map(|p| p.display().to_string()),
             "plot": args.plot.as_ref().map(|p| p.display().to_string()),
         });
-        tidy_json(&mut obj);
-        print_summary(&args.out, format_args!("{obj}"))?;
+        let text = tendon_ik::dataset::json::to_string(&obj)?;
+        print_summary(&args.out, format_args!("{text}"))?;
     } else {
         print_summary(
             &args.out,

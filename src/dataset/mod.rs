@@ -4,6 +4,7 @@
 pub mod collect;
 pub mod filter;
 pub mod io;
+pub mod json;
 pub mod protocol;
 pub mod scaling;
 pub mod split;

@@ -175,7 +175,10 @@ pub fn write_study(dir: &Path, s: &HysteresisStudy) -> Result<Vec<PathBuf>, Stud
     })?;
     let mut files = vec![
         (dir.join("hysteresis.md"), study_markdown(s).into_bytes()),
-        (dir.join("hysteresis.json"), serde_json::to_vec_pretty(s)?),
+        (
+            dir.join("hysteresis.json"),
+            crate::dataset::json::to_vec_pretty(s)?,
+        ),
         (dir.join("hysteresis_loops.svg"), loops_svg(s)?.into_bytes()),
     ];
     for t in s.trajectories.iter().filter(|t| t.reversal) {

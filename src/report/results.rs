@@ -11,7 +11,6 @@ use super::html::{CONFIG_FILE, Figure, ROBOT_FILE, report_html};
 use super::selection::selection_svg;
 use super::svg::PlotError;
 use super::table::table1_markdown;
-use crate::dataset::io::tidy_json;
 use crate::experiment::reproduce::Reproduction;
 use crate::fsutil::{Staging, WriteError, ensure_writable_dir, replace_dir_with, resolve_symlinks};
 use crate::robot::RobotModel;
@@ -159,15 +158,15 @@ fn write_into(
         message: e.to_string(),
     })?;
     written.push(staging.write(ROBOT_FILE, robot_toml.as_bytes())?);
-    let mut config = serde_json::to_value(&r.config).map_err(|e| ReportError::Serialize {
+    let config = serde_json::to_value(&r.config).map_err(|e| ReportError::Serialize {
         what: "the experiment's configuration",
         message: e.to_string(),
     })?;
-    tidy_json(&mut config);
-    let config_json = serde_json::to_vec_pretty(&config).map_err(|e| ReportError::Serialize {
-        what: "the experiment's configuration",
-        message: e.to_string(),
-    })?;
+    let config_json =
+        crate::dataset::json::to_vec_pretty(&config).map_err(|e| ReportError::Serialize {
+            what: "the experiment's configuration",
+            message: e.to_string(),
+        })?;
     written.push(staging.write(CONFIG_FILE, &config_json)?);
     let inline: Vec<Figure> = figures
         .into_iter()
@@ -179,12 +178,11 @@ fn write_into(
         .collect();
     let html = report_html(r, robot.params(), &inline);
     written.push(staging.write("report.html", html.as_bytes())?);
-    let mut table = serde_json::to_value(&r.table).map_err(|e| ReportError::Serialize {
+    let table = serde_json::to_value(&r.table).map_err(|e| ReportError::Serialize {
         what: "Table 1",
         message: e.to_string(),
     })?;
-    tidy_json(&mut table);
-    let json = serde_json::to_vec_pretty(&table).map_err(|e| ReportError::Serialize {
+    let json = crate::dataset::json::to_vec_pretty(&table).map_err(|e| ReportError::Serialize {
         what: "Table 1",
         message: e.to_string(),
     })?;

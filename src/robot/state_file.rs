@@ -93,7 +93,8 @@ impl SavedState {
                 message: e.to_string(),
             })?
         } else {
-            let mut t = serde_json::to_string_pretty(self).expect("plain numbers serialise");
+            let mut t =
+                crate::dataset::json::to_string_pretty(self).expect("plain numbers serialise");
             t.push('\n');
             t
         };

@@ -26,12 +26,14 @@ struct Header {
 }
 
 impl IkModel {
-    /// Serialises to pretty JSON and writes it atomically.
+    /// Serialises to pretty JSON, numbers as every file tendon-ik writes
+    /// them ([`crate::dataset::json`]), and writes it atomically.
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
-        let bytes = serde_json::to_vec_pretty(self).map_err(|source| ModelError::Serialize {
-            file: path.display().to_string(),
-            source,
-        })?;
+        let bytes =
+            crate::dataset::json::to_vec_pretty(self).map_err(|source| ModelError::Serialize {
+                file: path.display().to_string(),
+                source,
+            })?;
         crate::fsutil::write_atomic(path, &bytes)?;
         Ok(())
     }
