@@ -259,8 +259,8 @@ impl Elm {
             if m.params().activation() != first.params().activation() {
                 return Err(ElmError::Shape {
                     what: "members' activation",
-                    expected: format!("{:?}", first.params().activation()),
-                    found: format!("{:?}", m.params().activation()),
+                    expected: first.params().activation().name().into(),
+                    found: m.params().activation().name().into(),
                 });
             }
             if m.train_inputs() != first.train_inputs() {

@@ -34,6 +34,17 @@ pub enum Activation {
     Rbf,
 }
 
+impl Activation {
+    /// The name in files and messages: `sigmoid`, `tanh` or `rbf`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Sigmoid => "sigmoid",
+            Self::Tanh => "tanh",
+            Self::Rbf => "rbf",
+        }
+    }
+}
+
 /// Hyperparameters of the extreme learning machine as a user sets them.
 /// Build with [`ElmParams::new`] and the setters, then [`check`](ParamGuard::check)
 /// them into the [`ElmValidParams`] that fit; the getters there carry the

@@ -20,12 +20,17 @@ pub enum Hyperparameters {
 }
 
 impl Hyperparameters {
-    /// A short human-readable form, e.g. `K = 9` or `k = 2, distance-weighted`.
+    /// A short human-readable form, e.g. `K = 9` or `k = 2, distance-weighted`;
+    /// names are spelled as in the model file (`sigmoid`, not `Sigmoid`).
     ///
     /// ```
+    /// use tendon_ik::learn::elm::{Activation, ElmParams};
     /// use tendon_ik::learn::knn::KnnParams;
     /// use tendon_ik::learn::model::Hyperparameters;
     /// assert_eq!(Hyperparameters::Knn(KnnParams::new(2)).summary(), "k = 2, distance-weighted");
+    /// assert_eq!(Hyperparameters::Elm(ElmParams::new(45)).summary(), "H = 45, sigmoid");
+    /// let rbf = ElmParams::new(9).activation(Activation::Rbf).ensemble(3);
+    /// assert_eq!(Hyperparameters::Elm(rbf).summary(), "H = 9, rbf, ensemble of 3");
     /// ```
     pub fn summary(&self) -> String {
         match self {
@@ -53,9 +58,9 @@ impl Hyperparameters {
                 Ok(p) => {
                     let ridge = p.ridge();
                     format!(
-                        "H = {}, {:?}{}{}{}",
+                        "H = {}, {}{}{}{}",
                         p.n_hidden(),
-                        p.activation(),
+                        p.activation().name(),
                         if ridge > 0.0 {
                             format!(", ridge {ridge:.3e}")
                         } else {
