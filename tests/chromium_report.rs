@@ -56,6 +56,15 @@ fn chromium(args: &[&str], url: &str) -> String {
     String::from_utf8_lossy(&std::fs::read(out_file.path()).unwrap()).into_owned()
 }
 
+/// A figure the check must fault, appended last: two labels drawn over each
+/// other and one outside the figure, so an overlap check that cannot see
+/// overlaps fails the test instead of passing it.
+const CONTROL_FIGURE: &str = r#"<figure><figcaption>control</figcaption>
+<svg xmlns="http://www.w3.org/2000/svg" width="300" height="200" viewBox="0 0 300 200">
+<text x="20" y="40" font-size="20">overlapping one</text>
+<text x="30" y="45" font-size="20">overlapping two</text>
+<text x="250" y="190" font-size="20">outside</text></svg></figure>"#;
+
 /// Measures every figure in the page once it is laid out, and writes the
 /// measurements as JSON into `<pre id=check>`.
 const CHECK_SCRIPT: &str = r#"<pre id=check></pre><script>
@@ -73,9 +82,22 @@ document.querySelectorAll('figure').forEach((f, i) => {
     if (b.left < r.left - 1 || b.top < r.top - 1 || b.right > r.right + 1 || b.bottom > r.bottom + 1)
       textOut.push(t.textContent.trim());
   });
+  // Every pair of non-empty text elements whose drawn boxes share more than
+  // a pixel each way: labels written over each other.
+  const boxes = [...svg.querySelectorAll('text')]
+    .filter(t => t.textContent.trim() !== '')
+    .map(t => [t.textContent.trim(), t.getBoundingClientRect()]);
+  let overlaps = [];
+  for (let a = 0; a < boxes.length; a++)
+    for (let b = a + 1; b < boxes.length; b++) {
+      const [ta, ra] = boxes[a], [tb, rb] = boxes[b];
+      const w = Math.min(ra.right, rb.right) - Math.max(ra.left, rb.left);
+      const h = Math.min(ra.bottom, rb.bottom) - Math.max(ra.top, rb.top);
+      if (w > 1 && h > 1) overlaps.push(ta + ' / ' + tb);
+    }
   const marks = svg.querySelectorAll('circle,polyline,polygon,path,line').length;
   out.push({i, cap, missing: false, width: r.width, height: r.height, box: fr.width,
-            marks, texts: svg.querySelectorAll('text').length, textOut});
+            marks, texts: svg.querySelectorAll('text').length, textOut, overlaps});
 });
 document.getElementById('check').textContent = JSON.stringify(out);
 </script>"#;
@@ -88,13 +110,6 @@ fn screenshot_dir() -> PathBuf {
 
 #[test]
 fn report_renders_every_figure_inside_its_box() {
-    if !chromium_present() {
-        eprintln!(
-            "SKIPPED: `{CHROMIUM}` is not installed, so report.html was not rendered \
-             (install Debian's `chromium` package; .ci/run does where it is missing)"
-        );
-        return;
-    }
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results");
     bin()
@@ -102,8 +117,23 @@ fn report_renders_every_figure_inside_its_box() {
         .arg(&out)
         .assert()
         .success();
+    // What a reader sees names the hyperparameters as the CLI and the model
+    // file do, never as Rust's Debug spells the enums.
+    for file in ["report.html", "table1.md", "table1.json", "experiment.json"] {
+        let text = std::fs::read_to_string(out.join(file)).unwrap();
+        for debug in ["Sigmoid", "Tanh", "Rbf", "Tricube", "Uniform", "\"Distance"] {
+            assert!(!text.contains(debug), "{file} spells {debug}");
+        }
+    }
+    if !chromium_present() {
+        eprintln!(
+            "SKIPPED: `{CHROMIUM}` is not installed, so report.html was not rendered \
+             (install Debian's `chromium` package; .ci/run does where it is missing)"
+        );
+        return;
+    }
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    let checked = html.replace("</body>", &format!("{CHECK_SCRIPT}</body>"));
+    let checked = html.replace("</body>", &format!("{CONTROL_FIGURE}{CHECK_SCRIPT}</body>"));
     let page = out.join("check.html");
     std::fs::write(&page, checked).unwrap();
     let url = format!("file://{}", page.display());
@@ -114,7 +144,19 @@ fn report_renders_every_figure_inside_its_box() {
         .and_then(|s| s.split("</pre>").next())
         .unwrap_or_else(|| panic!("the check did not run; the DOM began {:.300}", dom));
     let json = json.replace("&quot;", "\"").replace("&amp;", "&");
-    let figures: Vec<serde_json::Value> = serde_json::from_str(&json).unwrap();
+    let mut figures: Vec<serde_json::Value> = serde_json::from_str(&json).unwrap();
+    let control = figures.pop().unwrap();
+    assert_eq!(control["cap"], "control");
+    assert_eq!(
+        control["overlaps"].as_array().unwrap().len(),
+        1,
+        "{control}"
+    );
+    assert_eq!(
+        control["textOut"],
+        serde_json::json!(["outside"]),
+        "{control}"
+    );
     assert_eq!(figures.len(), 10, "figures in the page: {json}");
     for f in &figures {
         let cap = f["cap"].as_str().unwrap();
@@ -139,8 +181,14 @@ fn report_renders_every_figure_inside_its_box() {
             0,
             "{cap}: text outside the figure: {f}"
         );
+        assert_eq!(
+            f["overlaps"].as_array().unwrap().len(),
+            0,
+            "{cap}: text over other text: {}",
+            f["overlaps"]
+        );
     }
-    // For a person: the page, and Figure 11 (one panel wide) at a column.s width.
+    // For a person: the page, and every figure at its printed width.
     let shots = screenshot_dir();
     let page_png = shots.join("report.png");
     chromium(
@@ -151,25 +199,46 @@ fn report_renders_every_figure_inside_its_box() {
         &format!("file://{}", out.join("report.html").display()),
     );
     assert!(std::fs::metadata(&page_png).is_ok_and(|m| m.len() > 10_000));
-    // 85 mm at 96 px per inch: a printed column.
-    let column = out.join("column.html");
-    let svg = std::fs::read_to_string(out.join("figures/fig11_knnr_selection.svg")).unwrap();
-    std::fs::write(
-        &column,
-        format!("<!DOCTYPE html><body style=margin:0><div style=\"width:85mm\">{svg}</div><style>svg{{width:100%;height:auto}}</style>"),
-    )
-    .unwrap();
-    let column_png = shots.join("fig11_at_85mm.png");
-    chromium(
-        &[
-            "--window-size=330,700",
-            &format!("--screenshot={}", column_png.display()),
-        ],
-        &format!("file://{}", column.display()),
-    );
+    // One panel is one printed column (85 mm), two panels two columns; at
+    // 96 px per inch, drawn at twice the pixels for a sharp picture.
+    for entry in std::fs::read_dir(out.join("figures")).unwrap() {
+        let path = entry.unwrap().path();
+        let svg = std::fs::read_to_string(&path).unwrap();
+        let width_px: f64 = svg
+            .split("width=\"")
+            .nth(1)
+            .and_then(|w| w.split('"').next())
+            .and_then(|w| w.parse().ok())
+            .unwrap_or_else(|| panic!("{}: no width", path.display()));
+        let panels = (width_px / f64::from(tendon_ik::report::svg::PANEL_W)).round();
+        let column_px = (panels * 85.0 / 25.4 * 96.0).round();
+        let page = out.join("column.html");
+        std::fs::write(
+            &page,
+            format!("<!DOCTYPE html><body style=margin:0><div style=\"width:{column_px}px\">{svg}</div><style>svg{{width:100%;height:auto;display:block}}</style>"),
+        )
+        .unwrap();
+        let stem = path.file_stem().unwrap().to_string_lossy();
+        let png = shots.join(format!("{stem}_at_{}mm.png", panels * 85.0));
+        chromium(
+            &[
+                &format!(
+                    "--window-size={column_px},{}",
+                    (column_px * 0.75 * 2.0).round()
+                ),
+                "--force-device-scale-factor=2",
+                &format!("--screenshot={}", png.display()),
+            ],
+            &format!("file://{}", page.display()),
+        );
+        assert!(
+            std::fs::metadata(&png).is_ok_and(|m| m.len() > 5_000),
+            "{}",
+            png.display()
+        );
+    }
     eprintln!(
-        "screenshots: {} and {}",
-        page_png.display(),
-        column_png.display()
+        "screenshots: {} and the figures at print width beside it",
+        page_png.display()
     );
 }
