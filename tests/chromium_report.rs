@@ -204,12 +204,14 @@ fn report_renders_every_figure_inside_its_box() {
     for entry in std::fs::read_dir(out.join("figures")).unwrap() {
         let path = entry.unwrap().path();
         let svg = std::fs::read_to_string(&path).unwrap();
-        let width_px: f64 = svg
-            .split("width=\"")
-            .nth(1)
-            .and_then(|w| w.split('"').next())
-            .and_then(|w| w.parse().ok())
-            .unwrap_or_else(|| panic!("{}: no width", path.display()));
+        let attr = |name: &str| -> f64 {
+            svg.split(&format!(" {name}=\""))
+                .nth(1)
+                .and_then(|w| w.split('"').next())
+                .and_then(|w| w.parse().ok())
+                .unwrap_or_else(|| panic!("{}: no {name}", path.display()))
+        };
+        let (width_px, height_px) = (attr("width"), attr("height"));
         let panels = (width_px / f64::from(tendon_ik::report::svg::PANEL_W)).round();
         let column_px = (panels * 85.0 / 25.4 * 96.0).round();
         let page = out.join("column.html");
@@ -224,7 +226,7 @@ fn report_renders_every_figure_inside_its_box() {
             &[
                 &format!(
                     "--window-size={column_px},{}",
-                    (column_px * 0.75 * 2.0).round()
+                    (column_px * height_px / width_px).ceil()
                 ),
                 "--force-device-scale-factor=2",
                 &format!("--screenshot={}", png.display()),
