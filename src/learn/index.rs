@@ -10,15 +10,21 @@
 //! ball that is checked to hold at least k points. With `d1` the distance to the
 //! nearest point (kiddo's allocation-free `nearest_one`) and `s` the typical
 //! distance between neighbouring training points, the first ball has radius
-//! `sqrt(d1^2 + (k - 1) s^2)`: the k nearest of a query far outside the data lie on a
+//! `sqrt(d1^2 + (c f (k / 8)^g)^2)`: the k nearest of a query far outside the data lie on a
 //! cap around the nearest point, whose extra distance grows with the square of
 //! the cap's width, so a ball of `d1 + s` would sweep up a whole face of the
-//! data. If fewer than k points are inside, the `s` term doubles and the ball
-//! is searched again (rarely needed). `s` is the median distance from a sample
+//! data. If fewer than k points are inside, the second term doubles and the ball
+//! is searched again. `s` is the median distance from a sample
 //! of training points to their nearest other point, so curves of densely
 //! sampled points (the paper's collection protocol) get their own spacing
-//! rather than the bounding box's. The visited points go into a caller-owned
-//! sorted buffer of length k. Distances are recomputed here from the stored rows
+//! rather than the bounding box's; `f` is the same sample's median distance
+//! to their 8th nearest other point and `g` how their distances grow with the
+//! rank (about 1 along curves, 1/3 through a volume), so the first ball
+//! holds about k points whatever the data fill; `c` is a margin.
+//! Every point the tree scans costs time, so a ball several times too big
+//! is what a query with many neighbours pays for most. The visited points go into a caller-owned
+//! sorted buffer of length k. Distances are recomputed here, from the
+//! coordinates the tree's leaves hold (exact copies of the rows),
 //! with the same formula as the linear scan, and ties are broken by the lower
 //! training-row index, so the tree and the scan return the same neighbours bit
 //! for bit.
@@ -31,14 +37,27 @@ use kiddo::{Eytzinger, KdTree, SquaredEuclidean, VecOfArenas};
 /// them (the figures are in commit 81a8513, which chose 64).
 const BUCKET: usize = 64;
 
-const TWO: std::num::NonZeroUsize = std::num::NonZeroUsize::new(2).unwrap();
+/// The sampled rows' neighbours fetched at build time: the row itself and
+/// its [`FAR`] nearest other points (the nearest gives the spacing, the
+/// second and the last how fast the distances grow with the rank).
+const SAMPLE_N: std::num::NonZeroUsize = std::num::NonZeroUsize::new(FAR + 1).unwrap();
+
+/// The rank of the farther neighbour the growth of the distances is
+/// measured at, from the second (not the first: along a curve the first two
+/// lie one step away on either side, and the j-th at j / 2 steps).
+const FAR: usize = 8;
+
+/// The first ball's radius over the estimated distance of the k-th
+/// neighbour: that distance varies from query to query, and a ball that
+/// holds too few points is searched again at twice the radius.
+const MARGIN: f64 = 1.25;
 
 /// kiddo's immutable layout (Eytzinger-ordered stems, leaves in arenas)
 /// with [`BUCKET`] points per leaf, for `D` input dimensions.
 type TreeOf<const D: usize> =
     KdTree<f64, u32, Eytzinger, VecOfArenas<f64, u32, D, BUCKET>, D, BUCKET>;
 
-use crate::learn::data::{DataError, check_matrix};
+use crate::learn::data::{DataError, check_matrix, check_width};
 use crate::matrix::RowMatrix;
 
 /// Input dimensions from 1 up to this many are searched with a k-d tree; more
@@ -104,11 +123,15 @@ macro_rules! trees {
                 })
             }
 
-            /// Calls `visit` with the index of every point within squared radius
-            /// `radius_sq` of `query` (and possibly a few just outside it).
-            /// Returns false when this tree is the linear fallback.
+            /// Calls `visit` with the index and the coordinates of every point
+            /// within squared radius `radius_sq` of `query` (and possibly a few
+            /// just outside it). The coordinates come from the tree's own leaves,
+            /// which hold exact copies of the rows side by side, so the caller
+            /// need not fetch each visited row from the training matrix (a cache
+            /// miss per visited point, in training order). Returns false when
+            /// this tree is the linear fallback.
             #[inline]
-            fn visit_within(&self, query: &[f64], radius_sq: f64, visit: &mut impl FnMut(usize)) -> bool {
+            fn visit_within(&self, query: &[f64], radius_sq: f64, visit: &mut impl FnMut(usize, &[f64])) -> bool {
                 match self {
                     $(Tree::$variant(tree) => {
                         let mut q = [0.0; $dim];
@@ -116,27 +139,29 @@ macro_rules! trees {
                         tree.query(&q)
                             .within::<SquaredEuclidean<f64>>(radius_sq)
                             .unsorted()
-                            .visit(|hit| visit(hit.item as usize));
+                            .with_points()
+                            .visit(|hit| visit(hit.item as usize, &hit.point));
                         true
                     })*
                     Tree::Linear => false,
                 }
             }
 
-            /// The index of the second-nearest point to `query` (the nearest
-            /// other point when `query` is a training point), by kiddo's own
-            /// best-first search; fit-time only, as it allocates. None for the
-            /// linear fallback or a single point.
-            fn second_nearest(&self, query: &[f64]) -> Option<usize> {
+            /// The indices of the [`SAMPLE_N`] nearest points to `query`,
+            /// nearest first (the first is `query` itself when it is a
+            /// training point), by kiddo's own best-first search; fit-time
+            /// only, as it allocates. None for the linear fallback.
+            fn sample_neighbours(&self, query: &[f64]) -> Option<Vec<usize>> {
                 match self {
                     $(Tree::$variant(tree) => {
                         let mut q = [0.0; $dim];
                         q.copy_from_slice(query);
-                        tree.query(&q)
-                            .nearest_n::<SquaredEuclidean<f64>>(TWO)
+                        Some(tree.query(&q)
+                            .nearest_n::<SquaredEuclidean<f64>>(SAMPLE_N)
                             .execute()
-                            .get(1)
+                            .iter()
                             .map(|hit| hit.item as usize)
+                            .collect())
                     })*
                     Tree::Linear => None,
                 }
@@ -159,6 +184,14 @@ macro_rules! trees {
 
 trees!(D1 => 1, D2 => 2, D3 => 3, D4 => 4, D5 => 5, D6 => 6, D7 => 7, D8 => 8);
 
+/// How a query's neighbours are found: through the tree (or the scan where
+/// there is no tree), or always by the linear scan, the tree's oracle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Search {
+    Tree,
+    Scan,
+}
+
 /// Exact nearest-neighbour search over `n x d` points (rows are points).
 pub struct NeighbourIndex {
     points: RowMatrix,
@@ -166,6 +199,12 @@ pub struct NeighbourIndex {
     /// A positive length of the order of the distance between neighbouring
     /// points: the first guess for how far beyond the nearest point the k-th lies.
     spacing: f64,
+    /// The typical distance from a training point to its [`FAR`]-th nearest
+    /// other point, and how the distance to the j-th grows with j, as the
+    /// exponent `g` of `j^g` (1 / the dimension the points fill: 1 along
+    /// curves, 1/3 through a volume): the j-th lies about `far (j / FAR)^g` away.
+    far: f64,
+    growth: f64,
 }
 
 impl Clone for NeighbourIndex {
@@ -177,6 +216,8 @@ impl Clone for NeighbourIndex {
             points: self.points.clone(),
             tree,
             spacing: self.spacing,
+            far: self.far,
+            growth: self.growth,
         }
     }
 }
@@ -228,10 +269,16 @@ impl NeighbourIndex {
         let tree = Tree::build(&points)?;
         let mut index = Self {
             spacing: bounding_box_spacing(&points),
+            far: 0.0,
+            growth: DEFAULT_GROWTH,
             points,
             tree,
         };
-        index.spacing = index.sampled_spacing().unwrap_or(index.spacing);
+        let (spacing, reach) = index.sampled_spacing();
+        index.spacing = spacing.unwrap_or(index.spacing);
+        // Without a measured growth, the j-th is taken `spacing sqrt(j - 1)` away.
+        (index.far, index.growth) =
+            reach.unwrap_or((index.spacing * ((FAR - 1) as f64).sqrt(), DEFAULT_GROWTH));
         Ok(index)
     }
 
@@ -279,18 +326,27 @@ impl NeighbourIndex {
             return;
         };
         let d1_sq = dist_sq(query, self.points.row(first));
-        let mut spread_sq = (k - 1) as f64 * self.spacing * self.spacing;
+        // The k-th nearest of a query inside the data lies about
+        // `far (k / FAR)^growth` beyond the nearest; for a query far outside,
+        // the k nearest lie on a cap around the nearest point whose extra
+        // distance grows with the square of the cap's width, hence the sum of squares.
+        let reach = if k == 1 {
+            0.0
+        } else {
+            MARGIN * self.far * (k as f64 / FAR as f64).powf(self.growth)
+        };
+        let mut spread_sq = reach * reach;
         loop {
             out.fill(Neighbour::EMPTY);
             let r_sq = d1_sq + spread_sq;
             let mut inside = 0usize;
-            let points = &self.points;
             // The tree's radius is inflated a hair so that rounding differences
             // between kiddo's distance and ours never hide a point that is inside
-            // by our measure; `inside` counts by our measure only.
+            // by our measure; `inside` counts by our measure only, computed on
+            // the same values the linear scan sees.
             self.tree
-                .visit_within(query, r_sq * (1.0 + 1e-9), &mut |i| {
-                    let d = dist_sq(query, points.row(i));
+                .visit_within(query, r_sq * (1.0 + 1e-9), &mut |i: usize, point: &[f64]| {
+                    let d = dist_sq(query, point);
                     if d <= r_sq {
                         inside += 1;
                     }
@@ -309,28 +365,71 @@ impl NeighbourIndex {
         }
     }
 
+    /// The `out.len()` nearest points to `query` by `search`: the one step
+    /// that gathers neighbours for the KNN and LWR predictions, their
+    /// variances and their oracles. Same contract as [`Self::k_nearest_into`].
+    #[inline]
+    pub fn gather(&self, query: &[f64], out: &mut [Neighbour], search: Search) {
+        match search {
+            Search::Tree => self.k_nearest_into(query, out),
+            Search::Scan => self.k_nearest_linear_into(query, out),
+        }
+    }
+
+    /// Refuses a batch of queries of the wrong width or with a non-finite
+    /// value, naming its row and column.
+    pub fn check_queries(&self, queries: &RowMatrix) -> Result<(), DataError> {
+        check_width("queries", queries, self.dim())?;
+        check_matrix("queries", queries)
+    }
+
     /// The median distance from up to 64 evenly spread training points to
-    /// their nearest other point, ignoring duplicates; None if all coincide.
-    fn sampled_spacing(&self) -> Option<f64> {
+    /// their nearest other point, ignoring duplicates (None if all
+    /// coincide), and from the medians of their distances to their second
+    /// and [`FAR`]-th nearest other points, `far` and the growth exponent
+    /// (None without a tree, or with fewer points or no growth to measure).
+    fn sampled_spacing(&self) -> (Option<f64>, Option<(f64, f64)>) {
         let n = self.len();
         let m = n.min(64);
-        let mut d: Vec<f64> = (0..m)
-            .filter_map(|j| {
-                let row = self.points.row(j * n / m);
-                let d_sq = match self.tree.second_nearest(row) {
-                    Some(i) => dist_sq(row, self.points.row(i)),
-                    None => {
-                        let mut two = [Neighbour::EMPTY; 2];
-                        self.k_nearest_into(row, &mut two[..n.min(2)]);
-                        two[1].dist_sq
+        let mut near = Vec::with_capacity(m);
+        let mut second = Vec::with_capacity(m);
+        let mut far = Vec::with_capacity(m);
+        for j in 0..m {
+            let row = self.points.row(j * n / m);
+            let d_sq = match self.tree.sample_neighbours(row) {
+                Some(nb) => {
+                    let d = |r: usize| nb.get(r).map(|&i| dist_sq(row, self.points.row(i)).sqrt());
+                    if let (Some(a), Some(b)) = (d(2), d(FAR)) {
+                        second.push(a);
+                        far.push(b);
                     }
-                };
-                let d = d_sq.sqrt();
-                (d > 0.0 && d.is_finite()).then_some(d)
-            })
-            .collect();
-        d.sort_by(f64::total_cmp);
-        d.get(d.len() / 2).copied()
+                    nb.get(1).map_or(f64::NAN, |&i| dist_sq(row, self.points.row(i)))
+                }
+                None => {
+                    let mut two = [Neighbour::EMPTY; 2];
+                    self.k_nearest_into(row, &mut two[..n.min(2)]);
+                    two[1].dist_sq
+                }
+            };
+            let d = d_sq.sqrt();
+            if d > 0.0 && d.is_finite() {
+                near.push(d);
+            }
+        }
+        let median = |d: &mut Vec<f64>| {
+            d.sort_by(f64::total_cmp);
+            d.get(d.len() / 2).copied()
+        };
+        let spacing = median(&mut near);
+        let reach = match (median(&mut second), median(&mut far)) {
+            // (FAR / 2)^g = far / second.
+            (Some(a), Some(b)) if a > 0.0 && b > a => {
+                let g = (b / a).ln() / (FAR as f64 / 2.0).ln();
+                Some((b, g.clamp(1.0 / MAX_TREE_DIM as f64, 1.0)))
+            }
+            _ => None,
+        };
+        (spacing, reach)
     }
 
     /// The linear-scan oracle for [`Self::k_nearest_into`]: same contract, same
@@ -348,6 +447,11 @@ impl NeighbourIndex {
         }
     }
 }
+
+/// The growth exponent when the sample cannot measure one: the square root
+/// (between a curve's 1 and a volume's 1/3) the search used before it
+/// measured one.
+const DEFAULT_GROWTH: f64 = 0.5;
 
 /// The edge of a cube holding one point on average within the bounding box,
 /// using only the axes along which the points spread; 1 when all points
@@ -472,6 +576,38 @@ mod tests {
         assert_eq!(idx.spacing, expected);
         // Far below the bounding box's guess: the points lie on curves.
         assert!(idx.spacing < 0.5 * bounding_box_spacing(idx.points()));
+    }
+
+    /// Along a curve the distance to the j-th nearest point grows as j,
+    /// through a volume as the cube root of j: the first ball is sized by
+    /// what the sample measures, not by one law for all data.
+    #[test]
+    fn the_growth_of_neighbour_distances_follows_the_dimension_the_points_fill() {
+        let curve: Vec<[f64; 3]> = (0..2000)
+            .map(|i| {
+                let t = i as f64 * 0.003;
+                [t.cos(), t.sin(), 0.2 * t]
+            })
+            .collect();
+        let idx = NeighbourIndex::new(RowMatrix::from_rows(3, &curve).unwrap()).unwrap();
+        assert!((idx.growth - 1.0).abs() < 0.1, "curve: {}", idx.growth);
+        // Uniform in a cube: volume-filling.
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let cube: Vec<[f64; 3]> = (0..5000)
+            .map(|_| std::array::from_fn(|_| rng.random_range(0.0..16.0)))
+            .collect();
+        let idx = NeighbourIndex::new(RowMatrix::from_rows(3, &cube).unwrap()).unwrap();
+        assert!(
+            idx.growth > 0.25 && idx.growth < 0.5,
+            "volume: {}",
+            idx.growth
+        );
+        for q in [[7.5, 7.5, 7.5], [0.1, 15.0, 3.3], [-9.0, 30.0, 8.0]] {
+            for k in [1, 24, 200] {
+                assert_tree_matches_scan(&idx, &q, k);
+            }
+        }
     }
 
     #[test]

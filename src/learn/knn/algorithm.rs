@@ -5,8 +5,8 @@ use serde::{Deserialize, Serialize};
 
 use super::errors::KnnError;
 use super::hyperparams::{KnnParams, KnnValidParams, MAX_K, Weights};
-use crate::learn::data::{check_matrix, check_paired, check_width};
-use crate::learn::index::{Neighbour, NeighbourIndex};
+use crate::learn::data::{check_paired, check_width};
+use crate::learn::index::{Neighbour, NeighbourIndex, Search};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -95,29 +95,24 @@ impl Knn {
     /// The same prediction as [`Regressor::predict_into`], found by scanning
     /// every training row instead of the tree: the test oracle.
     pub fn predict_brute_into(&self, input: &[f64], output: &mut [f64]) {
-        self.predict_with(self.params.k(), input, output, true);
+        self.predict_with(self.params.k(), input, output, Search::Scan);
     }
 
     /// Checked batch prediction: `inputs` is `n x d_in`, the result `n x d_out`.
     /// Refuses a wrong width or a non-finite value, naming its row and column.
     pub fn try_predict_batch(&self, inputs: &RowMatrix) -> Result<RowMatrix, KnnError> {
-        check_width("queries", inputs, self.n_inputs())?;
-        check_matrix("queries", inputs)?;
+        self.index.check_queries(inputs)?;
         Ok(self.predict_batch(inputs))
     }
 
-    fn predict_with(&self, k: usize, input: &[f64], output: &mut [f64], brute: bool) {
+    fn predict_with(&self, k: usize, input: &[f64], output: &mut [f64], search: Search) {
         if input.iter().any(|v| !v.is_finite()) {
             output.fill(f64::NAN);
             return;
         }
         let mut buf = [Neighbour::EMPTY; MAX_K];
         let nb = &mut buf[..k];
-        if brute {
-            self.index.k_nearest_linear_into(input, nb);
-        } else {
-            self.index.k_nearest_into(input, nb);
-        }
+        self.index.gather(input, nb, search);
         self.combine(nb, output);
     }
 
@@ -177,10 +172,10 @@ impl Knn {
     /// Like [`Regressor::predict_variance_into`], the neighbours found by
     /// scanning every training row: the test oracle.
     pub fn predict_variance_brute_into(&self, input: &[f64], variance: &mut [f64]) {
-        self.variance_with(input, variance, true);
+        self.variance_with(input, variance, Search::Scan);
     }
 
-    fn variance_with(&self, input: &[f64], variance: &mut [f64], brute: bool) {
+    fn variance_with(&self, input: &[f64], variance: &mut [f64], search: Search) {
         if input.iter().any(|v| !v.is_finite()) {
             variance.fill(f64::NAN);
             return;
@@ -188,11 +183,7 @@ impl Knn {
         let k = self.params.k();
         let mut buf = [Neighbour::EMPTY; MAX_K];
         let nb = &mut buf[..k];
-        if brute {
-            self.index.k_nearest_linear_into(input, nb);
-        } else {
-            self.index.k_nearest_into(input, nb);
-        }
+        self.index.gather(input, nb, search);
         let d_out = variance.len();
         if d_out <= MAX_STACK_OUTPUTS {
             let mut mean = [0.0; MAX_STACK_OUTPUTS];
@@ -228,7 +219,7 @@ impl Regressor for Knn {
     /// A non-finite query writes NaN (use [`Knn::try_predict_batch`] to have
     /// it refused instead).
     fn predict_into(&self, input: &[f64], output: &mut [f64]) {
-        self.predict_with(self.params.k(), input, output, false);
+        self.predict_with(self.params.k(), input, output, Search::Tree);
     }
 
     /// The weighted spread of the k neighbours' outputs about the
@@ -237,7 +228,7 @@ impl Regressor for Knn {
     /// output, has the spread of the rows sharing its input: usually 0).
     /// Allocates nothing for up to 16 outputs.
     fn predict_variance_into(&self, input: &[f64], variance: &mut [f64]) -> bool {
-        self.variance_with(input, variance, false);
+        self.variance_with(input, variance, Search::Tree);
         true
     }
 
@@ -301,7 +292,7 @@ pub fn sweep_k(
             let mut sq = vec![0.0; model.n_outputs()];
             let mut pred = vec![0.0; model.n_outputs()];
             for (x, y) in val_in.rows().zip(val_out.rows()) {
-                model.predict_with(k, x, &mut pred, false);
+                model.predict_with(k, x, &mut pred, Search::Tree);
                 for ((s, p), t) in sq.iter_mut().zip(&pred).zip(y) {
                     *s += (p - t) * (p - t);
                 }

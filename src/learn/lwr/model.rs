@@ -6,8 +6,8 @@ use serde::{Deserialize, Serialize};
 use super::errors::LwrError;
 use super::hyperparams::{LwrParams, LwrValidParams, MAX_K};
 use super::local_fit::{LocalFit, MAX_WIDTH};
-use crate::learn::data::{check_matrix, check_paired, check_row, check_width};
-use crate::learn::index::{Neighbour, NeighbourIndex};
+use crate::learn::data::{check_paired, check_row};
+use crate::learn::index::{Neighbour, NeighbourIndex, Search};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -107,14 +107,13 @@ impl Lwr {
     /// The same prediction as [`Regressor::predict_into`] with the neighbours
     /// found by scanning every training row instead of the tree: the oracle.
     pub fn predict_brute_into(&self, input: &[f64], output: &mut [f64]) {
-        self.predict_with(self.params.k(), input, output, true);
+        self.predict_with(self.params.k(), input, output, Search::Scan);
     }
 
     /// Checked batch prediction: `inputs` is `n x d_in`, the result `n x d_out`.
     /// Refuses a wrong width or a non-finite value, naming its row and column.
     pub fn try_predict_batch(&self, inputs: &RowMatrix) -> Result<RowMatrix, LwrError> {
-        check_width("queries", inputs, self.n_inputs())?;
-        check_matrix("queries", inputs)?;
+        self.index.check_queries(inputs)?;
         Ok(self.predict_batch(inputs))
     }
 
@@ -138,21 +137,17 @@ impl Lwr {
         }
         let mut buf = [Neighbour::EMPTY; MAX_K];
         let nb = &mut buf[..self.params.k()];
-        self.index.k_nearest_into(input, nb);
+        self.index.gather(input, nb, Search::Tree);
         LocalFit::new(&self.params, self.index.points(), &self.outputs, nb, true)
             .jacobian_into(jac);
         Ok(())
     }
 
     /// The local fit of `input` on its `k` nearest rows (`k <= params.k()`).
-    pub(super) fn local_fit(&self, k: usize, input: &[f64], brute: bool) -> LocalFit {
+    pub(super) fn local_fit(&self, k: usize, input: &[f64], search: Search) -> LocalFit {
         let mut buf = [Neighbour::EMPTY; MAX_K];
         let nb = &mut buf[..k];
-        if brute {
-            self.index.k_nearest_linear_into(input, nb);
-        } else {
-            self.index.k_nearest_into(input, nb);
-        }
+        self.index.gather(input, nb, search);
         self.fit_on(nb)
     }
 
@@ -171,12 +166,12 @@ impl Lwr {
         &self.index
     }
 
-    fn predict_with(&self, k: usize, input: &[f64], output: &mut [f64], brute: bool) {
+    fn predict_with(&self, k: usize, input: &[f64], output: &mut [f64], search: Search) {
         if input.iter().any(|v| !v.is_finite()) {
             output.fill(f64::NAN);
             return;
         }
-        self.local_fit(k, input, brute).predict_into(input, output);
+        self.local_fit(k, input, search).predict_into(input, output);
     }
 }
 
@@ -192,7 +187,7 @@ impl Regressor for Lwr {
     /// The local fit's value at the query. Allocates nothing. A non-finite
     /// query writes NaN (use [`Lwr::try_predict_batch`] to have it refused).
     fn predict_into(&self, input: &[f64], output: &mut [f64]) {
-        self.predict_with(self.params.k(), input, output, false);
+        self.predict_with(self.params.k(), input, output, Search::Tree);
     }
 
     /// The local fit's predictive variance (see [`Lwr::variance_into`]).

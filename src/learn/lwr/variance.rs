@@ -22,7 +22,7 @@
 use super::hyperparams::MAX_K;
 use super::local_fit::{LocalFit, MAX_WIDTH};
 use super::model::Lwr;
-use crate::learn::index::Neighbour;
+use crate::learn::index::{Neighbour, Search};
 
 impl Lwr {
     /// Writes the per-output predictive variance at `input` (finite,
@@ -31,7 +31,7 @@ impl Lwr {
     pub fn variance_into(&self, input: &[f64], variance: &mut [f64]) {
         let mut buf = [Neighbour::EMPTY; MAX_K];
         let nb = &mut buf[..self.params().k()];
-        self.index().k_nearest_into(input, nb);
+        self.index().gather(input, nb, Search::Tree);
         let fit = self.fit_on(nb);
         self.variance_of(&fit, input, nb, variance);
     }
