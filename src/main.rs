@@ -9,6 +9,9 @@ fn main() -> ExitCode {
     // First thing, so a signal during long work (before any write) also exits
     // with 128 + its number and removes whatever temp file is in flight.
     tendon_ik::fsutil::cleanup::install_signal_cleanup();
+    // The worker threads start while the arguments are parsed and the data
+    // read, instead of inside the first fit (see `learn::threads`).
+    tendon_ik::learn::threads::start_worker_threads();
     match cli::run() {
         Ok(code) => code,
         // `tendon-ik ... | head` closes stdout early: what was asked for has

@@ -22,6 +22,7 @@ pub mod metrics;
 pub mod model;
 pub mod novelty;
 pub mod select;
+pub mod threads;
 pub mod uncertainty;
 
 use rayon::prelude::*;
