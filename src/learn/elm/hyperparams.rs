@@ -63,8 +63,10 @@ pub enum Activation {
 ///   exactly affine data is fitted exactly whatever the hidden layer. Files written before the field
 ///   existed read as false, and a false value is not written.
 /// - `block_rows`: at most this many rows of H are computed at a time
-///   (default 1024; the rows are split into equal blocks); memory is
-///   O(block_rows x n_hidden) whatever the number of training rows.
+///   (default 1024; the rows are split into equal blocks), or twice the
+///   width of `[H | Y]` when that is more (a block's Gram matrix holds
+///   that width squared anyway); memory is O(block_rows x n_hidden +
+///   n_hidden^2) whatever the number of training rows.
 ///
 /// ```
 /// use tendon_ik::learn::ParamGuard;

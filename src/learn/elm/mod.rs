@@ -48,6 +48,7 @@ mod ensemble;
 mod errors;
 mod hyperparams;
 mod layers;
+mod llt;
 mod model;
 mod packed;
 mod ridge;

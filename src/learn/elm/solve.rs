@@ -2,8 +2,8 @@
 //! refined normal equations with a QR fallback, or ridge by Cholesky.
 //!
 //! The solve works in nalgebra's `DMatrix` from the Gram sums to beta:
-//! the Cholesky factorisation of the default solve and the SVD of the
-//! fallback are nalgebra's; faer's QR is called on a buffer of its own
+//! the SVD of the fallback is nalgebra's, the Cholesky factorisation
+//! faer's (see [`Llt`]); faer's QR is called on a buffer of its own
 //! inside [`r_factor`], and the result becomes a [`RowMatrix`] only at the
 //! end, for the fitted model.
 
@@ -14,6 +14,7 @@ use nalgebra::DMatrix;
 
 use super::errors::ElmError;
 use super::layers::Layers;
+use super::llt::Llt;
 use super::packed::{BLOCK, OUTPUT_GROUP};
 use super::stream::{Augmented, augmented_block, gram_block, residual_block};
 use crate::matrix::RowMatrix;
@@ -89,9 +90,10 @@ pub(super) fn solve_refined(aug: &Augmented) -> Option<DMatrix<f64>> {
     let (l, m) = (aug.hidden.n_hidden(), aug.outputs.n_cols());
     let nc = aug.hidden.packed.n_chunks;
     let (g, c) = normal_equations(aug);
-    let chol = g.cholesky()?;
-    let diag = chol.l_dirty().diagonal();
-    let (dmax, dmin) = (diag.max(), diag.min());
+    let chol = Llt::new(&g)?;
+    let diag = chol.diagonal();
+    let dmax = diag.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let dmin = diag.iter().copied().fold(f64::INFINITY, f64::min);
     // cond(G) >= (dmax / dmin)^2: past 1 / (16 eps) refinement cannot converge.
     if dmin.is_nan() || dmin <= 0.0 || (dmax / dmin).powi(2) * 16.0 * f64::EPSILON > 1.0 {
         return None;
@@ -260,9 +262,7 @@ fn ridge_design(aug: &Augmented, k: usize, ridge: f64) -> Result<DMatrix<f64>, E
     for i in 0..g.nrows() {
         g[(i, i)] += ridge;
     }
-    let chol = g
-        .cholesky()
-        .ok_or(ElmError::NotPositiveDefinite { ridge })?;
+    let chol = Llt::new(&g).ok_or(ElmError::NotPositiveDefinite { ridge })?;
     Ok(chol.solve(&c))
 }
 

@@ -258,12 +258,18 @@ impl<'a> Augmented<'a> {
         block_rows: usize,
     ) -> Self {
         let (l, m) = (hidden.n_hidden(), outputs.n_cols());
+        // Every block sums into a partial Gram matrix of (L + m)^2 values
+        // (and the QR fallback factors each block padded to that many rows),
+        // so blocks far shorter than `[H | Y]` is wide spend more on
+        // allocating, zeroing and adding partials, or factoring padding,
+        // than on their rows. The floor depends on the shapes alone.
+        let rows = block_rows.max(2 * (l + m));
         Self {
             hidden,
             inputs,
             outputs,
             width: (l + m).div_ceil(BLOCK),
-            blocks: blocks(inputs.n_rows(), block_rows),
+            blocks: blocks(inputs.n_rows(), rows),
         }
     }
 
@@ -402,6 +408,24 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Blocks far shorter than `[H | Y]` is wide would each carry a whole
+    /// partial Gram matrix: the block size has a floor of twice the width,
+    /// and the sums stay the plain ones.
+    #[test]
+    fn blocks_are_at_least_twice_as_long_as_h_and_y_are_wide() {
+        let x = queries(700);
+        let y = targets(&x);
+        let layers = layers(Activation::Sigmoid, 0);
+        // 11 neurons and 2 outputs: blocks of up to 26 rows, not 4.
+        let narrow = Augmented::new(&layers, &x, &y, 4);
+        assert_eq!(narrow.blocks.len(), 700usize.div_ceil(26));
+        assert!(narrow.blocks.iter().all(|&(_, rows)| rows > 20));
+        let (g, c) = normal_equations(&narrow);
+        let (g1, c1) = normal_equations(&Augmented::new(&layers, &x, &y, 1024));
+        assert!((&g - &g1).amax() < 1e-12 * g1.amax());
+        assert!((&c - &c1).amax() < 1e-12 * c1.amax());
     }
 
     #[test]
