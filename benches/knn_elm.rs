@@ -11,7 +11,7 @@
 use divan::{AllocProfiler, Bencher, black_box};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use tendon_ik::learn::elm::ElmParams;
+use tendon_ik::learn::elm::{ElmParams, RidgeCriterion};
 use tendon_ik::learn::knn::KnnParams;
 use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
@@ -139,12 +139,35 @@ mod elm {
     }
 
     /// Issue 19's target: 1600 hidden on 27,000 rows, the top of the
-    /// default search, with the ridge the search gives it and without.
-    #[divan::bench(args = [0.0, 1e-6], sample_count = 3, sample_size = 1)]
-    fn fit_27k_1600_hidden(bencher: Bencher, ridge: f64) {
+    /// default search, with the ridge the search gives it (normal
+    /// equations and Cholesky) ...
+    #[divan::bench(sample_count = 3, sample_size = 1)]
+    fn fit_27k_1600_hidden_ridge(bencher: Bencher) {
         let (x, y) = data(27_000, 1);
-        let params = ElmParams::new(1600).ridge(ridge).check().unwrap();
+        let params = ElmParams::new(1600).ridge(1e-6).check().unwrap();
         bencher.bench(|| params.fit(black_box(&x), black_box(&y)).unwrap());
+    }
+
+    /// ... and without a ridge, where 1600 sigmoids of 3 inputs make H too
+    /// ill-conditioned for the normal equations and the fit solves by QR.
+    #[divan::bench(sample_count = 3, sample_size = 1)]
+    fn fit_27k_1600_hidden_least_squares(bencher: Bencher) {
+        let (x, y) = data(27_000, 1);
+        let params = ElmParams::new(1600).check().unwrap();
+        bencher.bench(|| params.fit(black_box(&x), black_box(&y)).unwrap());
+    }
+
+    /// The ridge chosen by GCV for the same layer: one Gram pass and one
+    /// eigendecomposition serve every penalty of the grid.
+    #[divan::bench(sample_count = 3, sample_size = 1)]
+    fn ridge_path_27k_1600_hidden_gcv(bencher: Bencher) {
+        let (x, y) = data(27_000, 1);
+        let params = ElmParams::new(1600).check().unwrap();
+        bencher.bench(|| {
+            params
+                .ridge_path(black_box(&x), black_box(&y), RidgeCriterion::Gcv)
+                .unwrap()
+        });
     }
 
     #[divan::bench]
