@@ -111,10 +111,12 @@ def by_name(side):
     return {l["name"]: l for l in side["learners"]}
 
 
-def pair_table(ours, peer, fit_information=None):
+def pair_table(ours, peer, fit_information=None, ours_single=None):
     """The pair's table rows and its checks `(row, ok, measured, ratio, target)`;
     with `fit_information` (why the fit target does not apply) the fit row is
-    shown for information and its check has `ok` None."""
+    shown for information and its check has `ok` None. `ours_single` is the
+    same learner run with one rayon thread (RAYON_NUM_THREADS=1), compared
+    with the same peer fit (which ran on the BLAS threads listed above)."""
     rows = []
     fit_ratio = peer["fit_s"] / ours["fit_s"]
     batch_ratio = peer["batch_s"] / ours["batch_s"]
@@ -128,6 +130,13 @@ def pair_table(ours, peer, fit_information=None):
     rows.append(f"| fit (18,000 rows) | {fmt_time(ours['fit_s'])} | {fmt_time(peer['fit_s'])} | "
                 f"{fmt_ratio(fit_ratio)} | {fit_target} | {fit_verdict} |")
     checks.append(("fit", fit_ok, fmt_ratio(fit_ratio), fit_ratio, FIT_TARGET))
+    if ours_single:
+        single_ratio = peer["fit_s"] / ours_single["fit_s"]
+        single_ok = None if fit_information else single_ratio >= FIT_TARGET
+        single_verdict = "" if fit_information else verdict(single_ok, single_ratio, FIT_TARGET)
+        rows.append(f"| fit, ours on one thread | {fmt_time(ours_single['fit_s'])} | {fmt_time(peer['fit_s'])} | "
+                    f"{fmt_ratio(single_ratio)} | {fit_target} | {single_verdict} |")
+        checks.append(("fit, ours on one thread", single_ok, fmt_ratio(single_ratio), single_ratio, FIT_TARGET))
     rows.append(f"| batch predict (2,000 queries) | {fmt_time(ours['batch_s'])} | {fmt_time(peer['batch_s'])} | "
                 f"{fmt_ratio(batch_ratio)} | ≥ {BATCH_TARGET:g}x | {verdict(batch_ratio >= BATCH_TARGET, batch_ratio, BATCH_TARGET)} |")
     checks.append(("batch", batch_ratio >= BATCH_TARGET, fmt_ratio(batch_ratio), batch_ratio, BATCH_TARGET))
@@ -236,12 +245,15 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--rust", required=True, nargs="+", help="the Rust side's JSON, one per round")
     ap.add_argument("--peers", required=True, nargs="+", help="the Python side's JSON, one per round")
+    ap.add_argument("--rust-single", nargs="*", default=[],
+                    help="the Rust side run with RAYON_NUM_THREADS=1, one per round (optional)")
     ap.add_argument("--scaling", required=True)
     ap.add_argument("--run-info", required=True)
     ap.add_argument("--out", required=True)
     args = ap.parse_args()
     rust = merge_rounds(args.rust)
     peers = merge_rounds(args.peers)
+    single = by_name(merge_rounds(args.rust_single)) if args.rust_single else {}
     sc = json.load(open(args.scaling))
     info = json.load(open(args.run_info))
     m = machine()
@@ -319,6 +331,9 @@ def main():
         "a single query is one thread. The peers run with their defaults and the BLAS threads chosen above, so "
         "scikit-learn's KNN queries run on one thread (`n_jobs=None`); the KNN table also shows its batch with "
         "`n_jobs` set to the core count, for information."
+        + (" Each round also ran the Rust side with `RAYON_NUM_THREADS=1`: the \"fit, ours on one thread\" rows "
+           "compare that fit with the same peer fit, since a shared host slows a two-thread fit more than a "
+           "one-thread one." if args.rust_single else "")
     )
     md.append(
         f"- Single query: Rust, the median over at least {r['query_passes']} passes of the mean time of one `Regressor::predict_into` call "
@@ -344,7 +359,7 @@ def main():
         if o not in ours or pname not in theirs:
             continue
         information = OTHER_HYPERPARAMETERS.get(label)
-        table, checks = pair_table(ours[o], theirs[pname], information)
+        table, checks = pair_table(ours[o], theirs[pname], information, single.get(o))
         for what, ok, measured, ratio, target in checks:
             shown = information if ok is None else verdict(ok, ratio, target)
             summary.append(f"| {label} | {what} | {measured} | {shown} |")
@@ -421,9 +436,28 @@ def main():
     md.append("")
     md.append("![fit and query time against training rows](docs/figures/scaling.svg)")
     md.append("")
+    md += foreign_sections(args.out, md)
     with open(args.out + ".tmp", "w") as f:
         f.write("\n".join(md))
     os.replace(args.out + ".tmp", args.out)
+
+
+def foreign_sections(path, md):
+    """The `## ` sections of the file at `path` that this script does not
+    write (another workflow's, such as the measured robots' accuracy), as
+    they stand, so that regenerating the speed sections keeps them."""
+    if not os.path.exists(path):
+        return []
+    ours = {line for line in md if line.startswith("## ")}
+    kept, keep = [], False
+    for line in open(path).read().split("\n"):
+        if line.startswith("## "):
+            keep = line not in ours
+        if keep:
+            kept.append(line)
+    if kept and kept[-1] != "":
+        kept.append("")
+    return kept
 
 
 if __name__ == "__main__":

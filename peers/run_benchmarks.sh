@@ -65,6 +65,7 @@ else
   py_env=(env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE)
 fi
 rust_json=()
+rust_single_json=()
 peers_json=()
 load_rust=()
 load_python=()
@@ -74,6 +75,11 @@ for round in $(seq 1 "$rounds"); do
   "$bin/examples/peer_bench" run --train "$work/train.csv" --test "$work/test.csv" \
     --out "$work/rust.$round.json" "${rust_args[@]}"
   rust_json+=("$work/rust.$round.json")
+
+  echo "== Rust side on one thread (round $round of $rounds)"
+  RAYON_NUM_THREADS=1 "$bin/examples/peer_bench" run --train "$work/train.csv" --test "$work/test.csv" \
+    --out "$work/rust1.$round.json" "${rust_args[@]}"
+  rust_single_json+=("$work/rust1.$round.json")
 
   echo "== Python side (round $round of $rounds)"
   load_python+=("$(cut -d' ' -f1-3 /proc/loadavg)")
@@ -100,5 +106,6 @@ json.dump({
 }, open(sys.argv[1], "w"))
 EOF
 "$py" peers/compose_benchmarks.py --rust "${rust_json[@]}" --peers "${peers_json[@]}" \
+  --rust-single "${rust_single_json[@]}" \
   --scaling "$work/scaling.json" --run-info "$work/run.json" --out "$out_md"
 echo "== wrote $out_md and $svg"
