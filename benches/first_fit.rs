@@ -110,7 +110,9 @@ fn main() {
         .and_then(|i| args.get(i + 1)?.parse().ok())
         .unwrap_or(9);
     let exe = std::env::current_exe().expect("own path");
-    println!("learner mode  first_ms second_ms ratio first_faults second_faults pool_ms (medians of {runs} fresh processes)");
+    println!(
+        "learner mode  first_ms second_ms ratio first_faults second_faults pool_ms (medians of {runs} fresh processes)"
+    );
     for learner in ["elm", "knn", "lwr"] {
         for mode in ["cold", "start", "pool"] {
             let mut cols: [Vec<f64>; 5] = Default::default();

@@ -344,8 +344,10 @@ impl NeighbourIndex {
             // between kiddo's distance and ours never hide a point that is inside
             // by our measure; `inside` counts by our measure only, computed on
             // the same values the linear scan sees.
-            self.tree
-                .visit_within(query, r_sq * (1.0 + 1e-9), &mut |i: usize, point: &[f64]| {
+            self.tree.visit_within(
+                query,
+                r_sq * (1.0 + 1e-9),
+                &mut |i: usize, point: &[f64]| {
                     let d = dist_sq(query, point);
                     if d <= r_sq {
                         inside += 1;
@@ -357,7 +359,8 @@ impl NeighbourIndex {
                             index: i,
                         },
                     );
-                });
+                },
+            );
             if inside >= k || inside >= self.len() {
                 return;
             }
@@ -403,7 +406,8 @@ impl NeighbourIndex {
                         second.push(a);
                         far.push(b);
                     }
-                    nb.get(1).map_or(f64::NAN, |&i| dist_sq(row, self.points.row(i)))
+                    nb.get(1)
+                        .map_or(f64::NAN, |&i| dist_sq(row, self.points.row(i)))
                 }
                 None => {
                     let mut two = [Neighbour::EMPTY; 2];

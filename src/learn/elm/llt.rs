@@ -4,7 +4,9 @@
 //! solves make of it.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
-use faer::linalg::cholesky::llt::factor::{LltRegularization, cholesky_in_place, cholesky_in_place_scratch};
+use faer::linalg::cholesky::llt::factor::{
+    LltRegularization, cholesky_in_place, cholesky_in_place_scratch,
+};
 use faer::linalg::cholesky::llt::solve::solve_in_place_with_conj;
 use faer::{Conj, Mat, Par};
 use nalgebra::DMatrix;
@@ -75,7 +77,11 @@ mod tests {
         let b = DMatrix::from_fn(n, 2, |i, j| (i as f64 + 1.0) / (j as f64 + 2.0));
         let ours = Llt::new(&g).unwrap().solve(&b);
         let theirs = g.clone().cholesky().unwrap().solve(&b);
-        assert!((&ours - &theirs).amax() < 1e-12 * theirs.amax(), "{}", (&ours - &theirs).amax());
+        assert!(
+            (&ours - &theirs).amax() < 1e-12 * theirs.amax(),
+            "{}",
+            (&ours - &theirs).amax()
+        );
         assert!((&g * &ours - &b).amax() < 1e-10 * b.amax());
         let mut bad = g;
         bad[(3, 3)] = -1.0;
