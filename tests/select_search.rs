@@ -6,7 +6,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::model::Hyperparameters;
-use tendon_ik::learn::select::{ModelKind, Search, Stop, ValidationSplit, search};
+use tendon_ik::learn::select::{ModelKind, Search, Stop, Validation, ValidationSplit, search};
 use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
@@ -89,7 +89,7 @@ fn k_fold_search_is_deterministic_per_seed() {
     let (x, y) = smooth(400, 2);
     let (ic, oc) = (columns(&["a", "b", "c"]), columns(&["u", "v"]));
     let run = |split_seed: u64| {
-        let folds = ValidationSplit::folds(&x, &y, 4, split_seed);
+        let folds = ValidationSplit::folds(&x, &y, 4, Validation::Random, split_seed);
         let data: Vec<_> = folds.iter().map(|f| f.data(&ic, &oc)).collect();
         let plan = Search::fixed(&[1, 3, 6, 12], 1, 7);
         let s = search(ModelKind::Knn, &plan, &data, &|| {}).unwrap();

@@ -2,6 +2,7 @@ use std::io::Write;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use tendon_ik::learn::elm::RidgeCriterion;
 use tendon_ik::learn::select::{DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, ModelKind};
 use tendon_ik::workflow::{SearchOptions, SelectConfig, select};
 
@@ -18,15 +19,25 @@ pub struct SearchArgs {
     /// ELM: seeds per hidden size, for the mean and spread of the accuracy.
     #[arg(long, default_value_t = DEFAULT_REPEATS, allow_negative_numbers = true, value_parser = super::numbers::repeats)]
     repeats: usize,
-    /// k-fold cross-validation with this many folds (1: one 10 % validation split).
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = super::numbers::positive)]
-    folds: usize,
+    /// k-fold cross-validation with this many folds (1: one validation split
+    /// of about 10 % of the rows) [default: 5, or one per row for fewer rows].
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::positive)]
+    folds: Option<usize>,
     /// Stop growing the searched range after this many seconds.
     #[arg(long, default_value_t = DEFAULT_TIME_BUDGET_S)]
     time_budget_s: f64,
     /// ELM: pass the inputs through as linear columns beside the hidden neurons.
     #[arg(long)]
     linear: bool,
+    /// How the validation rows (or the folds) are drawn from the searched
+    /// rows: blocked takes contiguous stretches of rows, as a time-ordered
+    /// recording needs; random deals rows at random.
+    #[arg(long, default_value = "blocked", value_parser = ["blocked", "random"])]
+    validation: String,
+    /// ELM: how each candidate's ridge penalty is chosen, gcv (generalised
+    /// cross-validation) or press (the exact leave-one-out error).
+    #[arg(long, value_parser = ["gcv", "press"])]
+    ridge_criterion: Option<String>,
 }
 
 impl SearchArgs {
@@ -35,13 +46,24 @@ impl SearchArgs {
         if self.linear && model != ModelKind::Elm {
             anyhow::bail!("--linear is for --model elm only");
         }
+        if self.ridge_criterion.is_some() && model != ModelKind::Elm {
+            anyhow::bail!("--ridge-criterion is for --model elm only");
+        }
+        let criterion = match self.ridge_criterion.as_deref() {
+            Some("press") => RidgeCriterion::Press,
+            _ => RidgeCriterion::Gcv,
+        };
         let mut o = SearchOptions::default()
             .repeats(self.repeats)?
-            .folds(self.folds)?
             .time_budget_s(self.time_budget_s)?
-            .linear(self.linear);
+            .linear(self.linear)
+            .validation(self.validation.parse().map_err(anyhow::Error::msg)?)
+            .ridge_criterion(criterion);
         if let Some(r) = &self.range {
             o = o.range(parse_range(r)?)?;
+        }
+        if let Some(folds) = self.folds {
+            o = o.folds(folds)?;
         }
         Ok(o)
     }

@@ -22,14 +22,15 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 pub use candidate::joint_normalized;
-pub use folds::{MAX_FOLDS, ValidationSplit};
+pub use folds::{MAX_FOLDS, Validation, ValidationSplit, blocked_k_fold};
 
 use super::elm::{ElmParams, MAX_HIDDEN, RidgeCriterion};
 use super::gmr::GmrParams;
 use super::knn::{KnnParams, MAX_K};
+use super::lwr::LwrParams;
 use super::model::{Hyperparameters, IkModel, ModelError};
 use crate::matrix::RowMatrix;
-use candidate::{Candidate, ElmChoice, evaluate_candidate};
+use candidate::{Candidate, Template, evaluate_candidate};
 
 /// The most seeds per ELM hidden size: the spread of the mean accuracy
 /// shrinks as one over the square root of the repeats, so a hundred already
@@ -53,6 +54,14 @@ pub const EDGE_WINDOW: usize = 3;
 /// Values a growing search adds per round (one per core of a small machine).
 const GROW_BATCH: usize = 2;
 
+/// Folds of cross-validation `train` and `select` use unless told otherwise.
+/// Recordings are time-ordered and the rows a model meets later are new
+/// motions, so the folds are blocks of rows ([`Validation::Blocked`]); one
+/// blocked split would validate on a single stretch of motion, whose luck
+/// (an easy or a far-out stretch) then decides the choice, while five folds
+/// average over the whole recording at five fits per candidate.
+pub const DEFAULT_FOLDS: usize = 5;
+
 /// Wall time after which a search stops growing, unless told otherwise.
 pub const DEFAULT_TIME_BUDGET_S: f64 = 120.0;
 
@@ -67,7 +76,7 @@ pub enum ModelKind {
 }
 
 impl ModelKind {
-    /// `"gmr"`, `"knn"` or `"elm"`, as on the command line.
+    /// `"gmr"`, `"knn"`, `"elm"` or `"lwr"`, as on the command line.
     pub fn name(self) -> &'static str {
         match self {
             Self::Gmr => "gmr",
@@ -229,6 +238,12 @@ pub struct Sweep {
     pub stop: Stop,
     /// Folds of cross-validation; 1 for a single validation split.
     pub folds: usize,
+    /// How the validation rows were drawn (contiguous blocks or shuffled rows).
+    pub validation: Validation,
+    /// ELM: the criterion that chose each candidate's ridge penalty (`None`:
+    /// plain least squares); absent for the other learners.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ridge_criterion: Option<RidgeCriterion>,
     /// Wall time of the whole sweep.
     pub selection_time_s: f64,
 }
@@ -259,11 +274,16 @@ pub struct Search {
     pub linear: bool,
     /// ELM: choose the ridge per candidate by this criterion; `None` fits
     /// plain least squares, as the paper.
-    pub ridge: Option<RidgeCriterion>,
+    pub ridge_criterion: Option<RidgeCriterion>,
+    /// LWR: the kernel, ridge and degree every k is fitted with.
+    pub lwr: LwrParams,
+    /// How the folds handed to [`search`] were drawn, for the report.
+    pub validation: Validation,
 }
 
 impl Search {
-    /// `train`'s and `select`'s search: the default grid, grown, ridge by GCV.
+    /// `train`'s and `select`'s search: the default grid, grown, ridge by
+    /// GCV, blocked validation.
     pub fn wide(kind: ModelKind, seed: u64) -> Self {
         Self {
             values: kind.default_range(),
@@ -272,7 +292,9 @@ impl Search {
             seed,
             time_budget_s: DEFAULT_TIME_BUDGET_S,
             linear: false,
-            ridge: Some(RidgeCriterion::Gcv),
+            ridge_criterion: Some(RidgeCriterion::Gcv),
+            lwr: LwrParams::default(),
+            validation: Validation::Blocked,
         }
     }
 
@@ -285,7 +307,9 @@ impl Search {
             seed,
             time_budget_s: f64::INFINITY,
             linear: false,
-            ridge: None,
+            ridge_criterion: None,
+            lwr: LwrParams::default(),
+            validation: Validation::Random,
         }
     }
 }
@@ -362,9 +386,10 @@ pub fn search(
             repeats: per_value,
         });
     }
-    let elm = ElmChoice {
+    let template = Template {
         linear: plan.linear,
-        ridge: plan.ridge,
+        ridge_criterion: plan.ridge_criterion,
+        lwr: plan.lwr,
     };
     let d_joint = folds[0].input_columns.len() + folds[0].output_columns.len();
     let n_fit = folds
@@ -382,7 +407,7 @@ pub fn search(
             within
         };
     }
-    let mut points = evaluate(kind, &values, repeats, plan.seed, elm, folds, progress)?;
+    let mut points = evaluate(kind, &values, repeats, plan.seed, template, folds, progress)?;
     let mut stop = Stop::FixedRange;
     if plan.grow {
         loop {
@@ -411,17 +436,17 @@ pub fn search(
                 break;
             }
             points.extend(evaluate(
-                kind, &next, repeats, plan.seed, elm, folds, progress,
+                kind, &next, repeats, plan.seed, template, folds, progress,
             )?);
         }
     }
     let (criterion, best) = choose(kind, &points);
     let at = points.iter().position(|p| p.value == best).unwrap_or(0);
     let (at_edge, warning) = edge(kind, &points, at, stop, cap);
-    let hyperparameters = match kind.hyperparameters(best, plan.seed) {
+    let hyperparameters = match template.hyperparameters(kind, best, plan.seed) {
         // The penalty the sweep measured at this size, not a new choice.
         Hyperparameters::Elm(p) => {
-            Hyperparameters::Elm(p.linear(elm.linear).ridge(points[at].ridge.unwrap_or(0.0)))
+            Hyperparameters::Elm(p.ridge(points[at].ridge.unwrap_or(0.0)))
         }
         other => other,
     };
@@ -436,6 +461,12 @@ pub fn search(
         warning,
         stop,
         folds: folds.len(),
+        validation: plan.validation,
+        ridge_criterion: if kind == ModelKind::Elm {
+            plan.ridge_criterion
+        } else {
+            None
+        },
         selection_time_s: start.elapsed().as_secs_f64(),
     })
 }
@@ -445,7 +476,7 @@ pub fn search(
 /// the largest, or when growth stopped (cap, time, fit limit) before the
 /// curve turned; at the bottom when it is the smallest value and above 1.
 /// A single value is no range and has no edge.
-pub(crate) fn edge(
+fn edge(
     kind: ModelKind,
     points: &[SweepPoint],
     at: usize,
@@ -499,7 +530,7 @@ fn evaluate(
     values: &[usize],
     repeats: usize,
     seed: u64,
-    elm: ElmChoice,
+    template: Template,
     folds: &[SweepData<'_>],
     progress: &dyn SearchProgress,
 ) -> Result<Vec<SweepPoint>, ModelError> {
@@ -515,7 +546,7 @@ fn evaluate(
     let results: Vec<Candidate> = jobs
         .par_iter()
         .map(|&(v, s, f)| {
-            let r = evaluate_candidate(kind, v, s, elm, &folds[f]);
+            let r = evaluate_candidate(kind, v, s, template, &folds[f]);
             progress.fit();
             r
         })

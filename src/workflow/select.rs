@@ -9,11 +9,12 @@ use serde::Serialize;
 use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::dataset::split::{Split, train_test_split};
 use crate::fsutil::write_atomic;
-use crate::learn::lwr::{LwrParams, sweep_lwr};
+use crate::learn::elm::RidgeCriterion;
+use crate::learn::lwr::LwrParams;
 use crate::learn::model::ModelError;
 use crate::learn::select::{
-    DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, MAX_FOLDS, MAX_REPEATS, ModelKind, Search,
-    SearchProgress, Sweep, ValidationSplit, search,
+    DEFAULT_FOLDS, DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, MAX_FOLDS, MAX_REPEATS, ModelKind, Search,
+    SearchProgress, Sweep, Validation, ValidationSplit, search,
 };
 use crate::report::selection::selection_svg;
 
@@ -22,22 +23,29 @@ use crate::report::selection::selection_svg;
 pub struct SearchOptions {
     range: Option<Vec<usize>>,
     repeats: usize,
-    folds: usize,
+    /// `None`: [`DEFAULT_FOLDS`], or one per row for fewer rows.
+    folds: Option<usize>,
     time_budget_s: f64,
     linear: bool,
+    validation: Validation,
+    ridge_criterion: RidgeCriterion,
 }
 
 impl Default for SearchOptions {
     /// The default grid, grown while the choice is near its top
     /// ([`ModelKind::default_range`]), [`DEFAULT_REPEATS`] seeds per ELM
-    /// size, one 10 % validation split, [`DEFAULT_TIME_BUDGET_S`].
+    /// size, [`DEFAULT_FOLDS`]-fold cross-validation over contiguous blocks
+    /// of rows ([`Validation::Blocked`]), [`DEFAULT_TIME_BUDGET_S`], the
+    /// ELM's ridge by GCV.
     fn default() -> Self {
         Self {
             range: None,
             repeats: DEFAULT_REPEATS,
-            folds: 1,
+            folds: None,
             time_budget_s: DEFAULT_TIME_BUDGET_S,
             linear: false,
+            validation: Validation::Blocked,
+            ridge_criterion: RidgeCriterion::Gcv,
         }
     }
 }
@@ -66,12 +74,12 @@ impl SearchOptions {
     }
 
     /// k-fold cross-validation with `folds` folds (2 to [`MAX_FOLDS`]); 1
-    /// validates on one 10 % split.
+    /// validates on one split of about 10 % of the rows.
     pub fn folds(mut self, folds: usize) -> Result<Self, WorkflowError> {
         if folds == 0 || folds > MAX_FOLDS {
             return Err(WorkflowError::Folds(folds));
         }
-        self.folds = folds;
+        self.folds = Some(folds);
         Ok(self)
     }
 
@@ -95,13 +103,31 @@ impl SearchOptions {
         self.linear
     }
 
+    /// How the validation rows (or folds) are drawn from the searched rows:
+    /// contiguous blocks (the default, for time-ordered recordings) or
+    /// shuffled rows.
+    pub fn validation(mut self, validation: Validation) -> Self {
+        self.validation = validation;
+        self
+    }
+
+    /// ELM: how each candidate's ridge penalty is chosen on its fitting
+    /// rows, generalised cross-validation (the default) or the exact
+    /// leave-one-out error (PRESS). Read back as
+    /// [`Search::ridge_criterion`] and reported as the sweep's `ridge_criterion`.
+    pub fn ridge_criterion(mut self, criterion: RidgeCriterion) -> Self {
+        self.ridge_criterion = criterion;
+        self
+    }
+
     /// The values given to search, if any (else the learner's default grid).
     pub fn range_values(&self) -> Option<&[usize]> {
         self.range.as_deref()
     }
 
-    /// The learner-level search for `kind` from `seed`.
-    pub fn search(&self, kind: ModelKind, seed: u64) -> Search {
+    /// The learner-level search for `kind` from `seed`, LWR's candidates
+    /// built on `lwr` (its kernel, ridge and degree).
+    pub fn search(&self, kind: ModelKind, seed: u64, lwr: LwrParams) -> Search {
         let mut s = Search::wide(kind, seed);
         if let Some(values) = &self.range {
             s.values = values.clone();
@@ -110,6 +136,9 @@ impl SearchOptions {
         s.repeats = self.repeats;
         s.time_budget_s = self.time_budget_s;
         s.linear = self.linear;
+        s.ridge_criterion = Some(self.ridge_criterion);
+        s.lwr = lwr;
+        s.validation = self.validation;
         s
     }
 }
@@ -225,25 +254,35 @@ impl SearchProgress for Rounds<'_> {
     }
 }
 
-/// Searches `kind`'s hyperparameter on the rows of `xy` with `options`,
-/// validating on a split (or folds) seeded by `split_seed` and fitting with
-/// `seed`; `progress` sees a stage per round of fits and a unit per fit.
-/// `train` and `select` both search through here.
+/// Searches `kind`'s hyperparameter on the rows of `xy` with `options`
+/// (LWR's candidates built on `lwr`), validating on a split (or folds)
+/// seeded by `split_seed` and fitting with `seed`; `progress` sees a stage
+/// per round of fits and a unit per fit. `train` and `select` both search
+/// through here.
 pub fn sweep_rows(
     kind: ModelKind,
     options: &SearchOptions,
+    lwr: LwrParams,
     seed: u64,
     xy: &LoadedData,
     split_seed: u64,
     progress: &dyn Progress,
 ) -> Result<Sweep, WorkflowError> {
-    if options.folds > xy.inputs.n_rows() {
-        return Err(WorkflowError::FoldsPastRows {
-            folds: options.folds,
-            rows: xy.inputs.n_rows(),
-        });
-    }
-    let splits = ValidationSplit::folds(&xy.inputs, &xy.outputs, options.folds, split_seed);
+    let rows = xy.inputs.n_rows();
+    let folds = match options.folds {
+        Some(folds) if folds > rows => {
+            return Err(WorkflowError::FoldsPastRows { folds, rows });
+        }
+        Some(folds) => folds,
+        None => DEFAULT_FOLDS.min(rows),
+    };
+    let splits = ValidationSplit::folds(
+        &xy.inputs,
+        &xy.outputs,
+        folds,
+        options.validation,
+        split_seed,
+    );
     let data: Vec<_> = splits
         .iter()
         .map(|s| s.data(&xy.input_columns, &xy.output_columns))
@@ -252,24 +291,11 @@ pub fn sweep_rows(
         progress,
         first: true.into(),
     };
-    Ok(search(kind, &options.search(kind, seed), &data, &rounds)?)
-}
-
-/// [`sweep_rows`] for LWR with the kernel, ridge and degree of `template`.
-pub fn sweep_rows_lwr(
-    template: LwrParams,
-    values: &[usize],
-    xy: &LoadedData,
-    split_seed: u64,
-    progress: &dyn Progress,
-) -> Result<Sweep, WorkflowError> {
-    let validation = ValidationSplit::new(&xy.inputs, &xy.outputs, split_seed);
-    progress.begin("sweeping", values.len() as u64);
-    Ok(sweep_lwr(
-        template,
-        values,
-        &validation.data(&xy.input_columns, &xy.output_columns),
-        &|| progress.advance(),
+    Ok(search(
+        kind,
+        &options.search(kind, seed, lwr),
+        &data,
+        &rounds,
     )?)
 }
 
@@ -281,28 +307,15 @@ pub fn select(
 ) -> Result<SelectReport, WorkflowError> {
     let xy = config.data.load()?;
     let (rows, split) = held_out_split(&xy, config.test_fraction, config.seed);
-    let s = if config.model == ModelKind::Lwr {
-        let values = config.options.range_values().map_or_else(
-            || crate::learn::lwr::k_grid(rows.inputs.n_rows() * 9 / 10),
-            <[usize]>::to_vec,
-        );
-        sweep_rows_lwr(
-            config.lwr,
-            &values,
-            &rows,
-            config.seed.wrapping_add(1),
-            progress,
-        )?
-    } else {
-        sweep_rows(
-            config.model,
-            &config.options,
-            config.seed,
-            &rows,
-            config.seed.wrapping_add(1),
-            progress,
-        )?
-    };
+    let s = sweep_rows(
+        config.model,
+        &config.options,
+        config.lwr,
+        config.seed,
+        &rows,
+        config.seed.wrapping_add(1),
+        progress,
+    )?;
     let svg = selection_svg(&s, &xy.output_columns)?;
     write_atomic(&config.out, svg.as_bytes())?;
     Ok(SelectReport {

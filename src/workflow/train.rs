@@ -118,6 +118,20 @@ pub struct Selected {
     pub sweep: Sweep,
 }
 
+impl From<Sweep> for Selected {
+    /// The choice of a finished sweep, which it keeps whole.
+    fn from(sweep: Sweep) -> Self {
+        Self {
+            criterion: sweep.criterion,
+            parameter: sweep.parameter,
+            value: sweep.best,
+            searched: sweep.points.iter().map(|p| p.value).collect(),
+            at_edge: sweep.at_edge,
+            sweep,
+        }
+    }
+}
+
 /// Scores on the held-out test rows.
 #[derive(Debug, Clone, Serialize)]
 pub struct TestScores {
@@ -254,53 +268,18 @@ pub(crate) fn fit_as_train(
             };
             (hyper, None)
         }
-        None if kind == ModelKind::Lwr => {
-            // LWR sweeps k with the kernel, ridge and degree it was given,
-            // on the searched range or its log grid (the sweep fits on nine
-            // tenths of the training rows).
-            let values = config.options.range_values().map_or_else(
-                || crate::learn::lwr::k_grid(train_rows.inputs.n_rows() * 9 / 10),
-                <[usize]>::to_vec,
-            );
-            let s = super::select::sweep_rows_lwr(
-                config.lwr,
-                &values,
-                &train_rows,
-                config.seed.wrapping_add(1),
-                progress,
-            )?;
-            let selected = Selected {
-                criterion: s.criterion,
-                parameter: s.parameter,
-                value: s.best,
-                searched: s.points.iter().map(|p| p.value).collect(),
-                at_edge: s.at_edge,
-                sweep: s,
-            };
-            (
-                Hyperparameters::Lwr(config.lwr.k(selected.value)),
-                Some(selected),
-            )
-        }
         None => {
             // Select on a validation split carved from the training rows only, so
             // the held-out test rows stay unseen.
-            let s = sweep_rows(
+            let selected = Selected::from(sweep_rows(
                 kind,
                 &config.options,
+                config.lwr,
                 config.seed,
                 &train_rows,
                 config.seed.wrapping_add(1),
                 progress,
-            )?;
-            let selected = Selected {
-                criterion: s.criterion,
-                parameter: s.parameter,
-                value: s.best,
-                searched: s.points.iter().map(|p| p.value).collect(),
-                at_edge: s.at_edge,
-                sweep: s,
-            };
+            )?);
             (selected.sweep.hyperparameters.clone(), Some(selected))
         }
     };

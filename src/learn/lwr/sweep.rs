@@ -8,9 +8,8 @@ use super::hyperparams::{LwrParams, LwrValidParams, MAX_K};
 use crate::learn::data::{check_paired, check_width};
 use crate::learn::index::Neighbour;
 use crate::learn::knn::KScore;
-use crate::learn::metrics::score;
-use crate::learn::model::{Hyperparameters, IkModel, ModelError};
-use crate::learn::select::{MAX_SWEEP_FITS, ModelKind, Stop, Sweep, SweepData, SweepPoint, edge};
+use crate::learn::model::ModelError;
+use crate::learn::select::{ModelKind, Search, Sweep, SweepData, search};
 use crate::learn::{Learner, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -116,87 +115,20 @@ pub fn sweep_k(
 }
 
 /// The model selection of [`crate::learn::select::sweep`] for LWR, with the
-/// kernel, ridge and degree of `template`: every k of `ks` is fitted through
-/// [`IkModel::fit`] (the normalisation and clamping training uses) on the
-/// training rows of `data` and scored on its validation rows, in parallel;
-/// the choice is the highest mean validation accuracy, the smaller k on a tie.
-/// `progress` is called once per finished fit.
+/// kernel, ridge and degree of `template`: exactly the k of `ks`, each fitted
+/// and scored by the same candidate code as every learner's search
+/// ([`crate::learn::select::search`]), on the training and validation rows of
+/// `data`; the choice is the highest mean validation accuracy, the smaller k
+/// on a tie. `progress` is called once per finished fit.
 pub fn sweep_lwr(
     template: LwrParams,
     ks: &[usize],
     data: &SweepData<'_>,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Sweep, ModelError> {
-    let start = std::time::Instant::now();
-    if ks.is_empty() {
-        return Err(ModelError::EmptySweep);
-    }
-    if ks.len() > MAX_SWEEP_FITS {
-        return Err(ModelError::TooManyFits {
-            values: ks.len(),
-            repeats: 1,
-        });
-    }
-    let points = ks
-        .par_iter()
-        .map(|&k| {
-            let p = sweep_point(template.k(k), data);
-            progress();
-            p
-        })
-        .collect::<Result<Vec<SweepPoint>, ModelError>>()?;
-    let val = |p: &SweepPoint| {
-        p.validation_accuracy_pct.iter().sum::<f64>() / p.validation_accuracy_pct.len() as f64
-    };
-    let best = points
-        .iter()
-        .max_by(|a, b| val(a).total_cmp(&val(b)).then(b.value.cmp(&a.value)))
-        .map(|p| p.value)
-        .unwrap_or(ks[0]);
-    let at = points.iter().position(|p| p.value == best).unwrap_or(0);
-    let cap = ModelKind::Lwr.cap(data.train_inputs.n_rows(), 0);
-    let (at_edge, warning) = edge(ModelKind::Lwr, &points, at, Stop::FixedRange, cap);
-    Ok(Sweep {
-        kind: ModelKind::Lwr,
-        parameter: ModelKind::Lwr.parameter(),
-        criterion: "highest mean validation accuracy",
-        points,
-        best,
-        hyperparameters: Hyperparameters::Lwr(template.k(best)),
-        at_edge,
-        warning,
-        stop: Stop::FixedRange,
-        folds: 1,
-        selection_time_s: start.elapsed().as_secs_f64(),
-    })
-}
-
-fn sweep_point(params: LwrParams, data: &SweepData<'_>) -> Result<SweepPoint, ModelError> {
-    let model = IkModel::fit(
-        &Hyperparameters::Lwr(params),
-        data.train_inputs,
-        data.train_outputs,
-        data.input_columns,
-        data.output_columns,
-    )?;
-    let acc = |x: &RowMatrix, y: &RowMatrix| -> Result<Vec<f64>, ModelError> {
-        let (pred, _) = model.predict_batch(x)?;
-        Ok(score(y, &pred, model.output_scaler())
-            .into_iter()
-            .map(|m| m.accuracy_pct)
-            .collect())
-    };
-    let validation_accuracy_pct = acc(data.val_inputs, data.val_outputs)?;
-    Ok(SweepPoint {
-        value: params.unchecked().k(),
-        train_accuracy_pct: acc(data.train_inputs, data.train_outputs)?,
-        validation_accuracy_std_pct: vec![0.0; validation_accuracy_pct.len()],
-        validation_accuracy_pct,
-        bic: None,
-        aic: None,
-        ridge: None,
-        fit_time_s: model.train_time_s(),
-    })
+    let mut plan = Search::fixed(ks, 1, 0);
+    plan.lwr = template;
+    search(ModelKind::Lwr, &plan, std::slice::from_ref(data), &progress)
 }
 
 #[cfg(test)]

@@ -5,17 +5,33 @@ use super::{ModelKind, SweepData};
 use crate::dataset::scaling::MinMaxScaler;
 use crate::learn::ParamGuard;
 use crate::learn::elm::{ElmParams, RidgeCriterion};
+use crate::learn::lwr::LwrParams;
 use crate::learn::metrics::score;
 use crate::learn::model::{Fitted, Hyperparameters, IkModel, ModelError};
 use crate::matrix::RowMatrix;
 
-/// How the ELM's candidates are built beside their hidden size.
+/// How the candidates are built beside their swept value.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(super) struct ElmChoice {
+pub(super) struct Template {
+    /// ELM: pass the inputs through as linear columns.
     pub(super) linear: bool,
-    /// `None`: plain least squares (the paper's); else the penalty is chosen
-    /// per candidate by this criterion on the candidate's fitting rows.
-    pub(super) ridge: Option<RidgeCriterion>,
+    /// ELM: `None` fits plain least squares (the paper's); else the penalty
+    /// is chosen per candidate by this criterion on its fitting rows.
+    pub(super) ridge_criterion: Option<RidgeCriterion>,
+    /// LWR: the kernel, ridge and degree; its k is the swept value.
+    pub(super) lwr: LwrParams,
+}
+
+impl Template {
+    /// The hyperparameters of value `value` before any ridge is chosen: the
+    /// ELM with its linear part, LWR with the template's kernel, ridge and degree.
+    pub(super) fn hyperparameters(self, kind: ModelKind, value: usize, seed: u64) -> Hyperparameters {
+        match kind.hyperparameters(value, seed) {
+            Hyperparameters::Elm(p) => Hyperparameters::Elm(p.linear(self.linear)),
+            Hyperparameters::Lwr(_) => Hyperparameters::Lwr(self.lwr.k(value)),
+            other => other,
+        }
+    }
 }
 
 /// A fitted candidate: accuracies per output, (BIC, AIC) for the GMM, the
@@ -42,15 +58,14 @@ fn candidate_hyperparameters(
     kind: ModelKind,
     value: usize,
     seed: u64,
-    elm: ElmChoice,
+    template: Template,
     data: &SweepData<'_>,
 ) -> Result<Hyperparameters, ModelError> {
-    let hyper = kind.hyperparameters(value, seed);
+    let hyper = template.hyperparameters(kind, value, seed);
     let Hyperparameters::Elm(p) = hyper else {
         return Ok(hyper);
     };
-    let p = p.linear(elm.linear);
-    let Some(criterion) = elm.ridge else {
+    let Some(criterion) = template.ridge_criterion else {
         return Ok(Hyperparameters::Elm(p));
     };
     let scaled = |m: &RowMatrix| MinMaxScaler::fit(m).map(|s| s.transform(m));
@@ -71,10 +86,10 @@ pub(super) fn evaluate_candidate(
     kind: ModelKind,
     value: usize,
     seed: u64,
-    elm: ElmChoice,
+    template: Template,
     data: &SweepData<'_>,
 ) -> Result<Candidate, ModelError> {
-    let hyper = candidate_hyperparameters(kind, value, seed, elm, data)?;
+    let hyper = candidate_hyperparameters(kind, value, seed, template, data)?;
     let model = IkModel::fit(
         &hyper,
         data.train_inputs,
