@@ -15,11 +15,18 @@ train file, as tendon-ik scales them. Prints one Markdown table.
 
 Peers: KNeighborsRegressor with distance weights for k = 1..8 (the best k is
 reported, chosen on val, so it is an upper bound of what KNN reaches);
-ExtraTreesRegressor with 300 trees (seed 0); hpelm with 100 to 1600 sigmoid
-neurons plus a linear part (seed 0, best on val, likewise). tendon-ik: each
-learner through `tendon-ik train` with its own selection on the train file
-(no val rows seen), then `tendon-ik predict` on the val file; LWR also with
-k fixed at 24 and 96 (its defaults otherwise: tricube, ridge 1e-2, linear).
+ExtraTreesRegressor with 300 trees (seed 0); hpelm with 25 to 1600 sigmoid
+neurons plus a linear part (seed 0, best on val, likewise); scikit-learn's
+GaussianMixture (full covariances, seed 0) on the joint [inputs, outputs]
+turned into gmr's GMM and conditioned on the inputs, 1 to 60 components
+(best on val, likewise). tendon-ik: each learner through `tendon-ik train`
+with its own selection on the train file and no hyperparameter given (no
+val rows seen), then `tendon-ik predict` on the val file; the ELM also with
+`--linear` (hpelm's linear part); LWR also with the shuffled validation of
+earlier sessions (`--validation random`) and with k fixed at 96 (its
+defaults otherwise: tricube, ridge 1e-2, linear). "tendon-ik best (own
+selection)" is the best of the learners' own selections, chosen on val as
+the peers' rows are.
 """
 
 import argparse
@@ -84,7 +91,7 @@ def peers(xt, yt, xv, yv):
         import hpelm
 
         best = None
-        for h in [100, 200, 400, 800, 1600]:
+        for h in [25, 50, 100, 200, 400, 800, 1600]:
             np.random.seed(0)
             m = hpelm.ELM(xt.shape[1], yt.shape[1], norm=1e-6)
             m.add_neurons(xt.shape[1], "lin")
@@ -94,7 +101,30 @@ def peers(xt, yt, xv, yv):
             e = rmse(p, yv)
             if best is None or e < best[0]:
                 best = (e, f"{h} sigm + lin", p)
-        out["hpelm (best of 100-1600 + lin)"] = best
+        out["hpelm (best of 25-1600 + lin)"] = best
+    except ImportError:
+        pass
+    try:
+        from gmr import GMM
+        from sklearn.mixture import GaussianMixture
+
+        # The joint is scaled as tendon-ik's GMR scales it: [-1, 1] per column.
+        sy = scaler(yt)
+        joint = np.hstack([xt, sy(yt)])
+        lo, hi = yt.min(axis=0), yt.max(axis=0)
+        d_in = xt.shape[1]
+        best = None
+        for k in [1, 2, 5, 10, 15, 20, 30, 40, 60]:
+            gm = GaussianMixture(n_components=k, covariance_type="full", random_state=0,
+                                 reg_covar=1e-6, max_iter=500).fit(joint)
+            g = GMM(n_components=k, priors=gm.weights_, means=gm.means_,
+                    covariances=gm.covariances_)
+            p = g.predict(np.arange(d_in), xv)
+            p = (p + 1.0) / 2.0 * (hi - lo) + lo
+            e = rmse(p, yv)
+            if best is None or e < best[0]:
+                best = (e, f"K = {k}", p)
+        out["sklearn GaussianMixture + gmr (best of 1-60)"] = best
     except ImportError:
         pass
     return out
@@ -124,14 +154,17 @@ def describe(h):
     if kind in ("knn", "lwr"):
         return f"k = {h.get('k')}"
     if kind == "elm":
-        return f"H = {h.get('n_hidden')}"
+        return f"H = {h.get('n_hidden')}" + (" + lin" if h.get("linear") else "")
     return ""
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--json")
+    ap.add_argument("--directions", default="forward,inverse",
+                    help="comma-separated: forward, inverse (default both)")
     args = ap.parse_args()
+    wanted = args.directions.split(",")
     results = {}
     for robot, stem in ROBOTS.items():
         train = os.path.join(FIXTURES, stem + "_train.csv")
@@ -140,20 +173,28 @@ def main():
         _, vbody = read(val)
         servos = [c for c in header if c.startswith("servo_")]
         for direction, (inp, outp) in {"forward": (servos, TIP), "inverse": (TIP, servos)}.items():
+            if direction not in wanted:
+                continue
             xt, yt = columns(header, tbody, inp), columns(header, tbody, outp)
             xv, yv = columns(header, vbody, inp), columns(header, vbody, outp)
             mean = np.tile(yt.mean(axis=0), (len(yv), 1))
             row = {"mean predictor": (rmse(mean, yv), "", mean)}
             row.update(peers(xt, yt, xv, yv))
+            own = {}
             for model in ["knn", "gmr", "elm", "lwr"]:
                 pred, chosen = ours(train, val, inp, outp, model, [])
-                row[f"tendon-ik {model} (own selection)"] = (rmse(pred, yv), describe(chosen), pred)
-            # The selection's split is a random tenth of the train rows, whose
-            # neighbours in time stay in the fit: it rewards small k, while the
-            # val file asks for extrapolation. A fixed k shows what LWR does.
-            for k in [24, 96]:
-                pred, _ = ours(train, val, inp, outp, "lwr", ["--k", str(k)])
-                row[f"tendon-ik lwr, k = {k}"] = (rmse(pred, yv), "", pred)
+                own[model] = (rmse(pred, yv), f"{model}, {describe(chosen)}", pred)
+                row[f"tendon-ik {model} (own selection)"] = (own[model][0], describe(chosen), pred)
+            best = min(own.values(), key=lambda v: v[0])
+            row["tendon-ik best (own selection)"] = best
+            pred, chosen = ours(train, val, inp, outp, "elm", ["--linear"])
+            row["tendon-ik elm --linear (own selection)"] = (rmse(pred, yv), describe(chosen), pred)
+            # The shuffled validation of earlier sessions: a random row's
+            # neighbours in time stay in the fit, which rewards small k.
+            pred, chosen = ours(train, val, inp, outp, "lwr", ["--validation", "random"])
+            row["tendon-ik lwr --validation random"] = (rmse(pred, yv), describe(chosen), pred)
+            pred, _ = ours(train, val, inp, outp, "lwr", ["--k", "96"])
+            row["tendon-ik lwr, k = 96"] = (rmse(pred, yv), "", pred)
             results[(robot, direction)] = row
             if direction == "inverse":
                 # Nine tendons for three coordinates: many settings reach one
@@ -167,7 +208,8 @@ def main():
                 results[(robot, "inverse, tip reached")] = {
                     k: (rmse(judge.predict(s(v[2])), xv), v[1], None) for k, v in row.items()
                 }
-            print(f"{robot} {direction} done", file=sys.stderr)
+            print(f"{robot} {direction} done: " + json.dumps({k: [round(v[0], 2), v[1]] for k, v in row.items()}),
+                  file=sys.stderr, flush=True)
     keys = list(next(iter(results.values())).keys())
     cols = list(results.keys())
     print("| learner | " + " | ".join(f"{r} {d} (mm)" for r, d in cols) + " |")

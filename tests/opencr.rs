@@ -191,49 +191,110 @@ fn every_learner_inverse_reaches_the_tip_better_than_the_mean_tendons() {
     }
 }
 
-/// `train --model lwr` with the kernel and ridge given by flag, scored by
-/// `evaluate` on the val file: with k fixed it beats KNN's own selection;
-/// with k selected (on a random tenth of the train rows) it picks a k of the
-/// log grid and still beats the mean predictor. The per-axis RMSE `evaluate`
-/// reports, pooled over the three axes, is the figure the library tests use.
+/// scikit-learn's figures on the val files (forward, RMS tip error in mm),
+/// from `peers/opencr.py` (BENCHMARKS.md, "Accuracy on two measured
+/// robots"): the best KNN of k 1 to 8, chosen on the val file itself, and
+/// ExtraTrees with 300 trees. Pinned rather than recomputed, the test suite
+/// needing no Python; they are the targets of issue 19.
+const SKLEARN_BEST_KNN_MM: [f64; 2] = [20.7, 27.7];
+const SKLEARN_EXTRA_TREES_MM: [f64; 2] = [14.2, 24.5];
+
+/// `train` (on the train file, flags as given) then `evaluate` on the val
+/// file: the RMS Euclidean tip error in mm (the per-axis RMSEs `evaluate`
+/// reports, pooled over the three axes) and `train`'s report.
+fn cli_forward(robot: &Robot, dir: &Path, model: &str, extra: &[&str]) -> (f64, serde_json::Value) {
+    let out = dir.join(format!("{}_{model}.json", robot.name));
+    let trained = common::success_json(
+        common::bin()
+            .args(["train", "--model", model, "--json"])
+            .args([
+                "--inputs",
+                &robot.servos.join(","),
+                "--outputs",
+                &TIP.join(","),
+            ])
+            .args(extra)
+            .arg("--data")
+            .arg(path(robot.stem, "train"))
+            .arg("--out")
+            .arg(&out),
+    );
+    let scored = common::success_json(
+        common::bin()
+            .args(["evaluate", "--json", "--model"])
+            .arg(&out)
+            .arg("--data")
+            .arg(path(robot.stem, "val")),
+    );
+    let sum: f64 = TIP
+        .iter()
+        .map(|c| scored["metrics"][c]["rmse"].as_f64().unwrap().powi(2))
+        .sum();
+    (sum.sqrt(), trained)
+}
+
+/// Issue 19's target reached by the automatic choice: `train --model lwr`
+/// with every default (no hyperparameter, kernel or ridge given) selects k
+/// on blocked folds of the train file and lands at most 0.7 times
+/// scikit-learn's best KNN and below ExtraTrees on both robots. The
+/// shuffled validation of earlier sessions chose k = 6 and 12 and lost to
+/// KNN (24.4 and 35.2 mm); a selection that regressed to it fails here.
+#[test]
+fn the_automatic_lwr_choice_beats_sklearns_knn_and_extra_trees_on_both_robots() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, robot) in ROBOTS.iter().enumerate() {
+        let (e, trained) = cli_forward(robot, dir.path(), "lwr", &[]);
+        let sweep = &trained["selected"]["sweep"];
+        let k = trained["selected"]["value"].as_u64().unwrap();
+        eprintln!(
+            "{} forward, train --model lwr: k = {k} on {} {} folds, {e:.2} mm (sklearn KNN {}, ExtraTrees {})",
+            robot.name,
+            sweep["folds"],
+            sweep["validation"],
+            SKLEARN_BEST_KNN_MM[i],
+            SKLEARN_EXTRA_TREES_MM[i]
+        );
+        assert_eq!(
+            (sweep["validation"].as_str(), sweep["folds"].as_u64()),
+            (Some("blocked"), Some(5))
+        );
+        assert_eq!(trained["hyperparameters"]["kind"], "lwr");
+        assert!(
+            e < 0.7 * SKLEARN_BEST_KNN_MM[i],
+            "{}: {e} mm against 0.7 x KNN's {}",
+            robot.name,
+            SKLEARN_BEST_KNN_MM[i]
+        );
+        assert!(
+            e < SKLEARN_EXTRA_TREES_MM[i],
+            "{}: {e} mm against ExtraTrees' {}",
+            robot.name,
+            SKLEARN_EXTRA_TREES_MM[i]
+        );
+    }
+}
+
+/// `train --model lwr` with the kernel and ridge given by flag and k fixed
+/// beats KNN's own selection, and the flags reach the saved model.
 #[test]
 fn the_cli_trains_and_scores_lwr_on_a_measured_robot() {
     let robot = &ROBOTS[1];
     let dir = tempfile::tempdir().unwrap();
-    let pooled = |model: &str, extra: &[&str]| -> (f64, serde_json::Value) {
-        let out = dir.path().join(format!("{model}.json"));
-        let trained = common::success_json(
-            common::bin()
-                .args(["train", "--model", model, "--test-fraction", "0", "--json"])
-                .args([
-                    "--inputs",
-                    &robot.servos.join(","),
-                    "--outputs",
-                    &TIP.join(","),
-                ])
-                .args(extra)
-                .arg("--data")
-                .arg(path(robot.stem, "train"))
-                .arg("--out")
-                .arg(&out),
-        );
-        let scored = common::success_json(
-            common::bin()
-                .args(["evaluate", "--json", "--model"])
-                .arg(&out)
-                .arg("--data")
-                .arg(path(robot.stem, "val")),
-        );
-        let sum: f64 = TIP
-            .iter()
-            .map(|c| scored["metrics"][c]["rmse"].as_f64().unwrap().powi(2))
-            .sum();
-        (sum.sqrt(), trained)
-    };
-    let (knn, _) = pooled("knn", &[]);
-    let (lwr, trained) = pooled(
+    let (knn, _) = cli_forward(robot, dir.path(), "knn", &["--test-fraction", "0"]);
+    let (lwr, trained) = cli_forward(
+        robot,
+        dir.path(),
         "lwr",
-        &["--k", "96", "--kernel", "gaussian", "--ridge", "0.05"],
+        &[
+            "--test-fraction",
+            "0",
+            "--k",
+            "96",
+            "--kernel",
+            "gaussian",
+            "--ridge",
+            "0.05",
+        ],
     );
     let h = &trained["hyperparameters"];
     assert_eq!(
@@ -243,15 +304,6 @@ fn the_cli_trains_and_scores_lwr_on_a_measured_robot() {
     assert_eq!(h["ridge"].as_f64(), Some(0.05));
     eprintln!("v6 forward by the CLI: LWR k = 96 {lwr:.2} mm, KNN selected {knn:.2} mm");
     assert!(lwr < knn, "LWR {lwr} against KNN {knn}");
-    let (selected, trained) = pooled("lwr", &["--degree", "1"]);
-    let k = trained["selected"]["value"].as_u64().unwrap() as usize;
-    assert_eq!(trained["selected"]["parameter"], "k");
-    assert!(tendon_ik::learn::lwr::K_GRID.contains(&k), "{k}");
-    let (_, yt) = read(robot, "train");
-    let (_, yv) = read(robot, "val");
-    let mean = rmse(&mean_rows(&yt, yv.n_rows()), &yv);
-    eprintln!("v6 forward by the CLI: LWR selected k = {k} {selected:.2} mm, mean {mean:.2} mm");
-    assert!(selected < mean, "{selected} against the mean's {mean}");
 }
 
 /// `--denoise` on a robot's own CSV: the tip columns named, smoothed within

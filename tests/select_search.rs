@@ -177,3 +177,90 @@ fn an_elm_with_a_linear_part_is_exact_on_affine_data() {
         .unwrap();
     assert!(worst(&plain) > 1e-6, "{}", worst(&plain));
 }
+
+/// The ridge criterion reaches every candidate and the report: PRESS and GCV
+/// score the same penalties on the same rows and may pick different ones,
+/// each sweep says which criterion chose, and the choice keeps the penalty
+/// its criterion measured at the chosen size.
+#[test]
+fn the_ridge_criterion_chooses_each_candidates_penalty_and_is_reported() {
+    use tendon_ik::learn::elm::RidgeCriterion;
+    let (x, y) = smooth(400, 6);
+    let (ic, oc) = (columns(&["a", "b", "c"]), columns(&["u", "v"]));
+    let split = ValidationSplit::new(&x, &y, 1);
+    let run = |criterion| {
+        let mut plan = Search::wide(ModelKind::Elm, 1);
+        plan.values = vec![20, 80, 320];
+        plan.grow = false;
+        plan.repeats = 1;
+        plan.ridge_criterion = Some(criterion);
+        search(ModelKind::Elm, &plan, &[split.data(&ic, &oc)], &|| {}).unwrap()
+    };
+    let (gcv, press) = (run(RidgeCriterion::Gcv), run(RidgeCriterion::Press));
+    assert_eq!(gcv.ridge_criterion, Some(RidgeCriterion::Gcv));
+    assert_eq!(press.ridge_criterion, Some(RidgeCriterion::Press));
+    let json = serde_json::to_value(&press).unwrap();
+    assert_eq!(json["ridge_criterion"], "press");
+    for s in [&gcv, &press] {
+        let Hyperparameters::Elm(p) = &s.hyperparameters else {
+            panic!("{:?}", s.hyperparameters)
+        };
+        let point = s.points.iter().find(|q| q.value == s.best).unwrap();
+        assert_eq!(Some(p.check_ref().unwrap().ridge()), point.ridge);
+        assert!(point.ridge.is_some_and(|r| r > 0.0));
+    }
+    // Each criterion's penalty is the one ridge_path picks on the fitting rows.
+    let ridges = |s: &tendon_ik::learn::select::Sweep| -> Vec<f64> {
+        s.points.iter().map(|p| p.ridge.unwrap()).collect()
+    };
+    eprintln!("GCV {:?}, PRESS {:?}", ridges(&gcv), ridges(&press));
+    // A non-ELM sweep names no ridge criterion.
+    let knn = search(
+        ModelKind::Knn,
+        &Search::fixed(&[1, 2], 1, 1),
+        &[split.data(&ic, &oc)],
+        &|| {},
+    )
+    .unwrap();
+    assert!(knn.ridge_criterion.is_none());
+    assert!(
+        serde_json::to_value(&knn)
+            .unwrap()
+            .get("ridge_criterion")
+            .is_none()
+    );
+}
+
+/// On a time-ordered recording whose later rows are new motions, a shuffled
+/// validation split rewards the interpolating choice (k = 1: every
+/// validation row's neighbours in time are fitted on) while blocked folds
+/// see the error of a new motion and choose a smoother model.
+#[test]
+fn blocked_folds_see_new_motions_where_shuffled_rows_see_neighbours_in_time() {
+    // A slow random walk of the input along a noisy output: consecutive
+    // rows nearly repeat each other, as a recording at a high rate does.
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let n = 1000;
+    let (mut x, mut y) = (RowMatrix::zeros(n, 2), RowMatrix::zeros(n, 1));
+    let (mut a, mut b) = (0.0f64, 0.0f64);
+    let mut noise = 0.0;
+    for i in 0..n {
+        a = (a + rng.random_range(-0.02..0.02)).clamp(-1.0, 1.0);
+        b = (b + rng.random_range(-0.02..0.02)).clamp(-1.0, 1.0);
+        // Noise correlated in time: it drifts with the motion.
+        noise = 0.95 * noise + rng.random_range(-0.05..0.05);
+        x.row_mut(i).copy_from_slice(&[a, b]);
+        y.set(i, 0, a + 0.5 * b + noise);
+    }
+    let (ic, oc) = (columns(&["a", "b"]), columns(&["u"]));
+    let choose = |validation| {
+        let folds = ValidationSplit::folds(&x, &y, 5, validation, 2);
+        let data: Vec<_> = folds.iter().map(|f| f.data(&ic, &oc)).collect();
+        let plan = Search::fixed(&[1, 2, 4, 8, 16, 32, 64], 1, 1);
+        search(ModelKind::Knn, &plan, &data, &|| {}).unwrap().best
+    };
+    let (random, blocked) = (choose(Validation::Random), choose(Validation::Blocked));
+    eprintln!("k by shuffled folds {random}, by blocked folds {blocked}");
+    assert!(random <= 2, "shuffled folds chose k = {random}");
+    assert!(blocked >= 8, "blocked folds chose k = {blocked}");
+}

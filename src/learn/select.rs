@@ -445,9 +445,7 @@ pub fn search(
     let (at_edge, warning) = edge(kind, &points, at, stop, cap);
     let hyperparameters = match template.hyperparameters(kind, best, plan.seed) {
         // The penalty the sweep measured at this size, not a new choice.
-        Hyperparameters::Elm(p) => {
-            Hyperparameters::Elm(p.ridge(points[at].ridge.unwrap_or(0.0)))
-        }
+        Hyperparameters::Elm(p) => Hyperparameters::Elm(p.ridge(points[at].ridge.unwrap_or(0.0))),
         other => other,
     };
     Ok(Sweep {

@@ -13,8 +13,8 @@ use crate::learn::elm::RidgeCriterion;
 use crate::learn::lwr::LwrParams;
 use crate::learn::model::ModelError;
 use crate::learn::select::{
-    DEFAULT_FOLDS, DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, MAX_FOLDS, MAX_REPEATS, ModelKind, Search,
-    SearchProgress, Sweep, Validation, ValidationSplit, search,
+    DEFAULT_FOLDS, DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, MAX_FOLDS, MAX_REPEATS, ModelKind,
+    Search, SearchProgress, Sweep, Validation, ValidationSplit, search,
 };
 use crate::report::selection::selection_svg;
 
@@ -143,6 +143,16 @@ impl SearchOptions {
     }
 }
 
+/// `test_fraction` if it is in [0, 0.9), the held-out fraction `train`
+/// and `select` accept alike.
+pub(crate) fn checked_test_fraction(test_fraction: f64) -> Result<f64, WorkflowError> {
+    if (0.0..0.9).contains(&test_fraction) {
+        Ok(test_fraction)
+    } else {
+        Err(WorkflowError::TestFraction(test_fraction))
+    }
+}
+
 /// What to sweep; built by [`SelectConfig::new`].
 #[derive(Debug, Clone)]
 pub struct SelectConfig {
@@ -186,10 +196,7 @@ impl SelectConfig {
     /// Fraction of rows held out as `train`'s test rows and never searched
     /// on, in [0, 0.9): give `train`'s value to see its choice.
     pub fn test_fraction(mut self, test_fraction: f64) -> Result<Self, WorkflowError> {
-        if !(0.0..0.9).contains(&test_fraction) {
-            return Err(WorkflowError::TestFraction(test_fraction));
-        }
-        self.test_fraction = test_fraction;
+        self.test_fraction = checked_test_fraction(test_fraction)?;
         Ok(self)
     }
 

@@ -74,10 +74,7 @@ impl TrainConfig {
     /// Fraction of rows held out for the test scores, in [0, 0.9); 0 keeps all
     /// rows for training.
     pub fn test_fraction(mut self, test_fraction: f64) -> Result<Self, WorkflowError> {
-        if !(0.0..0.9).contains(&test_fraction) {
-            return Err(WorkflowError::TestFraction(test_fraction));
-        }
-        self.test_fraction = test_fraction;
+        self.test_fraction = super::select::checked_test_fraction(test_fraction)?;
         Ok(self)
     }
 

@@ -25,7 +25,12 @@ pub(super) struct Template {
 impl Template {
     /// The hyperparameters of value `value` before any ridge is chosen: the
     /// ELM with its linear part, LWR with the template's kernel, ridge and degree.
-    pub(super) fn hyperparameters(self, kind: ModelKind, value: usize, seed: u64) -> Hyperparameters {
+    pub(super) fn hyperparameters(
+        self,
+        kind: ModelKind,
+        value: usize,
+        seed: u64,
+    ) -> Hyperparameters {
         match kind.hyperparameters(value, seed) {
             Hyperparameters::Elm(p) => Hyperparameters::Elm(p.linear(self.linear)),
             Hyperparameters::Lwr(_) => Hyperparameters::Lwr(self.lwr.k(value)),
