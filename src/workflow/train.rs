@@ -74,10 +74,7 @@ impl TrainConfig {
     /// Fraction of rows held out for the test scores, in [0, 0.9); 0 keeps all
     /// rows for training.
     pub fn test_fraction(mut self, test_fraction: f64) -> Result<Self, WorkflowError> {
-        if !(0.0..0.9).contains(&test_fraction) {
-            return Err(WorkflowError::TestFraction(test_fraction));
-        }
-        self.test_fraction = test_fraction;
+        self.test_fraction = super::select::checked_test_fraction(test_fraction)?;
         Ok(self)
     }
 
@@ -116,6 +113,20 @@ pub struct Selected {
     pub at_edge: bool,
     /// The whole search: every value tried, its scores, why it stopped.
     pub sweep: Sweep,
+}
+
+impl From<Sweep> for Selected {
+    /// The choice of a finished sweep, which it keeps whole.
+    fn from(sweep: Sweep) -> Self {
+        Self {
+            criterion: sweep.criterion,
+            parameter: sweep.parameter,
+            value: sweep.best,
+            searched: sweep.points.iter().map(|p| p.value).collect(),
+            at_edge: sweep.at_edge,
+            sweep,
+        }
+    }
 }
 
 /// Scores on the held-out test rows.
@@ -254,53 +265,18 @@ pub(crate) fn fit_as_train(
             };
             (hyper, None)
         }
-        None if kind == ModelKind::Lwr => {
-            // LWR sweeps k with the kernel, ridge and degree it was given,
-            // on the searched range or its log grid (the sweep fits on nine
-            // tenths of the training rows).
-            let values = config.options.range_values().map_or_else(
-                || crate::learn::lwr::k_grid(train_rows.inputs.n_rows() * 9 / 10),
-                <[usize]>::to_vec,
-            );
-            let s = super::select::sweep_rows_lwr(
-                config.lwr,
-                &values,
-                &train_rows,
-                config.seed.wrapping_add(1),
-                progress,
-            )?;
-            let selected = Selected {
-                criterion: s.criterion,
-                parameter: s.parameter,
-                value: s.best,
-                searched: s.points.iter().map(|p| p.value).collect(),
-                at_edge: s.at_edge,
-                sweep: s,
-            };
-            (
-                Hyperparameters::Lwr(config.lwr.k(selected.value)),
-                Some(selected),
-            )
-        }
         None => {
             // Select on a validation split carved from the training rows only, so
             // the held-out test rows stay unseen.
-            let s = sweep_rows(
+            let selected = Selected::from(sweep_rows(
                 kind,
                 &config.options,
+                config.lwr,
                 config.seed,
                 &train_rows,
                 config.seed.wrapping_add(1),
                 progress,
-            )?;
-            let selected = Selected {
-                criterion: s.criterion,
-                parameter: s.parameter,
-                value: s.best,
-                searched: s.points.iter().map(|p| p.value).collect(),
-                at_edge: s.at_edge,
-                sweep: s,
-            };
+            )?);
             (selected.sweep.hyperparameters.clone(), Some(selected))
         }
     };
