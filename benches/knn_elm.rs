@@ -203,11 +203,14 @@ mod scaling {
     }
 }
 
-/// Single queries of models with history inputs (the tip and the previous
-/// applied command, issue 18) through `IkModel`, the control loop's path:
-/// fitted on the virtual robot's bidirectional collection, de-noised, with
-/// the hyperparameters of the hysteresis study. GMR is here too, so the three
-/// compare on the same rows.
+/// Single queries of models with history inputs (issue 18) through
+/// `IkModel`, the control loop's path (scaling, the learner, clamping),
+/// beside the static model of the same learner on the same rows: fitted on
+/// the virtual robot's bidirectional collection, de-noised, with the
+/// hysteresis study's history (the tip's motion over ten steps, 6 inputs)
+/// and the previous command (5 inputs). Each query is built as the tracking
+/// loop builds it (`History::fill_query` on the stack).
+/// `cargo bench --bench knn_elm -- history`.
 mod history {
     use super::*;
     use std::sync::OnceLock;
@@ -215,12 +218,15 @@ mod history {
     use tendon_ik::dataset::filter::{SavitzkyGolay, denoise};
     use tendon_ik::dataset::protocol::Protocol;
     use tendon_ik::learn::gmr::GmrParams;
+    use tendon_ik::learn::lwr::LwrParams;
     use tendon_ik::learn::model::{History, Hyperparameters, IkModel};
     use tendon_ik::robot::{RobotModel, RobotParams};
 
-    /// `[tip | previous command]` rows and the commands.
-    fn rows() -> &'static (RowMatrix, RowMatrix) {
-        static ROWS: OnceLock<(RowMatrix, RowMatrix)> = OnceLock::new();
+    const SPECS: [&str; 3] = ["none", "prev-command", "direction,lag=10"];
+
+    /// The tip and command rows, in time order, and their times.
+    fn table() -> &'static (Vec<f64>, RowMatrix, RowMatrix) {
+        static ROWS: OnceLock<(Vec<f64>, RowMatrix, RowMatrix)> = OnceLock::new();
         ROWS.get_or_init(|| {
             let robot = RobotModel::new(RobotParams::default()).unwrap();
             let mut p = CollectParams {
@@ -235,56 +241,73 @@ mod history {
                 &SavitzkyGolay::default(),
             )
             .unwrap();
-            let x = t.select(&["x_mm", "y_mm", "z_mm"]).unwrap();
-            let y = t.select(&["right", "left"]).unwrap();
-            let d = History::parse("prev-command")
-                .unwrap()
-                .derive(&t.column("t_s").unwrap(), &x, &y)
-                .unwrap();
-            (d.widen(&x), y.select_rows(&d.rows))
+            (
+                t.column("t_s").unwrap(),
+                t.select(&["x_mm", "y_mm", "z_mm"]).unwrap(),
+                t.select(&["right", "left"]).unwrap(),
+            )
         })
     }
 
-    fn model(hyper: Hyperparameters) -> IkModel {
-        let (x, y) = rows();
+    fn model(hyper: Hyperparameters, spec: &str) -> IkModel {
+        let (t, x, y) = table();
         let s = |v: &[&str]| v.iter().map(|c| c.to_string()).collect::<Vec<_>>();
+        let h = History::parse(spec).unwrap();
+        let (xh, yh) = if h.is_none() {
+            (x.clone(), y.clone())
+        } else {
+            let d = h.derive(t, x, y).unwrap();
+            (d.widen(x), y.select_rows(&d.rows))
+        };
         IkModel::fit_with_history(
             &hyper,
-            History::parse("prev-command").unwrap(),
-            x,
-            y,
+            h,
+            &xh,
+            &yh,
             &s(&["x_mm", "y_mm", "z_mm"]),
             &s(&["right", "left"]),
         )
         .unwrap()
     }
 
+    /// One query per iteration: a recorded tip with the recorded tip and
+    /// command `lag` rows before, strided through the rows.
     fn queries(bencher: Bencher, m: &IkModel) {
-        let (x, _) = rows();
+        let (_, x, y) = table();
+        let h = m.history();
         let mut out = [0.0; 2];
+        let mut query = [0.0; 16];
         let mut i = 0;
         bencher.bench_local(|| {
-            i = (i + 7919) % x.n_rows();
-            black_box(m.predict_clamped(black_box(x.row(i)), &mut out)).ok();
+            i = (i + 7919) % (x.n_rows() - h.lag);
+            let j = i + h.lag;
+            let w = h.fill_query(x.row(j), y.row(i), x.row(i), &mut query);
+            black_box(m.predict_clamped(black_box(&query[..w]), &mut out)).ok();
             black_box(out);
         });
     }
 
-    #[divan::bench(sample_count = 200)]
-    fn knn_k4_query_one(bencher: Bencher) {
-        let m = model(Hyperparameters::Knn(KnnParams::new(4)));
+    #[divan::bench(args = SPECS, sample_count = 200)]
+    fn knn_k4_query_one(bencher: Bencher, spec: &str) {
+        let m = model(Hyperparameters::Knn(KnnParams::new(4)), spec);
         queries(bencher, &m);
     }
 
-    #[divan::bench(sample_count = 200)]
-    fn elm_100_query_one(bencher: Bencher) {
-        let m = model(Hyperparameters::Elm(ElmParams::new(100).seed(1)));
+    #[divan::bench(args = SPECS, sample_count = 200)]
+    fn lwr_k24_query_one(bencher: Bencher, spec: &str) {
+        let m = model(Hyperparameters::Lwr(LwrParams::new(24)), spec);
         queries(bencher, &m);
     }
 
-    #[divan::bench(sample_count = 200)]
-    fn gmr_12_query_one(bencher: Bencher) {
-        let m = model(Hyperparameters::Gmr(GmrParams::new(12).seed(1)));
+    #[divan::bench(args = SPECS, sample_count = 200)]
+    fn elm_100_query_one(bencher: Bencher, spec: &str) {
+        let m = model(Hyperparameters::Elm(ElmParams::new(100).seed(1)), spec);
+        queries(bencher, &m);
+    }
+
+    #[divan::bench(args = SPECS, sample_count = 200)]
+    fn gmr_12_query_one(bencher: Bencher, spec: &str) {
+        let m = model(Hyperparameters::Gmr(GmrParams::new(12).seed(1)), spec);
         queries(bencher, &m);
     }
 }

@@ -186,14 +186,18 @@ fn predict_into_and_novelty_allocate_nothing_after_warm_up() {
 }
 
 /// Models with history inputs (the tip, then the previous command, then the
-/// previous tip): GMR conditions on 5 and on 8 inputs (a joint of 7, one of
+/// previous tip; or the weighted direction of motion): GMR conditions on 5 and on 8 inputs (a joint of 7, one of
 /// the compiled dimensions, and of 10, the run-time one), through the
 /// tracking loop's query building and the model's scaling and clamping.
 #[test]
 fn single_queries_with_history_allocate_nothing() {
     let (x, y, queries) = data();
     let cols = |p: &str, n: usize| (0..n).map(|i| format!("{p}{i}")).collect::<Vec<_>>();
-    for spec in ["prev-command", "prev-command,prev-tip"] {
+    for spec in [
+        "prev-command",
+        "prev-command,prev-tip",
+        "direction,lag=3,weight=0.5",
+    ] {
         let history = History::parse(spec).unwrap();
         let n = x.n_rows();
         let t: Vec<f64> = (0..n).map(|i| i as f64).collect();
@@ -203,6 +207,7 @@ fn single_queries_with_history_allocate_nothing() {
             Hyperparameters::Knn(KnnParams::new(4)),
             Hyperparameters::Elm(ElmParams::new(45)),
             Hyperparameters::Gmr(GmrParams::new(6).seed(1)),
+            Hyperparameters::Lwr(LwrParams::new(24)),
         ] {
             let m =
                 IkModel::fit_with_history(&hyper, history, &xh, &yh, &cols("x", 3), &cols("y", 2))

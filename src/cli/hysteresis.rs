@@ -21,7 +21,8 @@ pub struct HysteresisArgs {
     #[arg(long)]
     robot: Option<PathBuf>,
     /// History inputs of the history-aware models, one model per flag
-    /// (as `train --history` spells them) [default: prev-command and
+    /// (as `train --history` spells them; a `weight=W` is kept, else it is
+    /// chosen on held-out rows) [default: direction,lag=5 and
     /// direction,lag=10].
     #[arg(long, value_name = "SPEC", value_parser = parse_history)]
     history: Vec<History>,

@@ -123,7 +123,8 @@ impl IkModel {
         hyper.check()?;
         check_training(inputs, outputs, input_columns, output_columns)?;
         super::budget::check_fit(hyper, inputs.n_rows(), inputs.n_cols(), outputs.n_cols())?;
-        let input_scaler = fit_scaler(inputs, "input", input_columns)?;
+        let mut input_scaler = fit_scaler(inputs, "input", input_columns)?;
+        history.weigh_scaler(&mut input_scaler, base_columns.len());
         let output_scaler = fit_scaler(outputs, "output", output_columns)?;
         let x = input_scaler.transform(inputs);
         let y = output_scaler.transform(outputs);

@@ -22,6 +22,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::dataset::scaling::MinMaxScaler;
 use crate::matrix::RowMatrix;
 
 /// A gap in `t_s` longer than this many median time steps starts a new
@@ -35,7 +36,8 @@ pub const PREV_PREFIX: &str = "prev_";
 pub const DIR_PREFIX: &str = "dir_";
 
 /// The names `train --history` accepts, in the order the columns come;
-/// `lag=N` sets how many steps back the history looks.
+/// `lag=N` sets how many steps back the history looks and `weight=W` how
+/// much the history inputs count against the tip ([`History::weight`]).
 pub const HISTORY_TERMS: [&str; 3] = ["prev-command", "prev-tip", "direction"];
 
 /// The longest lag, in steps: the tracking loop keeps this many past steps
@@ -50,9 +52,20 @@ fn is_one(v: &usize) -> bool {
     *v == 1
 }
 
+fn unit_weight() -> f64 {
+    1.0
+}
+
+fn is_unit_weight(v: &f64) -> bool {
+    *v == 1.0
+}
+
+/// The largest history weight: beyond it the tip would hardly count.
+pub const MAX_HISTORY_WEIGHT: f64 = 100.0;
+
 /// Which history inputs a model takes; the default is none (a static model,
 /// and every model file written before history existed).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct History {
     /// The command applied at the previous step, one input per output column.
     #[serde(default)]
@@ -66,6 +79,15 @@ pub struct History {
     /// How many steps back "previous" is (1: the row before).
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub lag: usize,
+    /// The half-range the history inputs span in the learner's units, the
+    /// tip's being 1: the model's input scaler maps each history column's
+    /// training range to `[-weight, weight]` ([`History::weigh_scaler`]).
+    /// A distance (KNN, LWR, k-means' start of GMR) or a random hidden layer
+    /// (ELM) mixes millimetres of tip with degrees of command or
+    /// millimetres of motion; min-max scaling alone makes each count by its
+    /// extremes, which say nothing of how much the history tells apart.
+    #[serde(default = "unit_weight", skip_serializing_if = "is_unit_weight")]
+    pub weight: f64,
 }
 
 impl Default for History {
@@ -75,6 +97,7 @@ impl Default for History {
             prev_tip: false,
             direction: false,
             lag: 1,
+            weight: 1.0,
         }
     }
 }
@@ -86,6 +109,8 @@ pub enum HistoryError {
     UnknownTerm { term: String },
     #[error("history lag '{value}': expected a whole number of steps from 1 to {MAX_LAG}")]
     BadLag { value: String },
+    #[error("history weight '{value}': expected a number above 0 and at most {MAX_HISTORY_WEIGHT}")]
+    BadWeight { value: String },
     #[error("history term '{term}' is given twice")]
     RepeatedTerm { term: String },
     /// `row` is the 1-based row of the matrix (the CSV row minus one).
@@ -153,8 +178,21 @@ impl History {
         if spec.trim() == "none" {
             return Ok(h);
         }
-        let mut lag_given = false;
+        let (mut lag_given, mut weight_given) = (false, false);
         for term in spec.split(',').map(str::trim) {
+            if let Some(v) = term.strip_prefix("weight=") {
+                h.weight = v
+                    .parse()
+                    .ok()
+                    .filter(|w: &f64| *w > 0.0 && *w <= MAX_HISTORY_WEIGHT)
+                    .ok_or_else(|| HistoryError::BadWeight { value: v.into() })?;
+                if std::mem::replace(&mut weight_given, true) {
+                    return Err(HistoryError::RepeatedTerm {
+                        term: "weight".into(),
+                    });
+                }
+                continue;
+            }
             if let Some(v) = term.strip_prefix("lag=") {
                 h.lag = v
                     .parse()
@@ -195,6 +233,23 @@ impl History {
     pub fn width(&self, n_tip: usize, n_command: usize) -> usize {
         usize::from(self.prev_command) * n_command
             + (usize::from(self.prev_tip) + usize::from(self.direction)) * n_tip
+    }
+
+    /// Narrows the scaler of a model's query (`n_tip` tip columns, then the
+    /// history columns) so that each history column's training range maps
+    /// to `[-weight, weight]` about the same centre: the scaler stays an
+    /// affine map per column, so every path that scales a query (the
+    /// checks, novelty, calibration) sees the weighted inputs alike.
+    pub fn weigh_scaler(&self, scaler: &mut MinMaxScaler, n_tip: usize) {
+        if self.weight == 1.0 {
+            return;
+        }
+        for j in n_tip..scaler.dim() {
+            let centre = 0.5 * (scaler.min[j] + scaler.max[j]);
+            let half = 0.5 * (scaler.max[j] - scaler.min[j]) / self.weight;
+            scaler.min[j] = centre - half;
+            scaler.max[j] = centre + half;
+        }
     }
 
     /// The names of the history inputs, in query order.
@@ -328,6 +383,9 @@ impl std::fmt::Display for History {
         if self.lag != 1 {
             terms.push(format!("lag={}", self.lag));
         }
+        if self.weight != 1.0 {
+            terms.push(format!("weight={}", self.weight));
+        }
         f.write_str(&terms.join(","))
     }
 }
@@ -349,6 +407,8 @@ mod tests {
             "prev-tip",
             "prev-command,prev-tip",
             "direction,lag=10",
+            "direction,lag=10,weight=0.5",
+            "prev-tip,weight=2",
         ] {
             assert_eq!(History::parse(spec).unwrap().to_string(), spec);
         }
@@ -375,6 +435,39 @@ mod tests {
             History::parse("direction,lag=2,lag=3"),
             Err(HistoryError::RepeatedTerm { .. })
         ));
+        for bad in [
+            "direction,weight=0",
+            "direction,weight=-1",
+            "direction,weight=x",
+        ] {
+            let e = History::parse(bad).unwrap_err();
+            assert!(matches!(e, HistoryError::BadWeight { .. }), "{bad}");
+        }
+        assert!(matches!(
+            History::parse("direction,weight=1,weight=2"),
+            Err(HistoryError::RepeatedTerm { .. })
+        ));
+    }
+
+    #[test]
+    fn a_weight_scales_only_the_history_columns_about_their_centre() {
+        let data = m(3, 3, |i, j| {
+            [[0.0, 10.0, -4.0], [5.0, 20.0, 0.0], [10.0, 30.0, 4.0]][i][j]
+        });
+        let mut s = MinMaxScaler::fit(&data).unwrap();
+        History::parse("direction,weight=0.5")
+            .unwrap()
+            .weigh_scaler(&mut s, 1);
+        let mut out = [0.0; 3];
+        s.transform_into(&[10.0, 30.0, -4.0], &mut out);
+        // The tip column keeps [-1, 1]; the history columns span [-0.5, 0.5].
+        assert_eq!(out, [1.0, 0.5, -0.5]);
+        s.transform_into(&[5.0, 20.0, 0.0], &mut out);
+        assert_eq!(out, [0.0, 0.0, 0.0]);
+        // The default weight leaves the scaler as fitted.
+        let mut t = MinMaxScaler::fit(&data).unwrap();
+        History::parse("direction").unwrap().weigh_scaler(&mut t, 1);
+        assert_eq!(t, MinMaxScaler::fit(&data).unwrap());
     }
 
     #[test]

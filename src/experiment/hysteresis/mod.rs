@@ -3,7 +3,10 @@
 //! and reverse, with the targets checked against the measurements.
 //!
 //! Models, all on `x_mm, y_mm, z_mm -> right, left`, de-noised as the paper
-//! preprocesses, with fixed hyperparameters ([`StudyConfig::learners`]):
+//! preprocesses, each with its hyperparameter (and a history-aware one with
+//! its history weight) chosen on held-out rows of its own data
+//! ([`select`], candidates in [`StudyConfig::learners`] and
+//! [`StudyConfig::weights`]):
 //!
 //! - **static, paper data**: the paper's protocol (one way, one speed), the
 //!   models of Table 1;
@@ -11,12 +14,15 @@
 //!   ([`Protocol::Bidirectional`]) and the babble ([`Protocol::Babble`]) at
 //!   the same speeds, one after the other, so the static model sees both
 //!   branches (and motion in every direction) and can only average them;
-//! - **history, both-ways data**: the same rows with the previous applied
-//!   command as inputs ([`History`]).
+//! - **history, both-ways data**: the same rows with history inputs
+//!   ([`History`]; by default the tip's motion over 5 and over 10 control
+//!   steps, one model each).
 //!
 //! Scored: the true-tip RMSE of [`track_with_history`] on each of
 //! [`StudyConfig::trajectories`], open loop and with the PI correction.
 //! Besides, the robot's own hysteresis loop over a reversal, per effect.
+
+pub mod select;
 
 use std::time::Instant;
 
@@ -38,10 +44,12 @@ use crate::learn::model::{History, HistoryError, IkModel, ModelError};
 use crate::learn::select::ModelKind;
 use crate::robot::{Effects, RobotError, RobotModel, RobotState, ServoCommand, SimError, step};
 
-/// The study's direction history: the tip's motion over ten control steps
+/// The study's direction histories: the tip's motion over ten control steps
 /// (a third of a second), long enough that the motion stands out of the
-/// tracker's jitter left after de-noising.
-pub const STUDY_DIRECTION: &str = "direction,lag=10";
+/// tracker's jitter left after de-noising, and over five, which sees a
+/// reversal sooner. (`prev-command` runs away in a loop: the model's own
+/// last command fed back; docs/HYSTERESIS.md.)
+pub const STUDY_DIRECTIONS: [&str; 2] = ["direction,lag=5", "direction,lag=10"];
 
 /// One trajectory of the study: a named shape at a lap time.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -66,10 +74,17 @@ pub struct StudyConfig {
     pub paper_samples: usize,
     /// Speeds of the bidirectional protocol (x 0.628 rad/s).
     pub speeds: Vec<f64>,
-    /// Each learner with its fixed hyperparameter ([`ModelKind::parameter`]).
-    pub learners: Vec<(ModelKind, usize)>,
-    /// The history inputs of the history-aware models, one model each.
+    /// Each learner with the candidates of its hyperparameter
+    /// ([`ModelKind::parameter`]), chosen on held-out rows ([`select`]).
+    pub learners: Vec<(ModelKind, Vec<usize>)>,
+    /// The history inputs of the history-aware models, one model each. A
+    /// history whose weight is not 1 keeps it; else the weight is chosen
+    /// from [`weights`](Self::weights).
     pub histories: Vec<History>,
+    /// The candidate history weights ([`History::weight`]) of KNN and ELM;
+    /// GMR fits a Gaussian mixture, whose likelihood does not change with
+    /// the scale of an input, so it takes weight 1.
+    pub weights: Vec<f64>,
     pub trajectories: Vec<StudyTrajectory>,
     pub tracking: TrackingConfig,
     pub feedback: FeedbackConfig,
@@ -86,9 +101,11 @@ fn trajectory(label: &str, shape: &str, speed: f64, reversal: bool) -> StudyTraj
 
 impl StudyConfig {
     /// The study as docs/HYSTERESIS.md reports it: 20,000 paper samples, the
-    /// bidirectional protocol at speeds 1 and 2, GMR K = 12, KNN k = 4, ELM
-    /// H = 100, the circle both ways at the paper's speed and twice it, the
-    /// figure eight and the lines, three scored laps.
+    /// bidirectional protocol at speeds 1 and 2, GMR K in {12, 24}, KNN k in
+    /// {2, 4, 8}, ELM H in {100, 200, 400} (Table 1's values and larger, for
+    /// the wider inputs and more rows), history weights {0.5, 1, 2}, the
+    /// circle both ways at the paper's speed and twice it, the figure eight
+    /// and the lines, three scored laps.
     pub fn full(seed: u64) -> Self {
         Self {
             seed,
@@ -96,14 +113,15 @@ impl StudyConfig {
             paper_samples: 20_000,
             speeds: vec![1.0, 2.0],
             learners: vec![
-                (ModelKind::Gmr, 12),
-                (ModelKind::Knn, 4),
-                (ModelKind::Elm, 100),
+                (ModelKind::Gmr, vec![12, 24]),
+                (ModelKind::Knn, vec![2, 4, 8]),
+                (ModelKind::Elm, vec![100, 200, 400]),
             ],
-            histories: vec![
-                History::parse("prev-command").expect("a valid spec"),
-                History::parse(STUDY_DIRECTION).expect("a valid spec"),
-            ],
+            histories: STUDY_DIRECTIONS
+                .iter()
+                .map(|s| History::parse(s).expect("a valid spec"))
+                .collect(),
+            weights: vec![0.5, 1.0, 2.0],
             trajectories: vec![
                 trajectory("circle", "circle", 1.0, false),
                 trajectory("circle-cw", "circle-cw", 1.0, false),
@@ -123,9 +141,9 @@ impl StudyConfig {
             quick: true,
             paper_samples: 4_000,
             learners: vec![
-                (ModelKind::Gmr, 4),
-                (ModelKind::Knn, 4),
-                (ModelKind::Elm, 40),
+                (ModelKind::Gmr, vec![4]),
+                (ModelKind::Knn, vec![4]),
+                (ModelKind::Elm, vec![40]),
             ],
             tracking: TrackingConfig {
                 laps: 1,
@@ -192,8 +210,10 @@ pub struct StudyRow {
     pub hyperparameters: String,
     /// `"paper"` or `"both-ways"` (the bidirectional and babble protocols).
     pub data: &'static str,
-    /// `none` or the history spelling (`prev-command`).
+    /// `none` or the history spelling (`direction,lag=10,weight=0.5`).
     pub history: String,
+    /// How the hyperparameter and the history weight were chosen.
+    pub validation: select::Choice,
     pub closed_loop: bool,
     /// True-tip RMSE per trajectory, in the order of the report's `trajectories`, mm.
     pub rmse_true_mm: Vec<f64>,
@@ -360,6 +380,7 @@ struct Fitted {
     learner: &'static str,
     data: &'static str,
     model: IkModel,
+    choice: select::Choice,
 }
 
 impl Fitted {
@@ -377,12 +398,17 @@ impl Fitted {
     }
 }
 
+/// Chooses the hyperparameter from `values` (and the history weight from
+/// `weights`, unless `history` fixes one) on held-out rows, then fits the
+/// choice on every row.
+#[allow(clippy::too_many_arguments)]
 fn fit(
     table: &Table,
     data: &'static str,
     kind: ModelKind,
-    value: usize,
+    values: &[usize],
     history: History,
+    weights: &[f64],
     seed: u64,
 ) -> Result<Fitted, StudyError> {
     let (tip_cols, cmd_cols) = (names(&TIP_MEASURED_COLUMNS), names(&SERVO_COLUMNS));
@@ -393,17 +419,28 @@ fn fit(
         x = d.widen(&x);
         y = y.select_rows(&d.rows);
     }
-    let hyper = kind.hyperparameters(value, seed);
-    let model = IkModel::fit_with_history(&hyper, history, &x, &y, &tip_cols, &cmd_cols).map_err(
-        |source| StudyError::Fit {
-            model: format!("{} on the {data} data", learner_name(kind)),
-            source: Box::new(source),
-        },
-    )?;
+    let fit_err = |source| StudyError::Fit {
+        model: format!("{} on the {data} data", learner_name(kind)),
+        source: Box::new(source),
+    };
+    let fixed = [history.weight];
+    let weights = if history.weight != 1.0 || kind == ModelKind::Gmr {
+        &fixed[..]
+    } else {
+        weights
+    };
+    let choice = select::choose(
+        &x, &y, &tip_cols, &cmd_cols, kind, values, history, weights, seed,
+    )
+    .map_err(fit_err)?;
+    let hyper = kind.hyperparameters(choice.value, seed);
+    let model = IkModel::fit_with_history(&hyper, choice.history, &x, &y, &tip_cols, &cmd_cols)
+        .map_err(fit_err)?;
     Ok(Fitted {
         learner: learner_name(kind),
         data,
         model,
+        choice,
     })
 }
 
@@ -573,16 +610,16 @@ pub fn hysteresis_study(
         )?,
     )?;
     let mut jobs = Vec::new();
-    for &(kind, value) in &cfg.learners {
-        jobs.push((&paper, "paper", kind, value, History::none()));
-        jobs.push((&both, "both-ways", kind, value, History::none()));
+    for (kind, values) in &cfg.learners {
+        jobs.push((&paper, "paper", *kind, values, History::none()));
+        jobs.push((&both, "both-ways", *kind, values, History::none()));
         for &h in &cfg.histories {
-            jobs.push((&both, "both-ways", kind, value, h));
+            jobs.push((&both, "both-ways", *kind, values, h));
         }
     }
     let models: Vec<Fitted> = jobs
         .into_par_iter()
-        .map(|(t, d, k, v, h)| fit(t, d, k, v, h, cfg.seed))
+        .map(|(t, d, k, v, h)| fit(t, d, k, v, h, &cfg.weights, cfg.seed))
         .collect::<Result<_, _>>()?;
     let references: Vec<Trajectory> = cfg
         .trajectories
@@ -645,6 +682,7 @@ pub fn hysteresis_study(
                 hyperparameters: f.model.hyperparameters().summary(),
                 data: f.data,
                 history: f.model.history().to_string(),
+                validation: f.choice.clone(),
                 closed_loop: closed,
                 rmse_true_mm: res.iter().map(|r| r.rmse_true_mm).collect(),
                 rmse_mm: res.iter().map(|r| r.rmse_mm).collect(),
@@ -687,6 +725,13 @@ mod tests {
             hyperparameters: String::new(),
             data,
             history: history.into(),
+            validation: select::Choice {
+                value: 0,
+                history: History::none(),
+                rmse_deg: 0.0,
+                tried: Vec::new(),
+                at_edge: false,
+            },
             closed_loop: false,
             rmse_true_mm: v.to_vec(),
             rmse_mm: v.to_vec(),

@@ -1,0 +1,198 @@
+//! Each model's hyperparameter and history weight, chosen on held-out rows.
+//!
+//! The both-ways data holds several times the paper's rows, in more
+//! directions of motion, and a history-aware model's input is wider: the
+//! capacity that suits the paper's data (Table 1's K, k, H) need not suit
+//! it. And a learner that measures distances (KNN, LWR, k-means' start of
+//! GMR) or draws a random hidden layer (ELM) mixes the tip's millimetres with
+//! the history's units, weighted by nothing but each column's extremes
+//! ([`History::weight`]). So every model of the study, static or not, is
+//! chosen the same way: fitted on four fifths of its rows for each
+//! candidate, scored on the rest (teacher forcing: the recorded history),
+//! the least command RMSE wins, and the winner is refitted on every row.
+//! If the history does not help on some rows, a small weight or a static
+//! model's score says so here, before any trajectory is tracked.
+
+use serde::Serialize;
+
+use crate::learn::model::{History, IkModel, ModelError};
+use crate::learn::select::ModelKind;
+use crate::matrix::RowMatrix;
+
+/// Consecutive rows per validation block: about ten seconds of recording,
+/// one sweep of the paper's protocol, so a held-out row's neighbours in time
+/// (nearly the same tip, the same history) are held out with it.
+pub const BLOCK_ROWS: usize = 320;
+
+/// Every `HOLDOUT_EVERY`-th block is held out: a fifth of the rows.
+pub const HOLDOUT_EVERY: usize = 5;
+
+/// How many times the candidates grow past their largest value (doubling
+/// it) while the choice sits there. None by default: the study's fits at
+/// twice the largest candidates (GMR K = 48, ELM H = 800 on the both-ways
+/// rows) take several times the study's own run on a shared machine; a
+/// choice at the edge is reported as such ([`Choice::at_edge`]).
+pub const MAX_GROWTH: usize = 0;
+
+/// One candidate's score on the held-out rows.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Candidate {
+    /// The learner's hyperparameter ([`ModelKind::parameter`]).
+    pub value: usize,
+    /// The history weight (1 for a static model).
+    pub weight: f64,
+    /// RMSE of the predicted commands over every held-out row and output, deg.
+    pub rmse_deg: f64,
+}
+
+/// The candidate with the least held-out RMSE, and every candidate tried.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Choice {
+    pub value: usize,
+    /// The history with the chosen weight.
+    #[serde(skip)]
+    pub history: History,
+    pub rmse_deg: f64,
+    pub tried: Vec<Candidate>,
+    /// The chosen value is the largest tried, after growing: a larger one
+    /// might score better still.
+    pub at_edge: bool,
+}
+
+/// The rows of the training part and of the held-out part, by block.
+pub fn split(n_rows: usize) -> (Vec<usize>, Vec<usize>) {
+    (0..n_rows).partition(|i| (i / BLOCK_ROWS) % HOLDOUT_EVERY != HOLDOUT_EVERY - 1)
+}
+
+/// Fits `kind` at each of `values` and, for a history-aware model, each of
+/// `weights`, on the training blocks of `x` (`[tip | history]`) and `y`,
+/// and scores it on the held-out blocks; while the best value is the
+/// largest, up to [`MAX_GROWTH`] times, doubles it and tries again. Ties go
+/// to the earlier candidate.
+#[allow(clippy::too_many_arguments)]
+pub fn choose(
+    x: &RowMatrix,
+    y: &RowMatrix,
+    tip_columns: &[String],
+    command_columns: &[String],
+    kind: ModelKind,
+    values: &[usize],
+    history: History,
+    weights: &[f64],
+    seed: u64,
+) -> Result<Choice, ModelError> {
+    let (train, held) = split(x.n_rows());
+    let (xt, yt) = (x.select_rows(&train), y.select_rows(&train));
+    let (xv, yv) = (x.select_rows(&held), y.select_rows(&held));
+    let weights: &[f64] = if history.is_none() { &[1.0] } else { weights };
+    let mut tried: Vec<Candidate> = Vec::with_capacity(values.len() * weights.len());
+    let mut values = values.to_vec();
+    let mut grown = 0;
+    let mut next = 0;
+    loop {
+        for &value in &values[next..] {
+            for &weight in weights {
+                let h = History { weight, ..history };
+                let model = IkModel::fit_with_history(
+                    &kind.hyperparameters(value, seed),
+                    h,
+                    &xt,
+                    &yt,
+                    tip_columns,
+                    command_columns,
+                )?;
+                let (pred, _) = model.predict_batch(&xv)?;
+                let sq: f64 = pred
+                    .as_slice()
+                    .iter()
+                    .zip(yv.as_slice())
+                    .map(|(p, t)| (p - t) * (p - t))
+                    .sum();
+                tried.push(Candidate {
+                    value,
+                    weight,
+                    rmse_deg: (sq / pred.as_slice().len().max(1) as f64).sqrt(),
+                });
+            }
+        }
+        let largest = *values.last().expect("at least one value");
+        if best(&tried).value < largest || grown == MAX_GROWTH {
+            break;
+        }
+        grown += 1;
+        next = values.len();
+        values.push(2 * largest);
+    }
+    let best = best(&tried);
+    Ok(Choice {
+        at_edge: best.value == *values.last().expect("at least one value") && values.len() > 1,
+        value: best.value,
+        history: History {
+            weight: best.weight,
+            ..history
+        },
+        rmse_deg: best.rmse_deg,
+        tried,
+    })
+}
+
+fn best(tried: &[Candidate]) -> Candidate {
+    tried
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.rmse_deg.total_cmp(&b.1.rmse_deg).then(a.0.cmp(&b.0)))
+        .map(|(_, c)| c.clone())
+        .expect("at least one candidate")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn held_out_rows_come_in_whole_blocks_a_fifth_of_them() {
+        let n = 10 * BLOCK_ROWS + 7;
+        let (train, held) = split(n);
+        assert_eq!(train.len() + held.len(), n);
+        assert_eq!(held.len(), 2 * BLOCK_ROWS);
+        assert_eq!(held[0], 4 * BLOCK_ROWS);
+        assert!(held.windows(2).filter(|w| w[1] != w[0] + 1).count() == 1);
+    }
+
+    /// Two branches the tip alone cannot tell apart: the output is the
+    /// history's sign. A history weight that lets the history count must
+    /// win over one that drowns it, and the static model loses to both.
+    #[test]
+    fn validation_prefers_the_weight_that_separates_the_branches() {
+        let n = 5 * BLOCK_ROWS;
+        let mut x = RowMatrix::zeros(n, 2);
+        let mut y = RowMatrix::zeros(n, 1);
+        for i in 0..n {
+            let tip = (i as f64 * 0.37).sin() * 10.0;
+            let branch = if (i / 7) % 2 == 0 { 1.0 } else { -1.0 };
+            x.row_mut(i).copy_from_slice(&[tip, branch * 0.01]);
+            y.row_mut(i)[0] = tip + 5.0 * branch;
+        }
+        let s = |v: &[&str]| v.iter().map(|c| c.to_string()).collect::<Vec<_>>();
+        let h = History::parse("direction").unwrap();
+        let c = choose(
+            &x,
+            &y,
+            &s(&["x_mm"]),
+            &s(&["right"]),
+            ModelKind::Knn,
+            &[4],
+            h,
+            &[1e-6, 1.0],
+            1,
+        )
+        .unwrap();
+        assert_eq!(c.tried.len(), 2);
+        assert_eq!(c.history.weight, 1.0, "{:?}", c.tried);
+        assert!(
+            c.tried[0].rmse_deg > 2.0 * c.tried[1].rmse_deg,
+            "{:?}",
+            c.tried
+        );
+    }
+}
