@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{files_under, names_in, send_signal};
+use common::{files_under, names_in};
 use tendon_ik::dataset::io::read_csv;
 use tendon_ik::fsutil::{ensure_writable_dir, write_atomic};
 
@@ -176,18 +176,33 @@ fn bin() -> PathBuf {
 
 /// `collect` killed by `signal` while its temp file is being written: exits
 /// 128 + signal, leaves no temp file and the old output as it was.
+///
+/// The signal comes from a shell started beside `collect` and blocked on its
+/// standard input, so it leaves one pipe write after the temp file is seen
+/// instead of after a process start; the write of this many rows stays far
+/// longer than that, and the collection before it short.
 #[cfg(unix)]
 fn interrupted_collect_leaves_old_output(signal: &str, code: i32) {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out.csv");
     std::fs::write(&out, b"OLD").unwrap();
-    let mut child = std::process::Command::new(bin())
-        .args(["collect", "--samples", "60000", "--out"])
+    let mut child = Command::new(bin())
+        .args(["collect", "--samples", "12000", "--out"])
         .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
         .spawn()
         .unwrap();
+    let mut killer = Command::new("sh")
+        .args(["-c", r#"read -r _ && kill -s "$0" "$1""#, signal])
+        .arg(child.id().to_string())
+        .stdin(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut go = killer.stdin.take().unwrap();
     let deadline = Instant::now() + Duration::from_secs(300);
     let mut sent = false;
     while Instant::now() < deadline {
@@ -195,16 +210,20 @@ fn interrupted_collect_leaves_old_output(signal: &str, code: i32) {
             panic!("collect ended ({st}) before its temp file was seen");
         }
         if names_in(dir.path()).len() > 1 {
-            send_signal(&child, signal);
+            go.write_all(b"go\n").unwrap();
             sent = true;
             break;
         }
     }
+    // Without a line the shell's `read` sees the end of its input and sends nothing.
+    drop(go);
     if !sent {
         let _ = child.kill();
     }
     let st = child.wait().unwrap();
+    let killed = killer.wait().unwrap();
     assert!(sent, "no temp file appeared in time");
+    assert!(killed.success(), "kill -s {signal} failed: {killed}");
     assert_eq!(st.code(), Some(code), "{st}");
     assert_eq!(names_in(dir.path()), ["out.csv"], "temp file left behind");
     assert_eq!(std::fs::read(&out).unwrap(), b"OLD");
