@@ -103,12 +103,21 @@ fn the_audited_robots_are_refused_naming_the_friction_gain() {
 /// whole collection protocol.
 #[test]
 fn robots_just_inside_the_friction_limit_converge_through_the_whole_collection() {
+    // The friction is set from the geometry, so audited robots that differ
+    // only in their friction are one robot here: each is collected once.
+    let mut robots: Vec<RobotParams> = Vec::new();
     for mut p in audited_robots() {
         p.friction_coefficient = 0.95 * MAX_FRICTION_GAIN * p.joint_stiffness_nmm_per_rad
             / (p.peak_friction_factor()
                 * p.tendon_guide_radius_mm
                 * p.n_joints as f64
                 * p.tendon_pretension_n);
+        if !robots.contains(&p) {
+            robots.push(p);
+        }
+    }
+    assert_eq!(robots.len(), 16, "every audited geometry, once");
+    for p in robots {
         let model = RobotModel::new(p.clone()).unwrap();
         // 1,300 samples: ten times the default's command change per step, and
         // a run short enough for the debug suite.
