@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
@@ -137,17 +137,20 @@ impl Model {
         check_width(&self.inner, d)?;
         let m = self.inner.output_columns().len();
         if n == 1 {
-            // One row: the control-loop path on the caller's memory, no copy.
+            // One row: the control-loop path on the caller's memory, into an
+            // array numpy allocates (no Vec handed over behind a capsule),
+            // holding the GIL, which costs less than releasing it here.
             let view = x.as_array();
             let mut q = [0.0; MAX_IO];
             for (a, b) in q.iter_mut().zip(view.iter()) {
                 *a = *b;
             }
-            let mut out = vec![0.0; m];
-            self.inner
-                .predict_clamped(&q[..d], &mut out)
-                .map_err(py_err)?;
-            return Ok(array2(py, 1, m, out));
+            let out = PyArray2::<f64>::zeros(py, [1, m], false);
+            // SAFETY: `out` was created just above and no other reference to
+            // its buffer exists yet, in Python or in Rust.
+            let slice = unsafe { out.as_slice_mut() }.expect("a new array is contiguous");
+            self.inner.predict_clamped(&q[..d], slice).map_err(py_err)?;
+            return Ok(out);
         }
         let xm = matrix(&x);
         let (out, _) = py
@@ -163,9 +166,11 @@ impl Model {
         x: PyReadonlyArray1<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let q = x.as_slice().map_err(py_err)?;
-        let mut out = vec![0.0; self.inner.output_columns().len()];
-        self.inner.predict_clamped(q, &mut out).map_err(py_err)?;
-        Ok(PyArray1::from_vec(py, out))
+        let out = PyArray1::<f64>::zeros(py, self.inner.output_columns().len(), false);
+        // SAFETY: as in `predict`, `out` is new and unshared.
+        let slice = unsafe { out.as_slice_mut() }.expect("a new array is contiguous");
+        self.inner.predict_clamped(q, slice).map_err(py_err)?;
+        Ok(out)
     }
 
     /// The per-output predictive standard deviation of every row, raw units,
@@ -235,6 +240,12 @@ impl Model {
     #[getter]
     fn kind(&self) -> &'static str {
         self.inner.kind()
+    }
+
+    /// The query's width (`len(input_columns)` without building the list).
+    #[getter]
+    fn n_inputs(&self) -> usize {
+        self.inner.input_columns().len()
     }
 
     #[getter]

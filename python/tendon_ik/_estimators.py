@@ -36,6 +36,10 @@ except ImportError:  # pragma: no cover - exercised without scikit-learn only
 DEFAULT_INPUTS = ("x_mm", "y_mm", "z_mm")
 DEFAULT_OUTPUTS = ("right", "left")
 
+#: numpy's float64 type, compared by identity on the fast path of `predict`
+#: (another dtype object, even an equal one, takes the slow path, which converts).
+_F64 = np.dtype(np.float64)
+
 
 def _names(given: Union[None, str, Sequence[str]], width: int, default: Sequence[str], prefix: str, what: str) -> List[str]:
     if given is None:
@@ -172,7 +176,7 @@ class _IkEstimator(*_BASES):
 
     def _query(self, X: Any, model: "_native.Model") -> np.ndarray:
         Xa = _matrix(X, "X")
-        n = len(model.input_columns)
+        n = model.n_inputs
         if Xa.shape[1] != n:
             raise ValueError(
                 f"X has {Xa.shape[1]} features, but {type(self).__name__} is expecting {n} features as input "
@@ -189,7 +193,19 @@ class _IkEstimator(*_BASES):
         standard deviation (a ``ValueError`` for a model without one). The
         GIL is released during a batch."""
         model = self._fitted()
-        Xa = self._query(X, model)
+        # A C-contiguous float64 matrix of the model's width is what
+        # `_query` would return unchanged: skipping its conversions is most
+        # of the cost of a one-row call.
+        if (
+            type(X) is np.ndarray
+            and X.dtype is _F64
+            and X.ndim == 2
+            and X.flags.c_contiguous
+            and X.shape[1] == model.n_inputs
+        ):
+            Xa = X
+        else:
+            Xa = self._query(X, model)
         Y = self._shape(model.predict(Xa))
         if not return_std:
             return Y

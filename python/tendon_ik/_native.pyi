@@ -22,6 +22,7 @@ class Model:
     def predict_std(self, x: np.ndarray) -> Optional[np.ndarray]: ...
     def novelty(self, x: np.ndarray) -> Tuple[Optional[str], np.ndarray]: ...
     kind: str
+    n_inputs: int
     input_columns: List[str]
     output_columns: List[str]
     hyperparameters_json: str

@@ -74,3 +74,31 @@ def test_robot_errors():
     r = tendon_ik.VirtualRobot()
     with pytest.raises(ValueError, match="right_deg"):
         r.step(float("nan"), 0.0, 20.0, 0.03)
+
+
+@pytest.mark.parametrize("cls,value", [(tendon_ik.KNN, 2), (tendon_ik.ELM, 30), (tendon_ik.LWR, 24)])
+def test_every_layout_of_a_query_predicts_the_bits_of_the_fast_path(xy, cls, value):
+    # `predict` passes a C-contiguous float64 matrix straight through and one
+    # row by the single-row path; every other layout is converted first, and
+    # a wrong width is refused either way with the same message.
+    X, Y = xy
+    est = cls(value).fit(X, Y)
+    rows = np.ascontiguousarray(X[:7])
+    want = est.predict(rows)
+    assert want.shape == (7, 2) and want.flags.c_contiguous
+    swapped = rows.astype(rows.dtype.newbyteorder(">"))
+    for other in (np.asfortranarray(rows), rows.tolist(), swapped):
+        np.testing.assert_array_equal(est.predict(other), want)
+    for i in (0, 6):
+        one = rows[i : i + 1]
+        got = est.predict(one)
+        assert got.shape == (1, 2) and got.flags.writeable
+        np.testing.assert_array_equal(got, want[i : i + 1])
+        np.testing.assert_array_equal(est.predict(one.tolist()), want[i : i + 1])
+        np.testing.assert_array_equal(est.predict_one(rows[i]), want[i])
+    strided = np.repeat(rows, 2, axis=0)[::2]
+    assert not strided.flags.c_contiguous
+    np.testing.assert_array_equal(est.predict(strided), want)
+    for bad in (np.ascontiguousarray(X[:3, :2]), X[:3, :2].tolist()):
+        with pytest.raises(ValueError, match="X has 2 features, but .* is expecting 3 features"):
+            est.predict(bad)
