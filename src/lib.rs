@@ -19,6 +19,7 @@ pub mod fsutil;
 pub mod kinematics;
 pub mod learn;
 pub mod matrix;
+pub mod message;
 pub mod report;
 pub mod robot;
 pub(crate) mod simd;

@@ -75,18 +75,6 @@ fn guard(f: impl FnOnce() -> TikStatus) -> TikStatus {
     catch_unwind(AssertUnwindSafe(f)).unwrap_or(TikStatus::Panic)
 }
 
-/// The error and its causes, as the CLI prints them: `a: b: c`.
-fn chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut source = e.source();
-    while let Some(cause) = source {
-        s.push_str(": ");
-        s.push_str(&cause.to_string());
-        source = cause.source();
-    }
-    s
-}
-
 /// Stores `message` in `*err` when `err` is not null.
 ///
 /// # Safety
@@ -188,7 +176,7 @@ pub unsafe extern "C" fn tik_model_load(
             }
             Err(e) => {
                 // SAFETY: `err` is null or writable.
-                unsafe { set_error(err, chain(&e)) };
+                unsafe { set_error(err, tendon_ik::message::chain(&e)) };
                 TikStatus::Load
             }
         }

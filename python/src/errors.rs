@@ -3,29 +3,17 @@
 use pyo3::PyErr;
 use pyo3::exceptions::{PyOSError, PyValueError};
 
-/// The error and its causes joined as the CLI prints them: `a: b: c`.
-pub fn chain(e: &dyn std::error::Error) -> String {
-    let mut s = e.to_string();
-    let mut source = e.source();
-    while let Some(cause) = source {
-        s.push_str(": ");
-        s.push_str(&cause.to_string());
-        source = cause.source();
-    }
-    s
-}
-
 /// `OSError` when the root cause is an I/O error (a missing file, a
 /// read-only folder), `ValueError` for everything else (bad input).
 pub fn to_py(e: &(dyn std::error::Error + 'static)) -> PyErr {
     let mut cause: Option<&(dyn std::error::Error + 'static)> = Some(e);
     while let Some(c) = cause {
         if c.is::<std::io::Error>() {
-            return PyOSError::new_err(chain(e));
+            return PyOSError::new_err(tendon_ik::message::chain(e));
         }
         cause = c.source();
     }
-    PyValueError::new_err(chain(e))
+    PyValueError::new_err(tendon_ik::message::chain(e))
 }
 
 /// `map_err` helper.

@@ -196,7 +196,7 @@ impl Model {
                 Ok(Some(out))
             })
             .map_err(|(i, e)| {
-                PyValueError::new_err(format!("row {}: {}", i + 1, crate::errors::chain(&e)))
+                PyValueError::new_err(format!("row {}: {}", i + 1, tendon_ik::message::chain(&e)))
             })?;
         Ok(std.map(|s| array2(py, n, m, s)))
     }
@@ -231,7 +231,7 @@ impl Model {
                 Ok((kind, values))
             })
             .map_err(|(i, e)| {
-                PyValueError::new_err(format!("row {}: {}", i + 1, crate::errors::chain(&e)))
+                PyValueError::new_err(format!("row {}: {}", i + 1, tendon_ik::message::chain(&e)))
             })?;
         Ok((kind, PyArray1::from_vec(py, values)))
     }
