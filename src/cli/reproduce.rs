@@ -1,16 +1,16 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use tendon_ik::experiment::reproduce::{ReproduceConfig, reproduce};
+use tendon_ik::experiment::reproduce::{ReproduceConfig, StartState, reproduce_from};
 use tendon_ik::report::results::{prepare_output_dir, write_reproduction};
 use tendon_ik::report::table::table1_markdown;
-use tendon_ik::robot::{RobotModel, RobotParams};
+use tendon_ik::robot::{RobotModel, RobotParams, SavedState};
 
 use super::common::Bars;
 
 /// Refuses an input file that lies inside the results folder: the run
 /// replaces the whole folder, which would delete the input.
-fn refuse_input_inside(out: &Path, input: &Path) -> anyhow::Result<()> {
+fn refuse_input_inside(out: &Path, flag: &str, input: &Path) -> anyhow::Result<()> {
     // A folder that does not exist yet holds nothing; a missing input fails
     // with its own error when it is read.
     let (Ok(dir), Ok(file)) = (std::fs::canonicalize(out), std::fs::canonicalize(input)) else {
@@ -18,7 +18,7 @@ fn refuse_input_inside(out: &Path, input: &Path) -> anyhow::Result<()> {
     };
     if file.starts_with(&dir) {
         anyhow::bail!(
-            "--robot {} lies inside --out {}: a run replaces the whole folder and would delete it; move the robot file or choose another folder",
+            "{flag} {} lies inside --out {}: a run replaces the whole folder and would delete it; move the file or choose another folder",
             input.display(),
             out.display()
         );
@@ -40,6 +40,13 @@ pub struct ReproduceArgs {
     /// Robot description (TOML); the paper's robot when absent.
     #[arg(long)]
     robot: Option<PathBuf>,
+    /// A used robot: the state `collect --state` or `track --state` saved
+    /// (creep, friction wander, actuator history; JSON, or TOML by a `.toml`
+    /// name). The collection and every tracking run start from it, and the
+    /// report names it. It is an input only: reproduce never writes it. A new
+    /// robot when absent.
+    #[arg(long, value_name = "FILE")]
+    state: Option<PathBuf>,
     /// No progress bars (they go to stderr and are hidden off a terminal anyway).
     #[arg(long)]
     quiet: bool,
@@ -47,7 +54,10 @@ pub struct ReproduceArgs {
 
 pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     if let Some(robot) = &a.robot {
-        refuse_input_inside(&a.out, robot)?;
+        refuse_input_inside(&a.out, "--robot", robot)?;
+    }
+    if let Some(state) = &a.state {
+        refuse_input_inside(&a.out, "--state", state)?;
     }
     // Fail on an unwritable folder before minutes of work, not after.
     prepare_output_dir(&a.out)?;
@@ -55,13 +65,20 @@ pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
         Some(p) => RobotModel::from_toml_file(p)?,
         None => RobotModel::new(RobotParams::default())?,
     };
+    let start = match &a.state {
+        Some(path) => Some(StartState {
+            saved: SavedState::load(path)?,
+            path: path.clone(),
+        }),
+        None => None,
+    };
     let config = if a.quick {
         ReproduceConfig::quick(a.seed)
     } else {
         ReproduceConfig::paper(a.seed)
     };
     let bars = Bars::new(a.quiet);
-    let r = reproduce(&robot, &config, &bars)?;
+    let r = reproduce_from(&robot, start.as_ref(), &config, &bars)?;
     bars.finish();
     let written = write_reproduction(&a.out, &r, &robot)?;
     outln!("{}", table1_markdown(&r.table))?;

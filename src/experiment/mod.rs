@@ -50,6 +50,23 @@ pub struct Table1 {
     pub sensor_noise_mm: f64,
     pub wall_time_s: f64,
     pub methods: Vec<MethodRow>,
+    /// The used robot's state the run started from (`reproduce --state`);
+    /// absent for a new robot, so a new robot's table is as before.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub robot_state: Option<StateSummary>,
+}
+
+/// Which saved robot state a run started from, so a used robot's Table 1
+/// reads differently from a new robot's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StateSummary {
+    /// The state file as given.
+    pub path: String,
+    /// Length each tendon (0, 90, 180, 270 degrees) had gained by creep and
+    /// wear at the start, mm.
+    pub creep_mm: [f64; 4],
+    /// Simulated time of use before the run, s.
+    pub elapsed_s: f64,
 }
 
 /// The paper's Table 1, for the column marked as the paper's.

@@ -13,10 +13,10 @@ use serde::Serialize;
 
 use super::{DatasetSummary, MethodRow, Table1};
 use crate::control::{
-    Circle, FeedbackConfig, PiFeedback, TrackingConfig, TrackingResult, track, track_with,
+    Circle, FeedbackConfig, OpenLoop, PiFeedback, TrackingConfig, TrackingResult, track_on,
 };
 use crate::dataset::Table;
-use crate::dataset::collect::{CollectError, CollectParams, collect};
+use crate::dataset::collect::{CollectError, CollectParams, collect_with};
 use crate::dataset::filter::{FilterError, SavitzkyGolay, denoise};
 use crate::dataset::split::train_test_split;
 use crate::kinematics::cc::CcIk;
@@ -25,7 +25,7 @@ use crate::learn::metrics::{OutputMetrics, pooled_accuracy_pct, score};
 use crate::learn::model::{IkModel, ModelError};
 use crate::learn::select::{ModelKind, Sweep, ValidationSplit, sweep};
 use crate::matrix::RowMatrix;
-use crate::robot::{RobotModel, SimError};
+use crate::robot::{RobotModel, RobotState, SavedState, SimError, StateFileError};
 
 /// Input and output columns of the paper's mapping: tip to servos.
 pub const INPUTS: [&str; 3] = ["x_mm", "y_mm", "z_mm"];
@@ -104,12 +104,39 @@ pub enum ExperimentError {
     Dataset(#[from] crate::dataset::DatasetError),
     #[error("learning failed")]
     Model(#[from] ModelError),
+    #[error("the robot state cannot be used")]
+    State(#[from] StateFileError),
     #[error("tracking with {method} failed")]
     Tracking {
         method: String,
         #[source]
         source: SimError,
     },
+}
+
+/// A used robot to reproduce on: a state saved by `collect --state` or
+/// `track --state` (creep, friction wander, actuator history) and the file it
+/// came from, which the report names. It is an input: nothing writes it.
+#[derive(Debug, Clone)]
+pub struct StartState {
+    pub path: std::path::PathBuf,
+    pub saved: SavedState,
+}
+
+impl StartState {
+    /// The robot of this state in a tracker session drawn from `seed`.
+    fn robot(&self, model: &RobotModel, seed: u64) -> Result<RobotState, StateFileError> {
+        RobotState::resume(model, seed, &self.saved, &self.path)
+    }
+
+    /// What Table 1 records of it.
+    fn summary(&self) -> super::StateSummary {
+        super::StateSummary {
+            path: self.path.display().to_string(),
+            creep_mm: self.saved.creep_mm,
+            elapsed_s: self.saved.elapsed_s,
+        }
+    }
 }
 
 /// Receives progress of the long stages; the same trait as the workflows take.
@@ -220,8 +247,29 @@ pub fn reproduce(
     config: &ReproduceConfig,
     progress: &dyn Progress,
 ) -> Result<Reproduction, ExperimentError> {
+    reproduce_from(robot, None, config, progress)
+}
+
+/// [`reproduce`] on a used robot: the collection and every tracking run
+/// start from `start` (each in its own tracker session, as on a new robot
+/// each starts from the new robot), so the learners are trained and judged
+/// on the robot as that state has it. `None` is [`reproduce`]'s new robot.
+pub fn reproduce_from(
+    robot: &RobotModel,
+    start: Option<&StartState>,
+    config: &ReproduceConfig,
+    progress: &dyn Progress,
+) -> Result<Reproduction, ExperimentError> {
+    // A state that does not fit the robot fails before minutes of work.
+    let new_robot = |seed: u64| -> Result<RobotState, StateFileError> {
+        match start {
+            Some(s) => s.robot(robot, seed),
+            None => Ok(RobotState::new(robot, seed)),
+        }
+    };
     let seed = config.seed;
-    let start = std::time::Instant::now();
+    let mut collection_state = new_robot(seed)?;
+    let start_time = std::time::Instant::now();
     let timed = Timed {
         inner: progress,
         stages: std::sync::Mutex::new(Vec::new()),
@@ -229,13 +277,14 @@ pub fn reproduce(
     let progress: &dyn Progress = &timed;
 
     progress.begin("collecting", 1);
-    let collected = collect(
+    let collected = collect_with(
         robot,
         &CollectParams {
             samples: config.samples,
             seed,
             ..CollectParams::default()
         },
+        &mut collection_state,
     )?;
     progress.advance();
     let dataset = match config.filter {
@@ -329,12 +378,21 @@ pub fn reproduce(
                 method: name.to_string(),
                 source,
             };
-            let open_loop =
-                track(robot, ik, &reference, &config.tracking, track_seed).map_err(err)?;
+            let mut state = new_robot(track_seed)?;
+            let open_loop = track_on(
+                robot,
+                ik,
+                &reference,
+                &config.tracking,
+                &mut state,
+                &mut OpenLoop,
+            )
+            .map_err(err)?;
             progress.advance();
             let mut fb = PiFeedback::new(config.feedback, config.tracking.dt_s);
+            let mut state = new_robot(track_seed)?;
             let closed_loop =
-                track_with(robot, ik, &reference, &config.tracking, track_seed, &mut fb)
+                track_on(robot, ik, &reference, &config.tracking, &mut state, &mut fb)
                     .map_err(err)?;
             progress.advance();
             Ok(MethodTracking {
@@ -414,8 +472,9 @@ pub fn reproduce(
         } else {
             0.0
         },
-        wall_time_s: start.elapsed().as_secs_f64(),
+        wall_time_s: start_time.elapsed().as_secs_f64(),
         methods,
+        robot_state: start.map(StartState::summary),
     };
     let stage_times_s = timed.finish();
     Ok(Reproduction {

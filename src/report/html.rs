@@ -215,6 +215,9 @@ pub fn report_html(r: &Reproduction, robot: &RobotParams, figures: &[Figure]) ->
             ""
         }
     );
+    if let Some(note) = crate::report::table::state_note(t) {
+        let _ = write!(s, "<p><strong>{}</strong></p>", escape(&note));
+    }
     s.push_str("<h2>Table 1</h2><p>Every number in the white columns was produced by this run; the grey columns are copied from the paper's Table 1. Accuracy is <code>100 (1 - RMSE)</code> of the command normalised to [-1, 1] (docs/METRICS.md); the ELM's accuracies are the mean ± standard deviation over repeated seeds (its training time is the one fit that is tracked).</p>");
     s.push_str(&table_html(t));
     if let Some(note) = crate::report::table::pooled_note(t) {

@@ -51,6 +51,19 @@ pub(crate) fn pooled_note(t: &Table1) -> Option<String> {
     })
 }
 
+/// The used robot a run started from (`reproduce --state`), in words; `None`
+/// for a new robot.
+pub(crate) fn state_note(t: &Table1) -> Option<String> {
+    let st = t.robot_state.as_ref()?;
+    let creep: Vec<String> = st.creep_mm.iter().map(|c| format!("{c:.3}")).collect();
+    Some(format!(
+        "Robot: a used robot, resumed from the state file {} (creep per tendon at 0, 90, 180, 270 degrees: {} mm; {:.2} h of use before this run), not the new robot.",
+        st.path,
+        creep.join(", "),
+        st.elapsed_s / 3600.0
+    ))
+}
+
 /// Renders Table 1: one row per method, "ours / paper" where the paper has a figure.
 ///
 /// ```
@@ -59,6 +72,7 @@ pub(crate) fn pooled_note(t: &Table1) -> Option<String> {
 /// let t = Table1 {
 ///     seed: 1, quick: true, sensor_noise_mm: 1.4, wall_time_s: 2.0,
 ///     dataset: DatasetSummary { samples: 100, train: 90, test: 10 },
+///     robot_state: None,
 ///     methods: vec![MethodRow {
 ///         name: "CC-IK".into(), hyperparameters: serde_json::Value::Null,
 ///         hyperparameters_summary: "none".into(),
@@ -90,6 +104,9 @@ pub fn table1_markdown(t: &Table1) -> String {
         },
         t.wall_time_s
     );
+    if let Some(note) = state_note(t) {
+        let _ = writeln!(s, "{note}\n");
+    }
     let _ = writeln!(
         s,
         "| Method | Hyperparameters | Accuracy left % (paper) | Accuracy right % (paper) | Training time s (paper) | Tracking RMSE mm, tracker (paper) | Tracking RMSE mm, true tip | Closed-loop RMSE mm, tracker | Closed-loop RMSE mm, true tip |"

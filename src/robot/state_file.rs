@@ -54,6 +54,12 @@ pub enum StateFileError {
         value: String,
         expected: String,
     },
+    #[error("cannot write robot state file {} as TOML", path.display())]
+    Toml {
+        path: PathBuf,
+        #[source]
+        source: crate::dataset::toml_text::TomlTextError,
+    },
     #[error("cannot write robot state file {}", path.display())]
     Write {
         path: PathBuf,
@@ -65,6 +71,38 @@ pub enum StateFileError {
 fn is_toml(path: &Path) -> bool {
     path.extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
+}
+
+/// The per-tendon and per-servo arrays of a state and their lengths.
+const COUNTED_FIELDS: [(&str, usize, &str); 7] = [
+    ("creep_mm", 4, TENDONS),
+    ("pull_mm", 4, TENDONS),
+    ("friction_dir", 4, TENDONS),
+    ("stick", 4, TENDONS),
+    ("friction_var", 4, TENDONS),
+    ("tension_n", 4, TENDONS),
+    ("servo_out_deg", 2, "2 entries, one per servo (right, left)"),
+];
+const TENDONS: &str =
+    "4 entries, one per tendon at 0, 90, 180, 270 degrees (the robot's two antagonistic pairs)";
+
+/// Refuses an array whose length is not the robot's count; `len` gives a
+/// field's array length when the field is an array.
+fn check_counts(path: &Path, len: impl Fn(&str) -> Option<usize>) -> Result<(), StateFileError> {
+    for (field, n, expected) in COUNTED_FIELDS {
+        match len(field) {
+            Some(l) if l != n => {
+                return Err(StateFileError::Invalid {
+                    path: path.to_path_buf(),
+                    field,
+                    value: format!("{l} entries"),
+                    expected: expected.to_string(),
+                });
+            }
+            _ => {}
+        }
+    }
+    Ok(())
 }
 
 impl SavedState {
