@@ -232,3 +232,43 @@ fn json_outputs_and_state_files_follow_the_policy() {
         "evaluate --json",
     );
 }
+
+/// TOML files go through the same policy: a state saved under a `.toml`
+/// name and a results folder's `robot.toml` read back as the same values,
+/// hold no negative zero, and a non-finite value is refused naming the field
+/// and the file, with nothing written.
+#[test]
+fn toml_files_follow_the_policy_and_refuse_non_finite_values() {
+    use tendon_ik::robot::{RobotModel, RobotParams, RobotState, SavedState};
+    let dir = tempfile::tempdir().unwrap();
+    let model = RobotModel::new(RobotParams::default()).unwrap();
+    let mut s = RobotState::new(&model, 0).saved();
+    s.pull_mm = [-0.0, 0.1 + 0.2, -1.5e-12, 0.0];
+    let path = dir.path().join("state.toml");
+    s.save(&path).unwrap();
+    let text = written(&path);
+    assert!(!text.contains("-0.0,") && !text.contains("-0.0]"), "{text}");
+    let back = SavedState::load(&path).unwrap();
+    for (a, b) in s.pull_mm.iter().zip(&back.pull_mm) {
+        assert_eq!((a + 0.0).to_bits(), b.to_bits(), "{a:e} read back as {b:e}");
+    }
+    s.creep_mm[2] = f64::NAN;
+    let bad = dir.path().join("bad.toml");
+    let e = s.save(&bad).unwrap_err();
+    let chain = format!("{e} / {}", std::error::Error::source(&e).unwrap());
+    assert!(
+        chain.contains("bad.toml") && chain.contains("creep_mm[2]") && chain.contains("NaN"),
+        "{chain}"
+    );
+    assert!(!bad.exists(), "nothing written");
+
+    let params = RobotParams::default();
+    let text = tendon_ik::report::results::robot_toml(&params).unwrap();
+    let again: RobotParams = toml::from_str(&text).unwrap();
+    assert_eq!(again, params, "robot.toml reads back as the same robot");
+    let mut broken = params.clone();
+    broken.tracker_jitter_rms_mm = f64::INFINITY;
+    let e = tendon_ik::report::results::robot_toml(&broken).unwrap_err();
+    let chain = format!("{e} / {}", std::error::Error::source(&e).unwrap());
+    assert!(chain.contains("tracker_jitter_rms_mm"), "{chain}");
+}

@@ -8,6 +8,7 @@ pub mod json;
 pub mod protocol;
 pub mod scaling;
 pub mod split;
+pub mod toml_text;
 
 use crate::matrix::RowMatrix;
 

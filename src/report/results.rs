@@ -26,6 +26,12 @@ pub enum ReportError {
     Write(#[from] WriteError),
     #[error("serialising {what}: {message}")]
     Serialize { what: &'static str, message: String },
+    #[error("writing {what} as TOML")]
+    Toml {
+        what: &'static str,
+        #[source]
+        source: crate::dataset::toml_text::TomlTextError,
+    },
 }
 
 /// The file every reproduction writes; a folder holding it is one a run may replace.
@@ -76,6 +82,14 @@ pub fn write_reproduction(
 ) -> Result<Vec<PathBuf>, ReportError> {
     prepare_output_dir(dir)?;
     replace_dir_with(dir, |staging| write_into(staging, r, robot))
+}
+
+/// The robot's parameters as the results folder's `robot.toml` holds them.
+pub fn robot_toml(params: &crate::robot::RobotParams) -> Result<String, ReportError> {
+    crate::dataset::toml_text::to_string(params).map_err(|source| ReportError::Toml {
+        what: "the robot parameters",
+        source,
+    })
 }
 
 /// Renders and writes every file of `r` into `staging`.
@@ -153,10 +167,7 @@ fn write_into(
     for (file, _, svg) in &figures {
         written.push(staging.write(Path::new("figures").join(file), svg.as_bytes())?);
     }
-    let robot_toml = toml::to_string(robot.params()).map_err(|e| ReportError::Serialize {
-        what: "robot parameters",
-        message: e.to_string(),
-    })?;
+    let robot_toml = robot_toml(robot.params())?;
     written.push(staging.write(ROBOT_FILE, robot_toml.as_bytes())?);
     let config = serde_json::to_value(&r.config).map_err(|e| ReportError::Serialize {
         what: "the experiment's configuration",

@@ -116,9 +116,17 @@ impl SavedState {
             path: path.to_path_buf(),
             message,
         };
+        // Array lengths first: a state of a robot with another number of
+        // tendons or servos is named by its field, not by serde's position.
         if is_toml(path) {
+            if let Ok(toml::Value::Table(t)) = toml::from_str::<toml::Value>(&text) {
+                check_counts(path, |f| t.get(f).and_then(|v| v.as_array()).map(Vec::len))?;
+            }
             toml::from_str(&text).map_err(|e| parse(e.to_string()))
         } else {
+            if let Ok(serde_json::Value::Object(o)) = serde_json::from_str(&text) {
+                check_counts(path, |f| o.get(f).and_then(|v| v.as_array()).map(Vec::len))?;
+            }
             serde_json::from_str(&text).map_err(|e| parse(e.to_string()))
         }
     }
@@ -126,9 +134,9 @@ impl SavedState {
     /// Writes the state whole or not at all.
     pub fn save(&self, path: &Path) -> Result<(), StateFileError> {
         let text = if is_toml(path) {
-            toml::to_string(self).map_err(|e| StateFileError::Parse {
+            crate::dataset::toml_text::to_string(self).map_err(|source| StateFileError::Toml {
                 path: path.to_path_buf(),
-                message: e.to_string(),
+                source,
             })?
         } else {
             let mut t =
