@@ -77,8 +77,19 @@ pub fn error_panels(name: &str, unit: &str, errors: &[f64]) -> [(Axes, Vec<Serie
         .map(|(i, e)| (*e, 100.0 * (i + 1) as f64 / n))
         .collect();
     let (median, p95) = (quantile(&sorted, 0.5), quantile(&sorted, 0.95));
+    // A log axis has no place for zero: the curve starts above it, and the
+    // legend says how many errors were exactly zero rather than hide them.
+    let zeros = sorted.iter().filter(|e| **e == 0.0).count();
+    let ecdf_name = if zeros > 0 {
+        format!(
+            "{zeros} of {} exactly 0 (not drawable on a log axis)",
+            sorted.len()
+        )
+    } else {
+        String::new()
+    };
     let dist = vec![
-        Series::new("", ecdf, SeriesStyle::Line).color(PALETTE[0]),
+        Series::new(ecdf_name, ecdf, SeriesStyle::Line).color(PALETTE[0]),
         Series::new(
             format!("median {median:.2}"),
             vec![(median, 0.0)],
@@ -359,6 +370,34 @@ pub fn figure4_svg(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::report::svg::Scale;
+
+    /// Figure 10: a log axis cannot show an error of exactly zero; the
+    /// distribution panel says how many there were instead of dropping them.
+    #[test]
+    fn the_log_distribution_counts_the_exact_zeros_it_cannot_show() {
+        let errors = [0.0, 0.5, 0.0, 1.5, 2.0, 0.0, 0.25, 3.0, 1.0, 0.75];
+        let [_, (axes, dist)] = error_panels("right", "deg", &errors);
+        assert_eq!(axes.x.scale, Scale::Log10);
+        let says = dist
+            .iter()
+            .chain(std::iter::once(&Series::new(
+                axes.title.clone(),
+                vec![],
+                SeriesStyle::Line,
+            )))
+            .any(|s| s.name.contains("3 of 10") && s.name.contains("exactly 0"));
+        assert!(
+            says,
+            "{:?}",
+            dist.iter().map(|s| &s.name).collect::<Vec<_>>()
+        );
+        let [_, (axes, dist)] = error_panels("right", "deg", &errors[1..2]);
+        assert!(
+            !axes.title.contains("exactly 0") && dist.iter().all(|s| !s.name.contains("exactly 0")),
+            "no note without zeros"
+        );
+    }
 
     #[test]
     fn ellipse_of_a_diagonal_covariance_has_two_sigma_semi_axes() {

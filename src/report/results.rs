@@ -122,7 +122,7 @@ fn write_into(
         figures.push((
             format!("fig{fig_err:02}_{lower}_test_errors.svg"),
             format!(
-                "Figure {fig_err}: absolute test-set errors of {} — left, every test sample (outliers past the axis drawn at its edge and counted); right, their distribution on a log axis with the median and the 95th percentile.",
+                "Figure {fig_err}: absolute test-set errors of {} — left, every test sample (outliers past the axis drawn at its edge and counted); right, their distribution on a log axis with the median and the 95th percentile (a log axis cannot show an error of exactly zero; the legend counts them where there are any).",
                 m.name
             ),
             test_errors_svg(m.name, &m.test_abs_errors, &out_cols)?,

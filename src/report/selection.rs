@@ -7,40 +7,35 @@
 
 use super::svg::{Axes, Axis, PALETTE, PlotError, Series, SeriesStyle, grid_svg};
 
-use crate::learn::select::Sweep;
+use crate::learn::select::{Sweep, SweepPoint};
 
-/// Draws `sweep` as an SVG document.
-pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, PlotError> {
-    let name = format!("selection curve ({})", sweep.parameter);
-    let p = sweep.parameter;
-    let chosen = sweep.best as f64;
+/// The validation accuracy of each output against the swept value, its
+/// spread over seeds as a band where there is one, and the chosen value's dot.
+fn accuracy_series(points: &[SweepPoint], best: usize, output_names: &[String]) -> Vec<Series> {
+    let chosen = best as f64;
     let mut acc = Vec::new();
-    let spread = sweep
-        .points
+    let spread = points
         .iter()
         .any(|pt| pt.validation_accuracy_std_pct.iter().any(|s| *s > 0.0));
     for (j, out) in output_names.iter().enumerate() {
         let c = PALETTE[j % PALETTE.len()];
-        let mean = |pt: &crate::learn::select::SweepPoint| pt.validation_accuracy_pct[j];
-        let sd = |pt: &crate::learn::select::SweepPoint| {
+        let mean = |pt: &SweepPoint| pt.validation_accuracy_pct[j];
+        let sd = |pt: &SweepPoint| {
             pt.validation_accuracy_std_pct
                 .get(j)
                 .copied()
                 .unwrap_or(0.0)
         };
         if spread {
-            let upper = sweep
-                .points
-                .iter()
-                .map(|pt| (pt.value as f64, mean(pt) + sd(pt)));
-            let lower = sweep
-                .points
+            let upper = points.iter().map(|pt| (pt.value as f64, mean(pt) + sd(pt)));
+            let lower = points
                 .iter()
                 .rev()
                 .map(|pt| (pt.value as f64, mean(pt) - sd(pt)));
             acc.push(
                 Series::new(
-                    if j == 0 { "±1 sd over seeds" } else { "" },
+                    // Each output's band its own swatch in its colour.
+                    format!("{out} ±1 sd over seeds"),
                     upper.chain(lower).collect(),
                     SeriesStyle::Band,
                 )
@@ -50,8 +45,7 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
         acc.push(
             Series::new(
                 format!("{out} (validation)"),
-                sweep
-                    .points
+                points
                     .iter()
                     .map(|pt| (pt.value as f64, mean(pt)))
                     .collect(),
@@ -62,10 +56,9 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
         acc.push(
             Series::new(
                 "",
-                sweep
-                    .points
+                points
                     .iter()
-                    .filter(|pt| pt.value == sweep.best)
+                    .filter(|pt| pt.value == best)
                     .map(|pt| (chosen, mean(pt)))
                     .collect(),
                 SeriesStyle::Marker,
@@ -73,6 +66,15 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
             .color(c),
         );
     }
+    acc
+}
+
+/// Draws `sweep` as an SVG document.
+pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, PlotError> {
+    let name = format!("selection curve ({})", sweep.parameter);
+    let p = sweep.parameter;
+    let chosen = sweep.best as f64;
+    let mut acc = accuracy_series(&sweep.points, sweep.best, output_names);
     let chosen_line = || {
         Series::new(
             format!("chosen {p} = {}", sweep.best),
@@ -117,4 +119,49 @@ pub fn selection_svg(sweep: &Sweep, output_names: &[String]) -> Result<String, P
         ));
     }
     grid_svg(&name, (panels.len(), 1), &panels)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(value: usize, acc: [f64; 2], sd: [f64; 2]) -> SweepPoint {
+        SweepPoint {
+            value,
+            train_accuracy_pct: acc.to_vec(),
+            validation_accuracy_pct: acc.to_vec(),
+            validation_accuracy_std_pct: sd.to_vec(),
+            bic: None,
+            aic: None,
+            ridge: None,
+            fit_time_s: 0.0,
+        }
+    }
+
+    /// Figure 12: each output's spread band has a legend swatch of its own
+    /// colour (a band whose colour no swatch shows reads as the wrong output's).
+    #[test]
+    fn every_band_colour_has_a_legend_swatch_of_that_colour() {
+        let points = [
+            point(5, [90.0, 85.0], [1.0, 2.0]),
+            point(10, [95.0, 92.0], [0.5, 1.0]),
+        ];
+        let names = ["right".to_string(), "left".to_string()];
+        let series = accuracy_series(&points, 10, &names);
+        let bands: Vec<&Series> = series
+            .iter()
+            .filter(|s| s.style == SeriesStyle::Band)
+            .collect();
+        assert_eq!(bands.len(), 2, "one band per output");
+        for b in &bands {
+            assert!(
+                bands
+                    .iter()
+                    .any(|named| !named.name.is_empty() && named.color == b.color),
+                "a band of colour {:?} has no legend swatch of its colour",
+                b.color
+            );
+        }
+        assert_ne!(bands[0].color, bands[1].color);
+    }
 }
