@@ -92,6 +92,11 @@ fn a_worn_left_pair_shows_in_the_collection_and_the_tracking() {
         cc(&fresh)
     );
     assert!(fresh.table.robot_state.is_none());
+    let fresh_json = serde_json::to_value(&fresh.table).unwrap();
+    assert!(
+        fresh_json.get("robot_state").is_none(),
+        "a new robot's table1.json is as before: no robot_state key"
+    );
     let st = worn.table.robot_state.as_ref().unwrap();
     assert_eq!((st.path.as_str(), st.creep_mm), ("worn.json", LEFT_WORN_MM));
 }
