@@ -54,6 +54,12 @@ pub enum StateFileError {
         value: String,
         expected: String,
     },
+    #[error("cannot write robot state file {} as TOML", path.display())]
+    Toml {
+        path: PathBuf,
+        #[source]
+        source: crate::dataset::toml_text::TomlTextError,
+    },
     #[error("cannot write robot state file {}", path.display())]
     Write {
         path: PathBuf,
@@ -67,6 +73,38 @@ fn is_toml(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
 }
 
+/// The per-tendon and per-servo arrays of a state and their lengths.
+const COUNTED_FIELDS: [(&str, usize, &str); 7] = [
+    ("creep_mm", 4, TENDONS),
+    ("pull_mm", 4, TENDONS),
+    ("friction_dir", 4, TENDONS),
+    ("stick", 4, TENDONS),
+    ("friction_var", 4, TENDONS),
+    ("tension_n", 4, TENDONS),
+    ("servo_out_deg", 2, "2 entries, one per servo (right, left)"),
+];
+const TENDONS: &str =
+    "4 entries, one per tendon at 0, 90, 180, 270 degrees (the robot's two antagonistic pairs)";
+
+/// Refuses an array whose length is not the robot's count; `len` gives a
+/// field's array length when the field is an array.
+fn check_counts(path: &Path, len: impl Fn(&str) -> Option<usize>) -> Result<(), StateFileError> {
+    for (field, n, expected) in COUNTED_FIELDS {
+        match len(field) {
+            Some(l) if l != n => {
+                return Err(StateFileError::Invalid {
+                    path: path.to_path_buf(),
+                    field,
+                    value: format!("{l} entries"),
+                    expected: expected.to_string(),
+                });
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
 impl SavedState {
     /// Reads a state file (JSON, or TOML by its `.toml` name).
     pub fn load(path: &Path) -> Result<Self, StateFileError> {
@@ -78,9 +116,17 @@ impl SavedState {
             path: path.to_path_buf(),
             message,
         };
+        // Array lengths first: a state of a robot with another number of
+        // tendons or servos is named by its field, not by serde's position.
         if is_toml(path) {
+            if let Ok(toml::Value::Table(t)) = toml::from_str::<toml::Value>(&text) {
+                check_counts(path, |f| t.get(f).and_then(|v| v.as_array()).map(Vec::len))?;
+            }
             toml::from_str(&text).map_err(|e| parse(e.to_string()))
         } else {
+            if let Ok(serde_json::Value::Object(o)) = serde_json::from_str(&text) {
+                check_counts(path, |f| o.get(f).and_then(|v| v.as_array()).map(Vec::len))?;
+            }
             serde_json::from_str(&text).map_err(|e| parse(e.to_string()))
         }
     }
@@ -88,9 +134,9 @@ impl SavedState {
     /// Writes the state whole or not at all.
     pub fn save(&self, path: &Path) -> Result<(), StateFileError> {
         let text = if is_toml(path) {
-            toml::to_string(self).map_err(|e| StateFileError::Parse {
+            crate::dataset::toml_text::to_string(self).map_err(|source| StateFileError::Toml {
                 path: path.to_path_buf(),
-                message: e.to_string(),
+                source,
             })?
         } else {
             let mut t =
