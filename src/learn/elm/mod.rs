@@ -46,6 +46,7 @@
 
 mod ensemble;
 mod errors;
+mod gram;
 mod hyperparams;
 mod layers;
 mod llt;

@@ -13,6 +13,7 @@ use faer::{Mat, Par};
 use nalgebra::DMatrix;
 
 use super::errors::ElmError;
+use super::gram::{WIDE_COLUMNS, gram_wide};
 use super::layers::Layers;
 use super::llt::Llt;
 use super::packed::{BLOCK, OUTPUT_GROUP};
@@ -38,8 +39,12 @@ pub(super) fn design_normal_equations(
     let w = aug.width;
     let p = aug.hidden.n_hidden() + aug.outputs.n_cols();
     let m = p - k;
-    let g = aug.sum_blocks(BLOCK * w * w, gram_block);
     let cols = w * BLOCK;
+    let g = if cols >= WIDE_COLUMNS {
+        gram_wide(aug)
+    } else {
+        aug.sum_blocks(BLOCK * w * w, gram_block)
+    };
     let upper = |i: usize, j: usize| g[i.min(j) * cols + i.max(j)];
     (
         DMatrix::from_fn(k, k, upper),

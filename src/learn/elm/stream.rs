@@ -275,6 +275,11 @@ impl<'a> Augmented<'a> {
 
     pub(super) fn job(&self, b: usize) -> BlockJob<'_> {
         let (start, rows) = self.blocks[b];
+        self.rows_job(start, rows)
+    }
+
+    /// The job of training rows `start..start + rows`, whatever the blocks.
+    pub(super) fn rows_job(&self, start: usize, rows: usize) -> BlockJob<'_> {
         let (d, m) = (self.inputs.n_cols(), self.outputs.n_cols());
         BlockJob {
             packed: &self.hidden.packed,
