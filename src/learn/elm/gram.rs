@@ -13,8 +13,8 @@
 //! thread from every row in row order, so no partial sums are added and
 //! every entry's bits depend on the shapes alone, not on the thread count.
 
-use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::{Accum, MatMut, MatRef, Par};
 use rayon::prelude::*;
 
@@ -47,6 +47,7 @@ pub(super) fn gram_wide(aug: &Augmented) -> Vec<f64> {
     // i * cols + j, the upper triangle's place in the row-major layout.
     let mut g = vec![0.0; cols * cols];
     let mut a: Vec<Chunk> = vec![[0.0; BLOCK]; PRODUCT_ROWS.min(n) * w];
+    let mut at = vec![0.0; PRODUCT_ROWS.min(n) * cols];
     for start in (0..n).step_by(PRODUCT_ROWS) {
         let rows = PRODUCT_ROWS.min(n - start);
         let a = &mut a[..rows * w];
@@ -56,14 +57,28 @@ pub(super) fn gram_wide(aug: &Augmented) -> Vec<f64> {
                 let job = aug.rows_job(start + i * SUB_ROWS, part.len() / w);
                 augmented_block(&job, part);
             });
-        let a = MatRef::from_row_major_slice(a.as_flattened(), rows, cols);
+        // Column-major: the products' kernels pack A' from its rows; read
+        // in place from row-major rows, every step of their inner loop
+        // would stride across the whole width.
+        let at = &mut at[..rows * cols];
+        let a = a.as_flattened();
+        at.par_chunks_mut(PANEL * rows)
+            .enumerate()
+            .for_each(|(p, part)| {
+                for (c, column) in part.chunks_exact_mut(rows).enumerate() {
+                    let c = p * PANEL + c;
+                    for (r, v) in column.iter_mut().enumerate() {
+                        *v = a[r * cols + c];
+                    }
+                }
+            });
+        let at = MatRef::from_column_major_slice(at, rows, cols);
         g.par_chunks_mut(PANEL * cols)
             .enumerate()
             .for_each(|(p, panel)| {
-                let c0 = p * PANEL;
                 let width = panel.len() / cols;
                 let dst = MatMut::from_column_major_slice_mut(panel, cols, width);
-                update_panel(dst, a, c0);
+                update_panel(dst, at, p * PANEL);
                 clear_upper_vector_state();
             });
     }
@@ -71,8 +86,8 @@ pub(super) fn gram_wide(aug: &Augmented) -> Vec<f64> {
 }
 
 /// Rows `c0..` of columns `c0..c0 + width` of the lower triangle of `A'A`
-/// (`dst` is those columns, all rows): the diagonal block's lower triangle
-/// and the rectangle below it.
+/// (`dst` is those columns, all rows; `a` column-major): the diagonal
+/// block's lower triangle and the rectangle below it.
 fn update_panel(dst: MatMut<'_, f64>, a: MatRef<'_, f64>, c0: usize) {
     let width = dst.ncols();
     let cols = dst.nrows();
@@ -115,7 +130,9 @@ mod tests {
                 .collect(),
         )
         .unwrap();
-        let b = (0..l).map(|i| ((i * 53 % 97) as f64 - 48.0) / 48.0).collect();
+        let b = (0..l)
+            .map(|i| ((i * 53 % 97) as f64 - 48.0) / 48.0)
+            .collect();
         Layers::new(Activation::Sigmoid, w, b, RowMatrix::zeros(l, 0))
     }
 

@@ -39,8 +39,9 @@
 //! their check), `packed` (the neuron-major lane layout and the neuron
 //! kernels), `layers` (the drawn hidden layer and the solved output layer,
 //! and predictions through them), `stream` (blocks of `[H | Y]` and the Gram
-//! and residual passes over them), `solve` (refined normal equations, the QR
-//! fallback, ridge), `ridge` (the penalty chosen by GCV or PRESS from
+//! and residual passes over them), `gram` (the Gram matrix of a design a
+//! thousand neurons wide, by faer's triangular products), `solve` (refined
+//! normal equations, the QR fallback with faer's SVD, ridge), `ridge` (the penalty chosen by GCV or PRESS from
 //! one eigendecomposition of the normal equations), `model` (the fitted [`Elm`], its file form and the
 //! learner traits) and `sweep` ([`sweep_hidden`]).
 

@@ -1,14 +1,16 @@
 //! The output weights from the streamed `[H | Y]`: least squares by the
 //! refined normal equations with a QR fallback, or ridge by Cholesky.
 //!
-//! The solve works in nalgebra's `DMatrix` from the Gram sums to beta:
-//! the SVD of the fallback is nalgebra's, the Cholesky factorisation
-//! faer's (see [`Llt`]); faer's QR is called on a buffer of its own
-//! inside [`r_factor`], and the result becomes a [`RowMatrix`] only at the
-//! end, for the fitted model.
+//! The solve works in nalgebra's `DMatrix` from the Gram sums to beta;
+//! the factorisations are faer's (blocked on its matrix products): the
+//! Cholesky (see [`Llt`]), the QR, called on a buffer of its own inside
+//! [`r_factor`], and the fallback's SVD (see [`min_norm_solve`]). The
+//! result becomes a [`RowMatrix`] only at the end, for the fitted model.
 
+use faer::diag::Diag;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::qr::no_pivoting::factor as qr;
+use faer::linalg::svd;
 use faer::{Mat, Par};
 use nalgebra::DMatrix;
 
@@ -204,21 +206,101 @@ pub(super) fn solve_qr_design(aug: &Augmented, k: usize) -> Result<DMatrix<f64>,
         let a = a.as_flattened();
         r_factor(rows, p, |i, j| a[i * w + j])
     });
-    let r = if parts.len() == 1 {
-        parts
-            .into_iter()
-            .next()
-            .unwrap_or_else(|| DMatrix::zeros(p, p))
-    } else {
-        r_factor(p * parts.len(), p, |i, j| parts[i / p][(i % p, j)])
-    };
+    let r = reduce_r_factors(parts, p);
     let r_hh = r.view((0, 0), (l, l)).into_owned();
     let r_hy = r.view((0, l), (l, m)).into_owned();
-    let svd = nalgebra::linalg::SVD::try_new(r_hh, true, true, f64::EPSILON, 0)
-        .ok_or(ElmError::SvdFailed)?;
-    let s_max = svd.singular_values.max();
-    let tol = n.max(l) as f64 * f64::EPSILON * s_max;
-    svd.solve(&r_hy, tol).map_err(|_| ElmError::SvdFailed)
+    min_norm_solve(&r_hh, &r_hy, n.max(l) as f64 * f64::EPSILON)
+}
+
+/// The R factor of the stacked R factors `parts` (each `p x p`, in block
+/// order): stacks of up to [`STACK`] are factored at once, longer lists
+/// are halved and the halves reduced in parallel, then stacked. The tree
+/// depends on the number of parts alone, and a single QR of the whole
+/// stack would run on one thread after the blocks' parallel QRs.
+fn reduce_r_factors(parts: Vec<DMatrix<f64>>, p: usize) -> DMatrix<f64> {
+    fn stack(parts: &[DMatrix<f64>], p: usize) -> DMatrix<f64> {
+        match parts {
+            [] => DMatrix::zeros(p, p),
+            [one] => one.clone(),
+            _ if parts.len() <= STACK => {
+                r_factor(p * parts.len(), p, |i, j| parts[i / p][(i % p, j)])
+            }
+            _ => {
+                let (a, b) = parts.split_at(parts.len() / 2);
+                let (a, b) = rayon::join(|| stack(a, p), || stack(b, p));
+                r_factor(
+                    2 * p,
+                    p,
+                    |i, j| if i < p { a[(i, j)] } else { b[(i - p, j)] },
+                )
+            }
+        }
+    }
+    stack(&parts, p)
+}
+
+/// R factors stacked into one QR at most: more halve the list (see
+/// [`reduce_r_factors`]).
+const STACK: usize = 4;
+
+/// The minimum-norm solution of `R x = b` (`R` square, `b` with `m`
+/// columns) by faer's SVD of R, singular values at or below `rel_tol`
+/// times the largest taken as zero (NumPy's rank rule, for `rel_tol = max(n,
+/// L) eps`). faer's SVD is blocked on its matrix products, where
+/// nalgebra's is not: at a thousand neurons and more it was most of the
+/// QR fallback's time.
+fn min_norm_solve(
+    r: &DMatrix<f64>,
+    b: &DMatrix<f64>,
+    rel_tol: f64,
+) -> Result<DMatrix<f64>, ElmError> {
+    let (k, m) = (r.nrows(), b.ncols());
+    if k == 0 {
+        return Ok(DMatrix::zeros(0, m));
+    }
+    let a = Mat::<f64>::from_fn(k, k, |i, j| r[(i, j)]);
+    let mut s = Diag::<f64>::zeros(k);
+    let (mut u, mut v) = (Mat::<f64>::zeros(k, k), Mat::<f64>::zeros(k, k));
+    let mut mem = MemBuffer::new(svd::svd_scratch::<f64>(
+        k,
+        k,
+        svd::ComputeSvdVectors::Thin,
+        svd::ComputeSvdVectors::Thin,
+        Par::Seq,
+        Default::default(),
+    ));
+    let done = svd::svd(
+        a.as_ref(),
+        s.as_mut(),
+        Some(u.as_mut()),
+        Some(v.as_mut()),
+        Par::Seq,
+        MemStack::new(&mut mem),
+        Default::default(),
+    );
+    if done.is_err() {
+        clear_upper_vector_state();
+        return Err(ElmError::SvdFailed);
+    }
+    let s = s.column_vector();
+    let s_max = (0..k).map(|i| s[i]).fold(0.0f64, f64::max);
+    if !s_max.is_finite() {
+        clear_upper_vector_state();
+        return Err(ElmError::SvdFailed);
+    }
+    let tol = rel_tol * s_max;
+    // x = V diag(1 / s_i, s_i > tol) U' b.
+    let bm = Mat::<f64>::from_fn(k, m, |i, j| b[(i, j)]);
+    let mut t = u.transpose() * bm.as_ref();
+    for i in 0..k {
+        let inv = if s[i] > tol { 1.0 / s[i] } else { 0.0 };
+        for j in 0..m {
+            t[(i, j)] *= inv;
+        }
+    }
+    let x = v.as_ref() * t.as_ref();
+    clear_upper_vector_state();
+    Ok(DMatrix::from_fn(k, m, |i, j| x[(i, j)]))
 }
 
 /// The least-squares output weights (see [`solve_refined`] and [`solve_qr`]),
@@ -321,5 +403,43 @@ mod tests {
         // 5 rows for 11 neurons: H'H is singular, only QR gives the minimum norm.
         let (x5, y5) = (queries(5), targets(&queries(5)));
         assert!(solve_refined(&Augmented::new(&layers, &x5, &y5, 250)).is_none());
+    }
+
+    /// The tree of stacked R factors gives the one-block solve: 27 blocks
+    /// are halved down to stacks of at most [`STACK`].
+    #[test]
+    fn qr_solve_over_a_tree_of_many_blocks_equals_the_one_block_solve() {
+        let x = queries(700);
+        let y = targets(&x);
+        let layers = layers(Activation::Sigmoid, 0);
+        let many = Augmented::new(&layers, &x, &y, 4);
+        assert!(many.blocks.len() > 4 * STACK, "{}", many.blocks.len());
+        let one = Augmented::new(&layers, &x, &y, 1024);
+        assert_eq!(one.blocks.len(), 1);
+        let (a, b) = (solve_qr(&many).unwrap(), solve_qr(&one).unwrap());
+        assert!((&a - &b).amax() < 1e-9 * b.amax(), "{}", (&a - &b).amax());
+    }
+
+    /// faer's SVD gives the minimum-norm solution of a rank-deficient R,
+    /// as the pseudo-inverse does, and drops only the singular values
+    /// below the tolerance.
+    #[test]
+    fn min_norm_solve_equals_the_pseudo_inverse_of_a_rank_deficient_r() {
+        let n = 40;
+        let u = DMatrix::from_fn(n, 25, |i, j| (((i * 31 + j * 17) % 23) as f64 - 11.0) / 7.0);
+        let v = DMatrix::from_fn(25, n, |i, j| (((i * 13 + j * 29) % 19) as f64 - 9.0) / 5.0);
+        let r = &u * &v;
+        let b = DMatrix::from_fn(n, 3, |i, j| (i as f64 + 1.0).sin() * (j as f64 + 2.0));
+        let ours = min_norm_solve(&r, &b, 1e-12).unwrap();
+        let theirs = r.clone().pseudo_inverse(1e-12 * r.norm()).unwrap() * &b;
+        assert!(
+            (&ours - &theirs).amax() < 1e-9 * theirs.amax(),
+            "{}",
+            (&ours - &theirs).amax()
+        );
+        // Full rank: the plain solve.
+        let full = &r + DMatrix::identity(n, n) * 50.0;
+        let x = min_norm_solve(&full, &b, 1e-12).unwrap();
+        assert!((&full * &x - &b).amax() < 1e-10 * b.amax());
     }
 }
