@@ -65,6 +65,33 @@ mod knn {
         );
     }
 
+    /// The neighbour search alone (`NeighbourIndex::k_nearest_into`), the
+    /// layer under KNN's and LWR's queries, at the tree's leaf sizes: k = 4
+    /// (the hysteresis study's KNN) and k = 24 (LWR).
+    #[divan::bench(args = [8, 16, 32, 64])]
+    fn search_k4_leaf(bencher: Bencher, leaf: usize) {
+        search(bencher, leaf, 4);
+    }
+
+    #[divan::bench(args = [8, 16, 32, 64])]
+    fn search_k24_leaf(bencher: Bencher, leaf: usize) {
+        search(bencher, leaf, 24);
+    }
+
+    fn search(bencher: Bencher, leaf: usize, k: usize) {
+        use tendon_ik::learn::index::{Neighbour, NeighbourIndex};
+        let (x, _) = data(N_TRAIN, 1);
+        let (q, _) = data(N_BATCH, 2);
+        let index = NeighbourIndex::with_leaf_size(x, leaf).unwrap();
+        let mut nb = [Neighbour::EMPTY; 24];
+        let mut i = 0;
+        bencher.bench_local(|| {
+            i = (i + 1) % q.n_rows();
+            index.k_nearest_into(black_box(q.row(i)), &mut nb[..k]);
+            black_box(&nb);
+        });
+    }
+
     #[divan::bench]
     fn batch_2000_k2(bencher: Bencher) {
         let (x, y) = data(N_TRAIN, 1);
@@ -293,6 +320,23 @@ mod history {
     fn knn_k4_query_one(bencher: Bencher, spec: &str) {
         let m = model(Hyperparameters::Knn(KnnParams::new(4)), spec);
         queries(bencher, &m);
+    }
+
+    /// The neighbour search alone on the same rows (the static model's
+    /// inputs, unscaled), k = 4 and k = 24: what the KNN and LWR queries
+    /// above spend in the tree.
+    #[divan::bench(args = [4, 24], sample_count = 200)]
+    fn search_only(bencher: Bencher, k: usize) {
+        use tendon_ik::learn::index::{Neighbour, NeighbourIndex};
+        let (_, x, _) = table();
+        let index = NeighbourIndex::new(x.clone()).unwrap();
+        let mut nb = [Neighbour::EMPTY; 24];
+        let mut i = 0;
+        bencher.bench_local(|| {
+            i = (i + 7919) % x.n_rows();
+            index.k_nearest_into(black_box(x.row(i)), &mut nb[..k]);
+            black_box(&nb);
+        });
     }
 
     #[divan::bench(args = SPECS, sample_count = 200)]

@@ -197,7 +197,7 @@ fn run(
     let knn = knn_params.fit(&train_in, &train_out)?;
     learners.push(summarise(
         "knn",
-        json!({"k": 2, "weights": "distance", "index": "k-d tree (kiddo)"}),
+        json!({"k": 2, "weights": "distance", "index": "k-d tree"}),
         fit_runs,
         &[knn],
         &test_in,

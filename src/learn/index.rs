@@ -1,61 +1,27 @@
 //! Exact k-nearest-neighbour search over a fixed set of points, allocation-free
-//! per query: a kiddo k-d tree for 1 to [`MAX_TREE_DIM`] dimensions, a linear
-//! scan beyond that, and the linear scan kept public as the oracle. Shared by
-//! the KNN regressor and the ELM's novelty (distance to the nearest training
-//! input).
+//! per query: a k-d tree ([`kdtree`]) for 1 to [`MAX_TREE_DIM`] dimensions, a
+//! linear scan beyond that, and the linear scan kept public as the oracle.
+//! Shared by the KNN regressor, LWR and the novelty scores (distance to the
+//! nearest training input).
 //!
-//! kiddo 6's `nearest_n` returns a fresh `Vec` on every call, which a 1 kHz
-//! control loop cannot afford. Its radius query can instead *visit* every point
-//! in a ball without materialising anything, so the k nearest are found with a
-//! ball that is checked to hold at least k points. With `d1` the distance to the
-//! nearest point (kiddo's allocation-free `nearest_one`) and `s` the typical
-//! distance between neighbouring training points, the first ball has radius
-//! `sqrt(d1^2 + (c f (k / 8)^g)^2)`: the k nearest of a query far outside the data lie on a
-//! cap around the nearest point, whose extra distance grows with the square of
-//! the cap's width, so a ball of `d1 + s` would sweep up a whole face of the
-//! data. If fewer than k points are inside, the second term doubles and the ball
-//! is searched again. `s` is the median distance from a sample
-//! of training points to their nearest other point, so curves of densely
-//! sampled points (the paper's collection protocol) get their own spacing
-//! rather than the bounding box's; `f` is the same sample's median distance
-//! to their 8th nearest other point and `g` how their distances grow with the
-//! rank (about 1 along curves, 1/3 through a volume), so the first ball
-//! holds about k points whatever the data fill; `c` is a margin.
-//! Every point the tree scans costs time, so a ball several times too big
-//! is what a query with many neighbours pays for most. The visited points go into a caller-owned
-//! sorted buffer of length k. Distances are recomputed here, from the
-//! coordinates the tree's leaves hold (exact copies of the rows),
-//! with the same formula as the linear scan, and ties are broken by the lower
-//! training-row index, so the tree and the scan return the same neighbours bit
-//! for bit.
+//! The tree is this crate's own rather than kiddo's: kiddo 6's `nearest_n`
+//! returns a fresh `Vec` on every call, which a 1 kHz control loop cannot
+//! afford, and its allocation-free alternatives (a nearest-one search, then
+//! every point within a ball guessed to hold k) cost two descents and scan
+//! every point of every leaf the guessed ball touches, which on the slow,
+//! dense sweeps of the collection protocols is several times the work of a
+//! best-first k-nearest search. The tree searches into a caller-owned sorted
+//! buffer of length k; distances are computed with the same formula as the
+//! linear scan and ties go to the lower training-row index, so the tree and
+//! the scan return the same neighbours bit for bit.
 
-use kiddo::{Eytzinger, KdTree, SquaredEuclidean, VecOfArenas};
+mod kdtree;
 
-/// Points per leaf. kiddo's `ImmutableKdTree` is this tree with 32; 64 has
-/// one level fewer to partition at build time without slowing the queries
-/// on the paper's data, while 128 makes each leaf scan long enough to slow
-/// them (the figures are in commit 81a8513, which chose 64).
-const BUCKET: usize = 64;
+use kdtree::KdTree;
 
-/// The sampled rows' neighbours fetched at build time: the row itself and
-/// its [`FAR`] nearest other points (the nearest gives the spacing, the
-/// second and the last how fast the distances grow with the rank).
-const SAMPLE_N: std::num::NonZeroUsize = std::num::NonZeroUsize::new(FAR + 1).unwrap();
-
-/// The rank of the farther neighbour the growth of the distances is
-/// measured at, from the second (not the first: along a curve the first two
-/// lie one step away on either side, and the j-th at j / 2 steps).
-const FAR: usize = 8;
-
-/// The first ball's radius over the estimated distance of the k-th
-/// neighbour: that distance varies from query to query, and a ball that
-/// holds too few points is searched again at twice the radius.
-const MARGIN: f64 = 1.25;
-
-/// kiddo's immutable layout (Eytzinger-ordered stems, leaves in arenas)
-/// with [`BUCKET`] points per leaf, for `D` input dimensions.
-type TreeOf<const D: usize> =
-    KdTree<f64, u32, Eytzinger, VecOfArenas<f64, u32, D, BUCKET>, D, BUCKET>;
+/// Points per leaf: small enough that a query scans few points beyond its
+/// k nearest, large enough that the descent to a leaf stays short.
+pub const LEAF_SIZE: usize = 32;
 
 use crate::learn::data::{DataError, check_matrix, check_width};
 use crate::matrix::RowMatrix;
@@ -92,90 +58,34 @@ pub enum IndexError {
     Data(#[from] DataError),
     #[error("{n_rows} points exceed the k-d tree's limit of {limit} rows")]
     TooManyRows { n_rows: usize, limit: usize },
-    #[error("the k-d tree could not be built: {0}")]
-    Construction(String),
 }
 
 macro_rules! trees {
     ($($variant:ident => $dim:literal),* $(,)?) => {
-        /// The k-d tree, monomorphised on the input dimension kiddo needs at compile time.
+        /// The k-d tree, monomorphised on the input dimension.
+        #[derive(Debug, Clone)]
         enum Tree {
-            $($variant(TreeOf<$dim>),)*
+            $($variant(KdTree<$dim>),)*
             Linear,
         }
 
         impl Tree {
-            fn build(points: &RowMatrix) -> Result<Tree, IndexError> {
-                let err = |e: kiddo::kd_tree::ConstructionError| IndexError::Construction(e.to_string());
-                Ok(match points.n_cols() {
-                    $($dim => {
-                        let rows: Vec<[f64; $dim]> = points
-                            .rows()
-                            .map(|r| {
-                                let mut a = [0.0; $dim];
-                                a.copy_from_slice(r);
-                                a
-                            })
-                            .collect();
-                        Tree::$variant(TreeOf::<$dim>::new_from_slice(&rows).map_err(err)?)
-                    })*
+            fn build(points: &RowMatrix, leaf_size: usize) -> Tree {
+                match points.n_cols() {
+                    $($dim => Tree::$variant(KdTree::<$dim>::build(points.rows(), leaf_size)),)*
                     _ => Tree::Linear,
-                })
+                }
             }
 
-            /// Calls `visit` with the index and the coordinates of every point
-            /// within squared radius `radius_sq` of `query` (and possibly a few
-            /// just outside it). The coordinates come from the tree's own leaves,
-            /// which hold exact copies of the rows side by side, so the caller
-            /// need not fetch each visited row from the training matrix (a cache
-            /// miss per visited point, in training order). Returns false when
-            /// this tree is the linear fallback.
+            /// False when this tree is the linear fallback (`out` untouched).
             #[inline]
-            fn visit_within(&self, query: &[f64], radius_sq: f64, visit: &mut impl FnMut(usize, &[f64])) -> bool {
+            fn k_nearest_into(&self, query: &[f64], out: &mut [Neighbour]) -> bool {
                 match self {
                     $(Tree::$variant(tree) => {
-                        let mut q = [0.0; $dim];
-                        q.copy_from_slice(query);
-                        tree.query(&q)
-                            .within::<SquaredEuclidean<f64>>(radius_sq)
-                            .unsorted()
-                            .with_points()
-                            .visit(|hit| visit(hit.item as usize, &hit.point));
+                        tree.k_nearest_into(query, out);
                         true
                     })*
                     Tree::Linear => false,
-                }
-            }
-
-            /// The indices of the [`SAMPLE_N`] nearest points to `query`,
-            /// nearest first (the first is `query` itself when it is a
-            /// training point), by kiddo's own best-first search; fit-time
-            /// only, as it allocates. None for the linear fallback.
-            fn sample_neighbours(&self, query: &[f64]) -> Option<Vec<usize>> {
-                match self {
-                    $(Tree::$variant(tree) => {
-                        let mut q = [0.0; $dim];
-                        q.copy_from_slice(query);
-                        Some(tree.query(&q)
-                            .nearest_n::<SquaredEuclidean<f64>>(SAMPLE_N)
-                            .execute()
-                            .iter()
-                            .map(|hit| hit.item as usize)
-                            .collect())
-                    })*
-                    Tree::Linear => None,
-                }
-            }
-
-            #[inline]
-            fn near_one(&self, query: &[f64]) -> Option<usize> {
-                match self {
-                    $(Tree::$variant(tree) => {
-                        let mut q = [0.0; $dim];
-                        q.copy_from_slice(query);
-                        Some(tree.query(&q).nearest_one::<SquaredEuclidean<f64>>().execute().item as usize)
-                    })*
-                    Tree::Linear => None,
                 }
             }
         }
@@ -193,33 +103,10 @@ pub enum Search {
 }
 
 /// Exact nearest-neighbour search over `n x d` points (rows are points).
+#[derive(Clone)]
 pub struct NeighbourIndex {
     points: RowMatrix,
     tree: Tree,
-    /// A positive length of the order of the distance between neighbouring
-    /// points: the first guess for how far beyond the nearest point the k-th lies.
-    spacing: f64,
-    /// The typical distance from a training point to its [`FAR`]-th nearest
-    /// other point, and how the distance to the j-th grows with j, as the
-    /// exponent `g` of `j^g` (1 / the dimension the points fill: 1 along
-    /// curves, 1/3 through a volume): the j-th lies about `far (j / FAR)^g` away.
-    far: f64,
-    growth: f64,
-}
-
-impl Clone for NeighbourIndex {
-    /// kiddo's trees are not `Clone`, so the copy rebuilds its tree from the
-    /// points, which were validated when this index was built.
-    fn clone(&self) -> Self {
-        let tree = Tree::build(&self.points).unwrap_or(Tree::Linear);
-        Self {
-            points: self.points.clone(),
-            tree,
-            spacing: self.spacing,
-            far: self.far,
-            growth: self.growth,
-        }
-    }
 }
 
 impl std::fmt::Debug for NeighbourIndex {
@@ -256,6 +143,14 @@ fn offer(best: &mut [Neighbour], cand: Neighbour) {
 impl NeighbourIndex {
     /// Indexes the rows of `points` (`n x d`, finite, n >= 1, d >= 1).
     pub fn new(points: RowMatrix) -> Result<Self, IndexError> {
+        Self::with_leaf_size(points, LEAF_SIZE)
+    }
+
+    /// [`new`](Self::new) with at most `leaf_size` (>= 1) points per leaf of
+    /// the tree instead of [`LEAF_SIZE`]: the neighbours found are the same
+    /// for every leaf size, only the time differs (the tests search deep
+    /// trees of small data with it, the benches compare sizes).
+    pub fn with_leaf_size(points: RowMatrix, leaf_size: usize) -> Result<Self, IndexError> {
         if points.n_rows() == 0 {
             return Err(IndexError::Empty);
         }
@@ -266,20 +161,8 @@ impl NeighbourIndex {
             });
         }
         check_matrix("points", &points)?;
-        let tree = Tree::build(&points)?;
-        let mut index = Self {
-            spacing: bounding_box_spacing(&points),
-            far: 0.0,
-            growth: DEFAULT_GROWTH,
-            points,
-            tree,
-        };
-        let (spacing, reach) = index.sampled_spacing();
-        index.spacing = spacing.unwrap_or(index.spacing);
-        // Without a measured growth, the j-th is taken `spacing sqrt(j - 1)` away.
-        (index.far, index.growth) =
-            reach.unwrap_or((index.spacing * ((FAR - 1) as f64).sqrt(), DEFAULT_GROWTH));
-        Ok(index)
+        let tree = Tree::build(&points, leaf_size.max(1));
+        Ok(Self { points, tree })
     }
 
     /// The indexed points, `n x d`.
@@ -317,54 +200,11 @@ impl NeighbourIndex {
     /// Allocates nothing.
     pub fn k_nearest_into(&self, query: &[f64], out: &mut [Neighbour]) {
         debug_assert_eq!(query.len(), self.dim());
-        let k = out.len();
-        if k == 0 {
+        if out.is_empty() {
             return;
         }
-        let Some(first) = self.tree.near_one(query) else {
+        if !self.tree.k_nearest_into(query, out) {
             self.k_nearest_linear_into(query, out);
-            return;
-        };
-        let d1_sq = dist_sq(query, self.points.row(first));
-        // The k-th nearest of a query inside the data lies about
-        // `far (k / FAR)^growth` beyond the nearest; for a query far outside,
-        // the k nearest lie on a cap around the nearest point whose extra
-        // distance grows with the square of the cap's width, hence the sum of squares.
-        let reach = if k == 1 {
-            0.0
-        } else {
-            MARGIN * self.far * (k as f64 / FAR as f64).powf(self.growth)
-        };
-        let mut spread_sq = reach * reach;
-        loop {
-            out.fill(Neighbour::EMPTY);
-            let r_sq = d1_sq + spread_sq;
-            let mut inside = 0usize;
-            // The tree's radius is inflated a hair so that rounding differences
-            // between kiddo's distance and ours never hide a point that is inside
-            // by our measure; `inside` counts by our measure only, computed on
-            // the same values the linear scan sees.
-            self.tree.visit_within(
-                query,
-                r_sq * (1.0 + 1e-9),
-                &mut |i: usize, point: &[f64]| {
-                    let d = dist_sq(query, point);
-                    if d <= r_sq {
-                        inside += 1;
-                    }
-                    offer(
-                        out,
-                        Neighbour {
-                            dist_sq: d,
-                            index: i,
-                        },
-                    );
-                },
-            );
-            if inside >= k || inside >= self.len() {
-                return;
-            }
-            spread_sq = (spread_sq * 4.0).max(self.spacing * self.spacing);
         }
     }
 
@@ -386,56 +226,6 @@ impl NeighbourIndex {
         check_matrix("queries", queries)
     }
 
-    /// The median distance from up to 64 evenly spread training points to
-    /// their nearest other point, ignoring duplicates (None if all
-    /// coincide), and from the medians of their distances to their second
-    /// and [`FAR`]-th nearest other points, `far` and the growth exponent
-    /// (None without a tree, or with fewer points or no growth to measure).
-    fn sampled_spacing(&self) -> (Option<f64>, Option<(f64, f64)>) {
-        let n = self.len();
-        let m = n.min(64);
-        let mut near = Vec::with_capacity(m);
-        let mut second = Vec::with_capacity(m);
-        let mut far = Vec::with_capacity(m);
-        for j in 0..m {
-            let row = self.points.row(j * n / m);
-            let d_sq = match self.tree.sample_neighbours(row) {
-                Some(nb) => {
-                    let d = |r: usize| nb.get(r).map(|&i| dist_sq(row, self.points.row(i)).sqrt());
-                    if let (Some(a), Some(b)) = (d(2), d(FAR)) {
-                        second.push(a);
-                        far.push(b);
-                    }
-                    nb.get(1)
-                        .map_or(f64::NAN, |&i| dist_sq(row, self.points.row(i)))
-                }
-                None => {
-                    let mut two = [Neighbour::EMPTY; 2];
-                    self.k_nearest_into(row, &mut two[..n.min(2)]);
-                    two[1].dist_sq
-                }
-            };
-            let d = d_sq.sqrt();
-            if d > 0.0 && d.is_finite() {
-                near.push(d);
-            }
-        }
-        let median = |d: &mut Vec<f64>| {
-            d.sort_by(f64::total_cmp);
-            d.get(d.len() / 2).copied()
-        };
-        let spacing = median(&mut near);
-        let reach = match (median(&mut second), median(&mut far)) {
-            // (FAR / 2)^g = far / second.
-            (Some(a), Some(b)) if a > 0.0 && b > a => {
-                let g = (b / a).ln() / (FAR as f64 / 2.0).ln();
-                Some((b, g.clamp(1.0 / MAX_TREE_DIM as f64, 1.0)))
-            }
-            _ => None,
-        };
-        (spacing, reach)
-    }
-
     /// The linear-scan oracle for [`Self::k_nearest_into`]: same contract, same
     /// tie-breaking, O(n) per query.
     pub fn k_nearest_linear_into(&self, query: &[f64], out: &mut [Neighbour]) {
@@ -450,38 +240,6 @@ impl NeighbourIndex {
             );
         }
     }
-}
-
-/// The growth exponent when the sample cannot measure one: the square root
-/// (between a curve's 1 and a volume's 1/3) the search used before it
-/// measured one.
-const DEFAULT_GROWTH: f64 = 0.5;
-
-/// The edge of a cube holding one point on average within the bounding box,
-/// using only the axes along which the points spread; 1 when all points
-/// coincide. A first guess, refined by [`NeighbourIndex::sampled_spacing`].
-fn bounding_box_spacing(points: &RowMatrix) -> f64 {
-    let d = points.n_cols();
-    let mut lo = vec![f64::INFINITY; d];
-    let mut hi = vec![f64::NEG_INFINITY; d];
-    for r in points.rows() {
-        for j in 0..d {
-            lo[j] = lo[j].min(r[j]);
-            hi[j] = hi[j].max(r[j]);
-        }
-    }
-    let extents: Vec<f64> = lo
-        .iter()
-        .zip(&hi)
-        .map(|(l, h)| h - l)
-        .filter(|e| *e > 0.0)
-        .collect();
-    if extents.is_empty() {
-        return 1.0;
-    }
-    let log_volume: f64 = extents.iter().map(|e| e.ln()).sum();
-    let s = ((log_volume - (points.n_rows() as f64).ln()) / extents.len() as f64).exp();
-    if s.is_finite() && s > 0.0 { s } else { 1.0 }
 }
 
 #[cfg(test)]
@@ -540,77 +298,76 @@ mod tests {
         }
     }
 
-    /// The spacing by brute force: the median, over the sampled rows, of the
-    /// distance to the second-nearest point (the row itself is the nearest),
-    /// skipping rows whose second-nearest point coincides with them.
-    fn spacing_by_scan(points: &RowMatrix) -> Option<f64> {
-        let n = points.n_rows();
-        let m = n.min(64);
-        let mut d: Vec<f64> = (0..m)
-            .filter_map(|j| {
-                let row = points.row(j * n / m);
-                let mut all: Vec<f64> = points.rows().map(|r| dist_sq(row, r)).collect();
-                all.sort_by(f64::total_cmp);
-                let d = all.get(1)?.sqrt();
-                (d > 0.0).then_some(d)
-            })
-            .collect();
-        d.sort_by(f64::total_cmp);
-        d.get(d.len() / 2).copied()
-    }
-
+    /// Uniform in a cube: volume-filling data, queried inside, at a corner
+    /// and outside.
     #[test]
-    fn the_spacing_is_the_median_distance_to_the_second_nearest_point() {
-        // Circles sampled densely along their arcs, with every 7th point
-        // doubled, so some samples see a duplicate as their second nearest.
-        let mut rows: Vec<[f64; 3]> = (0..900)
-            .map(|i| {
-                let r = 0.3 + 0.1 * (i / 150) as f64;
-                let phi = i as f64 * 0.042;
-                [0.05 * (i / 150) as f64, r * phi.cos(), r * phi.sin()]
-            })
-            .collect();
-        for i in (0..rows.len()).step_by(7) {
-            rows[i + 1] = rows[i];
-        }
-        let points = RowMatrix::from_rows(3, &rows).unwrap();
-        let expected = spacing_by_scan(&points).unwrap();
-        let idx = NeighbourIndex::new(points).unwrap();
-        assert!(idx.uses_tree());
-        assert_eq!(idx.spacing, expected);
-        // Far below the bounding box's guess: the points lie on curves.
-        assert!(idx.spacing < 0.5 * bounding_box_spacing(idx.points()));
-    }
-
-    /// Along a curve the distance to the j-th nearest point grows as j,
-    /// through a volume as the cube root of j: the first ball is sized by
-    /// what the sample measures, not by one law for all data.
-    #[test]
-    fn the_growth_of_neighbour_distances_follows_the_dimension_the_points_fill() {
-        let curve: Vec<[f64; 3]> = (0..2000)
-            .map(|i| {
-                let t = i as f64 * 0.003;
-                [t.cos(), t.sin(), 0.2 * t]
-            })
-            .collect();
-        let idx = NeighbourIndex::new(RowMatrix::from_rows(3, &curve).unwrap()).unwrap();
-        assert!((idx.growth - 1.0).abs() < 0.1, "curve: {}", idx.growth);
-        // Uniform in a cube: volume-filling.
+    fn tree_and_scan_agree_through_a_volume() {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
         let cube: Vec<[f64; 3]> = (0..5000)
             .map(|_| std::array::from_fn(|_| rng.random_range(0.0..16.0)))
             .collect();
         let idx = NeighbourIndex::new(RowMatrix::from_rows(3, &cube).unwrap()).unwrap();
-        assert!(
-            idx.growth > 0.25 && idx.growth < 0.5,
-            "volume: {}",
-            idx.growth
-        );
         for q in [[7.5, 7.5, 7.5], [0.1, 15.0, 3.3], [-9.0, 30.0, 8.0]] {
             for k in [1, 24, 200] {
                 assert_tree_matches_scan(&idx, &q, k);
             }
+        }
+    }
+
+    /// Slow sweeps as the collection protocols record them: runs of
+    /// repeated rows, points sharing a coordinate (ties at the splits) and
+    /// rows on a grid, where many neighbours are at exactly the same
+    /// distance; every leaf size down to one point per leaf (a deep tree of
+    /// small data, empty leaves included) returns the scan's neighbours.
+    #[test]
+    fn every_leaf_size_agrees_with_the_scan_on_repeated_and_tied_rows() {
+        let mut rows: Vec<[f64; 2]> = Vec::new();
+        for i in 0..40 {
+            let x = (i / 4) as f64 * 0.5;
+            rows.push([x, 1.0]);
+            rows.push([x, (i % 3) as f64]);
+        }
+        for i in 0..7 {
+            rows.push([1.0, i as f64 * 0.25]);
+        }
+        let points = RowMatrix::from_rows(2, &rows).unwrap();
+        for leaf in [1, 2, 3, 5, 16, 200] {
+            let idx = NeighbourIndex::with_leaf_size(points.clone(), leaf).unwrap();
+            for q in [
+                [1.0, 1.0],
+                [0.75, 0.5],
+                [2.25, 2.0],
+                [-3.0, 1.0],
+                [9.0, 9.0],
+            ] {
+                for k in [1, 2, 3, 8, 17, rows.len()] {
+                    assert_tree_matches_scan(&idx, &q, k);
+                }
+            }
+        }
+    }
+
+    proptest::proptest! {
+        /// Random small point sets on a coarse lattice (so duplicates and
+        /// equal distances are common), any leaf size, any k: the tree's
+        /// neighbours are the scan's, in the same order.
+        #[test]
+        fn the_tree_finds_what_the_scan_finds(
+            cells in proptest::collection::vec((0i8..6, 0i8..6, 0i8..4), 1..120),
+            leaf in 1usize..20,
+            k_frac in 0.0f64..1.0,
+            q in (-2i8..8, -2i8..8, -2i8..6),
+        ) {
+            let rows: Vec<[f64; 3]> = cells
+                .iter()
+                .map(|&(a, b, c)| [f64::from(a) * 0.5, f64::from(b) * 0.5, f64::from(c) * 0.5])
+                .collect();
+            let idx =
+                NeighbourIndex::with_leaf_size(RowMatrix::from_rows(3, &rows).unwrap(), leaf).unwrap();
+            let k = 1 + (k_frac * (rows.len() - 1) as f64) as usize;
+            let q = [f64::from(q.0) * 0.25, f64::from(q.1) * 0.25, f64::from(q.2) * 0.25];
+            assert_tree_matches_scan(&idx, &q, k);
         }
     }
 

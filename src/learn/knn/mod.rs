@@ -6,7 +6,7 @@
 //! equally ([`Weights::Uniform`]). A query that coincides with training inputs
 //! returns the mean of their outputs instead of dividing by zero.
 //!
-//! Neighbours are found with a kiddo k-d tree for inputs of 1 to
+//! Neighbours are found with a k-d tree ([`crate::learn::index`]) for inputs of 1 to
 //! [`MAX_TREE_DIM`](crate::learn::index::MAX_TREE_DIM) dimensions and by a linear scan beyond that; the
 //! scan ([`Knn::predict_brute_into`]) is also the oracle the tree is tested
 //! against. A query allocates nothing; k is limited to [`MAX_K`].
