@@ -122,6 +122,15 @@ impl LocalFit {
 
     fn means(&mut self, inputs: &RowMatrix, outputs: &RowMatrix, nb: &[Neighbour]) {
         let (d, m) = (self.d, self.m);
+        // The neighbours' rows lie scattered through the training matrices.
+        // A pass of bare loads, one value of each row, keeps many of their
+        // cache misses in flight at once; the sums below issue their loads
+        // among so much arithmetic that only a few overlap.
+        let mut touch = 0.0;
+        for n in nb {
+            touch += inputs.row(n.index)[0] + outputs.row(n.index)[0];
+        }
+        std::hint::black_box(touch);
         for (w, n) in self.w[..self.k].iter().zip(nb) {
             for (a, x) in self.xbar[..d].iter_mut().zip(inputs.row(n.index)) {
                 *a += w * x;
