@@ -6,7 +6,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::model::Hyperparameters;
-use tendon_ik::learn::select::{ModelKind, Search, Stop, Validation, ValidationSplit, search};
+use tendon_ik::learn::select::{
+    GMR_REG_COVAR_GRID, ModelKind, Search, Stop, Validation, ValidationSplit, search,
+};
 use tendon_ik::learn::{Learner, ParamGuard, Regressor};
 use tendon_ik::matrix::RowMatrix;
 
@@ -265,5 +267,93 @@ fn blocked_folds_see_new_motions_where_shuffled_rows_see_neighbours_in_time() {
     assert!(
         blocked >= 2 * random,
         "blocked folds chose k = {blocked}, shuffled k = {random}"
+    );
+}
+
+/// A grid that starts above the optimum grows downward: KNN's k from
+/// 20, 25, 32 on smooth data whose best k is a few neighbours. Before the
+/// search grew downward it kept k = 20, the smallest value it had, and
+/// only warned.
+#[test]
+fn a_search_started_above_the_optimum_grows_downward_until_it_turns() {
+    let (x, y) = smooth(600, 8);
+    let (ic, oc) = (columns(&["a", "b", "c"]), columns(&["u", "v"]));
+    let split = ValidationSplit::new(&x, &y, 1);
+    let mut plan = Search::wide(ModelKind::Knn, 1);
+    plan.values = vec![20, 25, 32];
+    let s = search(ModelKind::Knn, &plan, &[split.data(&ic, &oc)], &|| {}).unwrap();
+    let values: Vec<usize> = s.points.iter().map(|p| p.value).collect();
+    assert!(s.best < 20, "chose {} over {values:?}", s.best);
+    assert!(values.windows(2).all(|w| w[0] < w[1]), "{values:?}");
+    assert!(values.contains(&20) && values.contains(&32), "{values:?}");
+    // Inside on both sides: EDGE_WINDOW values below the choice, or 1.
+    let at = values.iter().position(|&v| v == s.best).unwrap();
+    assert!(at >= 3 || values[0] == 1, "{values:?}");
+    assert!(values.len() - at > 3, "{values:?}");
+    assert_eq!(s.stop, Stop::Turned);
+    assert!(!s.at_edge && s.warning.is_none(), "{:?}", s.warning);
+    // The steps downward keep the grid's spacing and end at 1.
+    let down: Vec<usize> =
+        std::iter::successors(Some(20), |&v| ModelKind::Knn.prev_value(v)).collect();
+    assert_eq!(*down.last().unwrap(), 1);
+    assert!(
+        down.windows(2).all(|w| w[1] < w[0] && w[1] * 2 >= w[0]),
+        "{down:?}"
+    );
+    assert_eq!(ModelKind::Elm.prev_value(25), Some(12));
+    assert_eq!(ModelKind::Elm.prev_value(1), None);
+}
+
+/// The GMR search tries each covariance regularisation of its grid at the
+/// chosen component count, keeps the one of the highest validation
+/// accuracy (the first on a tie) in the hyperparameters it returns, and
+/// reports the curve; the paper's fixed protocol tries none.
+#[test]
+fn the_gmr_search_chooses_its_covariance_regularisation_by_validation() {
+    let s = gmr_search((1..=6).collect(), false);
+    let regs: Vec<f64> = s.reg_covar_curve.iter().map(|p| p.reg_covar).collect();
+    assert_eq!(regs, GMR_REG_COVAR_GRID.to_vec());
+    let best = s.reg_covar_curve.iter().fold(s.reg_covar_curve[0], |b, q| {
+        if q.validation_accuracy_pct > b.validation_accuracy_pct {
+            *q
+        } else {
+            b
+        }
+    });
+    let Hyperparameters::Gmr(p) = &s.hyperparameters else {
+        panic!("{:?}", s.hyperparameters)
+    };
+    let p = p.check_ref().unwrap();
+    assert_eq!((p.n_components(), p.reg_covar()), (s.best, best.reg_covar));
+    // The regularisation moves the accuracy: the curve is not one value.
+    let accs: Vec<f64> = s
+        .reg_covar_curve
+        .iter()
+        .map(|q| q.validation_accuracy_pct)
+        .collect();
+    assert!(accs.iter().any(|&a| a != accs[0]), "{accs:?}");
+    let json = serde_json::to_value(&s).unwrap();
+    assert_eq!(json["reg_covar_curve"].as_array().unwrap().len(), 5);
+
+    let (x, y) = mixture_of_20(600, 5);
+    let split = ValidationSplit::new(&x, &y, 1);
+    let (ic, oc) = (columns(&["a"]), columns(&["b"]));
+    let fixed = search(
+        ModelKind::Gmr,
+        &Search::fixed(&[2, 4], 1, 3),
+        &[split.data(&ic, &oc)],
+        &|| {},
+    )
+    .unwrap();
+    assert!(fixed.reg_covar_curve.is_empty());
+    let Hyperparameters::Gmr(p) = &fixed.hyperparameters else {
+        panic!()
+    };
+    assert_eq!(p.check_ref().unwrap().reg_covar(), 1e-6);
+    assert!(
+        serde_json::to_value(&fixed)
+            .unwrap()
+            .get("reg_covar_curve")
+            .is_none()
     );
 }

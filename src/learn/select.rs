@@ -4,9 +4,10 @@
 //!
 //! [`sweep`] is the paper's protocol: a fixed list of values, least-squares
 //! ELM. [`search`] is what `train` and `select` use: it starts from a grid
-//! and, while the choice is among the last [`EDGE_WINDOW`] values, grows the
-//! grid until the optimum is inside it, the data cannot support larger
-//! values, or the time budget is spent; the ELM's ridge is chosen per
+//! and, while the choice is among the last (or the first) [`EDGE_WINDOW`]
+//! values, grows the grid upward (downward, to 1 at the least) until the
+//! optimum is inside it, the data cannot support larger values, or the time
+//! budget is spent; the ELM's ridge is chosen per
 //! candidate by GCV. A choice left at the edge of what was searched is
 //! reported (`at_edge`, `warning`), never silent.
 //!
@@ -61,6 +62,16 @@ const GROW_BATCH: usize = 2;
 /// (an easy or a far-out stretch) then decides the choice, while five folds
 /// average over the whole recording at five fits per candidate.
 pub const DEFAULT_FOLDS: usize = 5;
+
+/// GMR: the covariance regularisations `train` and `select` try at the
+/// chosen component count, by validation accuracy (the first, the mixture's
+/// default, wins a tie). A full covariance of a dozen joint dimensions from
+/// a few hundred rows per component is poorly determined, and the
+/// conditional mean through its inverse swings far from the data where the
+/// queries extrapolate; adding to the diagonal (in the joint's [-1, 1]
+/// units) shrinks each component toward an axis-aligned one, a capacity
+/// lever that BIC, counting the same free parameters, cannot judge.
+pub const GMR_REG_COVAR_GRID: [f64; 5] = [1e-6, 1e-4, 1e-3, 1e-2, 1e-1];
 
 /// Wall time after which a search stops growing, unless told otherwise.
 pub const DEFAULT_TIME_BUDGET_S: f64 = 120.0;
@@ -130,6 +141,22 @@ impl ModelKind {
             Self::Lwr => last / 2,
         };
         last + step.max(1)
+    }
+
+    /// The value a search growing downward tries below `first`, `None` at 1:
+    /// the ELM halving, the others by the step [`next_value`](Self::next_value)
+    /// takes upward, so a grid grown both ways keeps one spacing.
+    pub fn prev_value(self, first: usize) -> Option<usize> {
+        if first <= 1 {
+            return None;
+        }
+        let step = match self {
+            Self::Gmr => first / 9,
+            Self::Knn => first / 5,
+            Self::Elm => first - first / 2,
+            Self::Lwr => first / 3,
+        };
+        Some(first - step.clamp(1, first - 1))
     }
 
     /// The largest value `n_rows` fitting rows of `d_joint` columns (inputs
@@ -244,8 +271,21 @@ pub struct Sweep {
     /// plain least squares); absent for the other learners.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ridge_criterion: Option<RidgeCriterion>,
+    /// GMR: the covariance regularisations tried at the chosen component
+    /// count and their mean validation accuracy (percent, over outputs and
+    /// folds); the chosen one is in `hyperparameters`. Absent when none
+    /// were tried.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub reg_covar_curve: Vec<RegCovarPoint>,
     /// Wall time of the whole sweep.
     pub selection_time_s: f64,
+}
+
+/// One covariance regularisation tried at a GMM's chosen component count.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct RegCovarPoint {
+    pub reg_covar: f64,
+    pub validation_accuracy_pct: f64,
 }
 
 /// The data of a sweep: training and validation rows in raw units.
@@ -279,6 +319,9 @@ pub struct Search {
     pub lwr: LwrParams,
     /// How the folds handed to [`search`] were drawn, for the report.
     pub validation: Validation,
+    /// GMR: covariance regularisations tried at the chosen component count
+    /// by validation accuracy; empty keeps the mixture's default.
+    pub reg_covar: Vec<f64>,
 }
 
 impl Search {
@@ -295,6 +338,11 @@ impl Search {
             ridge_criterion: Some(RidgeCriterion::Gcv),
             lwr: LwrParams::default(),
             validation: Validation::Blocked,
+            reg_covar: if kind == ModelKind::Gmr {
+                GMR_REG_COVAR_GRID.to_vec()
+            } else {
+                Vec::new()
+            },
         }
     }
 
@@ -310,6 +358,7 @@ impl Search {
             ridge_criterion: None,
             lwr: LwrParams::default(),
             validation: Validation::Random,
+            reg_covar: Vec::new(),
         }
     }
 }
@@ -386,10 +435,11 @@ pub fn search(
             repeats: per_value,
         });
     }
-    let template = Template {
+    let mut template = Template {
         linear: plan.linear,
         ridge_criterion: plan.ridge_criterion,
         lwr: plan.lwr,
+        reg_covar: None,
     };
     let d_joint = folds[0].input_columns.len() + folds[0].output_columns.len();
     let n_fit = folds
@@ -413,17 +463,30 @@ pub fn search(
         loop {
             let chosen = choose(kind, &points).1;
             let at = points.iter().position(|p| p.value == chosen).unwrap_or(0);
-            if at + EDGE_WINDOW < points.len() {
+            // The optimum is inside once EDGE_WINDOW values on each side of
+            // the choice were worse, or the grid reaches down to 1.
+            let need_up = at + EDGE_WINDOW >= points.len();
+            let need_down = at < EDGE_WINDOW && points[0].value > 1;
+            if !need_up && !need_down {
                 stop = Stop::Turned;
                 break;
             }
-            let mut next = Vec::new();
+            let mut up = Vec::new();
             let mut last = points[points.len() - 1].value;
-            while next.len() < GROW_BATCH && kind.next_value(last) <= cap.0 {
+            while need_up && up.len() < GROW_BATCH && kind.next_value(last) <= cap.0 {
                 last = kind.next_value(last);
-                next.push(last);
+                up.push(last);
             }
-            if next.is_empty() {
+            let mut down = Vec::new();
+            let mut first = points[0].value;
+            while need_down && down.len() < GROW_BATCH {
+                let Some(v) = kind.prev_value(first) else {
+                    break;
+                };
+                first = v;
+                down.push(v);
+            }
+            if up.is_empty() && down.is_empty() {
                 stop = Stop::Cap;
                 break;
             }
@@ -431,18 +494,53 @@ pub fn search(
                 stop = Stop::TimeBudget;
                 break;
             }
-            if (points.len() + next.len()).saturating_mul(per_value) > MAX_SWEEP_FITS {
+            if (points.len() + up.len() + down.len()).saturating_mul(per_value) > MAX_SWEEP_FITS {
                 stop = Stop::FitLimit;
                 break;
             }
-            points.extend(evaluate(
-                kind, &next, repeats, plan.seed, template, folds, progress,
-            )?);
+            // One round for both sides, so they share the cores; the curve
+            // stays in increasing order.
+            down.reverse();
+            let n_down = down.len();
+            let mut new = evaluate(
+                kind,
+                &[down, up].concat(),
+                repeats,
+                plan.seed,
+                template,
+                folds,
+                progress,
+            )?;
+            let above = new.split_off(n_down);
+            points.splice(0..0, new);
+            points.extend(above);
         }
     }
     let (criterion, best) = choose(kind, &points);
     let at = points.iter().position(|p| p.value == best).unwrap_or(0);
     let (at_edge, warning) = edge(kind, &points, at, stop, cap);
+    let mut reg_covar_curve = Vec::new();
+    if kind == ModelKind::Gmr && !plan.reg_covar.is_empty() {
+        for &r in &plan.reg_covar {
+            let t = Template {
+                reg_covar: Some(r),
+                ..template
+            };
+            let p = evaluate(kind, &[best], 1, plan.seed, t, folds, progress)?;
+            reg_covar_curve.push(RegCovarPoint {
+                reg_covar: r,
+                validation_accuracy_pct: mean(&p[0].validation_accuracy_pct),
+            });
+        }
+        let chosen = reg_covar_curve.iter().fold(reg_covar_curve[0], |b, q| {
+            if q.validation_accuracy_pct > b.validation_accuracy_pct {
+                *q
+            } else {
+                b
+            }
+        });
+        template.reg_covar = Some(chosen.reg_covar);
+    }
     let hyperparameters = match template.hyperparameters(kind, best, plan.seed) {
         // The penalty the sweep measured at this size, not a new choice.
         Hyperparameters::Elm(p) => Hyperparameters::Elm(p.ridge(points[at].ridge.unwrap_or(0.0))),
@@ -465,6 +563,7 @@ pub fn search(
         } else {
             None
         },
+        reg_covar_curve,
         selection_time_s: start.elapsed().as_secs_f64(),
     })
 }
@@ -472,7 +571,9 @@ pub fn search(
 /// Whether the choice at `at` is at the edge of what was searched, and the
 /// warning a person reads: at the top when the values were fixed and it is
 /// the largest, or when growth stopped (cap, time, fit limit) before the
-/// curve turned; at the bottom when it is the smallest value and above 1.
+/// curve turned; at the bottom when it is the smallest of fixed values and
+/// above 1, or among the [`EDGE_WINDOW`] smallest above 1 when a growing
+/// search stopped early.
 /// A single value is no range and has no edge.
 fn edge(
     kind: ModelKind,
@@ -510,11 +611,25 @@ fn edge(
             )),
         );
     }
-    if v == lowest && v > 1 && lowest < highest {
+    let near_bottom = match stop {
+        Stop::FixedRange => v == lowest && v > 1 && lowest < highest,
+        Stop::Turned => false,
+        // A grown search grows downward too; stopped early, the choice may
+        // still be among the smallest values.
+        Stop::Cap | Stop::TimeBudget | Stop::FitLimit => {
+            at < EDGE_WINDOW && lowest > 1 && lowest < highest
+        }
+    };
+    if near_bottom {
+        let why = match stop {
+            Stop::TimeBudget => "the time budget ran out before the curve turned below it",
+            Stop::FitLimit => "the search reached its fit limit before the curve turned below it",
+            _ => "it is the smallest value searched; widen --range",
+        };
         return (
             true,
             Some(format!(
-                "{p} = {v} is the smallest value searched: the optimum may lie below it; widen --range"
+                "{p} = {v} is at the bottom of the searched range: {why}; the optimum may lie below it"
             )),
         );
     }

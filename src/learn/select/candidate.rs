@@ -20,11 +20,14 @@ pub(super) struct Template {
     pub(super) ridge_criterion: Option<RidgeCriterion>,
     /// LWR: the kernel, ridge and degree; its k is the swept value.
     pub(super) lwr: LwrParams,
+    /// GMR: the covariance regularisation, `None` for the mixture's default.
+    pub(super) reg_covar: Option<f64>,
 }
 
 impl Template {
     /// The hyperparameters of value `value` before any ridge is chosen: the
-    /// ELM with its linear part, LWR with the template's kernel, ridge and degree.
+    /// ELM with its linear part, LWR with the template's kernel, ridge and
+    /// degree, the GMM with the template's covariance regularisation.
     pub(super) fn hyperparameters(
         self,
         kind: ModelKind,
@@ -34,6 +37,10 @@ impl Template {
         match kind.hyperparameters(value, seed) {
             Hyperparameters::Elm(p) => Hyperparameters::Elm(p.linear(self.linear)),
             Hyperparameters::Lwr(_) => Hyperparameters::Lwr(self.lwr.k(value)),
+            Hyperparameters::Gmr(p) => match self.reg_covar {
+                Some(r) => Hyperparameters::Gmr(p.reg_covar(r)),
+                None => Hyperparameters::Gmr(p),
+            },
             other => other,
         }
     }
