@@ -25,9 +25,10 @@ pub struct TrainArgs {
     hidden: Option<usize>,
     /// ELM: fit this many ELMs, with seeds --seed, --seed + 1, ..., and predict
     /// their mean; their spread is the predictive standard deviation
-    /// (`predict --std`). 1 fits a single ELM.
-    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = super::numbers::ensemble)]
-    ensemble: usize,
+    /// (`predict --std`). 1 fits a single ELM [default: 1 for a given --hidden,
+    /// --repeats (the seeds the search scored) for a selected one].
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::ensemble)]
+    ensemble: Option<usize>,
     /// Fraction of rows held out for the reported test scores (0 keeps all rows for training).
     #[arg(long, default_value_t = 0.1)]
     test_fraction: f64,
@@ -66,7 +67,7 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
             model.parameter()
         );
     }
-    if a.ensemble != 1 && model != ModelKind::Elm {
+    if a.ensemble.is_some_and(|n| n != 1) && model != ModelKind::Elm {
         anyhow::bail!(
             "--ensemble belongs to --model elm, not --model {}",
             model.name()
@@ -80,8 +81,11 @@ pub fn run(a: TrainArgs) -> anyhow::Result<ExitCode> {
         .test_fraction(a.test_fraction)?
         .seed(a.data.seed)
         .refit(!a.no_refit)
-        .ensemble(a.ensemble)
         .lwr(lwr);
+    let config = match a.ensemble {
+        Some(n) => config.ensemble(n),
+        None => config,
+    };
     let bars = Bars::new(a.json);
     let r = train(&config, &bars)?;
     bars.finish();

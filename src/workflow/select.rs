@@ -120,6 +120,11 @@ impl SearchOptions {
         self
     }
 
+    /// ELM: the seeds each hidden size is scored with.
+    pub fn repeats_per_value(&self) -> usize {
+        self.repeats
+    }
+
     /// The values given to search, if any (else the learner's default grid).
     pub fn range_values(&self) -> Option<&[usize]> {
         self.range.as_deref()

@@ -27,7 +27,8 @@ pub struct TrainConfig {
     refit: bool,
     seed: u64,
     out: PathBuf,
-    ensemble: usize,
+    /// `None`: one ELM for a given size, the search's seeds for a chosen one.
+    ensemble: Option<usize>,
     lwr: LwrParams,
 }
 
@@ -45,7 +46,7 @@ impl TrainConfig {
             refit: true,
             seed: 1,
             out: out.into(),
-            ensemble: 1,
+            ensemble: None,
             lwr: LwrParams::default(),
         }
     }
@@ -93,10 +94,15 @@ impl TrainConfig {
     }
 
     /// ELM: how many ELMs to fit (seeds `seed`, `seed + 1`, ...) and average,
-    /// their spread being the predictive standard deviation; 1 (the default)
-    /// fits one. Checked with the hyperparameters; the other learners ignore it.
+    /// their spread being the predictive standard deviation; 1 fits one.
+    /// Checked with the hyperparameters; the other learners ignore it.
+    /// Unset, a given hidden size fits one ELM and a selected one the
+    /// ensemble of the seeds the search scored it with (`--repeats`): the
+    /// search's criterion is their mean accuracy, while one of them alone is
+    /// a draw whose error on new motions varies with its seed, and their
+    /// mean is the model that criterion describes.
     pub fn ensemble(mut self, ensemble: usize) -> Self {
-        self.ensemble = ensemble;
+        self.ensemble = Some(ensemble);
         self
     }
 }
@@ -281,7 +287,14 @@ pub(crate) fn fit_as_train(
         }
     };
     let hyper = match hyper {
-        Hyperparameters::Elm(p) => Hyperparameters::Elm(p.ensemble(config.ensemble)),
+        Hyperparameters::Elm(p) => {
+            let ensemble = match (config.ensemble, &selected) {
+                (Some(n), _) => n,
+                (None, Some(_)) => config.options.repeats_per_value(),
+                (None, None) => 1,
+            };
+            Hyperparameters::Elm(p.ensemble(ensemble))
+        }
         other => other,
     };
     let value = selected
