@@ -21,12 +21,16 @@ GaussianMixture (full covariances, seed 0) on the joint [inputs, outputs]
 turned into gmr's GMM and conditioned on the inputs, 1 to 60 components
 (best on val, likewise). tendon-ik: each learner through `tendon-ik train`
 with its own selection on the train file and no hyperparameter given (no
-val rows seen), then `tendon-ik predict` on the val file; the ELM also with
+val rows seen; the GMM's reg_covar is chosen too, and a selected ELM is
+saved as the ensemble of the five seeds its size was scored with), then
+`tendon-ik predict` on the val file; the ELM also with
 `--linear` (hpelm's linear part); LWR also with the shuffled validation of
 earlier sessions (`--validation random`) and with k fixed at 96 (its
 defaults otherwise: tricube, ridge 1e-2, linear). "tendon-ik best (own
 selection)" is the best of the learners' own selections, chosen on val as
-the peers' rows are.
+the peers' rows are. Inverse, tip reached, also gives the recorded val
+tendons through the judge: the judge's own error on commands the robot
+really ran.
 """
 
 import argparse
@@ -205,12 +209,20 @@ def main():
                 s = scaler(yt)
                 judge = ExtraTreesRegressor(n_estimators=300, random_state=0, n_jobs=1)
                 judge.fit(s(yt), xt)
-                results[(robot, "inverse, tip reached")] = {
+                reached = {
                     k: (rmse(judge.predict(s(v[2])), xv), v[1], None) for k, v in row.items()
                 }
+                # The recorded val tendons through the same judge: its own
+                # error on commands the robot really ran, a floor no
+                # inverse is measured below with certainty.
+                reached["recorded val tendons (the judge's floor)"] = (
+                    rmse(judge.predict(s(yv)), xv), "", None)
+                results[(robot, "inverse, tip reached")] = reached
             print(f"{robot} {direction} done: " + json.dumps({k: [round(v[0], 2), v[1]] for k, v in row.items()}),
                   file=sys.stderr, flush=True)
-    keys = list(next(iter(results.values())).keys())
+    keys = []
+    for row in results.values():
+        keys += [k for k in row if k not in keys]
     cols = list(results.keys())
     print("| learner | " + " | ".join(f"{r} {d} (mm)" for r, d in cols) + " |")
     print("|---|" + "---:|" * len(cols))

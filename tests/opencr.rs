@@ -399,3 +399,77 @@ fn plot_dataset_draws_any_robots_named_columns() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("three columns"));
 }
+
+/// The peers' best forward figures on the val files (RMS tip error in mm,
+/// `peers/opencr.py`, BENCHMARKS.md): hpelm over 25 to 1600 sigmoid neurons
+/// with a linear part, and scikit-learn's GaussianMixture conditioned by
+/// gmr over 1 to 60 components, each at its best size *chosen on the val
+/// file* (an upper bound of what they reach). Issue 19 asks for our ELM and
+/// GMR within 1.05 times these.
+const HPELM_BEST_MM: [f64; 2] = [13.1, 34.0];
+const GMR_PEER_BEST_MM: [f64; 2] = [25.9, 34.3];
+
+/// `train --model elm` with every default (the time budget aside) grows its hidden-size grid below
+/// 25 (where the choice sat at the bottom) and saves the ensemble of the
+/// seeds it scored, and lands within 1.05x of hpelm's best on both robots.
+/// One ELM of the chosen size measured 16.1 mm on v4 (1.23x), its error
+/// varying by a fifth with the seed.
+#[test]
+fn the_automatic_elm_choice_is_within_1_05x_of_hpelms_best_on_both_robots() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, robot) in ROBOTS.iter().enumerate() {
+        // Every default but the time budget: a loaded debug build can spend
+        // the default budget on the first round, before any growth.
+        let (e, trained) = cli_forward(robot, dir.path(), "elm", &["--time-budget-s", "3600"]);
+        let sweep = &trained["selected"]["sweep"];
+        let values: Vec<u64> = sweep["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["value"].as_u64().unwrap())
+            .collect();
+        let h = &trained["hyperparameters"];
+        eprintln!(
+            "{} forward, train --model elm: H = {}, ensemble {}, over {values:?}: {e:.2} mm (hpelm {})",
+            robot.name, h["n_hidden"], h["ensemble"], HPELM_BEST_MM[i]
+        );
+        assert!(values.iter().any(|&v| v < 25), "{values:?}");
+        assert_eq!(h["ensemble"].as_u64(), Some(5));
+        assert!(
+            e < 1.05 * HPELM_BEST_MM[i],
+            "{}: {e} mm against 1.05 x hpelm's {}",
+            robot.name,
+            HPELM_BEST_MM[i]
+        );
+    }
+}
+
+/// `train --model gmr` with every default chooses the covariance
+/// regularisation on its blocked folds and lands within 1.05x of the best
+/// GaussianMixture + gmr on both robots. With the mixture's default
+/// regularisation alone it measured 45.4 mm on v4 (1.75x).
+#[test]
+fn the_automatic_gmr_choice_is_within_1_05x_of_the_peers_best_on_both_robots() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, robot) in ROBOTS.iter().enumerate() {
+        let (e, trained) = cli_forward(robot, dir.path(), "gmr", &[]);
+        let sweep = &trained["selected"]["sweep"];
+        let gmm = &trained["hyperparameters"]["gmm"];
+        eprintln!(
+            "{} forward, train --model gmr: K = {}, reg_covar {}: {e:.2} mm (peer {}); curve {}",
+            robot.name,
+            gmm["n_components"],
+            gmm["reg_covar"],
+            GMR_PEER_BEST_MM[i],
+            sweep["reg_covar_curve"]
+        );
+        assert_eq!(sweep["reg_covar_curve"].as_array().unwrap().len(), 5);
+        assert!(gmm["reg_covar"].as_f64().unwrap() > 1e-6);
+        assert!(
+            e < 1.05 * GMR_PEER_BEST_MM[i],
+            "{}: {e} mm against 1.05 x the peer's {}",
+            robot.name,
+            GMR_PEER_BEST_MM[i]
+        );
+    }
+}
