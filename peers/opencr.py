@@ -153,8 +153,10 @@ def ours(train, val, inputs, outputs, model, extra):
 def describe(h):
     kind = h.get("kind")
     if kind == "gmr":
-        k = h.get("n_components", (h.get("gmm") or {}).get("n_components"))
-        return f"K = {k}"
+        gmm = h.get("gmm") or {}
+        k = h.get("n_components", gmm.get("n_components"))
+        reg = gmm.get("reg_covar")
+        return f"K = {k}" + (f", reg {reg:g}" if reg not in (None, 1e-6) else "")
     if kind in ("knn", "lwr"):
         return f"k = {h.get('k')}"
     if kind == "elm":
