@@ -35,7 +35,8 @@ pub struct TrainArgs {
     /// segment of a time-ordered CSV (needs `t_s`; the first lag rows of a
     /// segment are dropped): none, or comma-separated prev-command (the
     /// applied commands lag rows before), prev-tip (the tip then), direction
-    /// (the tip's motion since) and lag=N (default 1) (docs/HYSTERESIS.md).
+    /// (the tip's motion since), tangent (its way, about unit length) and
+    /// lag=N (default 1) (docs/HYSTERESIS.md).
     #[arg(long, value_name = "SPEC", default_value = "none", value_parser = parse_history)]
     history: tendon_ik::learn::model::History,
     #[command(flatten)]

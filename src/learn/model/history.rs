@@ -4,14 +4,16 @@
 //! branch of each hysteresis loop (issue 18). A model with history also takes
 //! what happened `lag` steps before (default 1): the command applied then
 //! (`prev-command`), the tip then (`prev-tip`), or the tip's motion since
-//! (`direction`, the tip minus the tip `lag` steps before): the same tip
+//! (`direction`, the tip minus the tip `lag` steps before), or the way it
+//! moves (`tangent`, that motion scaled to about unit length): the same tip
 //! reached while pulling and while releasing a tendon then has different
 //! inputs. The learners stay the same algorithms on the wider input.
 //!
 //! The query of a model with history is its tip columns, then the previous
 //! command (one value per output column, in the model's output order), then the
-//! previous tip, then the direction (one value per input column each):
-//! [`History::columns`] names them `prev_<column>` and `dir_<column>`.
+//! previous tip, then the direction, then the tangent (one value per input
+//! column each): [`History::columns`] names them `prev_<column>`,
+//! `dir_<column>` and `tan_<column>` (without a `_mm` suffix: it has no unit).
 //!
 //! At training the history comes from row order ([`History::derive`]): the
 //! rows must be in time order (`t_s` strictly increasing), and a row's history
@@ -35,10 +37,27 @@ pub const PREV_PREFIX: &str = "prev_";
 /// The prefix of a direction column's name: `dir_x_mm` is `x_mm`'s motion.
 pub const DIR_PREFIX: &str = "dir_";
 
+/// The prefix of a tangent column's name: `tan_x` is the x part of the
+/// tip's unit direction of motion.
+pub const TAN_PREFIX: &str = "tan_";
+
+/// The motion, in the tip's units (mm), below which the tangent shrinks
+/// towards zero instead of pointing: `tangent` is `d / sqrt(|d|^2 + f^2)`
+/// for the motion `d` over the lag and this floor `f`. A tip at rest has no
+/// way of moving, and the unit vector of a motion within the tracker's
+/// jitter is noise; well above the floor (any sweep of the paper's circle
+/// over a few control steps) the tangent is the unit vector and says only
+/// which way the tip moves, not how fast. Coulomb friction, the robot's
+/// largest hysteresis effect, flips with the way of motion and not with its
+/// speed, so the branch a command lies on is a function of the tangent that
+/// a Gaussian mixture's locally linear conditionals can follow across
+/// speeds, where the raw motion scales with the speed.
+pub const TANGENT_FLOOR_MM: f64 = 0.5;
+
 /// The names `train --history` accepts, in the order the columns come;
 /// `lag=N` sets how many steps back the history looks and `weight=W` how
 /// much the history inputs count against the tip ([`History::weight`]).
-pub const HISTORY_TERMS: [&str; 3] = ["prev-command", "prev-tip", "direction"];
+pub const HISTORY_TERMS: [&str; 4] = ["prev-command", "prev-tip", "direction", "tangent"];
 
 /// The longest lag, in steps: the tracking loop keeps this many past steps
 /// in a fixed buffer.
@@ -50,6 +69,10 @@ fn one() -> usize {
 
 fn is_one(v: &usize) -> bool {
     *v == 1
+}
+
+fn is_false(v: &bool) -> bool {
+    !*v
 }
 
 fn unit_weight() -> f64 {
@@ -76,6 +99,11 @@ pub struct History {
     /// The tip's motion since the previous step, one input per input column.
     #[serde(default)]
     pub direction: bool,
+    /// The tip's way of motion since the previous step, about unit length
+    /// ([`TANGENT_FLOOR_MM`]), one input per input column. Not written when
+    /// off, so a file of a model without it is what it was.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub tangent: bool,
     /// How many steps back "previous" is (1: the row before).
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub lag: usize,
@@ -96,6 +124,7 @@ impl Default for History {
             prev_command: false,
             prev_tip: false,
             direction: false,
+            tangent: false,
             lag: 1,
             weight: 1.0,
         }
@@ -208,6 +237,7 @@ impl History {
                 "prev-command" => &mut h.prev_command,
                 "prev-tip" => &mut h.prev_tip,
                 "direction" => &mut h.direction,
+                "tangent" => &mut h.tangent,
                 _ => {
                     return Err(HistoryError::UnknownTerm {
                         term: term.to_string(),
@@ -226,13 +256,14 @@ impl History {
 
     /// True for a static model.
     pub fn is_none(&self) -> bool {
-        !(self.prev_command || self.prev_tip || self.direction)
+        !(self.prev_command || self.prev_tip || self.direction || self.tangent)
     }
 
     /// How many inputs the history adds to `n_tip` tip inputs and `n_command` outputs.
     pub fn width(&self, n_tip: usize, n_command: usize) -> usize {
         usize::from(self.prev_command) * n_command
-            + (usize::from(self.prev_tip) + usize::from(self.direction)) * n_tip
+            + (usize::from(self.prev_tip) + usize::from(self.direction) + usize::from(self.tangent))
+                * n_tip
     }
 
     /// Narrows the scaler of a model's query (`n_tip` tip columns, then the
@@ -264,12 +295,18 @@ impl History {
         if self.direction {
             v.extend(tip_columns.iter().map(|c| format!("{DIR_PREFIX}{c}")));
         }
+        if self.tangent {
+            v.extend(tip_columns.iter().map(|c| {
+                format!("{TAN_PREFIX}{}", c.strip_suffix("_mm").unwrap_or(c))
+            }));
+        }
         v
     }
 
     /// Writes the whole query for one step into `query[..n_tip + width]`:
     /// the target tip, then the history; `prev_command` and `prev_tip` are
-    /// those of `lag` steps before (the direction is `tip - prev_tip`).
+    /// those of `lag` steps before (the direction is `tip - prev_tip`, the
+    /// tangent [`tangent_into`] of it).
     /// Allocation-free; returns the width.
     pub fn fill_query(
         &self,
@@ -295,6 +332,10 @@ impl History {
             {
                 *q = a - b;
             }
+            k += tip.len();
+        }
+        if self.tangent {
+            tangent_into(tip, prev_tip, &mut query[k..k + tip.len()]);
             k += tip.len();
         }
         k
@@ -355,6 +396,11 @@ impl History {
             if self.direction {
                 values.extend(tip.row(i).iter().zip(tip.row(j)).map(|(a, b)| a - b));
             }
+            if self.tangent {
+                let at = values.len();
+                values.resize(at + tip.n_cols(), 0.0);
+                tangent_into(tip.row(i), tip.row(j), &mut values[at..]);
+            }
         }
         if rows.is_empty() {
             return Err(HistoryError::NoHistoryRows { rows: n });
@@ -368,10 +414,30 @@ impl History {
     }
 }
 
+/// Writes the tangent of the motion from `prev` to `tip` into `out`:
+/// `d / sqrt(|d|^2 + TANGENT_FLOOR_MM^2)` with `d = tip - prev`, so its
+/// length is below 1, near 1 once the motion is well past the floor, and 0
+/// at rest. Allocation-free.
+pub fn tangent_into(tip: &[f64], prev: &[f64], out: &mut [f64]) {
+    let mut sq = TANGENT_FLOOR_MM * TANGENT_FLOOR_MM;
+    for (a, b) in tip.iter().zip(prev) {
+        sq += (a - b) * (a - b);
+    }
+    let inv = 1.0 / sq.sqrt();
+    for (o, (a, b)) in out.iter_mut().zip(tip.iter().zip(prev)) {
+        *o = (a - b) * inv;
+    }
+}
+
 impl std::fmt::Display for History {
     /// The `train --history` spelling: `none`, `prev-command`, `prev-command,prev-tip`.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let mut terms: Vec<String> = [self.prev_command, self.prev_tip, self.direction]
+        let mut terms: Vec<String> = [
+            self.prev_command,
+            self.prev_tip,
+            self.direction,
+            self.tangent,
+        ]
             .iter()
             .zip(HISTORY_TERMS)
             .filter(|(on, _)| **on)
@@ -409,6 +475,8 @@ mod tests {
             "direction,lag=10",
             "direction,lag=10,weight=0.5",
             "prev-tip,weight=2",
+            "tangent,lag=5",
+            "direction,tangent,lag=2,weight=0.5",
         ] {
             assert_eq!(History::parse(spec).unwrap().to_string(), spec);
         }
@@ -507,6 +575,72 @@ mod tests {
         let mut q = [0.0; 8];
         let w = h.fill_query(&[5.0, 5.0, 5.0], &[1.0, 2.0], &[4.0, 6.0, 5.0], &mut q);
         assert_eq!(&q[..w], &[5.0, 5.0, 5.0, 1.0, 2.0, 1.0, -1.0, 0.0]);
+    }
+
+    /// The tangent says which way the tip moves, not how fast: the same way
+    /// at twice the speed gives nearly the same inputs, the opposite way
+    /// their negation, rest zero; and the query a tracking step builds is
+    /// exactly the row training derived from the same two tips.
+    #[test]
+    fn the_tangent_is_the_way_of_motion_alike_at_training_and_query() {
+        let t = [0.0, 1.0, 2.0, 3.0, 4.0];
+        let pts = [
+            [0.0, 0.0, 0.0],
+            [6.0, 8.0, 0.0],
+            [18.0, 24.0, 0.0],
+            [12.0, 16.0, 0.0],
+            [12.0, 16.0, 0.0],
+        ];
+        let tip = m(5, 3, |i, j| pts[i][j]);
+        let cmd = m(5, 2, |_, _| 0.0);
+        let h = History::parse("tangent").unwrap();
+        let d = h.derive(&t, &tip, &cmd).unwrap();
+        assert_eq!(d.values.n_cols(), 3);
+        let norm = |v: &[f64]| v.iter().map(|a| a * a).sum::<f64>().sqrt();
+        // 10 mm then 20 mm the same way: within 0.2 % of each other and of
+        // the unit vector (0.6, 0.8, 0).
+        let (slow, fast) = (d.values.row(0), d.values.row(1));
+        for k in 0..3 {
+            assert!((slow[k] - [0.6, 0.8, 0.0][k]).abs() < 2e-3, "{slow:?}");
+            assert!((slow[k] - fast[k]).abs() < 2e-3, "{slow:?} {fast:?}");
+        }
+        assert!(norm(slow) < 1.0 && norm(fast) > norm(slow));
+        // Back the other way, then at rest.
+        let back = d.values.row(2);
+        assert!((0..3).all(|k| (back[k] + slow[k]).abs() < 2e-3), "{back:?}");
+        assert_eq!(d.values.row(3), &[0.0, 0.0, 0.0]);
+        // The query from the same tips is the derived row, bit for bit.
+        let mut q = [0.0; 6];
+        for (k, &i) in d.rows.iter().enumerate() {
+            let w = h.fill_query(tip.row(i), &[0.0, 0.0], tip.row(i - 1), &mut q);
+            assert_eq!(w, 6);
+            assert_eq!(&q[..3], tip.row(i));
+            assert_eq!(&q[3..6], d.values.row(k));
+        }
+        let s = |v: &[&str]| v.iter().map(|c| c.to_string()).collect::<Vec<_>>();
+        assert_eq!(
+            History::parse("direction,tangent")
+                .unwrap()
+                .columns(&s(&["x_mm", "y"]), &s(&["right"])),
+            s(&["dir_x_mm", "dir_y", "tan_x", "tan_y"])
+        );
+    }
+
+    /// A model file without the tangent is written as before (no such key)
+    /// and every file written before the tangent existed loads without it.
+    #[test]
+    fn the_tangent_is_written_only_when_on() {
+        let old = History::parse("direction,lag=5").unwrap();
+        let json = serde_json::to_string(&old).unwrap();
+        assert_eq!(
+            json,
+            r#"{"prev_command":false,"prev_tip":false,"direction":true,"lag":5}"#
+        );
+        assert_eq!(serde_json::from_str::<History>(&json).unwrap(), old);
+        let new = History::parse("tangent,lag=5").unwrap();
+        let json = serde_json::to_string(&new).unwrap();
+        assert!(json.contains(r#""tangent":true"#), "{json}");
+        assert_eq!(serde_json::from_str::<History>(&json).unwrap(), new);
     }
 
     #[test]

@@ -27,7 +27,7 @@ pub use errors::{LearnerError, ModelError};
 pub use fit::data_hash;
 pub use history::{
     DIR_PREFIX, Derived, HISTORY_TERMS, History, HistoryError, MAX_LAG, PREV_PREFIX,
-    SEGMENT_GAP_FACTOR,
+    SEGMENT_GAP_FACTOR, TAN_PREFIX, TANGENT_FLOOR_MM, tangent_into,
 };
 pub use hyperparameters::{Fitted, Hyperparameters};
 pub use predict::PredictionInfo;
