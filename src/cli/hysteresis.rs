@@ -3,6 +3,7 @@ use std::process::ExitCode;
 
 use tendon_ik::experiment::hysteresis::{StudyConfig, hysteresis_study};
 use tendon_ik::learn::model::History;
+use tendon_ik::learn::select::ModelKind;
 use tendon_ik::report::hysteresis::{study_markdown, write_study};
 use tendon_ik::robot::{RobotModel, RobotParams};
 
@@ -26,6 +27,11 @@ pub struct HysteresisArgs {
     /// direction,lag=10].
     #[arg(long, value_name = "SPEC", value_parser = parse_history)]
     history: Vec<History>,
+    /// Study only these learners (comma-separated: gmr, knn, elm)
+    /// [default: all three]; the reversal targets then compare the best of
+    /// those studied.
+    #[arg(long, value_name = "LEARNERS", value_delimiter = ',')]
+    learners: Vec<ModelKind>,
     /// Print the study as one JSON object instead of its Markdown table.
     #[arg(long)]
     json: bool,
@@ -51,6 +57,11 @@ pub fn run(a: HysteresisArgs) -> anyhow::Result<ExitCode> {
             histories: a.history,
             ..config
         }
+    };
+    let config = if a.learners.is_empty() {
+        config
+    } else {
+        config.with_learners(&a.learners)?
     };
     let study = hysteresis_study(&robot, &config)?;
     let written = write_study(&a.out, &study)?;

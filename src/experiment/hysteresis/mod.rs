@@ -135,6 +135,27 @@ impl StudyConfig {
         }
     }
 
+    /// Keeps only the learners of `kinds` (in the study's order), e.g. to
+    /// study one learner's histories at a fraction of the run time.
+    pub fn with_learners(mut self, kinds: &[ModelKind]) -> Result<Self, StudyError> {
+        if let Some(&k) = kinds
+            .iter()
+            .find(|k| !self.learners.iter().any(|(l, _)| l == *k))
+        {
+            return Err(StudyError::NotStudied {
+                learner: k.name(),
+                studied: self
+                    .learners
+                    .iter()
+                    .map(|(l, _)| l.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+        self.learners.retain(|(l, _)| kinds.contains(l));
+        Ok(self)
+    }
+
     /// The same pipeline on less data and one scored lap.
     pub fn quick(seed: u64) -> Self {
         Self {
@@ -157,6 +178,11 @@ impl StudyConfig {
 /// Why the study stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum StudyError {
+    #[error("learner {learner} is not in the study: expected some of {studied}")]
+    NotStudied {
+        learner: &'static str,
+        studied: String,
+    },
     #[error("collecting the {protocol} data failed")]
     Collect {
         protocol: &'static str,
@@ -730,6 +756,7 @@ mod tests {
                 history: History::none(),
                 rmse_deg: 0.0,
                 tried: Vec::new(),
+                grown: 0,
                 at_edge: false,
             },
             closed_loop: false,
@@ -763,6 +790,20 @@ mod tests {
         // Lines: best static is 4.0 (both-ways data), not 5.0.
         assert!((c[2].ratio - 0.5).abs() < 1e-12 && c[2].met);
         assert!((c[3].ratio - 0.65).abs() < 1e-12 && !c[3].met);
+    }
+
+    #[test]
+    fn a_learner_filter_keeps_the_study_order_and_refuses_the_unstudied() {
+        let c = StudyConfig::full(1)
+            .with_learners(&[ModelKind::Elm, ModelKind::Gmr])
+            .unwrap();
+        let kinds: Vec<ModelKind> = c.learners.iter().map(|(k, _)| *k).collect();
+        assert_eq!(kinds, vec![ModelKind::Gmr, ModelKind::Elm]);
+        let e = StudyConfig::full(1)
+            .with_learners(&[ModelKind::Lwr])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("lwr") && e.contains("gmr, knn, elm"), "{e}");
     }
 
     #[test]

@@ -27,12 +27,16 @@ pub const BLOCK_ROWS: usize = 320;
 /// Every `HOLDOUT_EVERY`-th block is held out: a fifth of the rows.
 pub const HOLDOUT_EVERY: usize = 5;
 
-/// How many times the candidates grow past their largest value (doubling
-/// it) while the choice sits there. None by default: the study's fits at
-/// twice the largest candidates (GMR K = 48, ELM H = 800 on the both-ways
-/// rows) take several times the study's own run on a shared machine; a
-/// choice at the edge is reported as such ([`Choice::at_edge`]).
-pub const MAX_GROWTH: usize = 0;
+/// How many times the candidates grow past their largest value while the
+/// choice sits there: each round doubles it, so the study's grids (Table
+/// 1's values and a few larger) can reach four times their top, never past
+/// what the fitting rows support ([`ModelKind::cap`], the limit `train`'s
+/// own search uses). Doubling rather than [`ModelKind::next_value`]'s finer
+/// steps: each GMR or ELM fit on the both-ways rows is a large part of the
+/// study's run, and a factor of two per round finds an inside optimum in
+/// few fits. A choice still at the edge after growing is reported as such
+/// ([`Choice::at_edge`]).
+pub const MAX_GROWTH: usize = 2;
 
 /// One candidate's score on the held-out rows.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -54,6 +58,8 @@ pub struct Choice {
     pub history: History,
     pub rmse_deg: f64,
     pub tried: Vec<Candidate>,
+    /// How many times the grid grew past its largest value.
+    pub grown: usize,
     /// The chosen value is the largest tried, after growing: a larger one
     /// might score better still.
     pub at_edge: bool,
@@ -67,8 +73,10 @@ pub fn split(n_rows: usize) -> (Vec<usize>, Vec<usize>) {
 /// Fits `kind` at each of `values` and, for a history-aware model, each of
 /// `weights`, on the training blocks of `x` (`[tip | history]`) and `y`,
 /// and scores it on the held-out blocks; while the best value is the
-/// largest, up to [`MAX_GROWTH`] times, doubles it and tries again. Ties go
-/// to the earlier candidate.
+/// largest of two or more, up to [`MAX_GROWTH`] times and while
+/// [`ModelKind::cap`] of the training blocks allows, doubles it and tries
+/// again (a single value is a fixed choice). Ties go to the
+/// earlier candidate.
 #[allow(clippy::too_many_arguments)]
 pub fn choose(
     x: &RowMatrix,
@@ -87,6 +95,7 @@ pub fn choose(
     let weights: &[f64] = if history.is_none() { &[1.0] } else { weights };
     let mut tried: Vec<Candidate> = Vec::with_capacity(values.len() * weights.len());
     let mut values = values.to_vec();
+    let (cap, _) = kind.cap(xt.n_rows(), x.n_cols() + y.n_cols());
     let mut grown = 0;
     let mut next = 0;
     loop {
@@ -116,7 +125,9 @@ pub fn choose(
             }
         }
         let largest = *values.last().expect("at least one value");
-        if best(&tried).value < largest || grown == MAX_GROWTH {
+        // One value is a fixed choice, not a search: it does not grow.
+        let fixed = values.len() == 1;
+        if fixed || best(&tried).value < largest || grown == MAX_GROWTH || 2 * largest > cap {
             break;
         }
         grown += 1;
@@ -133,6 +144,7 @@ pub fn choose(
         },
         rmse_deg: best.rmse_deg,
         tried,
+        grown,
     })
 }
 
@@ -157,6 +169,50 @@ mod tests {
         assert_eq!(held.len(), 2 * BLOCK_ROWS);
         assert_eq!(held[0], 4 * BLOCK_ROWS);
         assert!(held.windows(2).filter(|w| w[1] != w[0] + 1).count() == 1);
+    }
+
+    /// A target that only many neighbours average well (noise about a
+    /// constant): the best k is past the grid's top, so the grid grows by
+    /// doubling, MAX_GROWTH times; a target that varies within a few rows'
+    /// spacing (a fast sine) is blurred by many neighbours, its choice is
+    /// inside the grid and the grid does not grow.
+    #[test]
+    fn the_grid_grows_while_the_choice_is_at_its_top() {
+        let n = 5 * BLOCK_ROWS;
+        let mut x = RowMatrix::zeros(n, 1);
+        let (mut noisy, mut wiggly) = (RowMatrix::zeros(n, 1), RowMatrix::zeros(n, 1));
+        let mut state = 12345u64;
+        for i in 0..n {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            // A low-discrepancy sequence: every held-out tip has training
+            // tips close by on both sides.
+            let tip = 10.0 * (i as f64 * 0.618_033_988_749_895).fract();
+            x.row_mut(i)[0] = tip;
+            noisy.row_mut(i)[0] = u - 0.5;
+            wiggly.row_mut(i)[0] = (40.0 * tip).sin();
+        }
+        let s = |v: &[&str]| v.iter().map(|c| c.to_string()).collect::<Vec<_>>();
+        let (tips, cmds) = (s(&["x_mm"]), s(&["right"]));
+        let run = |y: &RowMatrix, values: &[usize]| {
+            let none = History::none();
+            choose(&x, y, &tips, &cmds, ModelKind::Knn, values, none, &[1.0], 1).unwrap()
+        };
+        let c = run(&noisy, &[1, 2]);
+        let values: Vec<usize> = c.tried.iter().map(|t| t.value).collect();
+        let mut expected = vec![1, 2];
+        for _ in 0..MAX_GROWTH {
+            expected.push(2 * expected.last().unwrap());
+        }
+        assert_eq!(values, expected, "{:?}", c.tried);
+        assert_eq!(c.grown, MAX_GROWTH);
+        assert_eq!(c.value, *expected.last().unwrap());
+        assert!(c.at_edge);
+        let c = run(&wiggly, &[2, 4, 8]);
+        assert_eq!(c.tried.len(), 3, "{:?}", c.tried);
+        assert!(c.value < 8 && c.grown == 0 && !c.at_edge, "{c:?}");
     }
 
     /// Two branches the tip alone cannot tell apart: the output is the
