@@ -94,6 +94,32 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
     }
     let _ = writeln!(
         m,
+        "\nEach model's choice on held-out rows (command RMSE, deg; grown: times the grid doubled past its top):\n"
+    );
+    let _ = writeln!(
+        m,
+        "| learner | data | history | chosen | tried | grown | at the top | held-out RMSE, deg |\n|---|---|---|---|---|---|---|---|"
+    );
+    for r in s.rows.iter().filter(|r| !r.closed_loop) {
+        let v = &r.validation;
+        let mut values: Vec<usize> = v.tried.iter().map(|c| c.value).collect();
+        values.dedup();
+        let tried: Vec<String> = values.iter().map(|x| x.to_string()).collect();
+        let _ = writeln!(
+            m,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.3} |",
+            r.learner,
+            r.data,
+            r.history,
+            r.hyperparameters,
+            tried.join(", "),
+            v.grown,
+            if v.at_edge { "yes" } else { "no" },
+            v.rmse_deg
+        );
+    }
+    let _ = writeln!(
+        m,
         "\nThe robot's hysteresis loop (tip y against the right servo over a reversal), widest gap between the branches, mm:\n"
     );
     let _ = writeln!(m, "| effect | loop width, mm |\n|---|---|");

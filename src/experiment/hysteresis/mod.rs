@@ -592,6 +592,23 @@ fn targets(
                     1.1,
                 ));
             }
+            // The same comparison against the static model of the same
+            // rows: what the history adds to the data it was trained on,
+            // apart from what the paper's one-way data gives its circle.
+            if let (Some(c), Some(s)) = (
+                at("circle"),
+                open.iter()
+                    .find(|r| r.learner == l && !r.static_paper() && !r.with_history()),
+            ) {
+                out.push(check(
+                    format!(
+                        "{l} history {} / static (same both-ways data), paper's circle",
+                        h.history
+                    ),
+                    h.rmse_true_mm[c] / s.rmse_true_mm[c],
+                    1.1,
+                ));
+            }
         }
     }
     for (j, t) in trajectories.iter().enumerate().filter(|(_, t)| t.reversal) {
@@ -784,12 +801,15 @@ mod tests {
             ),
         ];
         let c = targets(&rows, &t, &["KNNR"]);
-        assert_eq!(c.len(), 4, "{c:?}");
+        assert_eq!(c.len(), 5, "{c:?}");
         assert!((c[0].ratio - 2.0 / 1.7).abs() < 1e-12 && c[0].met);
         assert!((c[1].ratio - 1.7 / 1.6).abs() < 1e-12 && c[1].met);
+        // Against the static model of the same (both-ways) rows.
+        assert!((c[2].ratio - 1.7 / 3.0).abs() < 1e-12 && c[2].met);
+        assert!(c[2].what.contains("same both-ways"), "{}", c[2].what);
         // Lines: best static is 4.0 (both-ways data), not 5.0.
-        assert!((c[2].ratio - 0.5).abs() < 1e-12 && c[2].met);
-        assert!((c[3].ratio - 0.65).abs() < 1e-12 && !c[3].met);
+        assert!((c[3].ratio - 0.5).abs() < 1e-12 && c[3].met);
+        assert!((c[4].ratio - 0.65).abs() < 1e-12 && !c[4].met);
     }
 
     #[test]
