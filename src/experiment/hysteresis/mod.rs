@@ -101,9 +101,11 @@ fn trajectory(label: &str, shape: &str, speed: f64, reversal: bool) -> StudyTraj
 
 impl StudyConfig {
     /// The study as docs/HYSTERESIS.md reports it: 20,000 paper samples, the
-    /// bidirectional protocol at speeds 1 and 2, GMR K in {12, 24}, KNN k in
-    /// {2, 4, 8}, ELM H in {100, 200, 400} (Table 1's values and larger, for
-    /// the wider inputs and more rows), history weights {0.5, 1, 2}, the
+    /// bidirectional protocol at speeds 1 and 2, GMR K in {12, 24, 48}, KNN
+    /// k in {2, 4, 8}, ELM H in {100, 200, 400} (Table 1's values and larger,
+    /// for the wider inputs and more rows; each doubled once more while the
+    /// choice sits at the top, [`select::MAX_GROWTH`]), history weights
+    /// {0.5, 1, 2}, the
     /// circle both ways at the paper's speed and twice it, the figure eight
     /// and the lines, three scored laps.
     pub fn full(seed: u64) -> Self {
@@ -113,7 +115,7 @@ impl StudyConfig {
             paper_samples: 20_000,
             speeds: vec![1.0, 2.0],
             learners: vec![
-                (ModelKind::Gmr, vec![12, 24]),
+                (ModelKind::Gmr, vec![12, 24, 48]),
                 (ModelKind::Knn, vec![2, 4, 8]),
                 (ModelKind::Elm, vec![100, 200, 400]),
             ],

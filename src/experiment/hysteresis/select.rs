@@ -28,15 +28,15 @@ pub const BLOCK_ROWS: usize = 320;
 pub const HOLDOUT_EVERY: usize = 5;
 
 /// How many times the candidates grow past their largest value while the
-/// choice sits there: each round doubles it, so the study's grids (Table
-/// 1's values and a few larger) can reach four times their top, never past
+/// choice sits there: the round doubles it, so the study's grids (Table
+/// 1's values and a few larger) can reach twice their top, never past
 /// what the fitting rows support ([`ModelKind::cap`], the limit `train`'s
 /// own search uses). Doubling rather than [`ModelKind::next_value`]'s finer
 /// steps: each GMR or ELM fit on the both-ways rows is a large part of the
 /// study's run, and a factor of two per round finds an inside optimum in
 /// few fits. A choice still at the edge after growing is reported as such
 /// ([`Choice::at_edge`]).
-pub const MAX_GROWTH: usize = 2;
+pub const MAX_GROWTH: usize = 1;
 
 /// One candidate's score on the held-out rows.
 #[derive(Debug, Clone, PartialEq, Serialize)]
