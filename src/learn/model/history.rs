@@ -296,9 +296,11 @@ impl History {
             v.extend(tip_columns.iter().map(|c| format!("{DIR_PREFIX}{c}")));
         }
         if self.tangent {
-            v.extend(tip_columns.iter().map(|c| {
-                format!("{TAN_PREFIX}{}", c.strip_suffix("_mm").unwrap_or(c))
-            }));
+            v.extend(
+                tip_columns
+                    .iter()
+                    .map(|c| format!("{TAN_PREFIX}{}", c.strip_suffix("_mm").unwrap_or(c))),
+            );
         }
         v
     }
@@ -438,11 +440,11 @@ impl std::fmt::Display for History {
             self.direction,
             self.tangent,
         ]
-            .iter()
-            .zip(HISTORY_TERMS)
-            .filter(|(on, _)| **on)
-            .map(|(_, t)| t.to_string())
-            .collect();
+        .iter()
+        .zip(HISTORY_TERMS)
+        .filter(|(on, _)| **on)
+        .map(|(_, t)| t.to_string())
+        .collect();
         if terms.is_empty() {
             return f.write_str("none");
         }
