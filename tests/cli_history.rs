@@ -278,3 +278,28 @@ fn the_study_writes_its_table_targets_and_figures() {
         assert!(out.join(f).exists(), "{f}");
     }
 }
+
+#[test]
+fn the_study_runs_the_learners_asked_for_and_refuses_others() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("study");
+    let v = success_json(
+        bin()
+            .args(["hysteresis-study", "--quick", "--json", "--learners", "knn"])
+            .args(["--history", "direction,lag=5", "--out"])
+            .arg(&out),
+    );
+    // KNN only x (static paper, static both-ways, one history) x (open, closed).
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 6);
+    assert!(rows.iter().all(|r| r["learner"] == "KNNR"), "{v}");
+    let md = std::fs::read_to_string(out.join("hysteresis.md")).unwrap();
+    assert!(md.contains("| held-out RMSE, deg |"), "{md}");
+    bin()
+        .args(["hysteresis-study", "--quick", "--learners", "lwr", "--out"])
+        .arg(dir.path().join("none"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("lwr is not in the study"));
+    assert!(!dir.path().join("none").exists());
+}
