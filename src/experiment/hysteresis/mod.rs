@@ -101,9 +101,11 @@ fn trajectory(label: &str, shape: &str, speed: f64, reversal: bool) -> StudyTraj
 
 impl StudyConfig {
     /// The study as docs/HYSTERESIS.md reports it: 20,000 paper samples, the
-    /// bidirectional protocol at speeds 1 and 2, GMR K in {12, 24}, KNN k in
-    /// {2, 4, 8}, ELM H in {100, 200, 400} (Table 1's values and larger, for
-    /// the wider inputs and more rows), history weights {0.5, 1, 2}, the
+    /// bidirectional protocol at speeds 1 and 2, GMR K in {12, 24, 48}, KNN
+    /// k in {2, 4, 8}, ELM H in {100, 200, 400} (Table 1's values and larger,
+    /// for the wider inputs and more rows; each doubled once more while the
+    /// choice sits at the top, [`select::MAX_GROWTH`]), history weights
+    /// {0.5, 1, 2}, the
     /// circle both ways at the paper's speed and twice it, the figure eight
     /// and the lines, three scored laps.
     pub fn full(seed: u64) -> Self {
@@ -113,7 +115,7 @@ impl StudyConfig {
             paper_samples: 20_000,
             speeds: vec![1.0, 2.0],
             learners: vec![
-                (ModelKind::Gmr, vec![12, 24]),
+                (ModelKind::Gmr, vec![12, 24, 48]),
                 (ModelKind::Knn, vec![2, 4, 8]),
                 (ModelKind::Elm, vec![100, 200, 400]),
             ],
@@ -133,6 +135,27 @@ impl StudyConfig {
             tracking: TrackingConfig::default(),
             feedback: FeedbackConfig::default(),
         }
+    }
+
+    /// Keeps only the learners of `kinds` (in the study's order), e.g. to
+    /// study one learner's histories at a fraction of the run time.
+    pub fn with_learners(mut self, kinds: &[ModelKind]) -> Result<Self, StudyError> {
+        if let Some(&k) = kinds
+            .iter()
+            .find(|k| !self.learners.iter().any(|(l, _)| l == *k))
+        {
+            return Err(StudyError::NotStudied {
+                learner: k.name(),
+                studied: self
+                    .learners
+                    .iter()
+                    .map(|(l, _)| l.name())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+        self.learners.retain(|(l, _)| kinds.contains(l));
+        Ok(self)
     }
 
     /// The same pipeline on less data and one scored lap.
@@ -157,6 +180,11 @@ impl StudyConfig {
 /// Why the study stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum StudyError {
+    #[error("learner {learner} is not in the study: expected some of {studied}")]
+    NotStudied {
+        learner: &'static str,
+        studied: String,
+    },
     #[error("collecting the {protocol} data failed")]
     Collect {
         protocol: &'static str,
@@ -566,6 +594,23 @@ fn targets(
                     1.1,
                 ));
             }
+            // The same comparison against the static model of the same
+            // rows: what the history adds to the data it was trained on,
+            // apart from what the paper's one-way data gives its circle.
+            if let (Some(c), Some(s)) = (
+                at("circle"),
+                open.iter()
+                    .find(|r| r.learner == l && !r.static_paper() && !r.with_history()),
+            ) {
+                out.push(check(
+                    format!(
+                        "{l} history {} / static (same both-ways data), paper's circle",
+                        h.history
+                    ),
+                    h.rmse_true_mm[c] / s.rmse_true_mm[c],
+                    1.1,
+                ));
+            }
         }
     }
     for (j, t) in trajectories.iter().enumerate().filter(|(_, t)| t.reversal) {
@@ -730,6 +775,7 @@ mod tests {
                 history: History::none(),
                 rmse_deg: 0.0,
                 tried: Vec::new(),
+                grown: 0,
                 at_edge: false,
             },
             closed_loop: false,
@@ -757,12 +803,29 @@ mod tests {
             ),
         ];
         let c = targets(&rows, &t, &["KNNR"]);
-        assert_eq!(c.len(), 4, "{c:?}");
+        assert_eq!(c.len(), 5, "{c:?}");
         assert!((c[0].ratio - 2.0 / 1.7).abs() < 1e-12 && c[0].met);
         assert!((c[1].ratio - 1.7 / 1.6).abs() < 1e-12 && c[1].met);
+        // Against the static model of the same (both-ways) rows.
+        assert!((c[2].ratio - 1.7 / 3.0).abs() < 1e-12 && c[2].met);
+        assert!(c[2].what.contains("same both-ways"), "{}", c[2].what);
         // Lines: best static is 4.0 (both-ways data), not 5.0.
-        assert!((c[2].ratio - 0.5).abs() < 1e-12 && c[2].met);
-        assert!((c[3].ratio - 0.65).abs() < 1e-12 && !c[3].met);
+        assert!((c[3].ratio - 0.5).abs() < 1e-12 && c[3].met);
+        assert!((c[4].ratio - 0.65).abs() < 1e-12 && !c[4].met);
+    }
+
+    #[test]
+    fn a_learner_filter_keeps_the_study_order_and_refuses_the_unstudied() {
+        let c = StudyConfig::full(1)
+            .with_learners(&[ModelKind::Elm, ModelKind::Gmr])
+            .unwrap();
+        let kinds: Vec<ModelKind> = c.learners.iter().map(|(k, _)| *k).collect();
+        assert_eq!(kinds, vec![ModelKind::Gmr, ModelKind::Elm]);
+        let e = StudyConfig::full(1)
+            .with_learners(&[ModelKind::Lwr])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("lwr") && e.contains("gmr, knn, elm"), "{e}");
     }
 
     #[test]
