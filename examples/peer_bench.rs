@@ -72,6 +72,12 @@ enum Command {
         /// EM fits of K = 9 and full BIC sweeps.
         #[arg(long, default_value_t = 5)]
         em_repeats: usize,
+        /// GMM fits (seeds 0..N) whose test RMSE is averaged; the first
+        /// `em_repeats` of them are the timed ones. Single EM fits land in
+        /// local optima whose test RMSE differs by a third, so a mean over
+        /// the few timed fits says more about the seeds than the method.
+        #[arg(long, default_value_t = 20)]
+        accuracy_seeds: usize,
         /// Passes over the 2,000 test queries for the single-query latency.
         #[arg(long, default_value_t = 50)]
         query_passes: usize,
@@ -183,6 +189,7 @@ fn run(
     out: &Path,
     repeats: usize,
     em_repeats: usize,
+    accuracy_seeds: usize,
     query_passes: usize,
 ) -> Result<()> {
     let (train_in, train_out) = load(train)?;
@@ -225,6 +232,16 @@ fn run(
         if models.len() != fit_runs.len() {
             bail!("a GMM fit with {restarts} restart(s) failed");
         }
+        for r in fit_runs.len()..accuracy_seeds {
+            let m = GmrParams::new(9)
+                .seed(r as u64)
+                .n_restarts(restarts)
+                .check()?
+                .fit(&train_in, &train_out)?;
+            n_iter.push(m.gmm().n_iter());
+            models.push(m);
+        }
+        let n_scored = models.len();
         let defaults = GmmParams::new(9).check()?;
         learners.push(summarise(
             &format!("gmr_restarts{restarts}"),
@@ -238,7 +255,9 @@ fn run(
             repeats,
             query_passes,
             n_iter.clone(),
-            &format!("EM iterations per fit: {n_iter:?}; seeds 0..{em_repeats}"),
+            &format!(
+                "EM iterations per fit: {n_iter:?}; seeds 0..{n_scored} scored, 0..{em_repeats} timed"
+            ),
         ));
     }
 
@@ -319,7 +338,8 @@ fn run(
         "rayon_threads": rayon::current_num_threads(),
         "train_rows": train_in.n_rows(),
         "test_rows": test_in.n_rows(),
-        "repeats": {"fit": repeats, "em_fit": em_repeats, "query_passes": query_passes},
+        "repeats": {"fit": repeats, "em_fit": em_repeats, "accuracy_seeds": accuracy_seeds,
+                    "query_passes": query_passes},
         "learners": learners,
         "bic_sweep": {
             "ks": "1..=15",
@@ -362,7 +382,16 @@ fn main() -> Result<()> {
             out,
             repeats,
             em_repeats,
+            accuracy_seeds,
             query_passes,
-        } => run(&train, &test, &out, repeats, em_repeats, query_passes),
+        } => run(
+            &train,
+            &test,
+            &out,
+            repeats,
+            em_repeats,
+            accuracy_seeds,
+            query_passes,
+        ),
     }
 }

@@ -140,6 +140,12 @@ def main():
     ap.add_argument("--repeats", type=int, default=15, help="fits of KNN and ELM")
     ap.add_argument("--em-repeats", type=int, default=5, help="fits of GaussianMixture(9)")
     ap.add_argument("--gmr-repeats", type=int, default=3, help="fits of gmr GMM.from_samples")
+    # Single EM fits land in local optima whose test RMSE differs by a third,
+    # so the accuracy is averaged over more seeds than are timed (untimed fits).
+    ap.add_argument("--accuracy-seeds", type=int, default=20,
+                    help="GaussianMixture fits (seeds 0..N) whose test RMSE is averaged")
+    ap.add_argument("--gmr-accuracy-seeds", type=int, default=10,
+                    help="gmr GMM.from_samples fits (seeds 0..N) whose test RMSE is averaged")
     ap.add_argument("--sweep-repeats", type=int, default=1, help="full BIC sweeps with sklearn")
     ap.add_argument("--calls", type=int, default=1000, help="single-row calls per learner")
     ap.add_argument(
@@ -211,6 +217,8 @@ def main():
 
     models = []
     fit_runs, _ = time_runs(args.em_repeats, lambda r: models.append(fit_sklearn_gmr(r)))
+    for r in range(len(models), args.accuracy_seeds):
+        models.append(fit_sklearn_gmr(r))
     learners.append(
         summarise(
             "gmr_sklearn_em",
@@ -224,7 +232,8 @@ def main():
             args.repeats,
             args.calls,
             f"EM iterations per fit: {[int(g.n_iter_) for g in gms]}; converged: "
-            f"{[bool(g.converged_) for g in gms]}; random_state 0..{args.em_repeats}; "
+            f"{[bool(g.converged_) for g in gms]}; random_state 0..{len(models)} scored, "
+            f"0..{args.em_repeats} timed; "
             "fit time includes building the gmr.GMM",
             em_iterations=[g.n_iter_ for g in gms],
         )
@@ -238,6 +247,8 @@ def main():
         gmr_models.append(m)
 
     fit_runs, _ = time_runs(args.gmr_repeats, fit_gmr)
+    for r in range(len(gmr_models), args.gmr_accuracy_seeds):
+        fit_gmr(r)
     learners.append(
         summarise(
             "gmr_from_samples",
@@ -249,7 +260,7 @@ def main():
             args.repeats,
             args.calls,
             f"gmr's own EM; its responsibility-change stop in practice runs to the "
-            f"100-iteration cap; random_state 0..{args.gmr_repeats}",
+            f"100-iteration cap; random_state 0..{len(gmr_models)} scored, 0..{args.gmr_repeats} timed",
         )
     )
 
@@ -311,6 +322,7 @@ def main():
         "test_rows": int(test_in.shape[0]),
         "normalisation_check_max_abs": scale_err,
         "repeats": {"fit": args.repeats, "em_fit": args.em_repeats, "gmr_fit": args.gmr_repeats,
+                    "accuracy_seeds": args.accuracy_seeds, "gmr_accuracy_seeds": args.gmr_accuracy_seeds,
                     "sweep": args.sweep_repeats, "single_calls": args.calls},
         "learners": learners,
         "bic_sweep": {

@@ -316,6 +316,13 @@ def main():
         "ELM and GMM fits use seeds 0, 1, 2, ... (numpy's global seed for hpelm, `random_state` for sklearn and gmr) and "
         "their test RMSE is the mean over those fits. The millisecond fits (KNN, ELM) follow one untimed fit on both sides."
     )
+    if "accuracy_seeds" in r and "accuracy_seeds" in p:
+        md.append(
+            f"- GMM accuracy: single EM fits land in local optima whose test RMSE differs by up to a third between seeds, "
+            f"so the GMR test RMSE is the mean over more fits than are timed: seeds 0..{r['accuracy_seeds']} on the Rust side "
+            f"and for sklearn's GaussianMixture, 0..{p['gmr_accuracy_seeds']} for gmr's own (slower) EM; "
+            "the fits beyond the timed ones are untimed."
+        )
     if rust["rounds"] > 1 or peers["rounds"] > 1:
         md.append(
             f"- Rounds: each side ran {rust['rounds']} times, alternating (Rust, Python, Rust, ...), and every time "

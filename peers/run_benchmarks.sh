@@ -32,8 +32,8 @@ else
 fi
 
 if [ -n "${BENCH_QUICK:-}" ]; then
-  rust_args=(--repeats 3 --em-repeats 1 --query-passes 5)
-  py_args=(--repeats 3 --em-repeats 1 --gmr-repeats 1 --sweep-repeats 1 --calls 200)
+  rust_args=(--repeats 3 --em-repeats 1 --accuracy-seeds 1 --query-passes 5)
+  py_args=(--repeats 3 --em-repeats 1 --gmr-repeats 1 --accuracy-seeds 1 --gmr-accuracy-seeds 1 --sweep-repeats 1 --calls 200)
   scaling_args=(--sizes 1000,3000,10000 --repeats 1 --query-passes 3)
   out_md="$work/BENCHMARKS.quick.md"
   svg="$work/scaling.quick.svg"
