@@ -170,18 +170,7 @@ mod tests {
 
     #[test]
     fn every_float_reads_back_as_the_same_bits() {
-        let mut rng_state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut values = vec![f64::MIN_POSITIVE, 5e-324, f64::MAX, 1e-7, 1e21, 0.032515];
-        for _ in 0..20_000 {
-            // xorshift: arbitrary bit patterns, every exponent.
-            rng_state ^= rng_state << 13;
-            rng_state ^= rng_state >> 7;
-            rng_state ^= rng_state << 17;
-            let v = f64::from_bits(rng_state);
-            if v.is_finite() {
-                values.push(v);
-            }
-        }
+        let values = crate::dataset::arbitrary_finite_floats(20_000, 1);
         let text = to_string(&values).unwrap();
         let back: Vec<f64> = serde_json::from_str(&text).unwrap();
         for (a, b) in values.iter().zip(&back) {

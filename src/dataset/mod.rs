@@ -161,6 +161,21 @@ pub fn count_conflicting_rows(x: &RowMatrix, y: &RowMatrix) -> usize {
     n
 }
 
+/// Finite floats of every exponent and sign: a few edge values, then
+/// `n` arbitrary bit patterns (seeded), for the writers' round-trip tests.
+#[cfg(test)]
+pub(crate) fn arbitrary_finite_floats(n: usize, seed: u64) -> Vec<f64> {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let mut values = vec![f64::MIN_POSITIVE, 5e-324, f64::MAX, 1e-7, 1e21, 0.032515];
+    values.extend(
+        (0..n)
+            .map(|_| f64::from_bits(rng.random::<u64>()))
+            .filter(|v| v.is_finite()),
+    );
+    values
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -151,25 +151,8 @@ mod tests {
 
     #[test]
     fn negative_zero_goes_and_every_float_reads_back_as_the_same_bits() {
-        let mut rng_state = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut values = vec![
-            -0.0,
-            f64::MIN_POSITIVE,
-            5e-324,
-            f64::MAX,
-            1e-7,
-            1e21,
-            0.032515,
-        ];
-        for _ in 0..5_000 {
-            rng_state ^= rng_state << 13;
-            rng_state ^= rng_state >> 7;
-            rng_state ^= rng_state << 17;
-            let v = f64::from_bits(rng_state);
-            if v.is_finite() {
-                values.push(v);
-            }
-        }
+        let mut values = crate::dataset::arbitrary_finite_floats(5_000, 2);
+        values.insert(0, -0.0);
         let v = Outer {
             name: "a \"-0.0\" # -0.0".into(),
             tolerance: -0.0,
