@@ -473,3 +473,93 @@ fn the_automatic_gmr_choice_is_within_1_05x_of_the_peers_best_on_both_robots() {
         );
     }
 }
+
+/// The judge of the inverse tables (`peers/opencr.py`): `train --model lwr`
+/// with every default on the train file alone, forward, the best forward
+/// model measured; its k pinned as that run chose it (BENCHMARKS.md), fitted
+/// here on the whole train file as `train --test-fraction 0` saves it.
+const JUDGE_LWR_K: [usize; 2] = [192, 128];
+
+/// scikit-learn's ExtraTrees (300 trees) inverse, its tendons judged by that
+/// judge: the RMS tip error reached on the val file in mm (BENCHMARKS.md,
+/// from `peers/opencr.py`), pinned as the forward peers are.
+const SKLEARN_EXTRA_TREES_TIP_MM: [f64; 2] = [18.3, 22.8];
+
+/// The most the tip-scored inverse's reach may be of the tendon-scored one's
+/// (measured by `peers/opencr.py`, KNN: v4 10.6 against 20.2 mm, v6 18.1
+/// against 23.1), with a margin for the debug build's arithmetic only.
+const TIP_OVER_TENDONS_MAX: [f64; 2] = [0.6, 0.85];
+
+/// The tip the val file's tips ask for, reached by `train`'s inverse model
+/// (flags as given) through the judge: RMS Euclidean error in mm, and the
+/// train report.
+fn cli_inverse_reach(
+    robot: &Robot,
+    i: usize,
+    dir: &Path,
+    extra: &[&str],
+) -> (f64, serde_json::Value) {
+    let out = dir.join(format!("{}_inverse_{}.json", robot.name, extra.join("_")));
+    let trained = common::success_json(
+        common::bin()
+            .args(["train", "--model", "knn", "--json", "--test-fraction", "0"])
+            .args([
+                "--inputs",
+                &TIP.join(","),
+                "--outputs",
+                &robot.servos.join(","),
+            ])
+            .args(extra)
+            .arg("--data")
+            .arg(path(robot.stem, "train"))
+            .arg("--out")
+            .arg(&out),
+    );
+    let inverse = IkModel::load(&out).unwrap();
+    let (xt, yt) = read(robot, "train");
+    let (_, yv) = read(robot, "val");
+    let judge = fit(
+        &Hyperparameters::Lwr(LwrParams::new(JUDGE_LWR_K[i])),
+        &xt,
+        &yt,
+        &robot.servos,
+        &TIP,
+    );
+    let (tendons, _) = inverse.predict_batch(&yv).unwrap();
+    let (reached, _) = judge.predict_batch(&tendons).unwrap();
+    (rmse(&reached, &yv), trained)
+}
+
+/// `train --score tip` on the inverse (tip -> nine tendons): scored by the
+/// tip its tendons reach through a forward model of each fold, KNN's choice
+/// reaches the val tips closer than the choice scored by the tendons (which
+/// averages many neighbours' tendons into a command that misses), and
+/// closer than 0.8 times scikit-learn's ExtraTrees, issue 19's bound.
+#[test]
+fn the_inverse_scored_by_the_tip_reaches_the_tip_closer_on_both_robots() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, robot) in ROBOTS.iter().enumerate() {
+        let (by_tendons, t) = cli_inverse_reach(robot, i, dir.path(), &[]);
+        let (by_tip, s) = cli_inverse_reach(robot, i, dir.path(), &["--score", "tip"]);
+        let k = |v: &serde_json::Value| v["hyperparameters"]["k"].as_u64().unwrap();
+        eprintln!(
+            "{} inverse, knn: scored by the tendons k = {} reaches {by_tendons:.2} mm, by the tip k = {} {by_tip:.2} mm (ExtraTrees {})",
+            robot.name,
+            k(&t),
+            k(&s),
+            SKLEARN_EXTRA_TREES_TIP_MM[i]
+        );
+        assert_eq!(s["selected"]["sweep"]["score"], "tip");
+        assert!(
+            by_tip < TIP_OVER_TENDONS_MAX[i] * by_tendons,
+            "{}: by the tip {by_tip} mm, by the tendons {by_tendons}",
+            robot.name
+        );
+        assert!(
+            by_tip < 0.8 * SKLEARN_EXTRA_TREES_TIP_MM[i],
+            "{}: {by_tip} mm against 0.8 x ExtraTrees' {}",
+            robot.name,
+            SKLEARN_EXTRA_TREES_TIP_MM[i]
+        );
+    }
+}

@@ -38,6 +38,12 @@ pub struct SearchArgs {
     /// cross-validation) or press (the exact leave-one-out error).
     #[arg(long, value_parser = ["gcv", "press"])]
     ridge_criterion: Option<String>,
+    /// What each candidate is scored by: outputs (the error of its predicted
+    /// outputs) or tip (for an inverse map: the error of the tip its predicted
+    /// commands reach through a forward model fitted on the same fold, from
+    /// the outputs back to the inputs).
+    #[arg(long, default_value = "outputs", value_parser = ["outputs", "tip"])]
+    score: String,
 }
 
 impl SearchArgs {
@@ -58,7 +64,8 @@ impl SearchArgs {
             .time_budget_s(self.time_budget_s)?
             .linear(self.linear)
             .validation(self.validation.parse().map_err(anyhow::Error::msg)?)
-            .ridge_criterion(criterion);
+            .ridge_criterion(criterion)
+            .score(self.score.parse().map_err(anyhow::Error::msg)?);
         if let Some(r) = &self.range {
             o = o.range(parse_range(r)?)?;
         }
@@ -125,13 +132,20 @@ pub fn run(a: SelectArgs) -> anyhow::Result<ExitCode> {
             .map(|v| format!("{v:.2}"))
             .collect();
         let bic = p.bic.map(|b| format!("  BIC {b:.1}")).unwrap_or_default();
+        let tip = match &p.validation_tip_accuracy_pct {
+            Some(t) => {
+                let t: Vec<String> = t.iter().map(|v| format!("{v:.2}")).collect();
+                format!("  tip reached % [{}]", t.join(", "))
+            }
+            None => String::new(),
+        };
         let ridge = match p.ridge {
             Some(r) if r > 0.0 => format!("  ridge {r:.1e}"),
             _ => String::new(),
         };
         writeln!(
             out,
-            "  {:>4}: validation accuracy % [{}]{bic}{ridge}",
+            "  {:>4}: validation accuracy % [{}]{tip}{bic}{ridge}",
             p.value,
             acc.join(", ")
         )?;

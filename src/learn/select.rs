@@ -16,6 +16,7 @@
 
 mod candidate;
 mod folds;
+mod tip;
 
 use std::time::Instant;
 
@@ -24,6 +25,7 @@ use serde::Serialize;
 
 pub use candidate::joint_normalized;
 pub use folds::{MAX_FOLDS, Validation, ValidationSplit, blocked_k_fold};
+pub use tip::{Score, TIP_JUDGE_K};
 
 use super::elm::{ElmParams, MAX_HIDDEN, RidgeCriterion};
 use super::gmr::GmrParams;
@@ -32,6 +34,7 @@ use super::lwr::LwrParams;
 use super::model::{Hyperparameters, IkModel, ModelError};
 use crate::matrix::RowMatrix;
 use candidate::{Candidate, Template, evaluate_candidate};
+use tip::Judge;
 
 /// The most seeds per ELM hidden size: the spread of the mean accuracy
 /// shrinks as one over the square root of the repeats, so a hundred already
@@ -222,6 +225,11 @@ pub struct SweepPoint {
     /// Spread (standard deviation) of the validation accuracy over repeated
     /// seeds and folds; zero for one deterministic run.
     pub validation_accuracy_std_pct: Vec<f64>,
+    /// Scored by the tip ([`Score::Tip`]): accuracy (percent) per input
+    /// column of the tips the validation predictions reach through each
+    /// fold's forward judge (mean over the folds and seeds); absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validation_tip_accuracy_pct: Option<Vec<f64>>,
     /// GMM only: BIC and AIC of the joint model on the training rows.
     pub bic: Option<f64>,
     pub aic: Option<f64>,
@@ -267,6 +275,9 @@ pub struct Sweep {
     pub folds: usize,
     /// How the validation rows were drawn (contiguous blocks or shuffled rows).
     pub validation: Validation,
+    /// What the candidates were scored by: their outputs, or the tip their
+    /// outputs reach through a forward judge fitted on each fold.
+    pub score: Score,
     /// ELM: the criterion that chose each candidate's ridge penalty (`None`:
     /// plain least squares); absent for the other learners.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -286,6 +297,10 @@ pub struct Sweep {
 pub struct RegCovarPoint {
     pub reg_covar: f64,
     pub validation_accuracy_pct: f64,
+    /// Scored by the tip: the mean accuracy of the tips reached, which then
+    /// chooses the regularisation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub validation_tip_accuracy_pct: Option<f64>,
 }
 
 /// The data of a sweep: training and validation rows in raw units.
@@ -322,6 +337,8 @@ pub struct Search {
     /// GMR: covariance regularisations tried at the chosen component count
     /// by validation accuracy; empty keeps the mixture's default.
     pub reg_covar: Vec<f64>,
+    /// What the candidates are scored by on the validation rows.
+    pub score: Score,
 }
 
 impl Search {
@@ -343,6 +360,7 @@ impl Search {
             } else {
                 Vec::new()
             },
+            score: Score::Outputs,
         }
     }
 
@@ -359,6 +377,7 @@ impl Search {
             lwr: LwrParams::default(),
             validation: Validation::Random,
             reg_covar: Vec::new(),
+            score: Score::Outputs,
         }
     }
 }
@@ -448,6 +467,10 @@ pub fn search(
         .min()
         .unwrap_or(0);
     let cap = kind.cap(n_fit, d_joint);
+    let judges: Vec<Judge> = match plan.score {
+        Score::Outputs => Vec::new(),
+        Score::Tip => folds.iter().map(Judge::fit).collect::<Result<_, _>>()?,
+    };
     if plan.grow {
         // The default grid may start past what small data supports.
         let within: Vec<usize> = values.iter().copied().filter(|&v| v <= cap.0).collect();
@@ -457,11 +480,19 @@ pub fn search(
             within
         };
     }
-    let mut points = evaluate(kind, &values, repeats, plan.seed, template, folds, progress)?;
+    let mut points = evaluate(
+        kind,
+        &values,
+        repeats,
+        plan.seed,
+        template,
+        (folds, &judges),
+        progress,
+    )?;
     let mut stop = Stop::FixedRange;
     if plan.grow {
         loop {
-            let chosen = choose(kind, &points).1;
+            let chosen = choose(kind, plan.score, &points).1;
             let at = points.iter().position(|p| p.value == chosen).unwrap_or(0);
             // The optimum is inside once EDGE_WINDOW values on each side of
             // the choice were worse, or the grid reaches down to 1.
@@ -508,7 +539,7 @@ pub fn search(
                 repeats,
                 plan.seed,
                 template,
-                folds,
+                (folds, &judges),
                 progress,
             )?;
             let above = new.split_off(n_down);
@@ -516,7 +547,7 @@ pub fn search(
             points.extend(above);
         }
     }
-    let (criterion, best) = choose(kind, &points);
+    let (criterion, best) = choose(kind, plan.score, &points);
     let at = points.iter().position(|p| p.value == best).unwrap_or(0);
     let (at_edge, warning) = edge(kind, &points, at, stop, cap);
     let mut reg_covar_curve = Vec::new();
@@ -526,19 +557,24 @@ pub fn search(
                 reg_covar: Some(r),
                 ..template
             };
-            let p = evaluate(kind, &[best], 1, plan.seed, t, folds, progress)?;
+            let p = evaluate(kind, &[best], 1, plan.seed, t, (folds, &judges), progress)?;
             reg_covar_curve.push(RegCovarPoint {
                 reg_covar: r,
                 validation_accuracy_pct: mean(&p[0].validation_accuracy_pct),
+                validation_tip_accuracy_pct: p[0].validation_tip_accuracy_pct.as_deref().map(mean),
             });
         }
-        let chosen = reg_covar_curve.iter().fold(reg_covar_curve[0], |b, q| {
-            if q.validation_accuracy_pct > b.validation_accuracy_pct {
-                *q
-            } else {
-                b
-            }
-        });
+        let by = |q: &RegCovarPoint| {
+            q.validation_tip_accuracy_pct
+                .unwrap_or(q.validation_accuracy_pct)
+        };
+        let chosen =
+            reg_covar_curve.iter().fold(
+                reg_covar_curve[0],
+                |b, q| {
+                    if by(q) > by(&b) { *q } else { b }
+                },
+            );
         template.reg_covar = Some(chosen.reg_covar);
     }
     let hyperparameters = match template.hyperparameters(kind, best, plan.seed) {
@@ -558,6 +594,7 @@ pub fn search(
         stop,
         folds: folds.len(),
         validation: plan.validation,
+        score: plan.score,
         ridge_criterion: if kind == ModelKind::Elm {
             plan.ridge_criterion
         } else {
@@ -644,7 +681,8 @@ fn evaluate(
     repeats: usize,
     seed: u64,
     template: Template,
-    folds: &[SweepData<'_>],
+    // Each fold with its forward judge when scored by the tip (else none).
+    (folds, judges): (&[SweepData<'_>], &[Judge]),
     progress: &dyn SearchProgress,
 ) -> Result<Vec<SweepPoint>, ModelError> {
     let per_value = repeats * folds.len();
@@ -659,7 +697,7 @@ fn evaluate(
     let results: Vec<Candidate> = jobs
         .par_iter()
         .map(|&(v, s, f)| {
-            let r = evaluate_candidate(kind, v, s, template, &folds[f]);
+            let r = evaluate_candidate(kind, v, s, template, &folds[f], judges.get(f));
             progress.fit();
             r
         })
@@ -683,6 +721,12 @@ fn evaluate(
             let (train_accuracy_pct, _) = per_output(&|r, j| runs[r].train_acc[j]);
             let (validation_accuracy_pct, validation_accuracy_std_pct) =
                 per_output(&|r, j| runs[r].val_acc[j]);
+            let tips: Option<Vec<&Vec<f64>>> = runs.iter().map(|r| r.tip_acc.as_ref()).collect();
+            let validation_tip_accuracy_pct = tips.map(|t| {
+                (0..t[0].len())
+                    .map(|j| mean(&t.iter().map(|r| r[j]).collect::<Vec<_>>()))
+                    .collect()
+            });
             let criteria: Option<Vec<(f64, f64)>> = runs.iter().map(|r| r.criteria).collect();
             let criteria = criteria.map(|c| {
                 let (b, a): (Vec<f64>, Vec<f64>) = c.into_iter().unzip();
@@ -693,6 +737,7 @@ fn evaluate(
                 train_accuracy_pct,
                 validation_accuracy_pct,
                 validation_accuracy_std_pct,
+                validation_tip_accuracy_pct,
                 bic: criteria.map(|c| c.0),
                 aic: criteria.map(|c| c.1),
                 ridge: runs[0].ridge,
@@ -702,10 +747,22 @@ fn evaluate(
         .collect())
 }
 
-fn choose(kind: ModelKind, points: &[SweepPoint]) -> (&'static str, usize) {
-    let val = |p: &SweepPoint| mean(&p.validation_accuracy_pct);
-    match kind {
-        ModelKind::Gmr => {
+fn choose(kind: ModelKind, score: Score, points: &[SweepPoint]) -> (&'static str, usize) {
+    let val = |p: &SweepPoint| match (score, &p.validation_tip_accuracy_pct) {
+        (Score::Tip, Some(t)) => mean(t),
+        _ => mean(&p.validation_accuracy_pct),
+    };
+    match (kind, score) {
+        // BIC judges the joint density, not the tip the conditional mean
+        // reaches: scored by the tip, the component count is chosen as k is.
+        (ModelKind::Gmr, Score::Tip) => {
+            let p = points
+                .iter()
+                .max_by(|a, b| val(a).total_cmp(&val(b)).then(b.value.cmp(&a.value)))
+                .expect("non-empty sweep");
+            ("highest mean accuracy of the tip reached", p.value)
+        }
+        (ModelKind::Gmr, Score::Outputs) => {
             let p = points
                 .iter()
                 .min_by(|a, b| {
@@ -716,24 +773,33 @@ fn choose(kind: ModelKind, points: &[SweepPoint]) -> (&'static str, usize) {
                 .expect("non-empty sweep");
             ("lowest BIC on the training rows", p.value)
         }
-        ModelKind::Knn | ModelKind::Lwr => {
+        (ModelKind::Knn | ModelKind::Lwr, _) => {
             let p = points
                 .iter()
                 .max_by(|a, b| val(a).total_cmp(&val(b)).then(b.value.cmp(&a.value)))
                 .expect("non-empty sweep");
-            ("highest mean validation accuracy", p.value)
+            let criterion = match score {
+                Score::Outputs => "highest mean validation accuracy",
+                Score::Tip => "highest mean accuracy of the tip reached",
+            };
+            (criterion, p.value)
         }
-        ModelKind::Elm => {
+        (ModelKind::Elm, _) => {
             let best = points.iter().map(val).fold(f64::NEG_INFINITY, f64::max);
             let p = points
                 .iter()
                 .filter(|p| val(p) >= best - 0.1)
                 .min_by_key(|p| p.value)
                 .expect("non-empty sweep");
-            (
-                "smallest hidden layer within 0.1 points of the best mean validation accuracy",
-                p.value,
-            )
+            let criterion = match score {
+                Score::Outputs => {
+                    "smallest hidden layer within 0.1 points of the best mean validation accuracy"
+                }
+                Score::Tip => {
+                    "smallest hidden layer within 0.1 points of the best mean accuracy of the tip reached"
+                }
+            };
+            (criterion, p.value)
         }
     }
 }

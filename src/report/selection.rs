@@ -131,6 +131,7 @@ mod tests {
             train_accuracy_pct: acc.to_vec(),
             validation_accuracy_pct: acc.to_vec(),
             validation_accuracy_std_pct: sd.to_vec(),
+            validation_tip_accuracy_pct: None,
             bic: None,
             aic: None,
             ridge: None,

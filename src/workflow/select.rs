@@ -14,7 +14,7 @@ use crate::learn::lwr::LwrParams;
 use crate::learn::model::ModelError;
 use crate::learn::select::{
     DEFAULT_FOLDS, DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, MAX_FOLDS, MAX_REPEATS, ModelKind,
-    Search, SearchProgress, Sweep, Validation, ValidationSplit, search,
+    Score, Search, SearchProgress, Sweep, Validation, ValidationSplit, search,
 };
 use crate::report::selection::selection_svg;
 
@@ -29,6 +29,7 @@ pub struct SearchOptions {
     linear: bool,
     validation: Validation,
     ridge_criterion: RidgeCriterion,
+    score: Score,
 }
 
 impl Default for SearchOptions {
@@ -46,6 +47,7 @@ impl Default for SearchOptions {
             linear: false,
             validation: Validation::Blocked,
             ridge_criterion: RidgeCriterion::Gcv,
+            score: Score::Outputs,
         }
     }
 }
@@ -120,6 +122,15 @@ impl SearchOptions {
         self
     }
 
+    /// What each candidate is scored by on its validation rows: its
+    /// outputs (the default), or, for an inverse map, the tip its predicted
+    /// commands reach through a forward model fitted on the same fold's
+    /// fitting rows ([`Score::Tip`]; see docs/SELECTION.md).
+    pub fn score(mut self, score: Score) -> Self {
+        self.score = score;
+        self
+    }
+
     /// ELM: the seeds each hidden size is scored with.
     pub fn repeats_per_value(&self) -> usize {
         self.repeats
@@ -144,6 +155,7 @@ impl SearchOptions {
         s.ridge_criterion = Some(self.ridge_criterion);
         s.lwr = lwr;
         s.validation = self.validation;
+        s.score = self.score;
         s
     }
 }

@@ -1,6 +1,7 @@
 //! One candidate of a sweep: fitted through [`IkModel::fit`] on one fold's
 //! fitting rows and scored on them and on its validation rows.
 
+use super::tip::Judge;
 use super::{ModelKind, SweepData};
 use crate::dataset::scaling::MinMaxScaler;
 use crate::learn::ParamGuard;
@@ -51,6 +52,9 @@ impl Template {
 pub(super) struct Candidate {
     pub(super) train_acc: Vec<f64>,
     pub(super) val_acc: Vec<f64>,
+    /// Scored by the tip: accuracy per input column of the tips the
+    /// validation predictions reach through the fold's judge.
+    pub(super) tip_acc: Option<Vec<f64>>,
     pub(super) criteria: Option<(f64, f64)>,
     pub(super) ridge: Option<f64>,
     pub(super) fit_time_s: f64,
@@ -100,6 +104,7 @@ pub(super) fn evaluate_candidate(
     seed: u64,
     template: Template,
     data: &SweepData<'_>,
+    judge: Option<&Judge>,
 ) -> Result<Candidate, ModelError> {
     let hyper = candidate_hyperparameters(kind, value, seed, template, data)?;
     let model = IkModel::fit(
@@ -109,15 +114,20 @@ pub(super) fn evaluate_candidate(
         data.input_columns,
         data.output_columns,
     )?;
-    let acc = |x: &RowMatrix, y: &RowMatrix| -> Result<Vec<f64>, ModelError> {
-        let (pred, _) = model.predict_batch(x)?;
-        Ok(score(y, &pred, model.output_scaler())
+    let acc = |y: &RowMatrix, pred: &RowMatrix| -> Vec<f64> {
+        score(y, pred, model.output_scaler())
             .into_iter()
             .map(|m| m.accuracy_pct)
-            .collect())
+            .collect()
     };
-    let train_acc = acc(data.train_inputs, data.train_outputs)?;
-    let val_acc = acc(data.val_inputs, data.val_outputs)?;
+    let (train_pred, _) = model.predict_batch(data.train_inputs)?;
+    let train_acc = acc(data.train_outputs, &train_pred);
+    let (val_pred, _) = model.predict_batch(data.val_inputs)?;
+    let val_acc = acc(data.val_outputs, &val_pred);
+    let tip_acc = match judge {
+        Some(j) => Some(j.accuracy(&val_pred, data.val_inputs)?),
+        None => None,
+    };
     let criteria = match model.fitted() {
         Fitted::Gmr(g) => {
             let joint = joint_normalized(&model, data.train_inputs, data.train_outputs);
@@ -139,6 +149,7 @@ pub(super) fn evaluate_candidate(
     Ok(Candidate {
         train_acc,
         val_acc,
+        tip_acc,
         criteria,
         ridge,
         fit_time_s: model.train_time_s(),
