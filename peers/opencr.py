@@ -9,8 +9,15 @@ after `cargo build --release`:
 Forward is the nine tendon displacements -> the tip (x, y, z); inverse is the
 tip -> the nine tendons. The figure is the root-mean-square Euclidean error
 over the val rows, in mm (forward: of the tip; inverse: of the nine tendons
-as one vector, and of the tip those tendons reach by a forward ExtraTrees
-judge fitted on the train file). Every peer sees the inputs min-max scaled to [-1, 1] on the
+as one vector, and of the tip those tendons reach through a forward judge).
+The judge is the best forward model measured here, tendon-ik's LWR chosen by
+`train --model lwr` with every default on the train file alone (the forward
+table's "tendon-ik lwr (own selection)"); every method's predicted tendons,
+ours and the peers', go through that one judge with `tendon-ik predict`. It
+never sees a val row, so its error on the recorded val tendons (the "judge's
+floor" row) is an honest out-of-sample figure; `--judge extratrees` gives
+last session's judge (ExtraTrees, 300 trees, fitted on the train file) for
+comparison. Every peer sees the inputs min-max scaled to [-1, 1] on the
 train file, as tendon-ik scales them. Prints one Markdown table.
 
 Peers: KNeighborsRegressor with distance weights for k = 1..8 (the best k is
@@ -28,9 +35,12 @@ saved as the ensemble of the five seeds its size was scored with), then
 earlier sessions (`--validation random`) and with k fixed at 96 (its
 defaults otherwise: tricube, ridge 1e-2, linear). "tendon-ik best (own
 selection)" is the best of the learners' own selections, chosen on val as
-the peers' rows are. Inverse, tip reached, also gives the recorded val
-tendons through the judge: the judge's own error on commands the robot
-really ran.
+the peers' rows are. Inverse only, each learner also with `--score tip`
+(every candidate scored by the tip its predicted tendons reach through a
+forward LWR fitted on the same fold's fitting rows, docs/SELECTION.md), and
+"tendon-ik best (--score tip)" the best of those four, chosen on val
+likewise. Inverse, tip reached, also gives the recorded val tendons through
+the judge: the judge's own error on commands the robot really ran.
 """
 
 import argparse
@@ -88,6 +98,9 @@ def peers(xt, yt, xv, yv):
         knn[k] = (rmse(p, yv), p)
     best_k = min(knn, key=lambda k: knn[k][0])
     out["sklearn KNN (best k of 1-8)"] = (knn[best_k][0], f"k = {best_k}", knn[best_k][1])
+    # Every k, for the inverse's best k by the tip reached (the best k by
+    # the tendons' error is not the best by the tip).
+    out["sklearn KNN, every k"] = {k: v[1] for k, v in knn.items()}
     et = ExtraTreesRegressor(n_estimators=300, random_state=0, n_jobs=1).fit(xt, yt)
     p = et.predict(xv)
     out["sklearn ExtraTrees (300)"] = (rmse(p, yv), "", p)
@@ -150,6 +163,50 @@ def ours(train, val, inputs, outputs, model, extra):
     return pred, chosen
 
 
+def write_csv(path, names, values):
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(names)
+        for row in values:
+            w.writerow([repr(float(v)) for v in row])
+
+
+class LwrJudge:
+    """tendon-ik's forward LWR, selected by `train` on the train file alone."""
+
+    def __init__(self, train, servos):
+        self.dir = tempfile.TemporaryDirectory()
+        self.servos = servos
+        self.model = os.path.join(self.dir.name, "judge.json")
+        r = subprocess.run(
+            [BIN, "train", "--data", train, "--model", "lwr", "--inputs", ",".join(servos),
+             "--outputs", ",".join(TIP), "--test-fraction", "0", "--out", self.model, "--json"],
+            capture_output=True, text=True, check=True)
+        self.chosen = describe(json.loads(r.stdout)["hyperparameters"])
+
+    def predict(self, tendons):
+        src = os.path.join(self.dir.name, "q.csv")
+        dst = os.path.join(self.dir.name, "tip.csv")
+        write_csv(src, self.servos, tendons)
+        subprocess.run([BIN, "predict", "--model", self.model, "--input", src, "--out", dst],
+                       capture_output=True, text=True, check=True)
+        header, body = read(dst)
+        return columns(header, body, TIP)
+
+
+class ExtraTreesJudge:
+    """Last session's judge: ExtraTrees (300 trees, seed 0) on the train file."""
+
+    def __init__(self, yt, xt):
+        self.s = scaler(yt)
+        self.m = ExtraTreesRegressor(n_estimators=300, random_state=0, n_jobs=1)
+        self.m.fit(self.s(yt), xt)
+        self.chosen = "ExtraTrees 300"
+
+    def predict(self, tendons):
+        return self.m.predict(self.s(tendons))
+
+
 def describe(h):
     kind = h.get("kind")
     if kind == "gmr":
@@ -169,6 +226,8 @@ def main():
     ap.add_argument("--json")
     ap.add_argument("--directions", default="forward,inverse",
                     help="comma-separated: forward, inverse (default both)")
+    ap.add_argument("--judge", default="lwr", choices=["lwr", "extratrees"],
+                    help="the forward model the inverse's tendons are judged by")
     args = ap.parse_args()
     wanted = args.directions.split(",")
     results = {}
@@ -186,6 +245,7 @@ def main():
             mean = np.tile(yt.mean(axis=0), (len(yv), 1))
             row = {"mean predictor": (rmse(mean, yv), "", mean)}
             row.update(peers(xt, yt, xv, yv))
+            knn_every_k = row.pop("sklearn KNN, every k")
             own = {}
             for model in ["knn", "gmr", "elm", "lwr"]:
                 pred, chosen = ours(train, val, inp, outp, model, [])
@@ -201,24 +261,39 @@ def main():
             row["tendon-ik lwr --validation random"] = (rmse(pred, yv), describe(chosen), pred)
             pred, _ = ours(train, val, inp, outp, "lwr", ["--k", "96"])
             row["tendon-ik lwr, k = 96"] = (rmse(pred, yv), "", pred)
+            if direction == "inverse":
+                if args.judge == "lwr":
+                    judge = LwrJudge(train, servos)
+                else:
+                    judge = ExtraTreesJudge(yt, xt)
+                tipped = {}
+                for model in ["knn", "gmr", "elm", "lwr"]:
+                    pred, chosen = ours(train, val, inp, outp, model, ["--score", "tip"])
+                    tipped[model] = (rmse(pred, yv), f"{model}, {describe(chosen)}", pred)
+                    row[f"tendon-ik {model} --score tip"] = (tipped[model][0], describe(chosen), pred)
             results[(robot, direction)] = row
             if direction == "inverse":
                 # Nine tendons for three coordinates: many settings reach one
                 # tip, so the tendons' RMSE is a poor figure. The tip that the
-                # predicted tendons reach, by a forward judge fitted on the
-                # train file (ExtraTrees, 300 trees, scaled inputs), is the
+                # predicted tendons reach through the forward judge is the
                 # figure that matters.
-                s = scaler(yt)
-                judge = ExtraTreesRegressor(n_estimators=300, random_state=0, n_jobs=1)
-                judge.fit(s(yt), xt)
-                reached = {
-                    k: (rmse(judge.predict(s(v[2])), xv), v[1], None) for k, v in row.items()
-                }
+                reached = {k: (rmse(judge.predict(v[2]), xv), v[1], None) for k, v in row.items()}
+                # scikit-learn's KNN with its k chosen on val by the tip
+                # reached, the peer's upper bound by the figure judged.
+                knn_tip = {k: rmse(judge.predict(p), xv) for k, p in knn_every_k.items()}
+                k_tip = min(knn_tip, key=knn_tip.get)
+                reached["sklearn KNN (best k of 1-8 by the tip reached)"] = (
+                    knn_tip[k_tip], f"k = {k_tip}", None)
+                # Chosen on val by the tip reached, as the peers' best k is.
+                best_tip = min(tipped, key=lambda m: reached[f"tendon-ik {m} --score tip"][0])
+                reached["tendon-ik best (--score tip)"] = (
+                    reached[f"tendon-ik {best_tip} --score tip"][0],
+                    tipped[best_tip][1], None)
                 # The recorded val tendons through the same judge: its own
                 # error on commands the robot really ran, a floor no
                 # inverse is measured below with certainty.
                 reached["recorded val tendons (the judge's floor)"] = (
-                    rmse(judge.predict(s(yv)), xv), "", None)
+                    rmse(judge.predict(yv), xv), judge.chosen, None)
                 results[(robot, "inverse, tip reached")] = reached
             print(f"{robot} {direction} done: " + json.dumps({k: [round(v[0], 2), v[1]] for k, v in row.items()}),
                   file=sys.stderr, flush=True)
