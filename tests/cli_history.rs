@@ -254,6 +254,17 @@ fn the_study_writes_its_table_targets_and_figures() {
     );
     // 3 learners x (static paper, static both-ways, two histories) x (open, closed).
     assert_eq!(v["rows"].as_array().unwrap().len(), 24);
+    // The both-ways rows hold the paper's too: the bidirectional sweeps (three
+    // paper durations at speeds 1 and 2), the babble (one) and the paper's.
+    let (paper, both) = (
+        v["paper_rows"].as_f64().unwrap(),
+        v["both_ways_rows"].as_f64().unwrap(),
+    );
+    assert!(v["paper_in_both_ways"].as_bool().unwrap(), "{v}");
+    assert!(
+        (both / paper - 5.0).abs() < 0.01,
+        "{both} rows, {paper} paper rows"
+    );
     let n_traj = v["trajectories"].as_array().unwrap().len();
     for r in v["rows"].as_array().unwrap() {
         let e = r["rmse_true_mm"].as_array().unwrap();

@@ -45,11 +45,16 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
     let mut m = String::new();
     let _ = writeln!(
         m,
-        "True-tip tracking RMSE, mm (seed {}{}; {} paper rows, {} both-ways rows: bidirectional and babble).\n",
+        "True-tip tracking RMSE, mm (seed {}{}; {} paper rows, {} both-ways rows: bidirectional, babble{}).\n",
         s.seed,
         if s.quick { ", quick run" } else { "" },
         s.paper_rows,
-        s.both_ways_rows
+        s.both_ways_rows,
+        if s.paper_in_both_ways {
+            " and the paper's"
+        } else {
+            ""
+        }
     );
     let _ = write!(m, "| learner | hyperparameters | data | history | loop |");
     for t in &s.trajectories {
@@ -114,7 +119,11 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
             r.hyperparameters,
             tried.join(", "),
             v.grown,
-            if v.at_edge { "yes" } else { "no" },
+            match (v.at_edge, v.limited_by) {
+                (true, Some(why)) => format!("yes, the limit: {why}"),
+                (true, None) => "yes".to_string(),
+                _ => "no".to_string(),
+            },
             v.rmse_deg
         );
     }

@@ -12,8 +12,10 @@
 //!   models of Table 1;
 //! - **static, both-ways data**: the bidirectional protocol
 //!   ([`Protocol::Bidirectional`]) and the babble ([`Protocol::Babble`]) at
-//!   the same speeds, one after the other, so the static model sees both
-//!   branches (and motion in every direction) and can only average them;
+//!   the same speeds, one after the other, and (by default,
+//!   [`StudyConfig::paper_in_both_ways`]) the paper's rows, so the static
+//!   model sees both branches (and motion in every direction) and can only
+//!   average them;
 //! - **history, both-ways data**: the same rows with history inputs
 //!   ([`History`]; by default the tip's motion over 5 and over 10 control
 //!   steps, one model each).
@@ -74,6 +76,10 @@ pub struct StudyConfig {
     pub paper_samples: usize,
     /// Speeds of the bidirectional protocol (x 0.628 rad/s).
     pub speeds: Vec<f64>,
+    /// Whether the both-ways data also holds the paper's rows (as a third
+    /// recording): a lab that records both ways records the paper's sweep
+    /// too, and the paper's circle runs exactly its direction and speed.
+    pub paper_in_both_ways: bool,
     /// Each learner with the candidates of its hyperparameter
     /// ([`ModelKind::parameter`]), chosen on held-out rows ([`select`]).
     pub learners: Vec<(ModelKind, Vec<usize>)>,
@@ -103,8 +109,8 @@ impl StudyConfig {
     /// The study as docs/HYSTERESIS.md reports it: 20,000 paper samples, the
     /// bidirectional protocol at speeds 1 and 2, GMR K in {12, 24, 48}, KNN
     /// k in {2, 4, 8}, ELM H in {100, 200, 400} (Table 1's values and larger,
-    /// for the wider inputs and more rows; each doubled once more while the
-    /// choice sits at the top, [`select::MAX_GROWTH`]), history weights
+    /// for the wider inputs and more rows; doubled while the choice sits at
+    /// the top, up to [`select::limit`]), history weights
     /// {0.5, 1, 2}, the
     /// circle both ways at the paper's speed and twice it, the figure eight
     /// and the lines, three scored laps.
@@ -114,6 +120,7 @@ impl StudyConfig {
             quick: false,
             paper_samples: 20_000,
             speeds: vec![1.0, 2.0],
+            paper_in_both_ways: true,
             learners: vec![
                 (ModelKind::Gmr, vec![12, 24, 48]),
                 (ModelKind::Knn, vec![2, 4, 8]),
@@ -236,7 +243,8 @@ pub struct StudyRow {
     /// `"GMR"`, `"KNNR"` or `"ELM"`.
     pub learner: &'static str,
     pub hyperparameters: String,
-    /// `"paper"` or `"both-ways"` (the bidirectional and babble protocols).
+    /// `"paper"` or `"both-ways"` (the bidirectional and babble protocols,
+    /// and the paper's with [`StudyConfig::paper_in_both_ways`]).
     pub data: &'static str,
     /// `none` or the history spelling (`direction,lag=10,weight=0.5`).
     pub history: String,
@@ -304,8 +312,11 @@ pub struct HysteresisStudy {
     pub seed: u64,
     pub quick: bool,
     pub paper_rows: usize,
-    /// Rows of the bidirectional and babble collections together.
+    /// Rows of the bidirectional and babble collections together (and the
+    /// paper's, with `paper_in_both_ways`).
     pub both_ways_rows: usize,
+    /// Whether the both-ways rows hold the paper's rows too.
+    pub paper_in_both_ways: bool,
     pub trajectories: Vec<StudyTrajectory>,
     pub rows: Vec<StudyRow>,
     pub targets: Vec<TargetCheck>,
@@ -631,12 +642,11 @@ fn targets(
     out
 }
 
-/// Runs the study on `robot`.
-pub fn hysteresis_study(
-    robot: &RobotModel,
-    cfg: &StudyConfig,
-) -> Result<HysteresisStudy, StudyError> {
-    let start = Instant::now();
+/// The study's two data sets, de-noised: the paper's protocol, and the
+/// both-ways rows (the bidirectional protocol, then the babble as a second
+/// segment, then, with [`StudyConfig::paper_in_both_ways`], the paper's
+/// rows as a third).
+pub fn study_data(robot: &RobotModel, cfg: &StudyConfig) -> Result<(Table, Table), StudyError> {
     let paper = dataset(robot, cfg, Protocol::Paper)?;
     let both = concatenate(
         &dataset(
@@ -654,6 +664,20 @@ pub fn hysteresis_study(
             },
         )?,
     )?;
+    if cfg.paper_in_both_ways {
+        let both = concatenate(&both, &paper)?;
+        return Ok((paper, both));
+    }
+    Ok((paper, both))
+}
+
+/// Runs the study on `robot`.
+pub fn hysteresis_study(
+    robot: &RobotModel,
+    cfg: &StudyConfig,
+) -> Result<HysteresisStudy, StudyError> {
+    let start = Instant::now();
+    let (paper, both) = study_data(robot, cfg)?;
     let mut jobs = Vec::new();
     for (kind, values) in &cfg.learners {
         jobs.push((&paper, "paper", *kind, values, History::none()));
@@ -751,6 +775,7 @@ pub fn hysteresis_study(
         quick: cfg.quick,
         paper_rows: paper.n_rows(),
         both_ways_rows: both.n_rows(),
+        paper_in_both_ways: cfg.paper_in_both_ways,
         targets: targets(&rows, &cfg.trajectories, &learners),
         trajectories: cfg.trajectories.clone(),
         rows,
@@ -777,6 +802,7 @@ mod tests {
                 tried: Vec::new(),
                 grown: 0,
                 at_edge: false,
+                limited_by: None,
             },
             closed_loop: false,
             rmse_true_mm: v.to_vec(),

@@ -27,16 +27,28 @@ pub const BLOCK_ROWS: usize = 320;
 /// Every `HOLDOUT_EVERY`-th block is held out: a fifth of the rows.
 pub const HOLDOUT_EVERY: usize = 5;
 
-/// How many times the candidates grow past their largest value while the
-/// choice sits there: the round doubles it, so the study's grids (Table
-/// 1's values and a few larger) can reach twice their top, never past
-/// what the fitting rows support ([`ModelKind::cap`], the limit `train`'s
-/// own search uses). Doubling rather than [`ModelKind::next_value`]'s finer
-/// steps: each GMR or ELM fit on the both-ways rows is a large part of the
-/// study's run, and a factor of two per round finds an inside optimum in
-/// few fits. A choice still at the edge after growing is reported as such
-/// ([`Choice::at_edge`]).
-pub const MAX_GROWTH: usize = 1;
+/// The largest value the study's grid grows to for `kind`, and why: the
+/// fitting rows' own limit ([`ModelKind::cap`], the one `train`'s search
+/// uses), or, for the learners whose fits on the both-ways rows dominate the
+/// study's run, a limit on run time. An EM fit's cost grows with the
+/// components and an ELM's with the square of its neurons, and the study
+/// must stay a benchmark of minutes: GMR stops at 192 components and the
+/// ELM at 1600 neurons (an 80,000 x 1600 hidden matrix per candidate and
+/// weight), each two doublings past the study's grid. KNN's queries stay
+/// cheap, so it grows to the most neighbours a query may use.
+pub fn limit(kind: ModelKind, n_rows: usize, d_joint: usize) -> (usize, &'static str) {
+    let (cap, why) = kind.cap(n_rows, d_joint);
+    let (time, time_why) = match kind {
+        ModelKind::Gmr => (192, "the study's run time (EM on the both-ways rows)"),
+        ModelKind::Elm => (1600, "the study's run time (the hidden matrix)"),
+        ModelKind::Knn | ModelKind::Lwr => (usize::MAX, ""),
+    };
+    if time < cap {
+        (time, time_why)
+    } else {
+        (cap, why)
+    }
+}
 
 /// One candidate's score on the held-out rows.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -63,6 +75,9 @@ pub struct Choice {
     /// The chosen value is the largest tried, after growing: a larger one
     /// might score better still.
     pub at_edge: bool,
+    /// Why the grid stopped growing with the choice at its top ([`limit`]),
+    /// `None` when the choice is inside the grid or the value was fixed.
+    pub limited_by: Option<&'static str>,
 }
 
 /// The rows of the training part and of the held-out part, by block.
@@ -73,10 +88,9 @@ pub fn split(n_rows: usize) -> (Vec<usize>, Vec<usize>) {
 /// Fits `kind` at each of `values` and, for a history-aware model, each of
 /// `weights`, on the training blocks of `x` (`[tip | history]`) and `y`,
 /// and scores it on the held-out blocks; while the best value is the
-/// largest of two or more, up to [`MAX_GROWTH`] times and while
-/// [`ModelKind::cap`] of the training blocks allows, doubles it and tries
-/// again (a single value is a fixed choice). Ties go to the
-/// earlier candidate.
+/// largest of two or more and twice it is within [`limit`] of the training
+/// blocks, doubles it and tries again (a single value is a fixed choice).
+/// Ties go to the earlier candidate.
 #[allow(clippy::too_many_arguments)]
 pub fn choose(
     x: &RowMatrix,
@@ -95,7 +109,7 @@ pub fn choose(
     let weights: &[f64] = if history.is_none() { &[1.0] } else { weights };
     let mut tried: Vec<Candidate> = Vec::with_capacity(values.len() * weights.len());
     let mut values = values.to_vec();
-    let (cap, _) = kind.cap(xt.n_rows(), x.n_cols() + y.n_cols());
+    let (cap, why) = limit(kind, xt.n_rows(), x.n_cols() + y.n_cols());
     let mut grown = 0;
     let mut next = 0;
     loop {
@@ -127,7 +141,7 @@ pub fn choose(
         let largest = *values.last().expect("at least one value");
         // One value is a fixed choice, not a search: it does not grow.
         let fixed = values.len() == 1;
-        if fixed || best(&tried).value < largest || grown == MAX_GROWTH || 2 * largest > cap {
+        if fixed || best(&tried).value < largest || 2 * largest > cap {
             break;
         }
         grown += 1;
@@ -135,8 +149,10 @@ pub fn choose(
         values.push(2 * largest);
     }
     let best = best(&tried);
+    let at_edge = best.value == *values.last().expect("at least one value") && values.len() > 1;
     Ok(Choice {
-        at_edge: best.value == *values.last().expect("at least one value") && values.len() > 1,
+        at_edge,
+        limited_by: at_edge.then_some(why),
         value: best.value,
         history: History {
             weight: best.weight,
@@ -173,9 +189,10 @@ mod tests {
 
     /// A target that only many neighbours average well (noise about a
     /// constant): the best k is past the grid's top, so the grid grows by
-    /// doubling, MAX_GROWTH times; a target that varies within a few rows'
-    /// spacing (a fast sine) is blurred by many neighbours, its choice is
-    /// inside the grid and the grid does not grow.
+    /// doubling up to KNN's limit (the most neighbours a query may use),
+    /// and the choice says it stopped there; a target that varies within a
+    /// few rows' spacing (a fast sine) is blurred by many neighbours, its
+    /// choice is inside the grid and the grid does not grow.
     #[test]
     fn the_grid_grows_while_the_choice_is_at_its_top() {
         let n = 5 * BLOCK_ROWS;
@@ -200,19 +217,19 @@ mod tests {
             let none = History::none();
             choose(&x, y, &tips, &cmds, ModelKind::Knn, values, none, &[1.0], 1).unwrap()
         };
-        let c = run(&noisy, &[1, 2]);
+        let c = run(&noisy, &[4, 8]);
         let values: Vec<usize> = c.tried.iter().map(|t| t.value).collect();
-        let mut expected = vec![1, 2];
-        for _ in 0..MAX_GROWTH {
-            expected.push(2 * expected.last().unwrap());
-        }
-        assert_eq!(values, expected, "{:?}", c.tried);
-        assert_eq!(c.grown, MAX_GROWTH);
-        assert_eq!(c.value, *expected.last().unwrap());
+        let (top, why) = limit(ModelKind::Knn, split(n).0.len(), 2);
+        assert_eq!(top, crate::learn::knn::MAX_K);
+        assert_eq!(values, vec![4, 8, 16, 32, 64], "{:?}", c.tried);
+        assert_eq!(c.grown, 3);
+        assert_eq!(c.value, top);
         assert!(c.at_edge);
+        assert_eq!(c.limited_by, Some(why));
         let c = run(&wiggly, &[2, 4, 8]);
         assert_eq!(c.tried.len(), 3, "{:?}", c.tried);
         assert!(c.value < 8 && c.grown == 0 && !c.at_edge, "{c:?}");
+        assert_eq!(c.limited_by, None);
     }
 
     /// Two branches the tip alone cannot tell apart: the output is the
