@@ -332,3 +332,60 @@ fn renamed_model_tracks_the_same_with_a_mapping_and_is_refused_without() {
         .failure()
         .stderr(predicate::str::contains("'qq'").and(predicate::str::contains("inputs")));
 }
+
+/// `track --closed-loop --model` keeps the learned IK's target inside its
+/// training tips: on a robot whose left pair is worn the top of the circle
+/// is out of reach, and a loop that integrated that error walked the ELM's
+/// target off its data, where it answered with the other end of the left
+/// servo's travel (docs/ROBOT.md, "The closed loop on the worn robot").
+#[test]
+fn the_closed_loop_keeps_a_learned_target_inside_its_data() {
+    use tendon_ik::robot::{RobotModel, RobotParams, RobotState};
+    let dir = tempfile::tempdir().unwrap();
+    let model = RobotModel::new(RobotParams::default()).unwrap();
+    let mut worn = RobotState::new(&model, 0).saved();
+    worn.creep_mm = [0.0, 3.2, 0.0, 3.2];
+    let state = |name: &str| {
+        let p = dir.path().join(name);
+        worn.save(&p).unwrap();
+        p
+    };
+    let data = dir.path().join("worn.csv");
+    bin()
+        .args(["collect", "--seed", "1", "--samples", "2000", "--state"])
+        .arg(state("collect.json"))
+        .arg("--out")
+        .arg(&data)
+        .assert()
+        .success();
+    let elm = dir.path().join("elm.json");
+    bin()
+        .args(["train", "--model", "elm", "--hidden", "90", "--denoise"])
+        .args(["--seed", "1", "--data"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&elm)
+        .assert()
+        .success();
+    let run = |closed: bool| {
+        let mut cmd = bin();
+        cmd.args(["track", "--json", "--laps", "1", "--seed", "2", "--model"])
+            .arg(&elm)
+            .arg("--state")
+            .arg(state(if closed { "closed.json" } else { "open.json" }));
+        if closed {
+            cmd.arg("--closed-loop");
+        }
+        let v = success_json(&mut cmd);
+        (
+            v["tracking_rmse_mm"].as_f64().unwrap(),
+            v["tracking_rmse_true_mm"].as_f64().unwrap(),
+        )
+    };
+    let (open, open_true) = run(false);
+    let (closed, closed_true) = run(true);
+    assert!(
+        closed <= open + 0.5 && closed_true <= open_true + 0.5,
+        "closed loop {closed} / {closed_true} mm against open loop {open} / {open_true} mm"
+    );
+}

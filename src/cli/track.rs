@@ -178,6 +178,9 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     let mapped;
     // A model with history is fed the previous applied command and measured tip.
     let mut history = History::none();
+    // The closed loop keeps a learned IK's target inside its training tips
+    // (`PiFeedback::within`), in the robot's axes.
+    let mut target_box: Option<([f64; 3], [f64; 3])> = None;
     let (ik, ik_name): (&dyn Regressor, String) = match &args.model {
         Some(path) if args.tip_columns.is_some() || args.command_columns.is_some() => {
             learned = IkModel::load(path)?;
@@ -207,6 +210,11 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             let map = ColumnMap::new(inputs, outputs, &tip, &commands).with_context(|| {
                 format!("{}: mapping its columns onto the robot", path.display())
             })?;
+            let scaler = learned.input_scaler();
+            target_box = Some((
+                map.tip_at.map(|j| scaler.min[j]),
+                map.tip_at.map(|j| scaler.max[j]),
+            ));
             mapped = Mapped::new(&learned, map);
             (&mapped, learned.kind().to_string())
         }
@@ -231,6 +239,12 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
                 );
             }
             history = learned.history();
+            // The tip is the first three inputs (checked above), history after.
+            let scaler = learned.input_scaler();
+            target_box = Some((
+                [scaler.min[0], scaler.min[1], scaler.min[2]],
+                [scaler.max[0], scaler.max[1], scaler.max[2]],
+            ));
             (&learned, learned.kind().to_string())
         }
         None => {
@@ -251,6 +265,9 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         Some(fb) => {
             fb.check().map_err(anyhow::Error::msg)?;
             let mut pi = PiFeedback::new(fb, cfg.dt_s);
+            if let Some((lo, hi)) = target_box {
+                pi = pi.within(lo, hi);
+            }
             track_on_with_history(&model, ik, history, &reference, &cfg, &mut state, &mut pi)
         }
         None => track_on_with_history(

@@ -6,6 +6,15 @@
 //! learned model itself, which to first order is its local Jacobian, without
 //! differentiating a KNN or GMR model numerically. Only y and z are corrected:
 //! the insertion stage already closes its own loop on x.
+//!
+//! A learned IK is only a model of the robot over its training inputs: a
+//! target shifted past them is answered by extrapolation, which for an ELM's
+//! sigmoids can be any command at all. Where part of the reference is out of
+//! the robot's reach (a worn tendon pair shrinks the workspace) the error there
+//! never goes away and the integral keeps growing, so
+//! [`PiFeedback::within`] confines both the shifted target and the integral
+//! to the box of the training inputs: the loop then stops at the edge of what
+//! the model knows instead of winding up against what the robot cannot do.
 
 use super::tracking::Controller;
 
@@ -60,6 +69,8 @@ pub struct PiFeedback {
     integral_mm: [f64; 2],
     /// The reference the previous command aimed at: the measurement answers it.
     last_reference_mm: Option<[f64; 3]>,
+    /// The IK's trusted inputs, lowest and highest per axis (x, y, z), mm.
+    target_box_mm: Option<([f64; 3], [f64; 3])>,
 }
 
 impl PiFeedback {
@@ -70,6 +81,27 @@ impl PiFeedback {
             dt_s,
             integral_mm: [0.0; 2],
             last_reference_mm: None,
+            target_box_mm: None,
+        }
+    }
+
+    /// Confines the shifted target, and the integral with it, to the box
+    /// `lo_mm..=hi_mm` (per axis x, y, z): for a learned IK, the range of its
+    /// training inputs. The correction never moves the target out of the box,
+    /// nor further out than the reference itself lies, so a reference the
+    /// robot reaches is tracked as before and one it does not is approached
+    /// only as far as the model's data go.
+    pub fn within(mut self, lo_mm: [f64; 3], hi_mm: [f64; 3]) -> Self {
+        self.target_box_mm = Some((lo_mm, hi_mm));
+        self
+    }
+
+    /// The interval the correction along axis `axis` (1 = y, 2 = z) may take
+    /// with the reference at `r_mm`: unbounded without a box.
+    fn correction_range_mm(&self, axis: usize, r_mm: f64) -> (f64, f64) {
+        match self.target_box_mm {
+            Some((lo, hi)) => ((lo[axis] - r_mm).min(0.0), (hi[axis] - r_mm).max(0.0)),
+            None => (f64::NEG_INFINITY, f64::INFINITY),
         }
     }
 }
@@ -85,8 +117,14 @@ impl Controller for PiFeedback {
         if let (Some(m), Some(r)) = (measured_mm, self.last_reference_mm) {
             for k in 0..2 {
                 let e = r[k + 1] - m[k + 1];
-                self.integral_mm[k] += self.cfg.ki_per_s * self.dt_s * e;
-                correction[k] = self.cfg.kp * e + self.integral_mm[k];
+                // The current reference's room, not the last one's: the
+                // correction is applied to it.
+                let (lo, hi) = self.correction_range_mm(k + 1, reference_mm[k + 1]);
+                let i = self.integral_mm[k] + self.cfg.ki_per_s * self.dt_s * e;
+                // Anti-windup: the integral holds no more than the box lets
+                // the target move, so it unwinds at once when the error turns.
+                self.integral_mm[k] = i.clamp(lo, hi);
+                correction[k] = (self.cfg.kp * e + self.integral_mm[k]).clamp(lo, hi);
             }
             let norm = correction[0].hypot(correction[1]);
             if norm > self.cfg.max_correction_mm {
@@ -130,6 +168,61 @@ mod tests {
         assert!((t[1] - (10.0 + 10.0 * 0.1 * 2.0)).abs() < 1e-12, "{t:?}");
         assert_eq!(t[0], 45.0);
         assert_eq!(t[2], 0.0);
+    }
+
+    /// A reference the robot cannot reach: the tip stays 5 mm short in z for
+    /// a long time. The target stops at the box's top, and once the error
+    /// turns the correction turns with it at once: nothing was wound up.
+    #[test]
+    fn the_box_stops_the_target_and_the_integral_at_the_training_edge() {
+        let cfg = FeedbackConfig {
+            kp: 0.3,
+            ki_per_s: 6.0,
+            max_correction_mm: 15.0,
+        };
+        let (lo, hi) = ([0.0, -40.0, -30.0], [80.0, 40.0, 23.0]);
+        let mut c = PiFeedback::new(cfg, 0.0325).within(lo, hi);
+        let r = [45.0, 0.0, 20.0];
+        c.ik_target(0.0, r, None);
+        let mut t = r;
+        for _ in 0..300 {
+            t = c.ik_target(0.0, r, Some([45.0, 0.0, 15.0]));
+            assert!(t[2] <= 23.0, "{t:?}");
+        }
+        assert_eq!(t[2], 23.0, "the loop goes as far as the data do");
+        // The tip now overshoots by 1 mm: the target leaves the edge at once
+        // and is below the reference within 20 steps, the time the integral
+        // of the 3 mm room takes to unwind at ki e; an integral wound up to
+        // the 15 mm cap would hold the target at the edge for about 75.
+        let over = Some([45.0, 0.0, 21.0]);
+        assert!(c.ik_target(0.0, r, over)[2] < 23.0);
+        for _ in 0..19 {
+            t = c.ik_target(0.0, r, over);
+        }
+        assert!(t[2] < 20.0, "{t:?}");
+        assert_eq!(t[1], 0.0);
+    }
+
+    /// A reference outside the box is never pushed further out, but may be
+    /// pulled in; without a box the loop is as before.
+    #[test]
+    fn a_reference_outside_the_box_is_not_pushed_further_out() {
+        let cfg = FeedbackConfig {
+            kp: 0.5,
+            ki_per_s: 2.0,
+            max_correction_mm: 15.0,
+        };
+        let (lo, hi) = ([0.0, -40.0, -30.0], [80.0, 40.0, 23.0]);
+        let r = [45.0, 0.0, 26.0];
+        let mut boxed = PiFeedback::new(cfg, 0.1).within(lo, hi);
+        let mut free = PiFeedback::new(cfg, 0.1);
+        boxed.ik_target(0.0, r, None);
+        free.ik_target(0.0, r, None);
+        let short = Some([45.0, 0.0, 22.0]);
+        assert_eq!(boxed.ik_target(0.0, r, short)[2], 26.0);
+        assert!(free.ik_target(0.0, r, short)[2] > 26.0);
+        let over = Some([45.0, 0.0, 30.0]);
+        assert!(boxed.ik_target(0.0, r, over)[2] < 26.0);
     }
 
     #[test]

@@ -225,6 +225,17 @@ impl Timed<'_> {
     }
 }
 
+/// Lowest and highest tip per axis (x, y, z), mm.
+type TargetBox = ([f64; 3], [f64; 3]);
+
+/// The box of a tip-to-servo model's training tips: its input scaler's first
+/// three columns.
+fn input_box(scaler: &crate::dataset::scaling::MinMaxScaler) -> Option<TargetBox> {
+    let lo: [f64; 3] = scaler.min.get(..3)?.try_into().ok()?;
+    let hi: [f64; 3] = scaler.max.get(..3)?.try_into().ok()?;
+    Some((lo, hi))
+}
+
 fn columns(names: &[&str]) -> Vec<String> {
     names.iter().map(|s| s.to_string()).collect()
 }
@@ -364,16 +375,22 @@ pub fn reproduce_from(
     // own that differs from the collection's (a new day on the hardware).
     let reference = Circle::paper();
     let cc = CcIk::new(robot);
-    let mut iks: Vec<(&'static str, &dyn Regressor)> = learned
+    // A learned IK's closed loop stays inside its training inputs (see
+    // `PiFeedback::within`); CC-IK is defined everywhere and projects
+    // unreachable targets itself.
+    let mut iks: Vec<(&'static str, &dyn Regressor, Option<TargetBox>)> = learned
         .iter()
-        .map(|m| (m.name, &m.model as &dyn Regressor))
+        .map(|m| {
+            let b = input_box(m.model.input_scaler());
+            (m.name, &m.model as &dyn Regressor, b)
+        })
         .collect();
-    iks.push(("CC-IK", &cc));
+    iks.push(("CC-IK", &cc, None));
     let track_seed = seed.wrapping_add(1_000);
     progress.begin("tracking", 2 * iks.len() as u64);
     let tracking = iks
         .par_iter()
-        .map(|&(name, ik)| {
+        .map(|&(name, ik, target_box)| {
             let err = |source| ExperimentError::Tracking {
                 method: name.to_string(),
                 source,
@@ -390,6 +407,9 @@ pub fn reproduce_from(
             .map_err(err)?;
             progress.advance();
             let mut fb = PiFeedback::new(config.feedback, config.tracking.dt_s);
+            if let Some((lo, hi)) = target_box {
+                fb = fb.within(lo, hi);
+            }
             let mut state = new_robot(track_seed)?;
             let closed_loop =
                 track_on(robot, ik, &reference, &config.tracking, &mut state, &mut fb)
