@@ -210,11 +210,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             let map = ColumnMap::new(inputs, outputs, &tip, &commands).with_context(|| {
                 format!("{}: mapping its columns onto the robot", path.display())
             })?;
-            let scaler = learned.input_scaler();
-            target_box = Some((
-                map.tip_at.map(|j| scaler.min[j]),
-                map.tip_at.map(|j| scaler.max[j]),
-            ));
+            target_box = learned.input_box(map.tip_at);
             mapped = Mapped::new(&learned, map);
             (&mapped, learned.kind().to_string())
         }
@@ -240,11 +236,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             }
             history = learned.history();
             // The tip is the first three inputs (checked above), history after.
-            let scaler = learned.input_scaler();
-            target_box = Some((
-                [scaler.min[0], scaler.min[1], scaler.min[2]],
-                [scaler.max[0], scaler.max[1], scaler.max[2]],
-            ));
+            target_box = learned.input_box([0, 1, 2]);
             (&learned, learned.kind().to_string())
         }
         None => {

@@ -228,14 +228,6 @@ impl Timed<'_> {
 /// Lowest and highest tip per axis (x, y, z), mm.
 type TargetBox = ([f64; 3], [f64; 3]);
 
-/// The box of a tip-to-servo model's training tips: its input scaler's first
-/// three columns.
-fn input_box(scaler: &crate::dataset::scaling::MinMaxScaler) -> Option<TargetBox> {
-    let lo: [f64; 3] = scaler.min.get(..3)?.try_into().ok()?;
-    let hi: [f64; 3] = scaler.max.get(..3)?.try_into().ok()?;
-    Some((lo, hi))
-}
-
 fn columns(names: &[&str]) -> Vec<String> {
     names.iter().map(|s| s.to_string()).collect()
 }
@@ -381,7 +373,7 @@ pub fn reproduce_from(
     let mut iks: Vec<(&'static str, &dyn Regressor, Option<TargetBox>)> = learned
         .iter()
         .map(|m| {
-            let b = input_box(m.model.input_scaler());
+            let b = m.model.input_box([0, 1, 2]);
             (m.name, &m.model as &dyn Regressor, b)
         })
         .collect();

@@ -721,7 +721,12 @@ pub fn hysteresis_study(
         .par_iter()
         .map(|&(m, closed, j)| {
             let model = &models[m].model;
+            // As in `reproduce`: the loop's target stays inside the tips the
+            // model was trained on, where a learned IK is defined.
             let mut pi = PiFeedback::new(cfg.feedback, cfg.tracking.dt_s);
+            if let Some((lo, hi)) = model.input_box([0, 1, 2]) {
+                pi = pi.within(lo, hi);
+            }
             let controller: &mut dyn crate::control::Controller =
                 if closed { &mut pi } else { &mut OpenLoop };
             track_with_history(

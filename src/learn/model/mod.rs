@@ -129,6 +129,21 @@ impl IkModel {
         &self.input_scaler
     }
 
+    /// The training range (min, max per axis) of the inputs at `at`, e.g.
+    /// `[0, 1, 2]` for the tip of a tip-to-command model (history inputs come
+    /// after it): the box a closed loop keeps the model's targets in
+    /// (`control::PiFeedback::within`). `None` when an index is past the inputs.
+    pub fn input_box(&self, at: [usize; 3]) -> Option<([f64; 3], [f64; 3])> {
+        let s = &self.input_scaler;
+        let mut lo = [0.0; 3];
+        let mut hi = [0.0; 3];
+        for (k, &j) in at.iter().enumerate() {
+            lo[k] = *s.min.get(j)?;
+            hi[k] = *s.max.get(j)?;
+        }
+        Some((lo, hi))
+    }
+
     /// The [-1, 1] scaler fitted on the training outputs; predictions are
     /// clamped to its range.
     pub fn output_scaler(&self) -> &MinMaxScaler {
