@@ -30,11 +30,18 @@ use crate::matrix::RowMatrix;
 /// dimensions fall back to a linear scan (k-d trees lose their edge there anyway).
 pub const MAX_TREE_DIM: usize = 8;
 
-/// One neighbour: the squared Euclidean distance and the training-row index.
+/// One neighbour: the squared Euclidean distance, the training-row index
+/// and the point's slot, its position in the index's leaf order.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Neighbour {
     pub dist_sq: f64,
     pub index: usize,
+    /// Where the point sits in [`NeighbourIndex::leaf_points`], and its
+    /// row in any matrix put in the same order by
+    /// [`NeighbourIndex::in_leaf_order`]: a query's neighbours mostly share
+    /// a few leaves, so data read by slot lies in a few runs of memory,
+    /// where read by `index` it lies scattered through the training rows.
+    pub slot: usize,
 }
 
 impl Neighbour {
@@ -42,10 +49,18 @@ impl Neighbour {
     pub const EMPTY: Neighbour = Neighbour {
         dist_sq: f64::INFINITY,
         index: usize::MAX,
+        slot: usize::MAX,
     };
 
+    /// Nearer, or as near with a lower index. A distance is a sum of
+    /// squares, never negative (nor -0.0), so its bits order as its value
+    /// does and the pair compares as one integer, without a branch for the
+    /// tie; a NaN's bits lie above infinity's, so a NaN candidate never
+    /// enters a buffer of [`Neighbour::EMPTY`]s, as with float comparisons.
+    #[inline]
     fn before(&self, other: &Neighbour) -> bool {
-        self.dist_sq < other.dist_sq || (self.dist_sq == other.dist_sq && self.index < other.index)
+        let key = |n: &Neighbour| (u128::from(n.dist_sq.to_bits()) << 64) | n.index as u128;
+        key(self) < key(other)
     }
 }
 
@@ -70,19 +85,29 @@ macro_rules! trees {
         }
 
         impl Tree {
-            fn build(points: &RowMatrix, leaf_size: usize) -> Tree {
+            /// The tree and its leaf order (`None` for the linear fallback).
+            fn build(points: &RowMatrix, leaf_size: usize) -> (Tree, Option<Vec<u32>>) {
                 match points.n_cols() {
-                    $($dim => Tree::$variant(KdTree::<$dim>::build(points.rows(), leaf_size)),)*
-                    _ => Tree::Linear,
+                    $($dim => {
+                        let (tree, order) = KdTree::<$dim>::build(points.rows(), leaf_size);
+                        (Tree::$variant(tree), Some(order))
+                    })*
+                    _ => (Tree::Linear, None),
                 }
             }
 
             /// False when this tree is the linear fallback (`out` untouched).
             #[inline]
-            fn k_nearest_into(&self, query: &[f64], out: &mut [Neighbour]) -> bool {
+            fn k_nearest_into(
+                &self,
+                points: &[f64],
+                rows: &[u32],
+                query: &[f64],
+                out: &mut [Neighbour],
+            ) -> bool {
                 match self {
                     $(Tree::$variant(tree) => {
-                        tree.k_nearest_into(query, out);
+                        tree.k_nearest_into(points, rows, query, out);
                         true
                     })*
                     Tree::Linear => false,
@@ -105,8 +130,15 @@ pub enum Search {
 /// Exact nearest-neighbour search over `n x d` points (rows are points).
 #[derive(Clone)]
 pub struct NeighbourIndex {
-    points: RowMatrix,
     tree: Tree,
+    /// The points in the tree's leaf order (the given order for the linear
+    /// fallback): what a search reads, and what callers read by slot.
+    leaf_points: RowMatrix,
+    /// The training row of each slot.
+    leaf_rows: Vec<u32>,
+    /// The slot of each training row, for the scan oracle.
+    row_slots: Vec<u32>,
+    points: RowMatrix,
 }
 
 impl std::fmt::Debug for NeighbourIndex {
@@ -124,20 +156,44 @@ fn dist_sq(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum()
 }
 
-/// Inserts `cand` into `best` (sorted, `best.len()` = k, filled with
-/// [`Neighbour::EMPTY`] at first) if it is among the k best seen so far.
-#[inline]
-fn offer(best: &mut [Neighbour], cand: Neighbour) {
-    let Some(last) = best.last() else { return };
-    if !cand.before(last) {
-        return;
+/// The k best neighbours seen so far, nearest first, in a caller's buffer of
+/// length k >= 1: the first `filled` are candidates, the rest still
+/// [`Neighbour::EMPTY`].
+struct Best<'a> {
+    out: &'a mut [Neighbour],
+    filled: usize,
+}
+
+impl<'a> Best<'a> {
+    fn new(out: &'a mut [Neighbour]) -> Self {
+        debug_assert!(!out.is_empty());
+        out.fill(Neighbour::EMPTY);
+        Self { out, filled: 0 }
     }
-    let mut i = best.len() - 1;
-    while i > 0 && cand.before(&best[i - 1]) {
-        best[i] = best[i - 1];
-        i -= 1;
+
+    /// The k-th best distance (infinite until k candidates were taken).
+    #[inline]
+    fn worst(&self) -> f64 {
+        self.out[self.out.len() - 1].dist_sq
     }
-    best[i] = cand;
+
+    /// Inserts `cand` if it is among the k best seen so far. The shift
+    /// starts at the first empty entry, not the last: moving the empties
+    /// along cost the first k candidates of a large k most of the search.
+    #[inline]
+    fn offer(&mut self, cand: Neighbour) {
+        let k = self.out.len();
+        if !cand.before(&self.out[k - 1]) {
+            return;
+        }
+        let mut i = self.filled.min(k - 1);
+        self.filled = (self.filled + 1).min(k);
+        while i > 0 && cand.before(&self.out[i - 1]) {
+            self.out[i] = self.out[i - 1];
+            i -= 1;
+        }
+        self.out[i] = cand;
+    }
 }
 
 impl NeighbourIndex {
@@ -161,13 +217,41 @@ impl NeighbourIndex {
             });
         }
         check_matrix("points", &points)?;
-        let tree = Tree::build(&points, leaf_size.max(1));
-        Ok(Self { points, tree })
+        let (tree, order) = Tree::build(&points, leaf_size.max(1));
+        let leaf_rows = order.unwrap_or_else(|| (0..points.n_rows() as u32).collect());
+        let mut row_slots = vec![0u32; leaf_rows.len()];
+        for (slot, &row) in leaf_rows.iter().enumerate() {
+            row_slots[row as usize] = slot as u32;
+        }
+        let leaf_points = permute_rows(&points, &leaf_rows);
+        Ok(Self {
+            tree,
+            leaf_points,
+            leaf_rows,
+            row_slots,
+            points,
+        })
     }
 
     /// The indexed points, `n x d`.
     pub fn points(&self) -> &RowMatrix {
         &self.points
+    }
+
+    /// The indexed points in leaf order: row [`Neighbour::slot`] is that
+    /// neighbour's point, bit for bit the same as its row in
+    /// [`points`](Self::points).
+    pub fn leaf_points(&self) -> &RowMatrix {
+        &self.leaf_points
+    }
+
+    /// The rows of `m` (one per indexed point, in the order the points were
+    /// given) reordered so that row [`Neighbour::slot`] is the neighbour's:
+    /// a model keeps its training outputs this way to read them where its
+    /// neighbours' points were read.
+    pub fn in_leaf_order(&self, m: &RowMatrix) -> RowMatrix {
+        assert_eq!(m.n_rows(), self.len(), "one row per indexed point");
+        permute_rows(m, &self.leaf_rows)
     }
 
     pub fn dim(&self) -> usize {
@@ -203,7 +287,10 @@ impl NeighbourIndex {
         if out.is_empty() {
             return;
         }
-        if !self.tree.k_nearest_into(query, out) {
+        if !self
+            .tree
+            .k_nearest_into(self.leaf_points.as_slice(), &self.leaf_rows, query, out)
+        {
             self.k_nearest_linear_into(query, out);
         }
     }
@@ -229,17 +316,27 @@ impl NeighbourIndex {
     /// The linear-scan oracle for [`Self::k_nearest_into`]: same contract, same
     /// tie-breaking, O(n) per query.
     pub fn k_nearest_linear_into(&self, query: &[f64], out: &mut [Neighbour]) {
-        out.fill(Neighbour::EMPTY);
+        if out.is_empty() {
+            return;
+        }
+        let mut best = Best::new(out);
         for (i, row) in self.points.rows().enumerate() {
-            offer(
-                out,
-                Neighbour {
-                    dist_sq: dist_sq(query, row),
-                    index: i,
-                },
-            );
+            best.offer(Neighbour {
+                dist_sq: dist_sq(query, row),
+                index: i,
+                slot: self.row_slots[i] as usize,
+            });
         }
     }
+}
+
+/// The rows of `m` in the order `rows` names them.
+fn permute_rows(m: &RowMatrix, rows: &[u32]) -> RowMatrix {
+    let mut v = Vec::with_capacity(rows.len() * m.n_cols());
+    for &r in rows {
+        v.extend_from_slice(m.row(r as usize));
+    }
+    RowMatrix::from_vec(rows.len(), m.n_cols(), v).expect("rows built to width")
 }
 
 #[cfg(test)]
@@ -253,6 +350,31 @@ mod tests {
         idx.k_nearest_into(q, &mut a);
         idx.k_nearest_linear_into(q, &mut b);
         assert_eq!(a, b, "query {q:?}, k {k}");
+        for n in &a {
+            assert_eq!(idx.leaf_points().row(n.slot), idx.points().row(n.index));
+        }
+    }
+
+    /// A matrix put in leaf order is read at a neighbour's slot where the
+    /// original is read at its index, for the tree and for the scan.
+    #[test]
+    fn rows_in_leaf_order_are_found_at_the_slot() {
+        for d in [2, 9] {
+            let pts = RowMatrix::from_vec(
+                60,
+                d,
+                (0..60 * d).map(|i| ((i * 37) % 101) as f64).collect(),
+            )
+            .unwrap();
+            let labels = RowMatrix::from_vec(60, 1, (0..60).map(f64::from).collect()).unwrap();
+            let idx = NeighbourIndex::with_leaf_size(pts, 4).unwrap();
+            let by_slot = idx.in_leaf_order(&labels);
+            let mut out = [Neighbour::EMPTY; 7];
+            idx.k_nearest_into(&vec![50.0; d], &mut out);
+            for n in out {
+                assert_eq!(by_slot.row(n.slot), labels.row(n.index));
+            }
+        }
     }
 
     fn grid() -> RowMatrix {

@@ -6,8 +6,10 @@
 //! node's rows are the contiguous range it was split from (the split falls
 //! at the middle of the range, so the ranges follow from the root's), and
 //! only each inner node's split dimension and value are stored. Every leaf
-//! sits at the same depth and holds at most the leaf size of points, copied
-//! side by side in leaf order so that a leaf scan reads one run of memory.
+//! sits at the same depth and holds at most the leaf size of points. The
+//! points themselves are not the tree's: the index keeps them in leaf order
+//! (the tree's `order`), so that a leaf scan reads one run of memory, and
+//! hands them to every search along with each one's training row.
 //!
 //! A subtree is skipped only when a lower bound on the distance of every
 //! point in it exceeds the distance of the current k-th best by more than
@@ -17,7 +19,7 @@
 //! by index included, is never skipped and the tree returns what the linear
 //! scan returns, bit for bit.
 
-use super::{Neighbour, dist_sq, offer};
+use super::{Best, Neighbour, dist_sq};
 
 /// The relative margin by which a cell's lower bound must exceed the k-th
 /// best distance before the cell is skipped. The bound is a sum of at most
@@ -26,22 +28,32 @@ use super::{Neighbour, dist_sq, offer};
 /// far below any gap that would make the skip worth anything.
 const SLACK: f64 = 1e-9;
 
+/// One inner node: the value and the dimension it splits at, side by side
+/// so that a step of the descent reads one cache line, not one per array.
+#[derive(Debug, Clone, Copy)]
+struct Split {
+    value: f64,
+    dim: u32,
+}
+
 /// A k-d tree over points of `D` coordinates.
 #[derive(Debug, Clone)]
 pub(super) struct KdTree<const D: usize> {
-    /// The points in leaf order, each with its training-row index.
-    points: Vec<([f64; D], u32)>,
-    /// Split dimension and value of each inner node, in heap order.
-    split_dim: Vec<u8>,
-    split_value: Vec<f64>,
+    /// The inner nodes, in heap order.
+    splits: Vec<Split>,
     /// The depth of every leaf (0 when the root is a leaf).
     levels: u32,
 }
 
 impl<const D: usize> KdTree<D> {
     /// Builds the tree over `rows` (each `D` long, finite, at most `u32::MAX`
-    /// of them), with at most `leaf_size` (>= 1) points per leaf.
-    pub fn build<'a>(rows: impl ExactSizeIterator<Item = &'a [f64]>, leaf_size: usize) -> Self {
+    /// of them), with at most `leaf_size` (>= 1) points per leaf; also
+    /// returns the leaf order, the training row of each position, which
+    /// [`Self::k_nearest_into`] expects its points in.
+    pub fn build<'a>(
+        rows: impl ExactSizeIterator<Item = &'a [f64]>,
+        leaf_size: usize,
+    ) -> (Self, Vec<u32>) {
         let n = rows.len();
         let mut entries: Vec<([f64; D], u32)> = rows
             .enumerate()
@@ -56,8 +68,7 @@ impl<const D: usize> KdTree<D> {
             levels += 1;
         }
         let inner = (1usize << levels) - 1;
-        let mut split_dim = vec![0u8; inner];
-        let mut split_value = vec![0.0; inner];
+        let mut splits = vec![Split { value: 0.0, dim: 0 }; inner];
         // Breadth first: node `i` at depth `l` covers the range its parent
         // gave it; splitting each range at its middle keeps all leaves at
         // the same depth and each range's bounds computable on the way down.
@@ -74,38 +85,61 @@ impl<const D: usize> KdTree<D> {
                 }
                 // Every point left of `mid` is at most, every point from
                 // `mid` on at least, this value along `dim`.
-                split_value[node] = entries.get(mid).map_or(0.0, |e| e.0[dim]);
-                split_dim[node] = dim as u8;
+                splits[node] = Split {
+                    value: entries.get(mid).map_or(0.0, |e| e.0[dim]),
+                    dim: dim as u32,
+                };
                 node += 1;
                 next.push((start, mid));
                 next.push((mid, end));
             }
             ranges = next;
         }
-        Self {
-            points: entries,
-            split_dim,
-            split_value,
-            levels,
-        }
+        let order = entries.iter().map(|e| e.1).collect();
+        (Self { splits, levels }, order)
     }
 
     /// Writes the `out.len()` nearest points to `query` into `out`, nearest
-    /// first, ties by lower index; `1 <= out.len() <= n`.
+    /// first, ties by lower index; `1 <= out.len() <= n`. `points` are the
+    /// `n` points in the leaf order [`Self::build`] returned (row-major,
+    /// `D` values each), `rows` that order itself.
     #[inline]
-    pub fn k_nearest_into(&self, query: &[f64], out: &mut [Neighbour]) {
+    pub fn k_nearest_into(
+        &self,
+        points: &[f64],
+        rows: &[u32],
+        query: &[f64],
+        out: &mut [Neighbour],
+    ) {
+        let (points, _) = points.as_chunks::<D>();
+        let search = Search {
+            splits: &self.splits,
+            levels: self.levels,
+            points,
+            rows,
+        };
         let mut q = [0.0; D];
         q.copy_from_slice(query);
-        out.fill(Neighbour::EMPTY);
+        let mut best = Best::new(out);
         let mut gap = [0.0; D];
-        self.search(0, 0, self.points.len(), 0, &q, &mut gap, 0.0, out);
+        search.node(0, 0, points.len(), 0, &q, &mut gap, 0.0, &mut best);
     }
+}
 
-    /// Searches node `node` (rows `start..end`, at `depth`), whose cell lies
-    /// at least `bound` (squared) from the query, `gap[j]` being the
+/// What one query reads, gathered so the recursion passes one pointer.
+struct Search<'a, const D: usize> {
+    splits: &'a [Split],
+    levels: u32,
+    points: &'a [[f64; D]],
+    rows: &'a [u32],
+}
+
+impl<const D: usize> Search<'_, D> {
+    /// Searches node `node` (positions `start..end`, at `depth`), whose cell
+    /// lies at least `bound` (squared) from the query, `gap[j]` being the
     /// query's distance to the cell along dimension `j`.
     #[allow(clippy::too_many_arguments)]
-    fn search(
+    fn node(
         &self,
         node: usize,
         start: usize,
@@ -114,22 +148,15 @@ impl<const D: usize> KdTree<D> {
         q: &[f64; D],
         gap: &mut [f64; D],
         bound: f64,
-        out: &mut [Neighbour],
+        best: &mut Best,
     ) {
         if depth == self.levels {
-            for (p, id) in &self.points[start..end] {
-                offer(
-                    out,
-                    Neighbour {
-                        dist_sq: dist_sq(q, p),
-                        index: *id as usize,
-                    },
-                );
-            }
+            self.leaf(start, end, q, best);
             return;
         }
-        let dim = self.split_dim[node] as usize;
-        let diff = q[dim] - self.split_value[node];
+        let split = self.splits[node];
+        let dim = split.dim as usize;
+        let diff = q[dim] - split.value;
         let mid = start + (end - start) / 2;
         let (left, right) = (2 * node + 1, 2 * node + 2);
         let ((near, ns, ne), (far, fs, fe)) = if diff < 0.0 {
@@ -137,14 +164,34 @@ impl<const D: usize> KdTree<D> {
         } else {
             ((right, mid, end), (left, start, mid))
         };
-        self.search(near, ns, ne, depth + 1, q, gap, bound, out);
+        self.node(near, ns, ne, depth + 1, q, gap, bound, best);
         let old = gap[dim];
         let far_bound = bound - old * old + diff * diff;
-        let worst = out.last().map_or(f64::INFINITY, |n| n.dist_sq);
+        let worst = best.worst();
         if far_bound <= worst + worst * SLACK {
             gap[dim] = diff;
-            self.search(far, fs, fe, depth + 1, q, gap, far_bound, out);
+            self.node(far, fs, fe, depth + 1, q, gap, far_bound, best);
             gap[dim] = old;
+        }
+    }
+
+    /// Offers the points at positions `start..end` to `out`. A point
+    /// farther than the k-th best cannot enter, ties by index included,
+    /// so only the points at most that far pay for reading their row and
+    /// for the insertion.
+    #[inline]
+    fn leaf(&self, start: usize, end: usize, q: &[f64; D], best: &mut Best) {
+        let mut worst = best.worst();
+        for (slot, p) in (start..end).zip(&self.points[start..end]) {
+            let dist_sq = dist_sq(q, p);
+            if dist_sq <= worst {
+                best.offer(Neighbour {
+                    dist_sq,
+                    index: self.rows[slot] as usize,
+                    slot,
+                });
+                worst = best.worst();
+            }
         }
     }
 }

@@ -21,6 +21,8 @@ pub struct Knn {
     params: KnnValidParams,
     index: NeighbourIndex,
     outputs: RowMatrix,
+    /// `outputs` in the index's leaf order, read by [`Neighbour::slot`].
+    leaf_outputs: RowMatrix,
 }
 
 #[derive(Deserialize)]
@@ -69,9 +71,11 @@ impl Learner for KnnValidParams {
                 n_rows: inputs.n_rows(),
             });
         }
+        let index = NeighbourIndex::new(inputs.clone())?;
         Ok(Knn {
             params: *self,
-            index: NeighbourIndex::new(inputs.clone())?,
+            leaf_outputs: index.in_leaf_order(outputs),
+            index,
             outputs: outputs.clone(),
         })
     }
@@ -136,7 +140,7 @@ impl Knn {
         let mut total = 0.0;
         for n in chosen {
             let w = if uniform { 1.0 } else { weight(n) };
-            for (o, y) in output.iter_mut().zip(self.outputs.row(n.index)) {
+            for (o, y) in output.iter_mut().zip(self.leaf_outputs.row(n.slot)) {
                 *o += w * y;
             }
             total += w;
@@ -159,7 +163,11 @@ impl Knn {
         let mut total = 0.0;
         for n in chosen {
             let w = if uniform { 1.0 } else { weight(n) };
-            for ((v, y), m) in variance.iter_mut().zip(self.outputs.row(n.index)).zip(mean) {
+            for ((v, y), m) in variance
+                .iter_mut()
+                .zip(self.leaf_outputs.row(n.slot))
+                .zip(mean)
+            {
                 *v += w * (y - m) * (y - m);
             }
             total += w;

@@ -68,7 +68,9 @@ pub(super) struct LocalFit {
 impl LocalFit {
     /// Weights the neighbours `nb` of a query (sorted nearest first) and
     /// fits the local model; `linear` asks for the slopes (degree 1), else
-    /// the weighted mean alone.
+    /// the weighted mean alone. A neighbour's rows are read at its
+    /// [`Neighbour::slot`]: `inputs` and `outputs` are in the index's leaf
+    /// order.
     pub fn new(
         params: &LwrValidParams,
         inputs: &RowMatrix,
@@ -122,20 +124,11 @@ impl LocalFit {
 
     fn means(&mut self, inputs: &RowMatrix, outputs: &RowMatrix, nb: &[Neighbour]) {
         let (d, m) = (self.d, self.m);
-        // The neighbours' rows lie scattered through the training matrices.
-        // A pass of bare loads, one value of each row, keeps many of their
-        // cache misses in flight at once; the sums below issue their loads
-        // among so much arithmetic that only a few overlap.
-        let mut touch = 0.0;
-        for n in nb {
-            touch += inputs.row(n.index)[0] + outputs.row(n.index)[0];
-        }
-        std::hint::black_box(touch);
         for (w, n) in self.w[..self.k].iter().zip(nb) {
-            for (a, x) in self.xbar[..d].iter_mut().zip(inputs.row(n.index)) {
+            for (a, x) in self.xbar[..d].iter_mut().zip(inputs.row(n.slot)) {
                 *a += w * x;
             }
-            for (a, y) in self.ybar[..m].iter_mut().zip(outputs.row(n.index)) {
+            for (a, y) in self.ybar[..m].iter_mut().zip(outputs.row(n.slot)) {
                 *a += w * y;
             }
         }
@@ -156,10 +149,10 @@ impl LocalFit {
         let mut dx = [0.0; MAX_WIDTH];
         let mut dy = [0.0; MAX_WIDTH];
         for (w, n) in self.w[..self.k].iter().zip(nb) {
-            for (i, (z, x)) in dx[..d].iter_mut().zip(inputs.row(n.index)).enumerate() {
+            for (i, (z, x)) in dx[..d].iter_mut().zip(inputs.row(n.slot)).enumerate() {
                 *z = x - self.xbar[i];
             }
-            for (j, (z, y)) in dy[..m].iter_mut().zip(outputs.row(n.index)).enumerate() {
+            for (j, (z, y)) in dy[..m].iter_mut().zip(outputs.row(n.slot)).enumerate() {
                 *z = y - self.ybar[j];
             }
             for i in 0..d {

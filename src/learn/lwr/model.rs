@@ -23,6 +23,9 @@ pub struct Lwr {
     params: LwrValidParams,
     index: NeighbourIndex,
     outputs: RowMatrix,
+    /// `outputs` in the index's leaf order, read by [`Neighbour::slot`]
+    /// beside the index's leaf-ordered inputs.
+    leaf_outputs: RowMatrix,
 }
 
 #[derive(Deserialize)]
@@ -81,9 +84,11 @@ impl Learner for LwrValidParams {
                 n_rows: inputs.n_rows(),
             });
         }
+        let index = NeighbourIndex::new(inputs.clone())?;
         Ok(Lwr {
             params: *self,
-            index: NeighbourIndex::new(inputs.clone())?,
+            leaf_outputs: index.in_leaf_order(outputs),
+            index,
             outputs: outputs.clone(),
         })
     }
@@ -138,8 +143,8 @@ impl Lwr {
         let mut buf = [Neighbour::EMPTY; MAX_K];
         let nb = &mut buf[..self.params.k()];
         self.index.gather(input, nb, Search::Tree);
-        LocalFit::new(&self.params, self.index.points(), &self.outputs, nb, true)
-            .jacobian_into(jac);
+        let (inputs, outputs) = self.leaf_rows();
+        LocalFit::new(&self.params, inputs, outputs, nb, true).jacobian_into(jac);
         Ok(())
     }
 
@@ -153,13 +158,15 @@ impl Lwr {
 
     /// The local fit on the given neighbours (sorted nearest first).
     pub(super) fn fit_on(&self, nb: &[Neighbour]) -> LocalFit {
-        LocalFit::new(
-            &self.params,
-            self.index.points(),
-            &self.outputs,
-            nb,
-            self.params.degree() >= 1,
-        )
+        let (inputs, outputs) = self.leaf_rows();
+        LocalFit::new(&self.params, inputs, outputs, nb, self.params.degree() >= 1)
+    }
+
+    /// The training inputs and outputs in the index's leaf order, the
+    /// matrices a local fit reads its neighbours' rows from by
+    /// [`Neighbour::slot`].
+    pub(super) fn leaf_rows(&self) -> (&RowMatrix, &RowMatrix) {
+        (self.index.leaf_points(), &self.leaf_outputs)
     }
 
     pub(super) fn index(&self) -> &NeighbourIndex {

@@ -71,6 +71,7 @@ pub fn sweep_k(
             let mut sq = vec![0.0; ks.len() * m];
             let mut pred = vec![0.0; m];
             let mut nb = vec![Neighbour::EMPTY; k_max];
+            let (inputs, outputs) = model.leaf_rows();
             for &r in rows {
                 let x = val_in.row(r);
                 model.index().k_nearest_into(x, &mut nb);
@@ -78,8 +79,8 @@ pub fn sweep_k(
                     // The k nearest are the first k of the k_max nearest.
                     let fit = super::local_fit::LocalFit::new(
                         p,
-                        model.train_inputs(),
-                        model.train_outputs(),
+                        inputs,
+                        outputs,
                         &nb[..p.k()],
                         p.degree() >= 1,
                     );

@@ -38,7 +38,7 @@ impl Lwr {
 
     fn variance_of(&self, fit: &LocalFit, input: &[f64], nb: &[Neighbour], variance: &mut [f64]) {
         let (d, m, k) = (fit.d, fit.m, fit.k);
-        let (inputs, outputs) = (self.train_inputs(), self.train_outputs());
+        let (inputs, outputs) = self.leaf_rows();
         let w = &fit.w[..k];
         let sum_w2: f64 = w.iter().map(|w| w * w).sum();
         // The query's offset from the neighbours' mean, through A^-1.
@@ -66,9 +66,9 @@ impl Lwr {
         let mut leverage = 0.0;
         let mut at = [0.0; MAX_WIDTH];
         for (wi, n) in w.iter().zip(nb) {
-            let x = inputs.row(n.index);
+            let x = inputs.row(n.slot);
             fit.predict_into(x, &mut at[..m]);
-            for ((s, y), p) in rss[..m].iter_mut().zip(outputs.row(n.index)).zip(&at[..m]) {
+            for ((s, y), p) in rss[..m].iter_mut().zip(outputs.row(n.slot)).zip(&at[..m]) {
                 *s += wi * (y - p) * (y - p);
             }
             let mut reach = 1.0;
