@@ -26,6 +26,12 @@ pub const LEAF_SIZE: usize = 32;
 use crate::learn::data::{DataError, check_matrix, check_width};
 use crate::matrix::RowMatrix;
 
+/// The k up to which a query's caller keeps its neighbours in a buffer of
+/// this many entries rather than one of its learner's largest k: every
+/// entry of the buffer is written before the search (64 of them for KNN,
+/// 256 for LWR), where the search itself writes about k.
+pub const SMALL_K: usize = 32;
+
 /// Input dimensions from 1 up to this many are searched with a k-d tree; more
 /// dimensions fall back to a linear scan (k-d trees lose their edge there anyway).
 pub const MAX_TREE_DIM: usize = 8;
@@ -52,15 +58,10 @@ impl Neighbour {
         slot: usize::MAX,
     };
 
-    /// Nearer, or as near with a lower index. A distance is a sum of
-    /// squares, never negative (nor -0.0), so its bits order as its value
-    /// does and the pair compares as one integer, without a branch for the
-    /// tie; a NaN's bits lie above infinity's, so a NaN candidate never
-    /// enters a buffer of [`Neighbour::EMPTY`]s, as with float comparisons.
+    /// Nearer, or as near with a lower index.
     #[inline]
     fn before(&self, other: &Neighbour) -> bool {
-        let key = |n: &Neighbour| (u128::from(n.dist_sq.to_bits()) << 64) | n.index as u128;
-        key(self) < key(other)
+        self.dist_sq < other.dist_sq || (self.dist_sq == other.dist_sq && self.index < other.index)
     }
 }
 

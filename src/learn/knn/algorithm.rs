@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::errors::KnnError;
 use super::hyperparams::{KnnParams, KnnValidParams, MAX_K, Weights};
 use crate::learn::data::{check_paired, check_width};
-use crate::learn::index::{Neighbour, NeighbourIndex, Search};
+use crate::learn::index::{Neighbour, NeighbourIndex, SMALL_K, Search};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -114,8 +114,16 @@ impl Knn {
             output.fill(f64::NAN);
             return;
         }
-        let mut buf = [Neighbour::EMPTY; MAX_K];
-        let nb = &mut buf[..k];
+        // Set up only the buffer the k needs: filling the largest would
+        // cost a query more stores than its search makes for a small k.
+        let mut small = [Neighbour::EMPTY; SMALL_K];
+        let mut large;
+        let nb = if k <= SMALL_K {
+            &mut small[..k]
+        } else {
+            large = [Neighbour::EMPTY; MAX_K];
+            &mut large[..k]
+        };
         self.index.gather(input, nb, search);
         self.combine(nb, output);
     }
@@ -189,8 +197,16 @@ impl Knn {
             return;
         }
         let k = self.params.k();
-        let mut buf = [Neighbour::EMPTY; MAX_K];
-        let nb = &mut buf[..k];
+        // Set up only the buffer the k needs: filling the largest would
+        // cost a query more stores than its search makes for a small k.
+        let mut small = [Neighbour::EMPTY; SMALL_K];
+        let mut large;
+        let nb = if k <= SMALL_K {
+            &mut small[..k]
+        } else {
+            large = [Neighbour::EMPTY; MAX_K];
+            &mut large[..k]
+        };
         self.index.gather(input, nb, search);
         let d_out = variance.len();
         if d_out <= MAX_STACK_OUTPUTS {

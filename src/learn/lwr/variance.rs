@@ -22,15 +22,24 @@
 use super::hyperparams::MAX_K;
 use super::local_fit::{LocalFit, MAX_WIDTH};
 use super::model::Lwr;
-use crate::learn::index::{Neighbour, Search};
+use crate::learn::index::{Neighbour, SMALL_K, Search};
 
 impl Lwr {
     /// Writes the per-output predictive variance at `input` (finite,
     /// `len == n_inputs()`) to `variance` (`len == n_outputs()`), in the
     /// squared units of the outputs the model was fitted on. Allocates nothing.
     pub fn variance_into(&self, input: &[f64], variance: &mut [f64]) {
-        let mut buf = [Neighbour::EMPTY; MAX_K];
-        let nb = &mut buf[..self.params().k()];
+        let k = self.params().k();
+        // Set up only the buffer the k needs: filling the largest would
+        // cost a query more stores than its search makes for a small k.
+        let mut small = [Neighbour::EMPTY; SMALL_K];
+        let mut large;
+        let nb = if k <= SMALL_K {
+            &mut small[..k]
+        } else {
+            large = [Neighbour::EMPTY; MAX_K];
+            &mut large[..k]
+        };
         self.index().gather(input, nb, Search::Tree);
         let fit = self.fit_on(nb);
         self.variance_of(&fit, input, nb, variance);
