@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::errors::KnnError;
 use super::hyperparams::{KnnParams, KnnValidParams, MAX_K, Weights};
 use crate::learn::data::{check_paired, check_width};
-use crate::learn::index::{Neighbour, NeighbourIndex, Search};
+use crate::learn::index::{Neighbour, NeighbourIndex, SMALL_K, Search};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -21,6 +21,8 @@ pub struct Knn {
     params: KnnValidParams,
     index: NeighbourIndex,
     outputs: RowMatrix,
+    /// `outputs` in the index's leaf order, read by [`Neighbour::slot`].
+    leaf_outputs: RowMatrix,
 }
 
 #[derive(Deserialize)]
@@ -69,9 +71,11 @@ impl Learner for KnnValidParams {
                 n_rows: inputs.n_rows(),
             });
         }
+        let index = NeighbourIndex::new(inputs.clone())?;
         Ok(Knn {
             params: *self,
-            index: NeighbourIndex::new(inputs.clone())?,
+            leaf_outputs: index.in_leaf_order(outputs),
+            index,
             outputs: outputs.clone(),
         })
     }
@@ -110,8 +114,16 @@ impl Knn {
             output.fill(f64::NAN);
             return;
         }
-        let mut buf = [Neighbour::EMPTY; MAX_K];
-        let nb = &mut buf[..k];
+        // Set up only the buffer the k needs: filling the largest would
+        // cost a query more stores than its search makes for a small k.
+        let mut small = [Neighbour::EMPTY; SMALL_K];
+        let mut large;
+        let nb = if k <= SMALL_K {
+            &mut small[..k]
+        } else {
+            large = [Neighbour::EMPTY; MAX_K];
+            &mut large[..k]
+        };
         self.index.gather(input, nb, search);
         self.combine(nb, output);
     }
@@ -136,7 +148,7 @@ impl Knn {
         let mut total = 0.0;
         for n in chosen {
             let w = if uniform { 1.0 } else { weight(n) };
-            for (o, y) in output.iter_mut().zip(self.outputs.row(n.index)) {
+            for (o, y) in output.iter_mut().zip(self.leaf_outputs.row(n.slot)) {
                 *o += w * y;
             }
             total += w;
@@ -159,7 +171,11 @@ impl Knn {
         let mut total = 0.0;
         for n in chosen {
             let w = if uniform { 1.0 } else { weight(n) };
-            for ((v, y), m) in variance.iter_mut().zip(self.outputs.row(n.index)).zip(mean) {
+            for ((v, y), m) in variance
+                .iter_mut()
+                .zip(self.leaf_outputs.row(n.slot))
+                .zip(mean)
+            {
                 *v += w * (y - m) * (y - m);
             }
             total += w;
@@ -181,8 +197,16 @@ impl Knn {
             return;
         }
         let k = self.params.k();
-        let mut buf = [Neighbour::EMPTY; MAX_K];
-        let nb = &mut buf[..k];
+        // Set up only the buffer the k needs: filling the largest would
+        // cost a query more stores than its search makes for a small k.
+        let mut small = [Neighbour::EMPTY; SMALL_K];
+        let mut large;
+        let nb = if k <= SMALL_K {
+            &mut small[..k]
+        } else {
+            large = [Neighbour::EMPTY; MAX_K];
+            &mut large[..k]
+        };
         self.index.gather(input, nb, search);
         let d_out = variance.len();
         if d_out <= MAX_STACK_OUTPUTS {

@@ -7,7 +7,7 @@ use super::errors::LwrError;
 use super::hyperparams::{LwrParams, LwrValidParams, MAX_K};
 use super::local_fit::{LocalFit, MAX_WIDTH};
 use crate::learn::data::{check_paired, check_row};
-use crate::learn::index::{Neighbour, NeighbourIndex, Search};
+use crate::learn::index::{Neighbour, NeighbourIndex, SMALL_K, Search};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -23,6 +23,9 @@ pub struct Lwr {
     params: LwrValidParams,
     index: NeighbourIndex,
     outputs: RowMatrix,
+    /// `outputs` in the index's leaf order, read by [`Neighbour::slot`]
+    /// beside the index's leaf-ordered inputs.
+    leaf_outputs: RowMatrix,
 }
 
 #[derive(Deserialize)]
@@ -81,9 +84,11 @@ impl Learner for LwrValidParams {
                 n_rows: inputs.n_rows(),
             });
         }
+        let index = NeighbourIndex::new(inputs.clone())?;
         Ok(Lwr {
             params: *self,
-            index: NeighbourIndex::new(inputs.clone())?,
+            leaf_outputs: index.in_leaf_order(outputs),
+            index,
             outputs: outputs.clone(),
         })
     }
@@ -135,31 +140,50 @@ impl Lwr {
             }
             .into());
         }
-        let mut buf = [Neighbour::EMPTY; MAX_K];
-        let nb = &mut buf[..self.params.k()];
+        let k = self.params.k();
+        // Set up only the buffer the k needs: filling the largest would
+        // cost a query more stores than its search makes for a small k.
+        let mut small = [Neighbour::EMPTY; SMALL_K];
+        let mut large;
+        let nb = if k <= SMALL_K {
+            &mut small[..k]
+        } else {
+            large = [Neighbour::EMPTY; MAX_K];
+            &mut large[..k]
+        };
         self.index.gather(input, nb, Search::Tree);
-        LocalFit::new(&self.params, self.index.points(), &self.outputs, nb, true)
-            .jacobian_into(jac);
+        let (inputs, outputs) = self.leaf_rows();
+        LocalFit::new(&self.params, inputs, outputs, nb, true).jacobian_into(jac);
         Ok(())
     }
 
     /// The local fit of `input` on its `k` nearest rows (`k <= params.k()`).
     pub(super) fn local_fit(&self, k: usize, input: &[f64], search: Search) -> LocalFit {
-        let mut buf = [Neighbour::EMPTY; MAX_K];
-        let nb = &mut buf[..k];
+        // Set up only the buffer the k needs: filling the largest would
+        // cost a query more stores than its search makes for a small k.
+        let mut small = [Neighbour::EMPTY; SMALL_K];
+        let mut large;
+        let nb = if k <= SMALL_K {
+            &mut small[..k]
+        } else {
+            large = [Neighbour::EMPTY; MAX_K];
+            &mut large[..k]
+        };
         self.index.gather(input, nb, search);
         self.fit_on(nb)
     }
 
     /// The local fit on the given neighbours (sorted nearest first).
     pub(super) fn fit_on(&self, nb: &[Neighbour]) -> LocalFit {
-        LocalFit::new(
-            &self.params,
-            self.index.points(),
-            &self.outputs,
-            nb,
-            self.params.degree() >= 1,
-        )
+        let (inputs, outputs) = self.leaf_rows();
+        LocalFit::new(&self.params, inputs, outputs, nb, self.params.degree() >= 1)
+    }
+
+    /// The training inputs and outputs in the index's leaf order, the
+    /// matrices a local fit reads its neighbours' rows from by
+    /// [`Neighbour::slot`].
+    pub(super) fn leaf_rows(&self) -> (&RowMatrix, &RowMatrix) {
+        (self.index.leaf_points(), &self.leaf_outputs)
     }
 
     pub(super) fn index(&self) -> &NeighbourIndex {
