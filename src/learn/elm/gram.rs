@@ -29,7 +29,8 @@ pub(super) const WIDE_COLUMNS: usize = 256;
 
 /// Rows of `[H | Y]` per product: enough for the products to run at their
 /// kernels' speed (their inner blocking is about this deep), few enough
-/// that the buffer (3 MB at `L = 1600`) stays in the last-level cache.
+/// that the buffer (3 MB at `L = 1600`) stays in the last-level cache
+/// (1024 and 2048 rows were slower, 128 too; see the commit message).
 const PRODUCT_ROWS: usize = 256;
 
 /// Columns of the Gram matrix per parallel task: narrow enough that the
@@ -47,7 +48,6 @@ pub(super) fn gram_wide(aug: &Augmented) -> Vec<f64> {
     // i * cols + j, the upper triangle's place in the row-major layout.
     let mut g = vec![0.0; cols * cols];
     let mut a: Vec<Chunk> = vec![[0.0; BLOCK]; PRODUCT_ROWS.min(n) * w];
-    let mut at = vec![0.0; PRODUCT_ROWS.min(n) * cols];
     for start in (0..n).step_by(PRODUCT_ROWS) {
         let rows = PRODUCT_ROWS.min(n - start);
         let a = &mut a[..rows * w];
@@ -57,28 +57,17 @@ pub(super) fn gram_wide(aug: &Augmented) -> Vec<f64> {
                 let job = aug.rows_job(start + i * SUB_ROWS, part.len() / w);
                 augmented_block(&job, part);
             });
-        // Column-major: the products' kernels pack A' from its rows; read
-        // in place from row-major rows, every step of their inner loop
-        // would stride across the whole width.
-        let at = &mut at[..rows * cols];
-        let a = a.as_flattened();
-        at.par_chunks_mut(PANEL * rows)
-            .enumerate()
-            .for_each(|(p, part)| {
-                for (c, column) in part.chunks_exact_mut(rows).enumerate() {
-                    let c = p * PANEL + c;
-                    for (r, v) in column.iter_mut().enumerate() {
-                        *v = a[r * cols + c];
-                    }
-                }
-            });
-        let at = MatRef::from_column_major_slice(at, rows, cols);
+        // In place, row-major: A' is then column-major, so the products
+        // pack their left-hand side (rows of A') with vector loads; a
+        // column-major copy of A made them gather it one value at a time
+        // and cost a transpose besides.
+        let a = MatRef::from_row_major_slice(a.as_flattened(), rows, cols);
         g.par_chunks_mut(PANEL * cols)
             .enumerate()
             .for_each(|(p, panel)| {
                 let width = panel.len() / cols;
                 let dst = MatMut::from_column_major_slice_mut(panel, cols, width);
-                update_panel(dst, at, p * PANEL);
+                update_panel(dst, a, p * PANEL);
                 clear_upper_vector_state();
             });
     }
@@ -86,7 +75,7 @@ pub(super) fn gram_wide(aug: &Augmented) -> Vec<f64> {
 }
 
 /// Rows `c0..` of columns `c0..c0 + width` of the lower triangle of `A'A`
-/// (`dst` is those columns, all rows; `a` column-major): the diagonal
+/// (`dst` is those columns, all rows): the diagonal
 /// block's lower triangle and the rectangle below it.
 fn update_panel(dst: MatMut<'_, f64>, a: MatRef<'_, f64>, c0: usize) {
     let width = dst.ncols();
