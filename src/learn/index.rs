@@ -32,6 +32,20 @@ use crate::matrix::RowMatrix;
 /// 256 for LWR), where the search itself writes about k.
 pub const SMALL_K: usize = 32;
 
+/// Runs `f` on a stack buffer of `k` empty neighbours (`1 <= k <= MAX`),
+/// allocating nothing. Only the buffer the k needs is set up: filling the
+/// largest would cost a small-k query more stores than its search makes.
+#[inline(always)]
+pub fn with_neighbours<const MAX: usize, R>(k: usize, f: impl FnOnce(&mut [Neighbour]) -> R) -> R {
+    if k <= SMALL_K {
+        let mut small = [Neighbour::EMPTY; SMALL_K];
+        f(&mut small[..k])
+    } else {
+        let mut large = [Neighbour::EMPTY; MAX];
+        f(&mut large[..k])
+    }
+}
+
 /// Input dimensions from 1 up to this many are searched with a k-d tree; more
 /// dimensions fall back to a linear scan (k-d trees lose their edge there anyway).
 pub const MAX_TREE_DIM: usize = 8;

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::errors::KnnError;
 use super::hyperparams::{KnnParams, KnnValidParams, MAX_K, Weights};
 use crate::learn::data::{check_paired, check_width};
-use crate::learn::index::{Neighbour, NeighbourIndex, SMALL_K, Search};
+use crate::learn::index::{Neighbour, NeighbourIndex, Search, with_neighbours};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -114,18 +114,10 @@ impl Knn {
             output.fill(f64::NAN);
             return;
         }
-        // Set up only the buffer the k needs: filling the largest would
-        // cost a query more stores than its search makes for a small k.
-        let mut small = [Neighbour::EMPTY; SMALL_K];
-        let mut large;
-        let nb = if k <= SMALL_K {
-            &mut small[..k]
-        } else {
-            large = [Neighbour::EMPTY; MAX_K];
-            &mut large[..k]
-        };
-        self.index.gather(input, nb, search);
-        self.combine(nb, output);
+        with_neighbours::<MAX_K, _>(k, |nb| {
+            self.index.gather(input, nb, search);
+            self.combine(nb, output);
+        });
     }
 
     /// The neighbours that carry weight and whether they share it equally;
@@ -197,27 +189,19 @@ impl Knn {
             return;
         }
         let k = self.params.k();
-        // Set up only the buffer the k needs: filling the largest would
-        // cost a query more stores than its search makes for a small k.
-        let mut small = [Neighbour::EMPTY; SMALL_K];
-        let mut large;
-        let nb = if k <= SMALL_K {
-            &mut small[..k]
-        } else {
-            large = [Neighbour::EMPTY; MAX_K];
-            &mut large[..k]
-        };
-        self.index.gather(input, nb, search);
-        let d_out = variance.len();
-        if d_out <= MAX_STACK_OUTPUTS {
-            let mut mean = [0.0; MAX_STACK_OUTPUTS];
-            self.combine(nb, &mut mean[..d_out]);
-            self.spread(nb, &mean[..d_out], variance);
-        } else {
-            let mut mean = vec![0.0; d_out];
-            self.combine(nb, &mut mean);
-            self.spread(nb, &mean, variance);
-        }
+        with_neighbours::<MAX_K, _>(k, |nb| {
+            self.index.gather(input, nb, search);
+            let d_out = variance.len();
+            if d_out <= MAX_STACK_OUTPUTS {
+                let mut mean = [0.0; MAX_STACK_OUTPUTS];
+                self.combine(nb, &mut mean[..d_out]);
+                self.spread(nb, &mean[..d_out], variance);
+            } else {
+                let mut mean = vec![0.0; d_out];
+                self.combine(nb, &mut mean);
+                self.spread(nb, &mean, variance);
+            }
+        });
     }
 }
 

@@ -7,7 +7,7 @@ use super::errors::LwrError;
 use super::hyperparams::{LwrParams, LwrValidParams, MAX_K};
 use super::local_fit::{LocalFit, MAX_WIDTH};
 use crate::learn::data::{check_paired, check_row};
-use crate::learn::index::{Neighbour, NeighbourIndex, SMALL_K, Search};
+use crate::learn::index::{Neighbour, NeighbourIndex, Search, with_neighbours};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -141,36 +141,20 @@ impl Lwr {
             .into());
         }
         let k = self.params.k();
-        // Set up only the buffer the k needs: filling the largest would
-        // cost a query more stores than its search makes for a small k.
-        let mut small = [Neighbour::EMPTY; SMALL_K];
-        let mut large;
-        let nb = if k <= SMALL_K {
-            &mut small[..k]
-        } else {
-            large = [Neighbour::EMPTY; MAX_K];
-            &mut large[..k]
-        };
-        self.index.gather(input, nb, Search::Tree);
-        let (inputs, outputs) = self.leaf_rows();
-        LocalFit::new(&self.params, inputs, outputs, nb, true).jacobian_into(jac);
+        with_neighbours::<MAX_K, _>(k, |nb| {
+            self.index.gather(input, nb, Search::Tree);
+            let (inputs, outputs) = self.leaf_rows();
+            LocalFit::new(&self.params, inputs, outputs, nb, true).jacobian_into(jac);
+        });
         Ok(())
     }
 
     /// The local fit of `input` on its `k` nearest rows (`k <= params.k()`).
     pub(super) fn local_fit(&self, k: usize, input: &[f64], search: Search) -> LocalFit {
-        // Set up only the buffer the k needs: filling the largest would
-        // cost a query more stores than its search makes for a small k.
-        let mut small = [Neighbour::EMPTY; SMALL_K];
-        let mut large;
-        let nb = if k <= SMALL_K {
-            &mut small[..k]
-        } else {
-            large = [Neighbour::EMPTY; MAX_K];
-            &mut large[..k]
-        };
-        self.index.gather(input, nb, search);
-        self.fit_on(nb)
+        with_neighbours::<MAX_K, _>(k, |nb| {
+            self.index.gather(input, nb, search);
+            self.fit_on(nb)
+        })
     }
 
     /// The local fit on the given neighbours (sorted nearest first).

@@ -22,7 +22,7 @@
 use super::hyperparams::MAX_K;
 use super::local_fit::{LocalFit, MAX_WIDTH};
 use super::model::Lwr;
-use crate::learn::index::{Neighbour, SMALL_K, Search};
+use crate::learn::index::{Neighbour, Search, with_neighbours};
 
 impl Lwr {
     /// Writes the per-output predictive variance at `input` (finite,
@@ -30,19 +30,11 @@ impl Lwr {
     /// squared units of the outputs the model was fitted on. Allocates nothing.
     pub fn variance_into(&self, input: &[f64], variance: &mut [f64]) {
         let k = self.params().k();
-        // Set up only the buffer the k needs: filling the largest would
-        // cost a query more stores than its search makes for a small k.
-        let mut small = [Neighbour::EMPTY; SMALL_K];
-        let mut large;
-        let nb = if k <= SMALL_K {
-            &mut small[..k]
-        } else {
-            large = [Neighbour::EMPTY; MAX_K];
-            &mut large[..k]
-        };
-        self.index().gather(input, nb, Search::Tree);
-        let fit = self.fit_on(nb);
-        self.variance_of(&fit, input, nb, variance);
+        with_neighbours::<MAX_K, _>(k, |nb| {
+            self.index().gather(input, nb, Search::Tree);
+            let fit = self.fit_on(nb);
+            self.variance_of(&fit, input, nb, variance);
+        });
     }
 
     fn variance_of(&self, fit: &LocalFit, input: &[f64], nb: &[Neighbour], variance: &mut [f64]) {
