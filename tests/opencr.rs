@@ -13,6 +13,8 @@
 
 use std::path::{Path, PathBuf};
 
+use assert_cmd::Command;
+
 use tendon_ik::dataset::io::read_csv_columns;
 use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::gmr::GmrParams;
@@ -64,6 +66,26 @@ const ROBOTS: [Robot; 2] = [
         ],
     },
 ];
+
+/// `train --model knn --json` of `robot`'s inverse (the tip to its servos)
+/// on its train file, writing `out`, with `flags` and then `extra` added.
+fn train_inverse(robot: &Robot, flags: &[&str], extra: &[&str], out: &Path) -> Command {
+    let mut cmd = common::bin();
+    cmd.args(["train", "--model", "knn", "--json"])
+        .args(flags)
+        .args([
+            "--inputs",
+            &TIP.join(","),
+            "--outputs",
+            &robot.servos.join(","),
+        ])
+        .args(extra)
+        .arg("--data")
+        .arg(path(robot.stem, "train"))
+        .arg("--out")
+        .arg(out);
+    cmd
+}
 
 fn path(stem: &str, part: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -316,19 +338,7 @@ fn denoise_works_on_any_named_columns_and_segments() {
     let dir = tempfile::tempdir().unwrap();
     let run = |extra: &[&str]| {
         let out = dir.path().join("m.json");
-        common::bin()
-            .args(["train", "--model", "knn", "--k", "3", "--json"])
-            .args([
-                "--inputs",
-                &TIP.join(","),
-                "--outputs",
-                &robot.servos.join(","),
-            ])
-            .args(extra)
-            .arg("--data")
-            .arg(path(robot.stem, "train"))
-            .arg("--out")
-            .arg(&out)
+        train_inverse(robot, &["--k", "3"], extra, &out)
             .output()
             .unwrap()
     };
@@ -500,21 +510,12 @@ fn cli_inverse_reach(
     extra: &[&str],
 ) -> (f64, serde_json::Value) {
     let out = dir.join(format!("{}_inverse_{}.json", robot.name, extra.join("_")));
-    let trained = common::success_json(
-        common::bin()
-            .args(["train", "--model", "knn", "--json", "--test-fraction", "0"])
-            .args([
-                "--inputs",
-                &TIP.join(","),
-                "--outputs",
-                &robot.servos.join(","),
-            ])
-            .args(extra)
-            .arg("--data")
-            .arg(path(robot.stem, "train"))
-            .arg("--out")
-            .arg(&out),
-    );
+    let trained = common::success_json(&mut train_inverse(
+        robot,
+        &["--test-fraction", "0"],
+        extra,
+        &out,
+    ));
     let inverse = IkModel::load(&out).unwrap();
     let (xt, yt) = read(robot, "train");
     let (_, yv) = read(robot, "val");
