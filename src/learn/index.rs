@@ -435,6 +435,39 @@ mod tests {
         }
     }
 
+    /// A tip on a trajectory with its motion over ten steps, as a history
+    /// model's six inputs: the points lie on curves, most of every cell is
+    /// empty and leaves are skipped by their points' boxes; queried on the
+    /// points, between them and beside the curves, at several leaf sizes.
+    #[test]
+    fn tree_and_scan_agree_on_a_trajectory_with_its_motion() {
+        let tip = |i: usize| {
+            let t = i as f64 * 0.013;
+            let r = 0.4 + 0.3 * (0.21 * t).sin();
+            [r * t.cos(), r * (1.7 * t).sin(), 0.2 * (0.5 * t).cos()]
+        };
+        let rows: Vec<[f64; 6]> = (10..4000)
+            .map(|i| {
+                let (a, b) = (tip(i), tip(i - 10));
+                [a[0], a[1], a[2], a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+            })
+            .collect();
+        for leaf in [1, 4, 32] {
+            let idx = NeighbourIndex::with_leaf_size(RowMatrix::from_rows(6, &rows).unwrap(), leaf)
+                .unwrap();
+            for i in (0..rows.len()).step_by(97) {
+                let mut near = rows[i];
+                near[3] += 0.003 * (i % 7) as f64 - 0.01;
+                near[0] -= 0.002;
+                for q in [rows[i], near] {
+                    for k in [1, 4, 24] {
+                        assert_tree_matches_scan(&idx, &q, k);
+                    }
+                }
+            }
+        }
+    }
+
     /// Uniform in a cube: volume-filling data, queried inside, at a corner
     /// and outside.
     #[test]

@@ -18,6 +18,16 @@
 //! slack covers its rounding, so a point that would enter the k best, ties
 //! by index included, is never skipped and the tree returns what the linear
 //! scan returns, bit for bit.
+//!
+//! A leaf is also skipped when the bounding box of its own points lies
+//! farther than the k-th best. A cell is bounded only by the splits above
+//! it, and where the points lie on a few curves through the space (a
+//! trajectory's tip with its motion: six inputs that vary together) most
+//! of a cell is empty, so its bound says little. The box's bound needs no
+//! slack: each coordinate's gap is the rounded difference to the box's
+//! edge, never larger than the rounded difference to a point beyond that
+//! edge, and squares and sums round monotonically, so it never exceeds the
+//! distance the scan computes for any point in the box.
 
 use super::{Best, Neighbour, dist_sq};
 
@@ -43,6 +53,9 @@ pub(super) struct KdTree<const D: usize> {
     splits: Vec<Split>,
     /// The depth of every leaf (0 when the root is a leaf).
     levels: u32,
+    /// The bounding box of each leaf's points, `[min, max]` per coordinate,
+    /// leaves in order (an empty leaf's is inverted, `[inf, -inf]`).
+    boxes: Vec<[[f64; D]; 2]>,
 }
 
 impl<const D: usize> KdTree<D> {
@@ -95,8 +108,28 @@ impl<const D: usize> KdTree<D> {
             }
             ranges = next;
         }
+        let boxes = ranges
+            .iter()
+            .map(|&(start, end)| {
+                let mut b = [[f64::INFINITY; D], [f64::NEG_INFINITY; D]];
+                for (p, _) in &entries[start..end] {
+                    for j in 0..D {
+                        b[0][j] = b[0][j].min(p[j]);
+                        b[1][j] = b[1][j].max(p[j]);
+                    }
+                }
+                b
+            })
+            .collect();
         let order = entries.iter().map(|e| e.1).collect();
-        (Self { splits, levels }, order)
+        (
+            Self {
+                splits,
+                levels,
+                boxes,
+            },
+            order,
+        )
     }
 
     /// Writes the `out.len()` nearest points to `query` into `out`, nearest
@@ -114,6 +147,7 @@ impl<const D: usize> KdTree<D> {
         let (points, _) = points.as_chunks::<D>();
         let search = Search {
             splits: &self.splits,
+            boxes: &self.boxes,
             levels: self.levels,
             points,
             rows,
@@ -129,6 +163,7 @@ impl<const D: usize> KdTree<D> {
 /// What one query reads, gathered so the recursion passes one pointer.
 struct Search<'a, const D: usize> {
     splits: &'a [Split],
+    boxes: &'a [[[f64; D]; 2]],
     levels: u32,
     points: &'a [[f64; D]],
     rows: &'a [u32],
@@ -151,7 +186,7 @@ impl<const D: usize> Search<'_, D> {
         best: &mut Best,
     ) {
         if depth == self.levels {
-            self.leaf(start, end, q, best);
+            self.leaf(node - self.splits.len(), start, end, q, best);
             return;
         }
         let split = self.splits[node];
@@ -175,13 +210,25 @@ impl<const D: usize> Search<'_, D> {
         }
     }
 
-    /// Offers the points at positions `start..end` to `out`. A point
+    /// Offers the points at positions `start..end` (leaf `leaf`) to `out`,
+    /// unless the leaf's box lies beyond the k-th best. A point
     /// farther than the k-th best cannot enter, ties by index included,
     /// so only the points at most that far pay for reading their row and
     /// for the insertion.
     #[inline]
-    fn leaf(&self, start: usize, end: usize, q: &[f64; D], best: &mut Best) {
+    fn leaf(&self, leaf: usize, start: usize, end: usize, q: &[f64; D], best: &mut Best) {
         let mut worst = best.worst();
+        // `max` of the two gaps and zero: at most one is positive, since
+        // `lo <= hi` (an empty leaf's inverted box gives an infinite bound).
+        let [lo, hi] = &self.boxes[leaf];
+        let mut bound = 0.0;
+        for j in 0..D {
+            let gap = (lo[j] - q[j]).max(q[j] - hi[j]).max(0.0);
+            bound += gap * gap;
+        }
+        if bound > worst {
+            return;
+        }
         for (slot, p) in (start..end).zip(&self.points[start..end]) {
             let dist_sq = dist_sq(q, p);
             if dist_sq <= worst {
