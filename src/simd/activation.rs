@@ -4,6 +4,11 @@
 use super::exp::{LN2_HI, LN2_LO};
 use super::lanes::{Lanes, SHIFTER};
 
+/// The largest `|a|` at which [`sigmoid_many`] and [`tanh_many`] may skip
+/// their clamps: inside both (tanh's doubled argument too), with room for
+/// the rounding of a computed pre-activation.
+pub const UNCLAMPED_LIMIT: f64 = 170.0;
+
 /// The Pade approximant of degree (6, 6) of `e^r`: its numerator's
 /// coefficients `p_j = (12 - j)! 6! / (12! j! (6 - j)!)`, and `e^r = P(r) /
 /// P(-r)` within 2e-19 relative for `|r| <= ln 2 / 2`.
@@ -70,17 +75,23 @@ fn quotients<S: Lanes, const K: usize>(s: S, n: [S::V; K], d: [S::V; K]) -> [S::
 #[cfg(test)]
 #[inline(always)]
 pub(super) fn sigmoid_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
-    let [y] = sigmoid_many(s, [a]);
+    let [y] = sigmoid_many::<S, 1, true>(s, [a]);
     y
 }
 
 /// `sigmoid_lanes` on `K` vectors at once (see [`exp_many`]): `p / (p +
 /// q)` for `e^a = p / q` (`exp_ratio`).
+///
+/// With `CLAMP` false the clamp is skipped: the caller guarantees every
+/// lane in [-[`UNCLAMPED_LIMIT`], [`UNCLAMPED_LIMIT`]], where the clamp
+/// changes nothing, so both forms give the same bits.
 #[inline(always)]
-pub fn sigmoid_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
+pub fn sigmoid_many<S: Lanes, const K: usize, const CLAMP: bool>(s: S, a: [S::V; K]) -> [S::V; K] {
     let mut a = a;
-    for a in a.iter_mut() {
-        *a = s.min(s.splat(354.0), s.max(s.splat(-708.0), *a));
+    if CLAMP {
+        for a in a.iter_mut() {
+            *a = s.min(s.splat(354.0), s.max(s.splat(-708.0), *a));
+        }
     }
     let (p, q) = exp_ratio(s, a);
     let mut d = p;
@@ -97,18 +108,24 @@ pub fn sigmoid_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
 #[cfg(test)]
 #[inline(always)]
 pub(super) fn tanh_lanes<S: Lanes>(s: S, a: S::V) -> S::V {
-    let [y] = tanh_many(s, [a]);
+    let [y] = tanh_many::<S, 1, true>(s, [a]);
     y
 }
 
 /// `tanh_lanes` on `K` vectors at once (see [`exp_many`]): `(p - q) /
 /// (p + q)` for `e^{2a} = p / q` (`exp_ratio`).
+///
+/// `CLAMP` as for [`sigmoid_many`].
 #[inline(always)]
-pub fn tanh_many<S: Lanes, const K: usize>(s: S, a: [S::V; K]) -> [S::V; K] {
+pub fn tanh_many<S: Lanes, const K: usize, const CLAMP: bool>(s: S, a: [S::V; K]) -> [S::V; K] {
     let mut a = a;
     for a in a.iter_mut() {
-        let a1 = s.min(s.splat(177.0), *a);
-        *a = s.max(s.splat(-708.0), s.add(a1, a1));
+        if CLAMP {
+            let a1 = s.min(s.splat(177.0), *a);
+            *a = s.max(s.splat(-708.0), s.add(a1, a1));
+        } else {
+            *a = s.add(*a, *a);
+        }
     }
     let (p, q) = exp_ratio(s, a);
     let (mut n, mut d) = (p, p);

@@ -25,7 +25,7 @@ mod tests;
 #[cfg(target_arch = "x86_64")]
 mod x86;
 
-pub(crate) use activation::{sigmoid_many, tanh_many};
+pub(crate) use activation::{UNCLAMPED_LIMIT, sigmoid_many, tanh_many};
 pub(crate) use dispatch::{clear_upper_vector_state, dispatch};
 pub(crate) use exp::{exp, exp_many};
 pub(crate) use lanes::{Lanes, Scalar, reduce_sum};

@@ -152,8 +152,8 @@ fn activations_sharing_a_division_stay_as_accurate() {
         for group in args.chunks_exact(8 * K) {
             let v: [[f64; 8]; K] =
                 std::array::from_fn(|j| group[8 * j..8 * j + 8].try_into().expect("8 lanes"));
-            let sig = sigmoid_many(Scalar, v.map(|c| Scalar.load(&c)));
-            let th = tanh_many(Scalar, v.map(|c| Scalar.load(&c)));
+            let sig = sigmoid_many::<_, K, true>(Scalar, v.map(|c| Scalar.load(&c)));
+            let th = tanh_many::<_, K, true>(Scalar, v.map(|c| Scalar.load(&c)));
             for j in 0..K {
                 let (mut s, mut t) = ([0.0; 8], [0.0; 8]);
                 Scalar.store(sig[j], &mut s);
@@ -195,5 +195,68 @@ fn vector_backends_give_the_bits_of_the_scalar_one() {
     if let Some(s) = Avx2::detect() {
         // SAFETY: `s` exists only because the CPU has AVX2 and FMA.
         assert_eq!(unsafe { avx2(s) }, scalar);
+    }
+}
+
+/// Inside [`UNCLAMPED_LIMIT`] the activations without their clamps give the
+/// clamped ones' bits, on every backend (the kernels pick the form per row
+/// of inputs, so a row's outputs must not depend on that choice).
+#[test]
+fn activations_without_the_clamp_give_the_same_bits_inside_the_limit() {
+    fn both<S: Lanes>(s: S) -> Vec<u64> {
+        let mut args: Vec<f64> = arguments()
+            .into_iter()
+            .filter(|a| a.abs() <= UNCLAMPED_LIMIT)
+            .collect();
+        args.extend([UNCLAMPED_LIMIT, -UNCLAMPED_LIMIT]);
+        while !args.len().is_multiple_of(24) {
+            args.push(0.5);
+        }
+        let mut out = Vec::new();
+        for group in args.chunks_exact(24) {
+            let v: [S::V; 3] = std::array::from_fn(|j| {
+                s.load(group[8 * j..8 * j + 8].try_into().expect("8 lanes"))
+            });
+            let pairs = [
+                (
+                    sigmoid_many::<S, 3, true>(s, v),
+                    sigmoid_many::<S, 3, false>(s, v),
+                ),
+                (
+                    tanh_many::<S, 3, true>(s, v),
+                    tanh_many::<S, 3, false>(s, v),
+                ),
+            ];
+            for (clamped, free) in pairs {
+                for (c, f) in clamped.iter().zip(&free) {
+                    let (mut a, mut b) = ([0.0; 8], [0.0; 8]);
+                    s.store(*c, &mut a);
+                    s.store(*f, &mut b);
+                    assert_eq!(bits(&a), bits(&b));
+                    out.extend(bits(&b));
+                }
+            }
+        }
+        out
+    }
+    let scalar = both(Scalar);
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512f")]
+        fn avx512(s: Avx512) -> Vec<u64> {
+            both(s)
+        }
+        #[target_feature(enable = "avx2,fma")]
+        fn avx2(s: Avx2) -> Vec<u64> {
+            both(s)
+        }
+        if let Some(s) = Avx512::detect() {
+            // SAFETY: `s` exists only because the CPU has AVX-512F.
+            assert_eq!(unsafe { avx512(s) }, scalar);
+        }
+        if let Some(s) = Avx2::detect() {
+            // SAFETY: `s` exists only because the CPU has AVX2 and FMA.
+            assert_eq!(unsafe { avx2(s) }, scalar);
+        }
     }
 }

@@ -235,6 +235,72 @@ mod tests {
         }
     }
 
+    /// Rows within `unclamped_input` skip the activations' clamps: their
+    /// hidden outputs keep the bits of the clamped kernel, and so do the
+    /// rows beyond it, which keep the clamps (weights scaled up so that
+    /// the queries fall on both sides, the far ones past the clamps).
+    #[test]
+    fn rows_without_the_clamps_keep_the_bits_of_the_clamped_kernel() {
+        let x = RowMatrix::from_vec(
+            300,
+            3,
+            // Row r scaled by r / 100: from near 0 to past the clamps.
+            queries(300)
+                .as_slice()
+                .iter()
+                .enumerate()
+                .map(|(i, v)| v * (i / 3) as f64 / 100.0)
+                .collect(),
+        )
+        .unwrap();
+        for activation in [Activation::Sigmoid, Activation::Tanh] {
+            let base = layers(activation, 2);
+            let w = RowMatrix::from_vec(
+                11,
+                3,
+                base.input_weights
+                    .as_slice()
+                    .iter()
+                    .map(|v| v * 30.0)
+                    .collect(),
+            )
+            .unwrap();
+            let fast = Layers::new(
+                activation,
+                w,
+                base.biases.clone(),
+                base.output_weights.clone(),
+            );
+            let limit = fast.packed.unclamped_input;
+            let within = x
+                .rows()
+                .filter(|r| r.iter().all(|v| v.abs() <= limit))
+                .count();
+            assert!(
+                (10..=290).contains(&within),
+                "{activation:?}: {within} rows within {limit}"
+            );
+            let mut clamped = fast.clone();
+            clamped.packed.unclamped_input = -1.0;
+            let bits = |l: &Layers| {
+                l.hidden_matrix(&x)
+                    .as_slice()
+                    .iter()
+                    .map(|v| v.to_bits())
+                    .collect::<Vec<_>>()
+            };
+            assert_eq!(bits(&fast), bits(&clamped), "{activation:?}");
+            let w = &fast.input_weights;
+            let beyond = x.rows().any(|r| {
+                (0..11).any(|i| {
+                    let a: f64 = fast.biases[i] + (0..3).map(|k| w.get(i, k) * r[k]).sum::<f64>();
+                    a.abs() > 354.0
+                })
+            });
+            assert!(beyond, "{activation:?}: no query reached the clamps");
+        }
+    }
+
     #[test]
     fn padding_neurons_never_turn_a_far_query_into_nan() {
         // (1e200 - c)^2 overflows to inf: real RBF neurons give exp(-inf) = 0,

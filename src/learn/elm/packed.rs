@@ -4,7 +4,7 @@
 
 use super::hyperparams::Activation;
 use crate::matrix::RowMatrix;
-use crate::simd::{Lanes, exp_many, reduce_sum, sigmoid_many, tanh_many};
+use crate::simd::{Lanes, UNCLAMPED_LIMIT, exp_many, reduce_sum, sigmoid_many, tanh_many};
 
 /// Neurons per lane block: the 8 lanes of [`Lanes`].
 pub(super) const BLOCK: usize = 8;
@@ -34,6 +34,12 @@ pub(super) type Chunk = [f64; BLOCK];
 /// `inf * 0` would be NaN) and `out_slots` output-weight chunks at
 /// `beta[c * out_slots..]` (`d_out` rounded up to [`OUTPUT_GROUP`]). Padding
 /// neurons and outputs have zero weights, bias and beta.
+///
+/// `unclamped_input` is the largest `max_k |x_k|` of an input row for which
+/// every neuron's pre-activation is provably within
+/// [`UNCLAMPED_LIMIT`], so the sigmoid and tanh kernels skip their clamps
+/// for that row (two of the two dozen operations per lane block) and give
+/// the same bits; negative when no row qualifies.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct Packed {
     pub(super) n_inputs: usize,
@@ -45,6 +51,7 @@ pub(super) struct Packed {
     pub(super) biases: Vec<Chunk>,
     pub(super) mask: Vec<Chunk>,
     pub(super) beta: Vec<Chunk>,
+    pub(super) unclamped_input: f64,
 }
 
 impl Packed {
@@ -73,6 +80,7 @@ impl Packed {
         }
         let out_slots = output_weights.n_cols().div_ceil(OUTPUT_GROUP) * OUTPUT_GROUP;
         Packed {
+            unclamped_input: unclamped_input(input_weights, biases),
             n_inputs: input_weights.n_cols(),
             n_outputs: output_weights.n_cols(),
             n_hidden: l,
@@ -86,42 +94,54 @@ impl Packed {
     }
 
     /// The outputs of lane blocks `c0..c0 + K` for input `x` (padding lanes 0).
+    /// Only the last block can hold padding neurons, so only it is masked.
     #[inline(always)]
-    fn hidden_group<S: Lanes, A: Neuron, const K: usize>(
+    fn hidden_group<S: Lanes, A: Neuron, const K: usize, const CLAMP: bool>(
         &self,
         s: S,
         c0: usize,
         x: &[f64],
     ) -> [S::V; K] {
-        let mut h = A::blocks::<S, K>(s, self, c0, x);
+        let mut h = A::blocks::<S, K, CLAMP>(s, self, c0, x);
+        let padded = !self.n_hidden.is_multiple_of(BLOCK);
         for (j, h) in h.iter_mut().enumerate() {
-            *h = s.and(*h, s.load(&self.mask[c0 + j]));
+            if padded && c0 + j + 1 == self.n_chunks {
+                *h = s.and(*h, s.load(&self.mask[c0 + j]));
+            }
         }
         h
     }
 
+    /// Whether input `x` is within `unclamped_input` (NaN is not), so its
+    /// activations may skip their clamps, which leaves the bits as they are.
+    #[inline(always)]
+    fn unclamped(&self, x: &[f64]) -> bool {
+        let limit = self.unclamped_input;
+        limit >= 0.0 && x.iter().all(|v| v.abs() <= limit)
+    }
+
     /// Calls `f(c0, h)` for the lane blocks of input `x` in order, in groups
     /// of [`GROUP`] computed side by side, then what is left in a group of 2
-    /// and one of 1.
+    /// and one of 1, `f` a [`HiddenSink`].
     #[inline(always)]
-    fn for_hidden_groups<S: Lanes, A: Neuron>(
+    fn for_hidden_groups<S: Lanes, A: Neuron, const CLAMP: bool>(
         &self,
         s: S,
         x: &[f64],
-        mut f: impl FnMut(usize, &[S::V]),
+        f: &mut impl HiddenSink<S>,
     ) {
         let nc = self.n_chunks;
         let mut c = 0;
         while c + GROUP <= nc {
-            f(c, &self.hidden_group::<S, A, GROUP>(s, c, x));
+            f.take(s, c, &self.hidden_group::<S, A, GROUP, CLAMP>(s, c, x));
             c += GROUP;
         }
         if c + 2 <= nc {
-            f(c, &self.hidden_group::<S, A, 2>(s, c, x));
+            f.take(s, c, &self.hidden_group::<S, A, 2, CLAMP>(s, c, x));
             c += 2;
         }
         if c < nc {
-            f(c, &self.hidden_group::<S, A, 1>(s, c, x));
+            f.take(s, c, &self.hidden_group::<S, A, 1, CLAMP>(s, c, x));
         }
     }
 
@@ -151,16 +171,30 @@ impl Packed {
     /// not depend on the backend.
     #[inline(always)]
     fn predict_one<S: Lanes, A: Neuron>(&self, s: S, x: &[f64], out: &mut [f64]) {
+        if self.unclamped(x) {
+            self.predict_one_as::<S, A, false>(s, x, out);
+        } else {
+            self.predict_one_as::<S, A, true>(s, x, out);
+        }
+    }
+
+    #[inline(always)]
+    fn predict_one_as<S: Lanes, A: Neuron, const CLAMP: bool>(
+        &self,
+        s: S,
+        x: &[f64],
+        out: &mut [f64],
+    ) {
         let m = out.len().min(self.n_outputs);
         for g in (0..m).step_by(OUTPUT_GROUP) {
-            let mut acc = [s.splat(0.0); OUTPUT_GROUP];
-            self.for_hidden_groups::<S, A>(s, x, |c0, h| {
-                for (j, h) in h.iter().enumerate() {
-                    self.accumulate(s, &mut acc, *h, c0 + j, g);
-                }
-            });
+            let mut sink = Accumulate {
+                packed: self,
+                acc: [s.splat(0.0); OUTPUT_GROUP],
+                g,
+            };
+            self.for_hidden_groups::<S, A, CLAMP>(s, x, &mut sink);
             let gm = (m - g).min(OUTPUT_GROUP);
-            for (o, a) in out[g..g + gm].iter_mut().zip(acc) {
+            for (o, a) in out[g..g + gm].iter_mut().zip(sink.acc) {
                 *o = reduce_sum(s, a);
             }
         }
@@ -179,11 +213,55 @@ impl Packed {
     ) {
         let rows = inputs.chunks_exact(self.n_inputs.max(1));
         for (x, o) in rows.zip(out.chunks_exact_mut(width.max(1))) {
-            self.for_hidden_groups::<S, A>(s, x, |c0, h| {
-                for (j, h) in h.iter().enumerate() {
-                    s.store(*h, &mut o[c0 + j]);
-                }
-            });
+            if self.unclamped(x) {
+                self.hidden_row::<S, A, false>(s, x, o);
+            } else {
+                self.hidden_row::<S, A, true>(s, x, o);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn hidden_row<S: Lanes, A: Neuron, const CLAMP: bool>(&self, s: S, x: &[f64], o: &mut [Chunk]) {
+        self.for_hidden_groups::<S, A, CLAMP>(s, x, &mut Store(o));
+    }
+}
+
+/// What a kernel does with each group of hidden outputs from
+/// [`Packed::for_hidden_groups`]: a trait whose method is `inline(always)`
+/// rather than a closure, which the compiler may leave out of line once
+/// a kernel holds several copies of it (one per activation and clamp), and
+/// outside the kernel's target features every vector operation in it is
+/// then a call (single queries ran 2.5x slower so).
+trait HiddenSink<S: Lanes> {
+    /// Lane blocks `c0..c0 + h.len()` of the hidden layer are `h`.
+    fn take(&mut self, s: S, c0: usize, h: &[S::V]);
+}
+
+/// `acc += h_c beta_c` for outputs `g..g + OUTPUT_GROUP`.
+struct Accumulate<'a, S: Lanes> {
+    packed: &'a Packed,
+    acc: [S::V; OUTPUT_GROUP],
+    g: usize,
+}
+
+impl<S: Lanes> HiddenSink<S> for Accumulate<'_, S> {
+    #[inline(always)]
+    fn take(&mut self, s: S, c0: usize, h: &[S::V]) {
+        for (j, h) in h.iter().enumerate() {
+            self.packed.accumulate(s, &mut self.acc, *h, c0 + j, self.g);
+        }
+    }
+}
+
+/// The hidden outputs into a row of chunks.
+struct Store<'a>(&'a mut [Chunk]);
+
+impl<S: Lanes> HiddenSink<S> for Store<'_> {
+    #[inline(always)]
+    fn take(&mut self, s: S, c0: usize, h: &[S::V]) {
+        for (j, h) in h.iter().enumerate() {
+            s.store(*h, &mut self.0[c0 + j]);
         }
     }
 }
@@ -192,8 +270,34 @@ impl Packed {
 /// one activation with no branch inside its loops.
 pub(super) trait Neuron {
     /// The outputs of lane blocks `c0..c0 + K` of `p` for input `x`, padding
-    /// lanes included (masked by the caller).
-    fn blocks<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f64]) -> [S::V; K];
+    /// lanes included (masked by the caller); `CLAMP` false only for inputs
+    /// within `p.unclamped_input`.
+    fn blocks<S: Lanes, const K: usize, const CLAMP: bool>(
+        s: S,
+        p: &Packed,
+        c0: usize,
+        x: &[f64],
+    ) -> [S::V; K];
+}
+
+/// The largest `X` such that `|b_i| + X sum_k |w_ik| <= UNCLAMPED_LIMIT / 2`
+/// for every neuron `i`: a bound on `|b_i + sum_k w_ik x_k|` for
+/// `max_k |x_k| <= X` with a factor of 2 to spare for its rounding (-1
+/// when no `X` qualifies, so no row skips the clamps).
+fn unclamped_input(input_weights: &RowMatrix, biases: &[f64]) -> f64 {
+    let half = UNCLAMPED_LIMIT / 2.0;
+    let mut limit = f64::INFINITY;
+    for (w, b) in input_weights.rows().zip(biases) {
+        let sum: f64 = w.iter().map(|w| w.abs()).sum();
+        let room = half - b.abs();
+        if room.is_nan() || room < 0.0 || sum.is_nan() {
+            return -1.0;
+        }
+        if sum > 0.0 {
+            limit = limit.min(room / sum);
+        }
+    }
+    limit
 }
 
 pub(super) struct SigmoidNeuron;
@@ -220,22 +324,38 @@ fn pre_activation<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f6
 
 impl Neuron for SigmoidNeuron {
     #[inline(always)]
-    fn blocks<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f64]) -> [S::V; K] {
-        sigmoid_many(s, pre_activation(s, p, c0, x))
+    fn blocks<S: Lanes, const K: usize, const CLAMP: bool>(
+        s: S,
+        p: &Packed,
+        c0: usize,
+        x: &[f64],
+    ) -> [S::V; K] {
+        sigmoid_many::<S, K, CLAMP>(s, pre_activation(s, p, c0, x))
     }
 }
 
 impl Neuron for TanhNeuron {
     #[inline(always)]
-    fn blocks<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f64]) -> [S::V; K] {
-        tanh_many(s, pre_activation(s, p, c0, x))
+    fn blocks<S: Lanes, const K: usize, const CLAMP: bool>(
+        s: S,
+        p: &Packed,
+        c0: usize,
+        x: &[f64],
+    ) -> [S::V; K] {
+        tanh_many::<S, K, CLAMP>(s, pre_activation(s, p, c0, x))
     }
 }
 
 impl Neuron for RbfNeuron {
-    /// `exp(-gamma_i |x - c_i|^2)`.
+    /// `exp(-gamma_i |x - c_i|^2)`, always clamped: `exp_many`'s clamp
+    /// bounds the squared distance, which the inputs' size does not.
     #[inline(always)]
-    fn blocks<S: Lanes, const K: usize>(s: S, p: &Packed, c0: usize, x: &[f64]) -> [S::V; K] {
+    fn blocks<S: Lanes, const K: usize, const CLAMP: bool>(
+        s: S,
+        p: &Packed,
+        c0: usize,
+        x: &[f64],
+    ) -> [S::V; K] {
         let d = p.n_inputs;
         let mut q = [s.splat(0.0); K];
         for (k, &xk) in x.iter().enumerate().take(d) {
