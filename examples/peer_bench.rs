@@ -82,6 +82,18 @@ enum Command {
         #[arg(long, default_value_t = 50)]
         query_passes: usize,
     },
+    /// Only the two ELM fit rows of `run` (default solve and hpelm's
+    /// normal equations), on both thread counts, alternating: a check of
+    /// the ELM fit times in seconds instead of the whole run's minutes.
+    Elm {
+        #[arg(long)]
+        train: PathBuf,
+        #[arg(long, default_value_t = 15)]
+        repeats: usize,
+        /// Sleep this long before each fit (idle workers fall asleep).
+        #[arg(long, default_value_t = 0)]
+        gap_ms: u64,
+    },
 }
 
 #[derive(Serialize)]
@@ -356,6 +368,58 @@ fn run(
     Ok(())
 }
 
+/// The ELM rows of [`run`] alone, with the same hyperparameters, seeds and
+/// untimed first fits, each on rayon's global pool and on a pool of one
+/// thread; the four series alternate fit by fit, so a slow phase of a
+/// shared machine falls on all of them. With `gap_ms` the process sleeps
+/// that long before each fit, long enough for idle workers to go to sleep,
+/// so the difference to a run without it is what waking them costs.
+fn elm_only(train: &Path, repeats: usize, gap_ms: u64) -> Result<()> {
+    let (train_in, train_out) = load(train)?;
+    let hpelm_norm = 50.0 * f64::EPSILON;
+    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let solves = [("elm", 0.0), ("elm_normal_equations", hpelm_norm)];
+    let fit = |ridge: f64, r: usize| {
+        ElmParams::new(45)
+            .ridge(ridge)
+            .seed(r as u64)
+            .check()
+            .and_then(|p| p.fit(&train_in, &train_out))
+    };
+    for (_, ridge) in solves {
+        fit(ridge, 0)?;
+        one.install(|| fit(ridge, 0))?;
+    }
+    let mut runs = vec![Vec::new(); 2 * solves.len()];
+    for r in 0..repeats.max(1) {
+        for (i, (_, ridge)) in solves.iter().enumerate() {
+            for (t, runs) in runs[2 * i..2 * i + 2].iter_mut().enumerate() {
+                std::thread::sleep(std::time::Duration::from_millis(gap_ms));
+                let (times, m) = if t == 0 {
+                    time_runs(1, |_| fit(*ridge, r))
+                } else {
+                    one.install(|| time_runs(1, |_| fit(*ridge, r)))
+                };
+                m?;
+                runs.extend(times);
+            }
+        }
+    }
+    for (i, (name, _)) in solves.iter().enumerate() {
+        for (t, threads) in [rayon::current_num_threads(), 1].iter().enumerate() {
+            let v = &runs[2 * i + t];
+            let min = v.iter().copied().fold(f64::INFINITY, f64::min);
+            println!(
+                "{name:22} {threads} thread(s): fit median {:.3} ms, fastest {:.3} ms ({} fits, {gap_ms} ms before each)",
+                median(v) * 1e3,
+                min * 1e3,
+                v.len()
+            );
+        }
+    }
+    Ok(())
+}
+
 /// `[a | b]` row by row.
 fn hstack(a: &RowMatrix, b: &RowMatrix) -> RowMatrix {
     let d = a.n_cols() + b.n_cols();
@@ -393,5 +457,10 @@ fn main() -> Result<()> {
             accuracy_seeds,
             query_passes,
         ),
+        Command::Elm {
+            train,
+            repeats,
+            gap_ms,
+        } => elm_only(&train, repeats, gap_ms),
     }
 }
