@@ -267,17 +267,40 @@ fn the_study_writes_its_table_targets_and_figures() {
     );
     let n_traj = v["trajectories"].as_array().unwrap().len();
     for r in v["rows"].as_array().unwrap() {
-        let e = r["rmse_true_mm"].as_array().unwrap();
-        assert_eq!(e.len(), n_traj);
-        assert!(e.iter().all(|x| x.as_f64().unwrap().is_finite()));
+        for metric in ["rmse_true_mm", "rmse_reading_mm"] {
+            let e = r[metric].as_array().unwrap();
+            assert_eq!(e.len(), n_traj, "{metric}");
+            assert!(
+                e.iter().all(|x| x.as_f64().unwrap().is_finite()),
+                "{metric}"
+            );
+        }
     }
+    // The default robot's tracker has a session bias and a field
+    // distortion: a model exact in its frame leaves the true tip off.
+    let offset = v["tracker_offset_mm"].as_array().unwrap();
+    assert_eq!(offset.len(), n_traj);
+    assert!(
+        offset.iter().all(|x| x.as_f64().unwrap() > 0.1),
+        "{offset:?}"
+    );
+    assert!(
+        v["targets"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|t| t["what"].as_str().unwrap().ends_with("tracker's frame")),
+        "{v}"
+    );
     for t in v["targets"].as_array().unwrap() {
         let (ratio, limit) = (t["ratio"].as_f64().unwrap(), t["limit"].as_f64().unwrap());
         assert_eq!(t["met"].as_bool().unwrap(), ratio <= limit, "{t}");
     }
     let md = std::fs::read_to_string(out.join("hysteresis.md")).unwrap();
     assert!(
-        md.contains("| target |") && md.contains("figure-eight"),
+        md.contains("| target |")
+            && md.contains("figure-eight")
+            && md.contains("(the tracker's systematic error)"),
         "{md}"
     );
     for f in [

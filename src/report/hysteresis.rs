@@ -82,7 +82,33 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
             m.push('\n');
         }
     }
-    let _ = writeln!(m, "\nTargets (issue 18), open loop:\n");
+    let _ = write!(
+        m,
+        "\nThe same runs open loop, RMSE of the tracker's noise-free reading (the true tip plus the session's bias and the field's distortion: the frame the learners are trained in, without the jitter), mm; the first row is that systematic error itself along each reference, the true-tip RMSE of a model exact in the tracker's frame:\n\n| learner | data | history |"
+    );
+    for t in &s.trajectories {
+        let _ = write!(m, " {} |", t.label);
+    }
+    let _ = write!(m, "\n|---|---|---|");
+    for _ in &s.trajectories {
+        let _ = write!(m, "---|");
+    }
+    let _ = write!(m, "\n| (the tracker's systematic error) | | |");
+    for v in &s.tracker_offset_mm {
+        let _ = write!(m, " {v:.2} |");
+    }
+    m.push('\n');
+    for r in s.rows.iter().filter(|r| !r.closed_loop) {
+        let _ = write!(m, "| {} | {} | {} |", r.learner, r.data, r.history);
+        for v in &r.rmse_reading_mm {
+            let _ = write!(m, " {v:.2} |");
+        }
+        m.push('\n');
+    }
+    let _ = writeln!(
+        m,
+        "\nTargets (issue 18), open loop (the rows ending \"tracker's frame\" take the reading's RMSE, informative):\n"
+    );
     let _ = writeln!(
         m,
         "| target | measured ratio | limit | |\n|---|---|---|---|"

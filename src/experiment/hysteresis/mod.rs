@@ -22,6 +22,10 @@
 //!
 //! Scored: the true-tip RMSE of [`track_with_history`] on each of
 //! [`StudyConfig::trajectories`], open loop and with the PI correction.
+//! Also, open loop, the RMSE of the tracker's noise-free reading
+//! ([`reading_rmse_mm`]): the learners are trained on the tracker's
+//! readings, and its systematic error ([`tracker_offset_mm`]) is part of
+//! every true-tip figure, the same for every learner and either direction.
 //! Besides, the robot's own hysteresis loop over a reversal, per effect.
 
 pub mod select;
@@ -255,6 +259,11 @@ pub struct StudyRow {
     pub rmse_true_mm: Vec<f64>,
     /// Measured-tip RMSE per trajectory, mm.
     pub rmse_mm: Vec<f64>,
+    /// RMSE per trajectory of the tracker's noise-free reading (the true tip
+    /// plus the session's bias and the field's distortion) against the
+    /// reference, mm: the error in the frame the learners are trained and
+    /// tracked in, without the jitter ([`reading_rmse_mm`]).
+    pub rmse_reading_mm: Vec<f64>,
 }
 
 impl From<DatasetError> for StudyError {
@@ -318,6 +327,11 @@ pub struct HysteresisStudy {
     /// Whether the both-ways rows hold the paper's rows too.
     pub paper_in_both_ways: bool,
     pub trajectories: Vec<StudyTrajectory>,
+    /// Per trajectory, the RMS of the tracker's systematic error (session
+    /// bias and field distortion) along the reference, mm
+    /// ([`tracker_offset_mm`]): how far from the reference the true tip of
+    /// a model that is exact in the tracker's frame stays.
+    pub tracker_offset_mm: Vec<f64>,
     pub rows: Vec<StudyRow>,
     pub targets: Vec<TargetCheck>,
     pub loops: Vec<HysteresisLoop>,
@@ -553,6 +567,51 @@ pub fn hysteresis_loops(robot: &RobotModel) -> Result<Vec<HysteresisLoop>, Study
     Ok(out)
 }
 
+/// What the tracker of a session with bias `bias_mm` reads, without its
+/// jitter, for a tip truly at `tip_mm`: the tip plus the field's distortion
+/// there plus the bias (as `robot::step` measures it before the jitter).
+fn reading_mm(robot: &RobotModel, bias_mm: [f64; 3], tip_mm: [f64; 3]) -> [f64; 3] {
+    let d = robot.distortion_mm(tip_mm);
+    std::array::from_fn(|a| tip_mm[a] + d[a] + bias_mm[a])
+}
+
+/// RMSE of the noise-free reading of the true tips `true_mm` against
+/// `reference_mm`, mm. The learners are trained on the tracker's readings
+/// and track its frame: a model exact in that frame scores 0 here and
+/// [`tracker_offset_mm`] in true-tip RMSE.
+pub fn reading_rmse_mm(
+    robot: &RobotModel,
+    bias_mm: [f64; 3],
+    reference_mm: &[[f64; 3]],
+    true_mm: &[[f64; 3]],
+) -> f64 {
+    let sq: f64 = reference_mm
+        .iter()
+        .zip(true_mm)
+        .map(|(r, t)| {
+            let m = reading_mm(robot, bias_mm, *t);
+            (0..3).map(|a| (m[a] - r[a]).powi(2)).sum::<f64>()
+        })
+        .sum();
+    (sq / reference_mm.len().max(1) as f64).sqrt()
+}
+
+/// RMS along `reference_mm` of the tracker's systematic error (bias plus
+/// distortion at the reference), mm: the true-tip RMSE of a model whose
+/// readings follow the reference exactly (the distortion taken at the
+/// reference rather than at the true tip it leaves, a smooth field over
+/// the millimetres between them).
+pub fn tracker_offset_mm(robot: &RobotModel, bias_mm: [f64; 3], reference_mm: &[[f64; 3]]) -> f64 {
+    let sq: f64 = reference_mm
+        .iter()
+        .map(|r| {
+            let m = reading_mm(robot, bias_mm, *r);
+            (0..3).map(|a| (m[a] - r[a]).powi(2)).sum::<f64>()
+        })
+        .sum();
+    (sq / reference_mm.len().max(1) as f64).sqrt()
+}
+
 fn min(v: impl Iterator<Item = f64>) -> f64 {
     v.fold(f64::INFINITY, f64::min)
 }
@@ -574,53 +633,65 @@ fn targets(
         met: ratio <= limit,
     };
     let mut out = Vec::new();
-    for &l in learners {
-        for h in open.iter().filter(|r| r.learner == l && r.with_history()) {
-            for (ccw, cw, speed) in [
-                ("circle", "circle-cw", "paper speed"),
-                ("circle-fast", "circle-cw-fast", "twice the speed"),
-            ] {
-                if let (Some(a), Some(b)) = (at(ccw), at(cw)) {
-                    let (x, y) = (h.rmse_true_mm[a], h.rmse_true_mm[b]);
+    // The targets on the true tip, then the same ratios on the
+    // tracker's noise-free reading, the frame the learners are trained in
+    // (informative: the true tip adds the tracker's own systematic error,
+    // which no learner trained on its readings can see).
+    type Metric = fn(&StudyRow) -> &[f64];
+    let frames: [(&str, Metric); 2] = [
+        ("", |r| &r.rmse_true_mm),
+        (", tracker's frame", |r| &r.rmse_reading_mm),
+    ];
+    for (frame, get) in frames {
+        for &l in learners {
+            for h in open.iter().filter(|r| r.learner == l && r.with_history()) {
+                for (ccw, cw, speed) in [
+                    ("circle", "circle-cw", "paper speed"),
+                    ("circle-fast", "circle-cw-fast", "twice the speed"),
+                ] {
+                    if let (Some(a), Some(b)) = (at(ccw), at(cw)) {
+                        let (x, y) = (get(h)[a], get(h)[b]);
+                        out.push(check(
+                            format!(
+                                "{l} history {}: worse / better circle direction, {speed}{frame}",
+                                h.history
+                            ),
+                            x.max(y) / x.min(y),
+                            1.3,
+                        ));
+                    }
+                }
+                if let (Some(c), Some(s)) = (
+                    at("circle"),
+                    open.iter().find(|r| r.learner == l && r.static_paper()),
+                ) {
                     out.push(check(
                         format!(
-                            "{l} history {}: worse / better circle direction, {speed}",
+                            "{l} history {} / static (paper data), paper's circle{frame}",
                             h.history
                         ),
-                        x.max(y) / x.min(y),
-                        1.3,
+                        get(h)[c] / get(s)[c],
+                        1.1,
                     ));
                 }
-            }
-            if let (Some(c), Some(s)) = (
-                at("circle"),
-                open.iter().find(|r| r.learner == l && r.static_paper()),
-            ) {
-                out.push(check(
-                    format!(
-                        "{l} history {} / static (paper data), paper's circle",
-                        h.history
-                    ),
-                    h.rmse_true_mm[c] / s.rmse_true_mm[c],
-                    1.1,
-                ));
-            }
-            // The same comparison against the static model of the same
-            // rows: what the history adds to the data it was trained on,
-            // apart from what the paper's one-way data gives its circle.
-            if let (Some(c), Some(s)) = (
-                at("circle"),
-                open.iter()
-                    .find(|r| r.learner == l && !r.static_paper() && !r.with_history()),
-            ) {
-                out.push(check(
-                    format!(
-                        "{l} history {} / static (same both-ways data), paper's circle",
-                        h.history
-                    ),
-                    h.rmse_true_mm[c] / s.rmse_true_mm[c],
-                    1.1,
-                ));
+                // The same comparison against the static model of the same
+                // rows: what the history adds to the data it was trained on,
+                // apart from what the paper's one-way data gives its circle.
+                if let (true, Some(c), Some(s)) = (
+                    frame.is_empty(),
+                    at("circle"),
+                    open.iter()
+                        .find(|r| r.learner == l && !r.static_paper() && !r.with_history()),
+                ) {
+                    out.push(check(
+                        format!(
+                            "{l} history {} / static (same both-ways data), paper's circle",
+                            h.history
+                        ),
+                        get(h)[c] / get(s)[c],
+                        1.1,
+                    ));
+                }
             }
         }
     }
@@ -745,6 +816,13 @@ pub fn hysteresis_study(
             })
         })
         .collect::<Result<_, _>>()?;
+    // The tracker session every run starts (`track_with_history` seeds
+    // the robot's state with the study's seed): its bias.
+    let bias_mm = RobotState::new(robot, cfg.seed).tracker_bias_mm();
+    let tracker_offset: Vec<f64> = results[..nt]
+        .iter()
+        .map(|r| tracker_offset_mm(robot, bias_mm, &r.reference_mm))
+        .collect();
     let mut rows = Vec::new();
     let mut reversal_runs = Vec::new();
     for (m, f) in models.iter().enumerate() {
@@ -760,6 +838,10 @@ pub fn hysteresis_study(
                 closed_loop: closed,
                 rmse_true_mm: res.iter().map(|r| r.rmse_true_mm).collect(),
                 rmse_mm: res.iter().map(|r| r.rmse_mm).collect(),
+                rmse_reading_mm: res
+                    .iter()
+                    .map(|r| reading_rmse_mm(robot, bias_mm, &r.reference_mm, &r.true_mm))
+                    .collect(),
             });
             if !closed {
                 for (t, r) in cfg.trajectories.iter().zip(res).filter(|(t, _)| t.reversal) {
@@ -783,6 +865,7 @@ pub fn hysteresis_study(
         paper_in_both_ways: cfg.paper_in_both_ways,
         targets: targets(&rows, &cfg.trajectories, &learners),
         trajectories: cfg.trajectories.clone(),
+        tracker_offset_mm: tracker_offset,
         rows,
         loops: hysteresis_loops(robot)?,
         reversal_runs,
@@ -812,6 +895,9 @@ mod tests {
             closed_loop: false,
             rmse_true_mm: v.to_vec(),
             rmse_mm: v.to_vec(),
+            // The reading's frame: a fixed 0.5 mm less, so a ratio taken
+            // on the wrong metric shows.
+            rmse_reading_mm: v.iter().map(|x| x - 0.5).collect(),
         }
     }
 
@@ -834,15 +920,19 @@ mod tests {
             ),
         ];
         let c = targets(&rows, &t, &["KNNR"]);
-        assert_eq!(c.len(), 5, "{c:?}");
+        assert_eq!(c.len(), 7, "{c:?}");
         assert!((c[0].ratio - 2.0 / 1.7).abs() < 1e-12 && c[0].met);
         assert!((c[1].ratio - 1.7 / 1.6).abs() < 1e-12 && c[1].met);
         // Against the static model of the same (both-ways) rows.
         assert!((c[2].ratio - 1.7 / 3.0).abs() < 1e-12 && c[2].met);
         assert!(c[2].what.contains("same both-ways"), "{}", c[2].what);
-        // Lines: best static is 4.0 (both-ways data), not 5.0.
-        assert!((c[3].ratio - 0.5).abs() < 1e-12 && c[3].met);
-        assert!((c[4].ratio - 0.65).abs() < 1e-12 && !c[4].met);
+        // The same two ratios on the tracker's noise-free reading.
+        assert!((c[3].ratio - 1.5 / 1.2).abs() < 1e-12 && c[3].met);
+        assert!(c[3].what.ends_with("tracker's frame"), "{}", c[3].what);
+        assert!((c[4].ratio - 1.2 / 1.1).abs() < 1e-12 && c[4].met);
+        // Lines: best static is 4.0 (both-ways data), not 5.0; true tip.
+        assert!((c[5].ratio - 0.5).abs() < 1e-12 && c[5].met);
+        assert!((c[6].ratio - 0.65).abs() < 1e-12 && !c[6].met);
     }
 
     #[test]
@@ -857,6 +947,52 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("lwr") && e.contains("gmr, knn, elm"), "{e}");
+    }
+
+    /// A tip exactly on the reference reads off by the tracker's offset,
+    /// and a tip off the reference by exactly that offset reads on it; with
+    /// the tracker's effects off the reading is the true tip.
+    #[test]
+    fn the_reading_is_the_true_tip_plus_the_trackers_systematic_error() {
+        let robot = RobotModel::new(crate::robot::RobotParams::default()).unwrap();
+        let bias = RobotState::new(&robot, 1).tracker_bias_mm();
+        assert!(bias.iter().any(|b| b.abs() > 0.01), "{bias:?}");
+        let reference: Vec<[f64; 3]> = (0..40)
+            .map(|i| {
+                let a = i as f64 * 0.157;
+                [45.0, 30.0 * a.cos(), 30.0 * a.sin()]
+            })
+            .collect();
+        let offset = tracker_offset_mm(&robot, bias, &reference);
+        assert!(offset > 0.1, "{offset}");
+        let on = reading_rmse_mm(&robot, bias, &reference, &reference);
+        assert!((on - offset).abs() < 1e-12, "{on} {offset}");
+        // Shifted against the systematic error seen at the reference: the
+        // reading lands within the distortion's change over that shift.
+        let shifted: Vec<[f64; 3]> = reference
+            .iter()
+            .map(|r| {
+                let m = reading_mm(&robot, bias, *r);
+                std::array::from_fn(|a| 2.0 * r[a] - m[a])
+            })
+            .collect();
+        let off = reading_rmse_mm(&robot, bias, &reference, &shifted);
+        assert!(off < 0.2 * offset, "{off} against {offset}");
+        let mut fx = robot.effects();
+        fx.set("tracker_noise", false).unwrap();
+        fx.set("tracker_distortion", false).unwrap();
+        let ideal = robot.with_effects(fx).unwrap();
+        let zero = RobotState::new(&ideal, 1).tracker_bias_mm();
+        assert_eq!(zero, [0.0; 3]);
+        assert_eq!(tracker_offset_mm(&ideal, zero, &reference), 0.0);
+        assert_eq!(reading_rmse_mm(&ideal, zero, &reference, &shifted), {
+            let sq: f64 = reference
+                .iter()
+                .zip(&shifted)
+                .map(|(r, t)| (0..3).map(|a| (r[a] - t[a]).powi(2)).sum::<f64>())
+                .sum();
+            (sq / reference.len() as f64).sqrt()
+        });
     }
 
     #[test]
