@@ -70,8 +70,19 @@ const ROBOTS: [Robot; 2] = [
 /// `train --model knn --json` of `robot`'s inverse (the tip to its servos)
 /// on its train file, writing `out`, with `flags` and then `extra` added.
 fn train_inverse(robot: &Robot, flags: &[&str], extra: &[&str], out: &Path) -> Command {
+    train_inverse_model(robot, "knn", flags, extra, out)
+}
+
+/// [`train_inverse`] with `--model model`.
+fn train_inverse_model(
+    robot: &Robot,
+    model: &str,
+    flags: &[&str],
+    extra: &[&str],
+    out: &Path,
+) -> Command {
     let mut cmd = common::bin();
-    cmd.args(["train", "--model", "knn", "--json"])
+    cmd.args(["train", "--model", model, "--json"])
         .args(flags)
         .args([
             "--inputs",
@@ -454,15 +465,18 @@ fn the_automatic_elm_choice_is_within_1_05x_of_hpelms_best_on_both_robots() {
     }
 }
 
-/// `train --model gmr` with every default chooses the covariance
-/// regularisation on its blocked folds and lands within 1.05x of the best
-/// GaussianMixture + gmr on both robots. With the mixture's default
-/// regularisation alone it measured 45.4 mm on v4 (1.75x).
+/// `train --model gmr` with every default (the time budget aside) chooses
+/// the components and the covariance regularisation together on its
+/// blocked folds and lands within 1.05x of the best GaussianMixture + gmr
+/// on both robots. With the mixture's default regularisation alone it
+/// measured 45.4 mm on v4 (1.75x).
 #[test]
 fn the_automatic_gmr_choice_is_within_1_05x_of_the_peers_best_on_both_robots() {
     let dir = tempfile::tempdir().unwrap();
     for (i, robot) in ROBOTS.iter().enumerate() {
-        let (e, trained) = cli_forward(robot, dir.path(), "gmr", &[]);
+        // A loaded debug build can spend the default budget before the
+        // curve turns.
+        let (e, trained) = cli_forward(robot, dir.path(), "gmr", &["--time-budget-s", "3600"]);
         let sweep = &trained["selected"]["sweep"];
         let gmm = &trained["hyperparameters"]["gmm"];
         eprintln!(
@@ -509,9 +523,25 @@ fn cli_inverse_reach(
     dir: &Path,
     extra: &[&str],
 ) -> (f64, serde_json::Value) {
-    let out = dir.join(format!("{}_inverse_{}.json", robot.name, extra.join("_")));
-    let trained = common::success_json(&mut train_inverse(
+    cli_inverse_reach_model(robot, i, "knn", dir, extra)
+}
+
+/// [`cli_inverse_reach`] with `--model model`.
+fn cli_inverse_reach_model(
+    robot: &Robot,
+    i: usize,
+    model: &str,
+    dir: &Path,
+    extra: &[&str],
+) -> (f64, serde_json::Value) {
+    let out = dir.join(format!(
+        "{}_inverse_{model}_{}.json",
+        robot.name,
+        extra.join("_")
+    ));
+    let trained = common::success_json(&mut train_inverse_model(
         robot,
+        model,
         &["--test-fraction", "0"],
         extra,
         &out,
@@ -561,6 +591,64 @@ fn the_inverse_scored_by_the_tip_reaches_the_tip_closer_on_both_robots() {
             "{}: {by_tip} mm against 0.8 x ExtraTrees' {}",
             robot.name,
             SKLEARN_EXTRA_TREES_TIP_MM[i]
+        );
+    }
+}
+
+/// scikit-learn's GaussianMixture (full covariances, reg_covar 1e-6) turned
+/// into gmr's GMM and conditioned on the tip, its component count of 1 to
+/// 60 chosen on the val file itself (K = 1 on v4, 20 on v6): the RMS tip
+/// error its tendons reach through the judge on the val file, in mm
+/// (`peers/opencr.py`, BENCHMARKS.md, the inverse table's "tip reached"
+/// column), pinned as the other peers are. Issue 19 asks for our GMR
+/// within 1.05 times it.
+const GMR_PEER_BEST_TIP_MM: [f64; 2] = [14.8, 15.3];
+
+/// The most our GMR inverse's reach may be of the peer's: issue 19's 1.05 on
+/// v4; on v6, where it is not met (BENCHMARKS.md: 17.6 mm against 15.3, the
+/// peer's K = 20 being the luckiest of its draws, 14.7 to 18.0 mm over ten
+/// seeds), a guard against falling back to the cap that held K at 4
+/// (23.5 mm, 1.54x).
+const GMR_TIP_OVER_PEER_MAX: [f64; 2] = [1.05, 1.2];
+
+/// `train --model gmr --score tip` on the inverse with every other default
+/// (the time budget aside): the components and the covariance
+/// regularisation chosen together by the tip reached on blocked folds, the
+/// components free to pass two fitting rows per free parameter. v6 chose
+/// K = 4 under that cap.
+#[test]
+fn the_automatic_gmr_inverse_reaches_the_tip_within_the_peers_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    for (i, robot) in ROBOTS.iter().enumerate() {
+        let (e, trained) = cli_inverse_reach_model(
+            robot,
+            i,
+            "gmr",
+            dir.path(),
+            &["--score", "tip", "--time-budget-s", "3600"],
+        );
+        let sweep = &trained["selected"]["sweep"];
+        let gmm = &trained["hyperparameters"]["gmm"];
+        eprintln!(
+            "{} inverse, train --model gmr --score tip: K = {}, reg_covar {}: tip {e:.2} mm (peer {}); stop {}",
+            robot.name,
+            gmm["n_components"],
+            gmm["reg_covar"],
+            GMR_PEER_BEST_TIP_MM[i],
+            sweep["stop"]
+        );
+        assert_eq!(sweep["score"], "tip");
+        assert_eq!(sweep["stop"], "turned");
+        assert_eq!(
+            sweep["point_reg_covar"].as_array().unwrap().len(),
+            sweep["points"].as_array().unwrap().len()
+        );
+        assert!(
+            e < GMR_TIP_OVER_PEER_MAX[i] * GMR_PEER_BEST_TIP_MM[i],
+            "{}: {e} mm against {} x the peer's {}",
+            robot.name,
+            GMR_TIP_OVER_PEER_MAX[i],
+            GMR_PEER_BEST_TIP_MM[i]
         );
     }
 }

@@ -134,11 +134,13 @@ impl ModelKind {
         }
     }
 
-    /// The value a growing search tries after `last`: GMR in steps of about
-    /// an eighth, KNN a quarter, the ELM doubling.
+    /// The value a growing search tries after `last`: GMR and KNN in steps
+    /// of about a quarter (GMR's curve is a noisy one of EM's local optima,
+    /// and each of its values costs a fit per regularisation and fold), the
+    /// ELM doubling, LWR a half.
     pub fn next_value(self, last: usize) -> usize {
         let step = match self {
-            Self::Gmr => last / 8,
+            Self::Gmr => last / 4,
             Self::Knn => last / 4,
             Self::Elm => last,
             Self::Lwr => last / 2,
@@ -154,7 +156,7 @@ impl ModelKind {
             return None;
         }
         let step = match self {
-            Self::Gmr => first / 9,
+            Self::Gmr => first / 5,
             Self::Knn => first / 5,
             Self::Elm => first - first / 2,
             Self::Lwr => first / 3,
@@ -184,6 +186,26 @@ impl ModelKind {
                 (n_rows.max(1), "the number of fitting rows")
             }
             Self::Lwr => (super::lwr::MAX_K, "the most neighbours a local fit may use"),
+        }
+    }
+
+    /// The largest value a search that also chooses the GMM's covariance
+    /// regularisation by validation may try ([`Search::reg_covar`]), and
+    /// why: for GMR, `d_joint + 1` fitting rows per component, the fewest
+    /// whose sample covariance has full rank, so that the regularisation
+    /// shrinks an estimate rather than being all there is of it; the other
+    /// learners keep [`cap`](Self::cap). Two rows per free parameter bound
+    /// an unregularised full covariance, which BIC counts; added to the
+    /// diagonal, the regularisation lends every component a prior of an
+    /// axis-aligned shape, and validation, not the parameter count, judges
+    /// how much of it the data overrules.
+    pub fn regularised_cap(self, n_rows: usize, d_joint: usize) -> (usize, &'static str) {
+        match self {
+            Self::Gmr => (
+                (n_rows / (d_joint + 1)).max(1),
+                "a component's dimension plus one fitting rows per component",
+            ),
+            _ => self.cap(n_rows, d_joint),
         }
     }
 
@@ -288,6 +310,11 @@ pub struct Sweep {
     /// were tried.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub reg_covar_curve: Vec<RegCovarPoint>,
+    /// GMR with a regularisation grid: the regularisation each point of
+    /// `points` was scored with (the best of the grid at its component
+    /// count), in the same order. Absent otherwise.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub point_reg_covar: Vec<f64>,
     /// Wall time of the whole sweep.
     pub selection_time_s: f64,
 }
@@ -334,8 +361,10 @@ pub struct Search {
     pub lwr: LwrParams,
     /// How the folds handed to [`search`] were drawn, for the report.
     pub validation: Validation,
-    /// GMR: covariance regularisations tried at the chosen component count
-    /// by validation accuracy; empty keeps the mixture's default.
+    /// GMR: covariance regularisations tried at every component count; the
+    /// pair of the highest mean validation score is chosen, and the search
+    /// may grow to [`ModelKind::regularised_cap`]. Empty keeps the
+    /// mixture's default, BIC's choice and [`ModelKind::cap`].
     pub reg_covar: Vec<f64>,
     /// What the candidates are scored by on the validation rows.
     pub score: Score,
@@ -447,7 +476,15 @@ pub fn search(
     if repeats > MAX_REPEATS {
         return Err(ModelError::TooManyRepeats(repeats));
     }
-    let per_value = repeats * folds.len();
+    // GMR with a regularisation grid: every component count is scored at
+    // every regularisation and keeps its best, so the pair is chosen
+    // together by validation (docs/SELECTION.md).
+    let regs: Vec<f64> = if kind == ModelKind::Gmr {
+        plan.reg_covar.clone()
+    } else {
+        Vec::new()
+    };
+    let per_value = repeats * folds.len() * regs.len().max(1);
     if values.len().saturating_mul(per_value) > MAX_SWEEP_FITS {
         return Err(ModelError::TooManyFits {
             values: values.len(),
@@ -466,7 +503,11 @@ pub fn search(
         .map(|f| f.train_inputs.n_rows())
         .min()
         .unwrap_or(0);
-    let cap = kind.cap(n_fit, d_joint);
+    let cap = if regs.is_empty() {
+        kind.cap(n_fit, d_joint)
+    } else {
+        kind.regularised_cap(n_fit, d_joint)
+    };
     let judges: Vec<Judge> = match plan.score {
         Score::Outputs => Vec::new(),
         Score::Tip => folds.iter().map(Judge::fit).collect::<Result<_, _>>()?,
@@ -480,19 +521,25 @@ pub fn search(
             within
         };
     }
-    let mut points = evaluate(
-        kind,
-        &values,
-        repeats,
-        plan.seed,
-        template,
-        (folds, &judges),
-        progress,
-    )?;
+    let run = |values: &[usize]| {
+        evaluate_regs(
+            kind,
+            values,
+            repeats,
+            plan,
+            template,
+            &regs,
+            (folds, &judges),
+            progress,
+        )
+    };
+    // Each point's regularisation curve and chosen regularisation, in the
+    // points' order (empty without a grid).
+    let (mut points, mut curves) = run(&values)?;
     let mut stop = Stop::FixedRange;
     if plan.grow {
         loop {
-            let chosen = choose(kind, plan.score, &points).1;
+            let chosen = choose(kind, plan.score, !regs.is_empty(), &points).1;
             let at = points.iter().position(|p| p.value == chosen).unwrap_or(0);
             // The optimum is inside once EDGE_WINDOW values on each side of
             // the choice were worse, or the grid reaches down to 1.
@@ -533,50 +580,24 @@ pub fn search(
             // stays in increasing order.
             down.reverse();
             let n_down = down.len();
-            let mut new = evaluate(
-                kind,
-                &[down, up].concat(),
-                repeats,
-                plan.seed,
-                template,
-                (folds, &judges),
-                progress,
-            )?;
+            let (mut new, mut new_curves) = run(&[down, up].concat())?;
             let above = new.split_off(n_down);
+            let above_curves = new_curves.split_off(n_down.min(new_curves.len()));
             points.splice(0..0, new);
             points.extend(above);
+            curves.splice(0..0, new_curves);
+            curves.extend(above_curves);
         }
     }
-    let (criterion, best) = choose(kind, plan.score, &points);
+    let (criterion, best) = choose(kind, plan.score, !regs.is_empty(), &points);
     let at = points.iter().position(|p| p.value == best).unwrap_or(0);
     let (at_edge, warning) = edge(kind, &points, at, stop, cap);
     let mut reg_covar_curve = Vec::new();
-    if kind == ModelKind::Gmr && !plan.reg_covar.is_empty() {
-        for &r in &plan.reg_covar {
-            let t = Template {
-                reg_covar: Some(r),
-                ..template
-            };
-            let p = evaluate(kind, &[best], 1, plan.seed, t, (folds, &judges), progress)?;
-            reg_covar_curve.push(RegCovarPoint {
-                reg_covar: r,
-                validation_accuracy_pct: mean(&p[0].validation_accuracy_pct),
-                validation_tip_accuracy_pct: p[0].validation_tip_accuracy_pct.as_deref().map(mean),
-            });
-        }
-        let by = |q: &RegCovarPoint| {
-            q.validation_tip_accuracy_pct
-                .unwrap_or(q.validation_accuracy_pct)
-        };
-        let chosen =
-            reg_covar_curve.iter().fold(
-                reg_covar_curve[0],
-                |b, q| {
-                    if by(q) > by(&b) { *q } else { b }
-                },
-            );
-        template.reg_covar = Some(chosen.reg_covar);
+    if let Some((curve, r)) = curves.get(at) {
+        reg_covar_curve = curve.clone();
+        template.reg_covar = Some(*r);
     }
+    let point_reg_covar = curves.iter().map(|c| c.1).collect();
     let hyperparameters = match template.hyperparameters(kind, best, plan.seed) {
         // The penalty the sweep measured at this size, not a new choice.
         Hyperparameters::Elm(p) => Hyperparameters::Elm(p.ridge(points[at].ridge.unwrap_or(0.0))),
@@ -601,6 +622,7 @@ pub fn search(
             None
         },
         reg_covar_curve,
+        point_reg_covar,
         selection_time_s: start.elapsed().as_secs_f64(),
     })
 }
@@ -672,6 +694,72 @@ fn edge(
     }
     (false, None)
 }
+
+/// The score a point is chosen by: the tip reached when scored by the tip,
+/// else the outputs' accuracy (means over columns, folds and seeds).
+fn point_score(score: Score, p: &SweepPoint) -> f64 {
+    match (score, &p.validation_tip_accuracy_pct) {
+        (Score::Tip, Some(t)) => mean(t),
+        _ => mean(&p.validation_accuracy_pct),
+    }
+}
+
+/// [`evaluate`] at every regularisation of `regs` (GMR), each value keeping
+/// the point of its best (the first of the grid on a tie), with the curve
+/// of every regularisation and the one chosen; `regs` empty evaluates the
+/// template as it is and returns no curves.
+#[allow(clippy::too_many_arguments)]
+fn evaluate_regs(
+    kind: ModelKind,
+    values: &[usize],
+    repeats: usize,
+    plan: &Search,
+    template: Template,
+    regs: &[f64],
+    data: (&[SweepData<'_>], &[Judge]),
+    progress: &dyn SearchProgress,
+) -> Result<RegPoints, ModelError> {
+    if regs.is_empty() {
+        let points = evaluate(kind, values, repeats, plan.seed, template, data, progress)?;
+        return Ok((points, Vec::new()));
+    }
+    let per_reg: Vec<Vec<SweepPoint>> = regs
+        .iter()
+        .map(|&r| {
+            let t = Template {
+                reg_covar: Some(r),
+                ..template
+            };
+            evaluate(kind, values, repeats, plan.seed, t, data, progress)
+        })
+        .collect::<Result<_, _>>()?;
+    let mut points = Vec::with_capacity(values.len());
+    let mut curves = Vec::with_capacity(values.len());
+    for i in 0..values.len() {
+        let curve: Vec<RegCovarPoint> = regs
+            .iter()
+            .zip(&per_reg)
+            .map(|(&r, p)| RegCovarPoint {
+                reg_covar: r,
+                validation_accuracy_pct: mean(&p[i].validation_accuracy_pct),
+                validation_tip_accuracy_pct: p[i].validation_tip_accuracy_pct.as_deref().map(mean),
+            })
+            .collect();
+        let j = (1..regs.len()).fold(0, |b, j| {
+            if point_score(plan.score, &per_reg[j][i]) > point_score(plan.score, &per_reg[b][i]) {
+                j
+            } else {
+                b
+            }
+        });
+        points.push(per_reg[j][i].clone());
+        curves.push((curve, regs[j]));
+    }
+    Ok((points, curves))
+}
+
+/// Points, and for each its regularisation curve and chosen regularisation.
+type RegPoints = (Vec<SweepPoint>, Vec<(Vec<RegCovarPoint>, f64)>);
 
 /// Fits every value of `values` on every fold (ELM: `repeats` seeds each) in
 /// parallel and summarises each value.
@@ -747,12 +835,33 @@ fn evaluate(
         .collect())
 }
 
-fn choose(kind: ModelKind, score: Score, points: &[SweepPoint]) -> (&'static str, usize) {
-    let val = |p: &SweepPoint| match (score, &p.validation_tip_accuracy_pct) {
-        (Score::Tip, Some(t)) => mean(t),
-        _ => mean(&p.validation_accuracy_pct),
-    };
+/// The value chosen among `points` and the criterion's name; `regularised`:
+/// GMR's points were each scored at their best covariance regularisation.
+fn choose(
+    kind: ModelKind,
+    score: Score,
+    regularised: bool,
+    points: &[SweepPoint],
+) -> (&'static str, usize) {
+    let val = |p: &SweepPoint| point_score(score, p);
     match (kind, score) {
+        // The regularisation changes the capacity of every component that
+        // BIC counts alike: the pair is judged by validation.
+        (ModelKind::Gmr, _) if regularised => {
+            let p = points
+                .iter()
+                .max_by(|a, b| val(a).total_cmp(&val(b)).then(b.value.cmp(&a.value)))
+                .expect("non-empty sweep");
+            let criterion = match score {
+                Score::Outputs => {
+                    "highest mean validation accuracy over the components and the covariance regularisation"
+                }
+                Score::Tip => {
+                    "highest mean accuracy of the tip reached over the components and the covariance regularisation"
+                }
+            };
+            (criterion, p.value)
+        }
         // BIC judges the joint density, not the tip the conditional mean
         // reaches: scored by the tip, the component count is chosen as k is.
         (ModelKind::Gmr, Score::Tip) => {
