@@ -34,39 +34,116 @@ fn mixture_of_20(n: usize, seed: u64) -> (RowMatrix, RowMatrix) {
 }
 
 fn gmr_search(values: Vec<usize>, grow: bool) -> tendon_ik::learn::select::Sweep {
-    let (x, y) = mixture_of_20(2000, 5);
+    gmr_search_on(2000, values, grow, GMR_REG_COVAR_GRID.to_vec())
+}
+
+/// The GMR search on `n` rows of the 20-component mixture, with the
+/// regularisations `regs` (empty: BIC chooses, under the plain cap).
+fn gmr_search_on(
+    n: usize,
+    values: Vec<usize>,
+    grow: bool,
+    regs: Vec<f64>,
+) -> tendon_ik::learn::select::Sweep {
+    let (x, y) = mixture_of_20(n, 5);
     let split = ValidationSplit::new(&x, &y, 1);
     let (ic, oc) = (columns(&["a"]), columns(&["b"]));
     let mut plan = Search::wide(ModelKind::Gmr, 3);
     plan.values = values;
     plan.grow = grow;
+    plan.reg_covar = regs;
     search(ModelKind::Gmr, &plan, &[split.data(&ic, &oc)], &|| {}).unwrap()
 }
 
+/// BIC's search (no regularisation grid), the density's criterion: on a
+/// mixture of 20 components it grows past the starting grid's 15.
 #[test]
 fn the_gmr_search_grows_past_15_until_bic_turns_on_a_20_component_mixture() {
-    let s = gmr_search(ModelKind::Gmr.default_range(), true);
+    let s = gmr_search_on(2000, ModelKind::Gmr.default_range(), true, Vec::new());
     let values: Vec<usize> = s.points.iter().map(|p| p.value).collect();
     assert!(s.best > 15, "chose {} over {values:?}", s.best);
     assert_eq!(s.stop, Stop::Turned, "{values:?}");
     assert!(!s.at_edge && s.warning.is_none(), "{:?}", s.warning);
+    assert!(s.criterion.contains("BIC"), "{}", s.criterion);
     // The whole curve: the starting grid and the values grown past it,
     // at least EDGE_WINDOW of them after the choice.
     assert_eq!(&values[..15], &(1..=15).collect::<Vec<_>>()[..]);
     let at = values.iter().position(|&v| v == s.best).unwrap();
     assert!(values.len() - at > 3, "{values:?}");
     assert!(s.points.iter().all(|p| p.bic.is_some()));
+    assert!(s.point_reg_covar.is_empty());
+}
+
+/// `n` rows of y = sin(8 pi x) on [0, 1] with a little noise: a regression
+/// whose validation accuracy keeps improving with the components (each
+/// holds a short, nearly straight piece) well past 15.
+fn wave(n: usize, seed: u64) -> (RowMatrix, RowMatrix) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut x = RowMatrix::zeros(n, 1);
+    let mut y = RowMatrix::zeros(n, 1);
+    for i in 0..n {
+        let t: f64 = rng.random_range(0.0..1.0);
+        x.set(i, 0, t);
+        y.set(
+            i,
+            0,
+            (8.0 * std::f64::consts::PI * t).sin() + 0.01 * rng.random_range(-1.0..1.0),
+        );
+    }
+    (x, y)
+}
+
+/// Two fitting rows per free parameter of a full covariance cap the
+/// unregularised search (BIC's); with the covariance regularisation chosen
+/// by validation, the cap is a component's dimension plus one rows per
+/// component, and the search passes the plain cap while validation keeps
+/// improving. 200 rows: 180 fitting rows, six free parameters per
+/// component of the 2-D joint, a plain cap of 15.
+#[test]
+fn a_regularised_gmr_search_grows_past_the_plain_cap() {
+    assert_eq!(ModelKind::Gmr.cap(180, 2).0, 15);
+    assert_eq!(ModelKind::Gmr.regularised_cap(180, 2).0, 60);
+    assert_eq!(ModelKind::Gmr.cap(815, 12).0, 4);
+    assert_eq!(ModelKind::Gmr.regularised_cap(815, 12).0, 62);
+    assert_eq!(
+        ModelKind::Knn.regularised_cap(815, 12),
+        ModelKind::Knn.cap(815, 12)
+    );
+    let (x, y) = wave(200, 9);
+    let split = ValidationSplit::new(&x, &y, 1);
+    let (ic, oc) = (columns(&["a"]), columns(&["b"]));
+    let run = |regs: Vec<f64>| {
+        let mut plan = Search::wide(ModelKind::Gmr, 3);
+        plan.reg_covar = regs;
+        search(ModelKind::Gmr, &plan, &[split.data(&ic, &oc)], &|| {}).unwrap()
+    };
+    let plain = run(Vec::new());
+    let plain_values: Vec<usize> = plain.points.iter().map(|p| p.value).collect();
+    assert!(plain_values.iter().all(|&v| v <= 15), "{plain_values:?}");
+    let grown = run(GMR_REG_COVAR_GRID.to_vec());
+    let values: Vec<usize> = grown.points.iter().map(|p| p.value).collect();
+    assert!(grown.best > 15, "chose {} over {values:?}", grown.best);
+    assert_eq!(grown.stop, Stop::Turned, "{values:?}");
+    assert!(
+        grown.criterion.contains("regularisation"),
+        "{}",
+        grown.criterion
+    );
+    assert_eq!(grown.point_reg_covar.len(), values.len());
 }
 
 #[test]
 fn a_range_too_small_gives_an_edge_warning() {
-    let s = gmr_search((1..=6).collect(), false);
+    // BIC's choice on the 20-component mixture (the edge rule is the same
+    // whatever the criterion).
+    let s = gmr_search_on(2000, (1..=6).collect(), false, Vec::new());
     assert_eq!((s.best, s.stop), (6, Stop::FixedRange));
     assert!(s.at_edge);
     let w = s.warning.expect("a warning");
     assert!(w.contains("components = 6") && w.contains("--range"), "{w}");
-    // The same range from below: k = 25..30 on this mixture is past the optimum.
-    let low = gmr_search((25..=28).collect(), false);
+    // The same range from below: k = 25..30 on this mixture is past BIC's
+    // optimum.
+    let low = gmr_search_on(2000, (25..=28).collect(), false, Vec::new());
     assert_eq!(low.best, 25);
     assert!(low.at_edge && low.warning.unwrap().contains("smallest"));
 }
