@@ -28,7 +28,8 @@ GaussianMixture (full covariances, seed 0) on the joint [inputs, outputs]
 turned into gmr's GMM and conditioned on the inputs, 1 to 60 components
 (best on val, likewise). tendon-ik: each learner through `tendon-ik train`
 with its own selection on the train file and no hyperparameter given (no
-val rows seen; the GMM's reg_covar is chosen too, and a selected ELM is
+val rows seen; the GMM's component count and reg_covar are chosen
+together, and a selected ELM is
 saved as the ensemble of the five seeds its size was scored with), then
 `tendon-ik predict` on the val file; the ELM also with
 `--linear` (hpelm's linear part); LWR also with the shuffled validation of
