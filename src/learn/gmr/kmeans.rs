@@ -45,65 +45,41 @@ fn dist_sq<D: Dim>(dim: D, a: &[f64], b: &[f64]) -> f64 {
         .sum()
 }
 
-/// Greedy k-means++ seeding (Arthur and Vassilvitskii 2007, section 5;
-/// scikit-learn's `KMeans` default): each new centre is the best of
-/// [`local_trials`] rows drawn with probability proportional to their squared
-/// distance to the nearest centre so far, the best being the one that leaves
-/// the smallest summed squared distance. One draw per centre (the plain
-/// seeding) leaves more centres in the dense middle of the data and fewer at
-/// its rim, and the mixture EM grows from them regresses worse where queries
-/// extrapolate. Returns `k x d` centres. Needs `k <= x.n_rows()`.
+/// k-means++ seeding (Arthur and Vassilvitskii 2007): each new centre is a row
+/// drawn with probability proportional to its squared distance to the nearest
+/// centre so far. Returns `k x d` centres. Needs `k <= x.n_rows()`.
 fn seed_centres<D: Dim>(dim: D, x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> RowMatrix {
     let n = x.n_rows();
     let mut centres = RowMatrix::zeros(k, x.n_cols());
     let first = rng.random_range(0..n);
     centres.row_mut(0).copy_from_slice(x.row(first));
     let mut nearest: Vec<f64> = x.rows().map(|r| dist_sq(dim, r, centres.row(0))).collect();
-    let mut trial = vec![0.0; n];
-    let mut best = vec![0.0; n];
     for c in 1..k {
         let total: f64 = nearest.iter().sum();
-        let mut best_pot = f64::INFINITY;
-        for _ in 0..local_trials(k) {
-            let pick = if total > 0.0 {
-                let target = rng.random::<f64>() * total;
-                let mut cum = 0.0;
-                // Falls back to the last row with positive weight if rounding
-                // leaves `target` just above the cumulative sum.
-                let mut chosen = nearest.iter().rposition(|&d| d > 0.0).unwrap_or(0);
-                for (i, d) in nearest.iter().enumerate() {
-                    cum += d;
-                    if cum > target && *d > 0.0 {
-                        chosen = i;
-                        break;
-                    }
+        let pick = if total > 0.0 {
+            let target = rng.random::<f64>() * total;
+            let mut cum = 0.0;
+            // Falls back to the last row with positive weight if rounding
+            // leaves `target` just above the cumulative sum.
+            let mut chosen = nearest.iter().rposition(|&d| d > 0.0).unwrap_or(0);
+            for (i, d) in nearest.iter().enumerate() {
+                cum += d;
+                if cum > target && *d > 0.0 {
+                    chosen = i;
+                    break;
                 }
-                chosen
-            } else {
-                // Every row coincides with a centre (duplicated data): any row will do.
-                rng.random_range(0..n)
-            };
-            let candidate = x.row(pick);
-            for ((t, r), near) in trial.iter_mut().zip(x.rows()).zip(&nearest) {
-                *t = near.min(dist_sq(dim, r, candidate));
             }
-            let pot: f64 = trial.iter().sum();
-            // The first candidate of the lowest potential wins a tie.
-            if pot < best_pot {
-                best_pot = pot;
-                centres.row_mut(c).copy_from_slice(candidate);
-                std::mem::swap(&mut best, &mut trial);
-            }
+            chosen
+        } else {
+            // Every row coincides with a centre (duplicated data): any row will do.
+            rng.random_range(0..n)
+        };
+        centres.row_mut(c).copy_from_slice(x.row(pick));
+        for (i, r) in x.rows().enumerate() {
+            nearest[i] = nearest[i].min(dist_sq(dim, r, centres.row(c)));
         }
-        std::mem::swap(&mut nearest, &mut best);
     }
     centres
-}
-
-/// Candidates per centre of the greedy seeding: `2 + floor(ln k)`, the
-/// number Arthur and Vassilvitskii's experiments and scikit-learn use.
-fn local_trials(k: usize) -> usize {
-    2 + (k as f64).ln().floor() as usize
 }
 
 /// Labels in `0..k` for every row of `x` (`n x d`) after k-means++ seeding and
