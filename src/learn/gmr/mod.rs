@@ -3,7 +3,7 @@
 //!
 //! A [`Gmm`] with full covariances is fitted by EM ([`GmmValidParams::fit`]) to
 //! joint `[input, output]` rows (`n x (d_in + d_out)`), initialised by k-means
-//! with greedy k-means++ seeding; [`sweep_components`] scores a range of component
+//! with k-means++ seeding; [`sweep_components`] scores a range of component
 //! counts by BIC and AIC. [`Gmr`] conditions the mixture on the inputs: the
 //! conditional mean is the prediction, the conditional covariance its
 //! uncertainty, and the input marginal's log density its novelty.
