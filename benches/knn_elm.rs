@@ -299,16 +299,23 @@ mod history {
         .unwrap()
     }
 
+    /// Rows between one query and the next: a prime stride that lands each
+    /// query far from the last, so the tree's nodes and rows it reads are
+    /// rarely in cache (the pessimistic case).
+    const STRIDE_FAR: usize = 7919;
+
     /// One query per iteration: a recorded tip with the recorded tip and
-    /// command `lag` rows before, strided through the rows.
-    fn queries(bencher: Bencher, m: &IkModel) {
+    /// command `lag` rows before, `stride` rows after the previous query.
+    /// A stride of 1 walks the recorded sweeps in time order, as a control
+    /// loop's consecutive targets do.
+    fn queries_strided(bencher: Bencher, m: &IkModel, stride: usize) {
         let (_, x, y) = table();
         let h = m.history();
         let mut out = [0.0; 2];
         let mut query = [0.0; 16];
         let mut i = 0;
         bencher.bench_local(|| {
-            i = (i + 7919) % (x.n_rows() - h.lag);
+            i = (i + stride) % (x.n_rows() - h.lag);
             let j = i + h.lag;
             let w = h.fill_query(x.row(j), y.row(i), x.row(i), &mut query);
             black_box(m.predict_clamped(black_box(&query[..w]), &mut out)).ok();
@@ -316,10 +323,22 @@ mod history {
         });
     }
 
+    fn queries(bencher: Bencher, m: &IkModel) {
+        queries_strided(bencher, m, STRIDE_FAR);
+    }
+
     #[divan::bench(args = SPECS, sample_count = 200)]
     fn knn_k4_query_one(bencher: Bencher, spec: &str) {
         let m = model(Hyperparameters::Knn(KnnParams::new(4)), spec);
         queries(bencher, &m);
+    }
+
+    /// The same KNN queries in time order (stride 1): consecutive targets
+    /// share most of their tree path, as in a tracking loop.
+    #[divan::bench(args = SPECS, sample_count = 200)]
+    fn knn_k4_query_in_time_order(bencher: Bencher, spec: &str) {
+        let m = model(Hyperparameters::Knn(KnnParams::new(4)), spec);
+        queries_strided(bencher, &m, 1);
     }
 
     /// The neighbour search alone on the same rows (the static model's
