@@ -533,30 +533,31 @@ pub fn search(
             progress,
         )
     };
-    // Each point's regularisation curve and chosen regularisation, in the
-    // points' order (empty without a grid).
-    let (mut points, mut curves) = run(&values)?;
+    let mut points = run(&values)?;
     let mut stop = Stop::FixedRange;
     if plan.grow {
         loop {
-            let chosen = choose(kind, plan.score, !regs.is_empty(), &points).1;
-            let at = points.iter().position(|p| p.value == chosen).unwrap_or(0);
+            let chosen = choose(kind, plan.score, !regs.is_empty(), sweep_points(&points)).1;
+            let at = points
+                .iter()
+                .position(|e| e.point.value == chosen)
+                .unwrap_or(0);
             // The optimum is inside once EDGE_WINDOW values on each side of
             // the choice were worse, or the grid reaches down to 1.
             let need_up = at + EDGE_WINDOW >= points.len();
-            let need_down = at < EDGE_WINDOW && points[0].value > 1;
+            let need_down = at < EDGE_WINDOW && points[0].point.value > 1;
             if !need_up && !need_down {
                 stop = Stop::Turned;
                 break;
             }
             let mut up = Vec::new();
-            let mut last = points[points.len() - 1].value;
+            let mut last = points[points.len() - 1].point.value;
             while need_up && up.len() < GROW_BATCH && kind.next_value(last) <= cap.0 {
                 last = kind.next_value(last);
                 up.push(last);
             }
             let mut down = Vec::new();
-            let mut first = points[0].value;
+            let mut first = points[0].point.value;
             while need_down && down.len() < GROW_BATCH {
                 let Some(v) = kind.prev_value(first) else {
                     break;
@@ -580,24 +581,28 @@ pub fn search(
             // stays in increasing order.
             down.reverse();
             let n_down = down.len();
-            let (mut new, mut new_curves) = run(&[down, up].concat())?;
+            let mut new = run(&[down, up].concat())?;
             let above = new.split_off(n_down);
-            let above_curves = new_curves.split_off(n_down.min(new_curves.len()));
             points.splice(0..0, new);
             points.extend(above);
-            curves.splice(0..0, new_curves);
-            curves.extend(above_curves);
         }
     }
-    let (criterion, best) = choose(kind, plan.score, !regs.is_empty(), &points);
-    let at = points.iter().position(|p| p.value == best).unwrap_or(0);
-    let (at_edge, warning) = edge(kind, &points, at, stop, cap);
+    let (criterion, best) = choose(kind, plan.score, !regs.is_empty(), sweep_points(&points));
+    let at = points
+        .iter()
+        .position(|e| e.point.value == best)
+        .unwrap_or(0);
+    let (at_edge, warning) = edge(kind, sweep_points(&points), at, stop, cap);
     let mut reg_covar_curve = Vec::new();
-    if let Some((curve, r)) = curves.get(at) {
-        reg_covar_curve = curve.clone();
-        template.reg_covar = Some(*r);
+    if let Some(reg) = &points[at].reg {
+        reg_covar_curve = reg.curve.clone();
+        template.reg_covar = Some(reg.reg_covar);
     }
-    let point_reg_covar = curves.iter().map(|c| c.1).collect();
+    let point_reg_covar = points
+        .iter()
+        .filter_map(|e| e.reg.as_ref().map(|r| r.reg_covar))
+        .collect();
+    let points: Vec<SweepPoint> = points.into_iter().map(|e| e.point).collect();
     let hyperparameters = match template.hyperparameters(kind, best, plan.seed) {
         // The penalty the sweep measured at this size, not a new choice.
         Hyperparameters::Elm(p) => Hyperparameters::Elm(p.ridge(points[at].ridge.unwrap_or(0.0))),
@@ -634,13 +639,14 @@ pub fn search(
 /// above 1, or among the [`EDGE_WINDOW`] smallest above 1 when a growing
 /// search stopped early.
 /// A single value is no range and has no edge.
-fn edge(
+fn edge<'a>(
     kind: ModelKind,
-    points: &[SweepPoint],
+    points: impl Iterator<Item = &'a SweepPoint>,
     at: usize,
     stop: Stop,
     (cap, cap_reason): (usize, &'static str),
 ) -> (bool, Option<String>) {
+    let points: Vec<&SweepPoint> = points.collect();
     let (p, v, last) = (kind.parameter(), points[at].value, points.len() - 1);
     // A given range keeps its order (and any repeats): compare values.
     let (lowest, highest) = points.iter().fold((usize::MAX, 0), |(l, h), q| {
@@ -718,10 +724,13 @@ fn evaluate_regs(
     regs: &[f64],
     data: (&[SweepData<'_>], &[Judge]),
     progress: &dyn SearchProgress,
-) -> Result<RegPoints, ModelError> {
+) -> Result<Vec<Evaluated>, ModelError> {
     if regs.is_empty() {
         let points = evaluate(kind, values, repeats, plan.seed, template, data, progress)?;
-        return Ok((points, Vec::new()));
+        return Ok(points
+            .into_iter()
+            .map(|point| Evaluated { point, reg: None })
+            .collect());
     }
     let per_reg: Vec<Vec<SweepPoint>> = regs
         .iter()
@@ -734,7 +743,6 @@ fn evaluate_regs(
         })
         .collect::<Result<_, _>>()?;
     let mut points = Vec::with_capacity(values.len());
-    let mut curves = Vec::with_capacity(values.len());
     for i in 0..values.len() {
         let curve: Vec<RegCovarPoint> = regs
             .iter()
@@ -752,14 +760,34 @@ fn evaluate_regs(
                 b
             }
         });
-        points.push(per_reg[j][i].clone());
-        curves.push((curve, regs[j]));
+        points.push(Evaluated {
+            point: per_reg[j][i].clone(),
+            reg: Some(RegChoice {
+                curve,
+                reg_covar: regs[j],
+            }),
+        });
     }
-    Ok((points, curves))
+    Ok(points)
 }
 
-/// Points, and for each its regularisation curve and chosen regularisation.
-type RegPoints = (Vec<SweepPoint>, Vec<(Vec<RegCovarPoint>, f64)>);
+/// One value of a sweep as evaluated: its point and, with a grid of
+/// covariance regularisations (GMR), the curve over the grid and the
+/// regularisation the point was scored at; kept together so a growing
+/// search splices one list.
+struct Evaluated {
+    point: SweepPoint,
+    reg: Option<RegChoice>,
+}
+
+struct RegChoice {
+    curve: Vec<RegCovarPoint>,
+    reg_covar: f64,
+}
+
+fn sweep_points(evaluated: &[Evaluated]) -> impl Iterator<Item = &SweepPoint> + Clone {
+    evaluated.iter().map(|e| &e.point)
+}
 
 /// Fits every value of `values` on every fold (ELM: `repeats` seeds each) in
 /// parallel and summarises each value.
@@ -837,11 +865,11 @@ fn evaluate(
 
 /// The value chosen among `points` and the criterion's name; `regularised`:
 /// GMR's points were each scored at their best covariance regularisation.
-fn choose(
+fn choose<'a>(
     kind: ModelKind,
     score: Score,
     regularised: bool,
-    points: &[SweepPoint],
+    points: impl Iterator<Item = &'a SweepPoint> + Clone,
 ) -> (&'static str, usize) {
     let val = |p: &SweepPoint| point_score(score, p);
     match (kind, score) {
@@ -849,7 +877,7 @@ fn choose(
         // BIC counts alike: the pair is judged by validation.
         (ModelKind::Gmr, _) if regularised => {
             let p = points
-                .iter()
+                .clone()
                 .max_by(|a, b| val(a).total_cmp(&val(b)).then(b.value.cmp(&a.value)))
                 .expect("non-empty sweep");
             let criterion = match score {
@@ -866,14 +894,14 @@ fn choose(
         // reaches: scored by the tip, the component count is chosen as k is.
         (ModelKind::Gmr, Score::Tip) => {
             let p = points
-                .iter()
+                .clone()
                 .max_by(|a, b| val(a).total_cmp(&val(b)).then(b.value.cmp(&a.value)))
                 .expect("non-empty sweep");
             ("highest mean accuracy of the tip reached", p.value)
         }
         (ModelKind::Gmr, Score::Outputs) => {
             let p = points
-                .iter()
+                .clone()
                 .min_by(|a, b| {
                     a.bic
                         .unwrap_or(f64::INFINITY)
@@ -884,7 +912,7 @@ fn choose(
         }
         (ModelKind::Knn | ModelKind::Lwr, _) => {
             let p = points
-                .iter()
+                .clone()
                 .max_by(|a, b| val(a).total_cmp(&val(b)).then(b.value.cmp(&a.value)))
                 .expect("non-empty sweep");
             let criterion = match score {
@@ -894,9 +922,9 @@ fn choose(
             (criterion, p.value)
         }
         (ModelKind::Elm, _) => {
-            let best = points.iter().map(val).fold(f64::NEG_INFINITY, f64::max);
+            let best = points.clone().map(val).fold(f64::NEG_INFINITY, f64::max);
             let p = points
-                .iter()
+                .clone()
                 .filter(|p| val(p) >= best - 0.1)
                 .min_by_key(|p| p.value)
                 .expect("non-empty sweep");
