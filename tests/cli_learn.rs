@@ -144,6 +144,61 @@ fn bad_training_data_is_refused_with_its_place() {
     train_fails(&text, &[], "expected a finite number, found 'five'");
 }
 
+/// Too few rows to fit, or to search on, were told as "no training rows:
+/// give at least one" (two rows, one held out, with a search) or as a
+/// constant column the file did not have (three varying rows: the search's
+/// fold kept one row to fit). The message now names the file, counts the
+/// rows each step leaves and says what to change.
+#[test]
+fn too_few_rows_to_fit_or_search_are_counted_in_the_message() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let head = "x_mm,y_mm,z_mm,right,left\n";
+    let two = write(d, "two.csv", &format!("{head}1,2,3,4,5\n2,3,4,5,6\n"));
+    for model in ["knn", "gmr", "elm", "lwr"] {
+        let out = d.join(format!("{model}.json"));
+        train_cmd(&two, &out, &["--model", model])
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(
+                "two.csv: 2 rows, 1 held out as test rows (--test-fraction 0.1): 1 left to fit: a fit needs at least 2; give more rows or a smaller --test-fraction",
+            ));
+        assert!(!out.exists());
+    }
+    let three = write(
+        d,
+        "three.csv",
+        &format!("{head}1,2,3,4,5\n2,3,4,5,6\n3,5,7,9,11\n"),
+    );
+    for model in ["knn", "gmr", "elm", "lwr"] {
+        let out = d.join(format!("{model}.json"));
+        train_cmd(&three, &out, &["--model", model])
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(
+                "three.csv: the search's validation split of the 2 rows left to fit leaves 1 row to fit in its smallest fold, and a fit needs at least 2",
+            ))
+            .stderr(predicate::str::contains("without a search"))
+            .stderr(predicate::str::contains("is constant").not());
+        assert!(!out.exists());
+    }
+    let one = write(d, "one.csv", &format!("{head}1,2,3,4,5\n"));
+    train_cmd(
+        &one,
+        &d.join("one.json"),
+        &["--model", "knn", "--k", "1", "--test-fraction", "0"],
+    )
+    .assert()
+    .failure()
+    .stderr(predicate::str::contains(
+        "one.csv: 1 row: a fit needs at least 2; give more rows\n",
+    ));
+    // Without the search the same rows train.
+    train_cmd(&three, &d.join("k1.json"), &["--model", "knn", "--k", "1"])
+        .assert()
+        .success();
+}
+
 /// The error chain is printed once: each layer says what it was doing, the
 /// operating system's reason comes last and only once.
 #[test]

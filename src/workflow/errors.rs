@@ -34,6 +34,34 @@ pub enum WorkflowError {
     Folds(usize),
     #[error("--folds {folds} is more than the {rows} rows searched on: each fold needs a row")]
     FoldsPastRows { folds: usize, rows: usize },
+    /// Fewer rows than [`super::MIN_FIT_ROWS`] are left once the test rows
+    /// are held out.
+    #[error(
+        "{file}: {}{}: a fit needs at least {}; give more rows{}",
+        count(*rows, "row"),
+        held_out(*test_rows, *test_fraction, *left),
+        super::MIN_FIT_ROWS,
+        if *test_rows > 0 { " or a smaller --test-fraction" } else { "" }
+    )]
+    TooFewToFit {
+        file: String,
+        rows: usize,
+        test_rows: usize,
+        test_fraction: f64,
+        left: usize,
+    },
+    /// A fold of the hyperparameter search would fit on fewer than
+    /// [`super::MIN_FIT_ROWS`] rows.
+    #[error(
+        "{file}: the search's validation split of the {rows} rows left to fit leaves {} to fit in its smallest fold, and a fit needs at least {}; give more rows, or fix --k, --components or --hidden to train without a search",
+        count(*smallest, "row"),
+        super::MIN_FIT_ROWS
+    )]
+    TooFewToSearch {
+        file: String,
+        rows: usize,
+        smallest: usize,
+    },
     #[error("--time-budget-s {0}: give a finite number of seconds above 0")]
     TimeBudget(f64),
     #[error(
@@ -143,4 +171,24 @@ pub enum WorkflowError {
     Write(#[from] WriteError),
     #[error(transparent)]
     OutputIsInput(#[from] OutputIsInput),
+}
+
+/// `n` and `noun`, plural unless `n` is 1.
+fn count(n: usize, noun: &str) -> String {
+    if n == 1 {
+        format!("1 {noun}")
+    } else {
+        format!("{n} {noun}s")
+    }
+}
+
+/// What the test split took and left, when it took any.
+fn held_out(test_rows: usize, test_fraction: f64, left: usize) -> String {
+    if test_rows == 0 {
+        String::new()
+    } else {
+        format!(
+            ", {test_rows} held out as test rows (--test-fraction {test_fraction}): {left} left to fit"
+        )
+    }
 }

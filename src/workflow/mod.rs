@@ -26,6 +26,10 @@ pub use rows::{RowsConfig, RowsError, RowsFit, RowsReport, train_rows};
 pub use select::{SearchOptions, SelectConfig, SelectReport, held_out_split, select, sweep_rows};
 pub use train::{Selected, TestScores, TrainConfig, TrainReport, train};
 
+/// The fewest rows a fit takes: the inputs and outputs are scaled by each
+/// column's range, which takes two distinct values.
+pub const MIN_FIT_ROWS: usize = 2;
+
 /// Receives progress of the long stages (the CLI draws bars).
 pub trait Progress: Sync {
     /// A new stage of `total` units starts.

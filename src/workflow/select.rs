@@ -283,6 +283,7 @@ impl SearchProgress for Rounds<'_> {
 /// seeded by `split_seed` and fitting with `seed`; `progress` sees a stage
 /// per round of fits and a unit per fit. `train` and `select` both search
 /// through here.
+#[allow(clippy::too_many_arguments)]
 pub fn sweep_rows(
     kind: ModelKind,
     options: &SearchOptions,
@@ -290,6 +291,7 @@ pub fn sweep_rows(
     seed: u64,
     xy: &LoadedData,
     split_seed: u64,
+    source_name: &str,
     progress: &dyn Progress,
 ) -> Result<Sweep, WorkflowError> {
     let rows = xy.inputs.n_rows();
@@ -311,6 +313,18 @@ pub fn sweep_rows(
         .iter()
         .map(|s| s.data(&xy.input_columns, &xy.output_columns))
         .collect();
+    let smallest = data
+        .iter()
+        .map(|d| d.train_inputs.n_rows())
+        .min()
+        .unwrap_or(0);
+    if smallest < super::MIN_FIT_ROWS {
+        return Err(WorkflowError::TooFewToSearch {
+            file: source_name.to_string(),
+            rows,
+            smallest,
+        });
+    }
     let rounds = Rounds {
         progress,
         first: true.into(),
@@ -338,6 +352,7 @@ pub fn select(
         config.seed,
         &rows,
         config.seed.wrapping_add(1),
+        &config.data.data().display().to_string(),
         progress,
     )?;
     let svg = selection_svg(&s, &xy.output_columns)?;

@@ -259,6 +259,15 @@ pub(crate) fn fit_as_train(
     progress: &dyn Progress,
 ) -> Result<Core, WorkflowError> {
     let (train_rows, split) = held_out_split(xy, config.test_fraction, config.seed);
+    if train_rows.inputs.n_rows() < super::MIN_FIT_ROWS {
+        return Err(WorkflowError::TooFewToFit {
+            file: source_name.to_string(),
+            rows: xy.inputs.n_rows(),
+            test_rows: split.test.len(),
+            test_fraction: config.test_fraction,
+            left: train_rows.inputs.n_rows(),
+        });
+    }
     let kind = config.model;
     let (hyper, selected) = match config.value {
         Some(v) => {
@@ -281,6 +290,7 @@ pub(crate) fn fit_as_train(
                 config.seed,
                 &train_rows,
                 config.seed.wrapping_add(1),
+                source_name,
                 progress,
             )?);
             (selected.sweep.hyperparameters.clone(), Some(selected))
