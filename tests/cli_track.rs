@@ -160,6 +160,43 @@ fn bad_trajectory_files_are_refused_naming_file_row_and_column() {
     }
 }
 
+/// A target the learned IK refuses (here 1e300 mm, beyond the model's
+/// limit for queries) reached the robot as a NaN command, and the run
+/// failed with "command field `right_deg` is NaN", which names neither
+/// the IK nor the target. It now names both, and the step.
+#[test]
+fn a_target_the_model_refuses_is_named_with_its_step() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = collect(dir.path(), "d.csv", &["--samples", "600", "--seed", "3"]);
+    let model = dir.path().join("m.json");
+    train_cmd(&data, &model, &["--model", "knn", "--k", "2"])
+        .assert()
+        .success();
+    let far = dir.path().join("far.csv");
+    std::fs::write(&far, "t_s,x_mm,y_mm,z_mm\n0,45,0,0\n0.1,1e300,0,0\n").unwrap();
+    let out = dir.path().join("out.csv");
+    let a = bin()
+        .args(["track", "--laps", "1", "--model"])
+        .arg(&model)
+        .arg("--trajectory")
+        .arg(&far)
+        .arg("--out")
+        .arg(&out)
+        .assert()
+        .failure();
+    let err = String::from_utf8_lossy(&a.get_output().stderr).to_string();
+    // The second control step (one 32.5 ms period in) interpolates a
+    // third of the way to the far row.
+    assert!(err.contains("step 1 (t = 0.0325"), "{err}");
+    assert!(
+        err.contains("s): the inverse kinematics gave no finite command for the target ("),
+        "{err}"
+    );
+    assert!(err.contains("e299, 0.000, 0.000) mm"), "{err}");
+    assert!(!err.contains("is NaN"), "{err}");
+    assert!(!out.exists());
+}
+
 #[test]
 fn a_good_file_tracks_one_row_per_step_and_is_never_overwritten() {
     let dir = tempfile::tempdir().unwrap();

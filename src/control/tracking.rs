@@ -298,6 +298,13 @@ pub fn track_on_with_history(
         let slot = k % lag;
         let width = history.fill_query(&goal, &past_command[slot], &past_goal[slot], &mut query);
         ik.predict_into(&query[..width], &mut out_cmd);
+        if !out_cmd.iter().all(|v| v.is_finite()) {
+            return Err(SimError::NoCommand {
+                step: k as u64,
+                t_s: t,
+                target_mm: goal,
+            });
+        }
         let cmd = ServoCommand {
             right_deg: out_cmd[0],
             left_deg: out_cmd[1],

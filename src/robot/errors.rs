@@ -64,6 +64,20 @@ pub enum SimError {
         field: &'static str,
         value: f64,
     },
+    /// A tracking loop's inverse kinematics answered a target with a
+    /// non-finite command (a learned model refuses a target beyond its
+    /// limit for queries that way, rather than guess).
+    #[error(
+        "step {step} (t = {t_s} s): the inverse kinematics gave no finite command for the target ({}, {}, {}) mm; a learned model refuses a target far outside its training range",
+        mm(target_mm[0]),
+        mm(target_mm[1]),
+        mm(target_mm[2])
+    )]
+    NoCommand {
+        step: u64,
+        t_s: f64,
+        target_mm: [f64; 3],
+    },
     #[error("step {step}: time step dt_s = {dt_s} must be finite and > 0")]
     BadTimeStep { step: u64, dt_s: f64 },
     #[error(
@@ -71,6 +85,16 @@ pub enum SimError {
         crate::control::MAX_TRACKED_STEPS
     )]
     TooManySteps { laps: usize, steps_per_lap: usize },
+}
+
+/// A coordinate in a message: three decimals, or the exponent form for one
+/// too large for them to be read.
+fn mm(v: f64) -> String {
+    if v.abs() < 1e6 {
+        format!("{v:.3}")
+    } else {
+        format!("{v:e}")
+    }
 }
 
 /// The parameters that decide whether the equilibrium is hard to find.

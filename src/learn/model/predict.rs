@@ -217,7 +217,8 @@ impl IkModel {
 
 /// A model drives the robot directly: raw tip in, raw clamped commands out.
 /// The control loop checks widths once up front; a query that fails the checks
-/// (a non-finite target) yields NaN commands, which the robot refuses loudly.
+/// (a non-finite target, or one beyond [`FAR_LIMIT`]) yields NaN commands,
+/// which the tracking loop refuses naming the step and the target.
 impl Regressor for IkModel {
     /// The query's width: the input columns, then the history inputs.
     fn n_inputs(&self) -> usize {
