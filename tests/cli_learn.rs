@@ -311,6 +311,24 @@ fn broken_model_files_and_queries_are_refused() {
         .failure()
         .stderr(predicate::str::contains("no column named 'z_mm'"));
     assert!(!dir.path().join("p.csv").exists());
+    // A first row beyond the model's limit for queries was refused without
+    // its file and row (the probe of the first row ran before the row loop
+    // that names them); a later row always had them.
+    for (text, row) in [
+        ("x_mm,y_mm,z_mm\n1e300,1,1\n", 2),
+        ("x_mm,y_mm,z_mm\n45,1,1\n1e300,1,1\n", 3),
+    ] {
+        let far = write(dir.path(), "far.csv", text);
+        for extra in [&[][..], &["--std"][..]] {
+            predict_cmd(&model, &far, &dir.path().join("p.csv"), extra)
+                .assert()
+                .failure()
+                .stderr(predicate::str::contains(format!(
+                    "far.csv: row {row}: query value 0 ('x_mm') is 1e300"
+                )));
+            assert!(!dir.path().join("p.csv").exists());
+        }
+    }
 }
 
 #[test]

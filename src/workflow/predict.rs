@@ -100,9 +100,21 @@ pub fn predict_with(
     if x.n_rows() > 0 {
         history.fill_query(x.row(0), &initial, x.row(0), &mut query);
     }
+    // The first row's query probes what the model reports; a row it
+    // refuses is told as the row loop tells it.
+    let file = || input.display().to_string();
+    let first_row = |source| WorkflowError::Predict {
+        file: file(),
+        row: 2,
+        source,
+    };
     let mut columns: Vec<String> = model.output_columns().to_vec();
     if options.std {
-        if x.n_rows() > 0 && !model.predict_std(&query, &mut vec![0.0; d_out])? {
+        if x.n_rows() > 0
+            && !model
+                .predict_std(&query, &mut vec![0.0; d_out])
+                .map_err(first_row)?
+        {
             return Err(ModelError::NoSpread {
                 kind,
                 hint: "a single ELM has none; fit an ensemble (train --ensemble 5)",
@@ -114,7 +126,11 @@ pub fn predict_with(
     columns.push("clamped".into());
     let raw_novelty = match x.n_rows() {
         0 => None,
-        _ => match model.predict(&query, &mut vec![0.0; d_out])?.novelty {
+        _ => match model
+            .predict(&query, &mut vec![0.0; d_out])
+            .map_err(first_row)?
+            .novelty
+        {
             Novelty::InputLogDensity(_) => Some("novelty_log_density"),
             Novelty::NearestInputDistance(_) => Some("novelty_distance"),
             Novelty::NotApplicable => None,
@@ -130,7 +146,6 @@ pub fn predict_with(
     let mut values = RowMatrix::zeros(x.n_rows(), columns.len());
     let (mut clamped_rows, mut novel_rows) = (0, 0);
     let mut max_novelty: Option<f64> = None;
-    let file = || input.display().to_string();
     let mut prev_command = initial.clone();
     for i in 0..x.n_rows() {
         let (prev_tip, earlier) = match i.checked_sub(history.lag) {
