@@ -197,3 +197,68 @@ fn a_state_that_does_not_fit_the_robot_is_refused() {
         "{e}"
     );
 }
+
+/// Values no robot reaches were accepted (a creep of 1e9 mm, a tendon
+/// pushing at -5 N, a servo output a million degrees past its travel), and
+/// the one message for every refused field listed every field's range
+/// without the value. Each field is now checked against the robot and
+/// named with its entry, its value and its own range.
+#[test]
+fn a_state_no_robot_reaches_is_refused_naming_entry_value_and_range() {
+    let model = RobotModel::new(RobotParams::default()).unwrap();
+    let path = Path::new("bad.json");
+    let good = RobotState::new(&model, 0).saved();
+    assert!(RobotState::resume(&model, 0, &good, path).is_ok());
+    let travel = model.servo_travel_deg() + model.params().backlash_deg / 2.0;
+    type Edit = Box<dyn Fn(&mut SavedState)>;
+    let cases: Vec<(Edit, &str)> = vec![
+        (
+            Box::new(|s| s.creep_mm[1] = 1e9),
+            "field `creep_mm[1]` is 1e9: expected 0 ..= 73.5 mm (the bending section's length)",
+        ),
+        (
+            Box::new(|s| s.creep_mm[0] = -1.0),
+            "field `creep_mm[0]` is -1: expected 0 ..= 73.5 mm",
+        ),
+        (
+            Box::new(|s| s.tension_n[2] = -5.0),
+            "field `tension_n[2]` is -5: expected a tension >= 0 N (a tendon cannot push)",
+        ),
+        (
+            Box::new(|s| s.servo_out_deg[1] = 1e9),
+            "field `servo_out_deg[1]` is 1e9: expected -90.75 ..= 90.75 deg (the servo travel and half its backlash)",
+        ),
+        (
+            Box::new(|s| s.pull_mm[3] = 1e12),
+            "field `pull_mm[3]` is 1e12: expected -",
+        ),
+        (
+            Box::new(|s| s.stick[0] = 2.0),
+            "field `stick[0]` is 2: expected 0 ..= 1",
+        ),
+        (
+            Box::new(|s| s.friction_dir[3] = -1.5),
+            "field `friction_dir[3]` is -1.5: expected -1 ..= 1",
+        ),
+        (
+            Box::new(|s| s.elapsed_s = -10.0),
+            "field `elapsed_s` is -10: expected 0 s or more",
+        ),
+        (
+            Box::new(|s| s.bend_rad[4] = [3.0, 1.0]),
+            "field `bend_rad[4]` is [3, 1]: expected a bend below pi rad",
+        ),
+    ];
+    assert_eq!(travel, 90.75, "the ranges in the messages below");
+    for (edit, needle) in cases {
+        let mut s = good.clone();
+        edit(&mut s);
+        let e = RobotState::resume(&model, 0, &s, path)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("bad.json") && e.contains(needle),
+            "{needle}\n{e}"
+        );
+    }
+}

@@ -6,6 +6,7 @@
 //!
 //! JSON, or TOML when the file name ends in `.toml`.
 
+use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
@@ -50,7 +51,7 @@ pub enum StateFileError {
     #[error("robot state file {}: field `{field}` is {value}: expected {expected}", path.display())]
     Invalid {
         path: PathBuf,
-        field: &'static str,
+        field: String,
         value: String,
         expected: String,
     },
@@ -66,6 +67,16 @@ pub enum StateFileError {
         #[source]
         source: WriteError,
     },
+}
+
+/// A value in a message as it would be typed: the exponent form where
+/// plain digits would run long.
+fn number(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e6).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
 }
 
 fn is_toml(path: &Path) -> bool {
@@ -94,7 +105,7 @@ fn check_counts(path: &Path, len: impl Fn(&str) -> Option<usize>) -> Result<(), 
             Some(l) if l != n => {
                 return Err(StateFileError::Invalid {
                     path: path.to_path_buf(),
-                    field,
+                    field: field.to_string(),
                     value: format!("{l} entries"),
                     expected: expected.to_string(),
                 });
@@ -152,9 +163,9 @@ impl SavedState {
 
     /// Checks the state against `model`; `path` names the file in the error.
     fn check(&self, model: &RobotModel, path: &Path) -> Result<(), StateFileError> {
-        let bad = |field: &'static str, value: String, expected: String| StateFileError::Invalid {
+        let bad = |field: &str, value: String, expected: String| StateFileError::Invalid {
             path: path.to_path_buf(),
-            field,
+            field: field.to_string(),
             value,
             expected,
         };
@@ -172,44 +183,95 @@ impl SavedState {
                 format!("{} joints (the robot's n_joints)", model.n_joints()),
             ));
         }
-        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        for (field, ok) in [
-            (
+        // Each entry within what the robot can reach: the servo output
+        // within its travel and half its backlash, the pull the pulley
+        // makes of that, no pushing tendon, no creep past the section.
+        let out_deg = model.servo_travel_deg() + model.params().backlash_deg / 2.0;
+        let pull_mm = model.pulley_mm_per_rad() * out_deg.to_radians();
+        let length_mm = model.bending_length_mm();
+        if !(self.elapsed_s.is_finite() && self.elapsed_s >= 0.0) {
+            return Err(bad(
                 "elapsed_s",
-                self.elapsed_s.is_finite() && self.elapsed_s >= 0.0,
-            ),
+                number(self.elapsed_s),
+                "0 s or more".into(),
+            ));
+        }
+        let ranges: [(&'static str, &[f64], f64, f64, String); 7] = [
             (
                 "creep_mm",
-                finite(&self.creep_mm) && self.creep_mm.iter().all(|c| *c >= 0.0),
+                &self.creep_mm,
+                0.0,
+                length_mm,
+                format!("0 ..= {length_mm} mm (the bending section's length)"),
             ),
-            ("servo_out_deg", finite(&self.servo_out_deg)),
-            ("pull_mm", finite(&self.pull_mm)),
+            (
+                "servo_out_deg",
+                &self.servo_out_deg,
+                -out_deg,
+                out_deg,
+                format!("-{out_deg} ..= {out_deg} deg (the servo travel and half its backlash)"),
+            ),
+            (
+                "pull_mm",
+                &self.pull_mm,
+                -pull_mm,
+                pull_mm,
+                format!("-{pull_mm} ..= {pull_mm} mm (the pulley's pull at that servo output)"),
+            ),
             (
                 "friction_dir",
-                finite(&self.friction_dir) && self.friction_dir.iter().all(|d| d.abs() <= 1.0),
+                &self.friction_dir,
+                -1.0,
+                1.0,
+                "-1 ..= 1".into(),
             ),
+            ("stick", &self.stick, 0.0, 1.0, "0 ..= 1".into()),
             (
-                "stick",
-                finite(&self.stick) && self.stick.iter().all(|s| (0.0..=1.0).contains(s)),
+                "friction_var",
+                &self.friction_var,
+                f64::MIN,
+                f64::MAX,
+                "a finite number".into(),
             ),
-            ("friction_var", finite(&self.friction_var)),
-            ("tension_n", finite(&self.tension_n)),
-            (
-                "bend_rad",
-                self.bend_rad
-                    .iter()
-                    .all(|b| finite(b) && b[0].hypot(b[1]) < 3.2),
-            ),
-        ] {
-            if !ok {
-                return Err(bad(
-                    field,
-                    "out of range".into(),
-                    "finite values (creep >= 0 mm, friction_dir in [-1, 1], stick in [0, 1], \
-                     elapsed_s >= 0, joint bends below pi)"
-                        .into(),
-                ));
+            // Without the slack effect a tendon carries compression too.
+            if model.effects().slack {
+                (
+                    "tension_n",
+                    &self.tension_n,
+                    0.0,
+                    f64::MAX,
+                    "a tension >= 0 N (a tendon cannot push)".into(),
+                )
+            } else {
+                (
+                    "tension_n",
+                    &self.tension_n,
+                    f64::MIN,
+                    f64::MAX,
+                    "a finite tension in N".into(),
+                )
+            },
+        ];
+        for (field, values, lo, hi, expected) in ranges {
+            if let Some((i, v)) = values
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(lo..=hi).contains(*v))
+            {
+                return Err(bad(&format!("{field}[{i}]"), number(*v), expected));
             }
+        }
+        if let Some((i, b)) = self
+            .bend_rad
+            .iter()
+            .enumerate()
+            .find(|(_, b)| !(b[0].is_finite() && b[1].is_finite() && b[0].hypot(b[1]) < PI))
+        {
+            return Err(bad(
+                &format!("bend_rad[{i}]"),
+                format!("[{}, {}]", number(b[0]), number(b[1])),
+                "a bend below pi rad".into(),
+            ));
         }
         if self.tube_mm.is_nan() || !(0.0..model.bending_length_mm()).contains(&self.tube_mm) {
             return Err(bad(
