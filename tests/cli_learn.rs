@@ -155,32 +155,31 @@ fn too_few_rows_to_fit_or_search_are_counted_in_the_message() {
     let d = dir.path();
     let head = "x_mm,y_mm,z_mm,right,left\n";
     let two = write(d, "two.csv", &format!("{head}1,2,3,4,5\n2,3,4,5,6\n"));
-    for model in ["knn", "gmr", "elm", "lwr"] {
-        let out = d.join(format!("{model}.json"));
-        train_cmd(&two, &out, &["--model", model])
-            .assert()
-            .failure()
-            .stderr(predicate::str::contains(
-                "two.csv: 2 rows, 1 held out as test rows (--test-fraction 0.1): 1 left to fit: a fit needs at least 2; give more rows or a smaller --test-fraction",
-            ));
-        assert!(!out.exists());
-    }
     let three = write(
         d,
         "three.csv",
         &format!("{head}1,2,3,4,5\n2,3,4,5,6\n3,5,7,9,11\n"),
     );
-    for model in ["knn", "gmr", "elm", "lwr"] {
-        let out = d.join(format!("{model}.json"));
-        train_cmd(&three, &out, &["--model", model])
-            .assert()
-            .failure()
-            .stderr(predicate::str::contains(
-                "three.csv: the search's validation split of the 2 rows left to fit leaves 1 row to fit in its smallest fold, and a fit needs at least 2",
-            ))
-            .stderr(predicate::str::contains("without a search"))
-            .stderr(predicate::str::contains("is constant").not());
-        assert!(!out.exists());
+    let cases = [
+        (
+            &two,
+            "two.csv: 2 rows, 1 held out as test rows (--test-fraction 0.1): 1 left to fit: a fit needs at least 2; give more rows or a smaller --test-fraction",
+        ),
+        (
+            &three,
+            "three.csv: the search's validation split of the 2 rows left to fit leaves 1 row to fit in its smallest fold, and a fit needs at least 2; give more rows, or fix --k, --components or --hidden to train without a search",
+        ),
+    ];
+    for (data, needle) in cases {
+        for model in ["knn", "gmr", "elm", "lwr"] {
+            let out = d.join(format!("{model}.json"));
+            train_cmd(data, &out, &["--model", model])
+                .assert()
+                .failure()
+                .stderr(predicate::str::contains(needle))
+                .stderr(predicate::str::contains("is constant").not());
+            assert!(!out.exists());
+        }
     }
     let one = write(d, "one.csv", &format!("{head}1,2,3,4,5\n"));
     train_cmd(
