@@ -21,6 +21,9 @@ use common::data;
 static ALLOC: AllocProfiler = AllocProfiler::system();
 
 fn main() {
+    // The pool the `tendon-ik` binary builds (pinned workers, see
+    // `learn::threads`), so the parallel fits run as they do there.
+    tendon_ik::learn::threads::start_worker_threads();
     divan::main();
 }
 

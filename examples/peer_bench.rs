@@ -432,6 +432,9 @@ fn hstack(a: &RowMatrix, b: &RowMatrix) -> RowMatrix {
 }
 
 fn main() -> Result<()> {
+    // The pool the `tendon-ik` binary builds (pinned workers, see
+    // `learn::threads`), so the fits here run as they do there.
+    tendon_ik::learn::threads::start_worker_threads();
     match Cli::parse().command {
         Command::Split {
             data,
