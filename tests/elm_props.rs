@@ -356,5 +356,8 @@ fn fits_are_bit_identical_on_one_thread_and_on_many() {
         let a = one.install(|| params.fit(&x, &y).unwrap());
         let b = four.install(|| params.fit(&x, &y).unwrap());
         assert_eq!(a.output_weights(), b.output_weights(), "ridge {ridge}");
+        // From outside any pool (the fit moves onto a worker of the global one).
+        let c = params.fit(&x, &y).unwrap();
+        assert_eq!(a.output_weights(), c.output_weights(), "ridge {ridge}");
     }
 }

@@ -68,13 +68,18 @@ impl Learner for ElmValidParams {
     /// the training inputs is built on the first [`Regressor::novelty`] call
     /// or by [`Elm::build_novelty_index`].
     fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Elm, ElmError> {
-        Ok(Elm {
-            params: *self,
-            layers: self.fit_layers(inputs, outputs)?,
-            members: self.fit_members(inputs, outputs)?,
-            // A shared clone: no copy of the values (see `crate::matrix`).
-            train_inputs: inputs.clone(),
-            index: OnceLock::new(),
+        // The whole fit on one worker of the pool: its passes over H are
+        // then joins inside the pool, not jobs handed in from outside, each
+        // of which would wake a worker and put the calling thread to sleep.
+        rayon::scope(|_| {
+            Ok(Elm {
+                params: *self,
+                layers: self.fit_layers(inputs, outputs)?,
+                members: self.fit_members(inputs, outputs)?,
+                // A shared clone: no copy of the values (see `crate::matrix`).
+                train_inputs: inputs.clone(),
+                index: OnceLock::new(),
+            })
         })
     }
 }
