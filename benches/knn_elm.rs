@@ -358,6 +358,38 @@ mod history {
         });
     }
 
+    /// The neighbour search alone under `knn_k4_query_one`: the same
+    /// strided queries, scaled as the model scales them, k = 4, in the
+    /// model's own index (so in the same state of the caches: the fit's
+    /// novelty calibration builds and searches an index of its own after
+    /// the learner's). The rest of that query's time is the model's layers
+    /// around the search (the checks, the weighted mean of the neighbours'
+    /// outputs, clamping).
+    #[divan::bench(args = SPECS, sample_count = 200)]
+    fn knn_k4_search_only(bencher: Bencher, spec: &str) {
+        use tendon_ik::learn::index::Neighbour;
+        use tendon_ik::learn::model::Fitted;
+        let m = model(Hyperparameters::Knn(KnnParams::new(4)), spec);
+        let Fitted::Knn(knn) = m.fitted() else {
+            unreachable!("a KNN model")
+        };
+        let index = knn.index();
+        let (_, x, y) = table();
+        let h = m.history();
+        let mut nb = [Neighbour::EMPTY; 4];
+        let (mut query, mut scaled) = ([0.0; 16], [0.0; 16]);
+        let mut i = 0;
+        bencher.bench_local(|| {
+            i = (i + STRIDE_FAR) % (x.n_rows() - h.lag);
+            let j = i + h.lag;
+            let w = h.fill_query(x.row(j), y.row(i), x.row(i), &mut query);
+            m.input_scaler()
+                .transform_into(black_box(&query[..w]), &mut scaled[..w]);
+            index.k_nearest_into(&scaled[..w], &mut nb);
+            black_box(&nb);
+        });
+    }
+
     #[divan::bench(args = SPECS, sample_count = 200)]
     fn lwr_k24_query_one(bencher: Bencher, spec: &str) {
         let m = model(Hyperparameters::Lwr(LwrParams::new(24)), spec);

@@ -86,6 +86,11 @@ impl Knn {
         &self.params
     }
 
+    /// The index over the training inputs that every query searches.
+    pub fn index(&self) -> &NeighbourIndex {
+        &self.index
+    }
+
     /// The training inputs, `n x d_in`.
     pub fn train_inputs(&self) -> &RowMatrix {
         self.index.points()
