@@ -198,6 +198,23 @@ fn too_few_rows_to_fit_or_search_are_counted_in_the_message() {
         .success();
 }
 
+/// A fit that failed inside the search was told without the file and with
+/// the fold's row count as if it were the file's ("432 training rows
+/// cannot fit 500 components" for a file of 600 rows).
+#[test]
+fn a_fit_that_fails_in_the_search_names_the_file_and_the_fold() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = write(dir.path(), "s.csv", &synthetic(600));
+    let out = dir.path().join("m.json");
+    train_cmd(&data, &out, &["--model", "gmr", "--range", "500"])
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains(
+            "s.csv: the search over 540 rows (432 to fit in its smallest validation fold): cannot fit gmr: 432 training rows cannot fit 500 components",
+        ));
+    assert!(!out.exists());
+}
+
 /// The error chain is printed once: each layer says what it was doing, the
 /// operating system's reason comes last and only once.
 #[test]

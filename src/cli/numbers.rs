@@ -57,6 +57,12 @@ pub fn positive(s: &str) -> Result<usize, String> {
     whole(s, 1, usize::MAX as u64).map(|v| v as usize)
 }
 
+/// Folds of the search's cross-validation: 1 (one validation split) to
+/// [`MAX_FOLDS`](tendon_ik::learn::select::MAX_FOLDS).
+pub fn folds(s: &str) -> Result<usize, String> {
+    whole(s, 1, tendon_ik::learn::select::MAX_FOLDS as u64).map(|v| v as usize)
+}
+
 /// Seeds per ELM hidden size: 1 to
 /// [`MAX_REPEATS`](tendon_ik::learn::select::MAX_REPEATS).
 pub fn repeats(s: &str) -> Result<usize, String> {
@@ -82,6 +88,16 @@ mod tests {
         assert!(positive("two").unwrap_err().contains("not a whole number"));
         assert_eq!(degree("0"), Ok(0));
         assert!(degree("2").unwrap_err().contains("from 0 to 1"));
+        // The folds' bound is the search's, not the type's.
+        let e = folds("0").unwrap_err();
+        assert!(
+            e.contains(&format!(
+                "from 1 to {}",
+                tendon_ik::learn::select::MAX_FOLDS
+            )),
+            "{e}"
+        );
+        assert_eq!(folds("5"), Ok(5));
         assert_eq!(ridge("1e-2"), Ok(0.01));
         for bad in ["-0.1", "nan", "inf", "x"] {
             assert!(ridge(bad).unwrap_err().contains(">= 0"), "{bad}");

@@ -21,7 +21,7 @@ pub struct SearchArgs {
     repeats: usize,
     /// k-fold cross-validation with this many folds (1: one validation split
     /// of about 10 % of the rows) [default: 5, or one per row for fewer rows].
-    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::positive)]
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::folds)]
     folds: Option<usize>,
     /// Stop growing the searched range after this many seconds.
     #[arg(long, default_value_t = DEFAULT_TIME_BUDGET_S)]

@@ -89,6 +89,18 @@ pub enum WorkflowError {
         first: usize,
         columns: String,
     },
+    /// A fit of the hyperparameter search failed: the rows it counts are
+    /// a validation fold's, which this layer says.
+    #[error(
+        "{file}: the search over {rows} rows ({smallest} to fit in its smallest validation fold)"
+    )]
+    Search {
+        file: String,
+        rows: usize,
+        smallest: usize,
+        #[source]
+        source: ModelError,
+    },
     /// The model's error says what failed ("cannot fit knn", a constant
     /// column, ...); this layer adds the file.
     #[error("{file}")]

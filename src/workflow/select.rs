@@ -329,12 +329,14 @@ pub fn sweep_rows(
         progress,
         first: true.into(),
     };
-    Ok(search(
-        kind,
-        &options.search(kind, seed, lwr),
-        &data,
-        &rounds,
-    )?)
+    search(kind, &options.search(kind, seed, lwr), &data, &rounds).map_err(|source| {
+        WorkflowError::Search {
+            file: source_name.to_string(),
+            rows,
+            smallest,
+            source,
+        }
+    })
 }
 
 /// Runs `select`: reads the data, holds out `train`'s test rows, searches on
