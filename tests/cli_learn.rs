@@ -181,6 +181,14 @@ fn too_few_rows_to_fit_or_search_are_counted_in_the_message() {
             assert!(!out.exists());
         }
     }
+    // select holds out the same test rows and searches as train does.
+    select_cmd(&two, &d.join("s.svg"), &["--model", "knn"])
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains(
+            "two.csv: 2 rows, 1 held out as test rows (--test-fraction 0.1): 1 left to fit: a fit needs at least 2",
+        ));
+    assert!(!d.join("s.svg").exists());
     let one = write(d, "one.csv", &format!("{head}1,2,3,4,5\n"));
     train_cmd(
         &one,
@@ -630,6 +638,85 @@ fn negative_numbers_for_sizes_and_seeds_state_the_accepted_range() {
         .failure()
         .stderr(predicate::str::contains(needle))
         .stderr(predicate::str::contains("unexpected argument").not());
+    }
+    // Every other command's numbers too: clap alone read "-3" as an unknown
+    // flag ("unexpected argument '-3' found"), or a negative count as
+    // "invalid digit found in string".
+    let csv = dir.path().join("c.csv");
+    let out = csv.to_str().unwrap();
+    for (args, needle) in [
+        (vec!["collect", "--seed", "-3", "--out", out], "from 0 to"),
+        (
+            vec!["collect", "--samples", "-3", "--out", out],
+            "from 1 to 10000000",
+        ),
+        (
+            vec![
+                "collect",
+                "--protocol",
+                "bidirectional",
+                "--speeds",
+                "-1",
+                "--out",
+                out,
+            ],
+            "each speed must be in",
+        ),
+        (
+            vec!["collect", "--tube-mm", "-4", "--out", out],
+            "allowed range is 0",
+        ),
+        (
+            vec!["track", "--radius-mm", "-5"],
+            "expected a finite number > 0",
+        ),
+        (
+            vec!["track", "--period-s", "-2"],
+            "expected a finite number > 0",
+        ),
+        (vec!["track", "--laps", "-1"], "from 1 to"),
+        (vec!["track", "--warmup-laps", "-1"], "from 0 to"),
+        (vec!["track", "--closed-loop", "--kp", "-1"], ">= 0"),
+        (vec!["track", "--seed", "-1"], "from 0 to"),
+        (vec!["reproduce", "--seed", "-1"], "from 0 to"),
+        (vec!["hysteresis-study", "--seed", "-1"], "from 0 to"),
+        (
+            vec![
+                "train",
+                "--model",
+                "knn",
+                "--data",
+                data.to_str().unwrap(),
+                "--test-fraction",
+                "-0.1",
+                "--out",
+                out,
+            ],
+            "outside [0, 0.9)",
+        ),
+        (
+            vec![
+                "train",
+                "--model",
+                "knn",
+                "--data",
+                data.to_str().unwrap(),
+                "--time-budget-s",
+                "-1",
+                "--out",
+                out,
+            ],
+            "above 0",
+        ),
+    ] {
+        bin()
+            .args(&args)
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(needle))
+            .stderr(predicate::str::contains("unexpected argument").not())
+            .stderr(predicate::str::contains("invalid digit").not());
+        assert!(!csv.exists(), "{args:?} wrote its output");
     }
 }
 

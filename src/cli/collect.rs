@@ -16,11 +16,11 @@ pub struct CollectArgs {
     #[arg(long)]
     out: PathBuf,
     /// Seeds the tracker session.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::seed, default_value_t = 0)]
     seed: u64,
     /// Number of samples over the protocol [default: the paper's 20,000; another
     /// protocol as many as keep the paper's 32.5 ms sample period].
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::samples)]
     samples: Option<usize>,
     /// Which commands to send: paper (the paper's one-way sweep), bidirectional
     /// (each sweep forward and back, at each --speeds), babble (a seeded smooth
@@ -29,7 +29,12 @@ pub struct CollectArgs {
     protocol: String,
     /// Speeds of the bidirectional and babble protocols, multiples of the paper's
     /// 0.628 rad/s (comma-separated).
-    #[arg(long, value_delimiter = ',', default_value = "1,2")]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        value_delimiter = ',',
+        default_value = "1,2"
+    )]
     speeds: Vec<f64>,
     /// Robot description (TOML); the paper's robot when absent.
     #[arg(long)]
@@ -41,7 +46,12 @@ pub struct CollectArgs {
     state: Option<PathBuf>,
     /// Repeat the protocol at these constraint tube positions (mm into the
     /// section, comma-separated); the robot's own position when absent.
-    #[arg(long, value_name = "MM,...", value_delimiter = ',')]
+    #[arg(
+        long,
+        allow_negative_numbers = true,
+        value_name = "MM,...",
+        value_delimiter = ','
+    )]
     tube_mm: Vec<f64>,
 }
 

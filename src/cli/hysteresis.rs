@@ -13,7 +13,7 @@ pub struct HysteresisArgs {
     #[arg(long, default_value = "results/hysteresis")]
     out: PathBuf,
     /// Seed of the collections, the fits and the tracker sessions.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::seed, default_value_t = 1)]
     seed: u64,
     /// A reduced run (less data, smaller models, one scored lap) for smoke tests.
     #[arg(long)]

@@ -52,6 +52,18 @@ pub fn ensemble(s: &str) -> Result<usize, String> {
     whole(s, 1, tendon_ik::learn::elm::MAX_ENSEMBLE as u64).map(|v| v as usize)
 }
 
+/// Samples of one collection: 1 to
+/// [`MAX_SAMPLES`](tendon_ik::dataset::collect::MAX_SAMPLES); the protocol's
+/// own check says how many a sweep needs.
+pub fn samples(s: &str) -> Result<usize, String> {
+    whole(s, 1, tendon_ik::dataset::collect::MAX_SAMPLES as u64).map(|v| v as usize)
+}
+
+/// A count that may be zero (warm-up laps).
+pub fn count(s: &str) -> Result<usize, String> {
+    whole(s, 0, usize::MAX as u64).map(|v| v as usize)
+}
+
 /// A count of at least one (components; its upper bound is the data's).
 pub fn positive(s: &str) -> Result<usize, String> {
     whole(s, 1, usize::MAX as u64).map(|v| v as usize)
@@ -98,6 +110,14 @@ mod tests {
             "{e}"
         );
         assert_eq!(folds("5"), Ok(5));
+        assert!(samples("-3").unwrap_err().contains("-3 is out of range"));
+        assert!(
+            samples("20000001")
+                .unwrap_err()
+                .contains("from 1 to 10000000")
+        );
+        assert_eq!(count("0"), Ok(0));
+        assert!(count("-1").unwrap_err().contains("from 0 to"));
         assert_eq!(ridge("1e-2"), Ok(0.01));
         for bad in ["-0.1", "nan", "inf", "x"] {
             assert!(ridge(bad).unwrap_err().contains(">= 0"), "{bad}");

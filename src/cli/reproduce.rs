@@ -32,7 +32,7 @@ pub struct ReproduceArgs {
     #[arg(long, default_value = "results")]
     out: PathBuf,
     /// Seed of the collection, the split, every fit and the tracker sessions.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::seed, default_value_t = 1)]
     seed: u64,
     /// A reduced run (fewer samples, narrower sweeps, fewer ELM seeds, one lap) for smoke tests.
     #[arg(long)]

@@ -24,7 +24,7 @@ pub struct SearchArgs {
     #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::folds)]
     folds: Option<usize>,
     /// Stop growing the searched range after this many seconds.
-    #[arg(long, default_value_t = DEFAULT_TIME_BUDGET_S)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = DEFAULT_TIME_BUDGET_S)]
     time_budget_s: f64,
     /// ELM: pass the inputs through as linear columns beside the hidden neurons.
     #[arg(long)]
@@ -86,7 +86,7 @@ pub struct SelectArgs {
     lwr: LwrArgs,
     /// Fraction of rows held out as train's test rows, never searched on
     /// (give train's --test-fraction to see its choice).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.1)]
     test_fraction: f64,
     /// Where to draw the selection curve (default: select_components.svg,
     /// select_k.svg or select_hidden.svg, after the swept parameter).

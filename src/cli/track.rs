@@ -40,14 +40,14 @@ pub struct TrackArgs {
     trajectory: String,
     /// Time for one lap of a named trajectory, s [default: the paper's 10.005 s
     /// (0.628 rad/s); the spiral 10.005 s per turn]
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     period_s: Option<f64>,
     /// Size of a named trajectory, mm: the circle's and spiral's radius, the
     /// figure eight's half width, the lines' half length
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 30.0)]
     radius_mm: f64,
     /// Spiral: turns per lap (half of them out, half back in)
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 2.0)]
     turns: f64,
     /// Write one row per scored control step (CSV: t_s, x_ref_mm..z_ref_mm, the
     /// applied right,left,insertion_mm, the measured x_mm..z_mm, the true
@@ -71,28 +71,28 @@ pub struct TrackArgs {
     )]
     command_columns: Option<Vec<String>>,
     /// Laps run and not scored before the scored ones
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::count, default_value_t = 1)]
     warmup_laps: usize,
     /// Close the loop: PI correction of the IK target on the measured tip error.
     #[arg(long)]
     closed_loop: bool,
     /// Closed loop: proportional gain (mm of target shift per mm of error).
-    #[arg(long, requires = "closed_loop")]
+    #[arg(long, allow_negative_numbers = true, requires = "closed_loop")]
     kp: Option<f64>,
     /// Closed loop: integral gain, 1/s.
-    #[arg(long, requires = "closed_loop")]
+    #[arg(long, allow_negative_numbers = true, requires = "closed_loop")]
     ki: Option<f64>,
     /// Print one JSON object instead of a line of text.
     #[arg(long)]
     json: bool,
     /// Seeds the tracker session.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::seed, default_value_t = 0)]
     seed: u64,
     /// Robot description (TOML); the paper's robot when absent.
     #[arg(long)]
     robot: Option<PathBuf>,
     /// Laps scored after the warm-up lap.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::positive, default_value_t = 3)]
     laps: usize,
     /// Switch an effect off (repeatable): exact_tendon_path, friction, tendon_elasticity, slack, backlash, lag, tracker_noise, gravity, constraint_tube, tendon_creep, stick_slip, friction_variation, servo_quantisation, encoder_noise, joint_friction, joint_coupling, tracker_distortion.
     #[arg(long, value_name = "EFFECT")]

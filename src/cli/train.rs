@@ -30,7 +30,7 @@ pub struct TrainArgs {
     #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::ensemble)]
     ensemble: Option<usize>,
     /// Fraction of rows held out for the reported test scores (0 keeps all rows for training).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.1)]
     test_fraction: f64,
     /// History inputs besides the tip, derived from row order within each
     /// segment of a time-ordered CSV (needs `t_s`; the first lag rows of a

@@ -53,7 +53,8 @@ pub enum WorkflowError {
     /// A fold of the hyperparameter search would fit on fewer than
     /// [`super::MIN_FIT_ROWS`] rows.
     #[error(
-        "{file}: the search's validation split of the {rows} rows left to fit leaves {} to fit in its smallest fold, and a fit needs at least {}; give more rows, or fix --k, --components or --hidden to train without a search",
+        "{file}: the search's validation split of the {} left to fit leaves {} to fit in its smallest fold, and a fit needs at least {}; give more rows, or fix --k, --components or --hidden to train without a search",
+        count(*rows, "row"),
         count(*smallest, "row"),
         super::MIN_FIT_ROWS
     )]

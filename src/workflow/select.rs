@@ -261,6 +261,26 @@ pub fn held_out_split(xy: &LoadedData, test_fraction: f64, seed: u64) -> (Loaded
     (rows, split)
 }
 
+/// Refuses a split that leaves fewer than [`super::MIN_FIT_ROWS`] rows to
+/// fit once the test rows are held out; `source_name` names the rows.
+pub(crate) fn check_rows_to_fit(
+    split: &Split,
+    test_fraction: f64,
+    source_name: &str,
+) -> Result<(), WorkflowError> {
+    let left = split.train.len();
+    if left >= super::MIN_FIT_ROWS {
+        return Ok(());
+    }
+    Err(WorkflowError::TooFewToFit {
+        file: source_name.to_string(),
+        rows: left + split.test.len(),
+        test_rows: split.test.len(),
+        test_fraction,
+        left,
+    })
+}
+
 /// The workflow's [`Progress`] seen by the search: each round of fits a stage.
 struct Rounds<'a> {
     progress: &'a dyn Progress,
@@ -347,6 +367,8 @@ pub fn select(
 ) -> Result<SelectReport, WorkflowError> {
     let xy = config.data.load()?;
     let (rows, split) = held_out_split(&xy, config.test_fraction, config.seed);
+    let source = config.data.data().display().to_string();
+    check_rows_to_fit(&split, config.test_fraction, &source)?;
     let s = sweep_rows(
         config.model,
         &config.options,
@@ -354,7 +376,7 @@ pub fn select(
         config.seed,
         &rows,
         config.seed.wrapping_add(1),
-        &config.data.data().display().to_string(),
+        &source,
         progress,
     )?;
     let svg = selection_svg(&s, &xy.output_columns)?;

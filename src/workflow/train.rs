@@ -8,7 +8,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::select::{SearchOptions, held_out_split, sweep_rows};
+use super::select::{SearchOptions, check_rows_to_fit, held_out_split, sweep_rows};
 use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::fsutil::ensure_writable_dir;
 use crate::learn::lwr::LwrParams;
@@ -259,15 +259,7 @@ pub(crate) fn fit_as_train(
     progress: &dyn Progress,
 ) -> Result<Core, WorkflowError> {
     let (train_rows, split) = held_out_split(xy, config.test_fraction, config.seed);
-    if train_rows.inputs.n_rows() < super::MIN_FIT_ROWS {
-        return Err(WorkflowError::TooFewToFit {
-            file: source_name.to_string(),
-            rows: xy.inputs.n_rows(),
-            test_rows: split.test.len(),
-            test_fraction: config.test_fraction,
-            left: train_rows.inputs.n_rows(),
-        });
-    }
+    check_rows_to_fit(&split, config.test_fraction, source_name)?;
     let kind = config.model;
     let (hyper, selected) = match config.value {
         Some(v) => {
