@@ -300,7 +300,8 @@ impl SearchProgress for Rounds<'_> {
 
 /// Searches `kind`'s hyperparameter on the rows of `xy` with `options`
 /// (LWR's candidates built on `lwr`), validating on a split (or folds)
-/// seeded by `split_seed` and fitting with `seed`; `progress` sees a stage
+/// seeded by `split_seed` and fitting with `seed`; `source_name` names the
+/// rows in an error; `progress` sees a stage
 /// per round of fits and a unit per fit. `train` and `select` both search
 /// through here.
 #[allow(clippy::too_many_arguments)]
