@@ -135,7 +135,10 @@ fn counts_beyond_what_fits_in_memory_are_refused() {
         .arg(&out)
         .assert()
         .failure()
-        .stderr(predicate::str::contains("must be at most 10,000,000"));
+        // Refused by the flag, which states the range.
+        .stderr(predicate::str::contains(
+            "1000000000000000000 is out of range: expected a whole number from 1 to 10000000",
+        ));
     assert!(!out.exists());
     bin()
         .args(["track", "--laps", "10000000000000000"])
