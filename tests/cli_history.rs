@@ -328,7 +328,24 @@ fn the_study_runs_the_learners_asked_for_and_refuses_others() {
     assert_eq!(rows.len(), 6);
     assert!(rows.iter().all(|r| r["learner"] == "KNNR"), "{v}");
     let md = std::fs::read_to_string(out.join("hysteresis.md")).unwrap();
-    assert!(md.contains("| held-out RMSE, deg |"), "{md}");
+    assert!(md.contains("| weights | held-out RMSE, deg |"), "{md}");
+    // The history model's weight was chosen: its choice says how far the
+    // weight's line search went and whether it stopped at a limit, and the
+    // chosen weight is one of those it tried.
+    let h = rows
+        .iter()
+        .find(|r| r["history"] != "none")
+        .expect("a history row");
+    let val = &h["validation"];
+    assert!(val["weight_grown"].is_u64(), "{val}");
+    assert!(val["weight_at_edge"].is_boolean(), "{val}");
+    let weights: Vec<f64> = val["tried"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["weight"].as_f64().unwrap())
+        .collect();
+    assert!(weights.len() >= 3, "{val}");
     bin()
         .args(["hysteresis-study", "--quick", "--learners", "lwr", "--out"])
         .arg(dir.path().join("none"))

@@ -6,6 +6,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::svg::{Axes, Axis, PlotError, Series, SeriesStyle, grid_svg};
+use crate::experiment::hysteresis::select::Choice;
 use crate::experiment::hysteresis::{HysteresisStudy, StudyRow};
 use crate::fsutil::{WriteError, write_atomic};
 
@@ -125,20 +126,25 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
     }
     let _ = writeln!(
         m,
-        "\nEach model's choice on held-out rows (command RMSE, deg; grown: times the grid doubled past its top):\n"
+        "\nEach model's choice on held-out rows (command RMSE, deg; grown: times the grid doubled past its top; weights: the history weights tried, in order, the chosen one in bold, past the grid's ends at the chosen value):\n"
     );
     let _ = writeln!(
         m,
-        "| learner | data | history | chosen | tried | grown | at the top | held-out RMSE, deg |\n|---|---|---|---|---|---|---|---|"
+        "| learner | data | history | chosen | tried | grown | at the top | weights | held-out RMSE, deg |\n|---|---|---|---|---|---|---|---|---|"
     );
     for r in s.rows.iter().filter(|r| !r.closed_loop) {
         let v = &r.validation;
-        let mut values: Vec<usize> = v.tried.iter().map(|c| c.value).collect();
-        values.dedup();
+        // The weight's line search re-tries the chosen value: list each once.
+        let mut values: Vec<usize> = Vec::new();
+        for c in &v.tried {
+            if !values.contains(&c.value) {
+                values.push(c.value);
+            }
+        }
         let tried: Vec<String> = values.iter().map(|x| x.to_string()).collect();
         let _ = writeln!(
             m,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.3} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.3} |",
             r.learner,
             r.data,
             r.history,
@@ -150,6 +156,7 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
                 (true, None) => "yes".to_string(),
                 _ => "no".to_string(),
             },
+            weights_cell(v),
             v.rmse_deg
         );
     }
@@ -162,6 +169,37 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
         let _ = writeln!(m, "| {} | {:.2} |", l.effect, l.width_mm);
     }
     m
+}
+
+/// The history weights a choice tried, in the order tried, the chosen one
+/// in bold, and whether the line search stopped at its limit.
+fn weights_cell(v: &Choice) -> String {
+    let mut weights: Vec<f64> = Vec::new();
+    for c in &v.tried {
+        if !weights.contains(&c.weight) {
+            weights.push(c.weight);
+        }
+    }
+    if weights.len() < 2 {
+        return "-".into();
+    }
+    let chosen = v.history.weight;
+    let cells: Vec<String> = weights
+        .iter()
+        .map(|w| {
+            if *w == chosen {
+                format!("**{w}**")
+            } else {
+                w.to_string()
+            }
+        })
+        .collect();
+    let edge = if v.weight_at_edge {
+        " (at the limit)"
+    } else {
+        ""
+    };
+    format!("{}{edge}", cells.join(", "))
 }
 
 /// Tip y against the right servo's command over a reversal, one series per effect.

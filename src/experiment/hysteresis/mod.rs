@@ -891,6 +891,8 @@ mod tests {
                 grown: 0,
                 at_edge: false,
                 limited_by: None,
+                weight_grown: 0,
+                weight_at_edge: false,
             },
             closed_loop: false,
             rmse_true_mm: v.to_vec(),

@@ -78,7 +78,18 @@ pub struct Choice {
     /// Why the grid stopped growing with the choice at its top ([`limit`]),
     /// `None` when the choice is inside the grid or the value was fixed.
     pub limited_by: Option<&'static str>,
+    /// How many weights were tried past the weight grid's ends.
+    pub weight_grown: usize,
+    /// The chosen weight is the smallest or largest tried and the next step
+    /// out would pass [`WEIGHT_LIMITS`]: a weight further out might score
+    /// better still.
+    pub weight_at_edge: bool,
 }
+
+/// The history weights the study's line search stays within: at 1/64 the
+/// history spans a sixty-fourth of the tip's scaled range (nearly a static
+/// model), at 64 the tip counts as little against the history.
+pub const WEIGHT_LIMITS: (f64, f64) = (1.0 / 64.0, 64.0);
 
 /// The rows of the training part and of the held-out part, by block.
 pub fn split(n_rows: usize) -> (Vec<usize>, Vec<usize>) {
@@ -90,6 +101,11 @@ pub fn split(n_rows: usize) -> (Vec<usize>, Vec<usize>) {
 /// and scores it on the held-out blocks; while the best value is the
 /// largest of two or more and twice it is within [`limit`] of the training
 /// blocks, doubles it and tries again (a single value is a fixed choice).
+/// Then, while the best weight is the smallest or the largest of two or
+/// more tried, the weight one step further out (half the smallest, twice
+/// the largest, within [`WEIGHT_LIMITS`]) is tried at the best value: a
+/// line search along the weight from the grid's best point, not a second
+/// grid (each ELM candidate on the both-ways rows is a large fit).
 /// Ties go to the earlier candidate.
 #[allow(clippy::too_many_arguments)]
 pub fn choose(
@@ -107,6 +123,28 @@ pub fn choose(
     let (xt, yt) = (x.select_rows(&train), y.select_rows(&train));
     let (xv, yv) = (x.select_rows(&held), y.select_rows(&held));
     let weights: &[f64] = if history.is_none() { &[1.0] } else { weights };
+    let score = |value: usize, h: History| -> Result<Candidate, ModelError> {
+        let model = IkModel::fit_with_history(
+            &kind.hyperparameters(value, seed),
+            h,
+            &xt,
+            &yt,
+            tip_columns,
+            command_columns,
+        )?;
+        let (pred, _) = model.predict_batch(&xv)?;
+        let sq: f64 = pred
+            .as_slice()
+            .iter()
+            .zip(yv.as_slice())
+            .map(|(p, t)| (p - t) * (p - t))
+            .sum();
+        Ok(Candidate {
+            value,
+            weight: h.weight,
+            rmse_deg: (sq / pred.as_slice().len().max(1) as f64).sqrt(),
+        })
+    };
     let mut tried: Vec<Candidate> = Vec::with_capacity(values.len() * weights.len());
     let mut values = values.to_vec();
     let (cap, why) = limit(kind, xt.n_rows(), x.n_cols() + y.n_cols());
@@ -115,27 +153,7 @@ pub fn choose(
     loop {
         for &value in &values[next..] {
             for &weight in weights {
-                let h = History { weight, ..history };
-                let model = IkModel::fit_with_history(
-                    &kind.hyperparameters(value, seed),
-                    h,
-                    &xt,
-                    &yt,
-                    tip_columns,
-                    command_columns,
-                )?;
-                let (pred, _) = model.predict_batch(&xv)?;
-                let sq: f64 = pred
-                    .as_slice()
-                    .iter()
-                    .zip(yv.as_slice())
-                    .map(|(p, t)| (p - t) * (p - t))
-                    .sum();
-                tried.push(Candidate {
-                    value,
-                    weight,
-                    rmse_deg: (sq / pred.as_slice().len().max(1) as f64).sqrt(),
-                });
+                tried.push(score(value, History { weight, ..history })?);
             }
         }
         let largest = *values.last().expect("at least one value");
@@ -148,11 +166,45 @@ pub fn choose(
         next = values.len();
         values.push(2 * largest);
     }
+    let mut weights = weights.to_vec();
+    let mut weight_grown = 0;
+    let mut weight_at_edge = false;
+    if weights.len() > 1 {
+        let value = best(&tried).value;
+        loop {
+            let w = best(&tried).weight;
+            let (lo, hi) = weights
+                .iter()
+                .fold((f64::INFINITY, 0.0f64), |(lo, hi), &w| {
+                    (lo.min(w), hi.max(w))
+                });
+            let next = if w == hi {
+                2.0 * hi
+            } else if w == lo {
+                0.5 * lo
+            } else {
+                break;
+            };
+            if !(WEIGHT_LIMITS.0..=WEIGHT_LIMITS.1).contains(&next) {
+                weight_at_edge = true;
+                break;
+            }
+            weight_grown += 1;
+            weights.push(next);
+            let h = History {
+                weight: next,
+                ..history
+            };
+            tried.push(score(value, h)?);
+        }
+    }
     let best = best(&tried);
     let at_edge = best.value == *values.last().expect("at least one value") && values.len() > 1;
     Ok(Choice {
         at_edge,
         limited_by: at_edge.then_some(why),
+        weight_grown,
+        weight_at_edge,
         value: best.value,
         history: History {
             weight: best.weight,
@@ -260,12 +312,66 @@ mod tests {
             1,
         )
         .unwrap();
-        assert_eq!(c.tried.len(), 2);
-        assert_eq!(c.history.weight, 1.0, "{:?}", c.tried);
+        assert_eq!((c.tried[0].weight, c.tried[1].weight), (1e-6, 1.0));
+        assert!(c.history.weight >= 1.0, "{:?}", c.tried);
         assert!(
             c.tried[0].rmse_deg > 2.0 * c.tried[1].rmse_deg,
             "{:?}",
             c.tried
         );
+    }
+
+    /// Two branches again, the history column now the branch plus a
+    /// nuisance of nearly its size: too small a weight lets the tip alone
+    /// pick the neighbours (both branches), too large a one the history
+    /// alone (its nuisance, whatever their tip), so the best weight lies
+    /// between. From a grid far below it the best weight is the grid's top,
+    /// and the line search doubles it until a weight scores worse than the
+    /// one before: the choice is inside what was tried. From a grid whose
+    /// best end is already at the limit it stops there and says so.
+    #[test]
+    fn the_weight_grows_past_the_grid_until_the_choice_is_inside() {
+        let n = 5 * BLOCK_ROWS;
+        let mut x = RowMatrix::zeros(n, 2);
+        let mut y = RowMatrix::zeros(n, 1);
+        let mut state = 99u64;
+        for i in 0..n {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let tip = (i as f64 * 0.37).sin() * 10.0;
+            let branch = if (i / 7) % 2 == 0 { 1.0 } else { -1.0 };
+            let nuisance = 0.009 * (2.0 * u - 1.0);
+            x.row_mut(i)
+                .copy_from_slice(&[tip, branch * 0.01 + nuisance]);
+            y.row_mut(i)[0] = tip + 5.0 * branch;
+        }
+        let s = |v: &[&str]| v.iter().map(|c| c.to_string()).collect::<Vec<_>>();
+        let h = History::parse("direction").unwrap();
+        let run = |weights: &[f64]| {
+            let (tips, cmds) = (s(&["x_mm"]), s(&["right"]));
+            choose(&x, &y, &tips, &cmds, ModelKind::Knn, &[4], h, weights, 1).unwrap()
+        };
+        let c = run(&[1.0 / 32.0, 1.0 / 16.0]);
+        let tried: Vec<f64> = c.tried.iter().map(|t| t.weight).collect();
+        assert!(c.weight_grown >= 1, "{tried:?}");
+        assert!(!c.weight_at_edge, "{:?}", c.tried);
+        assert_eq!(tried.len(), 2 + c.weight_grown);
+        for (w, next) in tried[1..].iter().zip(&tried[2..]) {
+            assert_eq!(*next, 2.0 * w, "{tried:?}");
+        }
+        // Inside: the last weight tried scored worse than the chosen one.
+        let last = c.tried.last().unwrap();
+        assert!(last.weight > c.history.weight, "{:?}", c.tried);
+        assert!(last.rmse_deg > c.rmse_deg, "{:?}", c.tried);
+        assert!(c.history.weight > 1.0 / 16.0, "{:?}", c.tried);
+        // Grown downward from a grid whose bottom is best and already at
+        // the lower limit: nothing is tried past it, and the edge is named.
+        let (lo, _) = WEIGHT_LIMITS;
+        let c = run(&[lo, 1e6]);
+        assert_eq!(c.weight_grown, 0, "{:?}", c.tried);
+        assert_eq!(c.history.weight, lo, "{:?}", c.tried);
+        assert!(c.weight_at_edge);
     }
 }
