@@ -222,14 +222,66 @@ def describe(h):
     return ""
 
 
+GMM_FIXTURE = os.path.join(FIXTURES, "sklearn_gmm_v6_inverse.json")
+
+
+def write_gmm_fixture():
+    """scikit-learn's GaussianMixture on the v6 inverse's joint, as the
+    table's peer fits it (K = 20, reg_covar 1e-6, random_state 0): its
+    k-means labels (the start of its EM), what its EM reaches from them, and
+    gmr's conditional means of that mixture at the first val queries. The
+    Rust test runs our EM from the same labels (tests/opencr.rs)."""
+    from gmr import GMM
+    from sklearn.cluster import KMeans
+    from sklearn.mixture import GaussianMixture
+
+    k, reg, queries = 20, 1e-6, 20
+    stem = ROBOTS["v6"]
+    header, tbody = read(os.path.join(FIXTURES, stem + "_train.csv"))
+    _, vbody = read(os.path.join(FIXTURES, stem + "_val.csv"))
+    servos = [c for c in header if c.startswith("servo_")]
+    xt, yt = columns(header, tbody, TIP), columns(header, tbody, servos)
+    s = scaler(xt)
+    joint = np.hstack([s(xt), scaler(yt)(yt)])
+    xv = s(columns(header, vbody, TIP))[:queries]
+    # GaussianMixture's own start: KMeans(n_init=1) on a RandomState(0)
+    # (BaseMixture.fit_predict and _initialize_parameters).
+    labels = KMeans(n_clusters=k, n_init=1, random_state=np.random.RandomState(0)).fit(joint).labels_
+    gm0 = GaussianMixture(n_components=k, covariance_type="full", random_state=0,
+                          reg_covar=reg, max_iter=0).fit(joint)
+    for j in range(k):
+        assert np.allclose(gm0.means_[j], joint[labels == j].mean(axis=0), rtol=0, atol=1e-12)
+    gm = GaussianMixture(n_components=k, covariance_type="full", random_state=0,
+                         reg_covar=reg).fit(joint)
+    g = GMM(n_components=k, priors=gm.weights_, means=gm.means_, covariances=gm.covariances_)
+    import sklearn
+    out = {
+        "source": f"peers/opencr.py --write-gmm-fixture (scikit-learn {sklearn.__version__})",
+        "robot": "v6", "n_components": k, "reg_covar": reg, "random_state": 0,
+        "labels": labels.tolist(),
+        "n_iter": int(gm.n_iter_), "converged": bool(gm.converged_),
+        "mean_log_likelihood": float(gm.score(joint)),
+        "weights": gm.weights_.tolist(), "means": gm.means_.tolist(),
+        "queries": xv.tolist(), "gmr_predictions": g.predict(np.arange(3), xv).tolist(),
+    }
+    with open(GMM_FIXTURE, "w") as f:
+        json.dump(out, f)
+        f.write("\n")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--json")
+    ap.add_argument("--write-gmm-fixture", action="store_true",
+                    help=f"write {os.path.relpath(GMM_FIXTURE, ROOT)} and stop")
     ap.add_argument("--directions", default="forward,inverse",
                     help="comma-separated: forward, inverse (default both)")
     ap.add_argument("--judge", default="lwr", choices=["lwr", "extratrees"],
                     help="the forward model the inverse's tendons are judged by")
     args = ap.parse_args()
+    if args.write_gmm_fixture:
+        write_gmm_fixture()
+        return
     wanted = args.directions.split(",")
     results = {}
     for robot, stem in ROBOTS.items():

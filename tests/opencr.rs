@@ -665,3 +665,120 @@ fn the_automatic_gmr_inverse_reaches_the_tip_within_the_peers_bound() {
         }
     }
 }
+
+/// scikit-learn's min-max scaling to [-1, 1] as peers/opencr.py writes it
+/// (`2 (z - lo) / (hi - lo) - 1`, the same operations in the same order), so
+/// the joint below is the peer's to the bit.
+fn peer_scaled(m: &RowMatrix, by: &RowMatrix) -> Vec<Vec<f64>> {
+    let d = by.n_cols();
+    let lo: Vec<f64> = (0..d)
+        .map(|j| by.column(j).into_iter().fold(f64::INFINITY, f64::min))
+        .collect();
+    let hi: Vec<f64> = (0..d)
+        .map(|j| by.column(j).into_iter().fold(f64::NEG_INFINITY, f64::max))
+        .collect();
+    m.rows()
+        .map(|r| {
+            r.iter()
+                .enumerate()
+                .map(|(j, z)| 2.0 * (z - lo[j]) / (hi[j] - lo[j]) - 1.0)
+                .collect()
+        })
+        .collect()
+}
+
+#[derive(serde::Deserialize)]
+struct SklearnGmmFixture {
+    n_components: usize,
+    reg_covar: f64,
+    labels: Vec<usize>,
+    n_iter: usize,
+    converged: bool,
+    mean_log_likelihood: f64,
+    weights: Vec<f64>,
+    means: Vec<Vec<f64>>,
+    queries: Vec<Vec<f64>>,
+    gmr_predictions: Vec<Vec<f64>>,
+}
+
+/// Our EM is scikit-learn's: started from the partition GaussianMixture
+/// starts from on the v6 inverse (K = 20, the table's peer), it runs the same
+/// number of iterations to the same mixture and the same likelihood, and our
+/// conditioning of it gives gmr's predictions. So the peer's better v6
+/// figure comes from its initial partition, not from the EM or the
+/// regression (docs/SELECTION.md).
+#[test]
+fn our_em_from_sklearns_start_reaches_sklearns_mixture_on_v6() {
+    use nalgebra::{DMatrix, DVector};
+    use tendon_ik::learn::gmr::{Gmm, GmmParams, Gmr};
+    use tendon_ik::learn::{ParamGuard, Regressor};
+
+    let text = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/fixtures/opencr/sklearn_gmm_v6_inverse.json"),
+    )
+    .unwrap();
+    let f: SklearnGmmFixture = serde_json::from_str(&text).unwrap();
+    let (servos, tip) = read(&ROBOTS[1], "train");
+    let (x, y) = (peer_scaled(&tip, &tip), peer_scaled(&servos, &servos));
+    let rows: Vec<Vec<f64>> = x.into_iter().zip(y).map(|(a, b)| [a, b].concat()).collect();
+    let joint = RowMatrix::from_rows(12, &rows).unwrap();
+    let (n, d, k) = (joint.n_rows(), 12, f.n_components);
+    assert_eq!(f.labels.len(), n);
+    // GaussianMixture's `_initialize`: the hard partition's weights, means
+    // and biased covariances plus reg_covar, each mass guarded by 10 eps.
+    let mut weights = Vec::new();
+    let mut means = Vec::new();
+    let mut covariances = Vec::new();
+    for c in 0..k {
+        let members: Vec<&[f64]> = (0..n)
+            .filter(|&i| f.labels[i] == c)
+            .map(|i| joint.row(i))
+            .collect();
+        let mass = members.len() as f64 + 10.0 * f64::EPSILON;
+        let mean = DVector::from_fn(d, |j, _| members.iter().map(|r| r[j]).sum::<f64>() / mass);
+        let mut cov = DMatrix::from_fn(d, d, |a, b| {
+            members
+                .iter()
+                .map(|r| (r[a] - mean[a]) * (r[b] - mean[b]))
+                .sum::<f64>()
+                / mass
+        });
+        for j in 0..d {
+            cov[(j, j)] += f.reg_covar;
+        }
+        weights.push(mass / n as f64);
+        means.push(mean);
+        covariances.push(cov);
+    }
+    let total: f64 = weights.iter().sum();
+    weights.iter_mut().for_each(|w| *w /= total);
+    let init = Gmm::from_parts(weights, means, covariances).unwrap();
+    let params = GmmParams::new(k).reg_covar(f.reg_covar).check().unwrap();
+    let gmm = params.fit_from(&joint, &init).unwrap();
+    assert_eq!((gmm.n_iter(), gmm.converged()), (f.n_iter, f.converged));
+    let ll = gmm.mean_log_likelihood(&joint).unwrap();
+    assert!(
+        (ll - f.mean_log_likelihood).abs() < 1e-9,
+        "{ll} against {}",
+        f.mean_log_likelihood
+    );
+    for c in 0..k {
+        assert!((gmm.weights()[c] - f.weights[c]).abs() < 1e-9, "weight {c}");
+        for j in 0..d {
+            let (ours, theirs) = (gmm.means()[c][j], f.means[c][j]);
+            assert!(
+                (ours - theirs).abs() < 1e-9,
+                "mean {c}[{j}]: {ours} against {theirs}"
+            );
+        }
+    }
+    let gmr = Gmr::from_gmm(gmm, 3).unwrap();
+    for (q, p) in f.queries.iter().zip(&f.gmr_predictions) {
+        let mut out = vec![0.0; 9];
+        gmr.predict_into(q, &mut out);
+        for (a, b) in out.iter().zip(p) {
+            assert!((a - b).abs() < 1e-8, "{out:?} against gmr's {p:?}");
+        }
+    }
+}

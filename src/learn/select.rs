@@ -28,7 +28,7 @@ pub use folds::{MAX_FOLDS, Validation, ValidationSplit, blocked_k_fold};
 pub use tip::{Score, TIP_JUDGE_K};
 
 use super::elm::{ElmParams, MAX_HIDDEN, RidgeCriterion};
-use super::gmr::GmrParams;
+use super::gmr::{GmrParams, Seeding};
 use super::knn::{KnnParams, MAX_K};
 use super::lwr::LwrParams;
 use super::model::{Hyperparameters, IkModel, ModelError};
@@ -75,6 +75,16 @@ pub const DEFAULT_FOLDS: usize = 5;
 /// units) shrinks each component toward an axis-aligned one, a capacity
 /// lever that BIC, counting the same free parameters, cannot judge.
 pub const GMR_REG_COVAR_GRID: [f64; 5] = [1e-6, 1e-4, 1e-3, 1e-2, 1e-1];
+
+/// GMR: the k-means++ seedings `train` and `select` try beside the
+/// regularisations (the plain one, the mixture's default, wins a tie). EM
+/// climbs to the local optimum its start leads to, and the training
+/// likelihood, which picks among restarts, does not rank those optima by how
+/// they regress: on the measured v6 robot's inverse the greedy start
+/// (scikit-learn's) regresses better, on the paper's virtual robot the
+/// plain one (docs/SELECTION.md). Both are scored on the same folds when a
+/// [`Search`] lists them in `seedings`.
+pub const GMR_SEEDINGS: [Seeding; 2] = [Seeding::Plain, Seeding::Greedy];
 
 /// Wall time after which a search stops growing, unless told otherwise.
 pub const DEFAULT_TIME_BUDGET_S: f64 = 120.0;
@@ -315,6 +325,10 @@ pub struct Sweep {
     /// count), in the same order. Absent otherwise.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub point_reg_covar: Vec<f64>,
+    /// GMR with seedings searched: the k-means++ seeding each point of
+    /// `points` was scored with, beside `point_reg_covar`. Absent otherwise.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub point_seeding: Vec<Seeding>,
     /// Wall time of the whole sweep.
     pub selection_time_s: f64,
 }
@@ -366,6 +380,10 @@ pub struct Search {
     /// may grow to [`ModelKind::regularised_cap`]. Empty keeps the
     /// mixture's default, BIC's choice and [`ModelKind::cap`].
     pub reg_covar: Vec<f64>,
+    /// GMR with a regularisation grid: the k-means++ seedings tried with
+    /// every regularisation; the best (seeding, regularisation) pair of a
+    /// component count scores it. Empty keeps the mixture's default.
+    pub seedings: Vec<Seeding>,
     /// What the candidates are scored by on the validation rows.
     pub score: Score,
 }
@@ -389,6 +407,10 @@ impl Search {
             } else {
                 Vec::new()
             },
+            // Searching both seedings doubles the GMR search's fits and did
+            // not move `--score tip`'s choice on the measured robots
+            // (docs/SELECTION.md): an option, not the default.
+            seedings: Vec::new(),
             score: Score::Outputs,
         }
     }
@@ -406,6 +428,7 @@ impl Search {
             lwr: LwrParams::default(),
             validation: Validation::Random,
             reg_covar: Vec::new(),
+            seedings: Vec::new(),
             score: Score::Outputs,
         }
     }
@@ -484,7 +507,12 @@ pub fn search(
     } else {
         Vec::new()
     };
-    let per_value = repeats * folds.len() * regs.len().max(1);
+    let seedings: Vec<Option<Seeding>> = if regs.is_empty() || plan.seedings.is_empty() {
+        vec![None]
+    } else {
+        plan.seedings.iter().copied().map(Some).collect()
+    };
+    let per_value = repeats * folds.len() * regs.len().max(1) * seedings.len();
     if values.len().saturating_mul(per_value) > MAX_SWEEP_FITS {
         return Err(ModelError::TooManyFits {
             values: values.len(),
@@ -496,6 +524,7 @@ pub fn search(
         ridge_criterion: plan.ridge_criterion,
         lwr: plan.lwr,
         reg_covar: None,
+        seeding: None,
     };
     let d_joint = folds[0].input_columns.len() + folds[0].output_columns.len();
     let n_fit = folds
@@ -528,7 +557,7 @@ pub fn search(
             repeats,
             plan,
             template,
-            &regs,
+            (&regs, &seedings),
             (folds, &judges),
             progress,
         )
@@ -597,10 +626,15 @@ pub fn search(
     if let Some(reg) = &points[at].reg {
         reg_covar_curve = reg.curve.clone();
         template.reg_covar = Some(reg.reg_covar);
+        template.seeding = reg.seeding;
     }
     let point_reg_covar = points
         .iter()
         .filter_map(|e| e.reg.as_ref().map(|r| r.reg_covar))
+        .collect();
+    let point_seeding = points
+        .iter()
+        .filter_map(|e| e.reg.as_ref().and_then(|r| r.seeding))
         .collect();
     let points: Vec<SweepPoint> = points.into_iter().map(|e| e.point).collect();
     let hyperparameters = match template.hyperparameters(kind, best, plan.seed) {
@@ -628,6 +662,7 @@ pub fn search(
         },
         reg_covar_curve,
         point_reg_covar,
+        point_seeding,
         selection_time_s: start.elapsed().as_secs_f64(),
     })
 }
@@ -721,7 +756,7 @@ fn evaluate_regs(
     repeats: usize,
     plan: &Search,
     template: Template,
-    regs: &[f64],
+    (regs, seedings): (&[f64], &[Option<Seeding>]),
     data: (&[SweepData<'_>], &[Judge]),
     progress: &dyn SearchProgress,
 ) -> Result<Vec<Evaluated>, ModelError> {
@@ -732,11 +767,17 @@ fn evaluate_regs(
             .map(|point| Evaluated { point, reg: None })
             .collect());
     }
-    let per_reg: Vec<Vec<SweepPoint>> = regs
+    // Seeding-major: `per_pair[s * regs.len() + j]`.
+    let pairs: Vec<(Option<Seeding>, f64)> = seedings
         .iter()
-        .map(|&r| {
+        .flat_map(|&s| regs.iter().map(move |&r| (s, r)))
+        .collect();
+    let per_pair: Vec<Vec<SweepPoint>> = pairs
+        .iter()
+        .map(|&(seeding, r)| {
             let t = Template {
                 reg_covar: Some(r),
+                seeding,
                 ..template
             };
             evaluate(kind, values, repeats, plan.seed, t, data, progress)
@@ -744,27 +785,30 @@ fn evaluate_regs(
         .collect::<Result<_, _>>()?;
     let mut points = Vec::with_capacity(values.len());
     for i in 0..values.len() {
+        let b = (1..pairs.len()).fold(0, |b, j| {
+            if point_score(plan.score, &per_pair[j][i]) > point_score(plan.score, &per_pair[b][i]) {
+                j
+            } else {
+                b
+            }
+        });
+        // The curve over the regularisations at the chosen seeding.
+        let first = b - b % regs.len();
         let curve: Vec<RegCovarPoint> = regs
             .iter()
-            .zip(&per_reg)
+            .zip(&per_pair[first..first + regs.len()])
             .map(|(&r, p)| RegCovarPoint {
                 reg_covar: r,
                 validation_accuracy_pct: mean(&p[i].validation_accuracy_pct),
                 validation_tip_accuracy_pct: p[i].validation_tip_accuracy_pct.as_deref().map(mean),
             })
             .collect();
-        let j = (1..regs.len()).fold(0, |b, j| {
-            if point_score(plan.score, &per_reg[j][i]) > point_score(plan.score, &per_reg[b][i]) {
-                j
-            } else {
-                b
-            }
-        });
         points.push(Evaluated {
-            point: per_reg[j][i].clone(),
+            point: per_pair[b][i].clone(),
             reg: Some(RegChoice {
                 curve,
-                reg_covar: regs[j],
+                reg_covar: pairs[b].1,
+                seeding: pairs[b].0,
             }),
         });
     }
@@ -783,6 +827,7 @@ struct Evaluated {
 struct RegChoice {
     curve: Vec<RegCovarPoint>,
     reg_covar: f64,
+    seeding: Option<Seeding>,
 }
 
 fn sweep_points(evaluated: &[Evaluated]) -> impl Iterator<Item = &SweepPoint> + Clone {
@@ -956,4 +1001,64 @@ pub fn fit_choice(
         input_columns,
         output_columns,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learn::ParamGuard;
+
+    /// `n` rows of y = sin(6 x) on [-1, 1] with a little deterministic wobble.
+    fn wave(n: usize) -> (RowMatrix, RowMatrix) {
+        let xs: Vec<f64> = (0..n)
+            .map(|i| -1.0 + 2.0 * i as f64 / (n - 1) as f64)
+            .collect();
+        let ys: Vec<f64> = xs
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (6.0 * x).sin() + 0.01 * ((i * 7919 % 101) as f64 / 101.0 - 0.5))
+            .collect();
+        (
+            RowMatrix::from_vec(n, 1, xs).unwrap(),
+            RowMatrix::from_vec(n, 1, ys).unwrap(),
+        )
+    }
+
+    /// With seedings listed, every component count is scored at every
+    /// (seeding, regularisation) pair, the best pair's seeding is in the
+    /// chosen hyperparameters and each point's is reported; listing only the
+    /// plain seeding chooses as the default does.
+    #[test]
+    fn the_gmr_search_chooses_the_seeding_with_the_regularisation() {
+        let (x, y) = wave(300);
+        let split = ValidationSplit::new(&x, &y, 1);
+        let (ic, oc) = (vec!["a".to_string()], vec!["b".to_string()]);
+        let run = |seedings: Vec<Seeding>| {
+            let mut plan = Search::wide(ModelKind::Gmr, 3);
+            plan.values = vec![2, 4, 6];
+            plan.grow = false;
+            plan.reg_covar = vec![1e-6, 1e-2];
+            plan.seedings = seedings;
+            search(ModelKind::Gmr, &plan, &[split.data(&ic, &oc)], &|| {}).unwrap()
+        };
+        let both = run(GMR_SEEDINGS.to_vec());
+        assert_eq!(both.point_seeding.len(), both.points.len());
+        assert_eq!(both.reg_covar_curve.len(), 2);
+        let at = both
+            .points
+            .iter()
+            .position(|p| p.value == both.best)
+            .unwrap();
+        let Hyperparameters::Gmr(p) = &both.hyperparameters else {
+            panic!("{:?}", both.hyperparameters)
+        };
+        let p = p.check_ref().unwrap();
+        assert_eq!(p.seeding(), both.point_seeding[at]);
+        assert_eq!(p.reg_covar(), both.point_reg_covar[at]);
+        let plain = run(vec![Seeding::Plain]);
+        let default = run(Vec::new());
+        assert_eq!(plain.best, default.best);
+        assert_eq!(plain.point_reg_covar, default.point_reg_covar);
+        assert!(default.point_seeding.is_empty());
+    }
 }

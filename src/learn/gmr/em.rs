@@ -13,7 +13,7 @@ use super::hyperparams::GmmValidParams;
 use super::kmeans::kmeans_labels;
 use super::mixture::Gmm;
 use super::mvn::{GaussianFactor, LANES, dispatch_dim, normalise_log_weight_columns};
-use crate::learn::data::check_matrix;
+use crate::learn::data::{check_matrix, check_width};
 use crate::matrix::RowMatrix;
 
 /// scikit-learn's guard against an empty component: `10 * eps` is added to
@@ -325,18 +325,32 @@ fn m_step(
     })
 }
 
-fn em_once(
+/// The starting mixture of restart `restart`: k-means++ seeding and Lloyd on
+/// ChaCha stream `restart` of the seed, then the M-step of that hard
+/// partition (scikit-learn's `init_params = "kmeans"`).
+fn kmeans_start(
     x: &RowMatrix,
     cols: &Columns,
     params: &GmmValidParams,
     restart: usize,
-) -> Result<EmRun, GmrError> {
-    let (n, k) = (x.n_rows(), params.n_components());
+) -> Result<Gmm, GmrError> {
+    let k = params.n_components();
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed());
     rng.set_stream(restart as u64);
-    let labels = kmeans_labels(x, cols, k, &mut rng);
+    let labels = kmeans_labels(x, cols, k, params.seeding().trials(k), &mut rng);
     let (init, shift) = label_moments(x, &labels, k);
-    let mut gmm = m_step(&init, &shift, k, None, params.reg_covar(), 0)?;
+    m_step(&init, &shift, k, None, params.reg_covar(), 0)
+}
+
+/// EM from `gmm` until the mean log-likelihood changes by less than `tol`
+/// or `max_iter` E-steps, as scikit-learn's `_fit` loop.
+fn em_from(
+    n: usize,
+    cols: &Columns,
+    mut gmm: Gmm,
+    params: &GmmValidParams,
+) -> Result<EmRun, GmrError> {
+    let k = gmm.n_components();
     let mut previous = f64::NEG_INFINITY;
     for iteration in 1..=params.max_iter() {
         let moments = e_step(cols, &gmm, true);
@@ -361,17 +375,21 @@ fn em_once(
     Ok(EmRun { gmm, score })
 }
 
+fn em_once(
+    x: &RowMatrix,
+    cols: &Columns,
+    params: &GmmValidParams,
+    restart: usize,
+) -> Result<EmRun, GmrError> {
+    let start = kmeans_start(x, cols, params, restart)?;
+    em_from(x.n_rows(), cols, start, params)
+}
+
 impl GmmValidParams {
     /// Fits the mixture to `joint` (`n x d`, rows are samples) by EM, keeping
     /// the restart with the highest training mean log-likelihood (the first on ties).
     pub fn fit(&self, joint: &RowMatrix) -> Result<Gmm, GmrError> {
-        check_matrix("data", joint)?;
-        if joint.n_rows() < self.n_components() {
-            return Err(GmrError::TooFewRows {
-                rows: joint.n_rows(),
-                n_components: self.n_components(),
-            });
-        }
+        self.check_rows(joint)?;
         let cols = Columns::new(joint);
         let runs: Vec<Result<EmRun, GmrError>> = (0..self.n_restarts())
             .into_par_iter()
@@ -396,6 +414,44 @@ impl GmmValidParams {
             (None, Some(e)) => Err(e),
             (None, None) => unreachable!("n_restarts >= 1 was checked"),
         }
+    }
+
+    /// The mixture EM starts from in restart `restart` of [`fit`](Self::fit)
+    /// (k-means++ and Lloyd on `joint`, then the weights, means and
+    /// covariances of that partition, `reg_covar` added), for comparing
+    /// initialisations with other implementations.
+    pub fn initial(&self, joint: &RowMatrix, restart: usize) -> Result<Gmm, GmrError> {
+        self.check_rows(joint)?;
+        kmeans_start(joint, &Columns::new(joint), self, restart)
+    }
+
+    /// One EM run on `joint` from the given mixture instead of a k-means
+    /// start, as scikit-learn's `GaussianMixture` with `weights_init`,
+    /// `means_init` and `precisions_init`; `seed` and `n_restarts` are not
+    /// used. Fails if `init` is not on `joint`'s width or has more
+    /// components than `joint` has rows.
+    pub fn fit_from(&self, joint: &RowMatrix, init: &Gmm) -> Result<Gmm, GmrError> {
+        check_matrix("data", joint)?;
+        check_width("data", joint, init.n_features())?;
+        if joint.n_rows() < init.n_components() {
+            return Err(GmrError::TooFewRows {
+                rows: joint.n_rows(),
+                n_components: init.n_components(),
+            });
+        }
+        let run = em_from(joint.n_rows(), &Columns::new(joint), init.clone(), self)?;
+        Ok(run.gmm)
+    }
+
+    fn check_rows(&self, joint: &RowMatrix) -> Result<(), GmrError> {
+        check_matrix("data", joint)?;
+        if joint.n_rows() < self.n_components() {
+            return Err(GmrError::TooFewRows {
+                rows: joint.n_rows(),
+                n_components: self.n_components(),
+            });
+        }
+        Ok(())
     }
 }
 

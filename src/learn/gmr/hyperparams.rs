@@ -17,6 +17,44 @@ struct GmmFields {
     max_iter: usize,
     tol: f64,
     reg_covar: f64,
+    /// Absent in files written before it existed: the seeding they used.
+    #[serde(default)]
+    seeding: Seeding,
+}
+
+/// How k-means++ picks each initial centre of a restart.
+///
+/// The EM is scikit-learn's (tests/opencr.rs runs it from scikit-learn's
+/// start to scikit-learn's mixture); which local optimum it climbs to is
+/// decided by the start, and which start regresses best depends on the data:
+/// on the paper's virtual robot the plain draw with three restarts matches
+/// scikit-learn and gmr, on the measured v6 robot's inverse the greedy draw
+/// does (docs/SELECTION.md). `train`'s search tries both.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Seeding {
+    /// One row drawn per centre with probability proportional to its squared
+    /// distance to the nearest centre so far (Arthur and Vassilvitskii 2007).
+    #[default]
+    Plain,
+    /// The best of `2 + floor(ln K)` such draws per centre, the one leaving
+    /// the smallest summed squared distance: scikit-learn's `KMeans`
+    /// default, and so `GaussianMixture`'s start.
+    Greedy,
+}
+
+impl Seeding {
+    /// Candidates drawn per centre for `k` centres.
+    pub fn trials(self, k: usize) -> usize {
+        match self {
+            Self::Plain => 1,
+            Self::Greedy => 2 + (k as f64).ln().floor() as usize,
+        }
+    }
+
+    fn is_plain(&self) -> bool {
+        *self == Self::Plain
+    }
 }
 
 impl From<GmmFields> for GmmParams {
@@ -28,6 +66,7 @@ impl From<GmmFields> for GmmParams {
             max_iter: f.max_iter,
             tol: f.tol,
             reg_covar: f.reg_covar,
+            seeding: f.seeding,
         })
     }
 }
@@ -44,6 +83,10 @@ pub struct GmmValidParams {
     max_iter: usize,
     tol: f64,
     reg_covar: f64,
+    /// Left out of files and reports when plain, so those of the default
+    /// seeding read as before it was a choice.
+    #[serde(skip_serializing_if = "Seeding::is_plain")]
+    seeding: Seeding,
 }
 
 impl GmmValidParams {
@@ -69,6 +112,10 @@ impl GmmValidParams {
 
     pub fn reg_covar(&self) -> f64 {
         self.reg_covar
+    }
+
+    pub fn seeding(&self) -> Seeding {
+        self.seeding
     }
 }
 
@@ -97,6 +144,7 @@ impl GmmParams {
             max_iter: 100,
             tol: 1e-3,
             reg_covar: 1e-6,
+            seeding: Seeding::Plain,
         })
     }
 
@@ -133,6 +181,12 @@ impl GmmParams {
     /// component collapsing onto few (or duplicated) points stays invertible.
     pub fn reg_covar(mut self, reg_covar: f64) -> Self {
         self.0.reg_covar = reg_covar;
+        self
+    }
+
+    /// How each restart's k-means++ draws its centres ([`Seeding`]).
+    pub fn seeding(mut self, seeding: Seeding) -> Self {
+        self.0.seeding = seeding;
         self
     }
 }
@@ -243,6 +297,10 @@ impl GmrValidParams {
     pub fn reg_covar(&self) -> f64 {
         self.gmm.reg_covar
     }
+
+    pub fn seeding(&self) -> Seeding {
+        self.gmm.seeding
+    }
 }
 
 /// Hyperparameters of Gaussian mixture regression: the mixture fit on the joint
@@ -310,6 +368,11 @@ impl GmrParams {
         self.0.gmm.reg_covar = reg_covar;
         self
     }
+
+    pub fn seeding(mut self, seeding: Seeding) -> Self {
+        self.0.gmm.seeding = seeding;
+        self
+    }
 }
 
 impl ParamGuard for GmrParams {
@@ -362,6 +425,22 @@ mod tests {
             .reg_covar(1e-7);
         assert_eq!(serde_json::to_value(&gmm).unwrap(), fields);
         assert_eq!(GmrParams::from(gmm), p);
+
+        // The greedy seeding is written; the plain one is what a file
+        // without the field means.
+        let greedy = p.clone().seeding(Seeding::Greedy);
+        let mut with = fields.clone();
+        with["seeding"] = json!("greedy");
+        assert_eq!(
+            serde_json::to_value(&greedy).unwrap(),
+            json!({ "gmm": with })
+        );
+        assert_eq!(
+            serde_json::from_value::<GmrParams>(json!({ "gmm": with })).unwrap(),
+            greedy
+        );
+        assert_eq!(Seeding::Plain.trials(20), 1);
+        assert_eq!(Seeding::Greedy.trials(20), 4);
 
         // A file is read unchecked; check() then names the bad field.
         let mut bad = fields.clone();

@@ -45,39 +45,62 @@ fn dist_sq<D: Dim>(dim: D, a: &[f64], b: &[f64]) -> f64 {
         .sum()
 }
 
-/// k-means++ seeding (Arthur and Vassilvitskii 2007): each new centre is a row
-/// drawn with probability proportional to its squared distance to the nearest
-/// centre so far. Returns `k x d` centres. Needs `k <= x.n_rows()`.
-fn seed_centres<D: Dim>(dim: D, x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -> RowMatrix {
+/// k-means++ seeding (Arthur and Vassilvitskii 2007): each new centre is the
+/// best of `trials` rows drawn with probability proportional to their squared
+/// distance to the nearest centre so far, the best leaving the smallest
+/// summed squared distance (one trial: the plain draw; more: the greedy
+/// seeding of their section 5, scikit-learn's). With one trial the draws
+/// and picks are the plain seeding's, so its fits are unchanged. Returns
+/// `k x d` centres. Needs `k <= x.n_rows()`.
+fn seed_centres<D: Dim>(
+    dim: D,
+    x: &RowMatrix,
+    k: usize,
+    trials: usize,
+    rng: &mut ChaCha8Rng,
+) -> RowMatrix {
     let n = x.n_rows();
     let mut centres = RowMatrix::zeros(k, x.n_cols());
     let first = rng.random_range(0..n);
     centres.row_mut(0).copy_from_slice(x.row(first));
     let mut nearest: Vec<f64> = x.rows().map(|r| dist_sq(dim, r, centres.row(0))).collect();
+    let mut trial = vec![0.0; n];
+    let mut best = vec![0.0; n];
     for c in 1..k {
         let total: f64 = nearest.iter().sum();
-        let pick = if total > 0.0 {
-            let target = rng.random::<f64>() * total;
-            let mut cum = 0.0;
-            // Falls back to the last row with positive weight if rounding
-            // leaves `target` just above the cumulative sum.
-            let mut chosen = nearest.iter().rposition(|&d| d > 0.0).unwrap_or(0);
-            for (i, d) in nearest.iter().enumerate() {
-                cum += d;
-                if cum > target && *d > 0.0 {
-                    chosen = i;
-                    break;
+        let mut best_pot = f64::INFINITY;
+        for _ in 0..trials.max(1) {
+            let pick = if total > 0.0 {
+                let target = rng.random::<f64>() * total;
+                let mut cum = 0.0;
+                // Falls back to the last row with positive weight if rounding
+                // leaves `target` just above the cumulative sum.
+                let mut chosen = nearest.iter().rposition(|&d| d > 0.0).unwrap_or(0);
+                for (i, d) in nearest.iter().enumerate() {
+                    cum += d;
+                    if cum > target && *d > 0.0 {
+                        chosen = i;
+                        break;
+                    }
                 }
+                chosen
+            } else {
+                // Every row coincides with a centre (duplicated data): any row will do.
+                rng.random_range(0..n)
+            };
+            let candidate = x.row(pick);
+            for ((t, r), near) in trial.iter_mut().zip(x.rows()).zip(&nearest) {
+                *t = near.min(dist_sq(dim, r, candidate));
             }
-            chosen
-        } else {
-            // Every row coincides with a centre (duplicated data): any row will do.
-            rng.random_range(0..n)
-        };
-        centres.row_mut(c).copy_from_slice(x.row(pick));
-        for (i, r) in x.rows().enumerate() {
-            nearest[i] = nearest[i].min(dist_sq(dim, r, centres.row(c)));
+            let pot: f64 = trial.iter().sum();
+            // The first candidate of the lowest potential wins a tie.
+            if pot < best_pot {
+                best_pot = pot;
+                centres.row_mut(c).copy_from_slice(candidate);
+                std::mem::swap(&mut best, &mut trial);
+            }
         }
+        std::mem::swap(&mut nearest, &mut best);
     }
     centres
 }
@@ -85,9 +108,16 @@ fn seed_centres<D: Dim>(dim: D, x: &RowMatrix, k: usize, rng: &mut ChaCha8Rng) -
 /// Labels in `0..k` for every row of `x` (`n x d`) after k-means++ seeding and
 /// Lloyd iterations. No cluster is left empty: an emptied cluster takes the
 /// row farthest from its centre, so every EM component starts with data.
-/// `cols` holds the same rows as `x`.
-pub fn kmeans_labels(x: &RowMatrix, cols: &Columns, k: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
-    dispatch_dim!(x.n_cols(), lloyd(x, cols, k, rng))
+/// `cols` holds the same rows as `x`; `trials` are the seeding's draws per
+/// centre ([`Seeding::trials`](super::Seeding::trials)).
+pub fn kmeans_labels(
+    x: &RowMatrix,
+    cols: &Columns,
+    k: usize,
+    trials: usize,
+    rng: &mut ChaCha8Rng,
+) -> Vec<usize> {
+    dispatch_dim!(x.n_cols(), lloyd(x, cols, k, trials, rng))
 }
 
 /// One work item of the assignment step: its blocks of [`Columns`] and the
@@ -179,11 +209,12 @@ fn lloyd<D: Dim>(
     x: &RowMatrix,
     cols: &Columns,
     k: usize,
+    trials: usize,
     rng: &mut ChaCha8Rng,
 ) -> Vec<usize> {
     let n = x.n_rows();
     let d = x.n_cols();
-    let mut centres = seed_centres(dim, x, k, rng);
+    let mut centres = seed_centres(dim, x, k, trials, rng);
     let mut labels = vec![usize::MAX; n];
     let mut best_dist = vec![0.0; n];
     let shift_tol = SHIFT_TOL * mean_column_variance(x);
@@ -264,7 +295,13 @@ mod tests {
             rows.push([10.0 + t, 10.0 - t]);
         }
         let x = RowMatrix::from_rows(2, &rows).unwrap();
-        let labels = kmeans_labels(&x, &Columns::new(&x), 2, &mut ChaCha8Rng::seed_from_u64(3));
+        let labels = kmeans_labels(
+            &x,
+            &Columns::new(&x),
+            2,
+            1,
+            &mut ChaCha8Rng::seed_from_u64(3),
+        );
         for pair in labels.chunks(2) {
             assert_ne!(pair[0], pair[1]);
         }
@@ -274,7 +311,13 @@ mod tests {
     #[test]
     fn duplicated_rows_still_fill_every_cluster() {
         let x = RowMatrix::from_rows(2, &[[1.0, 2.0]; 6]).unwrap();
-        let labels = kmeans_labels(&x, &Columns::new(&x), 4, &mut ChaCha8Rng::seed_from_u64(0));
+        let labels = kmeans_labels(
+            &x,
+            &Columns::new(&x),
+            4,
+            4,
+            &mut ChaCha8Rng::seed_from_u64(0),
+        );
         for c in 0..4 {
             assert!(labels.contains(&c), "cluster {c} empty: {labels:?}");
         }

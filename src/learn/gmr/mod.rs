@@ -35,7 +35,7 @@ mod regression;
 mod sweep;
 
 pub use errors::GmrError;
-pub use hyperparams::{GmmParams, GmmValidParams, GmrParams, GmrValidParams};
+pub use hyperparams::{GmmParams, GmmValidParams, GmrParams, GmrValidParams, Seeding};
 pub use mixture::Gmm;
 pub use regression::{Gmr, MAX_STACK_OUTPUTS};
 pub use sweep::{ComponentScore, best_by_bic, sweep_components};

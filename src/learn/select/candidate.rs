@@ -6,6 +6,7 @@ use super::{ModelKind, SweepData};
 use crate::dataset::scaling::MinMaxScaler;
 use crate::learn::ParamGuard;
 use crate::learn::elm::{ElmParams, RidgeCriterion};
+use crate::learn::gmr::Seeding;
 use crate::learn::lwr::LwrParams;
 use crate::learn::metrics::score;
 use crate::learn::model::{Fitted, Hyperparameters, IkModel, ModelError};
@@ -23,6 +24,8 @@ pub(super) struct Template {
     pub(super) lwr: LwrParams,
     /// GMR: the covariance regularisation, `None` for the mixture's default.
     pub(super) reg_covar: Option<f64>,
+    /// GMR: the k-means++ seeding, `None` for the mixture's default.
+    pub(super) seeding: Option<Seeding>,
 }
 
 impl Template {
@@ -38,10 +41,15 @@ impl Template {
         match kind.hyperparameters(value, seed) {
             Hyperparameters::Elm(p) => Hyperparameters::Elm(p.linear(self.linear)),
             Hyperparameters::Lwr(_) => Hyperparameters::Lwr(self.lwr.k(value)),
-            Hyperparameters::Gmr(p) => match self.reg_covar {
-                Some(r) => Hyperparameters::Gmr(p.reg_covar(r)),
-                None => Hyperparameters::Gmr(p),
-            },
+            Hyperparameters::Gmr(mut p) => {
+                if let Some(r) = self.reg_covar {
+                    p = p.reg_covar(r);
+                }
+                if let Some(s) = self.seeding {
+                    p = p.seeding(s);
+                }
+                Hyperparameters::Gmr(p)
+            }
             other => other,
         }
     }
