@@ -324,6 +324,11 @@ def main():
                     pred, chosen = ours(train, val, inp, outp, model, ["--score", "tip"])
                     tipped[model] = (rmse(pred, yv), f"{model}, {describe(chosen)}", pred)
                     row[f"tendon-ik {model} --score tip"] = (tipped[model][0], describe(chosen), pred)
+                # scikit-learn's k-means++ start for the GMR (an option, not
+                # in the best-of rows: the seeding is not chosen on val).
+                pred, chosen = ours(train, val, inp, outp, "gmr",
+                                    ["--score", "tip", "--seeding", "greedy"])
+                row["tendon-ik gmr --score tip --seeding greedy"] = (rmse(pred, yv), describe(chosen), pred)
             results[(robot, direction)] = row
             if direction == "inverse":
                 # Nine tendons for three coordinates: many settings reach one

@@ -905,3 +905,78 @@ fn an_edge_choice_is_a_warning_in_the_summary_and_the_json() {
             .and(predicate::str::contains("time: selection")),
     );
 }
+
+/// `--seeding` picks the GMR's k-means++ start: greedy is saved in the
+/// model file and named in the summary (plain, the default, in neither),
+/// the two starts give different mixtures, `both` has the search score
+/// each (its JSON names the seeding of every point), and the flag is
+/// refused where it cannot act: with another learner, and `both` with a
+/// fixed component count, which leaves nothing to search.
+#[test]
+fn seeding_chooses_the_gmr_start_and_is_refused_where_it_cannot_act() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dataset();
+    let file = |name: &str| dir.path().join(name);
+    let gmr = ["--model", "gmr", "--components", "6", "--json"];
+    let plain = success_json(&mut train_cmd(&data, &file("p.json"), &gmr));
+    let greedy_args = [&gmr[..], &["--seeding", "greedy"]].concat();
+    let greedy = success_json(&mut train_cmd(&data, &file("g.json"), &greedy_args));
+    let saved = |name: &str| std::fs::read_to_string(file(name)).unwrap();
+    assert!(
+        saved("g.json").contains("\"greedy\""),
+        "{}",
+        saved("g.json")
+    );
+    assert!(!saved("p.json").contains("greedy"));
+    assert_eq!(
+        greedy["hyperparameters"]["gmm"]["seeding"], "greedy",
+        "{greedy}"
+    );
+    assert_ne!(
+        plain["test"]["metrics"]["right"]["rmse"], greedy["test"]["metrics"]["right"]["rmse"],
+        "the two starts fitted the same mixture"
+    );
+    train_cmd(
+        &data,
+        &file("g2.json"),
+        &["--model", "gmr", "--components", "6", "--seeding", "greedy"],
+    )
+    .assert()
+    .success()
+    .stdout(predicate::str::contains("greedy seeding"));
+
+    let both = success_json(&mut train_cmd(
+        &data,
+        &file("b.json"),
+        &[
+            "--model",
+            "gmr",
+            "--range",
+            "2,4",
+            "--seeding",
+            "both",
+            "--json",
+        ],
+    ));
+    let seedings = both["selected"]["sweep"]["point_seeding"]
+        .as_array()
+        .unwrap();
+    assert_eq!(seedings.len(), 2, "{both}");
+
+    for (args, message) in [
+        (
+            &["--model", "knn", "--k", "2", "--seeding", "greedy"][..],
+            "--seeding is for --model gmr only",
+        ),
+        (
+            &["--model", "gmr", "--components", "3", "--seeding", "both"][..],
+            "--seeding both scores each seeding in the search",
+        ),
+    ] {
+        train_cmd(&data, &file("no.json"), args)
+            .assert()
+            .failure()
+            .stderr(predicate::str::contains(message));
+        assert!(!file("no.json").exists());
+    }
+}

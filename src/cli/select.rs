@@ -3,6 +3,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use tendon_ik::learn::elm::RidgeCriterion;
+use tendon_ik::learn::gmr::Seeding;
 use tendon_ik::learn::select::{DEFAULT_REPEATS, DEFAULT_TIME_BUDGET_S, ModelKind};
 use tendon_ik::workflow::{SearchOptions, SelectConfig, select};
 
@@ -44,6 +45,12 @@ pub struct SearchArgs {
     /// the outputs back to the inputs).
     #[arg(long, default_value = "outputs", value_parser = ["outputs", "tip"])]
     score: String,
+    /// GMR: how k-means++ draws each EM start's centres: plain (one draw per
+    /// centre, the default), greedy (the best of 2 + ln K draws, as
+    /// scikit-learn's KMeans), or both (the search scores each with every
+    /// regularisation and keeps the better; twice the fits).
+    #[arg(long, value_parser = ["plain", "greedy", "both"])]
+    seeding: Option<String>,
 }
 
 impl SearchArgs {
@@ -55,6 +62,15 @@ impl SearchArgs {
         if self.ridge_criterion.is_some() && model != ModelKind::Elm {
             anyhow::bail!("--ridge-criterion is for --model elm only");
         }
+        if self.seeding.is_some() && model != ModelKind::Gmr {
+            anyhow::bail!("--seeding is for --model gmr only");
+        }
+        let seedings = match self.seeding.as_deref() {
+            Some("plain") => vec![Seeding::Plain],
+            Some("greedy") => vec![Seeding::Greedy],
+            Some(_) => vec![Seeding::Plain, Seeding::Greedy],
+            None => Vec::new(),
+        };
         let criterion = match self.ridge_criterion.as_deref() {
             Some("press") => RidgeCriterion::Press,
             _ => RidgeCriterion::Gcv,
@@ -65,7 +81,8 @@ impl SearchArgs {
             .linear(self.linear)
             .validation(self.validation.parse().map_err(anyhow::Error::msg)?)
             .ridge_criterion(criterion)
-            .score(self.score.parse().map_err(anyhow::Error::msg)?);
+            .score(self.score.parse().map_err(anyhow::Error::msg)?)
+            .seedings(seedings);
         if let Some(r) = &self.range {
             o = o.range(parse_range(r)?)?;
         }

@@ -28,6 +28,10 @@ pub enum WorkflowError {
     #[error("--repeats must be at least 1")]
     NoRepeats,
     #[error(
+        "--seeding both scores each seeding in the search, and --components fixes the mixture: give --seeding plain or greedy with --components, or leave --components out"
+    )]
+    SeedingsWithoutSearch,
+    #[error(
         "--folds {0}: give 2 to {max} folds for k-fold cross-validation, or 1 for one 10 % validation split",
         max = crate::learn::select::MAX_FOLDS
     )]

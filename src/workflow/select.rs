@@ -10,6 +10,7 @@ use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::dataset::split::{Split, train_test_split};
 use crate::fsutil::write_atomic;
 use crate::learn::elm::RidgeCriterion;
+use crate::learn::gmr::Seeding;
 use crate::learn::lwr::LwrParams;
 use crate::learn::model::ModelError;
 use crate::learn::select::{
@@ -30,6 +31,7 @@ pub struct SearchOptions {
     validation: Validation,
     ridge_criterion: RidgeCriterion,
     score: Score,
+    seedings: Vec<Seeding>,
 }
 
 impl Default for SearchOptions {
@@ -48,6 +50,7 @@ impl Default for SearchOptions {
             validation: Validation::Blocked,
             ridge_criterion: RidgeCriterion::Gcv,
             score: Score::Outputs,
+            seedings: Vec::new(),
         }
     }
 }
@@ -131,6 +134,21 @@ impl SearchOptions {
         self
     }
 
+    /// GMR: the k-means++ seedings ([`Seeding`]) to fit: one fixes it (for a
+    /// given component count too), both have the search score each with
+    /// every regularisation and keep the best pair; none (the default)
+    /// keeps the mixture's default, the plain seeding. Each seeding is a
+    /// full set of the search's fits.
+    pub fn seedings(mut self, seedings: Vec<Seeding>) -> Self {
+        self.seedings = seedings;
+        self
+    }
+
+    /// The GMR seedings given ([`seedings`](Self::seedings)).
+    pub fn seedings_given(&self) -> &[Seeding] {
+        &self.seedings
+    }
+
     /// ELM: the seeds each hidden size is scored with.
     pub fn repeats_per_value(&self) -> usize {
         self.repeats
@@ -156,6 +174,9 @@ impl SearchOptions {
         s.lwr = lwr;
         s.validation = self.validation;
         s.score = self.score;
+        if kind == ModelKind::Gmr {
+            s.seedings = self.seedings.clone();
+        }
         s
     }
 }

@@ -268,6 +268,11 @@ pub(crate) fn fit_as_train(
                     Hyperparameters::Elm(p.linear(config.options.linear_part()))
                 }
                 Hyperparameters::Lwr(_) => Hyperparameters::Lwr(config.lwr.k(v)),
+                Hyperparameters::Gmr(p) => match config.options.seedings_given() {
+                    [] => Hyperparameters::Gmr(p),
+                    [one] => Hyperparameters::Gmr(p.seeding(*one)),
+                    _ => return Err(WorkflowError::SeedingsWithoutSearch),
+                },
                 other => other,
             };
             (hyper, None)

@@ -36,10 +36,14 @@ impl Hyperparameters {
         match self {
             Self::Gmr(p) => match p.check_ref() {
                 Ok(p) => format!(
-                    "K = {} ({} restarts, reg {:e})",
+                    "K = {} ({} restarts, reg {:e}{})",
                     p.n_components(),
                     p.n_restarts(),
-                    p.reg_covar()
+                    p.reg_covar(),
+                    match p.seeding() {
+                        crate::learn::gmr::Seeding::Plain => "",
+                        crate::learn::gmr::Seeding::Greedy => ", greedy seeding",
+                    }
                 ),
                 Err(e) => format!("invalid: {e}"),
             },
