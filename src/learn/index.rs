@@ -15,8 +15,12 @@
 //! linear scan and ties go to the lower training-row index, so the tree and
 //! the scan return the same neighbours bit for bit.
 
+mod huge;
 mod kdtree;
 
+use std::sync::Arc;
+
+use huge::Huge;
 use kdtree::KdTree;
 
 /// Points per leaf: small enough that a query scans few points beyond its
@@ -100,14 +104,24 @@ macro_rules! trees {
         }
 
         impl Tree {
-            /// The tree and its leaf order (`None` for the linear fallback).
-            fn build(points: &RowMatrix, leaf_size: usize) -> (Tree, Option<Vec<u32>>) {
+            /// The tree, the points in its leaf order and that order (the
+            /// given order for the linear fallback), the search's arrays
+            /// packed into one region ([`huge`]).
+            fn build(points: &RowMatrix, leaf_size: usize) -> (Tree, Huge<f64>, Huge<u32>) {
                 match points.n_cols() {
                     $($dim => {
-                        let (tree, order) = KdTree::<$dim>::build(points.rows(), leaf_size);
-                        (Tree::$variant(tree), Some(order))
+                        let b = KdTree::<$dim>::build(points.rows(), leaf_size);
+                        let leaf_points = permute_rows(points, &b.order);
+                        let (p, r, s, x) =
+                            huge::pack4(leaf_points.as_slice(), &b.order, &b.splits, &b.boxes);
+                        (Tree::$variant(KdTree::new(b.levels, s, x)), p, r)
                     })*
-                    _ => (Tree::Linear, None),
+                    _ => {
+                        let order: Vec<u32> = (0..points.n_rows() as u32).collect();
+                        let (p, r, _, _) =
+                            huge::pack4::<f64, u32, u8, u8>(points.as_slice(), &order, &[], &[]);
+                        (Tree::Linear, p, r)
+                    }
                 }
             }
 
@@ -143,17 +157,53 @@ pub enum Search {
 }
 
 /// Exact nearest-neighbour search over `n x d` points (rows are points).
+///
+/// Immutable once built; a clone shares every array with the original.
 #[derive(Clone)]
 pub struct NeighbourIndex {
     tree: Tree,
     /// The points in the tree's leaf order (the given order for the linear
-    /// fallback): what a search reads, and what callers read by slot.
-    leaf_points: RowMatrix,
+    /// fallback), row-major: what a search reads, and what callers read by
+    /// slot. Packed with `leaf_rows` and the tree's arrays.
+    leaf_points: Huge<f64>,
     /// The training row of each slot.
-    leaf_rows: Vec<u32>,
+    leaf_rows: Huge<u32>,
     /// The slot of each training row, for the scan oracle.
-    row_slots: Vec<u32>,
+    row_slots: Arc<[u32]>,
     points: RowMatrix,
+}
+
+/// Rows of a row-major matrix, borrowed: the index's points in leaf order
+/// ([`NeighbourIndex::leaf_points`]) or any [`RowMatrix`].
+#[derive(Debug, Clone, Copy)]
+pub struct Rows<'a> {
+    values: &'a [f64],
+    n_cols: usize,
+}
+
+impl<'a> Rows<'a> {
+    /// Row `i`, `n_cols()` values.
+    #[inline]
+    pub fn row(&self, i: usize) -> &'a [f64] {
+        &self.values[i * self.n_cols..(i + 1) * self.n_cols]
+    }
+
+    pub fn n_cols(&self) -> usize {
+        self.n_cols
+    }
+
+    pub fn n_rows(&self) -> usize {
+        self.values.len().checked_div(self.n_cols).unwrap_or(0)
+    }
+}
+
+impl<'a> From<&'a RowMatrix> for Rows<'a> {
+    fn from(m: &'a RowMatrix) -> Self {
+        Rows {
+            values: m.as_slice(),
+            n_cols: m.n_cols(),
+        }
+    }
 }
 
 impl std::fmt::Debug for NeighbourIndex {
@@ -232,18 +282,16 @@ impl NeighbourIndex {
             });
         }
         check_matrix("points", &points)?;
-        let (tree, order) = Tree::build(&points, leaf_size.max(1));
-        let leaf_rows = order.unwrap_or_else(|| (0..points.n_rows() as u32).collect());
+        let (tree, leaf_points, leaf_rows) = Tree::build(&points, leaf_size.max(1));
         let mut row_slots = vec![0u32; leaf_rows.len()];
         for (slot, &row) in leaf_rows.iter().enumerate() {
             row_slots[row as usize] = slot as u32;
         }
-        let leaf_points = permute_rows(&points, &leaf_rows);
         Ok(Self {
             tree,
             leaf_points,
             leaf_rows,
-            row_slots,
+            row_slots: row_slots.into(),
             points,
         })
     }
@@ -256,8 +304,18 @@ impl NeighbourIndex {
     /// The indexed points in leaf order: row [`Neighbour::slot`] is that
     /// neighbour's point, bit for bit the same as its row in
     /// [`points`](Self::points).
-    pub fn leaf_points(&self) -> &RowMatrix {
-        &self.leaf_points
+    pub fn leaf_points(&self) -> Rows<'_> {
+        Rows {
+            values: &self.leaf_points,
+            n_cols: self.dim(),
+        }
+    }
+
+    /// True when the search's arrays are in a mapping advised for huge
+    /// pages (Linux, search arrays of a mebibyte or more) rather
+    /// than on the heap.
+    pub fn is_huge_page_backed(&self) -> bool {
+        self.leaf_points.is_mapped()
     }
 
     /// The rows of `m` (one per indexed point, in the order the points were
@@ -304,7 +362,7 @@ impl NeighbourIndex {
         }
         if !self
             .tree
-            .k_nearest_into(self.leaf_points.as_slice(), &self.leaf_rows, query, out)
+            .k_nearest_into(&self.leaf_points, &self.leaf_rows, query, out)
         {
             self.k_nearest_linear_into(query, out);
         }

@@ -29,6 +29,7 @@
 //! edge, and squares and sums round monotonically, so it never exceeds the
 //! distance the scan computes for any point in the box.
 
+use super::huge::Huge;
 use super::{Best, Neighbour, dist_sq};
 
 /// The relative margin by which a cell's lower bound must exceed the k-th
@@ -41,32 +42,52 @@ const SLACK: f64 = 1e-9;
 /// One inner node: the value and the dimension it splits at, side by side
 /// so that a step of the descent reads one cache line, not one per array.
 #[derive(Debug, Clone, Copy)]
-struct Split {
+pub(super) struct Split {
     value: f64,
     dim: u32,
 }
+
+/// The bounding box of one leaf's points, `[min, max]` per coordinate.
+pub(super) type LeafBox<const D: usize> = [[f64; D]; 2];
 
 /// A k-d tree over points of `D` coordinates.
 #[derive(Debug, Clone)]
 pub(super) struct KdTree<const D: usize> {
     /// The inner nodes, in heap order.
-    splits: Vec<Split>,
+    splits: Huge<Split>,
     /// The depth of every leaf (0 when the root is a leaf).
     levels: u32,
-    /// The bounding box of each leaf's points, `[min, max]` per coordinate,
-    /// leaves in order (an empty leaf's is inverted, `[inf, -inf]`).
-    boxes: Vec<[[f64; D]; 2]>,
+    /// The bounding box of each leaf's points, leaves in order (an empty
+    /// leaf's is inverted, `[inf, -inf]`).
+    boxes: Huge<LeafBox<D>>,
+}
+
+/// A tree as [`KdTree::build`] makes it, before its arrays are packed.
+pub(super) struct Built<const D: usize> {
+    pub splits: Vec<Split>,
+    pub levels: u32,
+    pub boxes: Vec<LeafBox<D>>,
+    /// The leaf order: the training row of each position, which
+    /// [`KdTree::k_nearest_into`] expects its points in.
+    pub order: Vec<u32>,
 }
 
 impl<const D: usize> KdTree<D> {
+    /// A built tree whose arrays the index has packed where it keeps them.
+    pub fn new(levels: u32, splits: Huge<Split>, boxes: Huge<LeafBox<D>>) -> Self {
+        Self {
+            splits,
+            levels,
+            boxes,
+        }
+    }
+
     /// Builds the tree over `rows` (each `D` long, finite, at most `u32::MAX`
-    /// of them), with at most `leaf_size` (>= 1) points per leaf; also
-    /// returns the leaf order, the training row of each position, which
-    /// [`Self::k_nearest_into`] expects its points in.
+    /// of them), with at most `leaf_size` (>= 1) points per leaf.
     pub fn build<'a>(
         rows: impl ExactSizeIterator<Item = &'a [f64]>,
         leaf_size: usize,
-    ) -> (Self, Vec<u32>) {
+    ) -> Built<D> {
         let n = rows.len();
         let mut entries: Vec<([f64; D], u32)> = rows
             .enumerate()
@@ -122,14 +143,12 @@ impl<const D: usize> KdTree<D> {
             })
             .collect();
         let order = entries.iter().map(|e| e.1).collect();
-        (
-            Self {
-                splits,
-                levels,
-                boxes,
-            },
+        Built {
+            splits,
+            levels,
+            boxes,
             order,
-        )
+        }
     }
 
     /// Writes the `out.len()` nearest points to `query` into `out`, nearest
@@ -163,7 +182,7 @@ impl<const D: usize> KdTree<D> {
 /// What one query reads, gathered so the recursion passes one pointer.
 struct Search<'a, const D: usize> {
     splits: &'a [Split],
-    boxes: &'a [[[f64; D]; 2]],
+    boxes: &'a [LeafBox<D>],
     levels: u32,
     points: &'a [[f64; D]],
     rows: &'a [u32],

@@ -12,7 +12,7 @@
 //! neighbourhood's spread allows.
 
 use super::hyperparams::{Kernel, LwrValidParams, MAX_K};
-use crate::learn::index::Neighbour;
+use crate::learn::index::{Neighbour, Rows};
 use crate::learn::model::MAX_IO;
 use crate::matrix::RowMatrix;
 
@@ -73,8 +73,8 @@ impl LocalFit {
     /// order.
     pub fn new(
         params: &LwrValidParams,
-        inputs: &RowMatrix,
-        outputs: &RowMatrix,
+        inputs: Rows<'_>,
+        outputs: Rows<'_>,
         nb: &[Neighbour],
         linear: bool,
     ) -> Self {
@@ -122,7 +122,7 @@ impl LocalFit {
         }
     }
 
-    fn means(&mut self, inputs: &RowMatrix, outputs: &RowMatrix, nb: &[Neighbour]) {
+    fn means(&mut self, inputs: Rows<'_>, outputs: Rows<'_>, nb: &[Neighbour]) {
         let (d, m) = (self.d, self.m);
         for (w, n) in self.w[..self.k].iter().zip(nb) {
             for (a, x) in self.xbar[..d].iter_mut().zip(inputs.row(n.slot)) {
@@ -139,8 +139,8 @@ impl LocalFit {
     fn slopes(
         &mut self,
         ridge: f64,
-        inputs: &RowMatrix,
-        outputs: &RowMatrix,
+        inputs: Rows<'_>,
+        outputs: Rows<'_>,
         nb: &[Neighbour],
     ) -> bool {
         let (d, m) = (self.d, self.m);

@@ -7,7 +7,7 @@ use super::errors::LwrError;
 use super::hyperparams::{LwrParams, LwrValidParams, MAX_K};
 use super::local_fit::{LocalFit, MAX_WIDTH};
 use crate::learn::data::{check_paired, check_row};
-use crate::learn::index::{Neighbour, NeighbourIndex, Search, with_neighbours};
+use crate::learn::index::{Neighbour, NeighbourIndex, Rows, Search, with_neighbours};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -166,8 +166,8 @@ impl Lwr {
     /// The training inputs and outputs in the index's leaf order, the
     /// matrices a local fit reads its neighbours' rows from by
     /// [`Neighbour::slot`].
-    pub(super) fn leaf_rows(&self) -> (&RowMatrix, &RowMatrix) {
-        (self.index.leaf_points(), &self.leaf_outputs)
+    pub(super) fn leaf_rows(&self) -> (Rows<'_>, Rows<'_>) {
+        (self.index.leaf_points(), Rows::from(&self.leaf_outputs))
     }
 
     pub(super) fn index(&self) -> &NeighbourIndex {
