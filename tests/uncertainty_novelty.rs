@@ -266,3 +266,52 @@ fn model_files_written_before_still_load_and_predict_the_same() {
         }
     }
 }
+
+/// A KNN or LWR model's calibration searches the learner's own index (one
+/// index per model, fitted or loaded), and its distances and scores are
+/// bit for bit those of a calibration with an index of its own.
+#[test]
+fn knn_and_lwr_calibrations_share_the_learners_index_with_the_same_bits() {
+    use tendon_ik::learn::lwr::LwrParams;
+    use tendon_ik::learn::model::Fitted;
+    use tendon_ik::learn::novelty::NoveltyCalibration;
+    let dir = tempfile::tempdir().unwrap();
+    let (x, y) = data(300);
+    for h in [
+        Hyperparameters::Knn(KnnParams::new(3)),
+        Hyperparameters::Lwr(LwrParams::new(12)),
+    ] {
+        let m = IkModel::fit(
+            &h,
+            &x,
+            &y,
+            &names(&["x_mm", "y_mm", "z_mm"]),
+            &names(&["right", "left"]),
+        )
+        .unwrap();
+        let p = dir.path().join(format!("{}.json", m.kind()));
+        m.save(&p).unwrap();
+        let back = IkModel::load(&p).unwrap();
+        let separate = NoveltyCalibration::fit(&m.input_scaler().transform(&x)).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+        for model in [&m, &back] {
+            let learner = match model.fitted() {
+                Fitted::Knn(k) => k.index(),
+                Fitted::Lwr(l) => l.index(),
+                _ => unreachable!("a KNN or LWR model"),
+            };
+            let cal = model.novelty_calibration().expect("calibrated");
+            assert!(cal.index().shares_arrays_with(learner), "{}", m.kind());
+            assert!(!separate.index().shares_arrays_with(learner));
+            assert_eq!(bits(cal.loo_distances()), bits(separate.loo_distances()));
+            for i in 0..40 {
+                let t = i as f64 * 0.37;
+                let q = [45.0 + 40.0 * t.sin(), 60.0 * t.cos(), 5.0 + 9.0 * t.sin()];
+                let mut qs = [0.0; 3];
+                model.input_scaler().transform_into(&q, &mut qs);
+                let got = model.novelty_score(&q).unwrap().unwrap();
+                assert_eq!(got.to_bits(), separate.score(&qs).to_bits(), "{q:?}");
+            }
+        }
+    }
+}

@@ -340,6 +340,12 @@ impl NeighbourIndex {
         false
     }
 
+    /// True when `other` is this index or a clone of it: the two read the
+    /// same arrays, not copies.
+    pub fn shares_arrays_with(&self, other: &NeighbourIndex) -> bool {
+        self.leaf_points.as_ptr() == other.leaf_points.as_ptr()
+    }
+
     /// True when queries go through a k-d tree rather than the linear scan.
     pub fn uses_tree(&self) -> bool {
         !matches!(self.tree, Tree::Linear)

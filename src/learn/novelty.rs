@@ -68,12 +68,26 @@ impl NoveltyCalibration {
     /// searched in parallel; each is independent, so the result does not
     /// depend on the thread count.
     pub fn fit(inputs: &RowMatrix) -> Result<Self, CalibrationError> {
+        if inputs.n_rows() < 2 {
+            return Err(CalibrationError::TooFewRows(inputs.n_rows()));
+        }
+        // A shared clone: the index keeps the caller's values without a copy.
+        Self::fit_on(NeighbourIndex::new(inputs.clone())?)
+    }
+
+    /// [`fit`](Self::fit) on the points of an index already built over the
+    /// training inputs, searching it and keeping it (a clone of an index
+    /// shares its arrays): a KNN or LWR model's own index serves, so the
+    /// model holds one index, not two, and its queries find the one its
+    /// calibration last searched. The distances are the same bit for bit as
+    /// [`fit`](Self::fit)'s on `index.points()`, since the tree returns what
+    /// the linear scan returns whatever its shape.
+    pub fn fit_on(index: NeighbourIndex) -> Result<Self, CalibrationError> {
+        let inputs = index.points();
         let n = inputs.n_rows();
         if n < 2 {
             return Err(CalibrationError::TooFewRows(n));
         }
-        // A shared clone: the index keeps the caller's values without a copy.
-        let index = NeighbourIndex::new(inputs.clone())?;
         let mut loo: Vec<f64> = (0..n)
             .into_par_iter()
             .map(|i| {
@@ -100,6 +114,33 @@ impl NoveltyCalibration {
         inputs: RowMatrix,
         n_inputs: usize,
     ) -> Result<Self, CalibrationError> {
+        Self::check_parts(&loo_distances, &inputs, n_inputs)?;
+        Ok(Self {
+            loo_distances,
+            index: NeighbourIndex::new(inputs)?,
+        })
+    }
+
+    /// [`from_parts`](Self::from_parts) on an index already built over the
+    /// training inputs (a KNN or LWR model's own, as for
+    /// [`fit_on`](Self::fit_on)).
+    pub fn from_parts_on(
+        loo_distances: Vec<f64>,
+        index: NeighbourIndex,
+        n_inputs: usize,
+    ) -> Result<Self, CalibrationError> {
+        Self::check_parts(&loo_distances, index.points(), n_inputs)?;
+        Ok(Self {
+            loo_distances,
+            index,
+        })
+    }
+
+    fn check_parts(
+        loo_distances: &[f64],
+        inputs: &RowMatrix,
+        n_inputs: usize,
+    ) -> Result<(), CalibrationError> {
         let rows = inputs.n_rows();
         let expected = rows.min(MAX_QUANTILES);
         if rows < 2 || loo_distances.len() != expected {
@@ -125,10 +166,7 @@ impl NoveltyCalibration {
                 got: inputs.n_cols(),
             });
         }
-        Ok(Self {
-            loo_distances,
-            index: NeighbourIndex::new(inputs)?,
-        })
+        Ok(())
     }
 
     /// The stored leave-one-out distances, non-decreasing.
@@ -139,6 +177,11 @@ impl NoveltyCalibration {
     /// The training inputs scored against, `n x d`.
     pub fn inputs(&self) -> &RowMatrix {
         self.index.points()
+    }
+
+    /// The index the scores search.
+    pub fn index(&self) -> &NeighbourIndex {
+        &self.index
     }
 
     /// The calibrated score of a query at `distance` from its nearest
@@ -226,6 +269,60 @@ mod tests {
             let exact = sorted.iter().filter(|&&v| v < d).count() as f64 / n as f64;
             assert!((c.score_distance(d) - exact).abs() <= 1.0 / 1000.0, "{d}");
         }
+    }
+
+    /// The calibration on a learner's index (a deep tree, leaves of two
+    /// points) and the one that builds its own give the same distances
+    /// and scores, bit for bit, on rows with duplicates and ties; and the
+    /// shared one searches the learner's arrays, not a copy.
+    #[test]
+    fn a_calibration_on_a_shared_index_is_the_separate_one_bit_for_bit() {
+        let rows: Vec<[f64; 3]> = (0..400)
+            .map(|i| {
+                let t = (i / 2) as f64 * 0.037;
+                [t.sin(), (1.3 * t).cos(), ((i % 7) as f64 * 0.25).min(1.0)]
+            })
+            .collect();
+        let x = RowMatrix::from_rows(3, &rows).unwrap();
+        let learner = NeighbourIndex::with_leaf_size(x.clone(), 2).unwrap();
+        let shared = NoveltyCalibration::fit_on(learner.clone()).unwrap();
+        let separate = NoveltyCalibration::fit(&x).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|d| d.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(shared.loo_distances()), bits(separate.loo_distances()));
+        assert!(shared.index().shares_arrays_with(&learner));
+        assert!(!separate.index().shares_arrays_with(&learner));
+        for q in [
+            [0.1, 0.9, 0.25],
+            [0.0, 1.0, 0.0],
+            [-2.0, 3.0, 1.0],
+            rows[17],
+        ] {
+            assert_eq!(
+                shared.score(&q).to_bits(),
+                separate.score(&q).to_bits(),
+                "{q:?}"
+            );
+            assert_eq!(
+                shared.nearest_distance(&q).to_bits(),
+                separate.nearest_distance(&q).to_bits()
+            );
+        }
+        let stored = separate.loo_distances().to_vec();
+        let back = NoveltyCalibration::from_parts_on(stored.clone(), learner.clone(), 3).unwrap();
+        assert_eq!(bits(back.loo_distances()), bits(&stored));
+        assert!(back.index().shares_arrays_with(&learner));
+        assert_eq!(
+            NoveltyCalibration::from_parts_on(stored, learner, 2).unwrap_err(),
+            CalibrationError::Width {
+                expected: 2,
+                got: 3
+            }
+        );
+        let one = NeighbourIndex::new(RowMatrix::from_rows(3, &rows[..1]).unwrap()).unwrap();
+        assert_eq!(
+            NoveltyCalibration::fit_on(one).unwrap_err(),
+            CalibrationError::TooFewRows(1)
+        );
     }
 
     #[test]

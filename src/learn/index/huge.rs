@@ -32,7 +32,7 @@ pub const HUGE_PAGE_BYTES: usize = 2 << 20;
 /// Regions smaller than this are heap allocations: a region is rounded up
 /// to whole huge pages, and below this the rounding would more than double
 /// its memory for a gain a small, cache-resident index does not see.
-pub const MIN_HUGE_BYTES: usize = 1 << 20;
+pub const MIN_HUGE_BYTES: usize = 256 << 10;
 
 /// Every part starts at a multiple of this (a cache line), so a part's
 /// first element does not share a line with the part before.
@@ -296,7 +296,8 @@ pub fn pack4<A: Copy, B: Copy, C: Copy, D: Copy>(
 }
 
 /// Packs one array: [`pack4`] with three empty parts.
-pub fn pack<T: Copy>(src: &[T]) -> Huge<T> {
+#[cfg(test)]
+fn pack<T: Copy>(src: &[T]) -> Huge<T> {
     pack4::<T, u8, u8, u8>(src, &[], &[], &[]).0
 }
 
@@ -406,7 +407,10 @@ mod tests {
         let h = pack(&v);
         assert!(h.is_mapped());
         let kib = anon_huge_kib(h.region_base());
-        assert!(kib >= 2048, "AnonHugePages {kib} kB in the region's mapping");
+        assert!(
+            kib >= 2048,
+            "AnonHugePages {kib} kB in the region's mapping"
+        );
     }
 
     /// `AnonHugePages` of the mapping that starts at `base`.
@@ -417,10 +421,8 @@ mod tests {
         for line in smaps.lines() {
             if let Some((range, _)) = line.split_once(' ')
                 && let Some((lo, hi)) = range.split_once('-')
-                && let (Ok(lo), Ok(hi)) = (
-                    usize::from_str_radix(lo, 16),
-                    usize::from_str_radix(hi, 16),
-                )
+                && let (Ok(lo), Ok(hi)) =
+                    (usize::from_str_radix(lo, 16), usize::from_str_radix(hi, 16))
             {
                 inside = (lo..hi).contains(&base);
             } else if inside && let Some(rest) = line.strip_prefix("AnonHugePages:") {

@@ -84,10 +84,7 @@ impl<const D: usize> KdTree<D> {
 
     /// Builds the tree over `rows` (each `D` long, finite, at most `u32::MAX`
     /// of them), with at most `leaf_size` (>= 1) points per leaf.
-    pub fn build<'a>(
-        rows: impl ExactSizeIterator<Item = &'a [f64]>,
-        leaf_size: usize,
-    ) -> Built<D> {
+    pub fn build<'a>(rows: impl ExactSizeIterator<Item = &'a [f64]>, leaf_size: usize) -> Built<D> {
         let n = rows.len();
         let mut entries: Vec<([f64; D], u32)> = rows
             .enumerate()

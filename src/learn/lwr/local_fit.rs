@@ -14,7 +14,6 @@
 use super::hyperparams::{Kernel, LwrValidParams, MAX_K};
 use crate::learn::index::{Neighbour, Rows};
 use crate::learn::model::MAX_IO;
-use crate::matrix::RowMatrix;
 
 /// Widest input or output a local fit holds on the stack.
 pub const MAX_WIDTH: usize = MAX_IO;

@@ -170,7 +170,8 @@ impl Lwr {
         (self.index.leaf_points(), Rows::from(&self.leaf_outputs))
     }
 
-    pub(super) fn index(&self) -> &NeighbourIndex {
+    /// The index over the training inputs that every query searches.
+    pub fn index(&self) -> &NeighbourIndex {
         &self.index
     }
 

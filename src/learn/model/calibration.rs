@@ -6,9 +6,33 @@
 
 use std::sync::Arc;
 
-use super::{IkModel, MAX_IO, ModelError};
+use super::{Fitted, IkModel, MAX_IO, ModelError};
+use crate::learn::index::NeighbourIndex;
 use crate::learn::novelty::{NoveltyCalibration, StoredCalibration};
 use crate::matrix::RowMatrix;
+
+/// The learner's own index over the inputs `x`, when it has one (KNN,
+/// LWR) built over exactly these values: the calibration searches it
+/// rather than a second index of the same points, so a fitted or loaded
+/// model holds one copy and its queries read memory the calibration just
+/// read (the distances are the same either way, see
+/// [`NoveltyCalibration::fit_on`]).
+fn learner_index<'a>(fitted: &'a Fitted, x: &RowMatrix) -> Option<&'a NeighbourIndex> {
+    let index = match fitted {
+        Fitted::Knn(m) => m.index(),
+        Fitted::Lwr(m) => m.index(),
+        Fitted::Gmr(_) | Fitted::Elm(_) => return None,
+    };
+    let (a, b) = (index.points(), x);
+    let same = a.n_rows() == b.n_rows()
+        && a.n_cols() == b.n_cols()
+        && (std::ptr::eq(a.as_slice(), b.as_slice())
+            || a.as_slice()
+                .iter()
+                .zip(b.as_slice())
+                .all(|(p, q)| p.to_bits() == q.to_bits()));
+    same.then_some(index)
+}
 
 /// The calibration of a model, as [`IkModel`] holds it: the stored form
 /// (serialised) and the built one (an index over the inputs).
@@ -21,9 +45,15 @@ pub(super) struct Calibration {
 impl Calibration {
     /// Calibrates on the scaled training inputs `x`; `learner_keeps` says
     /// whether the learner stores these rows itself (then the file does not
-    /// again). Fewer than two rows leave the model uncalibrated.
-    pub(super) fn fit(x: &RowMatrix, learner_keeps: bool) -> Self {
-        match NoveltyCalibration::fit(x) {
+    /// again). Fewer than two rows leave the model uncalibrated. Searches
+    /// the learner's own index where it has one over `x`.
+    pub(super) fn fit(x: &RowMatrix, fitted: &Fitted) -> Self {
+        let learner_keeps = fitted.regressor().training_inputs().is_some();
+        let built = match learner_index(fitted, x) {
+            Some(index) => NoveltyCalibration::fit_on(index.clone()),
+            None => NoveltyCalibration::fit(x),
+        };
+        match built {
             Ok(c) => Self {
                 stored: Some(StoredCalibration {
                     loo_distances: c.loo_distances().to_vec(),
@@ -78,15 +108,18 @@ impl IkModel {
                         return Err(err(crate::learn::novelty::CalibrationError::NoInputs));
                     }
                 };
-                let built =
-                    NoveltyCalibration::from_parts(s.loo_distances.clone(), inputs, n_inputs)
-                        .map_err(err)?;
+                let loo = s.loo_distances.clone();
+                let built = match learner_index(&self.fitted, &inputs) {
+                    Some(index) => NoveltyCalibration::from_parts_on(loo, index.clone(), n_inputs),
+                    None => NoveltyCalibration::from_parts(loo, inputs, n_inputs),
+                }
+                .map_err(err)?;
                 Calibration {
                     stored: Some(s),
                     built: Some(Arc::new(built)),
                 }
             }
-            (None, Some(x)) => Calibration::fit(&x, true),
+            (None, Some(x)) => Calibration::fit(&x, &self.fitted),
             (None, None) => Calibration::default(),
         };
         Ok(())

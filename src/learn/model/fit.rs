@@ -177,8 +177,7 @@ impl IkModel {
             // index now, so the control path allocates nothing.
             elm.build_novelty_index();
         }
-        let learner_keeps = fitted.regressor().training_inputs().is_some();
-        let calibration = super::calibration::Calibration::fit(&x, learner_keeps);
+        let calibration = super::calibration::Calibration::fit(&x, &fitted);
         let mut all_cols = input_columns.to_vec();
         all_cols.extend_from_slice(output_columns);
         Ok(Self {
