@@ -364,9 +364,9 @@ mod history {
     /// The neighbour search alone under `knn_k4_query_one`: the same
     /// strided queries, scaled as the model scales them, k = 4, in the
     /// model's own index (so in the same state of the caches: the fit's
-    /// novelty calibration builds and searches an index of its own after
-    /// the learner's). The rest of that query's time is the model's layers
-    /// around the search (the checks, the weighted mean of the neighbours'
+    /// novelty calibration searches that same index, every training row,
+    /// last). The rest of that query's time is the model's layers around
+    /// the search (the checks, the weighted mean of the neighbours'
     /// outputs, clamping).
     #[divan::bench(args = SPECS, sample_count = 200)]
     fn knn_k4_search_only(bencher: Bencher, spec: &str) {
