@@ -111,9 +111,13 @@ macro_rules! trees {
                 match points.n_cols() {
                     $($dim => {
                         let b = KdTree::<$dim>::build(points.rows(), leaf_size);
-                        let leaf_points = permute_rows(points, &b.order);
-                        let (p, r, s, x) =
-                            huge::pack4(leaf_points.as_slice(), &b.order, &b.splits, &b.boxes);
+                        let (p, r, s, x) = huge::pack4_gathered(
+                            points.as_slice(),
+                            $dim,
+                            b.order,
+                            b.splits,
+                            b.boxes,
+                        );
                         (Tree::$variant(KdTree::new(b.levels, s, x)), p, r)
                     })*
                     _ => {
@@ -169,7 +173,7 @@ pub struct NeighbourIndex {
     /// The training row of each slot.
     leaf_rows: Huge<u32>,
     /// The slot of each training row, for the scan oracle.
-    row_slots: Arc<[u32]>,
+    row_slots: Arc<Vec<u32>>,
     points: RowMatrix,
 }
 
@@ -291,7 +295,7 @@ impl NeighbourIndex {
             tree,
             leaf_points,
             leaf_rows,
-            row_slots: row_slots.into(),
+            row_slots: Arc::new(row_slots),
             points,
         })
     }
@@ -312,7 +316,7 @@ impl NeighbourIndex {
     }
 
     /// True when the search's arrays are in a mapping advised for huge
-    /// pages (Linux, search arrays of a mebibyte or more) rather
+    /// pages (Linux, search arrays of a huge page, 2 MiB, or more) rather
     /// than on the heap.
     pub fn is_huge_page_backed(&self) -> bool {
         self.leaf_points.is_mapped()

@@ -29,10 +29,14 @@ use std::sync::Arc;
 /// The huge page size of x86-64 and of most arm64 kernels.
 pub const HUGE_PAGE_BYTES: usize = 2 << 20;
 
-/// Regions smaller than this are heap allocations: a region is rounded up
-/// to whole huge pages, and below this the rounding would more than double
-/// its memory for a gain a small, cache-resident index does not see.
-pub const MIN_HUGE_BYTES: usize = 256 << 10;
+/// Regions smaller than this are not mapped: a region is rounded up to
+/// whole huge pages and the kernel zeroes each whole page at its first
+/// touch, so below one page the zeroing of the rounding costs a small
+/// index's build more than its queries gain (the paper's 18,000 rows
+/// fitted measurably slower with a quarter of a page as the threshold:
+/// the commit message has the figures); and an array this small is within
+/// reach of the second-level TLB with ordinary pages anyway.
+pub const MIN_HUGE_BYTES: usize = HUGE_PAGE_BYTES;
 
 /// Every part starts at a multiple of this (a cache line), so a part's
 /// first element does not share a line with the part before.
@@ -46,10 +50,13 @@ struct Region {
     backing: Backing,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug)]
 enum Backing {
     /// Nothing allocated (every part empty).
     None,
+    /// One array's own `Vec`, kept as it was built ([`owned`]): `base` is
+    /// unused, the array points into the vector's buffer.
+    Owned(#[allow(dead_code)] Box<dyn std::fmt::Debug + Send + Sync>),
     /// `std::alloc::alloc` with this layout.
     Heap(Layout),
     /// An anonymous mapping of this many bytes (a multiple of
@@ -145,15 +152,16 @@ impl Region {
 
 impl Drop for Region {
     fn drop(&mut self) {
-        match self.backing {
-            Backing::None => {}
+        match &self.backing {
+            // The vector frees itself.
+            Backing::None | Backing::Owned(_) => {}
             // SAFETY: allocated in `new` with this very layout, freed once.
-            Backing::Heap(layout) => unsafe { std::alloc::dealloc(self.base.as_ptr(), layout) },
+            Backing::Heap(layout) => unsafe { std::alloc::dealloc(self.base.as_ptr(), *layout) },
             #[cfg(target_os = "linux")]
             // SAFETY: the mapping made in `mapped`, unmapped once; every
             // `Huge` into it holds the `Arc` this region is in.
             Backing::Mapped(len) => unsafe {
-                libc::munmap(self.base.as_ptr().cast(), len);
+                libc::munmap(self.base.as_ptr().cast(), *len);
             },
         }
     }
@@ -295,6 +303,115 @@ pub fn pack4<A: Copy, B: Copy, C: Copy, D: Copy>(
     }
 }
 
+/// [`pack4`] with its first part gathered from `values` instead of copied
+/// from a slice: the rows `order` of the row-major `values` (`n_cols` each,
+/// `n_cols >= 1`), in that order, followed by `order` itself. The index's
+/// points in leaf order are so written once, straight into the region:
+/// gathering them into a matrix first and copying that in made a small
+/// index's build touch twice the fresh memory.
+///
+/// A region too small for huge pages ([`MIN_HUGE_BYTES`], or any size off
+/// Linux) is not packed: each array keeps the vector it was built in
+/// ([`owned`]) and the gathered rows get one of their own, so a small
+/// index's build allocates and touches what it did before the packing.
+pub fn pack4_gathered<C, D>(
+    values: &[f64],
+    n_cols: usize,
+    order: Vec<u32>,
+    c: Vec<C>,
+    d: Vec<D>,
+) -> (Huge<f64>, Huge<u32>, Huge<C>, Huge<D>)
+where
+    C: Copy + std::fmt::Debug + Send + Sync + 'static,
+    D: Copy + std::fmt::Debug + Send + Sync + 'static,
+{
+    assert!(n_cols >= 1, "rows of no values");
+    let n_values = order
+        .len()
+        .checked_mul(n_cols)
+        .expect("region size overflows");
+    let (offsets, bytes) = layout(&[
+        (n_values * size_of::<f64>(), align_of::<f64>()),
+        (size_of_val(&order[..]), align_of::<u32>()),
+        (size_of_val(&c[..]), align_of::<C>()),
+        (size_of_val(&d[..]), align_of::<D>()),
+    ]);
+    if !(cfg!(target_os = "linux") && bytes >= MIN_HUGE_BYTES) {
+        let mut points = Vec::with_capacity(n_values);
+        for &r in &order {
+            points.extend_from_slice(&values[r as usize * n_cols..(r as usize + 1) * n_cols]);
+        }
+        return (owned(points), owned(order), owned(c), owned(d));
+    }
+    let (order, c, d) = (&order[..], &c[..], &d[..]);
+    let region = Arc::new(if bytes == 0 {
+        Region {
+            base: NonNull::dangling(),
+            backing: Backing::None,
+        }
+    } else {
+        Region::new(bytes)
+    });
+    let points = if n_values == 0 {
+        Huge {
+            ptr: NonNull::dangling(),
+            len: 0,
+            region: Arc::clone(&region),
+            _t: PhantomData,
+        }
+    } else {
+        // SAFETY: `layout` put the first part at offset 0 of the fresh
+        // region, `n_values` f64 long and aligned for f64 (the region is
+        // aligned to a cache line at least).
+        let dst = unsafe { region.base.as_ptr().add(offsets[0]).cast::<f64>() };
+        for (i, &r) in order.iter().enumerate() {
+            // Indexing checks the row is in `values`.
+            let row = &values[r as usize * n_cols..(r as usize + 1) * n_cols];
+            // SAFETY: row `i` of the part is in bounds (`i < order.len()`),
+            // the region is fresh so it cannot overlap `values`, and
+            // nothing reads it yet.
+            unsafe { std::ptr::copy_nonoverlapping(row.as_ptr(), dst.add(i * n_cols), n_cols) };
+        }
+        Huge {
+            ptr: NonNull::new(dst).expect("a region's base is not null"),
+            len: n_values,
+            region: Arc::clone(&region),
+            _t: PhantomData,
+        }
+    };
+    // SAFETY: as in `pack4`: the region is fresh and not read yet, and
+    // `layout` put each part in bounds on a multiple of its alignment.
+    let (rows, c, d) = unsafe {
+        (
+            put(&region, offsets[1], order),
+            put(&region, offsets[2], c),
+            put(&region, offsets[3], d),
+        )
+    };
+    (points, rows, c, d)
+}
+
+/// One array in the vector it was built in, shared by reference count
+/// like a packed one; no copy, no new memory.
+pub fn owned<T: std::fmt::Debug + Send + Sync + 'static>(v: Vec<T>) -> Huge<T> {
+    let len = v.len();
+    // A vector's pointer is never null (dangling when it holds nothing).
+    let ptr = NonNull::new(v.as_ptr().cast_mut()).expect("a vector's pointer is not null");
+    // Moving the vector into the box moves its header, not its buffer, so
+    // `ptr` stays valid for as long as the region holds the box; nothing
+    // reaches the vector mutably again.
+    let region = Arc::new(Region {
+        base: NonNull::dangling(),
+        backing: Backing::Owned(Box::new(v)),
+    });
+    Huge {
+        ptr,
+        len,
+        region,
+        _t: PhantomData,
+    }
+}
+
 /// Packs one array: [`pack4`] with three empty parts.
 #[cfg(test)]
 fn pack<T: Copy>(src: &[T]) -> Huge<T> {
@@ -347,6 +464,30 @@ mod tests {
                 assert_eq!(ha.region_base() % HUGE_PAGE_BYTES, 0);
             } else if !large {
                 assert!(!ha.is_mapped(), "{n} values");
+            }
+        }
+    }
+
+    /// The gathered first part holds the rows in the order given, the
+    /// second that order, small and large alike.
+    #[test]
+    fn gathered_rows_follow_the_order_small_and_large() {
+        for n in [0usize, 1, 5, 100_000] {
+            let values: Vec<f64> = (0..3 * n).map(|i| i as f64 * 0.25).collect();
+            let order: Vec<u32> = (0..n as u32).map(|i| (i * 7 + 3) % n as u32).collect();
+            let boxes: Vec<[f64; 2]> = (0..n / 32).map(|i| [i as f64, -(i as f64)]).collect();
+            let (p, r, c, d) =
+                pack4_gathered::<u8, [f64; 2]>(&values, 3, order.clone(), vec![], boxes.clone());
+            // Small: each array in its own vector; large: one mapping.
+            let large = (3 * n * 8 + 4 * n + 16 * (n / 32)) >= MIN_HUGE_BYTES;
+            assert_eq!(p.is_mapped(), large && cfg!(target_os = "linux"), "{n}");
+            assert_eq!(&*r, &order[..]);
+            assert!(c.is_empty());
+            assert_eq!(&*d, &boxes[..]);
+            assert_eq!(p.len(), 3 * n);
+            for (i, &row) in order.iter().enumerate() {
+                let row = row as usize;
+                assert_eq!(&p[3 * i..3 * i + 3], &values[3 * row..3 * row + 3]);
             }
         }
     }
