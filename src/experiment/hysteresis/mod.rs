@@ -115,8 +115,8 @@ impl StudyConfig {
     /// k in {2, 4, 8}, ELM H in {100, 200, 400} (Table 1's values and larger,
     /// for the wider inputs and more rows; doubled while the choice sits at
     /// the top, up to [`select::limit`]), history weights
-    /// {0.5, 1, 2}, the
-    /// circle both ways at the paper's speed and twice it, the figure eight
+    /// {0.5, 1, 2} (halved or doubled while the choice sits at an end,
+    /// within [`select::WEIGHT_LIMITS`]), the circle both ways at the paper's speed and twice it, the figure eight
     /// and the lines, three scored laps.
     pub fn full(seed: u64) -> Self {
         Self {
