@@ -229,6 +229,15 @@ fn best(tried: &[Candidate]) -> Candidate {
 mod tests {
     use super::*;
 
+    /// A seeded uniform draw in [0, 1) (a linear congruential step), so
+    /// the tests' noise needs no generator crate and never changes.
+    fn uniform(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
     #[test]
     fn held_out_rows_come_in_whole_blocks_a_fifth_of_them() {
         let n = 10 * BLOCK_ROWS + 7;
@@ -252,10 +261,7 @@ mod tests {
         let (mut noisy, mut wiggly) = (RowMatrix::zeros(n, 1), RowMatrix::zeros(n, 1));
         let mut state = 12345u64;
         for i in 0..n {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let u = uniform(&mut state);
             // A low-discrepancy sequence: every held-out tip has training
             // tips close by on both sides.
             let tip = 10.0 * (i as f64 * 0.618_033_988_749_895).fract();
@@ -336,10 +342,7 @@ mod tests {
         let mut y = RowMatrix::zeros(n, 1);
         let mut state = 99u64;
         for i in 0..n {
-            state = state
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            let u = (state >> 11) as f64 / (1u64 << 53) as f64;
+            let u = uniform(&mut state);
             let tip = (i as f64 * 0.37).sin() * 10.0;
             let branch = if (i / 7) % 2 == 0 { 1.0 } else { -1.0 };
             let nuisance = 0.009 * (2.0 * u - 1.0);

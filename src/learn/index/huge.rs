@@ -267,6 +267,18 @@ unsafe fn put<T: Copy>(region: &Arc<Region>, offset: usize, src: &[T]) -> Huge<T
     }
 }
 
+/// A fresh, unwritten region of `bytes` (nothing allocated for 0).
+fn fresh_region(bytes: usize) -> Arc<Region> {
+    Arc::new(if bytes == 0 {
+        Region {
+            base: NonNull::dangling(),
+            backing: Backing::None,
+        }
+    } else {
+        Region::new(bytes)
+    })
+}
+
 /// Packs four arrays into one region (one run of memory, each part on a
 /// cache line boundary), huge-page backed where possible.
 pub fn pack4<A: Copy, B: Copy, C: Copy, D: Copy>(
@@ -281,14 +293,7 @@ pub fn pack4<A: Copy, B: Copy, C: Copy, D: Copy>(
         (size_of_val(c), align_of::<C>()),
         (size_of_val(d), align_of::<D>()),
     ]);
-    let region = Arc::new(if bytes == 0 {
-        Region {
-            base: NonNull::dangling(),
-            backing: Backing::None,
-        }
-    } else {
-        Region::new(bytes)
-    });
+    let region = fresh_region(bytes);
     // SAFETY: `region` is fresh and not shared yet (each `put` clones the
     // `Arc` but nothing reads through those until all four are written);
     // `layout` put each part in bounds on a multiple of its alignment (a
@@ -344,14 +349,7 @@ where
         return (owned(points), owned(order), owned(c), owned(d));
     }
     let (order, c, d) = (&order[..], &c[..], &d[..]);
-    let region = Arc::new(if bytes == 0 {
-        Region {
-            base: NonNull::dangling(),
-            backing: Backing::None,
-        }
-    } else {
-        Region::new(bytes)
-    });
+    let region = fresh_region(bytes);
     let points = if n_values == 0 {
         Huge {
             ptr: NonNull::dangling(),
