@@ -267,11 +267,12 @@ fn model_files_written_before_still_load_and_predict_the_same() {
     }
 }
 
-/// A KNN or LWR model's calibration searches the learner's own index (one
-/// index per model, fitted or loaded), and its distances and scores are
-/// bit for bit those of a calibration with an index of its own.
+/// A KNN, LWR or ELM model's calibration searches the learner's own index
+/// (the ELM's novelty tree; one index per model, fitted or loaded), and its
+/// distances and scores are bit for bit those of a calibration with an
+/// index of its own.
 #[test]
-fn knn_and_lwr_calibrations_share_the_learners_index_with_the_same_bits() {
+fn knn_lwr_and_elm_calibrations_share_the_learners_index_with_the_same_bits() {
     use tendon_ik::learn::lwr::LwrParams;
     use tendon_ik::learn::model::Fitted;
     use tendon_ik::learn::novelty::NoveltyCalibration;
@@ -280,6 +281,7 @@ fn knn_and_lwr_calibrations_share_the_learners_index_with_the_same_bits() {
     for h in [
         Hyperparameters::Knn(KnnParams::new(3)),
         Hyperparameters::Lwr(LwrParams::new(12)),
+        Hyperparameters::Elm(ElmParams::new(20)),
     ] {
         let m = IkModel::fit(
             &h,
@@ -298,7 +300,8 @@ fn knn_and_lwr_calibrations_share_the_learners_index_with_the_same_bits() {
             let learner = match model.fitted() {
                 Fitted::Knn(k) => k.index(),
                 Fitted::Lwr(l) => l.index(),
-                _ => unreachable!("a KNN or LWR model"),
+                Fitted::Elm(e) => e.index().expect("the ELM's novelty tree"),
+                _ => unreachable!("a KNN, LWR or ELM model"),
             };
             let cal = model.novelty_calibration().expect("calibrated");
             assert!(cal.index().shares_arrays_with(learner), "{}", m.kind());

@@ -286,6 +286,13 @@ impl Elm {
         self.novelty_index();
     }
 
+    /// The k-d tree over the training inputs that the novelty queries
+    /// search, built now if it is not yet (`None` if the inputs cannot be
+    /// indexed); a model's novelty calibration searches it too.
+    pub fn index(&self) -> Option<&NeighbourIndex> {
+        self.novelty_index()
+    }
+
     fn novelty_index(&self) -> Option<&NeighbourIndex> {
         self.index
             .get_or_init(|| {

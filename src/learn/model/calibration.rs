@@ -12,7 +12,7 @@ use crate::learn::novelty::{NoveltyCalibration, StoredCalibration};
 use crate::matrix::RowMatrix;
 
 /// The learner's own index over the inputs `x`, when it has one (KNN,
-/// LWR) built over exactly these values: the calibration searches it
+/// LWR, the ELM's novelty tree) built over exactly these values: the calibration searches it
 /// rather than a second index of the same points, so a fitted or loaded
 /// model holds one copy and its queries read memory the calibration just
 /// read (the distances are the same either way, see
@@ -21,7 +21,8 @@ fn learner_index<'a>(fitted: &'a Fitted, x: &RowMatrix) -> Option<&'a NeighbourI
     let index = match fitted {
         Fitted::Knn(m) => m.index(),
         Fitted::Lwr(m) => m.index(),
-        Fitted::Gmr(_) | Fitted::Elm(_) => return None,
+        Fitted::Elm(m) => m.index()?,
+        Fitted::Gmr(_) => return None,
     };
     let (a, b) = (index.points(), x);
     let same = a.n_rows() == b.n_rows()
