@@ -46,6 +46,18 @@ fn names(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| s.to_string()).collect()
 }
 
+/// `h` fitted on the tip columns to the two servo commands.
+fn fit(h: &Hyperparameters, x: &RowMatrix, y: &RowMatrix) -> IkModel {
+    IkModel::fit(
+        h,
+        x,
+        y,
+        &names(&["x_mm", "y_mm", "z_mm"]),
+        &names(&["right", "left"]),
+    )
+    .unwrap()
+}
+
 fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<IkModel> {
     [
         Hyperparameters::Gmr(GmrParams::new(4).seed(2)),
@@ -54,16 +66,7 @@ fn models(x: &RowMatrix, y: &RowMatrix) -> Vec<IkModel> {
         Hyperparameters::Elm(ElmParams::new(20).seed(2).ensemble(3)),
     ]
     .iter()
-    .map(|h| {
-        IkModel::fit(
-            h,
-            x,
-            y,
-            &names(&["x_mm", "y_mm", "z_mm"]),
-            &names(&["right", "left"]),
-        )
-        .unwrap()
-    })
+    .map(|h| fit(h, x, y))
     .collect()
 }
 
@@ -283,14 +286,7 @@ fn knn_lwr_and_elm_calibrations_share_the_learners_index_with_the_same_bits() {
         Hyperparameters::Lwr(LwrParams::new(12)),
         Hyperparameters::Elm(ElmParams::new(20)),
     ] {
-        let m = IkModel::fit(
-            &h,
-            &x,
-            &y,
-            &names(&["x_mm", "y_mm", "z_mm"]),
-            &names(&["right", "left"]),
-        )
-        .unwrap();
+        let m = fit(&h, &x, &y);
         let p = dir.path().join(format!("{}.json", m.kind()));
         m.save(&p).unwrap();
         let back = IkModel::load(&p).unwrap();
