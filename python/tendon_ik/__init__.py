@@ -20,7 +20,7 @@ from typing import Any, Dict, Optional, Union
 
 import numpy as np
 
-from . import _native
+from . import _check, _native
 from ._estimators import DEFAULT_INPUTS, DEFAULT_OUTPUTS, ELM, ESTIMATORS, GMR, KNN, LWR, NotFittedError, from_model, load
 
 __version__ = _native.__version__
@@ -57,6 +57,7 @@ class VirtualRobot:
     """
 
     def __init__(self, params: Union[None, Dict[str, Any], str, os.PathLike] = None, *, seed: int = 0):
+        seed = _check.seed(seed, "VirtualRobot")
         if params is None:
             self._robot = _native.VirtualRobot(seed=seed)
         elif isinstance(params, dict):
@@ -71,11 +72,17 @@ class VirtualRobot:
     def step(self, right_deg: float, left_deg: float, insertion_mm: float, dt_s: float):
         """Advances ``dt_s`` seconds under the servo and stage command; returns
         ``(measured_tip_mm, true_tip_mm)``, each an ``(x, y, z)`` tuple."""
-        return self._robot.step(float(right_deg), float(left_deg), float(insertion_mm), float(dt_s))
+        w = "VirtualRobot.step"
+        return self._robot.step(
+            _check.real(right_deg, w, "right_deg"),
+            _check.real(left_deg, w, "left_deg"),
+            _check.real(insertion_mm, w, "insertion_mm"),
+            _check.real(dt_s, w, "dt_s"),
+        )
 
     def reset(self, seed: int = 0) -> None:
         """Back to rest, with a new tracker session."""
-        self._robot.reset(seed)
+        self._robot.reset(_check.seed(seed, "VirtualRobot.reset"))
 
     @property
     def step_index(self) -> int:
@@ -107,7 +114,10 @@ def collect(samples: int = 20_000, seed: int = 0, robot: Optional[VirtualRobot] 
     parameters; its state is not used. ``settle`` waits for the tip to stop
     after each jump of the command, as ``collect`` does; the waits are not
     rows."""
-    return _native.collect(int(samples), int(seed), _native_robot(robot), bool(settle))
+    w = "collect"
+    return _native.collect(
+        _check.whole(samples, w, "samples"), _check.seed(seed, w), _native_robot(robot), _check.flag(settle, w, "settle")
+    )
 
 
 def track(
@@ -133,6 +143,16 @@ def track(
     Returns the tracking RMSE and maxima (mm) and ``steps``, a dict of numpy
     arrays per scored control step (the columns of ``track --out``).
     """
+    w = "track"
+    period_s = _check.real(period_s, w, "period_s", optional=True)
+    radius_mm = _check.real(radius_mm, w, "radius_mm")
+    turns = _check.real(turns, w, "turns")
+    laps = _check.whole(laps, w, "laps", minimum=1)
+    warmup_laps = _check.whole(warmup_laps, w, "warmup_laps")
+    seed = _check.seed(seed, w)
+    closed_loop = _check.flag(closed_loop, w, "closed_loop")
+    kp = _check.real(kp, w, "kp", optional=True)
+    ki = _check.real(ki, w, "ki", optional=True)
     native_model = None
     if model is not None:
         native_model = model._fitted() if hasattr(model, "_fitted") else model
@@ -149,13 +169,13 @@ def track(
         name,
         rows,
         period_s,
-        float(radius_mm),
-        float(turns),
-        int(laps),
-        int(warmup_laps),
-        int(seed),
+        radius_mm,
+        turns,
+        laps,
+        warmup_laps,
+        seed,
         _native_robot(robot),
-        bool(closed_loop),
+        closed_loop,
         kp,
         ki,
     )
@@ -165,7 +185,9 @@ def reproduce(out_dir: Union[str, os.PathLike], *, quick: bool = False, seed: in
     """The paper's whole pipeline (``tendon-ik reproduce``): writes
     ``out_dir`` (table1.md, table1.json, report.html, figures/) and returns
     Table 1 as a dict, with its Markdown under ``"markdown"``."""
-    table_json, markdown = _native.reproduce(os.fspath(out_dir), bool(quick), int(seed), _native_robot(robot))
+    w = "reproduce"
+    quick, seed = _check.flag(quick, w, "quick"), _check.seed(seed, w)
+    table_json, markdown = _native.reproduce(os.fspath(out_dir), quick, seed, _native_robot(robot))
     table = json.loads(table_json)
     table["markdown"] = markdown
     return table

@@ -16,7 +16,7 @@ from typing import Any, Dict, List, Optional, Sequence, Union
 
 import numpy as np
 
-from . import _native
+from . import _check, _native
 
 try:  # scikit-learn is optional: with it the estimators are its own kind.
     from sklearn.base import BaseEstimator as _SkBase
@@ -140,17 +140,17 @@ class _IkEstimator(*_BASES):
             raise ValueError(f"X has 0 samples (shape {Xa.shape}): at least 2 are required")
         inputs = _names(self.inputs, Xa.shape[1], DEFAULT_INPUTS, "x", "inputs")
         outputs = _names(self.outputs, Ya.shape[1], DEFAULT_OUTPUTS, "y", "outputs")
-        value = getattr(self, self._param)
+        where = type(self).__name__
         model = _native.Model.fit(
             self._kind,
-            None if value is None else int(value),
+            _check.whole(getattr(self, self._param), where, self._param, minimum=1, optional=True),
             Xa,
             Ya,
             inputs,
             outputs,
-            seed=int(self.seed),
-            test_fraction=float(self.test_fraction),
-            dedup=bool(self.dedup),
+            seed=_check.seed(self.seed, where),
+            test_fraction=_check.real(self.test_fraction, where, "test_fraction"),
+            dedup=_check.flag(self.dedup, where, "dedup"),
         )
         self._set_model(model, y1d)
         return self
