@@ -426,3 +426,41 @@ fn the_closed_loop_keeps_a_learned_target_inside_its_data() {
         "closed loop {closed} / {closed_true} mm against open loop {open} / {open_true} mm"
     );
 }
+
+/// A reference beyond the robot's reach is counted and said, not left to
+/// be read off a large RMSE: a line whose far half lies past the bend the
+/// CC model allows (its lateral reach is about 50 mm), and the paper's
+/// circle, which lies inside it everywhere.
+#[test]
+fn steps_beyond_the_reach_are_counted_and_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let traj = dir.path().join("far.csv");
+    // Out along +y to 200 mm and back: steps with |y| past the reach are
+    // unreachable, the others not.
+    std::fs::write(
+        &traj,
+        "t_s,x_mm,y_mm,z_mm\n0,45,0,0\n4,45,200,0\n8,45,0,0\n",
+    )
+    .unwrap();
+    let v = success_json(
+        bin()
+            .args(["track", "--json", "--laps", "1", "--trajectory"])
+            .arg(&traj),
+    );
+    let n = v["samples"].as_u64().unwrap();
+    let far = v["unreachable_steps"].as_u64().unwrap();
+    // The reach is a quarter of the way out (50 of 200 mm): about three
+    // quarters of each half lap are beyond it.
+    assert!(far > n / 2 && far < n * 7 / 8, "{far} of {n}: {v}");
+    let circle = success_json(bin().args(["track", "--json"]));
+    assert_eq!(circle["unreachable_steps"], 0, "{circle}");
+    // The summary line says it, with the count.
+    bin()
+        .args(["track", "--laps", "1", "--trajectory"])
+        .arg(&traj)
+        .assert()
+        .success()
+        .stdout(predicate::str::contains(format!(
+            "{far} of {n} scored steps ask for a tip beyond the constant-curvature model's reach"
+        )));
+}

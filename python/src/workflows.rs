@@ -178,6 +178,7 @@ pub fn track<'py>(
     d.set_item("max_error_mm", res.max_error_mm())?;
     d.set_item("max_error_true_mm", res.max_error_true_mm())?;
     d.set_item("clamped_steps", res.clamped_steps)?;
+    d.set_item("unreachable_steps", res.unreachable_steps)?;
     d.set_item("period_s", reference.period_s())?;
     d.set_item("dt_s", cfg.dt_s)?;
     d.set_item("steps", columns(py, &res.to_table("track"))?)?;

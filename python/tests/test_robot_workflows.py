@@ -58,6 +58,7 @@ def test_track_is_the_clis_run(cli, data_csv, tmp_path):
         assert got["tracking_rmse_true_mm"] == want["tracking_rmse_true_mm"]
         assert got["max_error_mm"] == want["max_error_mm"]
         assert got["clamped_steps"] == want["clamped_steps"]
+        assert got["unreachable_steps"] == want["unreachable_steps"]
         assert len(got["steps"]["t_s"]) == want["samples"]
 
 
@@ -66,6 +67,9 @@ def test_track_an_array_trajectory_and_refuse_a_mirrored_model(xy):
     rows = np.column_stack([t, np.full_like(t, 45.0), 10 * np.sin(t), 10 * np.cos(t)])
     r = tendon_ik.track(None, rows, laps=1)
     assert np.isfinite(r["tracking_rmse_mm"]) and r["ik"] == "cc"
+    assert r["unreachable_steps"] == 0
+    far = tendon_ik.track(None, np.array([[0.0, 45, 0, 0], [4, 45, 200, 0], [8, 45, 0, 0]]), laps=1)
+    assert far["unreachable_steps"] > len(far["steps"]["t_s"]) // 2
     mirrored = tendon_ik.KNN(2, outputs="left,right").fit(*xy)
     with pytest.raises(ValueError, match="tracking needs a model from the tip"):
         tendon_ik.track(mirrored)

@@ -320,6 +320,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             "max_error_mm": max_error_mm,
             "max_error_true_mm": max_error_true_mm,
             "clamped_commands": res.clamped_steps,
+            "unreachable_steps": res.unreachable_steps,
             "out": args.out.as_ref().map(|p| p.display().to_string()),
             "plot": args.plot.as_ref().map(|p| p.display().to_string()),
         });
@@ -350,6 +351,19 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
                 effects_on.join(", ")
             ),
         )?;
+        if res.unreachable_steps > 0 {
+            print_summary(
+                &args.out,
+                format_args!(
+                    "  {} of {} scored steps ask for a tip beyond the constant-curvature model's reach \
+                     (servo travel +-{} deg, stage {:?} mm): no command reaches them",
+                    res.unreachable_steps,
+                    res.t_s.len(),
+                    model.servo_travel_deg(),
+                    model.insertion_range_mm()
+                ),
+            )?;
+        }
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -97,6 +97,12 @@ pub struct TrackingResult {
     pub rmse_true_mm: f64,
     /// Scored steps whose command was clamped to the actuator travel.
     pub clamped_steps: usize,
+    /// Scored steps whose reference lies beyond the constant-curvature
+    /// model's reach (the servo travel, the bend it allows, the stage
+    /// travel): the reach a command can be planned for, so those steps
+    /// keep an error no IK removes, and a run's RMSE says little about the
+    /// IK without this count beside it.
+    pub unreachable_steps: usize,
 }
 
 /// The columns of [`TrackingResult::to_table`]: time, the reference, the
@@ -280,6 +286,7 @@ pub fn track_on_with_history(
         rmse_mm: 0.0,
         rmse_true_mm: 0.0,
         clamped_steps: 0,
+        unreachable_steps: 0,
     };
     let mut last_measured = None;
     let mut out_cmd = [0.0; 2];
@@ -324,6 +331,10 @@ pub fn track_on_with_history(
             res.true_mm.push(out.tip_true_mm);
             res.commands.push(out.applied);
             res.clamped_steps += usize::from(out.clamped);
+            // Finite by the reference's own checks; a non-finite target
+            // would have stopped the run above.
+            res.unreachable_steps +=
+                usize::from(cc::inverse_projected(model, r).is_ok_and(|s| s.projected));
         }
     }
     res.rmse_mm = rms_distance(&res.measured_mm, &res.reference_mm);
