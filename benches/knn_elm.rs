@@ -330,6 +330,56 @@ mod history {
         queries_strided(bencher, m, STRIDE_FAR);
     }
 
+    /// Queries built before the clock starts: what a control loop hands
+    /// its IK (the target and its own last steps, in its registers and
+    /// first-level cache), where [`queries_strided`] also reads each
+    /// query's three rows from the 60,000-row table, a few cache misses
+    /// of the harness's own before the model is called. The same strided
+    /// queries in the same order (a ring of [`BUILT`], more than divan
+    /// runs), so the model's caches are as cold as there.
+    fn queries_built(bencher: Bencher, m: &IkModel, stride: usize) {
+        let (_, x, y) = table();
+        let h = m.history();
+        let mut query = [0.0; 16];
+        let mut ring = Vec::new();
+        let mut width = 0;
+        let mut i = 0;
+        for _ in 0..BUILT {
+            i = (i + stride) % (x.n_rows() - h.lag);
+            let j = i + h.lag;
+            width = h.fill_query(x.row(j), y.row(i), x.row(i), &mut query);
+            ring.extend_from_slice(&query[..width]);
+        }
+        let calls = std::cell::Cell::new(0usize);
+        let mut out = [0.0; 2];
+        bencher.bench_local(|| {
+            let n = calls.get();
+            calls.set(n + 1);
+            let q = &ring[(n % BUILT) * width..][..width];
+            black_box(m.predict_clamped(black_box(q), &mut out)).ok();
+            black_box(out);
+        });
+        // Every timed query is one the model has not just answered.
+        assert!(
+            calls.get() <= BUILT,
+            "{} calls wrapped the ring",
+            calls.get()
+        );
+    }
+
+    /// Queries in [`queries_built`]'s ring: more than divan calls (200
+    /// samples of one call each; the assertion checks), few enough that the
+    /// ring stays in the first-level cache as a control loop's state does.
+    const BUILT: usize = 256;
+
+    /// `knn_k4_query_one` with its queries built before the clock starts
+    /// ([`queries_built`]): the model's share of that figure.
+    #[divan::bench(args = SPECS, sample_count = 200)]
+    fn knn_k4_query_one_built(bencher: Bencher, spec: &str) {
+        let m = model(Hyperparameters::Knn(KnnParams::new(4)), spec);
+        queries_built(bencher, &m, STRIDE_FAR);
+    }
+
     #[divan::bench(args = SPECS, sample_count = 200)]
     fn knn_k4_query_one(bencher: Bencher, spec: &str) {
         let m = model(Hyperparameters::Knn(KnnParams::new(4)), spec);
