@@ -140,8 +140,11 @@ def track(
 
     ``trajectory`` is a name (circle, circle-cw, figure-eight, lines, spiral),
     a CSV path, or an ``n x 4`` array of ``t_s, x_mm, y_mm, z_mm`` rows.
-    Returns the tracking RMSE and maxima (mm) and ``steps``, a dict of numpy
-    arrays per scored control step (the columns of ``track --out``).
+    Returns the tracking RMSE and maxima (mm), ``clamped_steps``,
+    ``unreachable_steps`` (scored steps whose reference lies beyond the
+    constant-curvature model's reach, which no IK can meet) and ``steps``, a
+    dict of numpy arrays per scored control step (the columns of
+    ``track --out``).
     """
     w = "track"
     period_s = _check.real(period_s, w, "period_s", optional=True)
