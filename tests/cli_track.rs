@@ -464,3 +464,37 @@ fn steps_beyond_the_reach_are_counted_and_named() {
             "{far} of {n} scored steps ask for a tip beyond the constant-curvature model's reach"
         )));
 }
+
+/// An IK whose width is not the target's and its history's is refused by
+/// the tracking loop, named, not fed a query of the wrong width (a debug
+/// assertion panicked; a release build would have read past the query).
+#[test]
+fn an_ik_of_the_wrong_width_is_refused_not_fed() {
+    use tendon_ik::control::{OpenLoop, TrackingConfig, Trajectory, track_on_with_history};
+    use tendon_ik::kinematics::cc::CcIk;
+    use tendon_ik::learn::model::History;
+    use tendon_ik::robot::{RobotModel, RobotParams, RobotState};
+    let robot = RobotModel::new(RobotParams::default()).unwrap();
+    let cc = CcIk::new(&robot);
+    let reference = Trajectory::named("circle", &Default::default())
+        .unwrap()
+        .unwrap();
+    let history = History::parse("direction,lag=5").unwrap();
+    let mut state = RobotState::new(&robot, 0);
+    let err = track_on_with_history(
+        &robot,
+        &cc,
+        history,
+        &reference,
+        &TrackingConfig::default(),
+        &mut state,
+        &mut OpenLoop,
+    )
+    .unwrap_err()
+    .to_string();
+    assert_eq!(
+        err,
+        "the inverse kinematics takes 3 inputs, but the target and the history \
+         `direction,lag=5` are 6: a model with history must be tracked with that history"
+    );
+}

@@ -7,18 +7,18 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tendon_ik::control::{
-    FeedbackConfig, PiFeedback, Reference, Sampled, ShapeParams, TrackingConfig, Trajectory,
-    track as run_track, track_with,
+    FeedbackConfig, OpenLoop, PiFeedback, Reference, Sampled, ShapeParams, TrackingConfig,
+    Trajectory, track_learned, track_on,
 };
 use tendon_ik::dataset::Table;
 use tendon_ik::dataset::collect::{
-    CollectParams, SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS, collect as run_collect,
+    CollectParams, SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS, collect_with,
 };
-use tendon_ik::experiment::reproduce::{ReproduceConfig, reproduce as run_reproduce};
+use tendon_ik::experiment::reproduce::{ReproduceConfig, StartState, reproduce_from};
 use tendon_ik::kinematics::cc::CcIk;
-use tendon_ik::learn::Regressor;
-use tendon_ik::report::results::{prepare_output_dir, write_reproduction};
+use tendon_ik::report::results::{prepare_output_dir, refuse_input_inside, write_reproduction};
 use tendon_ik::report::table::table1_markdown;
+use tendon_ik::robot::{RobotState, SavedState};
 use tendon_ik::workflow::Silent;
 
 use crate::errors::py_err;
@@ -34,16 +34,29 @@ fn columns<'py>(py: Python<'py>, table: &Table) -> PyResult<Bound<'py, PyDict>> 
     Ok(d)
 }
 
+/// The robot `--state FILE` starts from: the saved one when the file
+/// exists, else a new one.
+fn start_state(
+    model: &tendon_ik::robot::RobotModel,
+    seed: u64,
+    state: Option<&PathBuf>,
+) -> PyResult<RobotState> {
+    RobotState::resume_or_new(model, seed, state.map(PathBuf::as_path)).map_err(py_err)
+}
+
 /// The paper's data-collection protocol on the robot (the paper's when
-/// None): a dict of numpy arrays, one per column `collect` writes.
+/// None): a dict of numpy arrays, one per column `collect` writes. With
+/// `state`, as `collect --state`: the robot saved there (when the file
+/// exists), and the file replaced by the state the run leaves.
 #[pyfunction]
-#[pyo3(signature = (samples=20_000, seed=0, robot=None, settle=true))]
+#[pyo3(signature = (samples=20_000, seed=0, robot=None, settle=true, state=None))]
 pub fn collect<'py>(
     py: Python<'py>,
     samples: usize,
     seed: u64,
     robot: Option<PyRef<'py, VirtualRobot>>,
     settle: bool,
+    state: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let model = robot_or_paper(robot.as_deref())?;
     let params = CollectParams {
@@ -53,14 +66,22 @@ pub fn collect<'py>(
         ..CollectParams::default()
     };
     params.check().map_err(py_err)?;
-    let out = py.detach(|| run_collect(&model, &params)).map_err(py_err)?;
+    let mut robot_state = start_state(&model, seed, state.as_ref())?;
+    let out = py
+        .detach(|| collect_with(&model, &params, &mut robot_state))
+        .map_err(py_err)?;
+    if let Some(path) = &state {
+        robot_state.saved().save(path).map_err(py_err)?;
+    }
     columns(py, &out.table)
 }
 
 /// Tracks a trajectory on the robot with the model as feedforward (the
-/// constant-curvature IK when None), as `tendon-ik track` does.
+/// constant-curvature IK when None), as `tendon-ik track` does: a model
+/// with history is fed it, the closed loop keeps a learned model's target
+/// inside its training tips, and `state` is `--state`.
 #[pyfunction]
-#[pyo3(signature = (model=None, trajectory=None, trajectory_rows=None, period_s=None, radius_mm=30.0, turns=2.0, laps=3, warmup_laps=1, seed=0, robot=None, closed_loop=false, kp=None, ki=None))]
+#[pyo3(signature = (model=None, trajectory=None, trajectory_rows=None, period_s=None, radius_mm=30.0, turns=2.0, laps=3, warmup_laps=1, seed=0, robot=None, closed_loop=false, kp=None, ki=None, state=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn track<'py>(
     py: Python<'py>,
@@ -77,6 +98,7 @@ pub fn track<'py>(
     closed_loop: bool,
     kp: Option<f64>,
     ki: Option<f64>,
+    state: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let robot = robot_or_paper(robot.as_deref())?;
     if laps == 0 {
@@ -111,8 +133,7 @@ pub fn track<'py>(
             }
         }
     };
-    let cc;
-    let ik: &dyn Regressor = match &model {
+    let learned = match &model {
         Some(m) => {
             let m = &m.inner;
             let (inputs, outputs) = (m.input_columns(), m.output_columns());
@@ -131,12 +152,9 @@ pub fn track<'py>(
                     outputs.join(",")
                 )));
             }
-            m
+            Some(m)
         }
-        None => {
-            cc = CcIk::new(&robot);
-            &cc
-        }
+        None => None,
     };
     let cfg = TrackingConfig {
         laps,
@@ -151,21 +169,36 @@ pub fn track<'py>(
             ..d
         }
     });
-    let res = py.detach(|| match feedback {
-        Some(fb) => {
-            fb.check().map_err(PyValueError::new_err)?;
-            track_with(
-                &robot,
-                ik,
-                &reference,
-                &cfg,
-                seed,
-                &mut PiFeedback::new(fb, cfg.dt_s),
-            )
-            .map_err(py_err)
-        }
-        None => run_track(&robot, ik, &reference, &cfg, seed).map_err(py_err),
-    })?;
+    if let Some(fb) = &feedback {
+        fb.check().map_err(PyValueError::new_err)?;
+    }
+    let mut robot_state = start_state(&robot, seed, state.as_ref())?;
+    let res = py
+        .detach(|| match learned {
+            Some(m) => track_learned(&robot, m, &reference, &cfg, &mut robot_state, feedback),
+            None => {
+                let cc = CcIk::new(&robot);
+                match feedback {
+                    Some(fb) => track_on(
+                        &robot,
+                        &cc,
+                        &reference,
+                        &cfg,
+                        &mut robot_state,
+                        &mut PiFeedback::new(fb, cfg.dt_s),
+                    ),
+                    None => track_on(
+                        &robot,
+                        &cc,
+                        &reference,
+                        &cfg,
+                        &mut robot_state,
+                        &mut OpenLoop,
+                    ),
+                }
+            }
+        })
+        .map_err(py_err)?;
     if !(res.rmse_mm.is_finite() && res.max_error_mm().is_finite()) {
         return Err(PyValueError::new_err(
             "tracking gave a non-finite tip error: the model's commands are not finite",
@@ -182,21 +215,38 @@ pub fn track<'py>(
     d.set_item("period_s", reference.period_s())?;
     d.set_item("dt_s", cfg.dt_s)?;
     d.set_item("steps", columns(py, &res.to_table("track"))?)?;
+    // As the CLI, once the run is whole: a failed run leaves the file.
+    if let Some(path) = &state {
+        robot_state.saved().save(path).map_err(py_err)?;
+    }
     Ok(d)
 }
 
 /// The paper's whole pipeline (`tendon-ik reproduce`), writing `out_dir`;
 /// returns Table 1 as JSON and as Markdown.
 #[pyfunction]
-#[pyo3(signature = (out_dir, quick=false, seed=1, robot=None))]
+#[pyo3(signature = (out_dir, quick=false, seed=1, robot=None, state=None))]
 pub fn reproduce<'py>(
     py: Python<'py>,
     out_dir: PathBuf,
     quick: bool,
     seed: u64,
     robot: Option<PyRef<'py, VirtualRobot>>,
+    state: Option<PathBuf>,
 ) -> PyResult<(String, String)> {
     let robot = robot_or_paper(robot.as_deref())?;
+    // As `reproduce --state`: a used robot to start every run from, read
+    // and never written, and refused inside the folder the run replaces.
+    let start = match state {
+        Some(path) => {
+            refuse_input_inside(&out_dir, "state", &path).map_err(py_err)?;
+            Some(StartState {
+                saved: SavedState::load(&path).map_err(py_err)?,
+                path,
+            })
+        }
+        None => None,
+    };
     prepare_output_dir(&out_dir).map_err(py_err)?;
     let config = if quick {
         ReproduceConfig::quick(seed)
@@ -204,7 +254,7 @@ pub fn reproduce<'py>(
         ReproduceConfig::paper(seed)
     };
     py.detach(|| {
-        let r = run_reproduce(&robot, &config, &Silent).map_err(py_err)?;
+        let r = reproduce_from(&robot, start.as_ref(), &config, &Silent).map_err(py_err)?;
         write_reproduction(&out_dir, &r, &robot).map_err(py_err)?;
         let json = serde_json::to_string(&r.table).map_err(py_err)?;
         Ok((json, table1_markdown(&r.table)))

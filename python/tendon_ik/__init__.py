@@ -98,6 +98,10 @@ class VirtualRobot:
         return f"VirtualRobot(step_index={self.step_index})"
 
 
+def _path(path: Union[None, str, os.PathLike]) -> Optional[str]:
+    return None if path is None else os.fspath(path)
+
+
 def _native_robot(robot: Optional[VirtualRobot]):
     if robot is None:
         return None
@@ -106,17 +110,29 @@ def _native_robot(robot: Optional[VirtualRobot]):
     return robot._robot
 
 
-def collect(samples: int = 20_000, seed: int = 0, robot: Optional[VirtualRobot] = None, settle: bool = True) -> Dict[str, np.ndarray]:
+def collect(
+    samples: int = 20_000,
+    seed: int = 0,
+    robot: Optional[VirtualRobot] = None,
+    settle: bool = True,
+    state: Union[None, str, os.PathLike] = None,
+) -> Dict[str, np.ndarray]:
     """The paper's data-collection protocol (``tendon-ik collect``) on ``robot``
     (the paper's when None): a dict of numpy arrays, one per column
     (t_s, x_mm, y_mm, z_mm, right, left, insertion_mm, x_true_mm, y_true_mm,
     z_true_mm, right_enc, left_enc, tube_mm). ``robot`` supplies the
     parameters; its state is not used. ``settle`` waits for the tip to stop
     after each jump of the command, as ``collect`` does; the waits are not
-    rows."""
+    rows. ``state`` is ``--state``: a JSON (or ``.toml``) file of the
+    robot's wear and actuator history, resumed when it exists and replaced
+    by the state the run leaves (the drift of docs/ROBOT.md)."""
     w = "collect"
     return _native.collect(
-        _check.whole(samples, w, "samples"), _check.seed(seed, w), _native_robot(robot), _check.flag(settle, w, "settle")
+        _check.whole(samples, w, "samples"),
+        _check.seed(seed, w),
+        _native_robot(robot),
+        _check.flag(settle, w, "settle"),
+        _path(state),
     )
 
 
@@ -134,6 +150,7 @@ def track(
     closed_loop: bool = False,
     kp: Optional[float] = None,
     ki: Optional[float] = None,
+    state: Union[None, str, os.PathLike] = None,
 ) -> Dict[str, Any]:
     """Tracks a trajectory on the robot (``tendon-ik track``) with ``model`` (a
     fitted estimator, or None for the constant-curvature IK) as feedforward.
@@ -144,7 +161,8 @@ def track(
     ``unreachable_steps`` (scored steps whose reference lies beyond the
     constant-curvature model's reach, which no IK can meet) and ``steps``, a
     dict of numpy arrays per scored control step (the columns of
-    ``track --out``).
+    ``track --out``). A model with history inputs is fed them as ``track``
+    feeds it; ``state`` is ``--state``, as for :func:`collect`.
     """
     w = "track"
     period_s = _check.real(period_s, w, "period_s", optional=True)
@@ -181,16 +199,25 @@ def track(
         closed_loop,
         kp,
         ki,
+        _path(state),
     )
 
 
-def reproduce(out_dir: Union[str, os.PathLike], *, quick: bool = False, seed: int = 1, robot: Optional[VirtualRobot] = None) -> Dict[str, Any]:
+def reproduce(
+    out_dir: Union[str, os.PathLike],
+    *,
+    quick: bool = False,
+    seed: int = 1,
+    robot: Optional[VirtualRobot] = None,
+    state: Union[None, str, os.PathLike] = None,
+) -> Dict[str, Any]:
     """The paper's whole pipeline (``tendon-ik reproduce``): writes
     ``out_dir`` (table1.md, table1.json, report.html, figures/) and returns
-    Table 1 as a dict, with its Markdown under ``"markdown"``."""
+    Table 1 as a dict, with its Markdown under ``"markdown"``. ``state`` is
+    ``--state``: a used robot every run starts from (read, never written)."""
     w = "reproduce"
     quick, seed = _check.flag(quick, w, "quick"), _check.seed(seed, w)
-    table_json, markdown = _native.reproduce(os.fspath(out_dir), quick, seed, _native_robot(robot))
+    table_json, markdown = _native.reproduce(os.fspath(out_dir), quick, seed, _native_robot(robot), _path(state))
     table = json.loads(table_json)
     table["markdown"] = markdown
     return table

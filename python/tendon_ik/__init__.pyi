@@ -74,7 +74,13 @@ class VirtualRobot:
     @property
     def params(self) -> Dict[str, Any]: ...
 
-def collect(samples: int = 20000, seed: int = 0, robot: Optional[VirtualRobot] = None, settle: bool = True) -> Dict[str, np.ndarray]: ...
+def collect(
+    samples: int = 20000,
+    seed: int = 0,
+    robot: Optional[VirtualRobot] = None,
+    settle: bool = True,
+    state: Union[None, str, os.PathLike] = None,
+) -> Dict[str, np.ndarray]: ...
 def track(
     model: Optional[_IkEstimator] = None,
     trajectory: Union[str, os.PathLike, ArrayLike] = "circle",
@@ -89,5 +95,13 @@ def track(
     closed_loop: bool = False,
     kp: Optional[float] = None,
     ki: Optional[float] = None,
+    state: Union[None, str, os.PathLike] = None,
 ) -> Dict[str, Any]: ...
-def reproduce(out_dir: Union[str, os.PathLike], *, quick: bool = False, seed: int = 1, robot: Optional[VirtualRobot] = None) -> Dict[str, Any]: ...
+def reproduce(
+    out_dir: Union[str, os.PathLike],
+    *,
+    quick: bool = False,
+    seed: int = 1,
+    robot: Optional[VirtualRobot] = None,
+    state: Union[None, str, os.PathLike] = None,
+) -> Dict[str, Any]: ...

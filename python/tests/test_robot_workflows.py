@@ -93,3 +93,49 @@ def test_reproduce_quick_writes_the_clis_table(cli, tmp_path):
     assert without_times(got_file)["methods"], "a table with methods"
     assert (tmp_path / "py" / "report.html").exists()
     assert "markdown" in table
+
+
+def test_a_model_with_history_tracks_as_the_cli_tracks_it(cli, tmp_path):
+    """`track` fed a history-aware model the target alone (and panicked on
+    the width in a debug build): it must feed the history, as the CLI does,
+    open and closed loop."""
+    data = tmp_path / "both.csv"
+    cli("collect", "--protocol", "bidirectional", "--samples", 4000, "--seed", 2, "--out", data)
+    model = tmp_path / "knn_history.json"
+    cli("train", "--data", data, "--model", "knn", "--k", 4, "--history", "direction,lag=5", "--out", model)
+    for args, closed in [((), False), (("--closed-loop",), True)]:
+        want = json.loads(cli("track", "--model", model, "--laps", 1, "--json", *args).stdout)
+        got = tendon_ik.track(tendon_ik.load(model), laps=1, closed_loop=closed)
+        assert got["tracking_rmse_mm"] == want["tracking_rmse_mm"]
+        assert got["tracking_rmse_true_mm"] == want["tracking_rmse_true_mm"]
+
+
+def test_state_files_resume_and_are_written_as_the_clis(cli, tmp_path):
+    """`state=` is `--state`: the same seeds from the same start leave the
+    same file, byte for byte, whether Python or the CLI ran them; a run
+    resumes what the last one left."""
+    ours, theirs = tmp_path / "py.json", tmp_path / "cli.json"
+    tendon_ik.collect(samples=2000, seed=3, state=ours)
+    cli("collect", "--samples", 2000, "--seed", 3, "--state", theirs, "--out", tmp_path / "c.csv")
+    assert ours.read_bytes() == theirs.read_bytes()
+    first = json.loads(ours.read_text())["steps"]
+    r = tendon_ik.track(None, "circle", laps=1, seed=4, state=ours)
+    want = json.loads(cli("track", "--laps", 1, "--seed", 4, "--state", theirs, "--json").stdout)
+    assert r["tracking_rmse_mm"] == want["tracking_rmse_mm"]
+    assert ours.read_bytes() == theirs.read_bytes()
+    assert json.loads(ours.read_text())["steps"] > first
+    # A used robot tracks differently from a new one (its tendons have crept).
+    new = tendon_ik.track(None, "circle", laps=1, seed=4)
+    assert new["tracking_rmse_mm"] != r["tracking_rmse_mm"]
+
+
+def test_reproduce_refuses_a_state_inside_the_folder_it_replaces(tmp_path):
+    out = tmp_path / "res"
+    out.mkdir()
+    (out / "table1.json").write_text("{}")  # a previous run's folder
+    state = out / "state.json"
+    tendon_ik.collect(samples=2000, seed=1, state=state)
+    before = state.read_bytes()
+    with pytest.raises(ValueError, match=r"state .*state.json lies inside the results folder .*res: a run replaces the whole folder"):
+        tendon_ik.reproduce(out, quick=True, state=state)
+    assert state.read_bytes() == before

@@ -6,7 +6,7 @@ use tendon_ik::dataset::collect::{CollectParams, collect_with};
 use tendon_ik::dataset::io::write_csv;
 use tendon_ik::dataset::protocol::Protocol;
 use tendon_ik::fsutil::refuse_output_naming_input;
-use tendon_ik::robot::{RobotModel, RobotParams, RobotState, SavedState};
+use tendon_ik::robot::{RobotModel, RobotParams, RobotState};
 
 use super::common::{shown_output, summary};
 
@@ -61,12 +61,7 @@ pub(crate) fn initial_state(
     seed: u64,
     state: Option<&std::path::Path>,
 ) -> anyhow::Result<RobotState> {
-    Ok(match state {
-        Some(path) if path.exists() => {
-            RobotState::resume(model, seed, &SavedState::load(path)?, path)?
-        }
-        _ => RobotState::new(model, seed),
-    })
+    Ok(RobotState::resume_or_new(model, seed, state)?)
 }
 
 pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {

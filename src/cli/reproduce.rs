@@ -1,30 +1,12 @@
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
 
 use tendon_ik::experiment::reproduce::{ReproduceConfig, StartState, reproduce_from};
-use tendon_ik::report::results::{prepare_output_dir, write_reproduction};
+use tendon_ik::report::results::{prepare_output_dir, refuse_input_inside, write_reproduction};
 use tendon_ik::report::table::table1_markdown;
 use tendon_ik::robot::{RobotModel, RobotParams, SavedState};
 
 use super::common::Bars;
-
-/// Refuses an input file that lies inside the results folder: the run
-/// replaces the whole folder, which would delete the input.
-fn refuse_input_inside(out: &Path, flag: &str, input: &Path) -> anyhow::Result<()> {
-    // A folder that does not exist yet holds nothing; a missing input fails
-    // with its own error when it is read.
-    let (Ok(dir), Ok(file)) = (std::fs::canonicalize(out), std::fs::canonicalize(input)) else {
-        return Ok(());
-    };
-    if file.starts_with(&dir) {
-        anyhow::bail!(
-            "{flag} {} lies inside --out {}: a run replaces the whole folder and would delete it; move the file or choose another folder",
-            input.display(),
-            out.display()
-        );
-    }
-    Ok(())
-}
 
 #[derive(Debug, clap::Args)]
 pub struct ReproduceArgs {

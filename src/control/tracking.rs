@@ -2,9 +2,10 @@
 
 use crate::kinematics::cc;
 use crate::learn::Regressor;
-use crate::learn::model::{History, MAX_IO, MAX_LAG};
+use crate::learn::model::{History, IkModel, MAX_IO, MAX_LAG};
 use crate::robot::{RobotModel, RobotState, ServoCommand, SimError, step};
 
+use super::feedback::{FeedbackConfig, PiFeedback};
 use super::trajectory::Reference;
 use crate::dataset::Table;
 use crate::matrix::RowMatrix;
@@ -238,6 +239,35 @@ pub fn track_on(
     )
 }
 
+/// Tracking with a learned model as the IK, as `track --model` runs it: the
+/// model's own history inputs fed to it ([`track_on_with_history`]), and
+/// with `feedback` (checked by [`FeedbackConfig::check`]) the PI loop,
+/// whose shifted target stays inside the box of the model's training tips
+/// ([`PiFeedback::within`]), where a learned IK is defined. The model's
+/// first three inputs are the tip in the robot's axes (a caller that maps
+/// other columns onto the robot drives [`track_on_with_history`] itself).
+/// `state` is left as the run leaves the robot.
+pub fn track_learned(
+    robot: &RobotModel,
+    model: &IkModel,
+    reference: &dyn Reference,
+    cfg: &TrackingConfig,
+    state: &mut RobotState,
+    feedback: Option<FeedbackConfig>,
+) -> Result<TrackingResult, SimError> {
+    let history = model.history();
+    match feedback {
+        Some(fb) => {
+            let mut pi = PiFeedback::new(fb, cfg.dt_s);
+            if let Some((lo, hi)) = model.input_box([0, 1, 2]) {
+                pi = pi.within(lo, hi);
+            }
+            track_on_with_history(robot, model, history, reference, cfg, state, &mut pi)
+        }
+        None => track_on_with_history(robot, model, history, reference, cfg, state, &mut OpenLoop),
+    }
+}
+
 /// [`track_with_history`] on the robot as `state` has it; `state` is left as
 /// the run leaves the robot.
 pub fn track_on_with_history(
@@ -249,7 +279,14 @@ pub fn track_on_with_history(
     state: &mut RobotState,
     controller: &mut dyn Controller,
 ) -> Result<TrackingResult, SimError> {
-    debug_assert_eq!(ik.n_inputs(), 3 + history.width(3, 2));
+    let expected = 3 + history.width(3, 2);
+    if ik.n_inputs() != expected {
+        return Err(SimError::IkWidth {
+            ik_inputs: ik.n_inputs(),
+            history: history.to_string(),
+            expected,
+        });
+    }
     if !(cfg.dt_s.is_finite() && cfg.dt_s > 0.0) {
         return Err(SimError::BadTimeStep {
             step: 0,

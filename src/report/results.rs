@@ -37,6 +37,37 @@ pub enum ReportError {
 /// The file every reproduction writes; a folder holding it is one a run may replace.
 const MARKER: &str = "table1.json";
 
+/// An input file that lies inside the folder a run replaces.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "{what} {} lies inside the results folder {}: a run replaces the whole folder and would delete it; move the file or choose another folder",
+    input.display(),
+    out.display()
+)]
+pub struct InputInsideOutput {
+    /// How the caller names the input (`--state`, `state`).
+    pub what: String,
+    pub input: PathBuf,
+    pub out: PathBuf,
+}
+
+/// Refuses `input` when it lies inside `out`, the folder a reproduction
+/// replaces whole. A folder that does not exist yet holds nothing, and a
+/// missing input fails with its own error when it is read.
+pub fn refuse_input_inside(out: &Path, what: &str, input: &Path) -> Result<(), InputInsideOutput> {
+    let (Ok(dir), Ok(file)) = (std::fs::canonicalize(out), std::fs::canonicalize(input)) else {
+        return Ok(());
+    };
+    if file.starts_with(&dir) {
+        return Err(InputInsideOutput {
+            what: what.to_string(),
+            input: input.to_path_buf(),
+            out: out.to_path_buf(),
+        });
+    }
+    Ok(())
+}
+
 /// Checks, before any long work, that `dir` can be replaced by a run's folder:
 /// its parent folder exists (it is created) and accepts new entries, and `dir`
 /// is absent, empty or a previous reproduction's folder. A folder holding other

@@ -85,6 +85,18 @@ pub enum SimError {
         crate::control::MAX_TRACKED_STEPS
     )]
     TooManySteps { laps: usize, steps_per_lap: usize },
+    /// A tracking loop was given an IK whose input width is not the
+    /// target's three plus the history's: it would be fed a query of the
+    /// wrong width.
+    #[error(
+        "the inverse kinematics takes {ik_inputs} inputs, but the target and the history \
+         `{history}` are {expected}: a model with history must be tracked with that history"
+    )]
+    IkWidth {
+        ik_inputs: usize,
+        history: String,
+        expected: usize,
+    },
 }
 
 /// A coordinate in a message: three decimals, or the exponent form for one

@@ -303,6 +303,22 @@ impl RobotState {
         }
     }
 
+    /// The robot `path` holds when the file exists (as [`Self::resume`]
+    /// reads it), else a new one; a new one too without a path. What
+    /// `collect --state`, `track --state` and the bindings start from.
+    pub fn resume_or_new(
+        model: &RobotModel,
+        seed: u64,
+        path: Option<&Path>,
+    ) -> Result<Self, StateFileError> {
+        match path {
+            Some(path) if path.exists() => {
+                Self::resume(model, seed, &SavedState::load(path)?, path)
+            }
+            _ => Ok(RobotState::new(model, seed)),
+        }
+    }
+
     /// The robot of `saved` in a new tracker session drawn from `seed`;
     /// `path` names the file in errors.
     pub fn resume(
