@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use tendon_ik::robot::{RobotModel, RobotParams, RobotState, ServoCommand, step};
+use tendon_ik::robot::{RobotModel, RobotParams, RobotState, SavedState, ServoCommand, step};
 
 use crate::errors::py_err;
 
@@ -60,12 +60,13 @@ impl VirtualRobot {
     /// (at most one of them; none is the paper's robot); `seed` seeds the
     /// tracker session.
     #[new]
-    #[pyo3(signature = (params_json=None, toml=None, toml_path=None, seed=0))]
+    #[pyo3(signature = (params_json=None, toml=None, toml_path=None, seed=0, state=None))]
     fn new(
         params_json: Option<&str>,
         toml: Option<&str>,
         toml_path: Option<PathBuf>,
         seed: u64,
+        state: Option<PathBuf>,
     ) -> PyResult<Self> {
         let model = match (params_json, toml, toml_path) {
             (None, None, None) => RobotModel::new(RobotParams::default()).map_err(py_err)?,
@@ -78,8 +79,22 @@ impl VirtualRobot {
                 ));
             }
         };
-        let state = RobotState::new(&model, seed);
+        // A state file is resumed as `--state` resumes it; it must exist
+        // here, since a robot built from it has no run to write one after.
+        let state = match state {
+            Some(path) => {
+                let saved = SavedState::load(&path).map_err(py_err)?;
+                RobotState::resume(&model, seed, &saved, &path).map_err(py_err)?
+            }
+            None => RobotState::new(&model, seed),
+        };
         Ok(Self { model, state })
+    }
+
+    /// Writes the robot's state (wear, actuator history), whole or not at
+    /// all, as `collect --state` writes it.
+    fn save_state(&self, path: PathBuf) -> PyResult<()> {
+        self.state.saved().save(&path).map_err(py_err)
     }
 
     /// Advances `dt_s` seconds under the command; returns the measured and

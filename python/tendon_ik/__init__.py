@@ -53,19 +53,28 @@ class VirtualRobot:
     changes some of its parameters (``effects`` may be given in part, e.g.
     ``{"effects": {"tracker_noise": False}}``); ``VirtualRobot(toml_text)`` or
     ``VirtualRobot("robot.toml")`` reads a full description as ``--robot`` does.
-    ``seed`` seeds the EM tracker's session.
+    ``seed`` seeds the EM tracker's session. ``state`` resumes a robot from
+    a state file (``collect --state``'s, or :meth:`save_state`'s): its
+    wear and actuator history, in a new tracker session.
     """
 
-    def __init__(self, params: Union[None, Dict[str, Any], str, os.PathLike] = None, *, seed: int = 0):
+    def __init__(
+        self,
+        params: Union[None, Dict[str, Any], str, os.PathLike] = None,
+        *,
+        seed: int = 0,
+        state: Union[None, str, os.PathLike] = None,
+    ):
         seed = _check.seed(seed, "VirtualRobot")
+        state = _path(state)
         if params is None:
-            self._robot = _native.VirtualRobot(seed=seed)
+            self._robot = _native.VirtualRobot(seed=seed, state=state)
         elif isinstance(params, dict):
-            self._robot = _native.VirtualRobot(params_json=json.dumps(params), seed=seed)
+            self._robot = _native.VirtualRobot(params_json=json.dumps(params), seed=seed, state=state)
         elif isinstance(params, os.PathLike) or (isinstance(params, str) and "\n" not in params and params.endswith(".toml")):
-            self._robot = _native.VirtualRobot(toml_path=os.fspath(params), seed=seed)
+            self._robot = _native.VirtualRobot(toml_path=os.fspath(params), seed=seed, state=state)
         elif isinstance(params, str):
-            self._robot = _native.VirtualRobot(toml=params, seed=seed)
+            self._robot = _native.VirtualRobot(toml=params, seed=seed, state=state)
         else:
             raise TypeError(f"VirtualRobot: expected None, a dict of parameters, TOML text or a .toml path, got {type(params).__name__}")
 
@@ -83,6 +92,12 @@ class VirtualRobot:
     def reset(self, seed: int = 0) -> None:
         """Back to rest, with a new tracker session."""
         self._robot.reset(_check.seed(seed, "VirtualRobot.reset"))
+
+    def save_state(self, path: Union[str, os.PathLike]) -> None:
+        """Writes the robot's state (wear, actuator history) to ``path``,
+        whole or not at all, for ``VirtualRobot(state=...)``, ``collect`` or
+        ``track`` to resume."""
+        self._robot.save_state(os.fspath(path))
 
     @property
     def step_index(self) -> int:

@@ -139,3 +139,23 @@ def test_reproduce_refuses_a_state_inside_the_folder_it_replaces(tmp_path):
     with pytest.raises(ValueError, match=r"state .*state.json lies inside the results folder .*res: a run replaces the whole folder"):
         tendon_ik.reproduce(out, quick=True, state=state)
     assert state.read_bytes() == before
+
+
+def test_a_stepped_robot_saves_its_state_and_resumes_from_it(cli, tmp_path):
+    """`save_state` writes what `collect --state` reads, and
+    `VirtualRobot(state=...)` resumes a file `collect` wrote: the step count
+    carries over, and so does the wear (the first step of a worn robot puts
+    the true tip elsewhere than a new robot's)."""
+    robot = tendon_ik.VirtualRobot(seed=1)
+    for k in range(40):
+        robot.step(20.0 * np.sin(0.1 * k), 10.0, 20.0, 0.0325)
+    path = tmp_path / "stepped.json"
+    robot.save_state(path)
+    assert json.loads(path.read_text())["steps"] == 40
+    cli("collect", "--samples", 2000, "--seed", 2, "--state", path, "--out", tmp_path / "c.csv")
+    used = tendon_ik.VirtualRobot(seed=3, state=path)
+    assert used.step_index == json.loads(path.read_text())["steps"] > 40
+    new = tendon_ik.VirtualRobot(seed=3)
+    assert used.step(0.0, 0.0, 20.0, 0.0325)[1] != new.step(0.0, 0.0, 20.0, 0.0325)[1]
+    with pytest.raises(OSError, match="missing.json"):
+        tendon_ik.VirtualRobot(state=tmp_path / "missing.json")
