@@ -51,7 +51,6 @@ def test_numpy_scalars_are_whole_numbers_and_flags(xy):
         (lambda: tendon_ik.VirtualRobot().reset(seed=1.5), r"^VirtualRobot.reset: seed = 1.5 \(float\): expected a whole number"),
         (lambda: tendon_ik.VirtualRobot().step("30", 0.0, 20.0, 0.0325), r"^VirtualRobot.step: right_deg = '30' \(str\): expected a number$"),
         (lambda: tendon_ik.VirtualRobot().step(30.0, 0.0, 20.0, True), r"^VirtualRobot.step: dt_s = True \(bool\): expected a number$"),
-        (lambda: tendon_ik.reproduce("unused", quick="yes"), r"^reproduce: quick = 'yes' \(str\): expected True or False$"),
     ],
 )
 def test_workflow_parameters_of_the_wrong_kind_are_refused(call, message):
@@ -65,3 +64,10 @@ def test_workflow_numbers_accept_numpy_scalars():
     robot = tendon_ik.VirtualRobot(seed=np.int64(2))
     measured, true = robot.step(np.float32(10.0), 0, 20, 0.0325)
     assert len(measured) == 3 and len(true) == 3
+
+
+def test_reproduce_refuses_a_flag_of_the_wrong_kind_before_writing(tmp_path):
+    out = tmp_path / "never"
+    with pytest.raises(ValueError, match=r"^reproduce: quick = 'yes' \(str\): expected True or False$"):
+        tendon_ik.reproduce(out, quick="yes")
+    assert not out.exists()
