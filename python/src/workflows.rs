@@ -8,12 +8,10 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tendon_ik::control::{
     FeedbackConfig, OpenLoop, PiFeedback, Reference, Sampled, ShapeParams, TrackingConfig,
-    Trajectory, track_learned, track_on,
+    Trajectory, check_robot_columns, track_learned, track_on,
 };
 use tendon_ik::dataset::Table;
-use tendon_ik::dataset::collect::{
-    CollectParams, SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS, collect_with,
-};
+use tendon_ik::dataset::collect::{CollectParams, collect_with};
 use tendon_ik::experiment::reproduce::{ReproduceConfig, StartState, reproduce_from};
 use tendon_ik::kinematics::cc::CcIk;
 use tendon_ik::report::results::{prepare_output_dir, refuse_input_inside, write_reproduction};
@@ -136,22 +134,7 @@ pub fn track<'py>(
     let learned = match &model {
         Some(m) => {
             let m = &m.inner;
-            let (inputs, outputs) = (m.input_columns(), m.output_columns());
-            // As the CLI: a model whose columns are merely three and two would
-            // drive the robot mirrored.
-            let tip_ok = [TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS]
-                .iter()
-                .any(|t| inputs == t);
-            if !tip_ok || *outputs != SERVO_COLUMNS {
-                return Err(PyValueError::new_err(format!(
-                    "tracking needs a model from the tip ({} or {}) to the servos ({}); this one maps {} -> {}",
-                    TIP_MEASURED_COLUMNS.join(","),
-                    TIP_TRUE_COLUMNS.join(","),
-                    SERVO_COLUMNS.join(","),
-                    inputs.join(","),
-                    outputs.join(",")
-                )));
-            }
+            check_robot_columns(m).map_err(|e| PyValueError::new_err(e.to_string()))?;
             Some(m)
         }
         None => None,

@@ -4,7 +4,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use tendon_ik::control::{
     ColumnMap, FeedbackConfig, Mapped, OpenLoop, PiFeedback, Reference, ShapeParams,
-    TRAJECTORY_NAMES, TrackingConfig, Trajectory, track_on_with_history,
+    TRAJECTORY_NAMES, TrackingConfig, Trajectory, check_robot_columns, track_on_with_history,
 };
 use tendon_ik::dataset::io::write_csv;
 use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input, write_atomic};
@@ -216,24 +216,12 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         }
         Some(path) => {
             learned = IkModel::load(path)?;
-            // The robot takes the servos in this order and the tip in the
-            // tracker's axes: a model whose columns are merely three and two
-            // (`--outputs left,right`, say) would drive it mirrored.
-            let (inputs, outputs) = (learned.input_columns(), learned.output_columns());
-            let tip_ok = [TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS]
-                .iter()
-                .any(|t| inputs == t);
-            if !tip_ok || *outputs != SERVO_COLUMNS {
-                anyhow::bail!(
-                    "{}: tracking needs a model from the tip ({} or {}) to the servos ({}); this one maps {} -> {} (map other names with --tip-columns and --command-columns)",
-                    path.display(),
-                    TIP_MEASURED_COLUMNS.join(","),
-                    TIP_TRUE_COLUMNS.join(","),
-                    SERVO_COLUMNS.join(","),
-                    inputs.join(","),
-                    outputs.join(",")
-                );
-            }
+            check_robot_columns(&learned).map_err(|e| {
+                anyhow::anyhow!(
+                    "{}: {e} (map other names with --tip-columns and --command-columns)",
+                    path.display()
+                )
+            })?;
             history = learned.history();
             // The tip is the first three inputs (checked above), history after.
             target_box = learned.input_box([0, 1, 2]);

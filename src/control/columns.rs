@@ -3,7 +3,9 @@
 //! and z, and which model output is its right and left servo.
 
 use super::errors::ColumnMapError;
+use crate::dataset::collect::{SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS};
 use crate::learn::Regressor;
+use crate::learn::model::IkModel;
 
 /// Where each robot quantity sits among the model's columns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -61,6 +63,26 @@ fn positions<const N: usize, S: AsRef<str>>(
         });
     }
     Ok(at)
+}
+
+/// Refuses a model to drive the robot unmapped unless it maps the tip
+/// (`collect`'s measured or true columns) to the servos (`right,left`), in
+/// that order: the first three inputs are then the robot's x, y and z.
+pub fn check_robot_columns(model: &IkModel) -> Result<(), ColumnMapError> {
+    let (inputs, outputs) = (model.input_columns(), model.output_columns());
+    let tip_ok = [TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS]
+        .iter()
+        .any(|t| inputs == t);
+    if tip_ok && *outputs == SERVO_COLUMNS {
+        return Ok(());
+    }
+    Err(ColumnMapError::NotTheRobots {
+        measured: TIP_MEASURED_COLUMNS.join(","),
+        true_tip: TIP_TRUE_COLUMNS.join(","),
+        servos: SERVO_COLUMNS.join(","),
+        inputs: inputs.join(","),
+        outputs: outputs.join(","),
+    })
 }
 
 impl ColumnMap {

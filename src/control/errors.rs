@@ -69,4 +69,17 @@ pub enum ColumnMapError {
         n_model: usize,
         n_mapped: usize,
     },
+    /// An unmapped model whose columns are not the robot's: a model whose
+    /// columns are merely three and two (`--outputs left,right`, say) would
+    /// drive the robot mirrored.
+    #[error(
+        "tracking needs a model from the tip ({measured} or {true_tip}) to the servos ({servos}); this one maps {inputs} -> {outputs}"
+    )]
+    NotTheRobots {
+        measured: String,
+        true_tip: String,
+        servos: String,
+        inputs: String,
+        outputs: String,
+    },
 }

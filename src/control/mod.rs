@@ -26,7 +26,7 @@ mod tracking;
 mod trajectory;
 mod trajectory_file;
 
-pub use columns::{ColumnMap, Mapped};
+pub use columns::{ColumnMap, Mapped, check_robot_columns};
 pub use errors::{ColumnMapError, TrajectoryError};
 pub use feedback::{FeedbackConfig, PiFeedback};
 pub use named::{ShapeParams, TRAJECTORY_NAMES, Trajectory, default_period_s, paper_period_s};
