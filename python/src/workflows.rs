@@ -12,6 +12,7 @@ use tendon_ik::control::{
 };
 use tendon_ik::dataset::Table;
 use tendon_ik::dataset::collect::{CollectParams, collect_with};
+use tendon_ik::dataset::protocol::{PROTOCOL_NAMES, Protocol};
 use tendon_ik::experiment::reproduce::{ReproduceConfig, StartState, reproduce_from};
 use tendon_ik::kinematics::cc::CcIk;
 use tendon_ik::report::results::{prepare_output_dir, refuse_input_inside, write_reproduction};
@@ -42,27 +43,50 @@ fn start_state(
     RobotState::resume_or_new(model, seed, state.map(PathBuf::as_path)).map_err(py_err)
 }
 
-/// The paper's data-collection protocol on the robot (the paper's when
-/// None): a dict of numpy arrays, one per column `collect` writes. With
-/// `state`, as `collect --state`: the robot saved there (when the file
-/// exists), and the file replaced by the state the run leaves.
+/// A data-collection protocol on the robot (the paper's when None): a
+/// dict of numpy arrays, one per column `collect` writes. `protocol`,
+/// `speeds` (None: the CLI's 1,2 for the protocols that take them) and
+/// `tube_mm` are `collect`'s flags; without `samples`, as many as keep the
+/// paper's sample period. With `state`, as `collect --state`: the robot
+/// saved there (when the file exists), and the file replaced by the state
+/// the run leaves.
 #[pyfunction]
-#[pyo3(signature = (samples=20_000, seed=0, robot=None, settle=true, state=None))]
+#[pyo3(signature = (samples=None, seed=0, robot=None, settle=true, state=None, protocol="paper", speeds=None, tube_mm=None))]
+#[allow(clippy::too_many_arguments)]
 pub fn collect<'py>(
     py: Python<'py>,
-    samples: usize,
+    samples: Option<usize>,
     seed: u64,
     robot: Option<PyRef<'py, VirtualRobot>>,
     settle: bool,
     state: Option<PathBuf>,
+    protocol: &str,
+    speeds: Option<Vec<f64>>,
+    tube_mm: Option<Vec<f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let model = robot_or_paper(robot.as_deref())?;
-    let params = CollectParams {
-        samples,
+    let speeds_given = speeds.is_some();
+    let protocol =
+        Protocol::named(protocol, speeds.unwrap_or_else(|| vec![1.0, 2.0])).ok_or_else(|| {
+            PyValueError::new_err(format!(
+                "collect: protocol = '{protocol}' (str): expected one of {}",
+                PROTOCOL_NAMES.join(", ")
+            ))
+        })?;
+    if protocol == Protocol::Paper && speeds_given {
+        return Err(PyValueError::new_err(
+            "collect: speeds shape the bidirectional and babble protocols, not the paper's",
+        ));
+    }
+    protocol.check().map_err(py_err)?;
+    let mut params = CollectParams {
         seed,
         settle,
+        protocol,
+        tube_positions_mm: tube_mm.unwrap_or_default(),
         ..CollectParams::default()
     };
+    params.samples = samples.unwrap_or_else(|| params.protocol.default_samples(&params));
     params.check().map_err(py_err)?;
     let mut robot_state = start_state(&model, seed, state.as_ref())?;
     let out = py

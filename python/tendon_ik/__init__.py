@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any, Dict, Optional, Union
+from typing import Any, Dict, Optional, Sequence, Union
 
 import numpy as np
 
@@ -126,28 +126,38 @@ def _native_robot(robot: Optional[VirtualRobot]):
 
 
 def collect(
-    samples: int = 20_000,
+    samples: Optional[int] = None,
     seed: int = 0,
     robot: Optional[VirtualRobot] = None,
     settle: bool = True,
     state: Union[None, str, os.PathLike] = None,
+    *,
+    protocol: str = "paper",
+    speeds: Optional[Sequence[float]] = None,
+    tube_mm: Optional[Sequence[float]] = None,
 ) -> Dict[str, np.ndarray]:
-    """The paper's data-collection protocol (``tendon-ik collect``) on ``robot``
-    (the paper's when None): a dict of numpy arrays, one per column
-    (t_s, x_mm, y_mm, z_mm, right, left, insertion_mm, x_true_mm, y_true_mm,
-    z_true_mm, right_enc, left_enc, tube_mm). ``robot`` supplies the
-    parameters; its state is not used. ``settle`` waits for the tip to stop
-    after each jump of the command, as ``collect`` does; the waits are not
-    rows. ``state`` is ``--state``: a JSON (or ``.toml``) file of the
-    robot's wear and actuator history, resumed when it exists and replaced
-    by the state the run leaves (the drift of docs/ROBOT.md)."""
+    """A data-collection protocol (``tendon-ik collect``) on ``robot`` (the
+    paper's when None): a dict of numpy arrays, one per column (t_s, x_mm,
+    y_mm, z_mm, right, left, insertion_mm, x_true_mm, y_true_mm, z_true_mm,
+    right_enc, left_enc, tube_mm). ``robot`` supplies the parameters; its
+    state is not used. ``settle`` waits for the tip to stop after each jump
+    of the command, as ``collect`` does; the waits are not rows. ``state``
+    is ``--state``: a JSON (or ``.toml``) file of the robot's wear and
+    actuator history, resumed when it exists and replaced by the state the
+    run leaves (the drift of docs/ROBOT.md). ``protocol`` (paper,
+    bidirectional, babble), ``speeds`` and ``tube_mm`` are the CLI's flags
+    (docs/HYSTERESIS.md); without ``samples``, as many as keep the paper's
+    sample period (the paper's 20,000 for its own protocol)."""
     w = "collect"
     return _native.collect(
-        _check.whole(samples, w, "samples"),
+        _check.whole(samples, w, "samples", optional=True),
         _check.seed(seed, w),
         _native_robot(robot),
         _check.flag(settle, w, "settle"),
         _path(state),
+        _check.text(protocol, w, "protocol"),
+        _check.reals(speeds, w, "speeds", optional=True),
+        _check.reals(tube_mm, w, "tube_mm", optional=True),
     )
 
 

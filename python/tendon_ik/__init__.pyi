@@ -82,11 +82,15 @@ class VirtualRobot:
     def params(self) -> Dict[str, Any]: ...
 
 def collect(
-    samples: int = 20000,
+    samples: Optional[int] = None,
     seed: int = 0,
     robot: Optional[VirtualRobot] = None,
     settle: bool = True,
     state: Union[None, str, os.PathLike] = None,
+    *,
+    protocol: str = "paper",
+    speeds: Optional[Sequence[float]] = None,
+    tube_mm: Optional[Sequence[float]] = None,
 ) -> Dict[str, np.ndarray]: ...
 def track(
     model: Optional[_IkEstimator] = None,

@@ -70,3 +70,20 @@ def real(value: Any, where: str, name: str, optional: bool = False) -> Optional[
     if _is_bool(value) or not isinstance(value, numbers.Real):
         raise ValueError(f"{where}: {name} = {_kind(value)}: expected a number")
     return float(value)
+
+
+def reals(values: Any, where: str, name: str, optional: bool = False) -> Optional[list]:
+    """``values`` as a list of floats, each checked by :func:`real` and named
+    by its position (``speeds[1]``); None passes when ``optional``."""
+    if values is None and optional:
+        return None
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
+        raise ValueError(f"{where}: {name} = {_kind(values)}: expected a sequence of numbers")
+    return [real(v, where, f"{name}[{i}]") for i, v in enumerate(values)]
+
+
+def text(value: Any, where: str, name: str) -> str:
+    """``value`` as a ``str``, nothing else."""
+    if not isinstance(value, str):
+        raise ValueError(f"{where}: {name} = {_kind(value)}: expected a name (a string)")
+    return value

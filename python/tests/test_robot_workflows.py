@@ -159,3 +159,37 @@ def test_a_stepped_robot_saves_its_state_and_resumes_from_it(cli, tmp_path):
     assert used.step(0.0, 0.0, 20.0, 0.0325)[1] != new.step(0.0, 0.0, 20.0, 0.0325)[1]
     with pytest.raises(OSError, match="missing.json"):
         tendon_ik.VirtualRobot(state=tmp_path / "missing.json")
+
+
+@pytest.mark.parametrize(
+    "py,args",
+    [
+        (dict(protocol="bidirectional", samples=6000, seed=2), ("--protocol", "bidirectional", "--samples", 6000, "--seed", 2)),
+        (dict(protocol="babble", speeds=[1.5], samples=3000, seed=4), ("--protocol", "babble", "--speeds", "1.5", "--samples", 3000, "--seed", 4)),
+        (dict(samples=2000, seed=1, tube_mm=[0.0, 14.0]), ("--samples", 2000, "--seed", 1, "--tube-mm", "0,14")),
+    ],
+)
+def test_collect_runs_every_protocol_as_the_cli(cli, tmp_path, py, args):
+    """The both-ways data of the hysteresis work, from Python: `protocol`,
+    `speeds` and `tube_mm` are `collect`'s flags, the same columns to the bit."""
+    out = tmp_path / "c.csv"
+    cli("collect", "--out", out, *args)
+    want = read_csv(out)
+    got = tendon_ik.collect(**py)
+    assert list(got) == list(want)
+    for name in want:
+        np.testing.assert_array_equal(got[name], want[name], err_msg=name)
+
+
+def test_collect_takes_the_protocols_own_sample_count_and_refuses_bad_ones():
+    # Without `samples`, as many as keep the paper's sample period: the
+    # paper's 20,000, and three times that both ways at speeds 1 and 2.
+    assert len(tendon_ik.collect(seed=1)["t_s"]) == 20_000
+    with pytest.raises(ValueError, match=r"^collect: protocol = 'sideways' \(str\): expected one of paper, bidirectional, babble$"):
+        tendon_ik.collect(protocol="sideways")
+    with pytest.raises(ValueError, match="speeds shape the bidirectional and babble protocols, not the paper's"):
+        tendon_ik.collect(speeds=[2.0])
+    with pytest.raises(ValueError, match=r"collect parameter `speeds` = 50: each speed must be in \[0.05, 20\]"):
+        tendon_ik.collect(protocol="bidirectional", speeds=[50.0], samples=100)
+    with pytest.raises(ValueError, match=r"^collect: speeds\[1\] = 'fast' \(str\): expected a number$"):
+        tendon_ik.collect(protocol="babble", speeds=[1.0, "fast"])
