@@ -8,7 +8,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use tendon_ik::learn::Novelty;
-use tendon_ik::learn::model::{IkModel, MAX_IO};
+use tendon_ik::learn::model::{History, IkModel, MAX_IO};
 use tendon_ik::learn::select::ModelKind;
 use tendon_ik::matrix::RowMatrix;
 use tendon_ik::workflow::{RowsConfig, Silent, train_rows};
@@ -43,23 +43,41 @@ fn array2(py: Python<'_>, n: usize, m: usize, data: Vec<f64>) -> Bound<'_, PyArr
         .into_pyarray(py)
 }
 
+/// The names of a whole query: the input columns, then the history inputs.
+fn query_columns(model: &IkModel) -> Vec<String> {
+    [model.input_columns().to_vec(), model.history_columns()].concat()
+}
+
 fn check_width(model: &IkModel, d: usize) -> PyResult<()> {
-    let want = model.input_columns().len();
+    let want = model.query_width();
     if d != want {
         return Err(PyValueError::new_err(format!(
             "query has {d} values, the model expects {want} ({})",
-            model.input_columns().join(", ")
+            query_columns(model).join(", ")
         )));
     }
     Ok(())
 }
 
+/// `history_queries`'s result: the rows kept and their whole queries.
+type RowsAndQueries<'py> = (Bound<'py, PyArray1<usize>>, Bound<'py, PyArray2<f64>>);
+
+/// A `train --history` spec, `None` for none.
+fn parse_history(spec: Option<&str>) -> PyResult<History> {
+    spec.map_or(Ok(History::none()), |s| {
+        History::parse(s).map_err(|e| PyValueError::new_err(e.to_string()))
+    })
+}
+
 #[pymethods]
 impl Model {
     /// Fits as `tendon-ik train` does on these rows: the seeded test split,
-    /// the sweep when `value` is None, the fit, the test scores.
+    /// the sweep when `value` is None, the fit, the test scores. With a
+    /// `history` spec the rows are in time order, `t_s` their times (None:
+    /// one evenly spaced segment), and the history is derived as `train
+    /// --history` derives it.
     #[staticmethod]
-    #[pyo3(signature = (kind, value, x, y, input_columns, output_columns, seed=1, test_fraction=0.1, dedup=false))]
+    #[pyo3(signature = (kind, value, x, y, input_columns, output_columns, seed=1, test_fraction=0.1, dedup=false, history=None, t_s=None))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
         py: Python<'_>,
@@ -72,6 +90,8 @@ impl Model {
         seed: u64,
         test_fraction: f64,
         dedup: bool,
+        history: Option<&str>,
+        t_s: Option<PyReadonlyArray1<'_, f64>>,
     ) -> PyResult<Self> {
         let model: ModelKind = kind.parse().map_err(PyValueError::new_err)?;
         let config = RowsConfig {
@@ -79,11 +99,23 @@ impl Model {
             test_fraction,
             seed,
             dedup,
+            history: parse_history(history)?,
             ..RowsConfig::new(model)
         };
         let (x, y) = (matrix(&x), matrix(&y));
+        let t: Option<Vec<f64>> = t_s.map(|t| t.as_array().iter().copied().collect());
         let fit = py
-            .detach(|| train_rows(&x, &y, &input_columns, &output_columns, &config, &Silent))
+            .detach(|| {
+                train_rows(
+                    &x,
+                    &y,
+                    t.as_deref(),
+                    &input_columns,
+                    &output_columns,
+                    &config,
+                    &Silent,
+                )
+            })
             .map_err(py_err)?;
         let report = serde_json::to_string(&fit.report).map_err(py_err)?;
         Ok(Self {
@@ -242,10 +274,73 @@ impl Model {
         self.inner.kind()
     }
 
-    /// The query's width (`len(input_columns)` without building the list).
+    /// The query's width: the input columns, then the history inputs.
     #[getter]
     fn n_inputs(&self) -> usize {
-        self.inner.input_columns().len()
+        self.inner.query_width()
+    }
+
+    /// The names of a query's values: `input_columns`, then the history's.
+    #[getter]
+    fn query_columns(&self) -> Vec<String> {
+        query_columns(&self.inner)
+    }
+
+    /// The `train --history` spec (`"none"` for a static model).
+    #[getter]
+    fn history(&self) -> String {
+        self.inner.history().to_string()
+    }
+
+    /// The queries of time-ordered rows as `train` and `evaluate` build
+    /// them (teacher forcing: the previous command is `y`'s): `(rows,
+    /// queries)`, the 0-based rows that have a history and their whole
+    /// queries. `t_s` None: one evenly spaced segment.
+    #[pyo3(signature = (x, y, t_s=None))]
+    fn history_queries<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray2<'py, f64>,
+        y: PyReadonlyArray2<'py, f64>,
+        t_s: Option<PyReadonlyArray1<'py, f64>>,
+    ) -> PyResult<RowsAndQueries<'py>> {
+        let model = &self.inner;
+        let (nx, dx) = x.as_array().dim();
+        let (ny, dy) = y.as_array().dim();
+        let (want_x, want_y) = (model.input_columns().len(), model.output_columns().len());
+        if dx != want_x || dy != want_y || nx != ny {
+            return Err(PyValueError::new_err(format!(
+                "history_queries: X is {nx} x {dx} and y {ny} x {dy}; the model needs one row of each per time, with {want_x} inputs ({}) and {want_y} outputs ({})",
+                model.input_columns().join(", "),
+                model.output_columns().join(", ")
+            )));
+        }
+        let t: Vec<f64> = match t_s {
+            Some(t) => t.as_array().iter().copied().collect(),
+            None => (0..nx).map(|i| i as f64).collect(),
+        };
+        if t.len() != nx {
+            return Err(PyValueError::new_err(format!(
+                "history_queries: t_s has {} values but X has {nx} rows: one time per row",
+                t.len()
+            )));
+        }
+        let (x, y) = (matrix(&x), matrix(&y));
+        let history = model.history();
+        if history.is_none() {
+            let rows: Vec<usize> = (0..nx).collect();
+            return Ok((
+                PyArray1::from_vec(py, rows),
+                array2(py, nx, dx, x.into_vec()),
+            ));
+        }
+        let d = history.derive(&t, &x, &y).map_err(py_err)?;
+        let q = d.widen(&x);
+        let (n, w) = (q.n_rows(), q.n_cols());
+        Ok((
+            PyArray1::from_vec(py, d.rows),
+            array2(py, n, w, q.into_vec()),
+        ))
     }
 
     #[getter]

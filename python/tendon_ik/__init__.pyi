@@ -1,7 +1,7 @@
 """Type stubs of the tendon_ik package."""
 
 import os
-from typing import Any, Dict, Optional, Sequence, Tuple, Union, overload
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -25,6 +25,7 @@ class _IkEstimator:
     dedup: bool
     inputs: Columns
     outputs: Columns
+    history: Optional[str]
     model_: _native.Model
     n_features_in_: int
     n_outputs_: int
@@ -32,7 +33,10 @@ class _IkEstimator:
     test_scores_: Optional[Dict[str, Any]]
     hyperparameters_: Dict[str, Any]
     novelty_kind_: Optional[str]
-    def fit(self, X: ArrayLike, y: ArrayLike) -> "_IkEstimator": ...
+    query_columns_: List[str]
+    history_: str
+    def fit(self, X: ArrayLike, y: ArrayLike, t_s: Optional[ArrayLike] = None) -> "_IkEstimator": ...
+    def history_queries(self, X: ArrayLike, y: ArrayLike, t_s: Optional[ArrayLike] = None) -> Tuple[np.ndarray, np.ndarray]: ...
     @overload
     def predict(self, X: ArrayLike) -> np.ndarray: ...
     @overload
@@ -46,19 +50,19 @@ class _IkEstimator:
 
 class GMR(_IkEstimator):
     components: Optional[int]
-    def __init__(self, components: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None) -> None: ...
+    def __init__(self, components: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None) -> None: ...
 
 class KNN(_IkEstimator):
     k: Optional[int]
-    def __init__(self, k: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None) -> None: ...
+    def __init__(self, k: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None) -> None: ...
 
 class ELM(_IkEstimator):
     hidden: Optional[int]
-    def __init__(self, hidden: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None) -> None: ...
+    def __init__(self, hidden: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None) -> None: ...
 
 class LWR(_IkEstimator):
     k: Optional[int]
-    def __init__(self, k: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None) -> None: ...
+    def __init__(self, k: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None) -> None: ...
 
 ESTIMATORS: Dict[str, type]
 

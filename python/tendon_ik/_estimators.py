@@ -77,12 +77,13 @@ class _IkEstimator(*_BASES):
     _kind: str = ""
     _param: str = ""
 
-    def __init__(self, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None):
+    def __init__(self, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None):
         self.seed = seed
         self.test_fraction = test_fraction
         self.dedup = dedup
         self.inputs = inputs
         self.outputs = outputs
+        self.history = history
 
     # -- scikit-learn's parameter protocol, also without scikit-learn ------
     if _BASES == (object,):  # pragma: no cover - without scikit-learn only
@@ -121,11 +122,19 @@ class _IkEstimator(*_BASES):
         return tags
 
     # -- fitting ------------------------------------------------------------
-    def fit(self, X: Any, y: Any) -> "_IkEstimator":
+    def fit(self, X: Any, y: Any, t_s: Any = None) -> "_IkEstimator":
         """Fits as ``tendon-ik train`` does: holds out ``test_fraction`` of the
         rows for the test scores (``test_scores_``), selects the
         hyperparameter on a validation split when it is None, fits the model
-        on [-1, 1]-scaled rows. The GIL is released during the fit."""
+        on [-1, 1]-scaled rows. The GIL is released during the fit.
+
+        With ``history`` set, X (the tip, ``n x n_tip``) and y (the applied
+        commands) are rows in time order and ``t_s`` their times in seconds
+        (strictly increasing; a gap over 3 median steps starts a new
+        segment; None: one evenly spaced segment). Each row's history is the
+        row ``lag`` before it in its segment, the first ``lag`` rows of each
+        segment are not fitted, and the fitted model takes whole queries
+        (``query_columns_``), as ``train --history`` does."""
         if y is None:
             raise ValueError(f"{type(self).__name__} requires y to be passed, but the target y is None")
         Xa = _matrix(X, "X")
@@ -141,6 +150,16 @@ class _IkEstimator(*_BASES):
         inputs = _names(self.inputs, Xa.shape[1], DEFAULT_INPUTS, "x", "inputs")
         outputs = _names(self.outputs, Ya.shape[1], DEFAULT_OUTPUTS, "y", "outputs")
         where = type(self).__name__
+        history = self.history
+        if history is not None:
+            history = _check.text(history, where, "history")
+        times = None
+        if t_s is not None:
+            if history is None:
+                raise ValueError(f"{where}: t_s orders the rows for history inputs; set history (e.g. 'direction,lag=5') or leave t_s out")
+            times = np.ascontiguousarray(t_s, dtype=np.float64)
+            if times.ndim != 1:
+                raise ValueError(f"{where}: t_s is {times.ndim}-D: expected one time per row of X")
         model = _native.Model.fit(
             self._kind,
             _check.whole(getattr(self, self._param), where, self._param, minimum=1, optional=True),
@@ -151,13 +170,17 @@ class _IkEstimator(*_BASES):
             seed=_check.seed(self.seed, where),
             test_fraction=_check.real(self.test_fraction, where, "test_fraction"),
             dedup=_check.flag(self.dedup, where, "dedup"),
+            history=history,
+            t_s=times,
         )
         self._set_model(model, y1d)
         return self
 
     def _set_model(self, model: "_native.Model", y1d: bool) -> None:
         self.model_ = model
-        self.n_features_in_ = len(model.input_columns)
+        self.n_features_in_ = model.n_inputs
+        self.query_columns_ = list(model.query_columns)
+        self.history_ = model.history
         self.n_outputs_ = len(model.output_columns)
         self._y1d = y1d
         report = json.loads(model.report_json) if model.report_json else {}
@@ -180,9 +203,23 @@ class _IkEstimator(*_BASES):
         if Xa.shape[1] != n:
             raise ValueError(
                 f"X has {Xa.shape[1]} features, but {type(self).__name__} is expecting {n} features as input "
-                f"({', '.join(model.input_columns)})"
+                f"({', '.join(model.query_columns)})"
             )
         return Xa
+
+    def history_queries(self, X: Any, y: Any, t_s: Any = None):
+        """The whole queries of time-ordered rows, as ``fit`` and ``tendon-ik
+        evaluate`` build them (the previous command is y's): ``(rows,
+        queries)``, the 0-based rows of X that have a history and one query
+        each, for ``predict``. A static model gives every row and X itself."""
+        model = self._fitted()
+        Xa = _matrix(X, "X")
+        ya = np.asarray(y)
+        Ya = _matrix(ya.reshape(-1, 1) if ya.ndim == 1 else ya, "y")
+        times = None if t_s is None else np.ascontiguousarray(t_s, dtype=np.float64)
+        if times is not None and times.ndim != 1:
+            raise ValueError(f"t_s is {times.ndim}-D: expected one time per row of X")
+        return model.history_queries(Xa, Ya, times)
 
     def _shape(self, Y: np.ndarray) -> np.ndarray:
         return Y[:, 0] if getattr(self, "_y1d", False) else Y
@@ -259,12 +296,24 @@ _COMMON_DOC = """
         Column names stored in the model file (``--inputs``, ``--outputs``):
         by default ``collect``'s names where the width is 3 (x_mm,y_mm,z_mm)
         and 2 (right,left), else x0, x1, ... and y0, y1, ...
+    history : str, optional
+        Inputs from the rows before (``--history``), e.g. ``"direction,lag=5"``
+        or ``"prev-command,weight=0.5"``; None (or ``"none"``) fits the static
+        map. ``fit(X, y, t_s)`` then takes rows in time order, and
+        ``predict`` whole queries (the tip, then the history:
+        ``query_columns_``, built by ``history_queries`` or a control loop).
 
     Attributes
     ----------
     model_ : tendon_ik._native.Model
         The fitted model (the CLI's model file).
     n_features_in_, n_outputs_ : int
+        ``n_features_in_`` is the width of a query: X's at fit, plus the
+        history inputs with a history.
+    query_columns_ : list of str
+        The names of a query's values (the inputs, then the history's).
+    history_ : str
+        The fitted history spec (``"none"`` for a static model).
     selected_ : dict or None
         The sweep's choice when the hyperparameter was None.
     test_scores_ : dict or None
@@ -281,9 +330,9 @@ class GMR(_IkEstimator):
     )
     _kind, _param = "gmr", "components"
 
-    def __init__(self, components=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None):
+    def __init__(self, components=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None):
         self.components = components
-        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs)
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history)
 
 
 class KNN(_IkEstimator):
@@ -294,9 +343,9 @@ class KNN(_IkEstimator):
     )
     _kind, _param = "knn", "k"
 
-    def __init__(self, k=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None):
+    def __init__(self, k=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None):
         self.k = k
-        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs)
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history)
 
 
 class ELM(_IkEstimator):
@@ -307,9 +356,9 @@ class ELM(_IkEstimator):
     )
     _kind, _param = "elm", "hidden"
 
-    def __init__(self, hidden=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None):
+    def __init__(self, hidden=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None):
         self.hidden = hidden
-        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs)
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history)
 
 
 class LWR(_IkEstimator):
@@ -321,9 +370,9 @@ class LWR(_IkEstimator):
     )
     _kind, _param = "lwr", "k"
 
-    def __init__(self, k=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None):
+    def __init__(self, k=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None):
         self.k = k
-        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs)
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history)
 
 
 ESTIMATORS = {"gmr": GMR, "knn": KNN, "elm": ELM, "lwr": LWR}
@@ -360,5 +409,7 @@ def from_model(model: "_native.Model"):
     seed = _find(hyper, "seed")
     if seed is not None:
         est.seed = seed
+    if model.history != "none":
+        est.history = model.history
     est._set_model(model, False)
     return est

@@ -15,7 +15,7 @@ use super::data::{settle_duplicates, side_by_side};
 use super::train::{Selected, TestScores, TrainConfig, fit_as_train};
 use super::{DataConfig, LoadedData, Progress, WorkflowError};
 use crate::dataset::scaling::MAX_SCALABLE;
-use crate::learn::model::{History, IkModel, ModelError};
+use crate::learn::model::{History, HistoryError, IkModel, ModelError};
 use crate::learn::select::ModelKind;
 use crate::matrix::RowMatrix;
 
@@ -33,6 +33,9 @@ pub struct RowsConfig {
     pub seed: u64,
     /// Drop exact duplicate rows instead of refusing them.
     pub dedup: bool,
+    /// Inputs from the rows before (`train --history`), derived from row
+    /// order as `train` derives them from a CSV's `t_s`.
+    pub history: History,
 }
 
 impl RowsConfig {
@@ -45,6 +48,7 @@ impl RowsConfig {
             test_fraction: 0.1,
             seed: 1,
             dedup: false,
+            history: History::none(),
         }
     }
 }
@@ -112,6 +116,11 @@ pub enum RowsError {
         "row {row} repeats row {first} exactly in every input and output: a sample logged twice biases the fit; remove it or set dedup"
     )]
     DuplicateRow { row: usize, first: usize },
+    #[error("t_s has {times} values but the inputs have {rows} rows: one time per row")]
+    TimeRows { times: usize, rows: usize },
+    /// The history's derivation from row order; its rows are 1-based.
+    #[error(transparent)]
+    History(#[from] HistoryError),
     /// Boxed: a workflow error is large, and this one is returned on every path.
     #[error(transparent)]
     Workflow(Box<WorkflowError>),
@@ -155,9 +164,15 @@ fn check_values(m: &RowMatrix, what: &'static str, columns: &[String]) -> Result
 
 /// Checks the rows as `train` checks a file's, then splits, selects, fits and
 /// scores as `train` does.
+///
+/// With a history ([`RowsConfig::history`]) the rows are in time order and
+/// `t_s` gives their times (`None`: evenly spaced, one segment); each row's
+/// history is the row `lag` before it in its segment, and the first `lag`
+/// rows of each segment are not fitted, as `train --history` does.
 pub fn train_rows(
     inputs: &RowMatrix,
     outputs: &RowMatrix,
+    t_s: Option<&[f64]>,
     input_columns: &[String],
     output_columns: &[String],
     config: &RowsConfig,
@@ -194,19 +209,54 @@ pub fn train_rows(
     }
     check_values(inputs, "inputs", input_columns)?;
     check_values(outputs, "outputs", output_columns)?;
-    let both = side_by_side(inputs, outputs);
-    let settled = settle_duplicates(&both, inputs.clone(), outputs.clone(), config.dedup).map_err(
-        |(a, b)| RowsError::DuplicateRow {
-            row: b + 1,
-            first: a + 1,
-        },
-    )?;
+    if let Some(t) = t_s
+        && t.len() != inputs.n_rows()
+    {
+        return Err(RowsError::TimeRows {
+            times: t.len(),
+            rows: inputs.n_rows(),
+        });
+    }
+    let history = config.history;
+    let (x, y, kept, all_inputs) = if history.is_none() {
+        (
+            inputs.clone(),
+            outputs.clone(),
+            None,
+            input_columns.to_vec(),
+        )
+    } else {
+        let even: Vec<f64>;
+        let t = match t_s {
+            Some(t) => t,
+            None => {
+                even = (0..inputs.n_rows()).map(|i| i as f64).collect();
+                &even
+            }
+        };
+        let d = history.derive(t, inputs, outputs)?;
+        let names = [
+            input_columns,
+            &history.columns(input_columns, output_columns),
+        ]
+        .concat();
+        let x = d.widen(inputs);
+        (x, outputs.select_rows(&d.rows), Some(d.rows), names)
+    };
+    // 1-based rows of the caller's arrays, through the rows the history kept.
+    let given_row = |i: usize| kept.as_ref().map_or(i, |k| k[i]) + 1;
+    let both = side_by_side(&x, &y);
+    let settled =
+        settle_duplicates(&both, x, y, config.dedup).map_err(|(a, b)| RowsError::DuplicateRow {
+            row: given_row(b),
+            first: given_row(a),
+        })?;
     let xy = LoadedData {
         inputs: settled.inputs,
         outputs: settled.outputs,
-        input_columns: input_columns.to_vec(),
+        input_columns: all_inputs,
         output_columns: output_columns.to_vec(),
-        history: History::none(),
+        history,
         dropped_duplicates: settled.dropped_duplicates,
         conflicting_duplicates: settled.conflicting_duplicates,
     };

@@ -1,0 +1,133 @@
+"""History-aware models from Python: fitted on time-ordered rows as `train
+--history` fits them, predicted on whole queries, as the CLI's files are."""
+
+import json
+import pickle
+
+import numpy as np
+import pytest
+
+import tendon_ik
+from conftest import read_csv
+
+TIP = ("x_mm", "y_mm", "z_mm")
+SERVOS = ("right", "left")
+
+
+def columns(d, names):
+    return np.column_stack([d[c] for c in names])
+
+
+@pytest.fixture(scope="module")
+def both_ways(cli, tmp_path_factory):
+    """Two bidirectional collections (seeds 2 and 5): one to train, one to judge."""
+    folder = tmp_path_factory.mktemp("history")
+    paths = []
+    for seed in (2, 5):
+        path = folder / f"both{seed}.csv"
+        cli("collect", "--protocol", "bidirectional", "--samples", 3000, "--seed", seed, "--out", path)
+        paths.append(path)
+    return paths
+
+
+def without_time(model_json: bytes):
+    v = json.loads(model_json)
+    v.pop("train_time_s")
+    return v
+
+
+def test_a_history_model_from_the_cli_predicts_batches_of_whole_queries(cli, both_ways, tmp_path):
+    """A loaded history model took neither its tip alone (the library refused
+    three values) nor its whole query (the wrapper refused six): its batch
+    width was the tip's, its query the tip and the direction."""
+    model = tmp_path / "m.json"
+    cli("train", "--data", both_ways[0], "--model", "knn", "--k", 4, "--history", "direction,lag=5", "--out", model)
+    est = tendon_ik.load(model)
+    assert est.n_features_in_ == 6
+    assert est.query_columns_ == ["x_mm", "y_mm", "z_mm", "dir_x_mm", "dir_y_mm", "dir_z_mm"]
+    assert est.history == est.history_ == "direction,lag=5"
+    d = read_csv(both_ways[1])
+    rows, Q = est.history_queries(columns(d, TIP), columns(d, SERVOS), d["t_s"])
+    # The collection's sweeps are segments: each loses its first 5 rows.
+    assert Q.shape == (len(rows), 6) and 0 < len(rows) < len(d["t_s"]) - 5 and rows[0] == 5
+    batch = est.predict(Q)
+    one_by_one = np.array([est.predict_one(q) for q in Q])
+    assert np.array_equal(batch, one_by_one)
+    with pytest.raises(ValueError, match=r"expecting 6 features as input \(x_mm, y_mm, z_mm, dir_x_mm, dir_y_mm, dir_z_mm\)"):
+        est.predict(Q[:, :3])
+
+
+@pytest.mark.parametrize(
+    "cls, flag, value, spec",
+    [
+        (tendon_ik.KNN, "--k", 4, "direction,lag=5,weight=0.5"),
+        (tendon_ik.ELM, "--hidden", 30, "prev-command,lag=3"),
+        (tendon_ik.GMR, "--components", 3, "tangent,lag=2"),
+    ],
+)
+def test_fit_with_history_is_train_with_history(cli, both_ways, tmp_path, cls, flag, value, spec):
+    model = tmp_path / "m.json"
+    report = json.loads(
+        cli("train", "--data", both_ways[0], "--model", cls._kind, flag, value, "--history", spec, "--out", model, "--json").stdout
+    )
+    d = read_csv(both_ways[0])
+    est = cls(value, history=spec).fit(columns(d, TIP), columns(d, SERVOS), t_s=d["t_s"])
+    assert without_time(est.model_.to_json()) == without_time(model.read_bytes())
+    assert est.test_scores_ == report["test"]
+    assert est.model_.training_rows == report["train_rows"]
+
+
+def test_history_queries_score_as_evaluate_scores(cli, both_ways, tmp_path):
+    """Teacher forcing on the judge's rows: the queries `history_queries`
+    builds, predicted, give `evaluate`'s RMSE."""
+    d = read_csv(both_ways[0])
+    est = tendon_ik.KNN(4, history="direction,lag=5").fit(columns(d, TIP), columns(d, SERVOS), t_s=d["t_s"])
+    model = tmp_path / "m.json"
+    est.save(model)
+    want = json.loads(cli("evaluate", "--model", model, "--data", both_ways[1], "--json").stdout)
+    judge = read_csv(both_ways[1])
+    Y = columns(judge, SERVOS)
+    rows, Q = est.history_queries(columns(judge, TIP), Y, judge["t_s"])
+    assert want["rows"] == len(rows)
+    err = est.predict(Q) - Y[rows]
+    for j, name in enumerate(SERVOS):
+        assert np.sqrt(np.mean(err[:, j] ** 2)) == pytest.approx(want["metrics"][name]["rmse"], rel=1e-12)
+
+
+def test_without_times_the_rows_are_one_evenly_spaced_segment(xy):
+    X, Y = xy
+    est = tendon_ik.KNN(2, history="direction,lag=3", test_fraction=0.0).fit(X, Y)
+    assert est.model_.training_rows == len(X) - 3
+    rows, Q = est.history_queries(X, Y)
+    assert np.array_equal(rows, np.arange(3, len(X)))
+    assert np.array_equal(Q[:, 3:], X[3:] - X[:-3])
+
+
+def test_history_refusals_name_what_is_wrong(xy):
+    X, Y = xy
+    t = np.arange(len(X), dtype=float)
+    with pytest.raises(ValueError, match=r"history term 'sideways' is unknown: expected none or a comma-separated list of prev-command"):
+        tendon_ik.KNN(2, history="sideways").fit(X, Y)
+    with pytest.raises(ValueError, match=r"KNN: t_s orders the rows for history inputs; set history"):
+        tendon_ik.KNN(2).fit(X, Y, t_s=t)
+    backwards = t.copy()
+    backwards[10] = backwards[9]
+    with pytest.raises(ValueError, match=r"row 11: t_s = 9 is not after the previous row's 9"):
+        tendon_ik.KNN(2, history="direction").fit(X, Y, t_s=backwards)
+    with pytest.raises(ValueError, match=r"t_s has 10 values but the inputs have \d+ rows"):
+        tendon_ik.KNN(2, history="direction").fit(X, Y, t_s=t[:10])
+    with pytest.raises(ValueError, match=r"KNN: history = 5 \(int\)"):
+        tendon_ik.KNN(2, history=5).fit(X, Y)
+
+
+def test_the_history_survives_pickling_and_cloning(xy):
+    X, Y = xy
+    est = tendon_ik.ELM(20, history="direction,lag=2").fit(X, Y)
+    back = pickle.loads(pickle.dumps(est))
+    assert back.history_ == "direction,lag=2"
+    rows, Q = est.history_queries(X, Y)
+    assert np.array_equal(back.predict(Q), est.predict(Q))
+    sklearn = pytest.importorskip("sklearn")
+    twin = sklearn.base.clone(est).fit(X, Y)
+    assert twin.get_params()["history"] == "direction,lag=2"
+    assert np.array_equal(twin.predict(Q), est.predict(Q))
