@@ -498,3 +498,114 @@ fn an_ik_of_the_wrong_width_is_refused_not_fed() {
          `direction,lag=5` are 6: a model with history must be tracked with that history"
     );
 }
+
+/// A history-aware model trained on other names, its tip and servos in
+/// another order, tracks as the same model on `collect`'s names: the
+/// mapping routes its history inputs (previous command, direction) as it
+/// routes the tip and the servos. It was refused before ("--tip-columns and
+/// --command-columns map static models only").
+#[test]
+fn a_renamed_history_model_tracks_the_same_with_a_mapping() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = collect(
+        dir.path(),
+        "d.csv",
+        &[
+            "--protocol",
+            "bidirectional",
+            "--samples",
+            "3000",
+            "--seed",
+            "4",
+        ],
+    );
+    let text = std::fs::read_to_string(&data).unwrap();
+    let (header, body) = text.split_once('\n').unwrap();
+    let renamed_header = header
+        .replace("x_mm", "px")
+        .replace("y_mm", "py")
+        .replace("z_mm", "pz")
+        .replace("right", "servo_a")
+        .replace("left", "servo_b");
+    let renamed = dir.path().join("r.csv");
+    std::fs::write(&renamed, format!("{renamed_header}\n{body}")).unwrap();
+    let history = ["--history", "prev-command,direction,lag=5,weight=0.5"];
+    let (orig, other) = (dir.path().join("o.json"), dir.path().join("r.json"));
+    train_cmd(
+        &data,
+        &orig,
+        &[&["--model", "knn", "--k", "4"][..], &history].concat(),
+    )
+    .assert()
+    .success();
+    train_cmd(
+        &renamed,
+        &other,
+        &[
+            &[
+                "--model",
+                "knn",
+                "--k",
+                "4",
+                "--inputs",
+                "pz,px,py",
+                "--outputs",
+                "servo_b,servo_a",
+            ][..],
+            &history,
+        ]
+        .concat(),
+    )
+    .assert()
+    .success();
+    let run = |model: &Path, extra: &[&str]| {
+        success_json(
+            bin()
+                .args([
+                    "track",
+                    "--json",
+                    "--laps",
+                    "1",
+                    "--trajectory",
+                    "lines",
+                    "--model",
+                ])
+                .arg(model)
+                .args(extra),
+        )
+    };
+    let map = [
+        "--tip-columns",
+        "px,py,pz",
+        "--command-columns",
+        "servo_a,servo_b",
+    ];
+    for closed in [&[][..], &["--closed-loop"]] {
+        let a = run(&orig, closed);
+        let b = run(&other, &[&map[..], closed].concat());
+        // The distances sum the same squares in another order: equal to
+        // rounding, where a block routed wrong is millimetres off.
+        for k in ["tracking_rmse_mm", "tracking_rmse_true_mm", "max_error_mm"] {
+            let (x, y) = (a[k].as_f64().unwrap(), b[k].as_f64().unwrap());
+            assert!((x - y).abs() <= 1e-9 * x, "{k}: {x} vs {y} ({closed:?})");
+        }
+        assert_eq!(a["clamped_steps"], b["clamped_steps"]);
+    }
+    // The servos swapped in the mapping (and so the previous command's
+    // block): the robot is driven otherwise.
+    let c = run(
+        &other,
+        &[
+            "--tip-columns",
+            "px,py,pz",
+            "--command-columns",
+            "servo_b,servo_a",
+        ],
+    );
+    let a = run(&orig, &[]);
+    assert!(
+        (a["tracking_rmse_mm"].as_f64().unwrap() - c["tracking_rmse_mm"].as_f64().unwrap()).abs()
+            > 1.0,
+        "{a} vs {c}"
+    );
+}

@@ -7,8 +7,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tendon_ik::control::{
-    FeedbackConfig, OpenLoop, PiFeedback, Reference, Sampled, ShapeParams, TrackingConfig,
-    Trajectory, check_robot_columns, track_learned, track_on,
+    ColumnMap, FeedbackConfig, OpenLoop, PiFeedback, Reference, Sampled, ShapeParams,
+    TrackingConfig, Trajectory, check_robot_columns, track_learned, track_on,
 };
 use tendon_ik::dataset::Table;
 use tendon_ik::dataset::collect::{CollectParams, collect_with};
@@ -103,7 +103,7 @@ pub fn collect<'py>(
 /// with history is fed it, the closed loop keeps a learned model's target
 /// inside its training tips, and `state` is `--state`.
 #[pyfunction]
-#[pyo3(signature = (model=None, trajectory=None, trajectory_rows=None, period_s=None, radius_mm=30.0, turns=2.0, laps=3, warmup_laps=1, seed=0, robot=None, closed_loop=false, kp=None, ki=None, state=None))]
+#[pyo3(signature = (model=None, trajectory=None, trajectory_rows=None, period_s=None, radius_mm=30.0, turns=2.0, laps=3, warmup_laps=1, seed=0, robot=None, closed_loop=false, kp=None, ki=None, state=None, tip_columns=None, command_columns=None))]
 #[allow(clippy::too_many_arguments)]
 pub fn track<'py>(
     py: Python<'py>,
@@ -121,6 +121,8 @@ pub fn track<'py>(
     kp: Option<f64>,
     ki: Option<f64>,
     state: Option<PathBuf>,
+    tip_columns: Option<Vec<String>>,
+    command_columns: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let robot = robot_or_paper(robot.as_deref())?;
     if laps == 0 {
@@ -158,8 +160,29 @@ pub fn track<'py>(
     let learned = match &model {
         Some(m) => {
             let m = &m.inner;
-            check_robot_columns(m).map_err(|e| PyValueError::new_err(e.to_string()))?;
-            Some(m)
+            let map = if tip_columns.is_some() || command_columns.is_some() {
+                let map =
+                    ColumnMap::for_model(m, tip_columns.as_deref(), command_columns.as_deref())
+                        .map_err(|e| {
+                            PyValueError::new_err(format!(
+                                "mapping the model's columns onto the robot: {e}"
+                            ))
+                        })?;
+                Some(map)
+            } else {
+                check_robot_columns(m).map_err(|e| {
+                    PyValueError::new_err(format!(
+                        "{e} (map other names with tip_columns= and command_columns=)"
+                    ))
+                })?;
+                None
+            };
+            Some((m, map))
+        }
+        None if tip_columns.is_some() || command_columns.is_some() => {
+            return Err(PyValueError::new_err(
+                "tip_columns and command_columns map a learned model's columns; the constant-curvature IK (model=None) has none",
+            ));
         }
         None => None,
     };
@@ -182,7 +205,9 @@ pub fn track<'py>(
     let mut robot_state = start_state(&robot, seed, state.as_ref())?;
     let res = py
         .detach(|| match learned {
-            Some(m) => track_learned(&robot, m, &reference, &cfg, &mut robot_state, feedback),
+            Some((m, map)) => {
+                track_learned(&robot, m, map, &reference, &cfg, &mut robot_state, feedback)
+            }
             None => {
                 let cc = CcIk::new(&robot);
                 match feedback {

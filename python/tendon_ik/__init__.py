@@ -176,6 +176,8 @@ def track(
     kp: Optional[float] = None,
     ki: Optional[float] = None,
     state: Union[None, str, os.PathLike] = None,
+    tip_columns: Union[None, str, Sequence[str]] = None,
+    command_columns: Union[None, str, Sequence[str]] = None,
 ) -> Dict[str, Any]:
     """Tracks a trajectory on the robot (``tendon-ik track``) with ``model`` (a
     fitted estimator, or None for the constant-curvature IK) as feedforward.
@@ -188,6 +190,13 @@ def track(
     dict of numpy arrays per scored control step (the columns of
     ``track --out``). A model with history inputs is fed them as ``track``
     feeds it; ``state`` is ``--state``, as for :func:`collect`.
+
+    ``tip_columns`` and ``command_columns`` (``--tip-columns``,
+    ``--command-columns``: a comma-separated string or a sequence of names)
+    say which of the model's inputs are the robot's x, y, z and which
+    outputs its right and left servo, for a model trained on other names;
+    a side not given keeps ``collect``'s names. A history-aware model's
+    history inputs follow its tip and commands.
     """
     w = "track"
     period_s = _check.real(period_s, w, "period_s", optional=True)
@@ -199,6 +208,8 @@ def track(
     closed_loop = _check.flag(closed_loop, w, "closed_loop")
     kp = _check.real(kp, w, "kp", optional=True)
     ki = _check.real(ki, w, "ki", optional=True)
+    tip_columns = _check.names(tip_columns, w, "tip_columns", optional=True)
+    command_columns = _check.names(command_columns, w, "command_columns", optional=True)
     native_model = None
     if model is not None:
         native_model = model._fitted() if hasattr(model, "_fitted") else model
@@ -225,6 +236,8 @@ def track(
         kp,
         ki,
         _path(state),
+        tip_columns,
+        command_columns,
     )
 
 

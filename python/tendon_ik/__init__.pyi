@@ -111,6 +111,8 @@ def track(
     kp: Optional[float] = None,
     ki: Optional[float] = None,
     state: Union[None, str, os.PathLike] = None,
+    tip_columns: Union[None, str, Sequence[str]] = None,
+    command_columns: Union[None, str, Sequence[str]] = None,
 ) -> Dict[str, Any]: ...
 def reproduce(
     out_dir: Union[str, os.PathLike],

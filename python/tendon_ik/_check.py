@@ -87,3 +87,18 @@ def text(value: Any, where: str, name: str) -> str:
     if not isinstance(value, str):
         raise ValueError(f"{where}: {name} = {_kind(value)}: expected a name (a string)")
     return value
+
+
+def names(value: Any, where: str, name: str, optional: bool = False) -> Optional[list]:
+    """Column names: a comma-separated ``str`` (as the CLI's flags take them)
+    or a sequence of ``str``."""
+    if value is None and optional:
+        return None
+    if isinstance(value, str):
+        return [c.strip() for c in value.split(",")]
+    if isinstance(value, bytes) or not hasattr(value, "__iter__"):
+        raise ValueError(f"{where}: {name} = {_kind(value)}: expected column names (a comma-separated string or a sequence of strings)")
+    out = list(value)
+    for i, v in enumerate(out):
+        text(v, where, f"{name}[{i}]")
+    return out

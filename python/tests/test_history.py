@@ -131,3 +131,36 @@ def test_the_history_survives_pickling_and_cloning(xy):
     twin = sklearn.base.clone(est).fit(X, Y)
     assert twin.get_params()["history"] == "direction,lag=2"
     assert np.array_equal(twin.predict(Q), est.predict(Q))
+
+
+def test_track_maps_a_renamed_history_model_as_the_cli_maps_it(cli, both_ways, tmp_path):
+    """`track` had no column mapping in Python, and the CLI's mapped static
+    models only: a model on other names, its tip and servos in another
+    order, is tracked with `tip_columns` and `command_columns` as `track
+    --tip-columns --command-columns` tracks it."""
+    text = both_ways[0].read_text()
+    header, body = text.split("\n", 1)
+    for a, b in [("x_mm", "px"), ("y_mm", "py"), ("z_mm", "pz"), ("right", "servo_a"), ("left", "servo_b")]:
+        header = header.replace(a, b)
+    renamed = tmp_path / "renamed.csv"
+    renamed.write_text(header + "\n" + body)
+    model = tmp_path / "r.json"
+    cli("train", "--data", renamed, "--model", "knn", "--k", 4, "--inputs", "pz,px,py", "--outputs", "servo_b,servo_a",
+        "--history", "prev-command,direction,lag=5", "--out", model)
+    est = tendon_ik.load(model)
+    for closed in (False, True):
+        want = json.loads(
+            cli("track", "--model", model, "--trajectory", "lines", "--laps", 1, "--json", "--tip-columns", "px,py,pz",
+                "--command-columns", "servo_a,servo_b", *(["--closed-loop"] if closed else [])).stdout
+        )
+        got = tendon_ik.track(est, "lines", laps=1, closed_loop=closed, tip_columns="px,py,pz", command_columns=["servo_a", "servo_b"])
+        for key in ("tracking_rmse_mm", "tracking_rmse_true_mm", "max_error_mm", "clamped_steps"):
+            assert got[key] == want[key], key
+    with pytest.raises(ValueError, match=r"map other names with tip_columns= and command_columns="):
+        tendon_ik.track(est, "lines", laps=1)
+    with pytest.raises(ValueError, match=r"mapping the model's columns onto the robot: .*'qq'"):
+        tendon_ik.track(est, "lines", laps=1, tip_columns="px,py,qq")
+    with pytest.raises(ValueError, match=r"the constant-curvature IK \(model=None\) has none"):
+        tendon_ik.track(None, "lines", laps=1, tip_columns="px,py,pz")
+    with pytest.raises(ValueError, match=r"track: tip_columns\[2\] = 3 \(int\): expected a name"):
+        tendon_ik.track(est, "lines", laps=1, tip_columns=["px", "py", 3])

@@ -3,18 +3,16 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use tendon_ik::control::{
-    ColumnMap, FeedbackConfig, Mapped, OpenLoop, PiFeedback, Reference, ShapeParams,
-    TRAJECTORY_NAMES, TrackingConfig, Trajectory, check_robot_columns, track_on_with_history,
+    ColumnMap, FeedbackConfig, OpenLoop, PiFeedback, Reference, ShapeParams, TRAJECTORY_NAMES,
+    TrackingConfig, Trajectory, check_robot_columns, track_learned, track_on,
 };
 use tendon_ik::dataset::io::write_csv;
 use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input, write_atomic};
 use tendon_ik::report::figures::tracking_svg;
 
 use super::common::summary;
-use tendon_ik::dataset::collect::{SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS};
 use tendon_ik::kinematics::cc::CcIk;
-use tendon_ik::learn::Regressor;
-use tendon_ik::learn::model::{History, IkModel};
+use tendon_ik::learn::model::IkModel;
 use tendon_ik::robot::{EFFECT_NAMES, Effects, RobotModel, RobotParams};
 
 const TRAJECTORY_HELP: &str = "\
@@ -173,65 +171,34 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             args.trajectory
         );
     }
-    let cc;
-    let learned;
-    let mapped;
-    // A model with history is fed the previous applied command and measured tip.
-    let mut history = History::none();
-    // The closed loop keeps a learned IK's target inside its training tips
-    // (`PiFeedback::within`), in the robot's axes.
-    let mut target_box: Option<([f64; 3], [f64; 3])> = None;
-    let (ik, ik_name): (&dyn Regressor, String) = match &args.model {
-        Some(path) if args.tip_columns.is_some() || args.command_columns.is_some() => {
-            learned = IkModel::load(path)?;
-            if !learned.history().is_none() {
-                anyhow::bail!(
-                    "{}: a model with history inputs ({}) is tracked with collect's column names; --tip-columns and --command-columns map static models only",
-                    path.display(),
-                    learned.history()
-                );
-            }
-            let (inputs, outputs) = (learned.input_columns(), learned.output_columns());
-            // The side not given keeps `collect`'s names (either tip).
-            let tip: Vec<String> = match &args.tip_columns {
-                Some(t) => t.clone(),
-                None => [TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS]
-                    .into_iter()
-                    .find(|t| inputs == t)
-                    .unwrap_or(TIP_MEASURED_COLUMNS)
-                    .iter()
-                    .map(|c| c.to_string())
-                    .collect(),
-            };
-            let commands: Vec<String> = match &args.command_columns {
-                Some(c) => c.clone(),
-                None => SERVO_COLUMNS.iter().map(|c| c.to_string()).collect(),
-            };
-            let map = ColumnMap::new(inputs, outputs, &tip, &commands).with_context(|| {
-                format!("{}: mapping its columns onto the robot", path.display())
-            })?;
-            target_box = learned.input_box(map.tip_at);
-            mapped = Mapped::new(&learned, map);
-            (&mapped, learned.kind().to_string())
-        }
+    // A learned model, and the map of its columns onto the robot's.
+    let learned = match &args.model {
         Some(path) => {
-            learned = IkModel::load(path)?;
-            check_robot_columns(&learned).map_err(|e| {
-                anyhow::anyhow!(
-                    "{}: {e} (map other names with --tip-columns and --command-columns)",
-                    path.display()
+            let m = IkModel::load(path)?;
+            let map = if args.tip_columns.is_some() || args.command_columns.is_some() {
+                let map = ColumnMap::for_model(
+                    &m,
+                    args.tip_columns.as_deref(),
+                    args.command_columns.as_deref(),
                 )
-            })?;
-            history = learned.history();
-            // The tip is the first three inputs (checked above), history after.
-            target_box = learned.input_box([0, 1, 2]);
-            (&learned, learned.kind().to_string())
+                .with_context(|| {
+                    format!("{}: mapping its columns onto the robot", path.display())
+                })?;
+                Some(map)
+            } else {
+                check_robot_columns(&m).map_err(|e| {
+                    anyhow::anyhow!(
+                        "{}: {e} (map other names with --tip-columns and --command-columns)",
+                        path.display()
+                    )
+                })?;
+                None
+            };
+            Some((m, map))
         }
-        None => {
-            cc = CcIk::new(&model);
-            (&cc, "cc".to_string())
-        }
+        None => None,
     };
+    let ik_name = learned.as_ref().map_or("cc", |(m, _)| m.kind()).to_string();
     let feedback = args.closed_loop.then(|| {
         let d = FeedbackConfig::default();
         FeedbackConfig {
@@ -241,24 +208,25 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         }
     });
     let mut state = super::collect::initial_state(&model, args.seed, args.state.as_deref())?;
-    let res = match feedback {
-        Some(fb) => {
-            fb.check().map_err(anyhow::Error::msg)?;
-            let mut pi = PiFeedback::new(fb, cfg.dt_s);
-            if let Some((lo, hi)) = target_box {
-                pi = pi.within(lo, hi);
+    if let Some(fb) = &feedback {
+        fb.check().map_err(anyhow::Error::msg)?;
+    }
+    let res = match &learned {
+        Some((m, map)) => track_learned(&model, m, *map, &reference, &cfg, &mut state, feedback),
+        None => {
+            let cc = CcIk::new(&model);
+            match feedback {
+                Some(fb) => track_on(
+                    &model,
+                    &cc,
+                    &reference,
+                    &cfg,
+                    &mut state,
+                    &mut PiFeedback::new(fb, cfg.dt_s),
+                ),
+                None => track_on(&model, &cc, &reference, &cfg, &mut state, &mut OpenLoop),
             }
-            track_on_with_history(&model, ik, history, &reference, &cfg, &mut state, &mut pi)
         }
-        None => track_on_with_history(
-            &model,
-            ik,
-            history,
-            &reference,
-            &cfg,
-            &mut state,
-            &mut OpenLoop,
-        ),
     }
     .context("tracking run failed")?;
     let max_error_mm = res.max_error_mm();

@@ -5,7 +5,7 @@
 use super::errors::ColumnMapError;
 use crate::dataset::collect::{SERVO_COLUMNS, TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS};
 use crate::learn::Regressor;
-use crate::learn::model::IkModel;
+use crate::learn::model::{History, IkModel, MAX_IO};
 
 /// Where each robot quantity sits among the model's columns.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -86,6 +86,27 @@ pub fn check_robot_columns(model: &IkModel) -> Result<(), ColumnMapError> {
 }
 
 impl ColumnMap {
+    /// The map of `model` onto the robot from `--tip-columns` and
+    /// `--command-columns`: a side not given keeps `collect`'s names (the
+    /// measured or the true tip, whichever the model has).
+    pub fn for_model(
+        model: &IkModel,
+        tip: Option<&[String]>,
+        commands: Option<&[String]>,
+    ) -> Result<Self, ColumnMapError> {
+        let (inputs, outputs) = (model.input_columns(), model.output_columns());
+        let own = |names: &[&str]| names.iter().map(|c| c.to_string()).collect::<Vec<_>>();
+        let tip = match tip {
+            Some(t) => t.to_vec(),
+            None => own(&[TIP_MEASURED_COLUMNS, TIP_TRUE_COLUMNS]
+                .into_iter()
+                .find(|t| inputs == t)
+                .unwrap_or(TIP_MEASURED_COLUMNS)),
+        };
+        let commands = commands.map_or_else(|| own(&SERVO_COLUMNS), <[String]>::to_vec);
+        Self::new(inputs, outputs, &tip, &commands)
+    }
+
     /// Maps the model's `inputs` and `outputs` onto the robot: `tip[a]` names
     /// the input that is the robot's tip axis `a`, `commands[s]` the output
     /// that is its servo `s`. Every model column must be mapped, once.
@@ -108,36 +129,68 @@ impl ColumnMap {
     }
 }
 
-/// A model seen through a [`ColumnMap`]: takes the robot's `(x, y, z)`, gives
-/// its `(right, left)`. Allocates nothing per query.
+/// A model seen through a [`ColumnMap`]: takes the robot's `(x, y, z)`, then
+/// its history inputs in the robot's order (`History::fill_query`'s, with
+/// `right, left` and `x, y, z`), gives its `(right, left)`. Allocates nothing
+/// per query.
 pub struct Mapped<'a> {
     inner: &'a dyn Regressor,
     map: ColumnMap,
+    history: History,
 }
 
 impl<'a> Mapped<'a> {
     /// `inner` must have three inputs and two outputs (as a [`ColumnMap`] built
     /// from its columns guarantees).
     pub fn new(inner: &'a dyn Regressor, map: ColumnMap) -> Self {
-        assert_eq!((inner.n_inputs(), inner.n_outputs()), (3, 2));
-        Self { inner, map }
+        Self::with_history(inner, map, History::none())
+    }
+
+    /// A model whose query is its three tip inputs, then `history`'s inputs
+    /// in its own column order: each history term's block is routed as the
+    /// tip (previous tip, direction, tangent) or the command (previous
+    /// command) is.
+    pub fn with_history(inner: &'a dyn Regressor, map: ColumnMap, history: History) -> Self {
+        assert_eq!(
+            (inner.n_inputs(), inner.n_outputs()),
+            (3 + history.width(3, 2), 2)
+        );
+        Self {
+            inner,
+            map,
+            history,
+        }
     }
 }
 
 impl Regressor for Mapped<'_> {
     fn n_inputs(&self) -> usize {
-        3
+        self.inner.n_inputs()
     }
     fn n_outputs(&self) -> usize {
         2
     }
     fn predict_into(&self, input: &[f64], output: &mut [f64]) {
-        let mut x = [0.0; 3];
-        for (axis, &j) in self.map.tip_at.iter().enumerate() {
-            x[j] = input[axis];
+        let mut x = [0.0; MAX_IO];
+        let (tip, command) = (&self.map.tip_at[..], &self.map.command_at[..]);
+        let h = self.history;
+        // The query's blocks in `History::fill_query`'s order.
+        let blocks = [
+            (true, tip),
+            (h.prev_command, command),
+            (h.prev_tip, tip),
+            (h.direction, tip),
+            (h.tangent, tip),
+        ];
+        let mut k = 0;
+        for (_, at) in blocks.iter().filter(|(on, _)| *on) {
+            for (robot, &j) in at.iter().enumerate() {
+                x[k + j] = input[k + robot];
+            }
+            k += at.len();
         }
         let mut y = [0.0; 2];
-        self.inner.predict_into(&x, &mut y);
+        self.inner.predict_into(&x[..k], &mut y);
         for (servo, &j) in self.map.command_at.iter().enumerate() {
             output[servo] = y[j];
         }

@@ -5,6 +5,7 @@ use crate::learn::Regressor;
 use crate::learn::model::{History, IkModel, MAX_IO, MAX_LAG};
 use crate::robot::{RobotModel, RobotState, ServoCommand, SimError, step};
 
+use super::columns::{ColumnMap, Mapped};
 use super::feedback::{FeedbackConfig, PiFeedback};
 use super::trajectory::Reference;
 use crate::dataset::Table;
@@ -243,28 +244,39 @@ pub fn track_on(
 /// model's own history inputs fed to it ([`track_on_with_history`]), and
 /// with `feedback` (checked by [`FeedbackConfig::check`]) the PI loop,
 /// whose shifted target stays inside the box of the model's training tips
-/// ([`PiFeedback::within`]), where a learned IK is defined. The model's
-/// first three inputs are the tip in the robot's axes (a caller that maps
-/// other columns onto the robot drives [`track_on_with_history`] itself).
+/// ([`PiFeedback::within`]), where a learned IK is defined. `map` says which
+/// of the model's columns are the robot's tip and servos (`--tip-columns`,
+/// `--command-columns`; history inputs follow them); `None`: the model's
+/// first three inputs are the tip in the robot's axes and its outputs the
+/// servos (see [`check_robot_columns`](super::check_robot_columns)).
 /// `state` is left as the run leaves the robot.
 pub fn track_learned(
     robot: &RobotModel,
     model: &IkModel,
+    map: Option<ColumnMap>,
     reference: &dyn Reference,
     cfg: &TrackingConfig,
     state: &mut RobotState,
     feedback: Option<FeedbackConfig>,
 ) -> Result<TrackingResult, SimError> {
     let history = model.history();
+    let mapped;
+    let (ik, target_box): (&dyn Regressor, _) = match map {
+        Some(map) => {
+            mapped = Mapped::with_history(model, map, history);
+            (&mapped, model.input_box(map.tip_at))
+        }
+        None => (model, model.input_box([0, 1, 2])),
+    };
     match feedback {
         Some(fb) => {
             let mut pi = PiFeedback::new(fb, cfg.dt_s);
-            if let Some((lo, hi)) = model.input_box([0, 1, 2]) {
+            if let Some((lo, hi)) = target_box {
                 pi = pi.within(lo, hi);
             }
-            track_on_with_history(robot, model, history, reference, cfg, state, &mut pi)
+            track_on_with_history(robot, ik, history, reference, cfg, state, &mut pi)
         }
-        None => track_on_with_history(robot, model, history, reference, cfg, state, &mut OpenLoop),
+        None => track_on_with_history(robot, ik, history, reference, cfg, state, &mut OpenLoop),
     }
 }
 
