@@ -6,12 +6,15 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use pyo3::types::PyBytes;
+use pyo3::types::{PyBytes, PyDict};
 use tendon_ik::learn::Novelty;
+use tendon_ik::learn::elm::RidgeCriterion;
+use tendon_ik::learn::gmr::Seeding;
+use tendon_ik::learn::lwr::LwrParams;
 use tendon_ik::learn::model::{History, IkModel, MAX_IO};
 use tendon_ik::learn::select::ModelKind;
 use tendon_ik::matrix::RowMatrix;
-use tendon_ik::workflow::{RowsConfig, Silent, train_rows};
+use tendon_ik::workflow::{RowsConfig, SearchOptions, Silent, WorkflowError, train_rows};
 
 use crate::errors::py_err;
 
@@ -59,6 +62,163 @@ fn check_width(model: &IkModel, d: usize) -> PyResult<()> {
     Ok(())
 }
 
+/// `train`'s flags beside the hyperparameter, by their Python names (the
+/// CLI's without the dashes); `None` leaves `train`'s default.
+#[derive(Debug, Default)]
+pub struct TrainOptions {
+    refit: Option<bool>,
+    range: Option<Vec<usize>>,
+    folds: Option<usize>,
+    repeats: Option<usize>,
+    time_budget_s: Option<f64>,
+    validation: Option<String>,
+    score: Option<String>,
+    linear: Option<bool>,
+    ridge_criterion: Option<String>,
+    ensemble: Option<usize>,
+    seeding: Option<String>,
+    kernel: Option<String>,
+    ridge: Option<f64>,
+    degree: Option<usize>,
+}
+
+fn refused(what: &str, kind: &str, owner: &str) -> PyErr {
+    PyValueError::new_err(format!("{what} belongs to {owner}, not {kind}"))
+}
+
+impl TrainOptions {
+    /// From the dict the estimators pass; a `None` value is left unset, an
+    /// unknown key refused.
+    fn from_dict(d: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let mut o = Self::default();
+        let Some(d) = d else { return Ok(o) };
+        for (k, v) in d.iter() {
+            let key: String = k.extract()?;
+            if v.is_none() {
+                continue;
+            }
+            let bad = |e: PyErr| PyValueError::new_err(format!("{key}: {e}"));
+            match key.as_str() {
+                "refit" => o.refit = Some(v.extract().map_err(bad)?),
+                "range" => o.range = Some(v.extract().map_err(bad)?),
+                "folds" => o.folds = Some(v.extract().map_err(bad)?),
+                "repeats" => o.repeats = Some(v.extract().map_err(bad)?),
+                "time_budget_s" => o.time_budget_s = Some(v.extract().map_err(bad)?),
+                "validation" => o.validation = Some(v.extract().map_err(bad)?),
+                "score" => o.score = Some(v.extract().map_err(bad)?),
+                "linear" => o.linear = Some(v.extract().map_err(bad)?),
+                "ridge_criterion" => o.ridge_criterion = Some(v.extract().map_err(bad)?),
+                "ensemble" => o.ensemble = Some(v.extract().map_err(bad)?),
+                "seeding" => o.seeding = Some(v.extract().map_err(bad)?),
+                "kernel" => o.kernel = Some(v.extract().map_err(bad)?),
+                "ridge" => o.ridge = Some(v.extract().map_err(bad)?),
+                "degree" => o.degree = Some(v.extract().map_err(bad)?),
+                _ => {
+                    return Err(PyValueError::new_err(format!(
+                        "unknown train option {key:?}"
+                    )));
+                }
+            }
+        }
+        Ok(o)
+    }
+
+    /// The search as `train --range --folds ...` sets it.
+    fn search(&self, kind: ModelKind) -> PyResult<SearchOptions> {
+        let err = |e: WorkflowError| PyValueError::new_err(e.to_string());
+        let name = kind.name();
+        if self.linear.is_some_and(|l| l) && kind != ModelKind::Elm {
+            return Err(refused("linear", name, "elm"));
+        }
+        if self.ridge_criterion.is_some() && kind != ModelKind::Elm {
+            return Err(refused("ridge_criterion", name, "elm"));
+        }
+        if self.ensemble.is_some_and(|n| n != 1) && kind != ModelKind::Elm {
+            return Err(refused("ensemble", name, "elm"));
+        }
+        if self.seeding.is_some() && kind != ModelKind::Gmr {
+            return Err(refused("seeding", name, "gmr"));
+        }
+        let mut o = SearchOptions::default().linear(self.linear.unwrap_or(false));
+        if let Some(v) = &self.validation {
+            o = o.validation(
+                v.parse()
+                    .map_err(|e| PyValueError::new_err(format!("validation: {e}")))?,
+            );
+        }
+        if let Some(v) = &self.score {
+            o = o.score(
+                v.parse()
+                    .map_err(|e| PyValueError::new_err(format!("score: {e}")))?,
+            );
+        }
+        if let Some(c) = &self.ridge_criterion {
+            o = o.ridge_criterion(match c.as_str() {
+                "gcv" => RidgeCriterion::Gcv,
+                "press" => RidgeCriterion::Press,
+                _ => {
+                    return Err(PyValueError::new_err(format!(
+                        "ridge_criterion = {c:?}: expected gcv or press"
+                    )));
+                }
+            });
+        }
+        if let Some(v) = &self.seeding {
+            o = o.seedings(match v.as_str() {
+                "plain" => vec![Seeding::Plain],
+                "greedy" => vec![Seeding::Greedy],
+                "both" => vec![Seeding::Plain, Seeding::Greedy],
+                _ => {
+                    return Err(PyValueError::new_err(format!(
+                        "seeding = {v:?}: expected plain, greedy or both"
+                    )));
+                }
+            });
+        }
+        if let Some(r) = self.repeats {
+            o = o.repeats(r).map_err(err)?;
+        }
+        if let Some(t) = self.time_budget_s {
+            o = o.time_budget_s(t).map_err(err)?;
+        }
+        if let Some(r) = &self.range {
+            o = o.range(r.clone()).map_err(err)?;
+        }
+        if let Some(f) = self.folds {
+            o = o.folds(f).map_err(err)?;
+        }
+        Ok(o)
+    }
+
+    /// LWR's kernel, ridge and degree, as `--kernel --ridge --degree`.
+    fn lwr(&self, kind: ModelKind) -> PyResult<LwrParams> {
+        let given = [
+            ("kernel", self.kernel.is_some()),
+            ("ridge", self.ridge.is_some()),
+            ("degree", self.degree.is_some()),
+        ];
+        if kind != ModelKind::Lwr
+            && let Some((what, _)) = given.iter().find(|(_, g)| *g)
+        {
+            return Err(refused(what, kind.name(), "lwr"));
+        }
+        let mut p = LwrParams::default();
+        if let Some(k) = &self.kernel {
+            p = p.kernel(
+                k.parse()
+                    .map_err(|e| PyValueError::new_err(format!("kernel: {e}")))?,
+            );
+        }
+        if let Some(r) = self.ridge {
+            p = p.ridge(r);
+        }
+        if let Some(d) = self.degree {
+            p = p.degree(d);
+        }
+        Ok(p)
+    }
+}
+
 /// `history_queries`'s result: the rows kept and their whole queries.
 type RowsAndQueries<'py> = (Bound<'py, PyArray1<usize>>, Bound<'py, PyArray2<f64>>);
 
@@ -76,8 +236,11 @@ impl Model {
     /// `history` spec the rows are in time order, `t_s` their times (None:
     /// one evenly spaced segment), and the history is derived as `train
     /// --history` derives it.
+    ///
+    /// `options` holds `train`'s other flags by their Python names (see
+    /// [`search_options`]); a learner's own ones are refused for another.
     #[staticmethod]
-    #[pyo3(signature = (kind, value, x, y, input_columns, output_columns, seed=1, test_fraction=0.1, dedup=false, history=None, t_s=None))]
+    #[pyo3(signature = (kind, value, x, y, input_columns, output_columns, seed=1, test_fraction=0.1, dedup=false, history=None, t_s=None, options=None))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
         py: Python<'_>,
@@ -92,14 +255,20 @@ impl Model {
         dedup: bool,
         history: Option<&str>,
         t_s: Option<PyReadonlyArray1<'_, f64>>,
+        options: Option<Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         let model: ModelKind = kind.parse().map_err(PyValueError::new_err)?;
+        let o = TrainOptions::from_dict(options.as_ref())?;
         let config = RowsConfig {
             value,
             test_fraction,
             seed,
             dedup,
             history: parse_history(history)?,
+            options: o.search(model)?,
+            refit: o.refit.unwrap_or(true),
+            ensemble: o.ensemble,
+            lwr: o.lwr(model)?,
             ..RowsConfig::new(model)
         };
         let (x, y) = (matrix(&x), matrix(&y));

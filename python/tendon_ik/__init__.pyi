@@ -26,6 +26,12 @@ class _IkEstimator:
     inputs: Columns
     outputs: Columns
     history: Optional[str]
+    refit: bool
+    range: Optional[Sequence[int]]
+    folds: Optional[int]
+    validation: str
+    scoring: str
+    time_budget_s: Optional[float]
     model_: _native.Model
     n_features_in_: int
     n_outputs_: int
@@ -50,19 +56,27 @@ class _IkEstimator:
 
 class GMR(_IkEstimator):
     components: Optional[int]
-    def __init__(self, components: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None) -> None: ...
+    seeding: Optional[str]
+    def __init__(self, components: Optional[int] = None, *, seeding: Optional[str] = None, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None, refit: bool = True, range: Optional[Sequence[int]] = None, folds: Optional[int] = None, validation: str = "blocked", scoring: str = "outputs", time_budget_s: Optional[float] = None) -> None: ...
 
 class KNN(_IkEstimator):
     k: Optional[int]
-    def __init__(self, k: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None) -> None: ...
+    def __init__(self, k: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None, refit: bool = True, range: Optional[Sequence[int]] = None, folds: Optional[int] = None, validation: str = "blocked", scoring: str = "outputs", time_budget_s: Optional[float] = None) -> None: ...
 
 class ELM(_IkEstimator):
     hidden: Optional[int]
-    def __init__(self, hidden: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None) -> None: ...
+    ensemble: Optional[int]
+    linear: bool
+    repeats: Optional[int]
+    ridge_criterion: Optional[str]
+    def __init__(self, hidden: Optional[int] = None, *, ensemble: Optional[int] = None, linear: bool = False, repeats: Optional[int] = None, ridge_criterion: Optional[str] = None, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None, refit: bool = True, range: Optional[Sequence[int]] = None, folds: Optional[int] = None, validation: str = "blocked", scoring: str = "outputs", time_budget_s: Optional[float] = None) -> None: ...
 
 class LWR(_IkEstimator):
     k: Optional[int]
-    def __init__(self, k: Optional[int] = None, *, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None) -> None: ...
+    kernel: Optional[str]
+    ridge: Optional[float]
+    degree: Optional[int]
+    def __init__(self, k: Optional[int] = None, *, kernel: Optional[str] = None, ridge: Optional[float] = None, degree: Optional[int] = None, seed: int = 1, test_fraction: float = 0.1, dedup: bool = False, inputs: Columns = None, outputs: Columns = None, history: Optional[str] = None, refit: bool = True, range: Optional[Sequence[int]] = None, folds: Optional[int] = None, validation: str = "blocked", scoring: str = "outputs", time_budget_s: Optional[float] = None) -> None: ...
 
 ESTIMATORS: Dict[str, type]
 

@@ -82,8 +82,10 @@ def reals(values: Any, where: str, name: str, optional: bool = False) -> Optiona
     return [real(v, where, f"{name}[{i}]") for i, v in enumerate(values)]
 
 
-def text(value: Any, where: str, name: str) -> str:
-    """``value`` as a ``str``, nothing else."""
+def text(value: Any, where: str, name: str, optional: bool = False) -> Optional[str]:
+    """``value`` as a ``str``, nothing else; None passes when ``optional``."""
+    if value is None and optional:
+        return None
     if not isinstance(value, str):
         raise ValueError(f"{where}: {name} = {_kind(value)}: expected a name (a string)")
     return value
@@ -102,3 +104,12 @@ def names(value: Any, where: str, name: str, optional: bool = False) -> Optional
     for i, v in enumerate(out):
         text(v, where, f"{name}[{i}]")
     return out
+
+
+def wholes(values: Any, where: str, name: str, minimum: int = 1, optional: bool = False) -> Optional[list]:
+    """A sequence of whole numbers (each as :func:`whole`)."""
+    if values is None and optional:
+        return None
+    if isinstance(values, (str, bytes)) or not hasattr(values, "__iter__"):
+        raise ValueError(f"{where}: {name} = {_kind(values)}: expected a sequence of whole numbers")
+    return [whole(v, where, f"{name}[{i}]", minimum) for i, v in enumerate(values)]

@@ -76,14 +76,52 @@ class _IkEstimator(*_BASES):
 
     _kind: str = ""
     _param: str = ""
+    #: The learner's own ``train`` flags beside its hyperparameter, and how
+    #: each is checked.
+    _own: Dict[str, Any] = {}
 
-    def __init__(self, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None):
+    def __init__(
+        self,
+        *,
+        seed=1,
+        test_fraction=0.1,
+        dedup=False,
+        inputs=None,
+        outputs=None,
+        history=None,
+        refit=True,
+        range=None,
+        folds=None,
+        validation="blocked",
+        scoring="outputs",
+        time_budget_s=None,
+    ):
         self.seed = seed
         self.test_fraction = test_fraction
         self.dedup = dedup
         self.inputs = inputs
         self.outputs = outputs
         self.history = history
+        self.refit = refit
+        self.range = range
+        self.folds = folds
+        self.validation = validation
+        self.scoring = scoring
+        self.time_budget_s = time_budget_s
+
+    def _options(self, where: str) -> Dict[str, Any]:
+        """``train``'s flags beside the hyperparameter, checked, for the library."""
+        o = {
+            "refit": _check.flag(self.refit, where, "refit"),
+            "range": _check.wholes(self.range, where, "range", optional=True),
+            "folds": _check.whole(self.folds, where, "folds", minimum=1, optional=True),
+            "validation": _check.text(self.validation, where, "validation"),
+            "score": _check.text(self.scoring, where, "scoring"),
+            "time_budget_s": _check.real(self.time_budget_s, where, "time_budget_s", optional=True),
+        }
+        for name, check in self._own.items():
+            o[name] = check(getattr(self, name), where, name)
+        return o
 
     # -- scikit-learn's parameter protocol, also without scikit-learn ------
     if _BASES == (object,):  # pragma: no cover - without scikit-learn only
@@ -172,6 +210,7 @@ class _IkEstimator(*_BASES):
             dedup=_check.flag(self.dedup, where, "dedup"),
             history=history,
             t_s=times,
+            options=self._options(where),
         )
         self._set_model(model, y1d)
         return self
@@ -296,6 +335,26 @@ _COMMON_DOC = """
         Column names stored in the model file (``--inputs``, ``--outputs``):
         by default ``collect``'s names where the width is 3 (x_mm,y_mm,z_mm)
         and 2 (right,left), else x0, x1, ... and y0, y1, ...
+    refit : bool, default True
+        Refit the model on every row after the test scores (False is
+        ``--no-refit``: the model the scores came from).
+    range : list of int, optional
+        The values the search tries, exactly (``--range``); None grows a
+        grid until the choice is inside it.
+    folds : int, optional
+        k-fold cross-validation with this many folds (``--folds``; 1: one
+        validation split); None is ``train``'s default.
+    validation : {"blocked", "random"}, default "blocked"
+        How the folds are drawn (``--validation``): contiguous stretches, as
+        a time-ordered recording needs, or rows dealt at random.
+    scoring : {"outputs", "tip"}, default "outputs"
+        What a candidate is scored by (``--score``; named as scikit-learn's
+        searches name it, since ``score`` is the estimator's method): its
+        outputs' error, or for an inverse map the tip its commands reach
+        through a forward model of the same fold.
+    time_budget_s : float, optional
+        Stop growing the searched range after this many seconds
+        (``--time-budget-s``).
     history : str, optional
         Inputs from the rows before (``--history``), e.g. ``"direction,lag=5"``
         or ``"prev-command,weight=0.5"``; None (or ``"none"``) fits the static
@@ -321,18 +380,54 @@ _COMMON_DOC = """
 """
 
 
+_GMR_DOC = """\
+    seeding : {"plain", "greedy", "both"}, optional
+        How k-means++ draws each EM start's centres (``--seeding``): one
+        draw per centre (the default), the best of 2 + ln K draws as
+        scikit-learn's KMeans, or both scored by the search.
+"""
+
+_ELM_DOC = """\
+    ensemble : int, optional
+        ELMs of seeds ``seed``, ``seed + 1``, ... averaged (``--ensemble``);
+        their spread is ``predict(X, return_std=True)``'s. None: one ELM for
+        a given size, the search's seeds for a selected one.
+    linear : bool, default False
+        Pass the inputs through as linear columns beside the neurons
+        (``--linear``, hpelm's ``lin`` neurons).
+    repeats : int, optional
+        Seeds per hidden size in the search (``--repeats``).
+    ridge_criterion : {"gcv", "press"}, optional
+        How each candidate's ridge is chosen (``--ridge-criterion``).
+"""
+
+_LWR_DOC = """\
+    kernel : {"tricube", "gaussian"}, optional
+        The neighbours' weight by distance (``--kernel``; default tricube).
+    ridge : float, optional
+        Penalty on the local slopes, relative to the neighbours' spread
+        (``--ridge``; default 1e-2).
+    degree : {0, 1}, optional
+        1 fits a local line, 0 the kernel-weighted mean (``--degree``).
+"""
+
+
 class GMR(_IkEstimator):
     __doc__ = (
         "Gaussian mixture regression (the CLI's ``--model gmr``); ``predict(X, return_std=True)``\n"
         "    gives the conditional standard deviation.\n\n    Parameters\n    ----------\n"
         "    components : int, optional\n        Gaussian components (``--components``); None selects them by BIC.\n"
+        + _GMR_DOC
         + _COMMON_DOC
     )
     _kind, _param = "gmr", "components"
 
-    def __init__(self, components=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None):
+    _own = {"seeding": lambda v, w, n: _check.text(v, w, n, optional=True)}
+
+    def __init__(self, components=None, *, seeding=None, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None, refit=True, range=None, folds=None, validation="blocked", scoring="outputs", time_budget_s=None):
         self.components = components
-        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history)
+        self.seeding = seeding
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history, refit=refit, range=range, folds=folds, validation=validation, scoring=scoring, time_budget_s=time_budget_s)
 
 
 class KNN(_IkEstimator):
@@ -343,22 +438,35 @@ class KNN(_IkEstimator):
     )
     _kind, _param = "knn", "k"
 
-    def __init__(self, k=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None):
+
+    def __init__(self, k=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None, refit=True, range=None, folds=None, validation="blocked", scoring="outputs", time_budget_s=None):
         self.k = k
-        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history)
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history, refit=refit, range=range, folds=folds, validation=validation, scoring=scoring, time_budget_s=time_budget_s)
 
 
 class ELM(_IkEstimator):
     __doc__ = (
         "Extreme learning machine (the CLI's ``--model elm``).\n\n    Parameters\n    ----------\n"
         "    hidden : int, optional\n        Hidden neurons (``--hidden``); None selects the size by a sweep.\n"
+        + _ELM_DOC
         + _COMMON_DOC
     )
     _kind, _param = "elm", "hidden"
 
-    def __init__(self, hidden=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None):
+    _own = {
+        "ensemble": lambda v, w, n: _check.whole(v, w, n, minimum=1, optional=True),
+        "linear": _check.flag,
+        "repeats": lambda v, w, n: _check.whole(v, w, n, minimum=1, optional=True),
+        "ridge_criterion": lambda v, w, n: _check.text(v, w, n, optional=True),
+    }
+
+    def __init__(self, hidden=None, *, ensemble=None, linear=False, repeats=None, ridge_criterion=None, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None, refit=True, range=None, folds=None, validation="blocked", scoring="outputs", time_budget_s=None):
         self.hidden = hidden
-        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history)
+        self.ensemble = ensemble
+        self.linear = linear
+        self.repeats = repeats
+        self.ridge_criterion = ridge_criterion
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history, refit=refit, range=range, folds=folds, validation=validation, scoring=scoring, time_budget_s=time_budget_s)
 
 
 class LWR(_IkEstimator):
@@ -366,13 +474,23 @@ class LWR(_IkEstimator):
         "Locally weighted linear regression on the k nearest neighbours, tricube "
         "weights (the CLI's ``--model lwr``).\n\n"
         "    Parameters\n    ----------\n"
-        "    k : int, optional\n        Neighbours (``--k``); None selects k on a validation split.\n" + _COMMON_DOC
+        "    k : int, optional\n        Neighbours (``--k``); None selects k on a validation split.\n" + _LWR_DOC
+        + _COMMON_DOC
     )
     _kind, _param = "lwr", "k"
 
-    def __init__(self, k=None, *, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None):
+    _own = {
+        "kernel": lambda v, w, n: _check.text(v, w, n, optional=True),
+        "ridge": lambda v, w, n: _check.real(v, w, n, optional=True),
+        "degree": lambda v, w, n: _check.whole(v, w, n, optional=True),
+    }
+
+    def __init__(self, k=None, *, kernel=None, ridge=None, degree=None, seed=1, test_fraction=0.1, dedup=False, inputs=None, outputs=None, history=None, refit=True, range=None, folds=None, validation="blocked", scoring="outputs", time_budget_s=None):
         self.k = k
-        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history)
+        self.kernel = kernel
+        self.ridge = ridge
+        self.degree = degree
+        super().__init__(seed=seed, test_fraction=test_fraction, dedup=dedup, inputs=inputs, outputs=outputs, history=history, refit=refit, range=range, folds=folds, validation=validation, scoring=scoring, time_budget_s=time_budget_s)
 
 
 ESTIMATORS = {"gmr": GMR, "knn": KNN, "elm": ELM, "lwr": LWR}
@@ -411,5 +529,12 @@ def from_model(model: "_native.Model"):
         est.seed = seed
     if model.history != "none":
         est.history = model.history
+    # The learner's own flags the file records, so a clone refits alike.
+    for name in cls._own:
+        if name in ("repeats", "ridge_criterion"):
+            continue  # the search's, not recorded in the model
+        value = _find(hyper, name)
+        if value is not None:
+            setattr(est, name, value)
     est._set_model(model, False)
     return est

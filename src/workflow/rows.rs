@@ -13,8 +13,9 @@ use serde::Serialize;
 
 use super::data::{settle_duplicates, side_by_side};
 use super::train::{Selected, TestScores, TrainConfig, fit_as_train};
-use super::{DataConfig, LoadedData, Progress, WorkflowError};
+use super::{DataConfig, LoadedData, Progress, SearchOptions, WorkflowError};
 use crate::dataset::scaling::MAX_SCALABLE;
+use crate::learn::lwr::LwrParams;
 use crate::learn::model::{History, HistoryError, IkModel, ModelError};
 use crate::learn::select::ModelKind;
 use crate::matrix::RowMatrix;
@@ -36,6 +37,16 @@ pub struct RowsConfig {
     /// Inputs from the rows before (`train --history`), derived from row
     /// order as `train` derives them from a CSV's `t_s`.
     pub history: History,
+    /// How the hyperparameter is searched when `value` is `None` (`--range`,
+    /// `--folds`, `--validation`, `--score`, `--linear`, ...).
+    pub options: SearchOptions,
+    /// Refit the returned model on every row after the test scores
+    /// (`--no-refit` is false).
+    pub refit: bool,
+    /// ELM: the ensemble's size (`--ensemble`); `None` as `train` without it.
+    pub ensemble: Option<usize>,
+    /// LWR: the kernel, ridge and degree (`--kernel`, `--ridge`, `--degree`).
+    pub lwr: LwrParams,
 }
 
 impl RowsConfig {
@@ -49,6 +60,10 @@ impl RowsConfig {
             seed: 1,
             dedup: false,
             history: History::none(),
+            options: SearchOptions::default(),
+            refit: true,
+            ensemble: None,
+            lwr: LwrParams::default(),
         }
     }
 }
@@ -263,8 +278,15 @@ pub fn train_rows(
     let data = DataConfig::new("", input_columns.to_vec(), output_columns.to_vec())?;
     let train = TrainConfig::new(data, config.model, "")
         .value(config.value)
+        .options(config.options.clone())
         .test_fraction(config.test_fraction)?
-        .seed(config.seed);
+        .seed(config.seed)
+        .refit(config.refit)
+        .lwr(config.lwr);
+    let train = match config.ensemble {
+        Some(n) => train.ensemble(n),
+        None => train,
+    };
     let core = fit_as_train(&train, &xy, input_columns.len(), "the rows given", progress)?;
     let model = core.model;
     Ok(RowsFit {
