@@ -215,6 +215,14 @@ impl<const D: usize> Search<'_, D> {
         } else {
             ((right, mid, end), (left, start, mid))
         };
+        if depth + 1 == self.levels {
+            // Both leaves are asked for at once, so their lines arrive side
+            // by side rather than one miss after the other: the near one is
+            // scanned next, the far one after it if at all.
+            let inner = self.splits.len();
+            self.prefetch_leaf(near - inner, ns, ne);
+            self.prefetch_leaf(far - inner, fs, fe);
+        }
         self.node(near, ns, ne, depth + 1, q, gap, bound, best);
         let old = gap[dim];
         let far_bound = bound - old * old + diff * diff;
@@ -224,6 +232,36 @@ impl<const D: usize> Search<'_, D> {
             self.node(far, fs, fe, depth + 1, q, gap, far_bound, best);
             gap[dim] = old;
         }
+    }
+
+    /// Hints the cache to fetch leaf `leaf`'s box and its points at
+    /// positions `start..end`; a hint only, which changes no result.
+    #[inline(always)]
+    fn prefetch_leaf(&self, leaf: usize, start: usize, end: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            const LINE: usize = 64;
+            let fetch = |bytes: &[u8]| {
+                for off in (0..bytes.len()).step_by(LINE) {
+                    // SAFETY: a prefetch reads nothing and faults on no
+                    // address; this one is inside `bytes` anyway.
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(bytes.as_ptr().add(off).cast()) };
+                }
+            };
+            let as_bytes = |v: &[f64]| {
+                // SAFETY: f64s are plain bytes, and the view ends with `v`.
+                unsafe {
+                    std::slice::from_raw_parts(v.as_ptr().cast::<u8>(), std::mem::size_of_val(v))
+                }
+            };
+            if let Some(b) = self.boxes.get(leaf) {
+                fetch(as_bytes(b.as_flattened()));
+            }
+            fetch(as_bytes(self.points[start..end].as_flattened()));
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = (leaf, start, end);
     }
 
     /// Offers the points at positions `start..end` (leaf `leaf`) to `out`,
