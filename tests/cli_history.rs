@@ -185,12 +185,15 @@ fn a_history_model_records_it_and_is_fed_in_evaluate_predict_and_track() {
         s["tracking_rmse_true_mm"].as_f64().unwrap(),
     );
     assert!(h.is_finite() && h < 20.0 && h != s, "{h} {s}");
-    bin()
-        .args(["track", "--tip-columns", "x_mm,y_mm,z_mm", "--model"])
-        .arg(&hist)
-        .assert()
-        .failure()
-        .stderr(predicate::str::contains("history"));
+    // The identity mapping tracks as no mapping does (a mapped history
+    // model was refused before; cli_track has the permuted case).
+    let mapped = success_json(
+        bin()
+            .args(["track", "--json", "--laps", "1"])
+            .args(["--tip-columns", "x_mm,y_mm,z_mm", "--model"])
+            .arg(&hist),
+    );
+    assert_eq!(mapped["tracking_rmse_true_mm"].as_f64().unwrap(), h);
 }
 
 #[test]

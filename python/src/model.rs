@@ -14,7 +14,7 @@ use tendon_ik::learn::lwr::LwrParams;
 use tendon_ik::learn::model::{History, IkModel, MAX_IO};
 use tendon_ik::learn::select::ModelKind;
 use tendon_ik::matrix::RowMatrix;
-use tendon_ik::workflow::{RowsConfig, SearchOptions, Silent, WorkflowError, train_rows};
+use tendon_ik::workflow::{RowsConfig, SearchOptions, Silent, WorkflowError, run_free, train_rows};
 
 use crate::errors::py_err;
 
@@ -357,6 +357,38 @@ impl Model {
         let (out, _) = py
             .detach(|| self.inner.predict_batch(&xm))
             .map_err(py_err)?;
+        Ok(array2(py, n, m, out.into_vec()))
+    }
+
+    /// The commands for a path of target tips (`n x len(input_columns)`),
+    /// run free in row order as `tendon-ik predict` runs a file: a model
+    /// with history is fed its own predictions `lag` rows before and those
+    /// rows' tips. Raw units, clamped to the training range.
+    fn predict_path<'py>(
+        &self,
+        py: Python<'py>,
+        x: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let (n, d) = x.as_array().dim();
+        let model = &self.inner;
+        let want = model.input_columns().len();
+        if d != want {
+            return Err(PyValueError::new_err(format!(
+                "path has {d} values per row, the model's tip has {want} ({})",
+                model.input_columns().join(", ")
+            )));
+        }
+        let m = model.output_columns().len();
+        let xm = matrix(&x);
+        let out = py
+            .detach(|| {
+                run_free(model, &xm, |i, q, out| {
+                    model.predict(q, out).map(|_| ()).map_err(|e| (i, e))
+                })
+            })
+            .map_err(|(i, e)| {
+                PyValueError::new_err(format!("row {}: {}", i + 1, tendon_ik::message::chain(&e)))
+            })?;
         Ok(array2(py, n, m, out.into_vec()))
     }
 

@@ -290,6 +290,15 @@ class _IkEstimator(*_BASES):
             raise ValueError(f"{type(self).__name__} ({model.kind}) has no predictive standard deviation")
         return Y, self._shape(std)
 
+    def predict_path(self, X: Any) -> np.ndarray:
+        """The commands for a path of target tips (``n x`` the tip's width, in
+        time order), run free as ``tendon-ik predict`` runs a file: a model
+        with history is fed its own predictions ``lag`` rows before (the
+        first ``lag`` rows: the centre of the training commands) and those
+        rows' tips. A static model gives ``predict(X)``."""
+        model = self._fitted()
+        return self._shape(model.predict_path(_matrix(X, "X")))
+
     def predict_one(self, x: Any) -> np.ndarray:
         """One query (a 1-D array of ``n_features_in_`` numbers): the control-loop path."""
         return self._fitted().predict_row(np.ascontiguousarray(x, dtype=np.float64))

@@ -164,3 +164,28 @@ def test_track_maps_a_renamed_history_model_as_the_cli_maps_it(cli, both_ways, t
         tendon_ik.track(None, "lines", laps=1, tip_columns="px,py,pz")
     with pytest.raises(ValueError, match=r"track: tip_columns\[2\] = 3 \(int\): expected a name"):
         tendon_ik.track(est, "lines", laps=1, tip_columns=["px", "py", 3])
+
+
+def test_predict_path_runs_free_as_the_cli_predicts_a_file(cli, both_ways, tmp_path):
+    """A path of targets gets the commands `tendon-ik predict` writes: the
+    model fed its own earlier predictions (a static model: `predict`)."""
+    model = tmp_path / "m.json"
+    cli("train", "--data", both_ways[0], "--model", "elm", "--hidden", 30, "--history", "prev-command,direction,lag=3",
+        "--out", model)
+    est = tendon_ik.load(model)
+    judge = read_csv(both_ways[1])
+    targets = tmp_path / "targets.csv"
+    X = columns(judge, TIP)[:400]
+    np.savetxt(targets, X, delimiter=",", header="x_mm,y_mm,z_mm", comments="", fmt="%.17g")
+    out = tmp_path / "commands.csv"
+    cli("predict", "--model", model, "--input", targets, "--out", out)
+    want = columns(read_csv(out), SERVOS)
+    got = est.predict_path(X)
+    assert np.array_equal(got, want)
+    # The previous command is the model's own: not the recorded one.
+    rows, Q = est.history_queries(X, columns(judge, SERVOS)[:400], judge["t_s"][:400])
+    assert not np.array_equal(est.predict(Q), got[rows])
+    static = tendon_ik.KNN(3).fit(X, columns(judge, SERVOS)[:400])
+    assert np.array_equal(static.predict_path(X[:50]), static.predict(X[:50]))
+    with pytest.raises(ValueError, match=r"path has 8 values per row, the model's tip has 3 \(x_mm, y_mm, z_mm\)"):
+        est.predict_path(Q)

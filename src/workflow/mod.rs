@@ -21,7 +21,9 @@ mod train;
 pub use data::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, LoadedData};
 pub use errors::WorkflowError;
 pub use evaluate::{EvaluateReport, evaluate};
-pub use predict::{PredictOptions, PredictReport, initial_command, predict, predict_with};
+pub use predict::{
+    PredictOptions, PredictReport, initial_command, predict, predict_with, run_free,
+};
 pub use rows::{RowsConfig, RowsError, RowsFit, RowsReport, train_rows};
 pub use select::{SearchOptions, SelectConfig, SelectReport, held_out_split, select, sweep_rows};
 pub use train::{Selected, TestScores, TrainConfig, TrainReport, train};

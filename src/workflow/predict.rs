@@ -146,27 +146,19 @@ pub fn predict_with(
     let mut values = RowMatrix::zeros(x.n_rows(), columns.len());
     let (mut clamped_rows, mut novel_rows) = (0, 0);
     let mut max_novelty: Option<f64> = None;
-    let mut prev_command = initial.clone();
-    for i in 0..x.n_rows() {
-        let (prev_tip, earlier) = match i.checked_sub(history.lag) {
-            Some(j) => (x.row(j), Some(j)),
-            None => (x.row(0), None),
-        };
-        if let Some(j) = earlier {
-            prev_command.copy_from_slice(&values.row(j)[..d_out]);
-        }
-        history.fill_query(x.row(i), &prev_command, prev_tip, &mut query);
+    run_free(&model, &x, |i, query, prediction| {
         let at_row = |source| WorkflowError::Predict {
             file: file(),
             row: i + 2,
             source,
         };
         let row = values.row_mut(i);
-        let info = model.predict(&query, &mut row[..d_out]).map_err(at_row)?;
+        let info = model.predict(query, &mut row[..d_out]).map_err(at_row)?;
+        prediction.copy_from_slice(&row[..d_out]);
         let mut k = d_out;
         if options.std {
             model
-                .predict_std(&query, &mut row[k..k + d_out])
+                .predict_std(query, &mut row[k..k + d_out])
                 .map_err(at_row)?;
             k += d_out;
         }
@@ -190,7 +182,8 @@ pub fn predict_with(
                 novel_rows += usize::from(novel);
             }
         }
-    }
+        Ok::<(), WorkflowError>(())
+    })?;
     write_atomic_with(out, |w| write_csv_to(w, &columns, &values))?;
     Ok(PredictReport {
         model: kind,
@@ -201,6 +194,38 @@ pub fn predict_with(
         novelty_threshold: options.novelty_threshold,
         novel_rows: options.novelty_threshold.map(|_| novel_rows),
     })
+}
+
+/// Runs `model` free over the target tips `tips` (`n x` its input columns)
+/// in row order, as `predict` runs a file: each row's whole query is its
+/// tip and its history, the previous command the prediction for the row
+/// `lag` rows before and the previous tip that row's tip (the first `lag`
+/// rows: [`initial_command`] and the first row's tip). `row(i, query,
+/// prediction)` predicts row `i` from `query` into `prediction`; the
+/// predictions are returned, one row per tip. A static model's query is
+/// its tip. Allocates the predictions and one query.
+pub fn run_free<E>(
+    model: &IkModel,
+    tips: &RowMatrix,
+    mut row: impl FnMut(usize, &[f64], &mut [f64]) -> Result<(), E>,
+) -> Result<RowMatrix, E> {
+    let history = model.history();
+    let d_out = model.output_columns().len();
+    let mut predictions = RowMatrix::zeros(tips.n_rows(), d_out);
+    let mut query = vec![0.0; model.query_width()];
+    let mut prev_command = initial_command(model);
+    for i in 0..tips.n_rows() {
+        let prev_tip = match i.checked_sub(history.lag) {
+            Some(j) => {
+                prev_command.copy_from_slice(predictions.row(j));
+                tips.row(j)
+            }
+            None => tips.row(0),
+        };
+        history.fill_query(tips.row(i), &prev_command, prev_tip, &mut query);
+        row(i, &query, predictions.row_mut(i))?;
+    }
+    Ok(predictions)
 }
 
 /// The previous command a free run of a model with history starts from: the
