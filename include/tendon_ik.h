@@ -159,6 +159,36 @@ size_t tik_model_n_inputs(const struct TikModel *model);
 size_t tik_model_n_outputs(const struct TikModel *model);
 
 /*
+ The name of query value `i` (`0 <= i < tik_model_n_inputs`): the model's
+ input columns, then its history inputs (`prev_right`, `dir_x_mm`, ...) in
+ the order a query gives them. NUL-terminated, valid while the handle
+ lives; null for a null handle or an `i` out of range.
+
+ # Safety
+ `model` is null or a live handle.
+ */
+const char *tik_model_input_name(const struct TikModel *model, size_t i);
+
+/*
+ The name of output `j` (`0 <= j < tik_model_n_outputs`), as
+ [`tik_model_input_name`].
+
+ # Safety
+ `model` is null or a live handle.
+ */
+const char *tik_model_output_name(const struct TikModel *model, size_t j);
+
+/*
+ How many control steps back a history-aware model's history inputs
+ reach (`train --history ...,lag=N`); 0 for a static model (and a null
+ handle). A loop keeps its last `lag` commands and targets to fill them.
+
+ # Safety
+ `model` is null or a live handle.
+ */
+size_t tik_model_history_lag(const struct TikModel *model);
+
+/*
  Frees a handle from [`tik_model_load`]; null is ignored.
 
  # Safety

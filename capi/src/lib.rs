@@ -62,6 +62,28 @@ pub enum TikNoveltyKind {
 /// A loaded model (opaque). Free it with [`tik_model_free`].
 pub struct TikModel {
     model: IkModel,
+    /// The names of a query's values (the inputs, then the history's) and
+    /// of the outputs, NUL-terminated, for [`tik_model_input_name`] and
+    /// [`tik_model_output_name`].
+    input_names: Vec<CString>,
+    output_names: Vec<CString>,
+}
+
+impl TikModel {
+    fn new(model: IkModel) -> Self {
+        let c = |names: &[String]| -> Vec<CString> {
+            names
+                .iter()
+                .map(|n| CString::new(n.replace('\0', " ")).unwrap_or_default())
+                .collect()
+        };
+        let query = [model.input_columns().to_vec(), model.history_columns()].concat();
+        Self {
+            input_names: c(&query),
+            output_names: c(model.output_columns()),
+            model,
+        }
+    }
 }
 
 /// An error message (opaque). Read it with [`tik_error_message`], free it
@@ -171,7 +193,7 @@ pub unsafe extern "C" fn tik_model_load(
         match IkModel::load(path) {
             Ok(m) => {
                 // SAFETY: checked non-null.
-                unsafe { *model = Box::into_raw(Box::new(TikModel { model: m })) };
+                unsafe { *model = Box::into_raw(Box::new(TikModel::new(m))) };
                 TikStatus::Ok
             }
             Err(e) => {
@@ -321,6 +343,49 @@ pub unsafe extern "C" fn tik_model_n_inputs(model: *const TikModel) -> usize {
 pub unsafe extern "C" fn tik_model_n_outputs(model: *const TikModel) -> usize {
     // SAFETY: null or a live handle.
     unsafe { model.as_ref() }.map_or(0, |m| m.model.n_outputs())
+}
+
+/// The name of query value `i` (`0 <= i < tik_model_n_inputs`): the model's
+/// input columns, then its history inputs (`prev_right`, `dir_x_mm`, ...) in
+/// the order a query gives them. NUL-terminated, valid while the handle
+/// lives; null for a null handle or an `i` out of range.
+///
+/// # Safety
+/// `model` is null or a live handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn tik_model_input_name(model: *const TikModel, i: usize) -> *const c_char {
+    // SAFETY: null or a live handle.
+    unsafe { model.as_ref() }
+        .and_then(|m| m.input_names.get(i))
+        .map_or(std::ptr::null(), |n| n.as_ptr())
+}
+
+/// The name of output `j` (`0 <= j < tik_model_n_outputs`), as
+/// [`tik_model_input_name`].
+///
+/// # Safety
+/// `model` is null or a live handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn tik_model_output_name(model: *const TikModel, j: usize) -> *const c_char {
+    // SAFETY: null or a live handle.
+    unsafe { model.as_ref() }
+        .and_then(|m| m.output_names.get(j))
+        .map_or(std::ptr::null(), |n| n.as_ptr())
+}
+
+/// How many control steps back a history-aware model's history inputs
+/// reach (`train --history ...,lag=N`); 0 for a static model (and a null
+/// handle). A loop keeps its last `lag` commands and targets to fill them.
+///
+/// # Safety
+/// `model` is null or a live handle.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn tik_model_history_lag(model: *const TikModel) -> usize {
+    // SAFETY: null or a live handle.
+    unsafe { model.as_ref() }.map_or(0, |m| {
+        let h = m.model.history();
+        if h.is_none() { 0 } else { h.lag }
+    })
 }
 
 /// Frees a handle from [`tik_model_load`]; null is ignored.

@@ -6,8 +6,10 @@ use std::ptr::{null, null_mut};
 
 use tendon_ik::learn::elm::ElmParams;
 use tendon_ik::learn::knn::KnnParams;
-use tendon_ik::learn::model::{Hyperparameters, IkModel};
+use tendon_ik::learn::model::{History, Hyperparameters, IkModel};
+use tendon_ik::learn::select::ModelKind;
 use tendon_ik::matrix::RowMatrix;
+use tendon_ik::workflow::{RowsConfig, Silent, train_rows};
 
 use super::*;
 
@@ -244,6 +246,64 @@ fn a_panic_becomes_a_status() {
     let s = guard(|| panic!("a bug"));
     std::panic::set_hook(prev);
     assert_eq!(s, TikStatus::Panic);
+}
+
+#[test]
+fn names_and_the_history_lag_say_how_to_fill_a_query() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, path) = saved_model(dir.path());
+    let m = load(&path);
+    let name = |p: *const c_char| unsafe { CStr::from_ptr(p) }.to_str().unwrap().to_string();
+    let inputs: Vec<String> = (0..3)
+        .map(|i| name(unsafe { tik_model_input_name(m, i) }))
+        .collect();
+    assert_eq!(inputs, ["x_mm", "y_mm", "z_mm"]);
+    assert_eq!(name(unsafe { tik_model_output_name(m, 1) }), "left");
+    assert!(unsafe { tik_model_input_name(m, 3) }.is_null());
+    assert!(unsafe { tik_model_output_name(m, 2) }.is_null());
+    assert_eq!(unsafe { tik_model_history_lag(m) }, 0);
+    unsafe { tik_model_free(m) };
+    assert!(unsafe { tik_model_input_name(null(), 0) }.is_null());
+    assert_eq!(unsafe { tik_model_history_lag(null()) }, 0);
+
+    // A history-aware model: its query is the tip, then the history.
+    let n = 80;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 * 0.01).collect();
+    let x =
+        RowMatrix::from_vec(n, 3, (0..n * 3).map(|i| ((i * 37) % 29) as f64).collect()).unwrap();
+    let y =
+        RowMatrix::from_vec(n, 2, (0..n * 2).map(|i| ((i * 13) % 17) as f64).collect()).unwrap();
+    let history = History::parse("prev-command,direction,lag=3").unwrap();
+    let rows = RowsConfig {
+        value: Some(2),
+        test_fraction: 0.0,
+        history,
+        ..RowsConfig::new(ModelKind::Knn)
+    };
+    let (cols_in, cols_out) = (names(&["x_mm", "y_mm", "z_mm"]), names(&["right", "left"]));
+    let fit = train_rows(&x, &y, Some(&t), &cols_in, &cols_out, &rows, &Silent).unwrap();
+    let file = dir.path().join("history.json");
+    fit.model.save(&file).unwrap();
+    let m = load(&CString::new(file.to_str().unwrap()).unwrap());
+    let width = unsafe { tik_model_n_inputs(m) };
+    let query: Vec<String> = (0..width)
+        .map(|i| name(unsafe { tik_model_input_name(m, i) }))
+        .collect();
+    assert_eq!(
+        query,
+        [
+            "x_mm",
+            "y_mm",
+            "z_mm",
+            "prev_right",
+            "prev_left",
+            "dir_x_mm",
+            "dir_y_mm",
+            "dir_z_mm"
+        ]
+    );
+    assert_eq!(unsafe { tik_model_history_lag(m) }, 3);
+    unsafe { tik_model_free(m) };
 }
 
 #[test]

@@ -80,6 +80,17 @@ int main(int argc, char **argv) {
         return 1;
     }
     size_t n_in = tik_model_n_inputs(model), n_out = tik_model_n_outputs(model);
+    /* What a query holds, in order (a history-aware model's history inputs
+     * follow its tip: the loop keeps its last `lag` commands and targets). */
+    printf("model:");
+    for (size_t j = 0; j < n_in; j++) printf("%s%s", j ? "," : " ", tik_model_input_name(model, j));
+    printf(" ->");
+    for (size_t j = 0; j < n_out; j++) printf("%s%s", j ? "," : " ", tik_model_output_name(model, j));
+    printf(" (history lag %zu)\n", tik_model_history_lag(model));
+    if (n_in > MAX_COLS || n_out > MAX_COLS || tik_model_input_name(model, n_in) != NULL) {
+        fprintf(stderr, "error: the model's widths do not match its names\n");
+        return 1;
+    }
     double *targets = malloc(sizeof(double) * MAX_ROWS * MAX_COLS);
     double *expected = malloc(sizeof(double) * MAX_ROWS * MAX_COLS);
     long rows = read_csv(argv[2], n_in, targets, MAX_ROWS);
