@@ -24,7 +24,7 @@ models = {
 }
 for name, est in models.items():
     est.fit(X, y)
-    acc = {c: round(m["accuracy_pct"], 2) for c, m in est.test_scores_.items()}
+    acc = {c: round(m["accuracy_pct"], 2) for c, m in est.test_scores_["metrics"].items()}
     print(f"{name}: R2 on all rows {est.score(X, y):.4f}, held-out accuracy {acc}")
 
 # %% Uncertainty and familiarity: GMR's standard deviation, and novelty.
@@ -48,3 +48,19 @@ robot = tendon_ik.VirtualRobot(seed=0)
 for _ in range(50):
     measured, true = robot.step(30.0, 0.0, 20.0, 0.0325)
 print("tip after 50 steps of right = 30 deg:", np.round(true, 2))
+
+# %% Hysteresis: a model with history, trained on data that turns both ways.
+# The static KNN above learned one branch of each loop; the clockwise circle
+# shows it. `history` is `train --history`; `t_s` orders the rows.
+both = tendon_ik.collect(protocol="bidirectional", samples=20_000, seed=2)
+Xb = np.column_stack([both[c] for c in ("x_mm", "y_mm", "z_mm")])
+yb = np.column_stack([both[c] for c in ("right", "left")])
+hist = tendon_ik.KNN(k=16, history="direction,lag=5,weight=0.5").fit(Xb, yb, t_s=both["t_s"])
+print("history model's query:", hist.query_columns_)
+for name, est in [("static KNN", models["KNN"]), ("KNN with history", hist)]:
+    cw = tendon_ik.track(est, "circle-cw", laps=1)["tracking_rmse_true_mm"]
+    print(f"{name:>17}: clockwise circle {cw:.2f} mm true")
+# Commands for a planned path, each fed back as the next one's history (as
+# `tendon-ik predict` runs a file).
+path = np.column_stack([np.full(50, 45.0), 20 * np.sin(np.linspace(0, np.pi, 50)), np.zeros(50)])
+print("first commands along the path:", hist.predict_path(path)[:3].round(2).tolist())
