@@ -267,11 +267,10 @@ fn a_good_file_tracks_one_row_per_step_and_is_never_overwritten() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("RMSE"));
 }
 
-#[test]
-fn renamed_model_tracks_the_same_with_a_mapping_and_is_refused_without() {
-    let dir = tempfile::tempdir().unwrap();
-    let data = collect(dir.path(), "d.csv", &["--samples", "1300", "--seed", "4"]);
-    let text = std::fs::read_to_string(&data).unwrap();
+/// `data` with the tip renamed px, py, pz and the servos servo_a, servo_b
+/// (the rest of the header and every row as they were), as `dir/r.csv`.
+fn renamed_copy(dir: &Path, data: &Path) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(data).unwrap();
     let (header, body) = text.split_once('\n').unwrap();
     let renamed_header = header
         .replace("x_mm", "px")
@@ -279,8 +278,16 @@ fn renamed_model_tracks_the_same_with_a_mapping_and_is_refused_without() {
         .replace("z_mm", "pz")
         .replace("right", "servo_a")
         .replace("left", "servo_b");
-    let renamed = dir.path().join("r.csv");
+    let renamed = dir.join("r.csv");
     std::fs::write(&renamed, format!("{renamed_header}\n{body}")).unwrap();
+    renamed
+}
+
+#[test]
+fn renamed_model_tracks_the_same_with_a_mapping_and_is_refused_without() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = collect(dir.path(), "d.csv", &["--samples", "1300", "--seed", "4"]);
+    let renamed = renamed_copy(dir.path(), &data);
     let (orig, other) = (dir.path().join("o.json"), dir.path().join("r.json"));
     train_cmd(&data, &orig, &["--model", "knn", "--k", "4"])
         .assert()
@@ -519,16 +526,7 @@ fn a_renamed_history_model_tracks_the_same_with_a_mapping() {
             "4",
         ],
     );
-    let text = std::fs::read_to_string(&data).unwrap();
-    let (header, body) = text.split_once('\n').unwrap();
-    let renamed_header = header
-        .replace("x_mm", "px")
-        .replace("y_mm", "py")
-        .replace("z_mm", "pz")
-        .replace("right", "servo_a")
-        .replace("left", "servo_b");
-    let renamed = dir.path().join("r.csv");
-    std::fs::write(&renamed, format!("{renamed_header}\n{body}")).unwrap();
+    let renamed = renamed_copy(dir.path(), &data);
     let history = ["--history", "prev-command,direction,lag=5,weight=0.5"];
     let (orig, other) = (dir.path().join("o.json"), dir.path().join("r.json"));
     train_cmd(

@@ -1,6 +1,9 @@
 //! `workflow::train_rows` (the bindings' fit) gives the model `train` gives
 //! from the same rows in a CSV, and refuses bad rows naming them from 1.
 
+use std::path::{Path, PathBuf};
+
+use tendon_ik::dataset::Table;
 use tendon_ik::dataset::collect::{CollectParams, collect};
 use tendon_ik::dataset::io::write_csv;
 use tendon_ik::learn::model::{History, IkModel};
@@ -13,6 +16,23 @@ fn names(v: &[&str]) -> Vec<String> {
     v.iter().map(|s| s.to_string()).collect()
 }
 
+/// `samples` of the paper's protocol (seed `seed`) written to `dir/d.csv`,
+/// and the rows as the file holds them: the CSV writes -0 as 0, which the
+/// training data's hash tells apart.
+fn collected_csv(dir: &Path, samples: usize, seed: u64) -> (PathBuf, Table) {
+    let robot = RobotModel::new(RobotParams::default()).unwrap();
+    let params = CollectParams {
+        samples,
+        seed,
+        ..CollectParams::default()
+    };
+    let table = collect(&robot, &params).unwrap().table;
+    let csv = dir.join("d.csv");
+    write_csv(&csv, &table).unwrap();
+    let written = tendon_ik::dataset::io::read_csv(&csv).unwrap();
+    (csv, written)
+}
+
 /// The model file's fields but the wall time of the fit.
 fn without_time(m: &IkModel) -> serde_json::Value {
     let mut v = serde_json::to_value(m).unwrap();
@@ -22,24 +42,9 @@ fn without_time(m: &IkModel) -> serde_json::Value {
 
 #[test]
 fn rows_fit_the_model_train_fits_from_the_file() {
-    let robot = RobotModel::new(RobotParams::default()).unwrap();
-    let table = collect(
-        &robot,
-        &CollectParams {
-            samples: 400,
-            seed: 3,
-            ..CollectParams::default()
-        },
-    )
-    .unwrap()
-    .table;
     let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("d.csv");
-    write_csv(&csv, &table).unwrap();
+    let (csv, written) = collected_csv(dir.path(), 400, 3);
     let (inputs, outputs) = (names(&["x_mm", "y_mm", "z_mm"]), names(&["right", "left"]));
-    // The rows as the file holds them: the CSV writes -0 as 0, which the
-    // training data's hash tells apart.
-    let written = tendon_ik::dataset::io::read_csv(&csv).unwrap();
     let x = written.select(&inputs).unwrap();
     let y = written.select(&outputs).unwrap();
     for (kind, value, seed) in [
@@ -118,22 +123,9 @@ fn bad_rows_are_named_from_one() {
 
 #[test]
 fn rows_with_history_fit_the_model_train_history_fits_from_the_file() {
-    let robot = RobotModel::new(RobotParams::default()).unwrap();
-    let table = collect(
-        &robot,
-        &CollectParams {
-            samples: 600,
-            seed: 5,
-            ..CollectParams::default()
-        },
-    )
-    .unwrap()
-    .table;
     let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("d.csv");
-    write_csv(&csv, &table).unwrap();
+    let (csv, written) = collected_csv(dir.path(), 600, 5);
     let (inputs, outputs) = (names(&["x_mm", "y_mm", "z_mm"]), names(&["right", "left"]));
-    let written = tendon_ik::dataset::io::read_csv(&csv).unwrap();
     let x = written.select(&inputs).unwrap();
     let y = written.select(&outputs).unwrap();
     let t = written.column("t_s").unwrap();

@@ -26,5 +26,6 @@ fn native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(workflows::collect, m)?)?;
     m.add_function(wrap_pyfunction!(workflows::track, m)?)?;
     m.add_function(wrap_pyfunction!(workflows::reproduce, m)?)?;
+    m.add_function(wrap_pyfunction!(workflows::denoise, m)?)?;
     Ok(())
 }

@@ -2,19 +2,20 @@
 
 use std::path::PathBuf;
 
-use numpy::{PyArray1, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tendon_ik::control::{
-    ColumnMap, FeedbackConfig, OpenLoop, PiFeedback, Reference, Sampled, ShapeParams,
-    TrackingConfig, Trajectory, check_robot_columns, track_learned, track_on,
+    ColumnMap, FeedbackConfig, Reference, Sampled, ShapeParams, TrackingConfig, Trajectory,
+    check_robot_columns, track_cc, track_learned,
 };
 use tendon_ik::dataset::Table;
 use tendon_ik::dataset::collect::{CollectParams, collect_with};
+use tendon_ik::dataset::filter::{DenoiseSpec, SavitzkyGolay, Segments, denoise_with};
 use tendon_ik::dataset::protocol::{PROTOCOL_NAMES, Protocol};
 use tendon_ik::experiment::reproduce::{ReproduceConfig, StartState, reproduce_from};
-use tendon_ik::kinematics::cc::CcIk;
+use tendon_ik::matrix::RowMatrix;
 use tendon_ik::report::results::{prepare_output_dir, refuse_input_inside, write_reproduction};
 use tendon_ik::report::table::table1_markdown;
 use tendon_ik::robot::{RobotState, SavedState};
@@ -31,6 +32,65 @@ fn columns<'py>(py: Python<'py>, table: &Table) -> PyResult<Bound<'py, PyDict>> 
         d.set_item(name, PyArray1::from_vec(py, table.data.column(j)))?;
     }
     Ok(d)
+}
+
+/// Savitzky-Golay smoothing of time-ordered columns, as `train --denoise`
+/// smooths a CSV: `values` (`n x len(names)`) are the columns `names`,
+/// `smooth` the ones to smooth, within the runs `segments` gives
+/// (`"protocol"`: `collect`'s sweeps, from its right, left and
+/// insertion_mm; `"whole"`; `"labels"`: runs of equal `labels`). Returns
+/// the smoothed columns, `n x len(smooth)`, in `smooth`'s order.
+#[pyfunction]
+#[pyo3(signature = (names, values, smooth, segments, labels=None, window=11, order=2))]
+#[allow(clippy::too_many_arguments)]
+pub fn denoise<'py>(
+    py: Python<'py>,
+    names: Vec<String>,
+    values: PyReadonlyArray2<'py, f64>,
+    smooth: Vec<String>,
+    segments: &str,
+    labels: Option<Vec<String>>,
+    window: usize,
+    order: usize,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let v = values.as_array();
+    let (n, k) = v.dim();
+    if k != names.len() {
+        return Err(PyValueError::new_err(format!(
+            "denoise: {k} columns of values for {} names",
+            names.len()
+        )));
+    }
+    let data = RowMatrix::from_vec(n, k, v.iter().copied().collect())
+        .expect("an array's rows times columns is its length");
+    let segments = match (segments, labels) {
+        ("protocol", None) => Segments::Protocol,
+        ("whole", None) => Segments::Whole,
+        ("labels", Some(l)) => Segments::Labels(l),
+        (other, _) => {
+            return Err(PyValueError::new_err(format!(
+                "denoise: segments {other:?}: expected protocol, whole, or labels with one label per row"
+            )));
+        }
+    };
+    let spec = DenoiseSpec {
+        columns: smooth.clone(),
+        segments,
+        filter: SavitzkyGolay { window, order },
+    };
+    let table = Table::new(names, data, "the columns given");
+    let out = py
+        .detach(|| {
+            let t = denoise_with(&table, &spec)?;
+            Ok::<_, tendon_ik::dataset::filter::FilterError>(t.select(&smooth)?)
+        })
+        .map_err(py_err)?;
+    let (rows, cols) = (out.n_rows(), out.n_cols());
+    Ok(
+        numpy::ndarray::Array2::from_shape_vec((rows, cols), out.into_vec())
+            .expect("rows x cols values")
+            .into_pyarray(py),
+    )
 }
 
 /// The robot `--state FILE` starts from: the saved one when the file
@@ -164,6 +224,11 @@ pub fn track<'py>(
                 let map =
                     ColumnMap::for_model(m, tip_columns.as_deref(), command_columns.as_deref())
                         .map_err(|e| {
+                            // The flags' Python names.
+                            let e = e
+                                .to_string()
+                                .replace("--tip-columns", "tip_columns")
+                                .replace("--command-columns", "command_columns");
                             PyValueError::new_err(format!(
                                 "mapping the model's columns onto the robot: {e}"
                             ))
@@ -208,27 +273,7 @@ pub fn track<'py>(
             Some((m, map)) => {
                 track_learned(&robot, m, map, &reference, &cfg, &mut robot_state, feedback)
             }
-            None => {
-                let cc = CcIk::new(&robot);
-                match feedback {
-                    Some(fb) => track_on(
-                        &robot,
-                        &cc,
-                        &reference,
-                        &cfg,
-                        &mut robot_state,
-                        &mut PiFeedback::new(fb, cfg.dt_s),
-                    ),
-                    None => track_on(
-                        &robot,
-                        &cc,
-                        &reference,
-                        &cfg,
-                        &mut robot_state,
-                        &mut OpenLoop,
-                    ),
-                }
-            }
+            None => track_cc(&robot, &reference, &cfg, &mut robot_state, feedback),
         })
         .map_err(py_err)?;
     if !(res.rmse_mm.is_finite() && res.max_error_mm().is_finite()) {

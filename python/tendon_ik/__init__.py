@@ -36,6 +36,7 @@ __all__ = [
     "NotFittedError",
     "VirtualRobot",
     "collect",
+    "denoise",
     "from_model",
     "load",
     "reproduce",
@@ -239,6 +240,63 @@ def track(
         tip_columns,
         command_columns,
     )
+
+
+#: The columns ``denoise`` smooths by default: ``collect``'s measured tip.
+MEASURED_COLUMNS = ("x_mm", "y_mm", "z_mm")
+
+
+def denoise(
+    data: Dict[str, Any],
+    columns: Union[None, str, Sequence[str]] = None,
+    *,
+    segments: Any = "protocol",
+    window: int = 11,
+    order: int = 2,
+) -> Dict[str, np.ndarray]:
+    """Savitzky-Golay smoothing of time-ordered columns, as ``train --denoise``
+    smooths a CSV: a new dict, ``data`` with ``columns`` (default the measured
+    tip, ``x_mm, y_mm, z_mm``: ``--denoise-columns``) smoothed and every
+    other column as it was.
+
+    ``data`` maps column names to 1-D arrays of one length (what
+    :func:`collect` returns). The filter runs within each segment:
+    ``segments="protocol"`` takes ``collect``'s sweeps (from its ``right``,
+    ``left`` and ``insertion_mm``), ``"whole"`` the whole run, the name of a
+    column of ``data`` or an array of one label per row the runs of equal
+    labels (``--segment-column``). A segment shorter than ``window`` is left
+    as it is; ``window`` must be odd and larger than ``order``.
+    """
+    w = "denoise"
+    window = _check.whole(window, w, "window", minimum=1)
+    order = _check.whole(order, w, "order")
+    if not hasattr(data, "keys"):
+        raise ValueError(f"{w}: data = {type(data).__name__}: expected a dict of columns (as collect returns)")
+    smooth = list(MEASURED_COLUMNS) if columns is None else _check.names(columns, w, "columns")
+    labels = None
+    if isinstance(segments, str) and segments in ("protocol", "whole"):
+        mode = segments
+    else:
+        mode = "labels"
+        raw = data[segments] if isinstance(segments, str) and segments in data else segments
+        if isinstance(raw, str):
+            raise ValueError(f"{w}: segments = {raw!r}: expected protocol, whole, a column of data or one label per row")
+        labels = [str(v) for v in np.asarray(raw).tolist()]
+    needed = list(dict.fromkeys(smooth + (["right", "left", "insertion_mm"] if mode == "protocol" else [])))
+    missing = [c for c in needed if c not in data]
+    if missing:
+        why = " (segments='protocol' needs collect's right, left and insertion_mm)" if mode == "protocol" else ""
+        raise ValueError(f"{w}: data has no column {', '.join(repr(c) for c in missing)}{why}")
+    arrays = [np.asarray(data[c], dtype=np.float64) for c in needed]
+    for c, a in zip(needed, arrays):
+        if a.ndim != 1 or len(a) != len(arrays[0]):
+            raise ValueError(f"{w}: column {c!r} has shape {a.shape}: expected one value per row ({len(arrays[0])})")
+    values = np.ascontiguousarray(np.column_stack(arrays)) if arrays else np.zeros((0, 0))
+    smoothed = _native.denoise(needed, values, smooth, mode, labels, window, order)
+    out = {k: np.array(v, copy=True) for k, v in data.items()}
+    for j, c in enumerate(smooth):
+        out[c] = smoothed[:, j].copy()
+    return out
 
 
 def reproduce(

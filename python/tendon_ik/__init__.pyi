@@ -129,6 +129,15 @@ def track(
     tip_columns: Union[None, str, Sequence[str]] = None,
     command_columns: Union[None, str, Sequence[str]] = None,
 ) -> Dict[str, Any]: ...
+MEASURED_COLUMNS: Tuple[str, str, str]
+def denoise(
+    data: Dict[str, Any],
+    columns: Union[None, str, Sequence[str]] = None,
+    *,
+    segments: Any = "protocol",
+    window: int = 11,
+    order: int = 2,
+) -> Dict[str, np.ndarray]: ...
 def reproduce(
     out_dir: Union[str, os.PathLike],
     *,

@@ -158,7 +158,7 @@ def test_track_maps_a_renamed_history_model_as_the_cli_maps_it(cli, both_ways, t
             assert got[key] == want[key], key
     with pytest.raises(ValueError, match=r"map other names with tip_columns= and command_columns="):
         tendon_ik.track(est, "lines", laps=1)
-    with pytest.raises(ValueError, match=r"mapping the model's columns onto the robot: .*'qq'"):
+    with pytest.raises(ValueError, match=r"mapping the model's columns onto the robot: tip_columns: column 'qq' is not among the model's inputs"):
         tendon_ik.track(est, "lines", laps=1, tip_columns="px,py,qq")
     with pytest.raises(ValueError, match=r"the constant-curvature IK \(model=None\) has none"):
         tendon_ik.track(None, "lines", laps=1, tip_columns="px,py,pz")

@@ -3,15 +3,14 @@ use std::process::ExitCode;
 
 use anyhow::Context;
 use tendon_ik::control::{
-    ColumnMap, FeedbackConfig, OpenLoop, PiFeedback, Reference, ShapeParams, TRAJECTORY_NAMES,
-    TrackingConfig, Trajectory, check_robot_columns, track_learned, track_on,
+    ColumnMap, FeedbackConfig, Reference, ShapeParams, TRAJECTORY_NAMES, TrackingConfig,
+    Trajectory, check_robot_columns, track_cc, track_learned,
 };
 use tendon_ik::dataset::io::write_csv;
 use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input, write_atomic};
 use tendon_ik::report::figures::tracking_svg;
 
 use super::common::summary;
-use tendon_ik::kinematics::cc::CcIk;
 use tendon_ik::learn::model::IkModel;
 use tendon_ik::robot::{EFFECT_NAMES, Effects, RobotModel, RobotParams};
 
@@ -213,20 +212,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     }
     let res = match &learned {
         Some((m, map)) => track_learned(&model, m, *map, &reference, &cfg, &mut state, feedback),
-        None => {
-            let cc = CcIk::new(&model);
-            match feedback {
-                Some(fb) => track_on(
-                    &model,
-                    &cc,
-                    &reference,
-                    &cfg,
-                    &mut state,
-                    &mut PiFeedback::new(fb, cfg.dt_s),
-                ),
-                None => track_on(&model, &cc, &reference, &cfg, &mut state, &mut OpenLoop),
-            }
-        }
+        None => track_cc(&model, &reference, &cfg, &mut state, feedback),
     }
     .context("tracking run failed")?;
     let max_error_mm = res.max_error_mm();

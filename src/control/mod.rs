@@ -33,7 +33,8 @@ pub use named::{ShapeParams, TRAJECTORY_NAMES, Trajectory, default_period_s, pap
 pub use shapes::{FigureEight, Lines, Spiral};
 pub use tracking::{
     Controller, MAX_TRACKED_STEPS, OpenLoop, TRACKING_COLUMNS, TrackingConfig, TrackingResult,
-    track, track_learned, track_on, track_on_with_history, track_with, track_with_history,
+    track, track_cc, track_learned, track_on, track_on_with_history, track_with,
+    track_with_history,
 };
 pub use trajectory::{
     Circle, PAPER_ANGULAR_SPEED_RAD_PER_S, PAPER_CENTER_MM, PAPER_RADIUS_MM, Reference,

@@ -1,6 +1,7 @@
 //! Open-loop tracking: IK feedforward on the servos, P control on the stage.
 
 use crate::kinematics::cc;
+use crate::kinematics::cc::CcIk;
 use crate::learn::Regressor;
 use crate::learn::model::{History, IkModel, MAX_IO, MAX_LAG};
 use crate::robot::{RobotModel, RobotState, ServoCommand, SimError, step};
@@ -277,6 +278,30 @@ pub fn track_learned(
             track_on_with_history(robot, ik, history, reference, cfg, state, &mut pi)
         }
         None => track_on_with_history(robot, ik, history, reference, cfg, state, &mut OpenLoop),
+    }
+}
+
+/// Tracking with the constant-curvature IK ([`CcIk`]), as `track` without a
+/// model runs it: open loop, or with `feedback` the PI loop (checked by
+/// [`FeedbackConfig::check`]). `state` is left as the run leaves the robot.
+pub fn track_cc(
+    robot: &RobotModel,
+    reference: &dyn Reference,
+    cfg: &TrackingConfig,
+    state: &mut RobotState,
+    feedback: Option<FeedbackConfig>,
+) -> Result<TrackingResult, SimError> {
+    let cc = CcIk::new(robot);
+    match feedback {
+        Some(fb) => track_on(
+            robot,
+            &cc,
+            reference,
+            cfg,
+            state,
+            &mut PiFeedback::new(fb, cfg.dt_s),
+        ),
+        None => track_on(robot, &cc, reference, cfg, state, &mut OpenLoop),
     }
 }
 

@@ -155,9 +155,13 @@ pub enum HistoryError {
     #[error("row {row}: t_s = {t_s} is not a finite number")]
     NonFiniteTime { row: usize, t_s: f64 },
     #[error(
-        "{rows} rows leave no row with a previous row in its segment: history needs at least two rows in time order"
+        "{rows} rows in {segments} segment(s) leave no row with a row {lag} before it in its segment: history with lag {lag} needs a segment of more than {lag} rows in time order"
     )]
-    NoHistoryRows { rows: usize },
+    NoHistoryRows {
+        rows: usize,
+        segments: usize,
+        lag: usize,
+    },
 }
 
 /// The rows kept by [`History::derive`] and their history inputs.
@@ -405,7 +409,11 @@ impl History {
             }
         }
         if rows.is_empty() {
-            return Err(HistoryError::NoHistoryRows { rows: n });
+            return Err(HistoryError::NoHistoryRows {
+                rows: n,
+                segments,
+                lag: self.lag,
+            });
         }
         let values = RowMatrix::from_vec(rows.len(), width, values).expect("rows built to width");
         Ok(Derived {
@@ -668,7 +676,23 @@ mod tests {
         );
         let one = m(1, 3, |_, _| 0.0);
         let e = h.derive(&[0.0], &one, &m(1, 2, |_, _| 0.0)).unwrap_err();
-        assert!(matches!(e, HistoryError::NoHistoryRows { rows: 1 }), "{e}");
+        assert!(
+            matches!(e, HistoryError::NoHistoryRows { rows: 1, .. }),
+            "{e}"
+        );
+        // A lag past every segment names the lag.
+        let long = History { lag: 5, ..h };
+        let e = long
+            .derive(
+                &[0.0, 1.0, 2.0, 3.0],
+                &m(4, 3, |i, j| (i + j) as f64),
+                &m(4, 2, |_, _| 0.0),
+            )
+            .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "4 rows in 1 segment(s) leave no row with a row 5 before it in its segment: history with lag 5 needs a segment of more than 5 rows in time order"
+        );
     }
 
     #[test]
