@@ -267,6 +267,24 @@ fn a_good_file_tracks_one_row_per_step_and_is_never_overwritten() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("RMSE"));
 }
 
+/// `track --json` of `model` on `trajectory` for one lap, `extra` flags after.
+fn one_lap_json(model: &Path, trajectory: &str, extra: &[&str]) -> serde_json::Value {
+    success_json(
+        bin()
+            .args([
+                "track",
+                "--json",
+                "--laps",
+                "1",
+                "--trajectory",
+                trajectory,
+                "--model",
+            ])
+            .arg(model)
+            .args(extra),
+    )
+}
+
 /// `data` with the tip renamed px, py, pz and the servos servo_a, servo_b
 /// (the rest of the header and every row as they were), as `dir/r.csv`.
 fn renamed_copy(dir: &Path, data: &Path) -> std::path::PathBuf {
@@ -309,22 +327,7 @@ fn renamed_model_tracks_the_same_with_a_mapping_and_is_refused_without() {
     )
     .assert()
     .success();
-    let run = |model: &Path, extra: &[&str]| {
-        success_json(
-            bin()
-                .args([
-                    "track",
-                    "--json",
-                    "--laps",
-                    "1",
-                    "--trajectory",
-                    "figure-eight",
-                    "--model",
-                ])
-                .arg(model)
-                .args(extra),
-        )
-    };
+    let run = |model: &Path, extra: &[&str]| one_lap_json(model, "figure-eight", extra);
     let a = run(&orig, &[]);
     let b = run(
         &other,
@@ -556,22 +559,7 @@ fn a_renamed_history_model_tracks_the_same_with_a_mapping() {
     )
     .assert()
     .success();
-    let run = |model: &Path, extra: &[&str]| {
-        success_json(
-            bin()
-                .args([
-                    "track",
-                    "--json",
-                    "--laps",
-                    "1",
-                    "--trajectory",
-                    "lines",
-                    "--model",
-                ])
-                .arg(model)
-                .args(extra),
-        )
-    };
+    let run = |model: &Path, extra: &[&str]| one_lap_json(model, "lines", extra);
     let map = [
         "--tip-columns",
         "px,py,pz",
