@@ -63,6 +63,18 @@ pub fn denoise<'py>(
     }
     let data = RowMatrix::from_vec(n, k, v.iter().copied().collect())
         .expect("an array's rows times columns is its length");
+    // A NaN would be smoothed into its window's neighbours, or kept as it is
+    // in a short segment: refused, as `train` refuses it in a CSV.
+    for (i, row) in data.rows().enumerate() {
+        if let Some(j) = row.iter().position(|x| !x.is_finite()) {
+            return Err(PyValueError::new_err(format!(
+                "denoise: row {}, column '{}' is {}: expected a finite number",
+                i + 1,
+                names[j],
+                row[j]
+            )));
+        }
+    }
     let segments = match (segments, labels) {
         ("protocol", None) => Segments::Protocol,
         ("whole", None) => Segments::Whole,

@@ -76,3 +76,15 @@ def test_protocol_segments_need_collects_columns(data):
     with pytest.raises(ValueError, match=r"no column 'right', 'left', 'insertion_mm' \(segments='protocol' needs"):
         tendon_ik.denoise(tip_only)
     assert set(tendon_ik.denoise(tip_only, segments="whole")) == set(TIP)
+
+
+def test_a_value_that_is_not_finite_is_refused_not_smoothed(data):
+    """A NaN in the tip was passed on: spread over its window, or kept in a
+    segment shorter than the window."""
+    bad = dict(data, x_mm=data["x_mm"].copy())
+    bad["x_mm"][10] = np.nan
+    with pytest.raises(ValueError, match=r"denoise: row 11, column 'x_mm' is NaN: expected a finite number"):
+        tendon_ik.denoise(bad)
+    bad["x_mm"][10] = np.inf
+    with pytest.raises(ValueError, match=r"row 11, column 'x_mm' is inf"):
+        tendon_ik.denoise(bad, segments="whole")
