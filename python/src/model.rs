@@ -527,6 +527,18 @@ impl Model {
             )));
         }
         let (x, y) = (matrix(&x), matrix(&y));
+        for (what, m) in [("X", &x), ("y", &y)] {
+            for (i, row) in m.rows().enumerate() {
+                if let Some(j) = row.iter().position(|v| !v.is_finite()) {
+                    return Err(PyValueError::new_err(format!(
+                        "history_queries: {what} row {}, column {} is {}: expected a finite number",
+                        i + 1,
+                        j + 1,
+                        row[j]
+                    )));
+                }
+            }
+        }
         let history = model.history();
         if history.is_none() {
             let rows: Vec<usize> = (0..nx).collect();

@@ -189,3 +189,13 @@ def test_predict_path_runs_free_as_the_cli_predicts_a_file(cli, both_ways, tmp_p
     assert np.array_equal(static.predict_path(X[:50]), static.predict(X[:50]))
     with pytest.raises(ValueError, match=r"path has 8 values per row, the model's tip has 3 \(x_mm, y_mm, z_mm\)"):
         est.predict_path(Q)
+
+
+def test_history_queries_refuse_values_that_are_not_finite(xy):
+    """A NaN tip became a NaN direction in the queries handed back."""
+    X, Y = xy
+    est = tendon_ik.KNN(2, history="direction").fit(X, Y)
+    bad = X.copy()
+    bad[4, 1] = np.nan
+    with pytest.raises(ValueError, match=r"history_queries: X row 5, column 2 is NaN: expected a finite number"):
+        est.history_queries(bad, Y)
