@@ -1,5 +1,5 @@
 //! Exact k-nearest-neighbour search over a fixed set of points, allocation-free
-//! per query: a k-d tree ([`kdtree`]) for 1 to [`MAX_TREE_DIM`] dimensions, a
+//! per query: a k-d tree (`kdtree`) for 1 to [`MAX_TREE_DIM`] dimensions, a
 //! linear scan beyond that, and the linear scan kept public as the oracle.
 //! Shared by the KNN regressor, LWR and the novelty scores (distance to the
 //! nearest training input).

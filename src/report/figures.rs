@@ -32,7 +32,7 @@ fn clip_limit(sorted: &[f64]) -> Option<f64> {
 }
 
 /// The two panels of one output's errors: every sample on an axis clipped at
-/// [`clip_limit`] with the clipped ones drawn as triangles at its top edge and
+/// `clip_limit` with the clipped ones drawn as triangles at its top edge and
 /// counted in the legend, and the empirical distribution of the errors on a
 /// log axis, so both the bulk and the tail can be read, with the median and
 /// the 95th percentile marked.

@@ -65,7 +65,7 @@ impl Learner for LwrValidParams {
     type Error = LwrError;
 
     /// Stores the rows and builds the tree. `inputs` is `n x d_in`, `outputs`
-    /// is `n x d_out`, both at most [`MAX_WIDTH`] wide; needs `n >= k` and
+    /// is `n x d_out`, both at most `MAX_WIDTH` wide; needs `n >= k` and
     /// finite values.
     fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Lwr, LwrError> {
         check_paired(inputs, outputs)?;

@@ -68,7 +68,7 @@ fn block_of_rows(n_rows: usize) -> (usize, Vec<usize>) {
 }
 
 /// `folds` splits of `0..n_rows` for blocked k-fold cross-validation: the
-/// rows, in their order, are cut into [`BLOCKS`] contiguous blocks (one per
+/// rows, in their order, are cut into `BLOCKS` contiguous blocks (one per
 /// row when there are fewer rows), and block `b` validates in fold
 /// `b % folds`, so each fold's validation rows are a few stretches spread
 /// over the recording. Every row is validated exactly once; each split

@@ -121,7 +121,7 @@ const LN_GROUPS: usize = 32;
 /// valid rows of their log-sum-exp (`-inf` if any row is all `-inf`).
 ///
 /// Written over `[f64; LANES]` groups so it vectorises, with the branch-free
-/// [`crate::simd::exp`]; callers compile it for the CPU's vector unit.
+/// `simd::exp`; callers compile it for the CPU's vector unit.
 #[inline(always)]
 pub fn normalise_log_weight_columns(
     values: &mut [f64],
