@@ -270,6 +270,20 @@ fn the_study_writes_its_table_targets_and_figures() {
     );
     let n_traj = v["trajectories"].as_array().unwrap().len();
     for r in v["rows"].as_array().unwrap() {
+        // Every history-aware model, GMR's included (its k-means start
+        // depends on the scale of the history), chose its weight among
+        // several on the held-out rows.
+        if r["history"] != "none" {
+            let mut weights: Vec<f64> = r["validation"]["tried"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|c| c["weight"].as_f64().unwrap())
+                .collect();
+            weights.sort_by(f64::total_cmp);
+            weights.dedup();
+            assert!(weights.len() >= 3, "{}: {weights:?}", r["learner"]);
+        }
         for metric in ["rmse_true_mm", "rmse_reading_mm"] {
             let e = r[metric].as_array().unwrap();
             assert_eq!(e.len(), n_traj, "{metric}");

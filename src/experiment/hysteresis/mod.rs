@@ -91,9 +91,10 @@ pub struct StudyConfig {
     /// history whose weight is not 1 keeps it; else the weight is chosen
     /// from [`weights`](Self::weights).
     pub histories: Vec<History>,
-    /// The candidate history weights ([`History::weight`]) of KNN and ELM;
-    /// GMR fits a Gaussian mixture, whose likelihood does not change with
-    /// the scale of an input, so it takes weight 1.
+    /// The candidate history weights ([`History::weight`]) of every
+    /// learner. GMR's too: a Gaussian mixture's likelihood does not change
+    /// with the scale of an input, but its k-means start does, and EM ends
+    /// in the optimum its start leads to.
     pub weights: Vec<f64>,
     pub trajectories: Vec<StudyTrajectory>,
     pub tracking: TrackingConfig,
@@ -477,7 +478,7 @@ fn fit(
         source: Box::new(source),
     };
     let fixed = [history.weight];
-    let weights = if history.weight != 1.0 || kind == ModelKind::Gmr {
+    let weights = if history.weight != 1.0 {
         &fixed[..]
     } else {
         weights
