@@ -16,7 +16,7 @@ use tendon_ik::learn::select::ModelKind;
 use tendon_ik::matrix::RowMatrix;
 use tendon_ik::workflow::{RowsConfig, SearchOptions, Silent, WorkflowError, run_free, train_rows};
 
-use crate::errors::py_err;
+use crate::errors::{history as history_err, py_err, query_row, training_rows};
 
 /// A fitted model: the learner, its column names and scalers, as in the
 /// model file `tendon-ik train` writes.
@@ -285,7 +285,7 @@ impl Model {
                     &Silent,
                 )
             })
-            .map_err(py_err)?;
+            .map_err(|e| training_rows(e, &input_columns, &output_columns))?;
         let report = serde_json::to_string(&fit.report).map_err(py_err)?;
         Ok(Self {
             inner: fit.model,
@@ -350,13 +350,24 @@ impl Model {
             // SAFETY: `out` was created just above and no other reference to
             // its buffer exists yet, in Python or in Rust.
             let slice = unsafe { out.as_slice_mut() }.expect("a new array is contiguous");
-            self.inner.predict_clamped(&q[..d], slice).map_err(py_err)?;
+            self.inner
+                .predict_clamped(&q[..d], slice)
+                .map_err(|e| query_row(0, &e))?;
             return Ok(out);
         }
         let xm = matrix(&x);
-        let (out, _) = py
-            .detach(|| self.inner.predict_batch(&xm))
-            .map_err(py_err)?;
+        let model = &self.inner;
+        let (out, _) = py.detach(|| {
+            model.predict_batch(&xm).map_err(|batch| {
+                // The batch runs in parallel: only after a failure are the
+                // rows walked in order to name the first failing one.
+                let mut o = [0.0; MAX_IO];
+                xm.rows()
+                    .enumerate()
+                    .find_map(|(i, q)| model.predict_clamped(q, &mut o[..m]).err().map(|e| (i, e)))
+                    .map_or_else(|| py_err(batch), |(i, e)| query_row(i, &e))
+            })
+        })?;
         Ok(array2(py, n, m, out.into_vec()))
     }
 
@@ -386,9 +397,7 @@ impl Model {
                     model.predict(q, out).map(|_| ()).map_err(|e| (i, e))
                 })
             })
-            .map_err(|(i, e)| {
-                PyValueError::new_err(format!("row {}: {}", i + 1, tendon_ik::message::chain(&e)))
-            })?;
+            .map_err(|(i, e)| query_row(i, &e))?;
         Ok(array2(py, n, m, out.into_vec()))
     }
 
@@ -428,9 +437,7 @@ impl Model {
                 }
                 Ok(Some(out))
             })
-            .map_err(|(i, e)| {
-                PyValueError::new_err(format!("row {}: {}", i + 1, tendon_ik::message::chain(&e)))
-            })?;
+            .map_err(|(i, e)| query_row(i, &e))?;
         Ok(std.map(|s| array2(py, n, m, s)))
     }
 
@@ -463,9 +470,7 @@ impl Model {
                 }
                 Ok((kind, values))
             })
-            .map_err(|(i, e)| {
-                PyValueError::new_err(format!("row {}: {}", i + 1, tendon_ik::message::chain(&e)))
-            })?;
+            .map_err(|(i, e)| query_row(i, &e))?;
         Ok((kind, PyArray1::from_vec(py, values)))
     }
 
@@ -527,14 +532,13 @@ impl Model {
             )));
         }
         let (x, y) = (matrix(&x), matrix(&y));
-        for (what, m) in [("X", &x), ("y", &y)] {
+        let names = [model.input_columns(), model.output_columns()];
+        for ((what, m), names) in [("X", &x), ("y", &y)].into_iter().zip(names) {
             for (i, row) in m.rows().enumerate() {
                 if let Some(j) = row.iter().position(|v| !v.is_finite()) {
                     return Err(PyValueError::new_err(format!(
-                        "history_queries: {what} row {}, column {} is {}: expected a finite number",
-                        i + 1,
-                        j + 1,
-                        row[j]
+                        "history_queries: {what}[{i}, {j}] ('{}') is {}: expected a finite number",
+                        names[j], row[j]
                     )));
                 }
             }
@@ -547,7 +551,7 @@ impl Model {
                 array2(py, nx, dx, x.into_vec()),
             ));
         }
-        let d = history.derive(&t, &x, &y).map_err(py_err)?;
+        let d = history.derive(&t, &x, &y).map_err(|e| history_err(&e))?;
         let q = d.widen(&x);
         let (n, w) = (q.n_rows(), q.n_cols());
         Ok((

@@ -68,10 +68,8 @@ pub fn denoise<'py>(
     for (i, row) in data.rows().enumerate() {
         if let Some(j) = row.iter().position(|x| !x.is_finite()) {
             return Err(PyValueError::new_err(format!(
-                "denoise: row {}, column '{}' is {}: expected a finite number",
-                i + 1,
-                names[j],
-                row[j]
+                "denoise: data['{}'][{i}] is {}: expected a finite number",
+                names[j], row[j]
             )));
         }
     }

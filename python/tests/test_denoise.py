@@ -83,8 +83,8 @@ def test_a_value_that_is_not_finite_is_refused_not_smoothed(data):
     segment shorter than the window."""
     bad = dict(data, x_mm=data["x_mm"].copy())
     bad["x_mm"][10] = np.nan
-    with pytest.raises(ValueError, match=r"denoise: row 11, column 'x_mm' is NaN: expected a finite number"):
+    with pytest.raises(ValueError, match=r"^denoise: data\['x_mm'\]\[10\] is NaN: expected a finite number$"):
         tendon_ik.denoise(bad)
     bad["x_mm"][10] = np.inf
-    with pytest.raises(ValueError, match=r"row 11, column 'x_mm' is inf"):
+    with pytest.raises(ValueError, match=r"data\['x_mm'\]\[10\] is inf"):
         tendon_ik.denoise(bad, segments="whole")

@@ -112,7 +112,7 @@ def test_history_refusals_name_what_is_wrong(xy):
         tendon_ik.KNN(2).fit(X, Y, t_s=t)
     backwards = t.copy()
     backwards[10] = backwards[9]
-    with pytest.raises(ValueError, match=r"row 11: t_s = 9 is not after the previous row's 9"):
+    with pytest.raises(ValueError, match=r"^t_s\[10\] = 9 is not after t_s\[9\] = 9: history inputs need rows in time order$"):
         tendon_ik.KNN(2, history="direction").fit(X, Y, t_s=backwards)
     with pytest.raises(ValueError, match=r"t_s has 10 values but the inputs have \d+ rows"):
         tendon_ik.KNN(2, history="direction").fit(X, Y, t_s=t[:10])
@@ -197,5 +197,5 @@ def test_history_queries_refuse_values_that_are_not_finite(xy):
     est = tendon_ik.KNN(2, history="direction").fit(X, Y)
     bad = X.copy()
     bad[4, 1] = np.nan
-    with pytest.raises(ValueError, match=r"history_queries: X row 5, column 2 is NaN: expected a finite number"):
+    with pytest.raises(ValueError, match=r"^history_queries: X\[4, 1\] \('y_mm'\) is NaN: expected a finite number$"):
         est.history_queries(bad, Y)

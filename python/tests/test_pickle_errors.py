@@ -30,13 +30,13 @@ def test_unfitted_pickles_and_refuses_to_predict(xy):
 def test_bad_training_rows_name_the_row_and_column(xy):
     X, Y = xy[0].copy(), xy[1]
     X[4, 1] = np.nan
-    with pytest.raises(ValueError, match=r"^inputs row 5, column 'y_mm' is NaN: expected a finite number$"):
+    with pytest.raises(ValueError, match=r"^X\[4, 1\] \('y_mm'\) is NaN: expected a finite number$"):
         tendon_ik.KNN(2).fit(X, Y)
     with pytest.raises(ValueError, match="X has 3 rows but y has"):
         tendon_ik.KNN(2).fit(X[:3], Y)
     with pytest.raises(ValueError, match="test-fraction 0.95 is outside"):
         tendon_ik.KNN(2, test_fraction=0.95).fit(xy[0], Y)
-    with pytest.raises(ValueError, match=r"^row 2 repeats row 1 exactly"):
+    with pytest.raises(ValueError, match=r"^row 1 of X and y repeats row 0 exactly in every value: a sample logged twice biases the fit; remove it or set dedup=True$"):
         tendon_ik.KNN(2).fit(np.vstack([xy[0][:1], xy[0][:3]]), np.vstack([Y[:1], Y[:3]]))
     with pytest.raises(ValueError, match="cannot fit knn|k"):
         tendon_ik.KNN(0).fit(xy[0], Y)
@@ -48,7 +48,7 @@ def test_bad_queries_are_refused(xy):
         est.predict(xy[0][:, :2])
     q = xy[0][:3].copy()
     q[2, 0] = np.inf
-    with pytest.raises(ValueError, match=r"query value 0 \('x_mm'\) is inf: expected a finite number"):
+    with pytest.raises(ValueError, match=r"^X\[2, 0\] \('x_mm'\) is inf: expected a finite number$"):
         est.predict(q)
     # KNN has a spread (its neighbours'); a single ELM has none.
     assert est.predict(xy[0][:3], return_std=True)[1].shape == (3, 2)
@@ -102,3 +102,33 @@ def test_every_layout_of_a_query_predicts_the_bits_of_the_fast_path(xy, cls, val
     for bad in (np.ascontiguousarray(X[:3, :2]), X[:3, :2].tolist()):
         with pytest.raises(ValueError, match="X has 2 features, but .* is expecting 3 features"):
             est.predict(bad)
+
+
+def test_errors_name_values_by_their_numpy_index(xy):
+    """Python counts from 0: an error named X's rows from 1 ("inputs row
+    5" for X[4]), and a batch prediction named no row at all, while the
+    same messages counted a query's values from 0."""
+    X, Y = xy[0].copy(), xy[1].copy()
+    Y[6, 1] = np.inf
+    with pytest.raises(ValueError, match=r"^y\[6, 1\] \('left'\) is inf: expected a finite number$"):
+        tendon_ik.KNN(2).fit(X, Y)
+    X[3, 2] = 1e308
+    with pytest.raises(ValueError, match=r"^X\[3, 2\] \('z_mm'\) is 1e308: beyond"):
+        tendon_ik.KNN(2).fit(X, xy[1])
+    est = tendon_ik.KNN(2).fit(*xy)
+    q = xy[0][:20].copy()
+    q[13, 2] = np.nan
+    for call in (est.predict, lambda a: est.predict(a, return_std=True), est.novelty):
+        with pytest.raises(ValueError, match=r"^X\[13, 2\] \('z_mm'\) is NaN: expected a finite number$"):
+            call(q)
+    far = xy[0][:20].copy()
+    far[11, 0] = 1e200
+    with pytest.raises(ValueError, match=r"^X\[11, 0\] \('x_mm'\) is 1e200: .* half-ranges of the training inputs"):
+        est.predict(far)
+    hist = tendon_ik.KNN(2, history="direction").fit(*xy)
+    with pytest.raises(ValueError, match=r"^X\[13, 2\] \('z_mm'\) is NaN: expected a finite number$"):
+        hist.predict_path(q)
+    t = np.arange(len(xy[0]), dtype=float)
+    t[8] = np.nan
+    with pytest.raises(ValueError, match=r"^t_s\[8\] = NaN is not a finite number$"):
+        tendon_ik.KNN(2, history="direction").fit(*xy, t)
