@@ -7,8 +7,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use tendon_ik::control::{
-    ColumnMap, FeedbackConfig, Reference, Sampled, ShapeParams, TrackingConfig, Trajectory,
-    check_robot_columns, track_cc, track_learned,
+    ColumnMap, FeedbackConfig, Reference, Sampled, ShapeParams, TRAJECTORY_COLUMNS, TrackingConfig,
+    Trajectory, TrajectoryError, check_robot_columns, track_cc, track_learned,
 };
 use tendon_ik::dataset::Table;
 use tendon_ik::dataset::collect::{CollectParams, collect_with};
@@ -212,7 +212,9 @@ pub fn track<'py>(
                 .into_iter()
                 .map(|r| [r[0], r[1], r[2], r[3]])
                 .collect();
-            Trajectory::File(Sampled::from_rows("trajectory".into(), &rows).map_err(py_err)?)
+            Trajectory::File(
+                Sampled::from_rows("trajectory".into(), &rows).map_err(trajectory_array_error)?,
+            )
         }
         (name, None) => {
             let name = name.unwrap_or("circle");
@@ -346,4 +348,34 @@ pub fn reproduce<'py>(
         let json = serde_json::to_string(&r.table).map_err(py_err)?;
         Ok((json, table1_markdown(&r.table)))
     })
+}
+
+/// A refusal of the trajectory array's rows, by numpy index (the library
+/// names the row a spreadsheet would give it: index 0 is row 2).
+fn trajectory_array_error(e: TrajectoryError) -> PyErr {
+    match &e {
+        TrajectoryError::NonFinite {
+            row, column, value, ..
+        } => {
+            let j = TRAJECTORY_COLUMNS
+                .iter()
+                .position(|c| c == column)
+                .unwrap_or_default();
+            PyValueError::new_err(format!(
+                "trajectory[{}, {j}] ('{column}') is {value}: expected a finite number",
+                row - 2
+            ))
+        }
+        TrajectoryError::OutOfOrder {
+            row,
+            t_s,
+            previous_t_s,
+            ..
+        } => PyValueError::new_err(format!(
+            "trajectory[{}, 0] ('t_s') = {t_s} is not after trajectory[{}, 0] = {previous_t_s}: rows must be in increasing time",
+            row - 2,
+            row - 3
+        )),
+        _ => py_err(e),
+    }
 }

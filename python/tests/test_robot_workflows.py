@@ -193,3 +193,17 @@ def test_collect_takes_the_protocols_own_sample_count_and_refuses_bad_ones():
         tendon_ik.collect(protocol="bidirectional", speeds=[50.0], samples=100)
     with pytest.raises(ValueError, match=r"^collect: speeds\[1\] = 'fast' \(str\): expected a number$"):
         tendon_ik.collect(protocol="babble", speeds=[1.0, "fast"])
+
+
+def test_a_trajectory_array_names_its_bad_values_by_index():
+    """A NaN point was tracked, and the run failed on "the model's commands
+    are not finite"; a time out of order was "trajectory file trajectory,
+    row 8" for trajectory[6]."""
+    rows = np.c_[np.arange(10) * 0.05, np.full(10, 40.0), np.zeros(10), np.zeros(10)]
+    rows[4, 2] = np.nan
+    with pytest.raises(ValueError, match=r"^trajectory\[4, 2\] \('y_mm'\) is NaN: expected a finite number$"):
+        tendon_ik.track(None, rows)
+    rows[4, 2] = 0.0
+    rows[6, 0] = rows[5, 0]
+    with pytest.raises(ValueError, match=r"^trajectory\[6, 0\] \('t_s'\) = 0.25 is not after trajectory\[5, 0\] = 0.25: rows must be in increasing time$"):
+        tendon_ik.track(None, rows)

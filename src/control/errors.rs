@@ -34,6 +34,14 @@ pub enum TrajectoryError {
         t_s: f64,
         previous_t_s: f64,
     },
+    /// Rows given in memory, which no CSV reader has checked.
+    #[error("trajectory file {file}, row {row}, column {column}: {value} is not a finite number")]
+    NonFinite {
+        file: String,
+        row: usize,
+        column: &'static str,
+        value: f64,
+    },
     #[error(
         "trajectory file {file}: {rows} data rows; expected at least 2 (a start and an end time)"
     )]

@@ -55,7 +55,9 @@ impl Sampled {
         Self::from_rows(file, &rows)
     }
 
-    /// Builds from rows `[t_s, x_mm, y_mm, z_mm]` (finite), as read from `source`.
+    /// Builds from rows `[t_s, x_mm, y_mm, z_mm]`, as read from `source`;
+    /// a value that is not finite is refused as the CSV reader refuses it,
+    /// with the row a spreadsheet would give it (data row 0 is row 2).
     pub fn from_rows(source: String, rows: &[[f64; 4]]) -> Result<Self, TrajectoryError> {
         if rows.len() < 2 {
             return Err(TrajectoryError::TooShort {
@@ -63,9 +65,18 @@ impl Sampled {
                 rows: rows.len(),
             });
         }
+        for (i, r) in rows.iter().enumerate() {
+            if let Some(j) = r.iter().position(|v| !v.is_finite()) {
+                return Err(TrajectoryError::NonFinite {
+                    file: source,
+                    row: i + 2,
+                    column: TRAJECTORY_COLUMNS[j],
+                    value: r[j],
+                });
+            }
+        }
         for (i, w) in rows.windows(2).enumerate() {
-            // Not `<=`: a NaN from a caller must be refused too.
-            if w[1][0].partial_cmp(&w[0][0]) != Some(std::cmp::Ordering::Greater) {
+            if w[1][0] <= w[0][0] {
                 return Err(TrajectoryError::OutOfOrder {
                     file: source,
                     // Data row i + 1 (0-based) is spreadsheet row i + 3.
@@ -145,5 +156,34 @@ mod tests {
             "{msg}"
         );
         assert!(Sampled::from_rows("f".into(), &[[0.0; 4]]).is_err());
+    }
+
+    /// A caller's rows (Python's array) reach here unread by the CSV
+    /// reader, which refuses a NaN: a NaN point was tracked, and the run
+    /// then failed on the model's commands, naming neither row nor column.
+    #[test]
+    fn values_that_are_not_finite_are_refused_naming_the_row_and_column() {
+        let mut rows = [
+            [0.0, 40.0, 0.0, 0.0],
+            [1.0, 40.0, 5.0, 0.0],
+            [2.0, 40.0, 0.0, 0.0],
+        ];
+        for (j, column) in TRAJECTORY_COLUMNS.iter().enumerate().skip(1) {
+            rows[1][j] = f64::NAN;
+            let e = Sampled::from_rows("f.csv".into(), &rows).unwrap_err();
+            assert!(
+                matches!(&e, TrajectoryError::NonFinite { row: 3, column: c, .. } if c == column),
+                "{e:?}"
+            );
+            assert_eq!(
+                e.to_string(),
+                format!(
+                    "trajectory file f.csv, row 3, column {column}: NaN is not a finite number"
+                )
+            );
+            rows[1][j] = f64::INFINITY;
+            assert!(Sampled::from_rows("f.csv".into(), &rows).is_err());
+            rows[1][j] = 0.0;
+        }
     }
 }
