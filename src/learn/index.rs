@@ -438,6 +438,39 @@ mod tests {
         }
     }
 
+    /// The tree's halves split in parallel above a size: the leaf order, and
+    /// so every search, is the same on one thread as on several, on a size
+    /// whose halves split in parallel several levels down.
+    #[test]
+    fn the_build_is_the_same_on_one_thread_and_on_several() {
+        let n = 20_011;
+        let pts = RowMatrix::from_vec(
+            n,
+            3,
+            (0..3 * n)
+                .map(|i| ((i * 7919) % 10_007) as f64 / 97.0)
+                .collect(),
+        )
+        .unwrap();
+        let pool = |t| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(t)
+                .build()
+                .unwrap()
+        };
+        let build = |t| pool(t).install(|| NeighbourIndex::new(pts.clone()).unwrap());
+        let (one, two) = (build(1), build(2));
+        assert_eq!(one.leaf_rows[..], two.leaf_rows[..]);
+        let (mut a, mut b) = ([Neighbour::EMPTY; 5], [Neighbour::EMPTY; 5]);
+        for i in (0..n).step_by(997) {
+            let q = pts.row(i);
+            one.k_nearest_into(q, &mut a);
+            two.k_nearest_into(q, &mut b);
+            assert_eq!(a, b);
+            assert_tree_matches_scan(&two, q, 5);
+        }
+    }
+
     /// A matrix put in leaf order is read at a neighbour's slot where the
     /// original is read at its index, for the tree and for the scan.
     #[test]

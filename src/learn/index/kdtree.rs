@@ -99,32 +99,22 @@ impl<const D: usize> KdTree<D> {
             levels += 1;
         }
         let inner = (1usize << levels) - 1;
+        let mut found = Vec::with_capacity(inner);
+        split_subtree(&mut entries, 0, levels, &mut found);
         let mut splits = vec![Split { value: 0.0, dim: 0 }; inner];
-        // Breadth first: node `i` at depth `l` covers the range its parent
-        // gave it; splitting each range at its middle keeps all leaves at
-        // the same depth and each range's bounds computable on the way down.
+        for (node, split) in found {
+            splits[node] = split;
+        }
+        // Every leaf's range, in order: each range split at its middle.
         let mut ranges = vec![(0usize, n)];
-        let mut node = 0usize;
         for _ in 0..levels {
-            let mut next = Vec::with_capacity(ranges.len() * 2);
-            for &(start, end) in &ranges {
-                let mid = start + (end - start) / 2;
-                let slice = &mut entries[start..end];
-                let dim = widest_dimension(slice);
-                if mid > start {
-                    slice.select_nth_unstable_by(mid - start, |a, b| a.0[dim].total_cmp(&b.0[dim]));
-                }
-                // Every point left of `mid` is at most, every point from
-                // `mid` on at least, this value along `dim`.
-                splits[node] = Split {
-                    value: entries.get(mid).map_or(0.0, |e| e.0[dim]),
-                    dim: dim as u32,
-                };
-                node += 1;
-                next.push((start, mid));
-                next.push((mid, end));
-            }
-            ranges = next;
+            ranges = ranges
+                .iter()
+                .flat_map(|&(start, end)| {
+                    let mid = start + (end - start) / 2;
+                    [(start, mid), (mid, end)]
+                })
+                .collect();
         }
         let boxes = ranges
             .iter()
@@ -299,6 +289,55 @@ impl<const D: usize> Search<'_, D> {
 
 /// Points sampled per range to choose its split dimension.
 const SPREAD_SAMPLE: usize = 128;
+
+/// Ranges of at least this many points split their two halves in
+/// parallel: below, a task costs more than the half it would take over.
+const PARALLEL_SPLIT: usize = 4096;
+
+/// Splits `entries`, node `node`'s range, at its middle along its widest
+/// dimension, then each half as the node's children, down `levels` more
+/// levels, pushing each inner node's split beside its heap index. The
+/// halves are disjoint, so splitting them in parallel gives the points
+/// the same order, and the tree the same splits, as in sequence: splitting
+/// each range at its middle keeps all leaves at the same depth.
+fn split_subtree<const D: usize>(
+    entries: &mut [([f64; D], u32)],
+    node: usize,
+    levels: u32,
+    found: &mut Vec<(usize, Split)>,
+) {
+    if levels == 0 {
+        return;
+    }
+    let mid = entries.len() / 2;
+    let dim = widest_dimension(entries);
+    if mid > 0 {
+        entries.select_nth_unstable_by(mid, |a, b| a.0[dim].total_cmp(&b.0[dim]));
+    }
+    // Every point left of `mid` is at most, every point from `mid` on at
+    // least, this value along `dim`.
+    found.push((
+        node,
+        Split {
+            value: entries.get(mid).map_or(0.0, |e| e.0[dim]),
+            dim: dim as u32,
+        },
+    ));
+    let big = entries.len() >= PARALLEL_SPLIT;
+    let (left, right) = entries.split_at_mut(mid);
+    let (l, r) = (2 * node + 1, 2 * node + 2);
+    if big {
+        let mut right_found = Vec::new();
+        rayon::join(
+            || split_subtree(left, l, levels - 1, found),
+            || split_subtree(right, r, levels - 1, &mut right_found),
+        );
+        found.append(&mut right_found);
+    } else {
+        split_subtree(left, l, levels - 1, found);
+        split_subtree(right, r, levels - 1, found);
+    }
+}
 
 /// The dimension along which `entries` spread most (the first of equals),
 /// judged on at most [`SPREAD_SAMPLE`] of them evenly spaced in the range:
