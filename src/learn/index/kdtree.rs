@@ -323,7 +323,9 @@ fn split_subtree<const D: usize>(
             dim: dim as u32,
         },
     ));
-    let big = entries.len() >= PARALLEL_SPLIT;
+    // On a pool of one thread a join only hands the work to that thread and
+    // back: from outside the pool it wakes the sleeping worker every fit.
+    let big = entries.len() >= PARALLEL_SPLIT && rayon::current_num_threads() > 1;
     let (left, right) = entries.split_at_mut(mid);
     let (l, r) = (2 * node + 1, 2 * node + 2);
     if big {
