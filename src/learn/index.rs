@@ -107,10 +107,14 @@ macro_rules! trees {
             /// The tree, the points in its leaf order and that order (the
             /// given order for the linear fallback), the search's arrays
             /// packed into one region ([`huge`]).
-            fn build(points: &RowMatrix, leaf_size: usize) -> (Tree, Huge<f64>, Huge<u32>) {
+            fn build(
+                points: &RowMatrix,
+                leaf_size: usize,
+                pool: bool,
+            ) -> (Tree, Huge<f64>, Huge<u32>) {
                 match points.n_cols() {
                     $($dim => {
-                        let b = KdTree::<$dim>::build(points.rows(), leaf_size);
+                        let b = KdTree::<$dim>::build(points.rows(), leaf_size, pool);
                         let (p, r, s, x) = huge::pack4_gathered(
                             points.as_slice(),
                             $dim,
@@ -266,9 +270,17 @@ impl<'a> Best<'a> {
 }
 
 impl NeighbourIndex {
-    /// Indexes the rows of `points` (`n x d`, finite, n >= 1, d >= 1).
+    /// Indexes the rows of `points` (`n x d`, finite, n >= 1, d >= 1) on the
+    /// calling thread: loading a model starts no threads.
     pub fn new(points: RowMatrix) -> Result<Self, IndexError> {
-        Self::with_leaf_size(points, LEAF_SIZE)
+        Self::build(points, LEAF_SIZE, false)
+    }
+
+    /// [`new`](Self::new), splitting the tree's large ranges on rayon's pool
+    /// as well (when it has more than one thread): a fit's index, where the
+    /// tree is the fit's whole cost. The index is the same either way.
+    pub fn on_pool(points: RowMatrix) -> Result<Self, IndexError> {
+        Self::build(points, LEAF_SIZE, true)
     }
 
     /// [`new`](Self::new) with at most `leaf_size` (>= 1) points per leaf of
@@ -276,6 +288,10 @@ impl NeighbourIndex {
     /// for every leaf size, only the time differs (the tests search deep
     /// trees of small data with it, the benches compare sizes).
     pub fn with_leaf_size(points: RowMatrix, leaf_size: usize) -> Result<Self, IndexError> {
+        Self::build(points, leaf_size, false)
+    }
+
+    fn build(points: RowMatrix, leaf_size: usize, pool: bool) -> Result<Self, IndexError> {
         if points.n_rows() == 0 {
             return Err(IndexError::Empty);
         }
@@ -286,7 +302,7 @@ impl NeighbourIndex {
             });
         }
         check_matrix("points", &points)?;
-        let (tree, leaf_points, leaf_rows) = Tree::build(&points, leaf_size.max(1));
+        let (tree, leaf_points, leaf_rows) = Tree::build(&points, leaf_size.max(1), pool);
         let mut row_slots = vec![0u32; leaf_rows.len()];
         for (slot, &row) in leaf_rows.iter().enumerate() {
             row_slots[row as usize] = slot as u32;
@@ -458,7 +474,7 @@ mod tests {
                 .build()
                 .unwrap()
         };
-        let build = |t| pool(t).install(|| NeighbourIndex::new(pts.clone()).unwrap());
+        let build = |t| pool(t).install(|| NeighbourIndex::on_pool(pts.clone()).unwrap());
         let (one, two) = (build(1), build(2));
         assert_eq!(one.leaf_rows[..], two.leaf_rows[..]);
         let (mut a, mut b) = ([Neighbour::EMPTY; 5], [Neighbour::EMPTY; 5]);

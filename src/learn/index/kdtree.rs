@@ -83,8 +83,13 @@ impl<const D: usize> KdTree<D> {
     }
 
     /// Builds the tree over `rows` (each `D` long, finite, at most `u32::MAX`
-    /// of them), with at most `leaf_size` (>= 1) points per leaf.
-    pub fn build<'a>(rows: impl ExactSizeIterator<Item = &'a [f64]>, leaf_size: usize) -> Built<D> {
+    /// of them), with at most `leaf_size` (>= 1) points per leaf; with
+    /// `pool`, large ranges split on rayon's pool too (the same tree).
+    pub fn build<'a>(
+        rows: impl ExactSizeIterator<Item = &'a [f64]>,
+        leaf_size: usize,
+        pool: bool,
+    ) -> Built<D> {
         let n = rows.len();
         let mut entries: Vec<([f64; D], u32)> = rows
             .enumerate()
@@ -100,7 +105,10 @@ impl<const D: usize> KdTree<D> {
         }
         let inner = (1usize << levels) - 1;
         let mut found = Vec::with_capacity(inner);
-        split_subtree(&mut entries, 0, levels, &mut found);
+        // Asked before any split: on a pool of one thread a join only hands
+        // the work to that thread and back (waking it, from outside the pool).
+        let pool = pool && rayon::current_num_threads() > 1;
+        split_subtree(&mut entries, 0, levels, pool, &mut found);
         let mut splits = vec![Split { value: 0.0, dim: 0 }; inner];
         for (node, split) in found {
             splits[node] = split;
@@ -304,6 +312,7 @@ fn split_subtree<const D: usize>(
     entries: &mut [([f64; D], u32)],
     node: usize,
     levels: u32,
+    pool: bool,
     found: &mut Vec<(usize, Split)>,
 ) {
     if levels == 0 {
@@ -323,21 +332,19 @@ fn split_subtree<const D: usize>(
             dim: dim as u32,
         },
     ));
-    // On a pool of one thread a join only hands the work to that thread and
-    // back: from outside the pool it wakes the sleeping worker every fit.
-    let big = entries.len() >= PARALLEL_SPLIT && rayon::current_num_threads() > 1;
+    let big = pool && entries.len() >= PARALLEL_SPLIT;
     let (left, right) = entries.split_at_mut(mid);
     let (l, r) = (2 * node + 1, 2 * node + 2);
     if big {
         let mut right_found = Vec::new();
         rayon::join(
-            || split_subtree(left, l, levels - 1, found),
-            || split_subtree(right, r, levels - 1, &mut right_found),
+            || split_subtree(left, l, levels - 1, pool, found),
+            || split_subtree(right, r, levels - 1, pool, &mut right_found),
         );
         found.append(&mut right_found);
     } else {
-        split_subtree(left, l, levels - 1, found);
-        split_subtree(right, r, levels - 1, found);
+        split_subtree(left, l, levels - 1, pool, found);
+        split_subtree(right, r, levels - 1, pool, found);
     }
 }
 

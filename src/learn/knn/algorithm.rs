@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use super::errors::KnnError;
 use super::hyperparams::{KnnParams, KnnValidParams, MAX_K, Weights};
 use crate::learn::data::{check_paired, check_width};
-use crate::learn::index::{Neighbour, NeighbourIndex, Search, with_neighbours};
+use crate::learn::index::{IndexError, Neighbour, NeighbourIndex, Search, with_neighbours};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -53,7 +53,9 @@ impl Serialize for Knn {
 impl TryFrom<KnnData> for Knn {
     type Error = KnnError;
     fn try_from(d: KnnData) -> Result<Self, KnnError> {
-        d.params.check()?.fit(&d.inputs, &d.outputs)
+        d.params
+            .check()?
+            .fit_with(&d.inputs, &d.outputs, NeighbourIndex::new)
     }
 }
 
@@ -61,9 +63,23 @@ impl Learner for KnnValidParams {
     type Model = Knn;
     type Error = KnnError;
 
-    /// Stores the rows and builds the tree. `inputs` is `n x d_in`, `outputs`
-    /// is `n x d_out`; needs `n >= k` and finite values.
+    /// Stores the rows and builds the tree, on rayon's pool as well
+    /// ([`NeighbourIndex::on_pool`]). `inputs` is `n x d_in`, `outputs` is
+    /// `n x d_out`; needs `n >= k` and finite values.
     fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Knn, KnnError> {
+        self.fit_with(inputs, outputs, NeighbourIndex::on_pool)
+    }
+}
+
+impl KnnValidParams {
+    /// [`Learner::fit`] with the tree built by `index`: loading a model
+    /// builds it on the calling thread and so starts no threads.
+    fn fit_with(
+        &self,
+        inputs: &RowMatrix,
+        outputs: &RowMatrix,
+        index: fn(RowMatrix) -> Result<NeighbourIndex, IndexError>,
+    ) -> Result<Knn, KnnError> {
         check_paired(inputs, outputs)?;
         if inputs.n_rows() < self.k() {
             return Err(KnnError::TooFewRows {
@@ -71,7 +87,7 @@ impl Learner for KnnValidParams {
                 n_rows: inputs.n_rows(),
             });
         }
-        let index = NeighbourIndex::new(inputs.clone())?;
+        let index = index(inputs.clone())?;
         Ok(Knn {
             params: *self,
             leaf_outputs: index.in_leaf_order(outputs),

@@ -7,7 +7,7 @@ use super::errors::LwrError;
 use super::hyperparams::{LwrParams, LwrValidParams, MAX_K};
 use super::local_fit::{LocalFit, MAX_WIDTH};
 use crate::learn::data::{check_paired, check_row};
-use crate::learn::index::{Neighbour, NeighbourIndex, Rows, Search, with_neighbours};
+use crate::learn::index::{IndexError, Neighbour, NeighbourIndex, Rows, Search, with_neighbours};
 use crate::learn::{Learner, Novelty, ParamGuard, Regressor};
 use crate::matrix::RowMatrix;
 
@@ -56,7 +56,9 @@ impl Serialize for Lwr {
 impl TryFrom<LwrData> for Lwr {
     type Error = LwrError;
     fn try_from(d: LwrData) -> Result<Self, LwrError> {
-        d.params.check()?.fit(&d.inputs, &d.outputs)
+        d.params
+            .check()?
+            .fit_with(&d.inputs, &d.outputs, NeighbourIndex::new)
     }
 }
 
@@ -64,10 +66,24 @@ impl Learner for LwrValidParams {
     type Model = Lwr;
     type Error = LwrError;
 
-    /// Stores the rows and builds the tree. `inputs` is `n x d_in`, `outputs`
-    /// is `n x d_out`, both at most `MAX_WIDTH` wide; needs `n >= k` and
+    /// Stores the rows and builds the tree, on rayon's pool as well
+    /// ([`NeighbourIndex::on_pool`]). `inputs` is `n x d_in`, `outputs` is
+    /// `n x d_out`, both at most `MAX_WIDTH` wide; needs `n >= k` and
     /// finite values.
     fn fit(&self, inputs: &RowMatrix, outputs: &RowMatrix) -> Result<Lwr, LwrError> {
+        self.fit_with(inputs, outputs, NeighbourIndex::on_pool)
+    }
+}
+
+impl LwrValidParams {
+    /// [`Learner::fit`] with the tree built by `index`: loading a model
+    /// builds it on the calling thread and so starts no threads.
+    fn fit_with(
+        &self,
+        inputs: &RowMatrix,
+        outputs: &RowMatrix,
+        index: fn(RowMatrix) -> Result<NeighbourIndex, IndexError>,
+    ) -> Result<Lwr, LwrError> {
         check_paired(inputs, outputs)?;
         for (what, m) in [("inputs", inputs), ("outputs", outputs)] {
             if m.n_cols() > MAX_WIDTH {
@@ -84,7 +100,7 @@ impl Learner for LwrValidParams {
                 n_rows: inputs.n_rows(),
             });
         }
-        let index = NeighbourIndex::new(inputs.clone())?;
+        let index = index(inputs.clone())?;
         Ok(Lwr {
             params: *self,
             leaf_outputs: index.in_leaf_order(outputs),
