@@ -576,6 +576,27 @@ fn evaluate_never_prints_a_non_finite_metric_with_success() {
     }
 }
 
+/// A tip far outside the training inputs fails the parallel batch, whose
+/// error names a query value, not a row; evaluate then finds the first
+/// refused row and names it as the CSV counts it.
+#[test]
+fn evaluate_names_the_csv_row_of_a_refused_query() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = synthetic(200);
+    let data = write(dir.path(), "d.csv", &text);
+    let model = dir.path().join("m.json");
+    train_cmd(&data, &model, &["--model", "knn", "--k", "2"])
+        .assert()
+        .success();
+    let bad = write(dir.path(), "far.csv", &set_cell(&text, 57, 0, "1e200"));
+    evaluate_cmd(&model, &bad, &[])
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("far.csv"))
+        .stderr(predicate::str::contains("row 57"))
+        .stderr(predicate::str::contains("'x_mm'"));
+}
+
 /// `--hidden 100000` aborted on an 80 GB allocation, `--hidden` of
 /// u64::MAX panicked on a capacity overflow, `--repeats 1000000000`
 /// allocated 16 GB: each is refused up front with the limit.

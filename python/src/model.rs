@@ -359,12 +359,8 @@ impl Model {
         let model = &self.inner;
         let (out, _) = py.detach(|| {
             model.predict_batch(&xm).map_err(|batch| {
-                // The batch runs in parallel: only after a failure are the
-                // rows walked in order to name the first failing one.
-                let mut o = [0.0; MAX_IO];
-                xm.rows()
-                    .enumerate()
-                    .find_map(|(i, q)| model.predict_clamped(q, &mut o[..m]).err().map(|e| (i, e)))
+                model
+                    .first_refused_row(&xm)
                     .map_or_else(|| py_err(batch), |(i, e)| query_row(i, &e))
             })
         })?;

@@ -80,19 +80,14 @@ fn predict_rows(
 ) -> Result<(RowMatrix, usize), WorkflowError> {
     match model.predict_batch(x) {
         Ok(r) => Ok(r),
-        Err(batch) => {
-            let mut out = vec![0.0; model.output_columns().len()];
-            for (i, row) in x.rows().enumerate() {
-                if let Err(source) = model.predict_clamped(row, &mut out) {
-                    return Err(WorkflowError::Predict {
-                        file: file.display().to_string(),
-                        row: file_row(i),
-                        source,
-                    });
-                }
-            }
-            Err(batch.into())
-        }
+        Err(batch) => match model.first_refused_row(x) {
+            Some((i, source)) => Err(WorkflowError::Predict {
+                file: file.display().to_string(),
+                row: file_row(i),
+                source,
+            }),
+            None => Err(batch.into()),
+        },
     }
 }
 

@@ -213,6 +213,19 @@ impl IkModel {
         let n_clamped = per_block.into_iter().sum::<Result<usize, ModelError>>()?;
         Ok((out, n_clamped))
     }
+
+    /// The first row of `inputs` (0-based) that a query refuses, and why:
+    /// what a caller names after [`predict_batch`](Self::predict_batch)
+    /// failed, since the batch runs in parallel and its error says which
+    /// value, not which row. Walks the rows one by one.
+    pub fn first_refused_row(&self, inputs: &RowMatrix) -> Option<(usize, ModelError)> {
+        let mut out = [0.0; MAX_IO];
+        let m = self.output_columns.len().min(MAX_IO);
+        inputs
+            .rows()
+            .enumerate()
+            .find_map(|(i, q)| self.predict_clamped(q, &mut out[..m]).err().map(|e| (i, e)))
+    }
 }
 
 /// A model drives the robot directly: raw tip in, raw clamped commands out.
