@@ -371,3 +371,87 @@ fn the_study_runs_the_learners_asked_for_and_refuses_others() {
         .stderr(predicate::str::contains("lwr is not in the study"));
     assert!(!dir.path().join("none").exists());
 }
+
+#[test]
+fn replicates_run_the_study_at_consecutive_seeds_and_judge_the_mean() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("rep");
+    let quick_knn = ["hysteresis-study", "--quick", "--json", "--learners", "knn"];
+    let v = success_json(
+        bin()
+            .args(quick_knn)
+            .args(["--seed", "4", "--replicates", "2", "--out"])
+            .arg(&out),
+    );
+    assert_eq!(v["seeds"], serde_json::json!([4, 5]), "{v}");
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let seeds = [4, 5].map(|s| read(&out.join(format!("seed-{s}")).join("hysteresis.json")));
+    // The first replicate is the study of its seed alone, to the bit.
+    let alone = success_json(
+        bin()
+            .args(quick_knn)
+            .args(["--seed", "4", "--out"])
+            .arg(dir.path().join("alone")),
+    );
+    assert_eq!(alone["rows"], seeds[0]["rows"]);
+    let f = |x: &serde_json::Value| x.as_f64().unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    // KNN x (static paper, static both-ways, two histories) x (open, closed).
+    assert_eq!(rows.len(), 8);
+    for (i, r) in rows.iter().enumerate() {
+        for metric in ["rmse_true_mm", "rmse_reading_mm"] {
+            for (j, m) in r[metric].as_array().unwrap().iter().enumerate() {
+                let each = seeds.each_ref().map(|s| f(&s["rows"][i][metric][j]));
+                assert!(
+                    (f(m) - (each[0] + each[1]) / 2.0).abs() < 1e-12,
+                    "{metric} {i} {j}"
+                );
+            }
+        }
+        assert_eq!(r["histories"][1], seeds[1]["rows"][i]["history"]);
+    }
+    let targets = v["targets"].as_array().unwrap();
+    assert_eq!(targets.len(), seeds[0]["targets"].as_array().unwrap().len());
+    for (i, t) in targets.iter().enumerate() {
+        for (s, seed) in seeds.iter().enumerate() {
+            assert_eq!(t["per_seed"][s], seed["targets"][i]["ratio"], "{t}");
+        }
+        assert_eq!(
+            t["met"].as_bool().unwrap(),
+            f(&t["ratio"]) <= f(&t["limit"]),
+            "{t}"
+        );
+    }
+    // A direction target on the means: the worse mean direction over the better.
+    let h = rows
+        .iter()
+        .position(|r| r["history"] != "none" && r["closed_loop"] == false)
+        .unwrap();
+    let (a, b) = (
+        f(&rows[h]["rmse_true_mm"][0]),
+        f(&rows[h]["rmse_true_mm"][1]),
+    );
+    let what = format!(
+        "KNNR history {}: worse / better circle direction, paper speed",
+        rows[h]["history"].as_str().unwrap()
+    );
+    let t = targets
+        .iter()
+        .find(|t| t["what"] == what.as_str())
+        .expect(&what);
+    assert!((f(&t["ratio"]) - a.max(b) / a.min(b)).abs() < 1e-12, "{t}");
+    let md = std::fs::read_to_string(out.join("replicates.md")).unwrap();
+    assert!(
+        md.contains("| ratio of the means |") && md.contains("seeds (4 to 5;"),
+        "{md}"
+    );
+    bin()
+        .args(["hysteresis-study", "--quick", "--replicates", "0", "--out"])
+        .arg(dir.path().join("none"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("--replicates"));
+    assert!(!dir.path().join("none").exists());
+}

@@ -1,10 +1,12 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+use tendon_ik::experiment::hysteresis::replicates::replicated_study;
 use tendon_ik::experiment::hysteresis::{StudyConfig, hysteresis_study};
 use tendon_ik::learn::model::History;
 use tendon_ik::learn::select::ModelKind;
 use tendon_ik::report::hysteresis::{study_markdown, write_study};
+use tendon_ik::report::replicates::{replicates_markdown, write_replicates};
 use tendon_ik::robot::{RobotModel, RobotParams};
 
 #[derive(Debug, clap::Args)]
@@ -15,6 +17,13 @@ pub struct HysteresisArgs {
     /// Seed of the collections, the fits and the tracker sessions.
     #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::seed, default_value_t = 1)]
     seed: u64,
+    /// Run the whole study this many times, at seeds --seed, --seed + 1,
+    /// ..., each seed's study in `OUT/seed-<seed>/`, and judge the targets on
+    /// the ratio of the mean RMSEs over the seeds (`replicates.md`,
+    /// `replicates.json`): one seed is one draw of the tracker's bias, which
+    /// is larger than the learners' errors.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=100))]
+    replicates: u16,
     /// A reduced run (less data, smaller models, one scored lap) for smoke tests.
     #[arg(long)]
     quick: bool,
@@ -63,6 +72,22 @@ pub fn run(a: HysteresisArgs) -> anyhow::Result<ExitCode> {
     } else {
         config.with_learners(&a.learners)?
     };
+    if a.replicates > 1 {
+        let r = replicated_study(&robot, &config, usize::from(a.replicates))?;
+        let written = write_replicates(&a.out, &r)?;
+        if a.json {
+            outln!("{}", tendon_ik::dataset::json::to_string(&r)?)?;
+        } else {
+            outln!("{}", replicates_markdown(&r))?;
+            outln!(
+                "wrote {} files to {} in {:.1} s",
+                written.len(),
+                a.out.display(),
+                r.wall_time_s
+            )?;
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let study = hysteresis_study(&robot, &config)?;
     let written = write_study(&a.out, &study)?;
     if a.json {

@@ -17,6 +17,7 @@ pub mod figure3;
 pub mod figures;
 pub mod html;
 pub mod hysteresis;
+pub mod replicates;
 pub mod results;
 pub mod selection;
 pub mod svg;

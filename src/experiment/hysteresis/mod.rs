@@ -28,6 +28,7 @@
 //! every true-tip figure, the same for every learner and either direction.
 //! Besides, the robot's own hysteresis loop over a reversal, per effect.
 
+pub mod replicates;
 pub mod select;
 
 use std::time::Instant;
@@ -197,6 +198,11 @@ pub enum StudyError {
         learner: &'static str,
         studied: String,
     },
+    #[error(
+        "{replicates} replicates from seed {seed} pass the largest seed, {}",
+        u64::MAX
+    )]
+    SeedOverflow { seed: u64, replicates: usize },
     #[error("collecting the {protocol} data failed")]
     Collect {
         protocol: &'static str,
@@ -253,6 +259,9 @@ pub struct StudyRow {
     pub data: &'static str,
     /// `none` or the history spelling (`direction,lag=10,weight=0.5`).
     pub history: String,
+    /// The history as the study asked for it, before its weight was chosen
+    /// (`direction,lag=10`): the same in every seed's run of the study.
+    pub spec: String,
     /// How the hyperparameter and the history weight were chosen.
     pub validation: select::Choice,
     pub closed_loop: bool,
@@ -433,6 +442,7 @@ fn concatenate(a: &Table, b: &Table) -> Result<Table, StudyError> {
 struct Fitted {
     learner: &'static str,
     data: &'static str,
+    spec: History,
     model: IkModel,
     choice: select::Choice,
 }
@@ -493,6 +503,7 @@ fn fit(
     Ok(Fitted {
         learner: learner_name(kind),
         data,
+        spec: history,
         model,
         choice,
     })
@@ -620,7 +631,7 @@ fn min(v: impl Iterator<Item = f64>) -> f64 {
 /// The targets on the open-loop rows: per history-aware model, its
 /// circle directions and the paper's circle against the static model; per
 /// reversal trajectory, the best history-aware model against the best static.
-fn targets(
+pub(crate) fn targets(
     rows: &[StudyRow],
     trajectories: &[StudyTrajectory],
     learners: &[&'static str],
@@ -835,6 +846,7 @@ pub fn hysteresis_study(
                 hyperparameters: f.model.hyperparameters().summary(),
                 data: f.data,
                 history: f.model.history().to_string(),
+                spec: f.spec.to_string(),
                 validation: f.choice.clone(),
                 closed_loop: closed,
                 rmse_true_mm: res.iter().map(|r| r.rmse_true_mm).collect(),
@@ -874,6 +886,22 @@ pub fn hysteresis_study(
     })
 }
 
+/// A choice that chose nothing, for rows built by hand in tests.
+#[cfg(test)]
+fn no_choice() -> select::Choice {
+    select::Choice {
+        value: 0,
+        history: History::none(),
+        rmse_deg: 0.0,
+        tried: Vec::new(),
+        grown: 0,
+        at_edge: false,
+        limited_by: None,
+        weight_grown: 0,
+        weight_at_edge: false,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -884,17 +912,8 @@ mod tests {
             hyperparameters: String::new(),
             data,
             history: history.into(),
-            validation: select::Choice {
-                value: 0,
-                history: History::none(),
-                rmse_deg: 0.0,
-                tried: Vec::new(),
-                grown: 0,
-                at_edge: false,
-                limited_by: None,
-                weight_grown: 0,
-                weight_at_edge: false,
-            },
+            spec: history.into(),
+            validation: no_choice(),
             closed_loop: false,
             rmse_true_mm: v.to_vec(),
             rmse_mm: v.to_vec(),

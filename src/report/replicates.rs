@@ -1,0 +1,101 @@
+//! The replicated hysteresis study's outputs: the mean table and the
+//! targets over the seeds in Markdown, and every seed's own study in a
+//! folder of its own.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use super::hysteresis::{StudyWriteError, write_study};
+use crate::experiment::hysteresis::replicates::ReplicatedStudy;
+use crate::fsutil::write_atomic;
+
+fn seeds_label(seeds: &[u64]) -> String {
+    match seeds {
+        [one] => one.to_string(),
+        [first, .., last] => format!("{first} to {last}"),
+        [] => String::new(),
+    }
+}
+
+/// The mean true-tip table over the seeds and the targets, each judged on
+/// the ratio of the means, with every seed's own ratio beside it.
+pub fn replicates_markdown(r: &ReplicatedStudy) -> String {
+    let mut m = String::new();
+    let _ = writeln!(
+        m,
+        "True-tip tracking RMSE, mm, the mean over {} seeds ({}; each seed collects, chooses, fits and tracks anew, its history weights too):\n",
+        r.seeds.len(),
+        seeds_label(&r.seeds)
+    );
+    let _ = write!(m, "| learner | data | history | loop |");
+    for t in &r.trajectories {
+        let _ = write!(m, " {} |", t.label);
+    }
+    let _ = write!(m, "\n|---|---|---|---|");
+    for _ in &r.trajectories {
+        let _ = write!(m, "---|");
+    }
+    let _ = write!(m, "\n| (the tracker's systematic error) | | | |");
+    for v in &r.tracker_offset_mm {
+        let _ = write!(m, " {v:.2} |");
+    }
+    m.push('\n');
+    for closed in [false, true] {
+        for row in r.rows.iter().filter(|row| row.closed_loop == closed) {
+            let _ = write!(
+                m,
+                "| {} | {} | {} | {} |",
+                row.learner,
+                row.data,
+                row.history,
+                if closed { "closed" } else { "open" }
+            );
+            for v in &row.rmse_true_mm {
+                let _ = write!(m, " {v:.2} |");
+            }
+            m.push('\n');
+        }
+    }
+    let _ = writeln!(
+        m,
+        "\nTargets (issue 18), open loop, on the ratio of the mean RMSEs over the seeds (the rows ending \"tracker's frame\" take the reading's RMSE, informative); each seed's own ratio in seed order:\n"
+    );
+    let _ = writeln!(
+        m,
+        "| target | ratio of the means | limit | | per seed | seeds meeting it |\n|---|---|---|---|---|---|"
+    );
+    for t in &r.targets {
+        let per_seed: Vec<String> = t.per_seed.iter().map(|x| format!("{x:.3}")).collect();
+        let _ = writeln!(
+            m,
+            "| {} | {:.3} | {} | {} | {} | {} of {} |",
+            t.what,
+            t.ratio,
+            t.limit,
+            if t.met { "met" } else { "not met" },
+            per_seed.join(", "),
+            t.met_in,
+            t.per_seed.len()
+        );
+    }
+    m
+}
+
+/// Writes every seed's study into `dir/seed-<seed>/` ([`write_study`]) and
+/// `replicates.md` and `replicates.json` into `dir` (created if missing),
+/// each file whole or not at all; returns the files written.
+pub fn write_replicates(dir: &Path, r: &ReplicatedStudy) -> Result<Vec<PathBuf>, StudyWriteError> {
+    let mut written = Vec::new();
+    for s in &r.studies {
+        written.extend(write_study(&dir.join(format!("seed-{}", s.seed)), s)?);
+    }
+    for (name, bytes) in [
+        ("replicates.md", replicates_markdown(r).into_bytes()),
+        ("replicates.json", crate::dataset::json::to_vec_pretty(r)?),
+    ] {
+        let p = dir.join(name);
+        write_atomic(&p, &bytes)?;
+        written.push(p);
+    }
+    Ok(written)
+}
