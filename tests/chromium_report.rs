@@ -113,7 +113,8 @@ fn report_renders_every_figure_inside_its_box() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results");
     bin()
-        .args(["reproduce", "--quick", "--quiet", "--seed", "2", "--out"])
+        .args(["reproduce", "--quick", "--quiet", "--seed", "2"])
+        .args(["--hysteresis", "on", "--out"])
         .arg(&out)
         .assert()
         .success();
@@ -157,7 +158,8 @@ fn report_renders_every_figure_inside_its_box() {
         serde_json::json!(["outside"]),
         "{control}"
     );
-    assert_eq!(figures.len(), 10, "figures in the page: {json}");
+    // The paper's ten and the hysteresis section's three.
+    assert_eq!(figures.len(), 13, "figures in the page: {json}");
     for f in &figures {
         let cap = f["cap"].as_str().unwrap();
         assert!(!f["missing"].as_bool().unwrap(), "no SVG in: {cap}");

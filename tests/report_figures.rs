@@ -70,7 +70,8 @@ fn report_figures_print_readably_and_are_numbered_as_the_paper() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("results");
     bin()
-        .args(["reproduce", "--quick", "--quiet", "--seed", "5", "--out"])
+        .args(["reproduce", "--quick", "--quiet", "--seed", "5"])
+        .args(["--hysteresis", "on", "--out"])
         .arg(&out)
         .assert()
         .success();
@@ -103,8 +104,40 @@ fn report_figures_print_readably_and_are_numbered_as_the_paper() {
             "Figure 14",
             "Figure 12",
             "Figure 15",
-            "Figure 16 (beyond the paper)"
+            "Figure 16 (beyond the paper)",
+            "Figure 17 (beyond the paper)",
+            "Figure 18 (beyond the paper)",
+            "Figure 19 (beyond the paper)"
         ]
+    );
+    // The section beyond the paper: the study's KNN and ELM rows, static and
+    // with history, open and closed loop, and its targets.
+    let section = html
+        .split("<h2>Beyond the paper: hysteresis</h2>")
+        .nth(1)
+        .expect("the hysteresis section")
+        .split("<h2>")
+        .next()
+        .unwrap();
+    for (learner, history) in [
+        ("KNNR", "none"),
+        ("KNNR", "direction,lag=5"),
+        ("ELM", "direction,lag=10"),
+    ] {
+        for lp in ["open", "closed"] {
+            let row = format!("<tr><td>{learner}</td>");
+            assert!(
+                section
+                    .split(&row)
+                    .skip(1)
+                    .any(|r| r.contains(history) && r.contains(&format!(">{lp}<"))),
+                "{learner} {history} {lp}: {section}"
+            );
+        }
+    }
+    assert!(
+        section.contains("lines: best with history / best static, open loop"),
+        "{section}"
     );
     // The parameters are a table, not pages of JSON, and the raw files it
     // links to exist.
@@ -125,6 +158,8 @@ fn report_figures_print_readably_and_are_numbered_as_the_paper() {
         "experiment.json",
         "table1.json",
         "figures/fig16_tracking_closed_loop.svg",
+        "hysteresis.md",
+        "figures/fig19_reversal_lines.svg",
     ] {
         assert!(
             html.contains(&format!("href=\"{raw}\"")),

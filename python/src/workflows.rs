@@ -314,7 +314,7 @@ pub fn track<'py>(
 /// The paper's whole pipeline (`tendon-ik reproduce`), writing `out_dir`;
 /// returns Table 1 as JSON and as Markdown.
 #[pyfunction]
-#[pyo3(signature = (out_dir, quick=false, seed=1, robot=None, state=None))]
+#[pyo3(signature = (out_dir, quick=false, seed=1, robot=None, state=None, hysteresis=None))]
 pub fn reproduce<'py>(
     py: Python<'py>,
     out_dir: PathBuf,
@@ -322,6 +322,7 @@ pub fn reproduce<'py>(
     seed: u64,
     robot: Option<PyRef<'py, VirtualRobot>>,
     state: Option<PathBuf>,
+    hysteresis: Option<bool>,
 ) -> PyResult<(String, String)> {
     let robot = robot_or_paper(robot.as_deref())?;
     // As `reproduce --state`: a used robot to start every run from, read
@@ -337,11 +338,15 @@ pub fn reproduce<'py>(
         None => None,
     };
     prepare_output_dir(&out_dir).map_err(py_err)?;
-    let config = if quick {
+    let mut config = if quick {
         ReproduceConfig::quick(seed)
     } else {
         ReproduceConfig::paper(seed)
     };
+    // As `reproduce --hysteresis on|off`; None is `auto`.
+    if let Some(on) = hysteresis {
+        config.hysteresis = on;
+    }
     py.detach(|| {
         let r = reproduce_from(&robot, start.as_ref(), &config, &Silent).map_err(py_err)?;
         write_reproduction(&out_dir, &r, &robot).map_err(py_err)?;

@@ -306,14 +306,21 @@ def reproduce(
     seed: int = 1,
     robot: Optional[VirtualRobot] = None,
     state: Union[None, str, os.PathLike] = None,
+    hysteresis: Optional[bool] = None,
 ) -> Dict[str, Any]:
     """The paper's whole pipeline (``tendon-ik reproduce``): writes
     ``out_dir`` (table1.md, table1.json, report.html, figures/) and returns
     Table 1 as a dict, with its Markdown under ``"markdown"``. ``state`` is
-    ``--state``: a used robot every run starts from (read, never written)."""
+    ``--state``: a used robot every run starts from (read, never written).
+    ``hysteresis`` is ``--hysteresis``: the report's section beyond the
+    paper (hysteresis.md, figures 17 and on); None runs it unless ``quick``."""
     w = "reproduce"
     quick, seed = _check.flag(quick, w, "quick"), _check.seed(seed, w)
-    table_json, markdown = _native.reproduce(os.fspath(out_dir), quick, seed, _native_robot(robot), _path(state))
+    if hysteresis is not None:
+        hysteresis = _check.flag(hysteresis, w, "hysteresis")
+    table_json, markdown = _native.reproduce(
+        os.fspath(out_dir), quick, seed, _native_robot(robot), _path(state), hysteresis
+    )
     table = json.loads(table_json)
     table["markdown"] = markdown
     return table

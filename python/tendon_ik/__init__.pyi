@@ -145,4 +145,5 @@ def reproduce(
     seed: int = 1,
     robot: Optional[VirtualRobot] = None,
     state: Union[None, str, os.PathLike] = None,
+    hysteresis: Optional[bool] = None,
 ) -> Dict[str, Any]: ...

@@ -85,14 +85,20 @@ def without_times(tree):
 
 
 def test_reproduce_quick_writes_the_clis_table(cli, tmp_path):
-    table = tendon_ik.reproduce(tmp_path / "py", quick=True, seed=2)
-    cli("reproduce", "--quick", "--seed", 2, "--quiet", "--out", tmp_path / "cli")
-    want = json.loads((tmp_path / "cli" / "table1.json").read_text())
-    got_file = json.loads((tmp_path / "py" / "table1.json").read_text())
-    assert without_times(got_file) == without_times(want)
-    assert without_times(got_file)["methods"], "a table with methods"
+    table = tendon_ik.reproduce(tmp_path / "py", quick=True, seed=2, hysteresis=True)
+    cli("reproduce", "--quick", "--seed", 2, "--quiet", "--hysteresis", "on", "--out", tmp_path / "cli")
+    for name in ["table1.json", "hysteresis.json"]:
+        want = json.loads((tmp_path / "cli" / name).read_text())
+        got_file = json.loads((tmp_path / "py" / name).read_text())
+        assert without_times(got_file) == without_times(want), name
+    assert without_times(got_file)["rows"], "a study with rows"
     assert (tmp_path / "py" / "report.html").exists()
     assert "markdown" in table
+    # Quick runs leave the section out unless asked.
+    tendon_ik.reproduce(tmp_path / "plain", quick=True, seed=2)
+    assert not (tmp_path / "plain" / "hysteresis.md").exists()
+    with pytest.raises(ValueError, match="hysteresis = "):
+        tendon_ik.reproduce(tmp_path / "bad", quick=True, hysteresis="yes")
 
 
 def test_a_model_with_history_tracks_as_the_cli_tracks_it(cli, tmp_path):

@@ -29,9 +29,23 @@ pub struct ReproduceArgs {
     /// robot when absent.
     #[arg(long, value_name = "FILE")]
     state: Option<PathBuf>,
+    /// The report's section beyond the paper, the hysteresis study of KNN
+    /// and the ELM (static against history-aware on circles both ways, a
+    /// figure eight and lines; it runs longer than the paper's pipeline):
+    /// `auto` runs it except with --quick, `on` also with --quick (its
+    /// quick study), `off` never.
+    #[arg(long, value_enum, default_value_t = Section::Auto)]
+    hysteresis: Section,
     /// No progress bars (they go to stderr and are hidden off a terminal anyway).
     #[arg(long)]
     quiet: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Section {
+    Auto,
+    On,
+    Off,
 }
 
 pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
@@ -54,11 +68,16 @@ pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
         }),
         None => None,
     };
-    let config = if a.quick {
+    let mut config = if a.quick {
         ReproduceConfig::quick(a.seed)
     } else {
         ReproduceConfig::paper(a.seed)
     };
+    match a.hysteresis {
+        Section::Auto => {}
+        Section::On => config.hysteresis = true,
+        Section::Off => config.hysteresis = false,
+    }
     let bars = Bars::new(a.quiet);
     let r = reproduce_from(&robot, start.as_ref(), &config, &bars)?;
     bars.finish();

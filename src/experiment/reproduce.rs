@@ -7,6 +7,9 @@
 //!    the ELM over repeated seeds (the paper: 100).
 //! 4. Track the 60 mm circle with each learned IK and with CC-IK, open loop
 //!    (equation 15) and closed loop (PI on the measured tip error).
+//! 5. Beyond the paper ([`ReproduceConfig::hysteresis`]): the hysteresis
+//!    study ([`crate::experiment::hysteresis`]) of KNN and the ELM, static
+//!    against history-aware on circles both ways and reversal trajectories.
 
 use rayon::prelude::*;
 use serde::Serialize;
@@ -19,6 +22,7 @@ use crate::dataset::Table;
 use crate::dataset::collect::{CollectError, CollectParams, collect_with};
 use crate::dataset::filter::{FilterError, SavitzkyGolay, denoise};
 use crate::dataset::split::train_test_split;
+use crate::experiment::hysteresis::{HysteresisStudy, StudyConfig, StudyError, hysteresis_study};
 use crate::kinematics::cc::CcIk;
 use crate::learn::Regressor;
 use crate::learn::metrics::{OutputMetrics, pooled_accuracy_pct, score};
@@ -48,7 +52,15 @@ pub struct ReproduceConfig {
     pub elm_repeats: usize,
     pub tracking: TrackingConfig,
     pub feedback: FeedbackConfig,
+    /// Whether to run the hysteresis study of [`HYSTERESIS_LEARNERS`] for
+    /// the report's section beyond the paper (on a new robot with these
+    /// parameters, seeded with `seed`; a `--state` start is not used there).
+    pub hysteresis: bool,
 }
+
+/// The learners of the report's hysteresis section: KNN and the ELM, whose
+/// searches take seconds; GMR's takes minutes (`hysteresis-study` runs it).
+pub const HYSTERESIS_LEARNERS: [ModelKind; 2] = [ModelKind::Knn, ModelKind::Elm];
 
 impl ReproduceConfig {
     /// The paper's settings: 20,000 samples, 90/10, GMM 1-15 components by BIC,
@@ -70,11 +82,14 @@ impl ReproduceConfig {
             elm_repeats: 100,
             tracking: TrackingConfig::default(),
             feedback: FeedbackConfig::default(),
+            hysteresis: true,
         }
     }
 
     /// A reduced run for tests and smoke checks: fewer samples, narrower sweeps,
-    /// fewer seeds and laps. Same pipeline, same outputs.
+    /// fewer seeds and laps, and no hysteresis section (set
+    /// [`hysteresis`](Self::hysteresis) for its quick study). Same pipeline,
+    /// same outputs.
     pub fn quick(seed: u64) -> Self {
         Self {
             quick: true,
@@ -88,6 +103,7 @@ impl ReproduceConfig {
                 laps: 1,
                 ..TrackingConfig::default()
             },
+            hysteresis: false,
             ..Self::paper(seed)
         }
     }
@@ -112,6 +128,8 @@ pub enum ExperimentError {
         #[source]
         source: SimError,
     },
+    #[error("the hysteresis study failed")]
+    Hysteresis(#[from] Box<StudyError>),
 }
 
 /// A used robot to reproduce on: a state saved by `collect --state` or
@@ -190,6 +208,9 @@ pub struct Reproduction {
     pub collection_clamped: usize,
     /// Wall time of each stage, in order.
     pub stage_times_s: Vec<(String, f64)>,
+    /// The hysteresis study of [`HYSTERESIS_LEARNERS`], with
+    /// [`ReproduceConfig::hysteresis`].
+    pub hysteresis: Option<HysteresisStudy>,
 }
 
 /// Forwards progress and notes when each stage began.
@@ -488,6 +509,22 @@ pub fn reproduce_from(
         methods,
         robot_state: start.map(StartState::summary),
     };
+    let hysteresis = if config.hysteresis {
+        progress.begin("hysteresis study", 1);
+        let study = if config.quick {
+            StudyConfig::quick(seed)
+        } else {
+            StudyConfig::full(seed)
+        };
+        let study = study
+            .with_learners(&HYSTERESIS_LEARNERS)
+            .and_then(|c| hysteresis_study(robot, &c))
+            .map_err(Box::new)?;
+        progress.advance();
+        Some(study)
+    } else {
+        None
+    };
     let stage_times_s = timed.finish();
     Ok(Reproduction {
         stage_times_s,
@@ -501,5 +538,6 @@ pub fn reproduce_from(
         tracking,
         reference,
         collection_clamped: collected.clamped,
+        hysteresis,
     })
 }

@@ -5,6 +5,7 @@ use std::fmt::Write as _;
 
 use super::table::{opt, with_spread};
 use crate::dataset::io::format_number;
+use crate::experiment::hysteresis::HysteresisStudy;
 use crate::experiment::reproduce::Reproduction;
 use crate::experiment::{PAPER_TABLE1, Table1};
 use crate::robot::RobotParams;
@@ -13,6 +14,9 @@ use crate::robot::RobotParams;
 pub const ROBOT_FILE: &str = "robot.toml";
 /// The experiment's configuration beside the report (JSON).
 pub const CONFIG_FILE: &str = "experiment.json";
+/// The hysteresis section's tables beside the report (Markdown; its JSON
+/// beside it as `hysteresis.json`).
+pub const HYSTERESIS_FILE: &str = "hysteresis.md";
 
 /// One figure of the page: its file (relative to the page), caption and SVG document.
 pub struct Figure {
@@ -240,6 +244,9 @@ pub fn report_html(r: &Reproduction, robot: &RobotParams, figures: &[Figure]) ->
          feedforward and a PI correction on the measured tip error shifts its target. It drives the \
          <em>measured</em> tip to the reference, so the tracker's per-session bias remains in the true-tip error.</li></ul>",
     );
+    if let Some(h) = &r.hysteresis {
+        s.push_str(&hysteresis_section(h));
+    }
     s.push_str("<h2>Figures</h2>");
     for f in figures {
         let body = f.svg.find("<svg").map_or(f.svg.as_str(), |i| &f.svg[i..]);
@@ -270,6 +277,72 @@ pub fn report_html(r: &Reproduction, robot: &RobotParams, figures: &[Figure]) ->
         if t.quick { " --quick" } else { "" },
         t.seed
     );
+    s
+}
+
+/// The section beyond the paper: the hysteresis study's true-tip table and
+/// its targets (figures 17 and on are in the figure list).
+fn hysteresis_section(h: &HysteresisStudy) -> String {
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        "<h2>Beyond the paper: hysteresis</h2><p>The paper's learners map the tip alone to the commands, \
+         and its data and test circle turn one way at one speed, so they learn one branch of each \
+         hysteresis loop. This section trains {} static on the paper's data and on data that turns both \
+         ways at two speeds ({} and {} rows), and with history inputs (the tip's motion over the last \
+         control steps) on the both-ways data, each chosen on held-out rows, then tracks the circle both \
+         ways at the paper's speed and twice it, a figure eight and lines back and forth (docs/HYSTERESIS.md; \
+         <code>tendon-ik hysteresis-study</code> adds GMR). True-tip RMSE, mm; \
+         <a href=\"{HYSTERESIS_FILE}\">{HYSTERESIS_FILE}</a> (and <a href=\"hysteresis.json\">hysteresis.json</a>) has the tracker's frame and every choice.</p>",
+        {
+            let mut names: Vec<&str> = Vec::new();
+            for r in &h.rows {
+                if !names.contains(&r.learner) {
+                    names.push(r.learner);
+                }
+            }
+            names.join(" and ")
+        },
+        h.paper_rows,
+        h.both_ways_rows
+    );
+    s.push_str("<table><thead><tr><th>learner</th><th>data</th><th>history</th><th>loop</th>");
+    for t in &h.trajectories {
+        let _ = write!(s, "<th>{}</th>", escape(&t.label));
+    }
+    s.push_str("</tr></thead><tbody>");
+    for closed in [false, true] {
+        for r in h.rows.iter().filter(|r| r.closed_loop == closed) {
+            let _ = write!(
+                s,
+                "<tr><td>{}</td><td>{}</td><td style=\"text-align:left\">{}</td><td style=\"text-align:left\">{}</td>",
+                r.learner,
+                r.data,
+                escape(&r.history),
+                if closed { "closed" } else { "open" }
+            );
+            for v in &r.rmse_true_mm {
+                let _ = write!(s, "<td>{v:.2}</td>");
+            }
+            s.push_str("</tr>");
+        }
+    }
+    s.push_str("</tbody></table><p>The issue's targets, open loop, true tip (one seed; <code>hysteresis-study --replicates 5</code> judges them on the mean of five):</p><table><thead><tr><th>target</th><th>ratio</th><th>limit</th><th></th></tr></thead><tbody>");
+    for t in h
+        .targets
+        .iter()
+        .filter(|t| !t.what.ends_with("tracker's frame"))
+    {
+        let _ = write!(
+            s,
+            "<tr><td style=\"text-align:left\">{}</td><td>{:.3}</td><td>{}</td><td>{}</td></tr>",
+            escape(&t.what),
+            t.ratio,
+            t.limit,
+            if t.met { "met" } else { "not met" }
+        );
+    }
+    s.push_str("</tbody></table>");
     s
 }
 

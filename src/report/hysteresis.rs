@@ -40,6 +40,26 @@ fn model_label(r: &StudyRow) -> String {
     )
 }
 
+/// A legend's name for a row: the learner, `static` or the history as the
+/// study asked for it (its chosen weight is in the table), and the paper's
+/// data when it is that.
+fn short_label(r: &StudyRow) -> String {
+    format!(
+        "{} {}{}",
+        r.learner,
+        if r.history == "none" {
+            "static"
+        } else {
+            &r.spec
+        },
+        if r.data == "paper" {
+            " (paper data)"
+        } else {
+            ""
+        }
+    )
+}
+
 /// The study's table (true-tip RMSE, mm, per trajectory) and the targets,
 /// each met or not with the measured ratio.
 pub fn study_markdown(s: &HysteresisStudy) -> String {
@@ -227,41 +247,61 @@ pub fn loops_svg(s: &HysteresisStudy) -> Result<String, PlotError> {
 }
 
 /// The reference of trajectory `label` and the true tip of the best static
-/// and the best history-aware model on it, open loop (y-z plane).
+/// and the best history-aware model on it (y-z plane), open loop on the
+/// left and with the PI correction on the right, each loop's best by its
+/// own true-tip RMSE.
 pub fn reversal_svg(s: &HysteresisStudy, label: &str) -> Result<String, PlotError> {
     let j = s.trajectories.iter().position(|t| t.label == label);
-    let best = |history: bool| -> Option<String> {
+    let best = |history: bool, closed: bool| -> Option<(String, String, f64)> {
         let j = j?;
         s.rows
             .iter()
-            .filter(|r| !r.closed_loop && (r.history != "none") == history)
+            .filter(|r| r.closed_loop == closed && (r.history != "none") == history)
             .min_by(|a, b| a.rmse_true_mm[j].total_cmp(&b.rmse_true_mm[j]))
-            .map(model_label)
+            .map(|r| (model_label(r), short_label(r), r.rmse_true_mm[j]))
     };
-    let mut series = Vec::new();
-    for (i, want) in [best(false), best(true)].into_iter().flatten().enumerate() {
-        if let Some(run) = s
-            .reversal_runs
-            .iter()
-            .find(|r| r.trajectory == label && r.model == want)
+    let mut panels = Vec::new();
+    for closed in [false, true] {
+        let mut series = Vec::new();
+        for (i, (want, short, rmse)) in [best(false, closed), best(true, closed)]
+            .into_iter()
+            .flatten()
+            .enumerate()
         {
-            if i == 0 {
+            if let Some(run) = s
+                .reversal_runs
+                .iter()
+                .find(|r| r.trajectory == label && r.model == want && r.closed_loop == closed)
+            {
+                if i == 0 {
+                    series.push(Series::new(
+                        "reference",
+                        run.reference_yz_mm.clone(),
+                        SeriesStyle::Line,
+                    ));
+                }
                 series.push(Series::new(
-                    "reference",
-                    run.reference_yz_mm.clone(),
+                    format!("{short}: {rmse:.2} mm"),
+                    run.true_yz_mm.clone(),
                     SeriesStyle::Line,
                 ));
             }
-            series.push(Series::new(
-                want.clone(),
-                run.true_yz_mm.clone(),
-                SeriesStyle::Line,
-            ));
         }
+        let title = format!(
+            "{label}, {}",
+            if closed {
+                "closed loop (PI)"
+            } else {
+                "open loop"
+            }
+        );
+        panels.push((
+            Axes::new(&title, Axis::linear("y, mm"), Axis::linear("z, mm")).equal(),
+            series,
+        ));
     }
-    let title = format!("{label}: the best static and the best history-aware model, open loop");
-    let axes = Axes::new(&title, Axis::linear("y, mm"), Axis::linear("z, mm")).equal();
-    grid_svg(&title, (1, 1), &[(axes, series)])
+    let title = format!("{label}: the best static and the best history-aware model, true tip");
+    grid_svg(&title, (1, 2), &panels)
 }
 
 /// Writes `hysteresis.md`, `hysteresis.json`, `hysteresis_loops.svg` and

@@ -7,7 +7,8 @@ use std::path::{Path, PathBuf};
 
 use super::figure3::{Figure3Error, figure3_svg};
 use super::figures::{figure4_svg, test_errors_svg, tracking_svg};
-use super::html::{CONFIG_FILE, Figure, ROBOT_FILE, report_html};
+use super::html::{CONFIG_FILE, Figure, HYSTERESIS_FILE, ROBOT_FILE, report_html};
+use super::hysteresis::{loops_svg, reversal_svg, study_markdown};
 use super::selection::selection_svg;
 use super::svg::PlotError;
 use super::table::table1_markdown;
@@ -194,6 +195,24 @@ fn write_into(
         "Figure 16 (beyond the paper): the same circle tracked closed loop (learned IK + PI correction on the measured tip).".into(),
         tracking_svg("Closed-loop tracking", &closed)?,
     ));
+    if let Some(h) = &r.hysteresis {
+        figures.push((
+            "fig17_hysteresis_loops.svg".into(),
+            "Figure 17 (beyond the paper): the robot's hysteresis loop, the true tip's y against the right servo's command over a slow reversal, with every effect and with each hysteresis-making effect alone.".into(),
+            loops_svg(h)?,
+        ));
+        for (i, t) in h.trajectories.iter().filter(|t| t.reversal).enumerate() {
+            figures.push((
+                format!("fig{:02}_reversal_{}.svg", 18 + i, t.label),
+                format!(
+                    "Figure {} (beyond the paper): the {} tracked by the best static and the best history-aware model of the hysteresis study (true tip, y-z plane), open loop and with the PI correction.",
+                    18 + i,
+                    t.label.replace('-', " ")
+                ),
+                reversal_svg(h, &t.label)?,
+            ));
+        }
+    }
     let mut written = Vec::new();
     for (file, _, svg) in &figures {
         written.push(staging.write(Path::new("figures").join(file), svg.as_bytes())?);
@@ -230,6 +249,14 @@ fn write_into(
     })?;
     written.push(staging.write(MARKER, &json)?);
     written.push(staging.write("table1.md", table1_markdown(&r.table).as_bytes())?);
+    if let Some(h) = &r.hysteresis {
+        written.push(staging.write(HYSTERESIS_FILE, study_markdown(h).as_bytes())?);
+        let json = crate::dataset::json::to_vec_pretty(h).map_err(|e| ReportError::Serialize {
+            what: "the hysteresis study",
+            message: e.to_string(),
+        })?;
+        written.push(staging.write("hysteresis.json", &json)?);
+    }
     Ok(written)
 }
 

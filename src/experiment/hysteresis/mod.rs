@@ -345,18 +345,19 @@ pub struct HysteresisStudy {
     pub rows: Vec<StudyRow>,
     pub targets: Vec<TargetCheck>,
     pub loops: Vec<HysteresisLoop>,
-    /// Runs of [`HysteresisStudy::reversal_runs`]: (trajectory label, model
-    /// label, reference and true tip in y-z) for the figures.
+    /// Every tracking run on a reversal trajectory, open and closed loop
+    /// (reference and true tip in y-z), for the figures.
     #[serde(skip)]
     pub reversal_runs: Vec<ReversalRun>,
     pub wall_time_s: f64,
 }
 
-/// One open-loop tracking run kept for the figures.
+/// One tracking run on a reversal trajectory, kept for the figures.
 #[derive(Debug, Clone)]
 pub struct ReversalRun {
     pub trajectory: String,
     pub model: String,
+    pub closed_loop: bool,
     pub reference_yz_mm: Vec<(f64, f64)>,
     pub true_yz_mm: Vec<(f64, f64)>,
 }
@@ -856,16 +857,15 @@ pub fn hysteresis_study(
                     .map(|r| reading_rmse_mm(robot, bias_mm, &r.reference_mm, &r.true_mm))
                     .collect(),
             });
-            if !closed {
-                for (t, r) in cfg.trajectories.iter().zip(res).filter(|(t, _)| t.reversal) {
-                    let yz = |v: &[[f64; 3]]| v.iter().map(|p| (p[1], p[2])).collect();
-                    reversal_runs.push(ReversalRun {
-                        trajectory: t.label.clone(),
-                        model: f.label(),
-                        reference_yz_mm: yz(&r.reference_mm),
-                        true_yz_mm: yz(&r.true_mm),
-                    });
-                }
+            for (t, r) in cfg.trajectories.iter().zip(res).filter(|(t, _)| t.reversal) {
+                let yz = |v: &[[f64; 3]]| v.iter().map(|p| (p[1], p[2])).collect();
+                reversal_runs.push(ReversalRun {
+                    trajectory: t.label.clone(),
+                    model: f.label(),
+                    closed_loop: closed,
+                    reference_yz_mm: yz(&r.reference_mm),
+                    true_yz_mm: yz(&r.true_mm),
+                });
             }
         }
     }
