@@ -72,33 +72,32 @@ pub fn run(a: HysteresisArgs) -> anyhow::Result<ExitCode> {
     } else {
         config.with_learners(&a.learners)?
     };
-    if a.replicates > 1 {
+    let (json, markdown, written, wall_s) = if a.replicates > 1 {
         let r = replicated_study(&robot, &config, usize::from(a.replicates))?;
         let written = write_replicates(&a.out, &r)?;
-        if a.json {
-            outln!("{}", tendon_ik::dataset::json::to_string(&r)?)?;
-        } else {
-            outln!("{}", replicates_markdown(&r))?;
-            outln!(
-                "wrote {} files to {} in {:.1} s",
-                written.len(),
-                a.out.display(),
-                r.wall_time_s
-            )?;
-        }
-        return Ok(ExitCode::SUCCESS);
-    }
-    let study = hysteresis_study(&robot, &config)?;
-    let written = write_study(&a.out, &study)?;
-    if a.json {
-        outln!("{}", tendon_ik::dataset::json::to_string(&study)?)?;
-    } else {
-        outln!("{}", study_markdown(&study))?;
-        outln!(
-            "wrote {} files to {} in {:.1} s",
+        (
+            tendon_ik::dataset::json::to_string(&r)?,
+            replicates_markdown(&r),
             written.len(),
-            a.out.display(),
-            study.wall_time_s
+            r.wall_time_s,
+        )
+    } else {
+        let study = hysteresis_study(&robot, &config)?;
+        let written = write_study(&a.out, &study)?;
+        (
+            tendon_ik::dataset::json::to_string(&study)?,
+            study_markdown(&study),
+            written.len(),
+            study.wall_time_s,
+        )
+    };
+    if a.json {
+        outln!("{json}")?;
+    } else {
+        outln!("{markdown}")?;
+        outln!(
+            "wrote {written} files to {} in {wall_s:.1} s",
+            a.out.display()
         )?;
     }
     Ok(ExitCode::SUCCESS)

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use super::svg::{Axes, Axis, PlotError, Series, SeriesStyle, grid_svg};
 use crate::experiment::hysteresis::select::Choice;
-use crate::experiment::hysteresis::{HysteresisStudy, StudyRow};
+use crate::experiment::hysteresis::{HysteresisStudy, StudyRow, StudyTrajectory};
 use crate::fsutil::{WriteError, write_atomic};
 
 /// Why the study's files could not be written.
@@ -60,6 +60,30 @@ fn short_label(r: &StudyRow) -> String {
     )
 }
 
+/// A Markdown table's header: the `columns`, then one per trajectory.
+pub(crate) fn table_header(m: &mut String, columns: &[&str], trajectories: &[StudyTrajectory]) {
+    let _ = write!(m, "|");
+    for c in columns {
+        let _ = write!(m, " {c} |");
+    }
+    for t in trajectories {
+        let _ = write!(m, " {} |", t.label);
+    }
+    let _ = write!(m, "\n|");
+    for _ in 0..columns.len() + trajectories.len() {
+        let _ = write!(m, "---|");
+    }
+    m.push('\n');
+}
+
+/// A row's figures in mm, two decimals, ending the row.
+pub(crate) fn mm_cells(m: &mut String, values: &[f64]) {
+    for v in values {
+        let _ = write!(m, " {v:.2} |");
+    }
+    m.push('\n');
+}
+
 /// The study's table (true-tip RMSE, mm, per trajectory) and the targets,
 /// each met or not with the measured ratio.
 pub fn study_markdown(s: &HysteresisStudy) -> String {
@@ -77,15 +101,11 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
             ""
         }
     );
-    let _ = write!(m, "| learner | hyperparameters | data | history | loop |");
-    for t in &s.trajectories {
-        let _ = write!(m, " {} |", t.label);
-    }
-    let _ = write!(m, "\n|---|---|---|---|---|");
-    for _ in &s.trajectories {
-        let _ = write!(m, "---|");
-    }
-    m.push('\n');
+    table_header(
+        &mut m,
+        &["learner", "hyperparameters", "data", "history", "loop"],
+        &s.trajectories,
+    );
     for closed in [false, true] {
         for r in s.rows.iter().filter(|r| r.closed_loop == closed) {
             let _ = write!(
@@ -97,34 +117,19 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
                 r.history,
                 if closed { "closed" } else { "open" }
             );
-            for v in &r.rmse_true_mm {
-                let _ = write!(m, " {v:.2} |");
-            }
-            m.push('\n');
+            mm_cells(&mut m, &r.rmse_true_mm);
         }
     }
     let _ = write!(
         m,
-        "\nThe same runs open loop, RMSE of the tracker's noise-free reading (the true tip plus the session's bias and the field's distortion: the frame the learners are trained in, without the jitter), mm; the first row is that systematic error itself along each reference, the true-tip RMSE of a model exact in the tracker's frame:\n\n| learner | data | history |"
+        "\nThe same runs open loop, RMSE of the tracker's noise-free reading (the true tip plus the session's bias and the field's distortion: the frame the learners are trained in, without the jitter), mm; the first row is that systematic error itself along each reference, the true-tip RMSE of a model exact in the tracker's frame:\n\n"
     );
-    for t in &s.trajectories {
-        let _ = write!(m, " {} |", t.label);
-    }
-    let _ = write!(m, "\n|---|---|---|");
-    for _ in &s.trajectories {
-        let _ = write!(m, "---|");
-    }
-    let _ = write!(m, "\n| (the tracker's systematic error) | | |");
-    for v in &s.tracker_offset_mm {
-        let _ = write!(m, " {v:.2} |");
-    }
-    m.push('\n');
+    table_header(&mut m, &["learner", "data", "history"], &s.trajectories);
+    let _ = write!(m, "| (the tracker's systematic error) | | |");
+    mm_cells(&mut m, &s.tracker_offset_mm);
     for r in s.rows.iter().filter(|r| !r.closed_loop) {
         let _ = write!(m, "| {} | {} | {} |", r.learner, r.data, r.history);
-        for v in &r.rmse_reading_mm {
-            let _ = write!(m, " {v:.2} |");
-        }
-        m.push('\n');
+        mm_cells(&mut m, &r.rmse_reading_mm);
     }
     let _ = writeln!(
         m,

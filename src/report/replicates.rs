@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::hysteresis::{StudyWriteError, write_study};
+use super::hysteresis::{StudyWriteError, mm_cells, table_header, write_study};
 use crate::experiment::hysteresis::replicates::ReplicatedStudy;
 use crate::fsutil::write_atomic;
 
@@ -27,19 +27,13 @@ pub fn replicates_markdown(r: &ReplicatedStudy) -> String {
         r.seeds.len(),
         seeds_label(&r.seeds)
     );
-    let _ = write!(m, "| learner | data | history | loop |");
-    for t in &r.trajectories {
-        let _ = write!(m, " {} |", t.label);
-    }
-    let _ = write!(m, "\n|---|---|---|---|");
-    for _ in &r.trajectories {
-        let _ = write!(m, "---|");
-    }
-    let _ = write!(m, "\n| (the tracker's systematic error) | | | |");
-    for v in &r.tracker_offset_mm {
-        let _ = write!(m, " {v:.2} |");
-    }
-    m.push('\n');
+    table_header(
+        &mut m,
+        &["learner", "data", "history", "loop"],
+        &r.trajectories,
+    );
+    let _ = write!(m, "| (the tracker's systematic error) | | | |");
+    mm_cells(&mut m, &r.tracker_offset_mm);
     for closed in [false, true] {
         for row in r.rows.iter().filter(|row| row.closed_loop == closed) {
             let _ = write!(
@@ -50,10 +44,7 @@ pub fn replicates_markdown(r: &ReplicatedStudy) -> String {
                 row.history,
                 if closed { "closed" } else { "open" }
             );
-            for v in &row.rmse_true_mm {
-                let _ = write!(m, " {v:.2} |");
-            }
-            m.push('\n');
+            mm_cells(&mut m, &row.rmse_true_mm);
         }
     }
     let _ = writeln!(
