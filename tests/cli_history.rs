@@ -454,4 +454,21 @@ fn replicates_run_the_study_at_consecutive_seeds_and_judge_the_mean() {
         .failure()
         .stderr(predicate::str::contains("--replicates"));
     assert!(!dir.path().join("none").exists());
+    // Seeds past the largest are refused, naming both.
+    bin()
+        .args(quick_knn)
+        .args([
+            "--seed",
+            &u64::MAX.to_string(),
+            "--replicates",
+            "2",
+            "--out",
+        ])
+        .arg(dir.path().join("over"))
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains(
+            "2 replicates from seed 18446744073709551615 pass the largest seed",
+        ));
+    assert!(!dir.path().join("over").exists());
 }

@@ -76,12 +76,16 @@ pub fn replicated_study(
     n: usize,
 ) -> Result<ReplicatedStudy, StudyError> {
     let start = Instant::now();
-    let studies = (0..n.max(1) as u64)
-        .map(|i| {
-            let seed = cfg.seed.checked_add(i).ok_or(StudyError::SeedOverflow {
-                seed: cfg.seed,
-                replicates: n,
-            })?;
+    // Refused before any study runs, not after the first has taken minutes.
+    let last = cfg
+        .seed
+        .checked_add(n.max(1) as u64 - 1)
+        .ok_or(StudyError::SeedOverflow {
+            seed: cfg.seed,
+            replicates: n,
+        })?;
+    let studies = (cfg.seed..=last)
+        .map(|seed| {
             hysteresis_study(
                 robot,
                 &StudyConfig {
@@ -268,5 +272,23 @@ mod tests {
         assert!((paper.ratio - 2.0 / 1.5).abs() < 1e-15);
         assert_eq!((paper.met, paper.met_in), (false, 1));
         assert_eq!(r.targets.len(), r.studies[0].targets.len());
+    }
+
+    #[test]
+    fn seeds_past_the_largest_are_refused_before_any_study_runs() {
+        let robot = RobotModel::new(crate::robot::RobotParams::default()).unwrap();
+        // A study of this configuration fails at once in its collection: were
+        // the first replicate run, that error would come back instead.
+        let cfg = StudyConfig {
+            paper_samples: 0,
+            ..StudyConfig::quick(u64::MAX - 1)
+        };
+        assert!(hysteresis_study(&robot, &cfg).is_err());
+        match replicated_study(&robot, &cfg, 3) {
+            Err(StudyError::SeedOverflow { seed, replicates }) => {
+                assert_eq!((seed, replicates), (u64::MAX - 1, 3));
+            }
+            other => panic!("expected the seeds refused, got {other:?}"),
+        }
     }
 }
