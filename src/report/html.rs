@@ -246,6 +246,9 @@ pub fn report_html(r: &Reproduction, robot: &RobotParams, figures: &[Figure]) ->
     );
     if let Some(h) = &r.hysteresis {
         s.push_str(&hysteresis_section(h));
+        if t.robot_state.is_some() {
+            s.push_str("<p>This section ran on a new robot of the same parameters: the used robot's state above is the paper pipeline's start only.</p>");
+        }
     }
     s.push_str("<h2>Figures</h2>");
     for f in figures {
