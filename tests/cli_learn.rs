@@ -543,10 +543,9 @@ fn a_value_that_overflows_scaling_is_refused_with_its_csv_row_and_column_name() 
     train_fails(&data, &["--test-fraction", "0"], "row 12, column 'left'");
 }
 
-/// Truth values near 1e154 or at 1.797e308 made the metrics overflow:
-/// "accuracy -inf %, RMSE inf, R2 NaN" with exit 0.
-#[test]
-fn evaluate_never_prints_a_non_finite_metric_with_success() {
+/// A KNN (k = 2) trained on 200 synthetic rows: its folder, the rows' CSV
+/// text and the model file.
+fn knn_on_synthetic() -> (tempfile::TempDir, String, std::path::PathBuf) {
     let dir = tempfile::tempdir().unwrap();
     let text = synthetic(200);
     let data = write(dir.path(), "d.csv", &text);
@@ -554,6 +553,14 @@ fn evaluate_never_prints_a_non_finite_metric_with_success() {
     train_cmd(&data, &model, &["--model", "knn", "--k", "2"])
         .assert()
         .success();
+    (dir, text, model)
+}
+
+/// Truth values near 1e154 or at 1.797e308 made the metrics overflow:
+/// "accuracy -inf %, RMSE inf, R2 NaN" with exit 0.
+#[test]
+fn evaluate_never_prints_a_non_finite_metric_with_success() {
+    let (dir, text, model) = knn_on_synthetic();
     for (value, row) in [("1.797e308", 30), ("1e154", 31), ("-3e160", 7)] {
         let bad = write(dir.path(), "e.csv", &set_cell(&text, row, 3, value));
         for json in [false, true] {
@@ -581,13 +588,7 @@ fn evaluate_never_prints_a_non_finite_metric_with_success() {
 /// refused row and names it as the CSV counts it.
 #[test]
 fn evaluate_names_the_csv_row_of_a_refused_query() {
-    let dir = tempfile::tempdir().unwrap();
-    let text = synthetic(200);
-    let data = write(dir.path(), "d.csv", &text);
-    let model = dir.path().join("m.json");
-    train_cmd(&data, &model, &["--model", "knn", "--k", "2"])
-        .assert()
-        .success();
+    let (dir, text, model) = knn_on_synthetic();
     let bad = write(dir.path(), "far.csv", &set_cell(&text, 57, 0, "1e200"));
     evaluate_cmd(&model, &bad, &[])
         .assert()
