@@ -372,6 +372,62 @@ fn the_study_runs_the_learners_asked_for_and_refuses_others() {
     assert!(!dir.path().join("none").exists());
 }
 
+/// `--disable` runs the study on the robot without the effect, and its
+/// tables say so: the rows are not the default robot's, and an unknown
+/// effect is refused before anything is written.
+#[test]
+fn the_study_runs_on_the_robot_without_the_effects_disabled() {
+    let dir = tempfile::tempdir().unwrap();
+    let quick_knn = [
+        "hysteresis-study",
+        "--quick",
+        "--json",
+        "--learners",
+        "knn",
+        "--history",
+        "direction,lag=5",
+    ];
+    let default = success_json(
+        bin()
+            .args(quick_knn)
+            .arg("--out")
+            .arg(dir.path().join("default")),
+    );
+    assert_eq!(default["effects_off"], serde_json::json!([]), "{default}");
+    let out = dir.path().join("no-gravity");
+    let v = success_json(
+        bin()
+            .args(quick_knn)
+            .args(["--disable", "gravity", "--disable", "lag", "--out"])
+            .arg(&out),
+    );
+    assert_eq!(
+        v["effects_off"],
+        serde_json::json!(["lag", "gravity"]),
+        "{v}"
+    );
+    assert_eq!(v["rows"].as_array().unwrap().len(), 6, "{v}");
+    for (a, b) in v["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(default["rows"].as_array().unwrap())
+    {
+        assert_ne!(a["rmse_true_mm"], b["rmse_true_mm"], "{a} against {b}");
+    }
+    let md = std::fs::read_to_string(out.join("hysteresis.md")).unwrap();
+    assert!(md.contains("; the robot without lag, gravity)."), "{md}");
+    let none = dir.path().join("none");
+    bin()
+        .args(quick_knn)
+        .args(["--disable", "magnetism", "--out"])
+        .arg(&none)
+        .assert()
+        .failure()
+        .stderr(predicate::str::contains("unknown effect 'magnetism'"));
+    assert!(!none.exists());
+}
+
 #[test]
 fn replicates_run_the_study_at_consecutive_seeds_and_judge_the_mean() {
     let dir = tempfile::tempdir().unwrap();

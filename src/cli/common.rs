@@ -37,6 +37,46 @@ pub fn summary(out: &Path, line: std::fmt::Arguments) -> std::io::Result<()> {
     writeln!(report_stream(out), "{line}")
 }
 
+/// The virtual robot a subcommand runs: a description file and effects
+/// switched off or on (`track`, `hysteresis-study`).
+#[derive(Debug, clap::Args)]
+pub struct RobotArgs {
+    /// Robot description (TOML); the paper's robot when absent.
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
+    /// Switch an effect off (repeatable): exact_tendon_path, friction, tendon_elasticity, slack, backlash, lag, tracker_noise, gravity, constraint_tube, tendon_creep, stick_slip, friction_variation, servo_quantisation, encoder_noise, joint_friction, joint_coupling, tracker_distortion.
+    #[arg(long, value_name = "EFFECT")]
+    pub disable: Vec<String>,
+    /// Switch every effect off except these (repeatable).
+    #[arg(long, value_name = "EFFECT", conflicts_with = "disable")]
+    pub only: Vec<String>,
+}
+
+impl RobotArgs {
+    /// The robot of `--robot` (or the paper's) with `--disable` or `--only`
+    /// applied; an unknown effect or a combination the simulator cannot run
+    /// is an error naming it.
+    pub fn model(&self) -> anyhow::Result<tendon_ik::robot::RobotModel> {
+        use tendon_ik::robot::{Effects, RobotModel, RobotParams};
+        let base = match &self.robot {
+            Some(p) => RobotModel::from_toml_file(p)?,
+            None => RobotModel::new(RobotParams::default())?,
+        };
+        let mut fx = if self.only.is_empty() {
+            base.effects()
+        } else {
+            Effects::none()
+        };
+        for name in &self.disable {
+            fx.set(name, false)?;
+        }
+        for name in &self.only {
+            fx.set(name, true)?;
+        }
+        Ok(base.with_effects(fx)?)
+    }
+}
+
 /// Splits a comma-separated column list; the names are checked by
 /// [`DataConfig::new`].
 pub fn split_columns(list: &str) -> Vec<String> {

@@ -7,7 +7,8 @@ use tendon_ik::learn::model::History;
 use tendon_ik::learn::select::ModelKind;
 use tendon_ik::report::hysteresis::{study_markdown, write_study};
 use tendon_ik::report::replicates::{replicates_markdown, write_replicates};
-use tendon_ik::robot::{RobotModel, RobotParams};
+
+use super::common::RobotArgs;
 
 #[derive(Debug, clap::Args)]
 pub struct HysteresisArgs {
@@ -27,9 +28,8 @@ pub struct HysteresisArgs {
     /// A reduced run (less data, smaller models, one scored lap) for smoke tests.
     #[arg(long)]
     quick: bool,
-    /// Robot description (TOML); the paper's robot when absent.
-    #[arg(long)]
-    robot: Option<PathBuf>,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// History inputs of the history-aware models, one model per flag
     /// (as `train --history` spells them; a `weight=W` is kept, else it is
     /// chosen on held-out rows) [default: direction,lag=5 and
@@ -47,13 +47,10 @@ pub struct HysteresisArgs {
 }
 
 pub fn run(a: HysteresisArgs) -> anyhow::Result<ExitCode> {
-    if let Some(robot) = &a.robot {
+    if let Some(robot) = &a.robot.robot {
         tendon_ik::fsutil::refuse_output_naming_input(&a.out, &[robot.as_path()])?;
     }
-    let robot = match &a.robot {
-        Some(p) => RobotModel::from_toml_file(p)?,
-        None => RobotModel::new(RobotParams::default())?,
-    };
+    let robot = a.robot.model()?;
     let config = if a.quick {
         StudyConfig::quick(a.seed)
     } else {

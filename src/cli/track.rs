@@ -10,9 +10,8 @@ use tendon_ik::dataset::io::write_csv;
 use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input, write_atomic};
 use tendon_ik::report::figures::tracking_svg;
 
-use super::common::summary;
+use super::common::{RobotArgs, summary};
 use tendon_ik::learn::model::IkModel;
-use tendon_ik::robot::{EFFECT_NAMES, Effects, RobotModel, RobotParams};
 
 const TRAJECTORY_HELP: &str = "\
 What the tip follows, in the y-z plane at x = 45 mm, centred where the paper's circle is:
@@ -85,18 +84,11 @@ pub struct TrackArgs {
     /// Seeds the tracker session.
     #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::seed, default_value_t = 0)]
     seed: u64,
-    /// Robot description (TOML); the paper's robot when absent.
-    #[arg(long)]
-    robot: Option<PathBuf>,
+    #[command(flatten)]
+    robot: RobotArgs,
     /// Laps scored after the warm-up lap.
     #[arg(long, allow_negative_numbers = true, value_parser = super::numbers::positive, default_value_t = 3)]
     laps: usize,
-    /// Switch an effect off (repeatable): exact_tendon_path, friction, tendon_elasticity, slack, backlash, lag, tracker_noise, gravity, constraint_tube, tendon_creep, stick_slip, friction_variation, servo_quantisation, encoder_noise, joint_friction, joint_coupling, tracker_distortion.
-    #[arg(long, value_name = "EFFECT")]
-    disable: Vec<String>,
-    /// Switch every effect off except these (repeatable).
-    #[arg(long, value_name = "EFFECT", conflicts_with = "disable")]
-    only: Vec<String>,
     /// The robot's state over runs (as `collect --state`): resumed from FILE
     /// when it exists, replaced by the state the run leaves.
     #[arg(long, value_name = "FILE")]
@@ -104,22 +96,7 @@ pub struct TrackArgs {
 }
 
 pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
-    let base = match &args.robot {
-        Some(p) => RobotModel::from_toml_file(p)?,
-        None => RobotModel::new(RobotParams::default())?,
-    };
-    let mut fx = if args.only.is_empty() {
-        base.effects()
-    } else {
-        Effects::none()
-    };
-    for name in &args.disable {
-        fx.set(name, false)?;
-    }
-    for name in &args.only {
-        fx.set(name, true)?;
-    }
-    let model = base.with_effects(fx)?;
+    let model = args.robot.model()?;
     if args.laps == 0 {
         anyhow::bail!("--laps must be at least 1");
     }
@@ -129,7 +106,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             inputs.push(std::path::Path::new(&args.trajectory));
         }
         inputs.extend(args.model.as_deref());
-        inputs.extend(args.robot.as_deref());
+        inputs.extend(args.robot.robot.as_deref());
         inputs.extend(args.state.as_deref());
         refuse_output_naming_input(out, &inputs)?;
     }
@@ -236,14 +213,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         let svg = tracking_svg(&title, &[(title.as_str(), &res)])?;
         write_atomic(plot, svg.as_bytes())?;
     }
-    let effects_on: Vec<&str> = EFFECT_NAMES
-        .iter()
-        .copied()
-        .filter(|n| {
-            let mut probe = fx;
-            probe.set(n, false).is_ok() && probe != fx
-        })
-        .collect();
+    let effects_on = model.effects().on();
     if args.json {
         let obj = serde_json::json!({
             "ik": ik_name,

@@ -86,11 +86,22 @@ pub(crate) fn mm_cells(m: &mut String, values: &[f64]) {
 
 /// The study's table (true-tip RMSE, mm, per trajectory) and the targets,
 /// each met or not with the measured ratio.
+/// `"; the robot without gravity, lag"` for the effects switched off, or
+/// nothing for the robot with every effect: the study's tables say which
+/// robot they measured.
+pub(crate) fn effects_note(effects_off: &[&str]) -> String {
+    if effects_off.is_empty() {
+        String::new()
+    } else {
+        format!("; the robot without {}", effects_off.join(", "))
+    }
+}
+
 pub fn study_markdown(s: &HysteresisStudy) -> String {
     let mut m = String::new();
     let _ = writeln!(
         m,
-        "True-tip tracking RMSE, mm (seed {}{}; {} paper rows, {} both-ways rows: bidirectional, babble{}).\n",
+        "True-tip tracking RMSE, mm (seed {}{}; {} paper rows, {} both-ways rows: bidirectional, babble{}{}).\n",
         s.seed,
         if s.quick { ", quick run" } else { "" },
         s.paper_rows,
@@ -99,7 +110,8 @@ pub fn study_markdown(s: &HysteresisStudy) -> String {
             " and the paper's"
         } else {
             ""
-        }
+        },
+        effects_note(&s.effects_off)
     );
     table_header(
         &mut m,

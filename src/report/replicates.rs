@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::hysteresis::{StudyWriteError, mm_cells, table_header, write_study};
+use super::hysteresis::{StudyWriteError, effects_note, mm_cells, table_header, write_study};
 use crate::experiment::hysteresis::replicates::ReplicatedStudy;
 use crate::fsutil::write_atomic;
 
@@ -23,9 +23,10 @@ pub fn replicates_markdown(r: &ReplicatedStudy) -> String {
     let mut m = String::new();
     let _ = writeln!(
         m,
-        "True-tip tracking RMSE, mm, the mean over {} seeds ({}; each seed collects, chooses, fits and tracks anew, its history weights too):\n",
+        "True-tip tracking RMSE, mm, the mean over {} seeds ({}; each seed collects, chooses, fits and tracks anew, its history weights too{}):\n",
         r.seeds.len(),
-        seeds_label(&r.seeds)
+        seeds_label(&r.seeds),
+        effects_note(&r.effects_off)
     );
     table_header(
         &mut m,

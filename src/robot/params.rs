@@ -189,6 +189,35 @@ impl Effects {
         *self.flag_mut(name)? = on;
         Ok(())
     }
+
+    /// The names of the effects switched on, in [`EFFECT_NAMES`] order.
+    pub fn on(&self) -> Vec<&'static str> {
+        self.names_where(true)
+    }
+
+    /// The names of the effects switched off, in [`EFFECT_NAMES`] order:
+    /// empty for [`Effects::all`], every name for [`Effects::none`].
+    ///
+    /// ```
+    /// use tendon_ik::robot::Effects;
+    /// let mut fx = Effects::all();
+    /// fx.set("lag", false).unwrap();
+    /// fx.set("gravity", false).unwrap();
+    /// assert_eq!(fx.off(), ["lag", "gravity"]);
+    /// assert_eq!(fx.on().len(), 15);
+    /// assert!(Effects::all().off().is_empty());
+    /// ```
+    pub fn off(&self) -> Vec<&'static str> {
+        self.names_where(false)
+    }
+
+    fn names_where(&self, on: bool) -> Vec<&'static str> {
+        let mut copy = *self;
+        EFFECT_NAMES
+            .into_iter()
+            .filter(|name| *copy.flag_mut(name).expect("every name is known") == on)
+            .collect()
+    }
 }
 
 impl Default for Effects {

@@ -336,6 +336,9 @@ pub struct HysteresisStudy {
     pub both_ways_rows: usize,
     /// Whether the both-ways rows hold the paper's rows too.
     pub paper_in_both_ways: bool,
+    /// The robot's effects that were switched off ([`Effects::off`]);
+    /// empty for the robot with every effect, the default.
+    pub effects_off: Vec<&'static str>,
     pub trajectories: Vec<StudyTrajectory>,
     /// Per trajectory, the RMS of the tracker's systematic error (session
     /// bias and field distortion) along the reference, mm
@@ -876,6 +879,7 @@ pub fn hysteresis_study(
         paper_rows: paper.n_rows(),
         both_ways_rows: both.n_rows(),
         paper_in_both_ways: cfg.paper_in_both_ways,
+        effects_off: robot.effects().off(),
         targets: targets(&rows, &cfg.trajectories, &learners),
         trajectories: cfg.trajectories.clone(),
         tracker_offset_mm: tracker_offset,

@@ -56,6 +56,9 @@ pub struct ReplicatedTarget {
 #[derive(Debug, Clone, Serialize)]
 pub struct ReplicatedStudy {
     pub seeds: Vec<u64>,
+    /// The robot's effects that were switched off, as every seed's study
+    /// has them ([`HysteresisStudy::effects_off`]).
+    pub effects_off: Vec<&'static str>,
     pub trajectories: Vec<StudyTrajectory>,
     /// Per trajectory, the mean over the seeds of the tracker's systematic
     /// error along it ([`super::tracker_offset_mm`]), mm.
@@ -173,6 +176,7 @@ pub fn average(studies: Vec<HysteresisStudy>) -> ReplicatedStudy {
         .collect();
     ReplicatedStudy {
         seeds: studies.iter().map(|s| s.seed).collect(),
+        effects_off: first.effects_off.clone(),
         trajectories: first.trajectories.clone(),
         tracker_offset_mm: mean(&studies, |s| &s.tracker_offset_mm),
         rows,
@@ -223,6 +227,7 @@ mod tests {
             paper_rows: 1,
             both_ways_rows: 1,
             paper_in_both_ways: true,
+            effects_off: vec!["gravity"],
             targets: targets(&rows, &trajectories, &["KNNR"]),
             trajectories,
             tracker_offset_mm: vec![seed as f64, 1.0],
@@ -242,6 +247,7 @@ mod tests {
             study(2, "direction,lag=5,weight=4", [3.0, 2.0], [2.0, 4.0]),
         ]);
         assert_eq!(r.seeds, [1, 2]);
+        assert_eq!(r.effects_off, ["gravity"]);
         assert_eq!(r.tracker_offset_mm, [1.5, 1.0]);
         let h = &r.rows[1];
         assert_eq!(h.history, "direction,lag=5");
