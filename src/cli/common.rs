@@ -10,6 +10,7 @@ use anyhow::bail;
 use indicatif::{ProgressBar, ProgressStyle};
 use tendon_ik::fsutil::{is_stdio, is_stdout};
 use tendon_ik::learn::select::ModelKind;
+use tendon_ik::robot::{Effects, RobotModel, RobotParams};
 use tendon_ik::workflow::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, Progress};
 
 /// How an output path is named in a summary: `-` is standard output.
@@ -56,8 +57,7 @@ impl RobotArgs {
     /// The robot of `--robot` (or the paper's) with `--disable` or `--only`
     /// applied; an unknown effect or a combination the simulator cannot run
     /// is an error naming it.
-    pub fn model(&self) -> anyhow::Result<tendon_ik::robot::RobotModel> {
-        use tendon_ik::robot::{Effects, RobotModel, RobotParams};
+    pub fn model(&self) -> anyhow::Result<RobotModel> {
         let base = match &self.robot {
             Some(p) => RobotModel::from_toml_file(p)?,
             None => RobotModel::new(RobotParams::default())?,
