@@ -363,13 +363,24 @@ fn the_study_runs_the_learners_asked_for_and_refuses_others() {
         .map(|c| c["weight"].as_f64().unwrap())
         .collect();
     assert!(weights.len() >= 3, "{val}");
+    study_refused(
+        &["hysteresis-study", "--quick", "--learners", "lwr"],
+        &dir.path().join("none"),
+        "lwr is not in the study",
+    );
+}
+
+/// The study run with `args` and `--out out` fails, saying `message`, and
+/// writes nothing.
+fn study_refused(args: &[&str], out: &Path, message: &str) {
     bin()
-        .args(["hysteresis-study", "--quick", "--learners", "lwr", "--out"])
-        .arg(dir.path().join("none"))
+        .args(args)
+        .arg("--out")
+        .arg(out)
         .assert()
         .failure()
-        .stderr(predicate::str::contains("lwr is not in the study"));
-    assert!(!dir.path().join("none").exists());
+        .stderr(predicate::str::contains(message));
+    assert!(!out.exists(), "{} was written", out.display());
 }
 
 /// `--disable` runs the study on the robot without the effect, and its
@@ -417,15 +428,12 @@ fn the_study_runs_on_the_robot_without_the_effects_disabled() {
     }
     let md = std::fs::read_to_string(out.join("hysteresis.md")).unwrap();
     assert!(md.contains("; the robot without lag, gravity)."), "{md}");
-    let none = dir.path().join("none");
-    bin()
-        .args(quick_knn)
-        .args(["--disable", "magnetism", "--out"])
-        .arg(&none)
-        .assert()
-        .failure()
-        .stderr(predicate::str::contains("unknown effect 'magnetism'"));
-    assert!(!none.exists());
+    let magnetism = [&quick_knn[..], &["--disable", "magnetism"]].concat();
+    study_refused(
+        &magnetism,
+        &dir.path().join("none"),
+        "unknown effect 'magnetism'",
+    );
 }
 
 #[test]
@@ -503,28 +511,17 @@ fn replicates_run_the_study_at_consecutive_seeds_and_judge_the_mean() {
         md.contains("| ratio of the means |") && md.contains("seeds (4 to 5;"),
         "{md}"
     );
-    bin()
-        .args(["hysteresis-study", "--quick", "--replicates", "0", "--out"])
-        .arg(dir.path().join("none"))
-        .assert()
-        .failure()
-        .stderr(predicate::str::contains("--replicates"));
-    assert!(!dir.path().join("none").exists());
+    study_refused(
+        &["hysteresis-study", "--quick", "--replicates", "0"],
+        &dir.path().join("none"),
+        "--replicates",
+    );
     // Seeds past the largest are refused, naming both.
-    bin()
-        .args(quick_knn)
-        .args([
-            "--seed",
-            &u64::MAX.to_string(),
-            "--replicates",
-            "2",
-            "--out",
-        ])
-        .arg(dir.path().join("over"))
-        .assert()
-        .failure()
-        .stderr(predicate::str::contains(
-            "2 replicates from seed 18446744073709551615 pass the largest seed",
-        ));
-    assert!(!dir.path().join("over").exists());
+    let max = u64::MAX.to_string();
+    let over = [&quick_knn[..], &["--seed", &max, "--replicates", "2"]].concat();
+    study_refused(
+        &over,
+        &dir.path().join("over"),
+        "2 replicates from seed 18446744073709551615 pass the largest seed",
+    );
 }
