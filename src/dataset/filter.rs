@@ -35,8 +35,6 @@
 
 use std::ops::Range;
 
-use nalgebra::{DMatrix, DVector};
-
 use super::{DatasetError, Table};
 
 /// The measured columns the filter smooths.
@@ -73,20 +71,37 @@ pub enum FilterError {
 
 /// Coefficients that evaluate the window's least-squares polynomial at each
 /// position `s` of the window: `coeffs[s][j]` weighs sample `j`.
+///
+/// The fit is the projection onto the polynomials of degree at most `order`
+/// on the window's points, `coeffs = Q Q'` for an orthonormal basis `Q` of
+/// them. `Q` comes from "Vandermonde with Arnoldi" (Brubeck, Nakatsukasa and
+/// Trefethen 2021): each column is the last one times the abscissa, made
+/// orthogonal to every earlier column twice over. The normal equations of
+/// the monomials lose every digit from an order of about a dozen (their
+/// condition number grows exponentially with it), which made a straight
+/// line come back 80 mm off at order 20 and NaN at 150.
 fn coefficients(sg: &SavitzkyGolay) -> Vec<Vec<f64>> {
     let m = sg.window;
-    let half = (m / 2) as f64;
-    let a = DMatrix::from_fn(m, sg.order + 1, |j, i| (j as f64 - half).powi(i as i32));
-    let ata = a.transpose() * &a;
-    let inv = ata
-        .try_inverse()
-        .expect("Vandermonde normal matrix of distinct nodes is invertible");
-    let proj = inv * a.transpose();
+    let half = (m / 2).max(1) as f64;
+    let x: Vec<f64> = (0..m).map(|j| (j as f64 - (m / 2) as f64) / half).collect();
+    let mut q: Vec<Vec<f64>> = vec![vec![1.0 / (m as f64).sqrt(); m]];
+    for k in 1..=sg.order {
+        let mut v: Vec<f64> = q[k - 1].iter().zip(&x).map(|(a, b)| a * b).collect();
+        for _ in 0..2 {
+            for c in &q {
+                let dot: f64 = c.iter().zip(&v).map(|(a, b)| a * b).sum();
+                v.iter_mut().zip(c).for_each(|(v, c)| *v -= dot * c);
+            }
+        }
+        let norm = v.iter().map(|v| v * v).sum::<f64>().sqrt();
+        v.iter_mut().for_each(|v| *v /= norm);
+        q.push(v);
+    }
     (0..m)
         .map(|s| {
-            let x = s as f64 - half;
-            let basis = DVector::from_fn(sg.order + 1, |i, _| x.powi(i as i32));
-            (basis.transpose() * &proj).iter().copied().collect()
+            (0..m)
+                .map(|j| q.iter().map(|c| c[s] * c[j]).sum())
+                .collect()
         })
         .collect()
 }
@@ -435,6 +450,32 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("g.csv: row 3"), "{e}");
+    }
+
+    #[test]
+    fn polynomials_up_to_the_order_pass_unchanged_at_high_orders() {
+        // The least-squares fit of a polynomial of the filter's own order
+        // is the polynomial: every window position, on and off centre.
+        for (window, order) in [(11, 2), (21, 12), (21, 20), (61, 30), (201, 150)] {
+            let sg = SavitzkyGolay { window, order };
+            let rows: Vec<[f64; 6]> = (0..2 * window)
+                .map(|i| {
+                    let t = i as f64 / window as f64;
+                    [50.0 * t, 1.0 + t - 0.5 * t * t, 3.0, 1.0, 0.0, 0.0]
+                })
+                .collect();
+            let t = table(&rows);
+            let out = denoise(&t, &sg).unwrap();
+            for i in 0..rows.len() {
+                for j in 0..2 {
+                    let (got, want) = (out.data.get(i, j), t.data.get(i, j));
+                    assert!(
+                        (got - want).abs() <= 1e-9 * (1.0 + want.abs()),
+                        "window {window}, order {order}, row {i}, column {j}: {got} against {want}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]
