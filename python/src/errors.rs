@@ -65,6 +65,11 @@ pub fn history(e: &HistoryError) -> PyErr {
         HistoryError::NonFiniteTime { row, t_s } => {
             PyValueError::new_err(format!("t_s[{}] = {t_s} is not a finite number", row - 1))
         }
+        HistoryError::NonFiniteMotion { row, from } => PyValueError::new_err(format!(
+            "X[{}]: the tip's motion since X[{}] is not a finite number: the two tips differ by more than a float holds",
+            row - 1,
+            from - 1
+        )),
         _ => to_py(e),
     }
 }

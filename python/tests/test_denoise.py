@@ -88,3 +88,13 @@ def test_a_value_that_is_not_finite_is_refused_not_smoothed(data):
     bad["x_mm"][10] = np.inf
     with pytest.raises(ValueError, match=r"data\['x_mm'\]\[10\] is inf"):
         tendon_ik.denoise(bad, segments="whole")
+
+
+def test_high_orders_keep_their_polynomials(data):
+    """The weights came from the monomials' normal equations: a straight line came back 84 mm off at order 20 and NaN at 150."""
+    n = len(data["t_s"])
+    line = dict(data)
+    line["y_mm"] = np.linspace(0.0, 50.0, n)
+    for window, order in [(21, 20), (61, 30), (201, 150)]:
+        out = tendon_ik.denoise(line, ["y_mm"], window=window, order=order)
+        np.testing.assert_allclose(out["y_mm"], line["y_mm"], rtol=0, atol=1e-8)

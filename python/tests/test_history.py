@@ -199,3 +199,23 @@ def test_history_queries_refuse_values_that_are_not_finite(xy):
     bad[4, 1] = np.nan
     with pytest.raises(ValueError, match=r"^history_queries: X\[4, 1\] \('y_mm'\) is NaN: expected a finite number$"):
         est.history_queries(bad, Y)
+
+
+def test_history_options_without_a_term_and_tiny_weights_are_refused(xy):
+    """`lag=5` alone used to fit a static model; a weight of 1e-310 failed later with a garbled message."""
+    X, Y = xy
+    for spec in ("lag=5", "weight=0.5", "lag=5,weight=2"):
+        with pytest.raises(ValueError, match=r"history options '.*' without a term: give prev-command, prev-tip, direction or tangent"):
+            tendon_ik.KNN(2, history=spec).fit(X, Y)
+    with pytest.raises(ValueError, match=r"history weight '1e-310': expected a number from 0.01 to 100"):
+        tendon_ik.KNN(2, history="direction,weight=1e-310").fit(X, Y)
+
+
+def test_history_queries_refuse_a_motion_that_overflows(xy):
+    """Finite tips of +-1e308 gave a -inf direction, handed back silently."""
+    X, Y = xy
+    est = tendon_ik.KNN(2, history="direction").fit(X, Y)
+    bad = X.copy()
+    bad[4, 0], bad[5, 0] = 1e308, -1e308
+    with pytest.raises(ValueError, match=r"^X\[5\]: the tip's motion since X\[4\] is not a finite number"):
+        est.history_queries(bad, Y)

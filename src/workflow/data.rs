@@ -124,6 +124,14 @@ pub(super) fn history_error(path: &std::path::Path, e: HistoryError) -> Workflow
             t_s,
             previous_t_s,
         },
+        // The file's rows as a spreadsheet counts them, header included.
+        HistoryError::NonFiniteMotion { row, from } => WorkflowError::History {
+            file,
+            source: HistoryError::NonFiniteMotion {
+                row: row + 1,
+                from: from + 1,
+            },
+        },
         source => WorkflowError::History { file, source },
     }
 }

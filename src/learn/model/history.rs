@@ -86,6 +86,11 @@ fn is_unit_weight(v: &f64) -> bool {
 /// The largest history weight: beyond it the tip would hardly count.
 pub const MAX_HISTORY_WEIGHT: f64 = 100.0;
 
+/// The smallest history weight, the reciprocal of the largest: below it the
+/// history would hardly count, and the widened range of a history column
+/// ([`History::weigh_scaler`]) could overflow.
+pub const MIN_HISTORY_WEIGHT: f64 = 1.0 / MAX_HISTORY_WEIGHT;
+
 /// Which history inputs a model takes; the default is none (a static model,
 /// and every model file written before history existed).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -138,8 +143,19 @@ pub enum HistoryError {
     UnknownTerm { term: String },
     #[error("history lag '{value}': expected a whole number of steps from 1 to {MAX_LAG}")]
     BadLag { value: String },
-    #[error("history weight '{value}': expected a number above 0 and at most {MAX_HISTORY_WEIGHT}")]
+    #[error(
+        "history weight '{value}': expected a number from {MIN_HISTORY_WEIGHT} to {MAX_HISTORY_WEIGHT}"
+    )]
     BadWeight { value: String },
+    #[error(
+        "history options '{options}' without a term: give prev-command, prev-tip, direction or tangent beside them (or none for a static model)"
+    )]
+    OptionsWithoutTerm { options: String },
+    /// `row` and `from` are 1-based rows of the matrix.
+    #[error(
+        "row {row}: the tip's motion since row {from} is not a finite number: the two tips differ by more than a float holds"
+    )]
+    NonFiniteMotion { row: usize, from: usize },
     #[error("history term '{term}' is given twice")]
     RepeatedTerm { term: String },
     /// `row` is the 1-based row of the matrix (the CSV row minus one).
@@ -217,7 +233,7 @@ impl History {
                 h.weight = v
                     .parse()
                     .ok()
-                    .filter(|w: &f64| *w > 0.0 && *w <= MAX_HISTORY_WEIGHT)
+                    .filter(|w: &f64| (MIN_HISTORY_WEIGHT..=MAX_HISTORY_WEIGHT).contains(w))
                     .ok_or_else(|| HistoryError::BadWeight { value: v.into() })?;
                 if std::mem::replace(&mut weight_given, true) {
                     return Err(HistoryError::RepeatedTerm {
@@ -254,6 +270,11 @@ impl History {
                 });
             }
             *slot = true;
+        }
+        if h.is_none() {
+            return Err(HistoryError::OptionsWithoutTerm {
+                options: spec.trim().to_string(),
+            });
         }
         Ok(h)
     }
@@ -407,6 +428,20 @@ impl History {
                 values.resize(at + tip.n_cols(), 0.0);
                 tangent_into(tip.row(i), tip.row(j), &mut values[at..]);
             }
+            // Finite tips whose difference overflows: a non-finite tip is
+            // the row checks' to name, with its column.
+            let overflows = || {
+                tip.row(i)
+                    .iter()
+                    .zip(tip.row(j))
+                    .any(|(a, b)| a.is_finite() && b.is_finite() && !(a - b).is_finite())
+            };
+            if (self.direction || self.tangent) && overflows() {
+                return Err(HistoryError::NonFiniteMotion {
+                    row: i + 1,
+                    from: j + 1,
+                });
+            }
         }
         if rows.is_empty() {
             return Err(HistoryError::NoHistoryRows {
@@ -525,6 +560,52 @@ mod tests {
             History::parse("direction,weight=1,weight=2"),
             Err(HistoryError::RepeatedTerm { .. })
         ));
+        // A weight so small that the history's scaled range would overflow.
+        for bad in ["direction,weight=1e-310", "direction,weight=0.001"] {
+            let e = History::parse(bad).unwrap_err();
+            assert!(matches!(e, HistoryError::BadWeight { .. }), "{bad}");
+            assert!(e.to_string().contains("from 0.01 to 100"), "{e}");
+        }
+        assert_eq!(
+            History::parse("direction,weight=0.01").unwrap().weight,
+            0.01
+        );
+        // Options without a term would silently train a static model.
+        for bad in ["lag=5", "weight=0.5", "lag=5,weight=2"] {
+            let e = History::parse(bad).unwrap_err();
+            assert!(
+                matches!(e, HistoryError::OptionsWithoutTerm { .. }),
+                "{bad}"
+            );
+            assert!(e.to_string().contains("direction"), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_motion_that_overflows_is_refused_by_row() {
+        let tip = m(3, 3, |i, j| match (i, j) {
+            (1, _) => -1e308,
+            (2, 1) => 1e308,
+            _ => 0.0,
+        });
+        let cmd = m(3, 2, |_, _| 0.0);
+        for spec in ["direction", "tangent"] {
+            let h = History::parse(spec).unwrap();
+            let e = h.derive(&[0.0, 1.0, 2.0], &tip, &cmd).unwrap_err();
+            assert_eq!(
+                e,
+                HistoryError::NonFiniteMotion { row: 3, from: 2 },
+                "{spec}"
+            );
+            assert!(
+                e.to_string()
+                    .starts_with("row 3: the tip's motion since row 2"),
+                "{e}"
+            );
+        }
+        // prev-tip copies the values: nothing overflows.
+        let h = History::parse("prev-tip").unwrap();
+        assert!(h.derive(&[0.0, 1.0, 2.0], &tip, &cmd).is_ok());
     }
 
     #[test]
