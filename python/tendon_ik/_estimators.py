@@ -11,6 +11,7 @@ deviation, and pickling goes through the model file's bytes.
 from __future__ import annotations
 
 import inspect
+import os
 import json
 from typing import Any, Dict, List, Optional, Sequence, Union
 
@@ -314,9 +315,11 @@ class _IkEstimator(*_BASES):
         return values
 
     # -- files and pickling -----------------------------------------------
-    def save(self, path: Any) -> None:
-        """Writes the model file, in the CLI's format (``tendon-ik predict --model`` reads it)."""
-        self._fitted().save(str(path))
+    def save(self, path: Union[str, "os.PathLike[str]"]) -> None:
+        """Writes the model file, in the CLI's format (``tendon-ik predict --model`` reads it).
+        ``path`` is a ``str`` or ``os.PathLike`` (anything else is a ``TypeError``, not a file
+        named after its ``str``)."""
+        self._fitted().save(_path(path, f"{type(self).__name__}.save"))
 
     def __getstate__(self) -> Dict[str, Any]:
         state = self.__dict__.copy()
@@ -505,10 +508,21 @@ class LWR(_IkEstimator):
 ESTIMATORS = {"gmr": GMR, "knn": KNN, "elm": ELM, "lwr": LWR}
 
 
-def load(path: Any):
+def _path(path: Any, what: str) -> str:
+    """`path` as ``os.fspath`` gives it, a ``str``: ``None``, numbers and bytes are refused."""
+    try:
+        p = os.fspath(path)
+    except TypeError:
+        raise TypeError(f"{what}: path = {path!r} ({type(path).__name__}): expected a str or os.PathLike") from None
+    if not isinstance(p, str):
+        raise TypeError(f"{what}: path = {path!r} ({type(path).__name__}): expected a str or os.PathLike of str")
+    return p
+
+
+def load(path: Union[str, "os.PathLike[str]"]):
     """Reads a model file written by ``tendon-ik train`` (or ``save``) into the
     estimator of its kind, fitted."""
-    model = _native.Model.load(str(path))
+    model = _native.Model.load(_path(path, "load"))
     return from_model(model)
 
 

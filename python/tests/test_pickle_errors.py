@@ -66,6 +66,20 @@ def test_model_files_errors(tmp_path):
         tendon_ik.load(bad)
 
 
+def test_model_paths_that_are_not_paths_are_refused(tmp_path, monkeypatch, xy):
+    """save(None) wrote a file named 'None', save(b"m.json") one named "b'm.json'"."""
+    monkeypatch.chdir(tmp_path)
+    est = tendon_ik.KNN(2).fit(*xy)
+    for bad in (None, 5, b"m.json"):
+        with pytest.raises(TypeError, match=r"KNN.save: path = .*: expected a str or os.PathLike"):
+            est.save(bad)
+        with pytest.raises(TypeError, match=r"^load: path = .*: expected a str or os.PathLike"):
+            tendon_ik.load(bad)
+    assert list(tmp_path.iterdir()) == []
+    est.save(tmp_path / "m.json")
+    assert tendon_ik.load(str(tmp_path / "m.json")).k == 2
+
+
 def test_robot_errors():
     with pytest.raises(ValueError, match="joint_pitch_mm"):
         tendon_ik.VirtualRobot({"joint_pitch_mm": 0.0})
