@@ -525,3 +525,23 @@ fn replicates_run_the_study_at_consecutive_seeds_and_judge_the_mean() {
         "2 replicates from seed 18446744073709551615 pass the largest seed",
     );
 }
+
+/// The study's files are written all or none: with one of them blocked by a
+/// folder, the others were written one by one before the run failed.
+#[test]
+fn a_study_with_one_output_blocked_writes_none_of_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("hs");
+    std::fs::create_dir_all(out.join("hysteresis.json")).unwrap();
+    bin()
+        .args(["hysteresis-study", "--quick", "--learners", "knn", "--out"])
+        .arg(&out)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("hysteresis.json: it is a folder"));
+    let left: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, ["hysteresis.json"]);
+}

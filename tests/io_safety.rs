@@ -284,3 +284,101 @@ fn a_reproduction_refuses_a_folder_of_other_files() {
     assert!(err.contains("table1.json"), "{err}");
     assert_eq!(names_in(dir.path()), ["notes.txt"]);
 }
+
+/// The run's files in `dir`, sorted by name.
+fn listing(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+/// A run with several outputs writes all of them or none: the tracking CSV
+/// was written, and the state file advanced, before a plot path in a missing
+/// folder failed the run with exit 2.
+#[test]
+fn a_run_whose_last_output_fails_writes_none_of_them() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run = |args: &[&str]| {
+        std::process::Command::new(bin())
+            .current_dir(d)
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let made = run(&[
+        "collect",
+        "--samples",
+        "130",
+        "--out",
+        "c.csv",
+        "--state",
+        "st.json",
+    ]);
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    let state = std::fs::read(d.join("st.json")).unwrap();
+    let before = listing(d);
+    let tracked = run(&[
+        "track",
+        "--laps",
+        "1",
+        "--warmup-laps",
+        "0",
+        "--state",
+        "st.json",
+        "--out",
+        "t.csv",
+        "--plot",
+        "nodir/t.svg",
+    ]);
+    assert_eq!(tracked.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&tracked.stderr);
+    assert!(err.contains("nodir/t.svg"), "{err}");
+    assert_eq!(listing(d), before, "{err}");
+    assert_eq!(std::fs::read(d.join("st.json")).unwrap(), state);
+    let collected = run(&[
+        "collect",
+        "--samples",
+        "130",
+        "--out",
+        "o.csv",
+        "--state",
+        "nodir/st.json",
+    ]);
+    assert_eq!(collected.status.code(), Some(2));
+    assert_eq!(listing(d), before);
+}
+
+/// Two outputs naming one file: the second replaced the first (`--out x
+/// --plot x` left an SVG in the CSV's place) and the run exited 0.
+#[test]
+fn two_outputs_naming_one_file_are_refused_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = std::process::Command::new(bin())
+        .current_dir(d)
+        .args([
+            "track",
+            "--laps",
+            "1",
+            "--warmup-laps",
+            "0",
+            "--out",
+            "x.csv",
+            "--plot",
+            "./x.csv",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("x.csv") && err.contains("same file"), "{err}");
+    assert!(listing(d).is_empty(), "{:?}", listing(d));
+}

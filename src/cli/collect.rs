@@ -3,7 +3,6 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use tendon_ik::dataset::collect::{CollectParams, collect_with};
-use tendon_ik::dataset::io::write_csv;
 use tendon_ik::dataset::protocol::Protocol;
 use tendon_ik::fsutil::refuse_output_naming_input;
 use tendon_ik::robot::{RobotModel, RobotParams, RobotState};
@@ -72,6 +71,10 @@ pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
         .map(|p| p.as_path())
         .collect();
     refuse_output_naming_input(&args.out, &inputs)?;
+    let outputs: Vec<&std::path::Path> = std::iter::once(args.out.as_path())
+        .chain(args.state.as_deref())
+        .collect();
+    super::common::check_outputs(&outputs)?;
     let model = match &args.robot {
         Some(p) => RobotModel::from_toml_file(p)?,
         None => RobotModel::new(RobotParams::default())?,
@@ -95,10 +98,14 @@ pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
     let mut state = initial_state(&model, args.seed, args.state.as_deref())?;
     let start = Instant::now();
     let out = collect_with(&model, &params, &mut state)?;
-    write_csv(&args.out, &out.table)?;
-    if let Some(path) = &args.state {
-        state.saved().save(path)?;
-    }
+    let csv = super::common::csv_bytes(&out.table);
+    let state_text = match &args.state {
+        Some(path) => Some((path.as_path(), state.saved().to_text(path)?)),
+        None => None,
+    };
+    let mut files: Vec<(&std::path::Path, &[u8])> = vec![(args.out.as_path(), &csv)];
+    files.extend(state_text.as_ref().map(|(p, t)| (*p, t.as_bytes())));
+    tendon_ik::fsutil::write_together(&files)?;
     summary(
         &args.out,
         format_args!(

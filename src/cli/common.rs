@@ -13,6 +13,26 @@ use tendon_ik::learn::select::ModelKind;
 use tendon_ik::robot::{Effects, RobotModel, RobotParams};
 use tendon_ik::workflow::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, Progress};
 
+/// Refuses, before a run, outputs that name one file or that could not be
+/// written now (a folder in the way, a folder missing): found after the
+/// run, they would waste it; the run then writes them all together
+/// ([`tendon_ik::fsutil::write_together`]).
+pub fn check_outputs(outputs: &[&Path]) -> anyhow::Result<()> {
+    tendon_ik::fsutil::refuse_repeated_outputs(outputs)?;
+    for p in outputs {
+        tendon_ik::fsutil::probe_output(p)?;
+    }
+    Ok(())
+}
+
+/// A table as the bytes `write_csv` writes.
+pub fn csv_bytes(table: &tendon_ik::dataset::Table) -> Vec<u8> {
+    let mut v = Vec::new();
+    tendon_ik::dataset::io::write_csv_to(&mut v, &table.columns, &table.data)
+        .expect("writing to memory does not fail");
+    v
+}
+
 /// How an output path is named in a summary: `-` is standard output.
 pub fn shown_output(path: &Path) -> String {
     if is_stdio(path) {

@@ -6,8 +6,7 @@ use tendon_ik::control::{
     ColumnMap, FeedbackConfig, Reference, ShapeParams, TRAJECTORY_NAMES, TrackingConfig,
     Trajectory, check_robot_columns, track_cc, track_learned,
 };
-use tendon_ik::dataset::io::write_csv;
-use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input, write_atomic};
+use tendon_ik::fsutil::{is_stdio, refuse_output_naming_input};
 use tendon_ik::report::figures::tracking_svg;
 
 use super::common::{RobotArgs, summary};
@@ -110,9 +109,14 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         inputs.extend(args.state.as_deref());
         refuse_output_naming_input(out, &inputs)?;
     }
-    if let (Some(out), Some(plot)) = (&args.out, &args.plot) {
-        refuse_output_naming_input(plot, &[out.as_path()])?;
-    }
+    let outputs: Vec<&std::path::Path> = args
+        .out
+        .iter()
+        .chain(&args.plot)
+        .chain(&args.state)
+        .map(PathBuf::as_path)
+        .collect();
+    super::common::check_outputs(&outputs)?;
     let cfg = TrackingConfig {
         laps: args.laps,
         warmup_laps: args.warmup_laps,
@@ -197,22 +201,34 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     if !(res.rmse_mm.is_finite() && max_error_mm.is_finite() && max_error_true_mm.is_finite()) {
         anyhow::bail!("tracking gave a non-finite tip error: the model's commands are not finite");
     }
-    if let Some(out) = &args.out {
-        write_csv(out, &res.to_table("track"))
-            .with_context(|| format!("writing the tracking run to {}", out.display()))?;
-    }
-    if let Some(path) = &args.state {
-        state.saved().save(path)?;
-    }
-    if let Some(plot) = &args.plot {
-        let name = match &args.model {
-            Some(_) => ik_name.clone(),
-            None => "CC-IK".to_string(),
-        };
-        let title = format!("{name} on {}", args.trajectory);
-        let svg = tracking_svg(&title, &[(title.as_str(), &res)])?;
-        write_atomic(plot, svg.as_bytes())?;
-    }
+    let csv = args
+        .out
+        .as_ref()
+        .map(|_| super::common::csv_bytes(&res.to_table("track")));
+    let state_text = match &args.state {
+        Some(path) => Some(state.saved().to_text(path)?),
+        None => None,
+    };
+    let svg = match &args.plot {
+        Some(_) => {
+            let name = match &args.model {
+                Some(_) => ik_name.clone(),
+                None => "CC-IK".to_string(),
+            };
+            let title = format!("{name} on {}", args.trajectory);
+            Some(tracking_svg(&title, &[(title.as_str(), &res)])?)
+        }
+        None => None,
+    };
+    let mut files: Vec<(&std::path::Path, &[u8])> = Vec::new();
+    files.extend(args.out.as_deref().zip(csv.as_deref()));
+    files.extend(
+        args.state
+            .as_deref()
+            .zip(state_text.as_ref().map(|t| t.as_bytes())),
+    );
+    files.extend(args.plot.as_deref().zip(svg.as_ref().map(|t| t.as_bytes())));
+    tendon_ik::fsutil::write_together(&files)?;
     let effects_on = model.effects().on();
     if args.json {
         let obj = serde_json::json!({

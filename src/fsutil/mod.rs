@@ -10,12 +10,16 @@
 pub mod cleanup;
 mod dir_swap;
 mod same_file;
+mod together;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
 pub use dir_swap::{Staging, replace_dir_with};
-pub use same_file::{OutputIsInput, refuse_output_naming_input};
+pub use same_file::{
+    OutputIsInput, RepeatedOutput, refuse_output_naming_input, refuse_repeated_outputs,
+};
+pub use together::{probe_output, write_together};
 
 /// Failure to write an output file, naming the file the user gave.
 #[derive(Debug, thiserror::Error)]
@@ -113,26 +117,54 @@ pub fn write_atomic_with(
     path: &Path,
     fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
 ) -> Result<(), WriteError> {
-    let err = |source| WriteError::new(path, source);
     cleanup::install_signal_cleanup();
+    if is_direct(path) {
+        return write_direct(path, fill);
+    }
+    let (tmp, target) = stage(path, fill)?;
+    tmp.persist(&target)
+        .map_err(|source| WriteError::new(path, source))
+}
+
+/// Whether `path` is written directly rather than through a temporary file:
+/// standard output, or a FIFO, socket or device. Asked of the name itself,
+/// the kernel following every link: a link into /proc (`/dev/stdout` ->
+/// `/proc/self/fd/1` -> `pipe:[..]`) has a target that is no path, so only
+/// the kernel can tell it leads to a pipe.
+fn is_direct(path: &Path) -> bool {
+    is_stdout(path) || std::fs::metadata(path).is_ok_and(|m| is_stream(m.file_type()))
+}
+
+/// Streams `fill` into standard output or the stream `path` names.
+fn write_direct(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), WriteError> {
+    let err = |source| WriteError::new(path, source);
     if is_stdout(path) {
         let stdout = std::io::stdout();
         let mut lock = stdout.lock();
         fill(&mut lock).map_err(err)?;
         return lock.flush().map_err(err);
     }
-    // Asked of the name itself, the kernel following every link: a link into
-    // /proc (`/dev/stdout` -> `/proc/self/fd/1` -> `pipe:[..]`) has a target
-    // that is no path, so only the kernel can tell it leads to a pipe.
-    if std::fs::metadata(path).is_ok_and(|m| is_stream(m.file_type())) {
-        let f = std::fs::OpenOptions::new()
-            .write(true)
-            .open(path)
-            .map_err(err)?;
-        let mut buf = std::io::BufWriter::new(f);
-        fill(&mut buf).map_err(err)?;
-        return buf.flush().map_err(err);
-    }
+    let f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(err)?;
+    let mut buf = std::io::BufWriter::new(f);
+    fill(&mut buf).map_err(err)?;
+    buf.flush().map_err(err)
+}
+
+/// `fill` written, flushed and synced into a temporary file beside the
+/// (symlink-resolved) target of `path`, with the mode of the file it will
+/// replace; returned with that target for the rename. A folder at the path
+/// is refused.
+fn stage(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(cleanup::TempFile, PathBuf), WriteError> {
+    let err = |source| WriteError::new(path, source);
     let target = resolve_symlinks(path).map_err(err)?;
     let existing = std::fs::metadata(&target).ok();
     if existing.as_ref().is_some_and(|m| m.is_dir()) {
@@ -149,7 +181,7 @@ pub fn write_atomic_with(
     }
     tmp.set_mode_like(existing.as_ref()).map_err(err)?;
     tmp.file_mut().sync_all().map_err(err)?;
-    tmp.persist(&target).map_err(err)
+    Ok((tmp, target))
 }
 
 /// FIFOs, sockets and devices: a reader or the kernel is behind the name, so a

@@ -53,6 +53,41 @@ pub fn refuse_output_naming_input<P: AsRef<Path>>(
     Ok(())
 }
 
+/// Two outputs of one run that name the same file.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "the outputs {} and {} are the same file: the second would replace the first; choose another path for one of them",
+    first.display(),
+    second.display()
+)]
+pub struct RepeatedOutput {
+    pub first: PathBuf,
+    pub second: PathBuf,
+}
+
+/// Refuses two of `outputs` that name one file, whether it exists yet or
+/// not (resolved as [`refuse_output_naming_input`] resolves an output).
+/// `-` is not compared: which outputs may share standard output is the
+/// caller's to decide.
+pub fn refuse_repeated_outputs(outputs: &[&Path]) -> Result<(), RepeatedOutput> {
+    let resolved: Vec<Option<PathBuf>> = outputs
+        .iter()
+        .map(|p| (!is_stdio(p)).then(|| canonical_maybe_new(p)).flatten())
+        .collect();
+    for (i, a) in resolved.iter().enumerate() {
+        for (j, b) in resolved.iter().enumerate().take(i) {
+            let same_id = || matches!((a.as_deref().and_then(file_id), b.as_deref().and_then(file_id)), (Some(x), Some(y)) if x == y);
+            if a.is_some() && (a == b || same_id()) {
+                return Err(RepeatedOutput {
+                    first: outputs[j].to_path_buf(),
+                    second: outputs[i].to_path_buf(),
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
 /// The canonical form of `p`, which need not exist: its symlinks are followed
 /// to their (possibly missing) target and that target's folder canonicalised.
 fn canonical_maybe_new(p: &Path) -> Option<PathBuf> {

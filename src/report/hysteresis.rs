@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use super::svg::{Axes, Axis, PlotError, Series, SeriesStyle, grid_svg};
 use crate::experiment::hysteresis::select::Choice;
 use crate::experiment::hysteresis::{HysteresisStudy, StudyRow, StudyTrajectory};
-use crate::fsutil::{WriteError, write_atomic};
+use crate::fsutil::{WriteError, write_together};
 
 /// Why the study's files could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -325,10 +325,16 @@ pub fn reversal_svg(s: &HysteresisStudy, label: &str) -> Result<String, PlotErro
 /// `reversal_<trajectory>.svg` into `dir` (created if missing), each whole
 /// or not at all; returns the files written.
 pub fn write_study(dir: &Path, s: &HysteresisStudy) -> Result<Vec<PathBuf>, StudyWriteError> {
-    std::fs::create_dir_all(dir).map_err(|source| StudyWriteError::Dir {
-        dir: dir.display().to_string(),
-        source,
-    })?;
+    let files = study_files(dir, s)?;
+    write_files(&files)?;
+    Ok(files.into_iter().map(|(p, _)| p).collect())
+}
+
+/// The files of [`write_study`] in `dir` and their bytes, not yet written.
+pub(crate) fn study_files(
+    dir: &Path,
+    s: &HysteresisStudy,
+) -> Result<Vec<(PathBuf, Vec<u8>)>, StudyWriteError> {
     let mut files = vec![
         (dir.join("hysteresis.md"), study_markdown(s).into_bytes()),
         (
@@ -343,8 +349,21 @@ pub fn write_study(dir: &Path, s: &HysteresisStudy) -> Result<Vec<PathBuf>, Stud
             reversal_svg(s, &t.label)?.into_bytes(),
         ));
     }
-    for (p, bytes) in &files {
-        write_atomic(p, bytes)?;
+    Ok(files)
+}
+
+/// Writes `files` all or none ([`write_together`]), their folders made first.
+pub(crate) fn write_files(files: &[(PathBuf, Vec<u8>)]) -> Result<(), StudyWriteError> {
+    for (p, _) in files {
+        let dir = crate::fsutil::parent_or_dot(p);
+        std::fs::create_dir_all(&dir).map_err(|source| StudyWriteError::Dir {
+            dir: dir.display().to_string(),
+            source,
+        })?;
     }
-    Ok(files.into_iter().map(|(p, _)| p).collect())
+    let refs: Vec<(&Path, &[u8])> = files
+        .iter()
+        .map(|(p, b)| (p.as_path(), b.as_slice()))
+        .collect();
+    Ok(write_together(&refs)?)
 }

@@ -5,9 +5,10 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::hysteresis::{StudyWriteError, effects_note, mm_cells, table_header, write_study};
+use super::hysteresis::{
+    StudyWriteError, effects_note, mm_cells, study_files, table_header, write_files,
+};
 use crate::experiment::hysteresis::replicates::ReplicatedStudy;
-use crate::fsutil::write_atomic;
 
 fn seeds_label(seeds: &[u64]) -> String {
     match seeds {
@@ -77,17 +78,18 @@ pub fn replicates_markdown(r: &ReplicatedStudy) -> String {
 /// `replicates.md` and `replicates.json` into `dir` (created if missing),
 /// each file whole or not at all; returns the files written.
 pub fn write_replicates(dir: &Path, r: &ReplicatedStudy) -> Result<Vec<PathBuf>, StudyWriteError> {
-    let mut written = Vec::new();
+    let mut files = Vec::new();
     for s in &r.studies {
-        written.extend(write_study(&dir.join(format!("seed-{}", s.seed)), s)?);
+        files.extend(study_files(&dir.join(format!("seed-{}", s.seed)), s)?);
     }
-    for (name, bytes) in [
-        ("replicates.md", replicates_markdown(r).into_bytes()),
-        ("replicates.json", crate::dataset::json::to_vec_pretty(r)?),
-    ] {
-        let p = dir.join(name);
-        write_atomic(&p, &bytes)?;
-        written.push(p);
-    }
-    Ok(written)
+    files.push((
+        dir.join("replicates.md"),
+        replicates_markdown(r).into_bytes(),
+    ));
+    files.push((
+        dir.join("replicates.json"),
+        crate::dataset::json::to_vec_pretty(r)?,
+    ));
+    write_files(&files)?;
+    Ok(files.into_iter().map(|(p, _)| p).collect())
 }

@@ -144,21 +144,28 @@ impl SavedState {
 
     /// Writes the state whole or not at all.
     pub fn save(&self, path: &Path) -> Result<(), StateFileError> {
-        let text = if is_toml(path) {
-            crate::dataset::toml_text::to_string(self).map_err(|source| StateFileError::Toml {
-                path: path.to_path_buf(),
-                source,
-            })?
-        } else {
-            let mut t =
-                crate::dataset::json::to_string_pretty(self).expect("plain numbers serialise");
-            t.push('\n');
-            t
-        };
+        let text = self.to_text(path)?;
         write_atomic(path, text.as_bytes()).map_err(|source| StateFileError::Write {
             path: path.to_path_buf(),
             source,
         })
+    }
+
+    /// The file's text for `path`: TOML by a `.toml` name, else JSON. For a
+    /// caller that writes it together with other outputs
+    /// ([`crate::fsutil::write_together`]).
+    pub fn to_text(&self, path: &Path) -> Result<String, StateFileError> {
+        if is_toml(path) {
+            crate::dataset::toml_text::to_string(self).map_err(|source| StateFileError::Toml {
+                path: path.to_path_buf(),
+                source,
+            })
+        } else {
+            let mut t =
+                crate::dataset::json::to_string_pretty(self).expect("plain numbers serialise");
+            t.push('\n');
+            Ok(t)
+        }
     }
 
     /// Checks the state against `model`; `path` names the file in the error.

@@ -1,0 +1,80 @@
+//! The outputs of one run written together: all of them or none. Each is
+//! staged in a temporary file beside its target and only once every one is
+//! staged are they renamed into place, so an output that cannot be written
+//! (a missing folder, a folder in the way, a full disk) leaves every other
+//! path as it was; and [`probe_output`] lets a command find a bad path
+//! before its run rather than after it.
+
+use std::path::Path;
+
+use super::{WriteError, cleanup, is_direct, resolve_symlinks, stage, write_direct};
+
+/// Writes every `(path, bytes)` whole, or, if one cannot be staged, none of
+/// them. Standard output and streams (FIFOs, devices) cannot be staged: they
+/// are written after every file is staged and before the renames.
+pub fn write_together(outputs: &[(&Path, &[u8])]) -> Result<(), WriteError> {
+    cleanup::install_signal_cleanup();
+    let mut staged = Vec::with_capacity(outputs.len());
+    for &(path, bytes) in outputs.iter().filter(|(p, _)| !is_direct(p)) {
+        staged.push((path, stage(path, |w| w.write_all(bytes))?));
+    }
+    for &(path, bytes) in outputs.iter().filter(|(p, _)| is_direct(p)) {
+        write_direct(path, |w| w.write_all(bytes))?;
+    }
+    for (path, (tmp, target)) in staged {
+        tmp.persist(&target)
+            .map_err(|source| WriteError::new(path, source))?;
+    }
+    Ok(())
+}
+
+/// Checks that `path` could be written now: not a folder, in a folder that
+/// exists and takes a new file (a temporary file is made there and
+/// removed). Standard output and streams pass.
+pub fn probe_output(path: &Path) -> Result<(), WriteError> {
+    if is_direct(path) {
+        return Ok(());
+    }
+    let err = |source| WriteError::new(path, source);
+    let target = resolve_symlinks(path).map_err(err)?;
+    if std::fs::metadata(&target).is_ok_and(|m| m.is_dir()) {
+        return Err(err(std::io::Error::new(
+            std::io::ErrorKind::IsADirectory,
+            "it is a folder",
+        )));
+    }
+    cleanup::install_signal_cleanup();
+    cleanup::TempFile::create_beside(&target).map_err(err)?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_output_that_cannot_be_staged_leaves_every_path_as_it_was() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.json"));
+        std::fs::write(&a, b"old").unwrap();
+        let missing = dir.path().join("nodir/c.svg");
+        let e = write_together(&[(&a, b"new"), (&b, b"{}"), (&missing, b"<svg/>")]).unwrap_err();
+        assert_eq!(e.path, missing);
+        assert_eq!(std::fs::read(&a).unwrap(), b"old");
+        assert!(!b.exists());
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        write_together(&[(&a, b"new"), (&b, b"{}")]).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"new");
+        assert_eq!(std::fs::read(&b).unwrap(), b"{}");
+    }
+
+    #[test]
+    fn a_probe_finds_a_missing_folder_or_a_folder_in_the_way_and_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        assert!(probe_output(&dir.path().join("new.csv")).is_ok());
+        assert!(probe_output(&dir.path().join("nodir/new.csv")).is_err());
+        let e = probe_output(dir.path()).unwrap_err();
+        assert!(e.source.to_string().contains("folder"), "{e}");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
+    }
+}
