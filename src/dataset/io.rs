@@ -69,6 +69,11 @@ fn read_from<S: AsRef<str>>(
         file: file(),
         source,
     };
+    let blanks = BlankLines::default();
+    let reader = BlankLineReader {
+        inner: reader,
+        seen: &blanks,
+    };
     let mut reader = std::io::BufReader::with_capacity(64 * 1024, reader);
     let delimiter = {
         use std::io::BufRead as _;
@@ -139,7 +144,32 @@ fn read_from<S: AsRef<str>>(
     let mut data = Vec::new();
     let mut n_rows = 0;
     let mut record = csv::ByteRecord::new();
+    // Every message counts rows from the table's index (the header is row
+    // 1), as a spreadsheet counts them; the csv reader skips empty lines,
+    // so a blank row inside the data is refused rather than dropped, and
+    // blank lines after the last row are let go. A record's position is
+    // where the reader began reading it, before the empty lines it skipped,
+    // so those lines are the ones `blanks` saw from there on.
+    let blank_err = |row| DatasetError::BlankRow { file: file(), row };
+    let blank_before = |at: Option<&csv::Position>| {
+        let lines = blanks.lines.borrow();
+        at.is_some_and(|p| lines.binary_search(&p.line()).is_ok())
+    };
+    if blank_before(header.position()) {
+        return Err(blank_err(1));
+    }
+    let mut pending_blank = None;
     while rdr.read_byte_record(&mut record).map_err(csv_err)? {
+        if blank_before(record.position()) {
+            pending_blank.get_or_insert(n_rows + 2);
+        }
+        if record.len() == 1 && record[0].is_empty() && n_fields > 1 {
+            pending_blank.get_or_insert(n_rows + 2);
+            continue;
+        }
+        if let Some(row) = pending_blank {
+            return Err(blank_err(row));
+        }
         n_rows += 1;
         // The header is row 1 of the file, so data row i (1-based) is row i + 1.
         let row = n_rows + 1;
@@ -171,6 +201,51 @@ fn read_from<S: AsRef<str>>(
     }
     let data = RowMatrix::from_vec(n_rows, columns.len(), data).expect("shape built row by row");
     Ok(Table::new(columns, data, name))
+}
+
+/// The empty lines of a CSV (1-based line numbers, in order), outside
+/// quoted fields, as the bytes pass to the csv reader: it skips them
+/// without a trace.
+#[derive(Default)]
+struct BlankLines {
+    lines: std::cell::RefCell<Vec<u64>>,
+    state: std::cell::Cell<(u64, bool, bool)>,
+}
+
+/// A reader that tells `seen` of every empty line it passes on.
+struct BlankLineReader<'a, R> {
+    inner: R,
+    seen: &'a BlankLines,
+}
+
+impl<R: std::io::Read> std::io::Read for BlankLineReader<'_, R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        // (line, at the start of a line, inside quotes)
+        let (mut line, mut at_start, mut quoted) = self.seen.state.get();
+        if line == 0 {
+            (line, at_start) = (1, true);
+        }
+        for &b in &buf[..n] {
+            match b {
+                b'\n' => {
+                    if at_start && !quoted {
+                        self.seen.lines.borrow_mut().push(line);
+                    }
+                    line += 1;
+                    at_start = true;
+                }
+                b'\r' => {}
+                b'"' => {
+                    quoted = !quoted;
+                    at_start = false;
+                }
+                _ => at_start = false,
+            }
+        }
+        self.seen.state.set((line, at_start, quoted));
+        Ok(n)
+    }
 }
 
 fn parse_finite(field: &[u8]) -> Option<f64> {
@@ -305,6 +380,44 @@ mod tests {
         // A comma in a header name of a semicolon file does not win.
         let t = read_csv_from("a,b;c;d\n1;2;3\n".as_bytes(), "f").unwrap();
         assert_eq!(t.columns, ["a,b", "c", "d"]);
+    }
+
+    #[test]
+    fn a_blank_row_inside_the_data_is_refused_by_its_row() {
+        // Skipped, it shifted every later row's number in every message
+        // (row 4 for the bad value on the file's row 5).
+        for (text, row) in [
+            ("x,y\n1,2\n\n2,3\n3,abc\n", 3),
+            ("x,y\n\n1,2\n", 2),
+            ("x,y\n1,2\n \n2,3\n", 3),
+        ] {
+            let e = read_csv_from(text.as_bytes(), "b.csv")
+                .unwrap_err()
+                .to_string();
+            assert_eq!(
+                e,
+                format!(
+                    "b.csv: row {row} is blank: a blank row inside the data would shift the numbers of the rows after it; remove it"
+                ),
+                "{text:?}"
+            );
+        }
+        // Blank lines after the last row are an editor's, not a row.
+        let t = read_csv_from("x,y\n1,2\n3,4\n\n\n".as_bytes(), "b.csv").unwrap();
+        assert_eq!(t.data.n_rows(), 2);
+        // A quoted field over two lines is one row, as a spreadsheet shows it.
+        let e = read_csv_columns_from("note,x\n\"a\nb\",1\nc,z\n".as_bytes(), "q.csv", &["x"])
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("q.csv: row 3, column 'x'"), "{e}");
+        // Spaces after the last row are as blank.
+        assert_eq!(
+            read_csv_from("x,y\n1,2\n  \n".as_bytes(), "b.csv")
+                .unwrap()
+                .data
+                .n_rows(),
+            1
+        );
     }
 
     #[test]

@@ -55,6 +55,10 @@ pub enum DatasetError {
     DuplicateColumn { file: String, column: String },
     #[error("{file}: has a header but no data rows")]
     Empty { file: String },
+    #[error(
+        "{file}: row {row} is blank: a blank row inside the data would shift the numbers of the rows after it; remove it"
+    )]
+    BlankRow { file: String, row: usize },
     #[error(transparent)]
     Write(#[from] crate::fsutil::WriteError),
 }
