@@ -446,3 +446,37 @@ fn a_saved_state_resumes_the_same_robot_in_json_and_toml() {
         "{err}"
     );
 }
+
+/// A step of 1e200 s was taken: its creep left the tendons 2e196 mm longer,
+/// every later step failed to converge, and the state saved then was one no
+/// robot would load. A steps counter of 2^64 - 1 was loaded and wrapped.
+#[test]
+fn a_step_too_long_and_a_step_count_past_the_range_are_refused() {
+    use tendon_ik::robot::{MAX_DT_S, MAX_STATE_STEPS};
+    let m = RobotModel::new(RobotParams::default()).unwrap();
+    let mut s = RobotState::new(&m, 0);
+    let before = s.saved();
+    let cmd = ServoCommand {
+        right_deg: 10.0,
+        left_deg: 0.0,
+        insertion_mm: 45.0,
+    };
+    for dt_s in [1e200, 2.0 * MAX_DT_S, f64::INFINITY, 0.0] {
+        let e = step(&m, &mut s, cmd, dt_s).unwrap_err().to_string();
+        assert!(e.contains(&format!("at most {MAX_DT_S} s")), "{e}");
+    }
+    assert_eq!(s.saved(), before);
+    assert!(step(&m, &mut s, cmd, MAX_DT_S).is_ok());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("state.json");
+    let mut saved = s.saved();
+    saved.steps = u64::MAX;
+    saved.save(&path).unwrap();
+    let e = RobotState::resume(&m, 0, &SavedState::load(&path).unwrap(), &path)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("state.json") && e.contains("steps") && e.contains(&MAX_STATE_STEPS.to_string()),
+        "{e}"
+    );
+}

@@ -324,7 +324,7 @@ pub fn track_on_with_history(
             expected,
         });
     }
-    if !(cfg.dt_s.is_finite() && cfg.dt_s > 0.0) {
+    if !(cfg.dt_s > 0.0 && cfg.dt_s <= crate::robot::MAX_DT_S) {
         return Err(SimError::BadTimeStep {
             step: 0,
             dt_s: cfg.dt_s,

@@ -78,7 +78,10 @@ pub enum SimError {
         t_s: f64,
         target_mm: [f64; 3],
     },
-    #[error("step {step}: time step dt_s = {dt_s} must be finite and > 0")]
+    #[error(
+        "step {step}: time step dt_s = {dt_s} s: expected above 0 and at most {} s",
+        crate::robot::MAX_DT_S
+    )]
     BadTimeStep { step: u64, dt_s: f64 },
     #[error(
         "{laps} laps of {steps_per_lap} steps are more than the {} steps a tracking run may take: track fewer laps or take longer steps",

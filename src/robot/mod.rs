@@ -48,7 +48,7 @@ mod tube;
 pub use errors::{RobotError, SimError, StateSnapshot};
 pub use model::RobotModel;
 pub use params::{EFFECT_NAMES, Effects, MAX_FRICTION_GAIN, MAX_LENGTH_MM, RobotParams};
-pub use physics::{ServoCommand, StepOutput, step};
+pub use physics::{MAX_DT_S, ServoCommand, StepOutput, step};
 pub use state::RobotState;
 pub use tracker::Tracker;
 
@@ -58,5 +58,5 @@ pub use gravity::{GravityParams, STANDARD_GRAVITY_N_PER_G};
 pub use guide_friction::{FrictionVariationParams, StickSlipParams};
 pub use joints::JointParams;
 pub use servo::ServoParams;
-pub use state_file::{SavedState, StateFileError};
+pub use state_file::{MAX_STATE_STEPS, SavedState, StateFileError};
 pub use tube::ConstraintTubeParams;

@@ -297,6 +297,12 @@ fn tip_from_bends(
     pos
 }
 
+/// The longest step the robot takes, s: a step settles the joints once
+/// and integrates lag, creep and friction wander over it, which holds for
+/// the tens of milliseconds of a control loop, still for an hour's wait, not
+/// for ages (a step of 1e200 s crept every tendon past the section's length).
+pub const MAX_DT_S: f64 = 3600.0;
+
 /// Advances the robot by `dt_s` seconds under `cmd` and returns the tip. Allocates nothing.
 ///
 /// Commands beyond the servo or stage travel are clamped (and flagged) before
@@ -313,7 +319,7 @@ pub fn step(
     let p = model.params();
     let fx = p.effects;
     let step_no = state.step;
-    if !(dt_s.is_finite() && dt_s > 0.0) {
+    if !(dt_s > 0.0 && dt_s <= MAX_DT_S) {
         return Err(SimError::BadTimeStep {
             step: step_no,
             dt_s,

@@ -18,6 +18,11 @@ use crate::fsutil::{WriteError, write_atomic};
 /// Format version of [`SavedState`].
 pub const STATE_FORMAT: u32 = 1;
 
+/// The most steps a state file may count: 2^53, the largest whole number
+/// every JSON reader holds exactly (hundreds of thousands of years of a
+/// 1 kHz loop); a count past it would wrap in the step counter.
+pub const MAX_STATE_STEPS: u64 = 1 << 53;
+
 /// The persistent part of a [`RobotState`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -196,6 +201,15 @@ impl SavedState {
         let out_deg = model.servo_travel_deg() + model.params().backlash_deg / 2.0;
         let pull_mm = model.pulley_mm_per_rad() * out_deg.to_radians();
         let length_mm = model.bending_length_mm();
+        if self.steps > MAX_STATE_STEPS {
+            return Err(bad(
+                "steps",
+                self.steps.to_string(),
+                format!(
+                    "0 ..= {MAX_STATE_STEPS} (2^53: a whole number every JSON reader holds exactly)"
+                ),
+            ));
+        }
         if !(self.elapsed_s.is_finite() && self.elapsed_s >= 0.0) {
             return Err(bad(
                 "elapsed_s",
