@@ -595,3 +595,25 @@ fn a_renamed_history_model_tracks_the_same_with_a_mapping() {
         "{a} vs {c}"
     );
 }
+
+/// CC-IK on a reference far out of reach blamed "the model's commands",
+/// with no model in use.
+#[test]
+fn a_reference_out_of_all_reach_is_named_for_what_it_is() {
+    bin()
+        .args([
+            "track",
+            "--laps",
+            "1",
+            "--warmup-laps",
+            "0",
+            "--radius-mm",
+            "1e155",
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains(
+            "the reference reaches 1e155 mm from the origin",
+        ))
+        .stderr(predicate::str::contains("model").not());
+}

@@ -392,6 +392,32 @@ fn a_negative_or_fractional_format_version_is_reported_as_what_it_is() {
     assert!(load_err(&none).contains("missing 'format_version'"));
 }
 
+/// The format was shown in Rust's debug form: `'format' is
+/// Some("something-else")`, and `None` for a file without one.
+#[test]
+fn a_foreign_format_is_shown_as_the_file_spells_it() {
+    let (_, v) = model_json().remove(1);
+    for (format, shown) in [
+        (
+            Some(serde_json::json!("something-else")),
+            "'format' is \"something-else\",",
+        ),
+        (Some(serde_json::json!(5)), "'format' is 5,"),
+        (None, "'format' is missing,"),
+    ] {
+        let mut bad = v.clone();
+        match format {
+            Some(f) => bad["format"] = f,
+            None => drop(bad.as_object_mut().unwrap().remove("format")),
+        }
+        let e = load_err(&bad);
+        assert!(
+            e.contains(shown) && !e.contains("Some(") && !e.contains("None"),
+            "{e}"
+        );
+    }
+}
+
 /// 1e308 is finite, so it passed the training checks, but `2 (x - min)`
 /// overflowed: the learner then reported "inputs row 48, column 0 is inf".
 #[test]

@@ -199,7 +199,15 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
     let max_error_mm = res.max_error_mm();
     let max_error_true_mm = res.max_error_true_mm();
     if !(res.rmse_mm.is_finite() && max_error_mm.is_finite() && max_error_true_mm.is_finite()) {
-        anyhow::bail!("tracking gave a non-finite tip error: the model's commands are not finite");
+        let far_mm = reference_reach_mm(&reference);
+        match &learned {
+            Some(_) => anyhow::bail!(
+                "tracking gave a non-finite tip error: the model's commands are not finite"
+            ),
+            None => anyhow::bail!(
+                "tracking gave a non-finite tip error: the reference reaches {far_mm:e} mm from the origin, too far for its distance to the tip to be a number; give a reference within the robot's reach"
+            ),
+        }
     }
     let csv = args
         .out
@@ -302,4 +310,13 @@ fn print_summary(out: &Option<PathBuf>, line: std::fmt::Arguments) -> std::io::R
         Some(p) => summary(p, line),
         None => outln!("{line}"),
     }
+}
+
+/// The largest coordinate the reference reaches, in mm, over one lap sampled
+/// finely.
+fn reference_reach_mm(reference: &impl Reference) -> f64 {
+    (0..=1000)
+        .map(|i| reference.target(reference.period_s() * i as f64 / 1000.0))
+        .flat_map(|p| p.map(f64::abs))
+        .fold(0.0, f64::max)
 }

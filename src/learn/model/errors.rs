@@ -121,10 +121,11 @@ pub enum ModelError {
         source: serde_json::Error,
     },
     #[error(
-        "model file {file}: 'format' is {found:?}, expected \"{}\": this is not a tendon-ik model",
+        "model file {file}: 'format' is {found}, expected \"{}\": this is not a tendon-ik model",
         super::FORMAT
     )]
-    NotAModel { file: String, found: Option<String> },
+    /// `found` as the file spells it (a string in quotes), or `missing`.
+    NotAModel { file: String, found: String },
     #[error("model file {file}: missing 'format_version'")]
     NoVersion { file: String },
     #[error(

@@ -101,10 +101,7 @@ impl IkModel {
             other => {
                 return Err(ModelError::NotAModel {
                     file: file(),
-                    found: other.map(|v| match v {
-                        serde_json::Value::String(s) => s.clone(),
-                        v => v.to_string(),
-                    }),
+                    found: other.map_or_else(|| "missing".to_string(), |v| v.to_string()),
                 });
             }
         }
