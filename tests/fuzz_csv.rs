@@ -181,7 +181,9 @@ fn check(result: Result<tendon_ik::dataset::Table, DatasetError>, case: usize, n
             let placed = match &e {
                 DatasetError::BadValue { row, .. } => *row >= 2,
                 DatasetError::RaggedRow { row, .. } => *row >= 2,
+                DatasetError::BlankRow { row, .. } => *row >= 1,
                 DatasetError::DuplicateColumn { .. }
+                | DatasetError::EmptyFile { .. }
                 | DatasetError::MissingColumn { .. }
                 | DatasetError::HeaderNotUtf8 { .. }
                 | DatasetError::Empty { .. } => true,

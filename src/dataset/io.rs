@@ -90,6 +90,9 @@ fn read_from<S: AsRef<str>>(
         .trim(csv::Trim::All)
         .from_reader(reader);
     let header = rdr.byte_headers().map_err(csv_err)?.clone();
+    if header.is_empty() {
+        return Err(DatasetError::EmptyFile { file: file() });
+    }
     let mut all = Vec::with_capacity(header.len());
     for (j, h) in header.iter().enumerate() {
         let h = std::str::from_utf8(h).map_err(|_| DatasetError::HeaderNotUtf8 {
@@ -418,6 +421,18 @@ mod tests {
                 .n_rows(),
             1
         );
+    }
+
+    #[test]
+    fn an_empty_file_is_called_empty() {
+        // It was "no column named 'x_mm' (columns are: )".
+        for text in ["", "\n\n"] {
+            let e = read_csv_columns_from(text.as_bytes(), "e.csv", &["x_mm"]).unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                "e.csv: the file is empty: expected a header row naming its columns"
+            );
+        }
     }
 
     #[test]

@@ -53,6 +53,8 @@ pub enum DatasetError {
     },
     #[error("{file}: column '{column}' appears twice in the header")]
     DuplicateColumn { file: String, column: String },
+    #[error("{file}: the file is empty: expected a header row naming its columns")]
+    EmptyFile { file: String },
     #[error("{file}: has a header but no data rows")]
     Empty { file: String },
     #[error(
