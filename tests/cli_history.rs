@@ -545,3 +545,18 @@ fn a_study_with_one_output_blocked_writes_none_of_them() {
         .collect();
     assert_eq!(left, ["hysteresis.json"]);
 }
+
+/// `--replicates -1` was "unexpected argument '-1'", and 0 was refused in
+/// Rust's range syntax: it now reads as every whole-number flag does.
+#[test]
+fn replicates_out_of_range_are_refused_as_other_counts_are() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("hs");
+    for n in ["-1", "0", "101"] {
+        study_refused(
+            &["hysteresis-study", "--quick", "--replicates", n],
+            &out,
+            &format!("{n} is out of range: expected a whole number from 1 to 100"),
+        );
+    }
+}

@@ -382,3 +382,46 @@ fn two_outputs_naming_one_file_are_refused_before_the_run() {
     assert!(err.contains("x.csv") && err.contains("same file"), "{err}");
     assert!(listing(d).is_empty(), "{:?}", listing(d));
 }
+
+/// `--state -` read no standard input and ran a new robot, exit 0: a worn
+/// robot piped in was silently a new one.
+#[test]
+fn a_state_from_standard_input_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for args in [
+        &[
+            "collect",
+            "--samples",
+            "130",
+            "--out",
+            "o.csv",
+            "--state",
+            "-",
+        ][..],
+        &[
+            "track",
+            "--laps",
+            "1",
+            "--warmup-laps",
+            "0",
+            "--out",
+            "t.csv",
+            "--state",
+            "-",
+        ][..],
+    ] {
+        let out = std::process::Command::new(bin())
+            .current_dir(d)
+            .args(args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("--state -: the state is resumed from a file"),
+            "{err}"
+        );
+        assert!(listing(d).is_empty(), "{:?}", listing(d));
+    }
+}

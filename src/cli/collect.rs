@@ -60,7 +60,20 @@ pub(crate) fn initial_state(
     seed: u64,
     state: Option<&std::path::Path>,
 ) -> anyhow::Result<RobotState> {
+    refuse_stdio_state(state)?;
     Ok(RobotState::resume_or_new(model, seed, state)?)
+}
+
+/// `--state -` read no standard input: a missing file `-` meant a new robot,
+/// so a worn robot piped in was silently a new one. A state is read from
+/// and written back to one file.
+pub(crate) fn refuse_stdio_state(state: Option<&std::path::Path>) -> anyhow::Result<()> {
+    if state.is_some_and(tendon_ik::fsutil::is_stdio) {
+        anyhow::bail!(
+            "--state -: the state is resumed from a file and saved back to it, not read from standard input; give a file name"
+        );
+    }
+    Ok(())
 }
 
 pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {

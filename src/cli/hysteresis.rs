@@ -23,8 +23,8 @@ pub struct HysteresisArgs {
     /// the ratio of the mean RMSEs over the seeds (`replicates.md`,
     /// `replicates.json`): one seed is one draw of the tracker's bias, which
     /// is larger than the learners' errors.
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..=100))]
-    replicates: u16,
+    #[arg(long, default_value_t = 1, allow_negative_numbers = true, value_parser = super::numbers::replicates)]
+    replicates: usize,
     /// A reduced run (less data, smaller models, one scored lap) for smoke tests.
     #[arg(long)]
     quick: bool,
@@ -70,7 +70,7 @@ pub fn run(a: HysteresisArgs) -> anyhow::Result<ExitCode> {
         config.with_learners(&a.learners)?
     };
     let (json, markdown, written, wall_s) = if a.replicates > 1 {
-        let r = replicated_study(&robot, &config, usize::from(a.replicates))?;
+        let r = replicated_study(&robot, &config, a.replicates)?;
         let written = write_replicates(&a.out, &r)?;
         (
             tendon_ik::dataset::json::to_string(&r)?,

@@ -81,6 +81,17 @@ pub fn repeats(s: &str) -> Result<usize, String> {
     whole(s, 1, tendon_ik::learn::select::MAX_REPEATS as u64).map(|v| v as usize)
 }
 
+/// Replicates of the hysteresis study: 1 to
+/// [`MAX_REPLICATES`](tendon_ik::experiment::hysteresis::replicates::MAX_REPLICATES).
+pub fn replicates(s: &str) -> Result<usize, String> {
+    whole(
+        s,
+        1,
+        tendon_ik::experiment::hysteresis::replicates::MAX_REPLICATES as u64,
+    )
+    .map(|v| v as usize)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

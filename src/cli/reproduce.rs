@@ -52,6 +52,7 @@ pub fn run(a: ReproduceArgs) -> anyhow::Result<ExitCode> {
     if let Some(robot) = &a.robot {
         refuse_input_inside(&a.out, "--robot", robot)?;
     }
+    super::collect::refuse_stdio_state(a.state.as_deref())?;
     if let Some(state) = &a.state {
         refuse_input_inside(&a.out, "--state", state)?;
     }

@@ -71,6 +71,10 @@ pub struct ReplicatedStudy {
     pub studies: Vec<HysteresisStudy>,
 }
 
+/// The most replicates one run takes (`hysteresis-study --replicates`): each
+/// is a whole study of minutes.
+pub const MAX_REPLICATES: usize = 100;
+
 /// Runs the study of `cfg` at seeds `cfg.seed`, `cfg.seed + 1`, ... (`n` of
 /// them, at least one) and averages it ([`average`]).
 pub fn replicated_study(
