@@ -57,28 +57,23 @@ pub fn score(
     let n = truth.n_rows() as f64;
     (0..truth.n_cols())
         .map(|j| {
-            let mut se = 0.0;
-            let mut ae = 0.0;
-            let mut mean = 0.0;
-            for i in 0..truth.n_rows() {
-                let e = predicted.get(i, j) - truth.get(i, j);
-                se += e * e;
-                ae += e.abs();
-                mean += truth.get(i, j);
+            let half = scaler.half_range(j);
+            // The sums in the output's units, or, where a square of them
+            // overflows (errors past about 1e154, which the data may hold),
+            // the same sums in half-ranges, scaled back after the root.
+            let (mut sums, mut unit) = (column_sums(truth, predicted, j, 1.0), 1.0);
+            if !(sums.se.is_finite() && sums.ss_tot.is_finite() && sums.ae.is_finite()) {
+                (sums, unit) = (column_sums(truth, predicted, j, half), half);
             }
-            mean /= n;
-            let ss_tot: f64 = (0..truth.n_rows())
-                .map(|i| (truth.get(i, j) - mean).powi(2))
-                .sum();
-            let rmse = (se / n).sqrt();
-            let rmse_normalized = rmse / scaler.half_range(j);
+            let rmse = (sums.se / n).sqrt() * unit;
+            let rmse_normalized = rmse / half;
             OutputMetrics {
                 rmse,
-                mae: ae / n,
+                mae: sums.ae / n * unit,
                 // A constant truth column has no variance to explain: score 1 if hit, else 0.
-                r2: if ss_tot > 0.0 {
-                    1.0 - se / ss_tot
-                } else if se == 0.0 {
+                r2: if sums.ss_tot > 0.0 {
+                    1.0 - sums.se / sums.ss_tot
+                } else if sums.se == 0.0 {
                     1.0
                 } else {
                     0.0
@@ -88,6 +83,30 @@ pub fn score(
             }
         })
         .collect()
+}
+
+/// The squared and absolute errors and the truth's squared deviations of
+/// column `j`, each value divided by `unit` first.
+struct Sums {
+    se: f64,
+    ae: f64,
+    ss_tot: f64,
+}
+
+fn column_sums(truth: &RowMatrix, predicted: &RowMatrix, j: usize, unit: f64) -> Sums {
+    let n = truth.n_rows() as f64;
+    let (mut se, mut ae, mut mean) = (0.0, 0.0, 0.0);
+    for i in 0..truth.n_rows() {
+        let e = predicted.get(i, j) / unit - truth.get(i, j) / unit;
+        se += e * e;
+        ae += e.abs();
+        mean += truth.get(i, j) / unit;
+    }
+    mean /= n;
+    let ss_tot: f64 = (0..truth.n_rows())
+        .map(|i| (truth.get(i, j) / unit - mean).powi(2))
+        .sum();
+    Sums { se, ae, ss_tot }
 }
 
 /// The first figure of `metrics` that is not a finite number, as
@@ -183,6 +202,21 @@ mod tests {
         let m = score(&t, &p, &s);
         assert_eq!(first_non_finite(&m[..1]), None);
         assert_eq!(first_non_finite(&m), Some((1, "RMSE", f64::INFINITY)));
+    }
+
+    /// Outputs past about 1e154 made the squared errors overflow: a fit on
+    /// valid data failed with "the RMSE of 'right' is inf".
+    #[test]
+    fn errors_whose_squares_overflow_still_score() {
+        let truth = RowMatrix::from_vec(2, 1, vec![-1e200, 1e200]).unwrap();
+        let pred = RowMatrix::from_vec(2, 1, vec![-0.9e200, 0.9e200]).unwrap();
+        let scaler = MinMaxScaler::fit(&truth).unwrap();
+        let m = &score(&truth, &pred, &scaler)[0];
+        assert!(first_non_finite(std::slice::from_ref(m)).is_none(), "{m:?}");
+        assert_relative_eq!(m.rmse, 1e199, max_relative = 1e-12);
+        assert_relative_eq!(m.mae, 1e199, max_relative = 1e-12);
+        assert_relative_eq!(m.accuracy_pct, 90.0, max_relative = 1e-12);
+        assert_relative_eq!(m.r2, 0.99, max_relative = 1e-12);
     }
 
     #[test]
