@@ -226,7 +226,10 @@ fn bad_robot_files_are_refused_naming_the_field() {
         .arg(&out)
         .assert()
         .failure()
-        .stderr(predicate::str::contains("allowed range is > 0 mm"));
+        .stderr(predicate::str::contains(format!(
+            "robot file {}: robot parameter `joint_pitch_mm` = 0: allowed range is > 0 mm",
+            p.display()
+        )));
     assert!(!out.exists());
 }
 

@@ -25,6 +25,13 @@ pub enum RobotError {
     },
     #[error("unknown effect '{name}' (known effects: {known})")]
     UnknownEffect { name: String, known: String },
+    /// A robot file's value refused by the checks, which know no file.
+    #[error("robot file {}", path.display())]
+    InFile {
+        path: PathBuf,
+        #[source]
+        source: Box<RobotError>,
+    },
 }
 
 /// What the state looked like when a step failed, for the error message and for debugging.

@@ -42,7 +42,10 @@ impl RobotModel {
                 path: path.to_path_buf(),
                 message,
             },
-            other => other,
+            other => RobotError::InFile {
+                path: path.to_path_buf(),
+                source: Box::new(other),
+            },
         })
     }
 
