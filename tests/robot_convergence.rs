@@ -231,3 +231,22 @@ proptest! {
         }
     }
 }
+
+/// A pretension of 1e12 N was refused as "`friction_coefficient` ... below
+/// 0.0000": a limit of 4.5e-13 printed with four decimals, and nothing said
+/// that the pretension was what to change.
+#[test]
+fn a_tiny_friction_limit_is_shown_in_figures_with_what_to_change() {
+    let p = RobotParams {
+        tendon_pretension_n: 1e12,
+        ..RobotParams::default()
+    };
+    let msg = RobotModel::new(p).unwrap_err().to_string();
+    assert!(
+        msg.contains("below 4.508e-13")
+            && !msg.contains("0.0000")
+            && msg.contains("tendon_pretension_n (1.000e12)")
+            && msg.contains("lower friction_coefficient, tendon_pretension_n"),
+        "{msg}"
+    );
+}

@@ -492,13 +492,18 @@ impl RobotParams {
                     "friction_coefficient",
                     mu,
                     &format!(
-                        "below {limit:.4} for this robot: the friction feedback gain \
+                        "below {} for this robot: the friction feedback gain \
                          peak factor {peak:.3} (stick_slip, friction_variation) * \
                          friction_coefficient * tendon_guide_radius_mm * n_joints * \
-                         tendon_pretension_n / joint_stiffness_nmm_per_rad is {gain:.4} and must \
+                         tendon_pretension_n ({}) / joint_stiffness_nmm_per_rad is {} and must \
                          be below {MAX_FRICTION_GAIN} (beyond it a released tendon's capstan \
                          gain bends the section further than the bend that caused it: no \
-                         equilibrium near the commanded pose; docs/ROBOT.md, \"Ranges\")"
+                         equilibrium near the commanded pose; docs/ROBOT.md, \"Ranges\"); \
+                         lower friction_coefficient, tendon_pretension_n or n_joints, or \
+                         raise joint_stiffness_nmm_per_rad",
+                        four_figures(limit),
+                        four_figures(self.tendon_pretension_n),
+                        four_figures(gain),
                     ),
                 ));
             }
@@ -591,5 +596,15 @@ impl RobotParams {
             ));
         }
         Ok(())
+    }
+}
+
+/// `v` to four significant figures, in exponent form when it is very large
+/// or very small (a limit of 4.5e-13 printed with four decimals read as 0).
+fn four_figures(v: f64) -> String {
+    if v == 0.0 || (1e-3..1e6).contains(&v.abs()) {
+        format!("{:.4}", v)
+    } else {
+        format!("{:.3e}", v)
     }
 }
