@@ -418,6 +418,19 @@ fn a_foreign_format_is_shown_as_the_file_spells_it() {
     }
 }
 
+/// A model file with a byte-order mark was "not a valid model file:
+/// expected value at line 1 column 1", though CSV and TOML files with one
+/// are read.
+#[test]
+fn a_model_file_with_a_byte_order_mark_loads() {
+    for (m, v) in model_json() {
+        let mut bytes = b"\xef\xbb\xbf".to_vec();
+        bytes.extend(serde_json::to_vec(&v).unwrap());
+        let back = IkModel::from_json_bytes(&bytes, "bom.json").unwrap();
+        assert_eq!(back.hyperparameters(), m.hyperparameters());
+    }
+}
+
 /// 1e308 is finite, so it passed the training checks, but `2 (x - min)`
 /// overflowed: the learner then reported "inputs row 48, column 0 is inf".
 #[test]

@@ -97,3 +97,23 @@ fn the_table_holds_encoders_and_tube_and_the_protocol_can_move_the_tube() {
     .to_string();
     assert!(err.contains("constraint_tube.position_mm"), "{err}");
 }
+
+/// `--samples 129` was refused without saying 130 is the least.
+#[test]
+fn too_few_samples_are_refused_stating_the_least() {
+    use tendon_ik::dataset::collect::CollectParams;
+    let p = CollectParams {
+        samples: 129,
+        ..CollectParams::default()
+    };
+    let e = p.check().unwrap_err().to_string();
+    assert!(e.contains("`samples` = 129: must be at least 130"), "{e}");
+    assert!(
+        CollectParams {
+            samples: 130,
+            ..CollectParams::default()
+        }
+        .check()
+        .is_ok()
+    );
+}

@@ -116,6 +116,16 @@ pub enum CollectError {
         value: String,
         expected: &'static str,
     },
+    #[error(
+        "collect parameter `samples` = {samples}: must be at least {min}, 2 for each of the {bend_steps} bend steps x {insertions} insertions x {tubes} tube positions the protocols sweep"
+    )]
+    TooFewSamples {
+        samples: usize,
+        min: usize,
+        bend_steps: usize,
+        insertions: usize,
+        tubes: usize,
+    },
     #[error(transparent)]
     Sim(#[from] SimError),
     #[error(transparent)]
@@ -158,11 +168,13 @@ impl CollectParams {
             .saturating_mul(self.insertions)
             .saturating_mul(self.tubes());
         if self.samples < per_sweep {
-            return bad(
-                "samples",
-                self.samples.to_string(),
-                "must give at least 2 samples per (bend, insertion) sweep",
-            );
+            return Err(CollectError::TooFewSamples {
+                samples: self.samples,
+                min: per_sweep,
+                bend_steps: self.bend_steps,
+                insertions: self.insertions,
+                tubes: self.tubes(),
+            });
         }
         if !(self.max_bend_rad.is_finite()
             && self.max_bend_rad > 0.0

@@ -71,6 +71,9 @@ impl IkModel {
     /// Parses a model from JSON bytes; `file` names the source in errors.
     pub fn from_json_bytes(bytes: &[u8], file: &str) -> Result<Self, ModelError> {
         let file = || file.to_string();
+        // A byte-order mark, as editors on Windows write it: CSV and TOML
+        // files with one are read, so a model file is too.
+        let bytes = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
         if bytes.len() as u64 > MAX_MODEL_BYTES {
             return Err(ModelError::TooLarge {
                 file: file(),
