@@ -431,6 +431,31 @@ fn a_model_file_with_a_byte_order_mark_loads() {
     }
 }
 
+/// A KNN file whose stored rows were 1e300 loaded, and then every
+/// prediction was NaN, blamed on the query file's row 2.
+#[test]
+fn stored_training_inputs_outside_the_scaled_range_are_refused_at_loading() {
+    let mut refused = 0;
+    for (m, v) in model_json() {
+        let mut bad = v.clone();
+        let Some(kind) = ["knn", "lwr"]
+            .into_iter()
+            .find(|k| bad["fitted"][*k]["inputs"]["data"].is_array())
+        else {
+            continue;
+        };
+        bad["fitted"][kind]["inputs"]["data"][3] = serde_json::json!(1e300);
+        let e = load_err(&bad);
+        assert!(
+            e.contains("m.json") && e.contains("stored training input at row 2, column 1 is 1e300"),
+            "{}: {e}",
+            m.hyperparameters().summary()
+        );
+        refused += 1;
+    }
+    assert!(refused > 0, "no KNN or LWR model among the fixtures");
+}
+
 /// 1e308 is finite, so it passed the training checks, but `2 (x - min)`
 /// overflowed: the learner then reported "inputs row 48, column 0 is inf".
 #[test]

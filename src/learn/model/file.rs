@@ -179,6 +179,35 @@ impl IkModel {
         }
         check_scaler("input_scaler", &self.input_scaler)?;
         check_scaler("output_scaler", &self.output_scaler)?;
+        // The stored training inputs are the scaled rows: the tip in [-1, 1],
+        // the history in [-weight, weight]. A value outside was never a
+        // training row, and far outside (1e300) it overflowed the distances,
+        // so every prediction was NaN and the error blamed the query file.
+        let stored_inputs = match &self.fitted {
+            super::Fitted::Knn(m) => Some(m.train_inputs()),
+            super::Fitted::Elm(m) => Some(m.train_inputs()),
+            super::Fitted::Lwr(m) => Some(m.train_inputs()),
+            super::Fitted::Gmr(_) => None,
+        };
+        let bound = self.history.weight.max(1.0) * (1.0 + 1e-9);
+        if let Some(x) = stored_inputs {
+            let outside = x.rows().enumerate().find_map(|(i, r)| {
+                r.iter()
+                    .position(|v| v.is_nan() || v.abs() > bound)
+                    .map(|j| (i, j, r[j]))
+            });
+            if let Some((i, j, v)) = outside {
+                return Err((
+                    "fitted",
+                    format!(
+                        "the learner's stored training input at row {}, column {} is {v:e}: a scaled training value lies within +-{}",
+                        i + 1,
+                        j + 1,
+                        self.history.weight.max(1.0)
+                    ),
+                ));
+            }
+        }
         let reg = self.fitted.regressor();
         if reg.n_inputs() != self.query_width() || self.input_scaler.dim() != reg.n_inputs() {
             return Err((
