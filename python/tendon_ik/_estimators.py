@@ -62,6 +62,10 @@ def _matrix(X: Any, what: str) -> np.ndarray:
     a = np.asarray(X)
     if np.iscomplexobj(a):
         raise ValueError(f"{what}: Complex data not supported")
+    # Text and times are not measurements: numpy would turn '1.5' and a
+    # datetime into numbers, where scikit-learn refuses them.
+    if a.dtype.kind in "USMm" or (a.dtype.kind == "O" and any(isinstance(v, (str, bytes)) for v in a.flat)):
+        raise ValueError(f"{what}: dtype {a.dtype} holds text or times, not numbers: pass an array of numbers")
     # Anything else that is not a number fails in numpy's own conversion.
     a = np.ascontiguousarray(a, dtype=np.float64)
     if a.ndim != 2:

@@ -146,3 +146,14 @@ def test_errors_name_values_by_their_numpy_index(xy):
     t[8] = np.nan
     with pytest.raises(ValueError, match=r"^t_s\[8\] = NaN is not a finite number$"):
         tendon_ik.KNN(2, history="direction").fit(*xy, t)
+
+
+def test_text_and_times_are_refused_not_converted(xy):
+    """Numeric strings and datetimes were turned into numbers; scikit-learn refuses them."""
+    X, Y = xy
+    for bad in (X.astype(str), X.astype(object).astype(str).astype(object), X.astype("datetime64[s]")):
+        with pytest.raises(ValueError, match=r"^X: dtype .* holds text or times, not numbers"):
+            tendon_ik.KNN(2).fit(bad, Y)
+    est = tendon_ik.KNN(2).fit(X, Y)
+    with pytest.raises(ValueError, match=r"holds text or times"):
+        est.predict(X[:3].astype(str))
