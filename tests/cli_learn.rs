@@ -637,7 +637,10 @@ fn sizes_that_cannot_fit_are_refused_before_allocating() {
     .timeout(std::time::Duration::from_secs(20))
     .assert()
     .failure()
-    .stderr(predicate::str::contains("more than 10000 fits"));
+    .stderr(predicate::str::contains("more than 10000 fits"))
+    // The seeds and the folds apart: it read "x 500 repeats" for 100 given.
+    .stderr(predicate::str::contains("(100 seeds x "))
+    .stderr(predicate::str::contains("repeats").not());
     assert!(!dir.path().join("m.json").exists() && !dir.path().join("s.svg").exists());
 }
 

@@ -134,7 +134,10 @@ fn a_single_elm_refuses_std_and_bad_thresholds_are_refused() {
     let run = |extra: &[&str]| predict_cmd(&model, &data, &out, extra).assert();
     run(&["--std"])
         .failure()
-        .stderr(predicate::str::contains("no predictive standard deviation"))
+        .stderr(predicate::str::contains(format!(
+            "model file {}: this elm model has no predictive standard deviation",
+            model.display()
+        )))
         .stderr(predicate::str::contains("--ensemble"));
     for bad in ["1.5", "-0.1", "NaN"] {
         run(&["--novelty-threshold", bad])

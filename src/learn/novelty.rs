@@ -143,7 +143,11 @@ impl NoveltyCalibration {
     ) -> Result<(), CalibrationError> {
         let rows = inputs.n_rows();
         let expected = rows.min(MAX_QUANTILES);
-        if rows < 2 || loo_distances.len() != expected {
+        // One row has no other to be near: the same refusal as fitting.
+        if rows < 2 {
+            return Err(CalibrationError::TooFewRows(rows));
+        }
+        if loo_distances.len() != expected {
             return Err(CalibrationError::BadLength {
                 got: loo_distances.len(),
                 rows,
@@ -327,6 +331,11 @@ mod tests {
 
     #[test]
     fn stored_parts_are_checked() {
+        // One row read "holds 1 values for 1 training rows: expected 1".
+        assert_eq!(
+            NoveltyCalibration::from_parts(vec![0.0], line(&[0.0]), 1).unwrap_err(),
+            CalibrationError::TooFewRows(1)
+        );
         let x = line(&[0.0, 1.0]);
         for (bad, want) in [
             (

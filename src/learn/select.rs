@@ -516,7 +516,10 @@ pub fn search(
     if values.len().saturating_mul(per_value) > MAX_SWEEP_FITS {
         return Err(ModelError::TooManyFits {
             values: values.len(),
-            repeats: per_value,
+            per_value,
+            repeats,
+            folds: folds.len(),
+            others: regs.len().max(1) * seedings.len(),
         });
     }
     let mut template = Template {

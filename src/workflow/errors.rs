@@ -10,6 +10,13 @@ use crate::report::svg::PlotError;
 /// Errors of the train, select, evaluate and predict workflows.
 #[derive(Debug, thiserror::Error)]
 pub enum WorkflowError {
+    /// A refusal of what the model file holds, told with the file's name.
+    #[error("model file {file}")]
+    OfModel {
+        file: String,
+        #[source]
+        source: ModelError,
+    },
     #[error(
         "--{what} has an empty column name: give names separated by commas, e.g. {}",
         super::DEFAULT_INPUTS

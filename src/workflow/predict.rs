@@ -86,6 +86,7 @@ pub fn predict_with(
     options: &PredictOptions,
 ) -> Result<PredictReport, WorkflowError> {
     refuse_output_naming_input(out, &[input, model])?;
+    let model_file = model.display().to_string();
     let model = IkModel::load(model)?;
     let x = read_csv_columns(input, model.input_columns())?.data;
     let d_out = model.output_columns().len();
@@ -115,11 +116,13 @@ pub fn predict_with(
                 .predict_std(&query, &mut vec![0.0; d_out])
                 .map_err(first_row)?
         {
-            return Err(ModelError::NoSpread {
-                kind,
-                hint: "a single ELM has none; fit an ensemble (train --ensemble 5)",
-            }
-            .into());
+            return Err(WorkflowError::OfModel {
+                file: model_file,
+                source: ModelError::NoSpread {
+                    kind,
+                    hint: "a single ELM has none; fit an ensemble (train --ensemble 5)",
+                },
+            });
         }
         columns.extend(model.output_columns().iter().map(|c| format!("{c}_std")));
     }

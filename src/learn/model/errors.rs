@@ -99,9 +99,15 @@ pub enum ModelError {
     )]
     TooManyRepeats(usize),
     #[error(
-        "{values} values x {repeats} repeats is more than {MAX_SWEEP_FITS} fits in one sweep (each is a full training; docs/LIMITS.md): sweep fewer values"
+        "{values} values x {per_value} fits each ({repeats} seeds x {folds} folds x {others} regularisations and seedings) is more than {MAX_SWEEP_FITS} fits in one sweep (each is a full training; docs/LIMITS.md): sweep fewer values, seeds or folds"
     )]
-    TooManyFits { values: usize, repeats: usize },
+    TooManyFits {
+        values: usize,
+        per_value: usize,
+        repeats: usize,
+        folds: usize,
+        others: usize,
+    },
     #[error("cannot read model file {file}")]
     Read {
         file: String,
