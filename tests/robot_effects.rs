@@ -480,3 +480,20 @@ fn a_step_too_long_and_a_step_count_past_the_range_are_refused() {
         "{e}"
     );
 }
+
+/// A joint with three bends read "trailing characters at line 50 column 4".
+#[test]
+fn a_joint_with_other_than_two_bends_is_refused_by_its_field() {
+    let m = RobotModel::new(RobotParams::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("state.json");
+    RobotState::new(&m, 0).saved().save(&path).unwrap();
+    let mut v: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    v["bend_rad"][3] = serde_json::json!([0.0, 0.0, 0.0]);
+    std::fs::write(&path, v.to_string()).unwrap();
+    let e = SavedState::load(&path).unwrap_err().to_string();
+    assert!(
+        e.contains("state.json: field `bend_rad[3]` is 3 entries: expected 2 entries"),
+        "{e}"
+    );
+}

@@ -121,6 +121,26 @@ fn check_counts(path: &Path, len: impl Fn(&str) -> Option<usize>) -> Result<(), 
     Ok(())
 }
 
+/// Refuses a joint of `bend_rad` (given as its array length, if an array)
+/// with other than its two bends: serde's "trailing characters" named no
+/// field.
+fn check_joints(
+    path: &Path,
+    joints: impl Iterator<Item = Option<usize>>,
+) -> Result<(), StateFileError> {
+    for (i, len) in joints.enumerate() {
+        if let Some(l) = len.filter(|&l| l != 2) {
+            return Err(StateFileError::Invalid {
+                path: path.to_path_buf(),
+                field: format!("bend_rad[{i}]"),
+                value: format!("{l} entries"),
+                expected: "2 entries, the joint's bend toward +y and toward +z (rad)".into(),
+            });
+        }
+    }
+    Ok(())
+}
+
 impl SavedState {
     /// Reads a state file (JSON, or TOML by its `.toml` name).
     pub fn load(path: &Path) -> Result<Self, StateFileError> {
@@ -137,11 +157,17 @@ impl SavedState {
         if is_toml(path) {
             if let Ok(toml::Value::Table(t)) = toml::from_str::<toml::Value>(&text) {
                 check_counts(path, |f| t.get(f).and_then(|v| v.as_array()).map(Vec::len))?;
+                if let Some(joints) = t.get("bend_rad").and_then(|v| v.as_array()) {
+                    check_joints(path, joints.iter().map(|j| j.as_array().map(Vec::len)))?;
+                }
             }
             toml::from_str(&text).map_err(|e| parse(e.to_string()))
         } else {
             if let Ok(serde_json::Value::Object(o)) = serde_json::from_str(&text) {
                 check_counts(path, |f| o.get(f).and_then(|v| v.as_array()).map(Vec::len))?;
+                if let Some(joints) = o.get("bend_rad").and_then(|v| v.as_array()) {
+                    check_joints(path, joints.iter().map(|j| j.as_array().map(Vec::len)))?;
+                }
             }
             serde_json::from_str(&text).map_err(|e| parse(e.to_string()))
         }
