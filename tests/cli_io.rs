@@ -638,3 +638,30 @@ fn an_interrupted_reproduction_keeps_the_old_results() {
     );
     assert_eq!(names_in(dir.path()), ["results"]);
 }
+
+/// `plot-dataset` drew 1.7e308, which `train` refuses, as a figure with
+/// empty ticks and every point in one place, and exited 0.
+#[test]
+fn plot_dataset_refuses_what_train_refuses_beyond_scaling() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("far.csv");
+    std::fs::write(
+        &data,
+        "x_mm,y_mm,z_mm,right,left\n45,1,2,3,4\n46,2,3,4,5\n1.7e308,3,4,5,6\n",
+    )
+    .unwrap();
+    let out = dir.path().join("fig.svg");
+    let err = fails(
+        bin()
+            .arg("plot-dataset")
+            .arg("--data")
+            .arg(&data)
+            .arg("--out")
+            .arg(&out),
+    );
+    assert!(
+        err.contains("far.csv: row 4, column 'x_mm' is 1.7e308: beyond"),
+        "{err}"
+    );
+    assert!(!out.exists());
+}

@@ -45,6 +45,9 @@ pub fn run(args: PlotDatasetArgs) -> anyhow::Result<ExitCode> {
     let mut all: Vec<String> = tip.to_vec();
     all.extend(commands.iter().cloned());
     let table = read_csv_columns(&args.data, &all)?;
+    // As train refuses them: past it the axes' ranges overflow and the
+    // figure came out with empty ticks and every point in one place.
+    tendon_ik::workflow::check_scalable(&table.data, &table.columns, &args.data, &|i| i + 2)?;
     let svg = if args.tip == COLLECT_TIP && args.commands == COLLECT_COMMANDS {
         figure3_svg(&table)?
     } else {

@@ -152,8 +152,9 @@ fn check_names(names: &[String], what: &'static str) -> Result<(), WorkflowError
 }
 
 /// Values beyond [`MAX_SCALABLE`] would scale to infinity (the learner then
-/// saw "inputs row 48, column 0 is inf"): refused here, by CSV row and name.
-fn check_scalable(
+/// saw "inputs row 48, column 0 is inf"; a figure's axes broke): refused
+/// here, by CSV row (`file_row` of the matrix row) and name.
+pub fn check_scalable(
     m: &RowMatrix,
     columns: &[String],
     path: &std::path::Path,

@@ -18,7 +18,7 @@ mod rows;
 mod select;
 mod train;
 
-pub use data::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, LoadedData};
+pub use data::{DEFAULT_INPUTS, DEFAULT_OUTPUTS, DataConfig, LoadedData, check_scalable};
 pub use errors::WorkflowError;
 pub use evaluate::{EvaluateReport, evaluate};
 pub use predict::{
