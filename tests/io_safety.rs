@@ -295,6 +295,20 @@ fn listing(dir: &Path) -> Vec<String> {
     v
 }
 
+/// `track` of one scored lap and no warm-up, and `collect` of the fewest
+/// samples: the quickest runs that write every output.
+const ONE_LAP: &[&str] = &["track", "--laps", "1", "--warmup-laps", "0"];
+const COLLECT_130: &[&str] = &["collect", "--samples", "130"];
+
+/// The binary run with `args` in the folder `d`.
+fn run_in(d: &Path, args: &[&str]) -> std::process::Output {
+    std::process::Command::new(bin())
+        .current_dir(d)
+        .args(args)
+        .output()
+        .unwrap()
+}
+
 /// A run with several outputs writes all of them or none: the tracking CSV
 /// was written, and the state file advanced, before a plot path in a missing
 /// folder failed the run with exit 2.
@@ -302,22 +316,8 @@ fn listing(dir: &Path) -> Vec<String> {
 fn a_run_whose_last_output_fails_writes_none_of_them() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let run = |args: &[&str]| {
-        std::process::Command::new(bin())
-            .current_dir(d)
-            .args(args)
-            .output()
-            .unwrap()
-    };
-    let made = run(&[
-        "collect",
-        "--samples",
-        "130",
-        "--out",
-        "c.csv",
-        "--state",
-        "st.json",
-    ]);
+    let run = |args: &[&str]| run_in(d, args);
+    let made = run(&[COLLECT_130, &["--out", "c.csv", "--state", "st.json"]].concat());
     assert!(
         made.status.success(),
         "{}",
@@ -326,32 +326,23 @@ fn a_run_whose_last_output_fails_writes_none_of_them() {
     let state = std::fs::read(d.join("st.json")).unwrap();
     let before = listing(d);
     let tracked = run(&[
-        "track",
-        "--laps",
-        "1",
-        "--warmup-laps",
-        "0",
-        "--state",
-        "st.json",
-        "--out",
-        "t.csv",
-        "--plot",
-        "nodir/t.svg",
-    ]);
+        ONE_LAP,
+        &[
+            "--state",
+            "st.json",
+            "--out",
+            "t.csv",
+            "--plot",
+            "nodir/t.svg",
+        ],
+    ]
+    .concat());
     assert_eq!(tracked.status.code(), Some(2));
     let err = String::from_utf8_lossy(&tracked.stderr);
     assert!(err.contains("nodir/t.svg"), "{err}");
     assert_eq!(listing(d), before, "{err}");
     assert_eq!(std::fs::read(d.join("st.json")).unwrap(), state);
-    let collected = run(&[
-        "collect",
-        "--samples",
-        "130",
-        "--out",
-        "o.csv",
-        "--state",
-        "nodir/st.json",
-    ]);
+    let collected = run(&[COLLECT_130, &["--out", "o.csv", "--state", "nodir/st.json"]].concat());
     assert_eq!(collected.status.code(), Some(2));
     assert_eq!(listing(d), before);
 }
@@ -362,21 +353,10 @@ fn a_run_whose_last_output_fails_writes_none_of_them() {
 fn two_outputs_naming_one_file_are_refused_before_the_run() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let out = std::process::Command::new(bin())
-        .current_dir(d)
-        .args([
-            "track",
-            "--laps",
-            "1",
-            "--warmup-laps",
-            "0",
-            "--out",
-            "x.csv",
-            "--plot",
-            "./x.csv",
-        ])
-        .output()
-        .unwrap();
+    let out = run_in(
+        d,
+        &[ONE_LAP, &["--out", "x.csv", "--plot", "./x.csv"]].concat(),
+    );
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("x.csv") && err.contains("same file"), "{err}");
@@ -390,32 +370,10 @@ fn a_state_from_standard_input_is_refused() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     for args in [
-        &[
-            "collect",
-            "--samples",
-            "130",
-            "--out",
-            "o.csv",
-            "--state",
-            "-",
-        ][..],
-        &[
-            "track",
-            "--laps",
-            "1",
-            "--warmup-laps",
-            "0",
-            "--out",
-            "t.csv",
-            "--state",
-            "-",
-        ][..],
+        [COLLECT_130, &["--out", "o.csv", "--state", "-"]].concat(),
+        [ONE_LAP, &["--out", "t.csv", "--state", "-"]].concat(),
     ] {
-        let out = std::process::Command::new(bin())
-            .current_dir(d)
-            .args(args)
-            .output()
-            .unwrap();
+        let out = run_in(d, &args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(
