@@ -14,12 +14,34 @@ pub const MAX_SCALABLE: f64 = f64::MAX / 4.0;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ScalingError {
     #[error(
-        "column {column} is constant ({value}) over the training rows: it carries no information; drop it or collect data that varies it"
+        "column {column} {} over the training rows: it carries no information; drop it or collect data that varies it",
+        spread(*value, *span)
     )]
-    ConstantColumn { column: usize, value: f64 },
+    ConstantColumn {
+        column: usize,
+        value: f64,
+        span: f64,
+    },
     #[error("cannot fit a scaler on zero rows")]
     NoRows,
 }
+
+/// How a column too narrow to scale is told: constant, or varying by less
+/// than [`CONSTANT_TOLERANCE`] of its size (a column at an offset of 1e14
+/// that varies by 40 was called constant).
+pub fn spread(value: f64, span: f64) -> String {
+    if span == 0.0 {
+        format!("is constant ({value})")
+    } else {
+        format!(
+            "varies by only {span:e} at {value:e}, less than {CONSTANT_TOLERANCE:e} of its size (the last bits of a constant); subtract the offset first if the variation is real"
+        )
+    }
+}
+
+/// The relative spread below which a column counts as constant: one that
+/// varies only in its last bits carries rounding, not information.
+pub const CONSTANT_TOLERANCE: f64 = 1e-12;
 
 /// Maps each column affinely so that the training minimum goes to -1 and the
 /// training maximum to +1.
@@ -57,11 +79,12 @@ impl MinMaxScaler {
             }
         }
         for j in 0..d {
-            // A relative tolerance: a column that only varies in its last bits is constant.
-            if max[j] - min[j] <= 1e-12 * max[j].abs().max(min[j].abs()).max(1e-300) {
+            let span = max[j] - min[j];
+            if span <= CONSTANT_TOLERANCE * max[j].abs().max(min[j].abs()).max(1e-300) {
                 return Err(ScalingError::ConstantColumn {
                     column: j,
                     value: min[j],
+                    span,
                 });
             }
         }
@@ -133,9 +156,18 @@ mod tests {
             MinMaxScaler::fit(&m),
             Err(ScalingError::ConstantColumn {
                 column: 1,
-                value: 3.0
+                value: 3.0,
+                span: 0.0
             })
         );
+        // Varying by 40 at 1e14 was "constant (99999999999980)".
+        let m = RowMatrix::from_vec(2, 1, vec![1e14, 1e14 + 40.0]).unwrap();
+        let e = MinMaxScaler::fit(&m).unwrap_err().to_string();
+        assert!(
+            e.starts_with("column 0 varies by only 4e1 at 1e14, less than 1e-12 of its size"),
+            "{e}"
+        );
+        assert!(!e.contains("is constant"), "{e}");
     }
 
     proptest! {

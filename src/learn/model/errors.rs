@@ -40,12 +40,14 @@ pub enum ModelError {
     #[error("the prediction of '{column}' is not a finite number ({value})")]
     NonFiniteOutput { column: String, value: f64 },
     #[error(
-        "training {what} column '{column}' is constant ({value}): it carries no information; leave it out"
+        "training {what} column '{column}' {}: it carries no information; leave it out",
+        crate::dataset::scaling::spread(*value, *span)
     )]
     ConstantColumn {
         what: &'static str,
         column: String,
         value: f64,
+        span: f64,
     },
     #[error("no training rows: give at least one")]
     NoRows,

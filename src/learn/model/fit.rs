@@ -75,10 +75,15 @@ fn fit_scaler(
     cols: &[String],
 ) -> Result<MinMaxScaler, ModelError> {
     MinMaxScaler::fit(m).map_err(|e| match e {
-        ScalingError::ConstantColumn { column, value } => ModelError::ConstantColumn {
+        ScalingError::ConstantColumn {
+            column,
+            value,
+            span,
+        } => ModelError::ConstantColumn {
             what,
             column: cols[column].clone(),
             value,
+            span,
         },
         ScalingError::NoRows => ModelError::NoRows,
     })
