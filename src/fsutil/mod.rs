@@ -156,14 +156,9 @@ fn write_direct(
     buf.flush().map_err(err)
 }
 
-/// `fill` written, flushed and synced into a temporary file beside the
-/// (symlink-resolved) target of `path`, with the mode of the file it will
-/// replace; returned with that target for the rename. A folder at the path
-/// is refused.
-fn stage(
-    path: &Path,
-    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
-) -> Result<(cleanup::TempFile, PathBuf), WriteError> {
+/// The file `path` is written to (its symlinks resolved) and what is there
+/// now, if anything; a folder at the path is refused.
+fn file_target(path: &Path) -> Result<(PathBuf, Option<std::fs::Metadata>), WriteError> {
     let err = |source| WriteError::new(path, source);
     let target = resolve_symlinks(path).map_err(err)?;
     let existing = std::fs::metadata(&target).ok();
@@ -173,6 +168,19 @@ fn stage(
             "it is a folder",
         )));
     }
+    Ok((target, existing))
+}
+
+/// `fill` written, flushed and synced into a temporary file beside the
+/// (symlink-resolved) target of `path`, with the mode of the file it will
+/// replace; returned with that target for the rename. A folder at the path
+/// is refused.
+fn stage(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(cleanup::TempFile, PathBuf), WriteError> {
+    let err = |source| WriteError::new(path, source);
+    let (target, existing) = file_target(path)?;
     let mut tmp = cleanup::TempFile::create_beside(&target).map_err(err)?;
     {
         let mut buf = std::io::BufWriter::new(tmp.file_mut());

@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use super::{WriteError, cleanup, is_direct, resolve_symlinks, stage, write_direct};
+use super::{WriteError, cleanup, file_target, is_direct, stage, write_direct};
 
 /// Writes every `(path, bytes)` whole, or, if one cannot be staged, none of
 /// them. Standard output and streams (FIFOs, devices) cannot be staged: they
@@ -35,16 +35,9 @@ pub fn probe_output(path: &Path) -> Result<(), WriteError> {
     if is_direct(path) {
         return Ok(());
     }
-    let err = |source| WriteError::new(path, source);
-    let target = resolve_symlinks(path).map_err(err)?;
-    if std::fs::metadata(&target).is_ok_and(|m| m.is_dir()) {
-        return Err(err(std::io::Error::new(
-            std::io::ErrorKind::IsADirectory,
-            "it is a folder",
-        )));
-    }
+    let (target, _) = file_target(path)?;
     cleanup::install_signal_cleanup();
-    cleanup::TempFile::create_beside(&target).map_err(err)?;
+    cleanup::TempFile::create_beside(&target).map_err(|source| WriteError::new(path, source))?;
     Ok(())
 }
 
