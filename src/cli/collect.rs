@@ -3,8 +3,9 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use tendon_ik::dataset::collect::{CollectParams, collect_with};
+use tendon_ik::dataset::io::write_csv_to;
 use tendon_ik::dataset::protocol::Protocol;
-use tendon_ik::fsutil::refuse_output_naming_input;
+use tendon_ik::fsutil::{Fill, refuse_output_naming_input, write_together_with};
 use tendon_ik::robot::{RobotModel, RobotParams, RobotState};
 
 use super::common::{shown_output, summary};
@@ -111,14 +112,19 @@ pub fn run(args: CollectArgs) -> anyhow::Result<ExitCode> {
     let mut state = initial_state(&model, args.seed, args.state.as_deref())?;
     let start = Instant::now();
     let out = collect_with(&model, &params, &mut state)?;
-    let csv = super::common::csv_bytes(&out.table);
     let state_text = match &args.state {
         Some(path) => Some((path.as_path(), state.saved().to_text(path)?)),
         None => None,
     };
-    let mut files: Vec<(&std::path::Path, &[u8])> = vec![(args.out.as_path(), &csv)];
-    files.extend(state_text.as_ref().map(|(p, t)| (*p, t.as_bytes())));
-    tendon_ik::fsutil::write_together(&files)?;
+    let mut csv = |w: &mut dyn std::io::Write| write_csv_to(w, &out.table.columns, &out.table.data);
+    let mut state_bytes = |w: &mut dyn std::io::Write| {
+        w.write_all(state_text.as_ref().map_or(&[][..], |(_, t)| t.as_bytes()))
+    };
+    let mut files: Vec<(&std::path::Path, Fill<'_>)> = vec![(args.out.as_path(), &mut csv)];
+    if let Some((path, _)) = &state_text {
+        files.push((path, &mut state_bytes));
+    }
+    write_together_with(&mut files)?;
     summary(
         &args.out,
         format_args!(

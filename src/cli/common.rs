@@ -25,14 +25,6 @@ pub fn check_outputs(outputs: &[&Path]) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// A table as the bytes `write_csv` writes.
-pub fn csv_bytes(table: &tendon_ik::dataset::Table) -> Vec<u8> {
-    let mut v = Vec::new();
-    tendon_ik::dataset::io::write_csv_to(&mut v, &table.columns, &table.data)
-        .expect("writing to memory does not fail");
-    v
-}
-
 /// How an output path is named in a summary: `-` is standard output.
 pub fn shown_output(path: &Path) -> String {
     if is_stdio(path) {

@@ -209,10 +209,7 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
             ),
         }
     }
-    let csv = args
-        .out
-        .as_ref()
-        .map(|_| super::common::csv_bytes(&res.to_table("track")));
+    let table = args.out.as_ref().map(|_| res.to_table("track"));
     let state_text = match &args.state {
         Some(path) => Some(state.saved().to_text(path)?),
         None => None,
@@ -228,15 +225,29 @@ pub fn run(args: TrackArgs) -> anyhow::Result<ExitCode> {
         }
         None => None,
     };
-    let mut files: Vec<(&std::path::Path, &[u8])> = Vec::new();
-    files.extend(args.out.as_deref().zip(csv.as_deref()));
-    files.extend(
-        args.state
-            .as_deref()
-            .zip(state_text.as_ref().map(|t| t.as_bytes())),
+    // The run's table streams into its file; the state and the figure are
+    // small texts.
+    let mut csv = |w: &mut dyn std::io::Write| match &table {
+        Some(t) => tendon_ik::dataset::io::write_csv_to(w, &t.columns, &t.data),
+        None => Ok(()),
+    };
+    let (state_bytes, svg_bytes) = (
+        state_text.as_deref().unwrap_or(""),
+        svg.as_deref().unwrap_or(""),
     );
-    files.extend(args.plot.as_deref().zip(svg.as_ref().map(|t| t.as_bytes())));
-    tendon_ik::fsutil::write_together(&files)?;
+    let mut state_fill = |w: &mut dyn std::io::Write| w.write_all(state_bytes.as_bytes());
+    let mut svg_fill = |w: &mut dyn std::io::Write| w.write_all(svg_bytes.as_bytes());
+    let mut files: Vec<(&std::path::Path, tendon_ik::fsutil::Fill<'_>)> = Vec::new();
+    if let Some(p) = &args.out {
+        files.push((p, &mut csv));
+    }
+    if let Some(p) = &args.state {
+        files.push((p, &mut state_fill));
+    }
+    if let Some(p) = &args.plot {
+        files.push((p, &mut svg_fill));
+    }
+    tendon_ik::fsutil::write_together_with(&mut files)?;
     let effects_on = model.effects().on();
     if args.json {
         let obj = serde_json::json!({

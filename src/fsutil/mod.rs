@@ -19,7 +19,7 @@ pub use dir_swap::{Staging, replace_dir_with};
 pub use same_file::{
     OutputIsInput, RepeatedOutput, refuse_output_naming_input, refuse_repeated_outputs,
 };
-pub use together::{probe_output, write_together};
+pub use together::{Fill, probe_output, write_together, write_together_with};
 
 /// Failure to write an output file, naming the file the user gave.
 #[derive(Debug, thiserror::Error)]

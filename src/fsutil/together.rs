@@ -5,21 +5,43 @@
 //! path as it was; and [`probe_output`] lets a command find a bad path
 //! before its run rather than after it.
 
+use std::io::Write;
 use std::path::Path;
 
 use super::{WriteError, cleanup, file_target, is_direct, stage, write_direct};
 
+/// What writes one output's bytes into the writer it is given.
+pub type Fill<'a> = &'a mut dyn FnMut(&mut dyn Write) -> std::io::Result<()>;
+
 /// Writes every `(path, bytes)` whole, or, if one cannot be staged, none of
-/// them. Standard output and streams (FIFOs, devices) cannot be staged: they
-/// are written after every file is staged and before the renames.
+/// them (see [`write_together_with`]).
 pub fn write_together(outputs: &[(&Path, &[u8])]) -> Result<(), WriteError> {
+    let mut fills: Vec<_> = outputs
+        .iter()
+        .map(|&(_, bytes)| move |w: &mut dyn Write| w.write_all(bytes))
+        .collect();
+    let mut pairs: Vec<(&Path, Fill<'_>)> = outputs
+        .iter()
+        .zip(fills.iter_mut())
+        .map(|(&(path, _), fill)| (path, fill as Fill<'_>))
+        .collect();
+    write_together_with(&mut pairs)
+}
+
+/// Streams each output through its fill into a temporary file beside its
+/// target, and renames them only once every one is staged: all or none.
+/// A fill streams rather than hands over bytes, so a large table is never
+/// held twice. Standard output and streams (FIFOs, devices) cannot be
+/// staged: they are written after every file is staged and before the
+/// renames.
+pub fn write_together_with(outputs: &mut [(&Path, Fill<'_>)]) -> Result<(), WriteError> {
     cleanup::install_signal_cleanup();
     let mut staged = Vec::with_capacity(outputs.len());
-    for &(path, bytes) in outputs.iter().filter(|(p, _)| !is_direct(p)) {
-        staged.push((path, stage(path, |w| w.write_all(bytes))?));
+    for (path, fill) in outputs.iter_mut().filter(|(p, _)| !is_direct(p)) {
+        staged.push((*path, stage(path, |w| fill(w))?));
     }
-    for &(path, bytes) in outputs.iter().filter(|(p, _)| is_direct(p)) {
-        write_direct(path, |w| w.write_all(bytes))?;
+    for (path, fill) in outputs.iter_mut().filter(|(p, _)| is_direct(p)) {
+        write_direct(path, |w| fill(w))?;
     }
     for (path, (tmp, target)) in staged {
         tmp.persist(&target)
